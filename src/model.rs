@@ -1,0 +1,416 @@
+//! The planar quadrupedal SLIP of MODEL.md §1: its parameters, state, legs,
+//! equations of motion, ground events and the leg-rate reset.
+//!
+//! Everything is dimensionless: torso mass 1, gravity 1, lengths in resting
+//! leg lengths (MODEL.md §1 gives the units).
+
+use serde::{Deserialize, Serialize};
+
+use crate::integrate::VectorField;
+use crate::scalar::Scalar;
+
+/// The number of states: x, dx, y, dy, phi, dphi and (alpha, dalpha) of
+/// each leg.
+pub const STATE_DIM: usize = 14;
+
+/// Indices into the 14-state vector.
+pub mod state {
+    pub const X: usize = 0;
+    pub const DX: usize = 1;
+    pub const Y: usize = 2;
+    pub const DY: usize = 3;
+    pub const PHI: usize = 4;
+    pub const DPHI: usize = 5;
+    /// Leg angle relative to the torso of leg `leg`.
+    pub const fn alpha(leg: usize) -> usize {
+        6 + 2 * leg
+    }
+    /// Leg angular rate of leg `leg`.
+    pub const fn dalpha(leg: usize) -> usize {
+        7 + 2 * leg
+    }
+}
+
+/// The four legs, in the order of the reference layout.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Leg {
+    /// Left hind.
+    BL = 0,
+    /// Left front.
+    FL = 1,
+    /// Right hind.
+    BR = 2,
+    /// Right front.
+    FR = 3,
+}
+
+impl Leg {
+    pub const ALL: [Leg; 4] = [Leg::BL, Leg::FL, Leg::BR, Leg::FR];
+
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    pub fn is_hind(self) -> bool {
+        matches!(self, Leg::BL | Leg::BR)
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Leg::BL => "BL",
+            Leg::FL => "FL",
+            Leg::BR => "BR",
+            Leg::FR => "FR",
+        }
+    }
+}
+
+/// A set of legs on the ground, as a bit mask over [`Leg::index`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Contact(pub u8);
+
+impl Contact {
+    pub fn contains(self, leg: usize) -> bool {
+        self.0 & (1 << leg) != 0
+    }
+    pub fn toggle(&mut self, leg: usize) {
+        self.0 ^= 1 << leg;
+    }
+}
+
+/// A rejected model parameter: which field, its value, the allowed range.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("model parameter `{field}` = {value} is out of range: must be {allowed}")]
+pub struct ParameterError {
+    pub field: &'static str,
+    pub value: f64,
+    pub allowed: &'static str,
+}
+
+/// The model's parameters. Serde names are readable; the paper's symbols
+/// are accepted as aliases:
+///
+/// | field | paper | meaning | reference |
+/// |---|---|---|---|
+/// | `leg_stiffness` | `k` | linear stiffness of one leg | 10 |
+/// | `swing_stiffness` | `ks` | torsional swing stiffness (swing frequency sqrt(ks)/l) | 20 |
+/// | `pitch_inertia` | `J` | torso pitch inertia | 2 |
+/// | `leg_length` | `l` | resting leg length / torso length | 1 |
+/// | `com_from_hind_hip` | `lb` | hind hip to COM distance / torso length | 0.5 |
+/// | `stiffness_ratio` | `kr` | hind/front leg stiffness ratio | 1 |
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelParams {
+    #[serde(alias = "k")]
+    pub leg_stiffness: f64,
+    #[serde(alias = "ks")]
+    pub swing_stiffness: f64,
+    #[serde(alias = "J")]
+    pub pitch_inertia: f64,
+    #[serde(alias = "l")]
+    pub leg_length: f64,
+    #[serde(alias = "lb")]
+    pub com_from_hind_hip: f64,
+    #[serde(alias = "kr")]
+    pub stiffness_ratio: f64,
+}
+
+impl Default for ModelParams {
+    /// The reference model of the paper.
+    fn default() -> Self {
+        ModelParams {
+            leg_stiffness: 10.0,
+            swing_stiffness: 20.0,
+            pitch_inertia: 2.0,
+            leg_length: 1.0,
+            com_from_hind_hip: 0.5,
+            stiffness_ratio: 1.0,
+        }
+    }
+}
+
+impl ModelParams {
+    /// Checks every parameter against its allowed range.
+    pub fn validate(&self) -> Result<(), ParameterError> {
+        let checks: [(&'static str, f64, &'static str, fn(f64) -> bool); 6] = [
+            ("leg_stiffness", self.leg_stiffness, "finite and > 0", |v| v > 0.0),
+            ("swing_stiffness", self.swing_stiffness, "finite and >= 0", |v| v >= 0.0),
+            ("pitch_inertia", self.pitch_inertia, "finite and > 0", |v| v > 0.0),
+            ("leg_length", self.leg_length, "finite and > 0", |v| v > 0.0),
+            ("com_from_hind_hip", self.com_from_hind_hip, "finite and in (0, 1)", |v| v > 0.0 && v < 1.0),
+            ("stiffness_ratio", self.stiffness_ratio, "finite and > 0", |v| v > 0.0),
+        ];
+        for (field, value, allowed, ok) in checks {
+            if !value.is_finite() || !ok(value) {
+                return Err(ParameterError { field, value, allowed });
+            }
+        }
+        Ok(())
+    }
+
+    /// Validates and builds the model.
+    pub fn build(self) -> Result<Model, ParameterError> {
+        self.validate()?;
+        Ok(Model::new_unchecked(self))
+    }
+
+    /// The reference model (lb = 0.5, kr = 1) is symmetric front to back.
+    pub fn is_fore_aft_symmetric(&self) -> bool {
+        (self.com_from_hind_hip - 0.5).abs() < 1e-12 && (self.stiffness_ratio - 1.0).abs() < 1e-12
+    }
+}
+
+/// A validated model with the per-leg constants derived from its
+/// parameters. It is the vector field of the stride map.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Model {
+    pub params: ModelParams,
+    /// Signed hip offset along the torso, `d_i`: `-lb` hind, `1 - lb` front.
+    pub hip_offset: [f64; 4],
+    /// Leg stiffness `k_i`: `2k/(1+1/kr)` hind, `2k/(1+kr)` front.
+    pub stiffness: [f64; 4],
+}
+
+impl Default for Model {
+    fn default() -> Self {
+        Model::new_unchecked(ModelParams::default())
+    }
+}
+
+impl Model {
+    fn new_unchecked(params: ModelParams) -> Self {
+        let lb = params.com_from_hind_hip;
+        let k = params.leg_stiffness;
+        let kr = params.stiffness_ratio;
+        let k_hind = 2.0 * k / (1.0 + 1.0 / kr);
+        let k_front = 2.0 * k / (1.0 + kr);
+        let mut hip_offset = [0.0; 4];
+        let mut stiffness = [0.0; 4];
+        for leg in Leg::ALL {
+            let i = leg.index();
+            if leg.is_hind() {
+                hip_offset[i] = -lb;
+                stiffness[i] = k_hind;
+            } else {
+                hip_offset[i] = 1.0 - lb;
+                stiffness[i] = k_front;
+            }
+        }
+        Model { params, hip_offset, stiffness }
+    }
+
+    /// The vector field in a fixed contact set.
+    pub fn phase(&self, contact: Contact) -> Phase<'_> {
+        Phase { model: self, contact }
+    }
+
+    /// Height of leg `leg`'s hip: `y_h = y + d_i sin phi`.
+    #[inline(always)]
+    pub fn hip_height<S: Scalar>(&self, leg: usize, y: &[S; STATE_DIM]) -> S {
+        y[state::Y] + y[state::PHI].sin() * self.hip_offset[leg]
+    }
+
+    /// The ground event function of leg `leg`: `y_h - l cos(theta_i)`,
+    /// zero where the unloaded leg just reaches the ground (TD and LO).
+    #[inline(always)]
+    pub fn ground_clearance<S: Scalar>(&self, leg: usize, y: &[S; STATE_DIM]) -> S {
+        let theta = y[state::alpha(leg)] + y[state::PHI];
+        self.hip_height(leg, y) - theta.cos() * self.params.leg_length
+    }
+
+    /// The leg angle rate that keeps the foot fixed on the ground,
+    /// `dalpha = dtheta - dphi` with
+    /// `dtheta = -(dx_h + dy_h tan theta) cos^2 theta / y_h`.
+    #[inline(always)]
+    pub fn fixed_foot_rate<S: Scalar>(&self, leg: usize, y: &[S; STATE_DIM]) -> S {
+        let (sin_phi, cos_phi) = y[state::PHI].sin_cos();
+        let d = self.hip_offset[leg];
+        let dphi = y[state::DPHI];
+        let (sin_theta, cos_theta) = (y[state::alpha(leg)] + y[state::PHI]).sin_cos();
+        let hip_y = y[state::Y] + sin_phi * d;
+        let hip_dx = y[state::DX] - sin_phi * dphi * d;
+        let hip_dy = y[state::DY] + cos_phi * dphi * d;
+        let dtheta = -(hip_dx * cos_theta + hip_dy * sin_theta) * cos_theta / hip_y;
+        dtheta - dphi
+    }
+
+    /// The reset at a touchdown or liftoff of leg `leg`: the leg rate jumps
+    /// to the fixed-foot rate (massless foot, no energy lost).
+    #[inline(always)]
+    pub fn reset<S: Scalar>(&self, leg: usize, y: &mut [S; STATE_DIM]) {
+        y[state::dalpha(leg)] = self.fixed_foot_rate(leg, y);
+    }
+
+    /// Compressed leg length of a stance leg: `L_i = y_h / cos theta_i`.
+    pub fn stance_leg_length(&self, leg: usize, y: &[f64; STATE_DIM]) -> f64 {
+        let theta = y[state::alpha(leg)] + y[state::PHI];
+        self.hip_height(leg, y) / theta.cos()
+    }
+
+    /// Total mechanical energy (kinetic + gravitational + leg springs in
+    /// stance + swing springs of legs in flight). Conserved along a stride.
+    pub fn energy(&self, contact: Contact, y: &[f64; STATE_DIM]) -> f64 {
+        let p = &self.params;
+        let mut e = 0.5 * (y[state::DX].powi(2) + y[state::DY].powi(2))
+            + 0.5 * p.pitch_inertia * y[state::DPHI].powi(2)
+            + y[state::Y];
+        for leg in 0..4 {
+            if contact.contains(leg) {
+                let compression = p.leg_length - self.stance_leg_length(leg, y);
+                e += 0.5 * self.stiffness[leg] * compression * compression;
+            }
+        }
+        e
+    }
+}
+
+/// The model's vector field with a fixed set of legs on the ground.
+#[derive(Clone, Copy, Debug)]
+pub struct Phase<'a> {
+    pub model: &'a Model,
+    pub contact: Contact,
+}
+
+impl VectorField<STATE_DIM> for Phase<'_> {
+    /// MODEL.md §1. Stance leg `i` (foot fixed): `L_i = y_h / cos theta_i`,
+    /// `F_i = k_i (l - L_i)` along the leg;
+    /// `ddx = sum -F_i sin theta_i`, `ddy = sum F_i cos theta_i - 1`,
+    /// `ddphi = sum F_i d_i cos alpha_i / J`; the leg angle follows the
+    /// fixed foot (`dtheta`, `ddtheta` of MODEL.md).
+    /// Swing leg `i`: `ddalpha_i = -(ddphi + d_i ddphi sin alpha_i / l
+    /// + (Fx cos theta_i + Fy sin theta_i) / l + ks alpha_i / l^2
+    /// - d_i dphi^2 cos alpha_i / l)`.
+    #[inline(always)]
+    fn eval<S: Scalar>(&self, y: &[S; STATE_DIM], dydt: &mut [S; STATE_DIM]) {
+        let m = self.model;
+        let p = &m.params;
+        let l = p.leg_length;
+        let (sin_phi, cos_phi) = y[state::PHI].sin_cos();
+        let dphi = y[state::DPHI];
+        let zero = S::cst(0.0);
+
+        let mut sin_theta = [zero; 4];
+        let mut cos_theta = [zero; 4];
+        let mut hip_y = [zero; 4];
+        let mut fx = zero;
+        let mut fy = zero;
+        let mut torque = zero;
+        for leg in 0..4 {
+            let (s, c) = (y[state::alpha(leg)] + y[state::PHI]).sin_cos();
+            sin_theta[leg] = s;
+            cos_theta[leg] = c;
+            if self.contact.contains(leg) {
+                let d = m.hip_offset[leg];
+                let yh = y[state::Y] + sin_phi * d;
+                hip_y[leg] = yh;
+                let force = (S::cst(l) - yh / c) * m.stiffness[leg];
+                fx -= force * s;
+                fy += force * c;
+                // cos(alpha) = cos(theta - phi)
+                let cos_alpha = c * cos_phi + s * sin_phi;
+                torque += force * cos_alpha * d;
+            }
+        }
+        let ddx = fx;
+        let ddy = fy - 1.0;
+        let ddphi = torque / p.pitch_inertia;
+
+        dydt[state::X] = y[state::DX];
+        dydt[state::DX] = ddx;
+        dydt[state::Y] = y[state::DY];
+        dydt[state::DY] = ddy;
+        dydt[state::PHI] = dphi;
+        dydt[state::DPHI] = ddphi;
+
+        let dphi2 = dphi * dphi;
+        for leg in 0..4 {
+            let d = m.hip_offset[leg];
+            let (s, c) = (sin_theta[leg], cos_theta[leg]);
+            if self.contact.contains(leg) {
+                let yh = hip_y[leg];
+                let hip_dx = y[state::DX] - sin_phi * dphi * d;
+                let hip_dy = y[state::DY] + cos_phi * dphi * d;
+                let hip_ddx = ddx - (cos_phi * dphi2 + sin_phi * ddphi) * d;
+                let hip_ddy = ddy - (sin_phi * dphi2 - cos_phi * ddphi) * d;
+                let inv_yh = yh.recip();
+                // dtheta = -(dx_h + dy_h tan) cos^2 / y_h
+                let dtheta = -(hip_dx * c + hip_dy * s) * c * inv_yh;
+                // ddtheta = -((ddx_h + ddy_h tan) cos^2 + 2 dy_h dtheta
+                //            + 2 y_h tan dtheta^2) / y_h
+                let ddtheta = -((hip_ddx * c + hip_ddy * s) * c
+                    + hip_dy * dtheta * 2.0
+                    + yh * (s / c) * dtheta * dtheta * 2.0)
+                    * inv_yh;
+                dydt[state::alpha(leg)] = dtheta - dphi;
+                dydt[state::dalpha(leg)] = ddtheta - ddphi;
+            } else {
+                let alpha = y[state::alpha(leg)];
+                let sin_alpha = s * cos_phi - c * sin_phi;
+                let cos_alpha = c * cos_phi + s * sin_phi;
+                let dd = ddphi
+                    + ddphi * sin_alpha * (d / l)
+                    + (fx * c + fy * s) * (1.0 / l)
+                    + alpha * (p.swing_stiffness / (l * l))
+                    - dphi2 * cos_alpha * (d / l);
+                dydt[state::alpha(leg)] = y[state::dalpha(leg)];
+                dydt[state::dalpha(leg)] = -dd;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reference_parameters_are_valid_and_symmetric() {
+        let p = ModelParams::default();
+        assert!(p.validate().is_ok());
+        assert!(p.is_fore_aft_symmetric());
+        let m = p.build().unwrap();
+        assert_eq!(m.stiffness, [10.0; 4]);
+        assert_eq!(m.hip_offset, [-0.5, 0.5, -0.5, 0.5]);
+    }
+
+    #[test]
+    fn stiffness_ratio_splits_hind_and_front() {
+        let m = ModelParams { stiffness_ratio: 3.0, ..Default::default() }.build().unwrap();
+        assert!((m.stiffness[0] - 2.0 * 10.0 / (1.0 + 1.0 / 3.0)).abs() < 1e-12);
+        assert!((m.stiffness[1] - 2.0 * 10.0 / 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn each_bad_parameter_is_named_with_its_range() {
+        let cases = [
+            (ModelParams { leg_stiffness: 0.0, ..Default::default() }, "leg_stiffness"),
+            (ModelParams { leg_stiffness: f64::NAN, ..Default::default() }, "leg_stiffness"),
+            (ModelParams { swing_stiffness: -1e-9, ..Default::default() }, "swing_stiffness"),
+            (ModelParams { pitch_inertia: 0.0, ..Default::default() }, "pitch_inertia"),
+            (ModelParams { leg_length: -1.0, ..Default::default() }, "leg_length"),
+            (ModelParams { com_from_hind_hip: 0.0, ..Default::default() }, "com_from_hind_hip"),
+            (ModelParams { com_from_hind_hip: 1.0, ..Default::default() }, "com_from_hind_hip"),
+            (ModelParams { stiffness_ratio: f64::INFINITY, ..Default::default() }, "stiffness_ratio"),
+        ];
+        for (params, field) in cases {
+            let err = params.validate().unwrap_err();
+            assert_eq!(err.field, field);
+            assert!(err.to_string().contains(field) && err.to_string().contains("must be"));
+        }
+        // Edges of the accepted ranges.
+        assert!(ModelParams { swing_stiffness: 0.0, ..Default::default() }.validate().is_ok());
+        assert!(ModelParams { com_from_hind_hip: 1e-9, ..Default::default() }.validate().is_ok());
+    }
+
+    #[test]
+    fn paper_symbols_are_aliases() {
+        let p: ModelParams = serde_json::from_str(r#"{"k": 12, "ks": 18, "J": 1.5, "l": 0.9, "lb": 0.4, "kr": 2}"#).unwrap();
+        assert_eq!(p.leg_stiffness, 12.0);
+        assert_eq!(p.swing_stiffness, 18.0);
+        assert_eq!(p.pitch_inertia, 1.5);
+        assert_eq!(p.leg_length, 0.9);
+        assert_eq!(p.com_from_hind_hip, 0.4);
+        assert_eq!(p.stiffness_ratio, 2.0);
+        assert!(serde_json::from_str::<ModelParams>(r#"{"kk": 1}"#).is_err());
+    }
+}

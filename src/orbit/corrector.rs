@@ -1,0 +1,263 @@
+//! The Newton corrector: turns a guess into a true periodic orbit.
+//!
+//! Energy conservation makes one of the 22 residuals redundant, so orbits
+//! form 1-parameter families and the 22 x 22 Jacobian has rank 21 on them.
+//! The corrector is Gauss-Newton with an SVD least-squares step on the
+//! residual plus an optional scalar constraint (a speed, or the
+//! pseudo-arclength condition of a continuation step):
+//! - without a constraint the step is the minimum-norm step (the smallest
+//!   singular value, the family direction, is dropped) and the corrector
+//!   lands on the nearest orbit of the family;
+//! - with one the augmented 23 x m system has full column rank and the
+//!   solution is unique.
+//!
+//! The search can be restricted to a linear symmetry subspace (an
+//! orthonormal basis `E`, unknowns `u = E v`), which keeps symmetric orbits
+//! exactly symmetric and makes every Jacobian cheaper.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::integrate::Dop853;
+use crate::model::Model;
+
+use super::jacobian::{linearize_in, Linearization};
+use super::layout::{self, OrbitVector, ORBIT_DIM};
+use super::stride::{check_physical, max_abs, residual_with, simulate, StrideError};
+
+/// An extra scalar equation for the corrector.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Constraint {
+    /// None: land on the nearest orbit of the family.
+    None,
+    /// Apex forward speed equal to the value.
+    Speed(f64),
+    /// Pseudo-arclength: `tangent . (u - origin) = step`.
+    Arclength { tangent: DVector<f64>, origin: [f64; ORBIT_DIM], step: f64 },
+}
+
+impl Constraint {
+    fn value_and_gradient(&self, u: &[f64; ORBIT_DIM]) -> Option<(f64, DVector<f64>)> {
+        match self {
+            Constraint::None => None,
+            Constraint::Speed(v) => {
+                let mut g = DVector::zeros(ORBIT_DIM);
+                g[layout::DX] = 1.0;
+                Some((u[layout::DX] - v, g))
+            }
+            Constraint::Arclength { tangent, origin, step } => {
+                let mut c = -step;
+                for i in 0..ORBIT_DIM {
+                    c += tangent[i] * (u[i] - origin[i]);
+                }
+                Some((c, tangent.clone()))
+            }
+        }
+    }
+}
+
+/// Why a correction failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CorrectError {
+    #[error("diverged after {iterations} iterations (max |residual| {residual:.3e})")]
+    Diverged { iterations: usize, residual: f64 },
+    #[error("did not converge in {iterations} iterations (max |residual| {residual:.3e})")]
+    NotConverged { iterations: usize, residual: f64 },
+    #[error("singular Jacobian after {iterations} iterations (smallest relative singular value {ratio:.3e})")]
+    Singular { iterations: usize, ratio: f64 },
+    #[error("event order broken: {0}")]
+    EventOrder(String),
+    #[error("leg length non-physical: {0}")]
+    NonPhysical(String),
+    #[error("stride failed: {0}")]
+    Stride(StrideError),
+}
+
+impl From<StrideError> for CorrectError {
+    fn from(e: StrideError) -> Self {
+        match e {
+            StrideError::EventOutOfRange { .. } | StrideError::BadPeriod(_) => CorrectError::EventOrder(e.to_string()),
+            StrideError::NonPhysicalStance { .. } => CorrectError::NonPhysical(e.to_string()),
+            other => CorrectError::Stride(other),
+        }
+    }
+}
+
+/// A corrected orbit.
+#[derive(Clone, Debug)]
+pub struct Corrected {
+    pub orbit: OrbitVector,
+    pub max_abs_residual: f64,
+    /// Newton steps taken.
+    pub iterations: usize,
+}
+
+/// Settings of the corrector.
+#[derive(Clone, Debug)]
+pub struct Corrector {
+    pub solver: Dop853,
+    /// Target max |residual| (default 1e-10).
+    pub tolerance: f64,
+    /// Most Newton steps (default 12).
+    pub max_iterations: usize,
+    /// Orthonormal basis of the subspace to search in (22 x m), or `None`
+    /// for the full space.
+    pub basis: Option<DMatrix<f64>>,
+    /// Check leg lengths and foot clearance of the result (default true).
+    pub check_physical: bool,
+}
+
+impl Default for Corrector {
+    fn default() -> Self {
+        Corrector { solver: Dop853::default(), tolerance: 1e-10, max_iterations: 12, basis: None, check_physical: true }
+    }
+}
+
+/// For each leg: is it in stance across t = 0? The corrector keeps this
+/// pattern; a change means the Poincare section left the flight phase.
+fn stance_across_zero(u: &[f64; ORBIT_DIM]) -> Option<[bool; 4]> {
+    let period = u[layout::PERIOD];
+    if !(period > 0.0) {
+        return None;
+    }
+    let o = OrbitVector(*u);
+    let mut out = [false; 4];
+    for (leg, flag) in out.iter_mut().enumerate() {
+        let (td, lo) = o.stance_times(leg);
+        *flag = td > lo;
+    }
+    Some(out)
+}
+
+impl Corrector {
+    pub fn with_basis(mut self, basis: Option<DMatrix<f64>>) -> Self {
+        self.basis = basis;
+        self
+    }
+
+    fn basis(&self) -> DMatrix<f64> {
+        self.basis.clone().unwrap_or_else(|| DMatrix::identity(ORBIT_DIM, ORBIT_DIM))
+    }
+
+    /// Residual and `J E` at `u`.
+    pub fn linearize(&self, model: &Model, u: &[f64; ORBIT_DIM]) -> Result<Linearization, StrideError> {
+        linearize_in(model, &self.solver, u, &self.basis())
+    }
+
+    /// Corrects `guess` under `constraint`.
+    pub fn correct(&self, model: &Model, guess: &OrbitVector, constraint: &Constraint) -> Result<Corrected, CorrectError> {
+        let basis = self.basis();
+        // Project the guess onto the subspace.
+        let mut u = guess.0;
+        if self.basis.is_some() {
+            let g = DVector::from_row_slice(&guess.0);
+            let p = &basis * (basis.transpose() * g);
+            u.copy_from_slice(p.as_slice());
+        }
+        let pattern = stance_across_zero(&u).ok_or_else(|| CorrectError::EventOrder("period must be > 0".into()))?;
+        let mut merit = f64::INFINITY;
+        for iteration in 0..self.max_iterations {
+            let lin = linearize_in(model, &self.solver, &u, &basis)?;
+            let r = &lin.residual;
+            let constraint_row = constraint.value_and_gradient(&u);
+            let rows = ORBIT_DIM + constraint_row.is_some() as usize;
+            let m = basis.ncols();
+            let mut a = DMatrix::zeros(rows, m);
+            a.view_mut((0, 0), (ORBIT_DIM, m)).copy_from(&lin.jacobian);
+            let mut b = DVector::zeros(rows);
+            b.rows_mut(0, ORBIT_DIM).copy_from(r);
+            if let Some((c, g)) = &constraint_row {
+                let ge = basis.transpose() * g;
+                for j in 0..m {
+                    a[(ORBIT_DIM, j)] = ge[j];
+                }
+                b[ORBIT_DIM] = *c;
+            }
+            if iteration == 0 {
+                merit = max_abs(b.as_slice());
+            }
+            let dv = least_squares_step(&a, &b, constraint_row.is_none())
+                .map_err(|ratio| CorrectError::Singular { iterations: iteration, ratio })?;
+            let du = &basis * dv;
+
+            // Damped step: halve until the merit (max |residual, constraint|) drops.
+            let mut lambda = 1.0;
+            let mut accepted = None;
+            for _ in 0..6 {
+                let mut trial = u;
+                for i in 0..ORBIT_DIM {
+                    trial[i] += lambda * du[i];
+                }
+                match stance_across_zero(&trial) {
+                    Some(p) if p == pattern => {}
+                    Some(_) => {
+                        return Err(CorrectError::EventOrder(
+                            "a leg's stance moved across the apex section (t = 0)".into(),
+                        ))
+                    }
+                    None => return Err(CorrectError::EventOrder("period became <= 0".into())),
+                }
+                match residual_with(model, &self.solver, &trial, &mut Default::default()) {
+                    Ok((rt, _)) => {
+                        let mut trial_merit = max_abs(&rt);
+                        let rmax = trial_merit;
+                        if let Some((c, _)) = constraint.value_and_gradient(&trial) {
+                            trial_merit = trial_merit.max(c.abs());
+                        }
+                        if trial_merit < merit || trial_merit <= self.tolerance {
+                            accepted = Some((trial, trial_merit, rmax));
+                            break;
+                        }
+                    }
+                    Err(e @ StrideError::Integration(_)) => return Err(CorrectError::Stride(e)),
+                    Err(_) => {}
+                }
+                lambda *= 0.5;
+            }
+            let Some((trial, trial_merit, rmax)) = accepted else {
+                return Err(CorrectError::Diverged { iterations: iteration + 1, residual: merit });
+            };
+            u = trial;
+            merit = trial_merit;
+            let constraint_ok = constraint.value_and_gradient(&u).map_or(true, |(c, _)| c.abs() <= 1e-12_f64.max(self.tolerance * 1e-2));
+            if rmax <= self.tolerance && constraint_ok {
+                let orbit = OrbitVector(u);
+                if self.check_physical {
+                    let record = simulate(model, &self.solver, &u)?;
+                    check_physical(model, &record).map_err(CorrectError::NonPhysical)?;
+                }
+                return Ok(Corrected { orbit, max_abs_residual: rmax, iterations: iteration + 1 });
+            }
+        }
+        Err(CorrectError::NotConverged { iterations: self.max_iterations, residual: merit })
+    }
+}
+
+/// The Gauss-Newton step `-A^+ b` by SVD. With `drop_smallest` the
+/// smallest singular value (the family direction) is dropped. Returns the
+/// smallest kept relative singular value as the error when the system is
+/// numerically singular.
+fn least_squares_step(a: &DMatrix<f64>, b: &DVector<f64>, drop_smallest: bool) -> Result<DVector<f64>, f64> {
+    let svd = a.clone().svd(true, true);
+    let u = svd.u.as_ref().expect("computed");
+    let v_t = svd.v_t.as_ref().expect("computed");
+    let sigma = &svd.singular_values;
+    let n = sigma.len();
+    let sigma_max = sigma.max();
+    if !(sigma_max > 0.0) || !sigma_max.is_finite() {
+        return Err(0.0);
+    }
+    // Order the singular values (nalgebra does not promise an order).
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| sigma[j].partial_cmp(&sigma[i]).unwrap());
+    let keep = if drop_smallest { n - 1 } else { n };
+    let smallest_kept = sigma[order[keep - 1]] / sigma_max;
+    if smallest_kept < 1e-14 {
+        return Err(smallest_kept);
+    }
+    let mut step = DVector::zeros(a.ncols());
+    for &k in order.iter().take(keep) {
+        let coeff = u.column(k).dot(b) / sigma[k];
+        step -= v_t.row(k).transpose() * coeff;
+    }
+    Ok(step)
+}

@@ -1,0 +1,81 @@
+//! Floquet multipliers of the apex-to-apex return map, from the exact
+//! Jacobian of the residual.
+//!
+//! Split the unknowns into the 13 initial states `z` and the 9 times `w`
+//! (8 events and T), and the residuals into periodicity `S(z, w) - z` and
+//! the 9 conditions `c(z, w)` (ground at each event, `dy(T) = 0`). The
+//! conditions fix `w(z)` near an orbit, so the return map is
+//! `P(z) = S(z, w(z))` with
+//!
+//! ```text
+//! DP = S_z - S_w C_w^{-1} C_z.
+//! ```
+//!
+//! `P` lands on the section `dy = 0`, so the dy row and column are dropped:
+//! the 12 multipliers are those of the map on the section. One is the
+//! trivial multiplier 1 of a conservative system (the family direction);
+//! the stability verdict ignores it.
+
+use nalgebra::{DMatrix, Complex};
+use serde::Serialize;
+
+use super::layout::{DY, ORBIT_DIM, PERIODIC_DIM};
+
+/// Multipliers of an orbit and the verdict.
+#[derive(Clone, Debug, Serialize)]
+pub struct Floquet {
+    /// The 12 multipliers as (re, im), largest modulus first.
+    pub multipliers: Vec<[f64; 2]>,
+    /// Index in `multipliers` of the trivial multiplier (the one nearest 1).
+    pub trivial: usize,
+    /// Largest modulus among the non-trivial multipliers.
+    pub spectral_radius: f64,
+    /// All non-trivial multipliers on or inside the unit circle (1e-6).
+    pub stable: bool,
+}
+
+/// The return-map Jacobian `DP` on the section (12 x 12), from the full
+/// 22 x 22 residual Jacobian. `None` if the timing block is singular.
+pub fn return_map_jacobian(jacobian: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    assert_eq!(jacobian.shape(), (ORBIT_DIM, ORBIT_DIM));
+    let n = PERIODIC_DIM;
+    let w = ORBIT_DIM - n;
+    let s_z = jacobian.view((0, 0), (n, n)) + DMatrix::<f64>::identity(n, n);
+    let s_w = jacobian.view((0, n), (n, w)).into_owned();
+    let c_z = jacobian.view((n, 0), (w, n)).into_owned();
+    let c_w = jacobian.view((n, n), (w, w)).into_owned();
+    let x = c_w.lu().solve(&c_z)?;
+    let dp = s_z - s_w * x;
+    let keep: Vec<usize> = (0..n).filter(|&i| i != DY).collect();
+    Some(DMatrix::from_fn(keep.len(), keep.len(), |i, j| dp[(keep[i], keep[j])]))
+}
+
+/// Multipliers and stability of the orbit with full Jacobian `jacobian`.
+pub fn multipliers(jacobian: &DMatrix<f64>) -> Option<Floquet> {
+    let dp = return_map_jacobian(jacobian)?;
+    let eig = dp.complex_eigenvalues();
+    let mut values: Vec<Complex<f64>> = eig.iter().copied().collect();
+    values.sort_by(|a, b| b.norm().partial_cmp(&a.norm()).unwrap_or(std::cmp::Ordering::Equal));
+    let trivial = values
+        .iter()
+        .enumerate()
+        .min_by(|a, b| (a.1 - 1.0).norm().partial_cmp(&(b.1 - 1.0).norm()).unwrap())
+        .map(|(i, _)| i)?;
+    let spectral_radius = values
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i != trivial)
+        .map(|(_, v)| v.norm())
+        .fold(0.0, f64::max);
+    if !spectral_radius.is_finite() {
+        return None;
+    }
+    Some(Floquet {
+        multipliers: values.iter().map(|v| [v.re, v.im]).collect(),
+        trivial,
+        spectral_radius,
+        stable: spectral_radius <= 1.0 + 1e-6,
+    })
+}
+
+pub use multipliers as compute;

@@ -1,0 +1,14 @@
+//! Periodic orbits in the 22-number reference layout (MODEL.md §2): the
+//! layout itself, the stride map and its residual, the exact Jacobian, the
+//! Newton corrector and the Floquet multipliers of the apex return map.
+
+pub mod corrector;
+pub mod floquet;
+pub mod jacobian;
+pub mod layout;
+pub mod stride;
+
+pub use corrector::{Constraint, CorrectError, Corrected, Corrector};
+pub use floquet::Floquet;
+pub use layout::{OrbitVector, ORBIT_DIM};
+pub use stride::{residual, simulate, StrideError, StrideRecord};

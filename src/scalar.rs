@@ -1,0 +1,286 @@
+//! The number types the numerical core runs on: plain `f64`, and forward-mode
+//! dual numbers [`Dual<N>`] that carry `N` exact directional derivatives.
+//!
+//! Everything from the equations of motion through the integrator to the
+//! residual is generic over [`Scalar`], so one code path gives both the
+//! stride map and its exact Jacobian.
+//!
+//! Why not the `num-dual` crate: its `DualSVec` keeps the derivative part in
+//! an `Option<SVector>` so that every arithmetic operation branches on
+//! presence, and it brings the whole `DualNum` trait tower (hyper-duals,
+//! `nalgebra::ComplexField`) that the integrator does not need. The stride
+//! Jacobian is the inner loop of every continuation step, so the derivative
+//! part here is a plain `[f64; N]` that the compiler unrolls and vectorises.
+
+use std::fmt::Debug;
+use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+
+/// A real number type the core can compute with: `f64`, or a dual number
+/// whose real part drives every decision (branching, step-size control).
+pub trait Scalar:
+    Copy
+    + Debug
+    + Send
+    + Sync
+    + 'static
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<f64, Output = Self>
+    + AddAssign
+    + SubAssign
+    + MulAssign<f64>
+{
+    /// A constant (zero derivative part).
+    fn cst(value: f64) -> Self;
+    /// The real part.
+    fn re(self) -> f64;
+    fn sin_cos(self) -> (Self, Self);
+    fn sqrt(self) -> Self;
+    fn sin(self) -> Self {
+        self.sin_cos().0
+    }
+    fn cos(self) -> Self {
+        self.sin_cos().1
+    }
+    fn recip(self) -> Self;
+    /// `self + a * b`, the integrator's inner operation.
+    fn mul_add_f64(self, a: f64, b: Self) -> Self {
+        self + b * a
+    }
+}
+
+impl Scalar for f64 {
+    #[inline(always)]
+    fn cst(value: f64) -> Self {
+        value
+    }
+    #[inline(always)]
+    fn re(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        f64::sin_cos(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn recip(self) -> Self {
+        1.0 / self
+    }
+    #[inline(always)]
+    fn mul_add_f64(self, a: f64, b: Self) -> Self {
+        self + a * b
+    }
+}
+
+/// A forward-mode dual number `re + sum_k eps[k] e_k` with `e_j e_k = 0`:
+/// arithmetic on it propagates `N` directional derivatives exactly.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dual<const N: usize> {
+    pub re: f64,
+    pub eps: [f64; N],
+}
+
+impl<const N: usize> Dual<N> {
+    /// The independent variable number `index` with value `re`.
+    pub fn variable(re: f64, index: usize) -> Self {
+        let mut eps = [0.0; N];
+        eps[index] = 1.0;
+        Dual { re, eps }
+    }
+
+    /// A value with the given derivative part.
+    pub fn new(re: f64, eps: [f64; N]) -> Self {
+        Dual { re, eps }
+    }
+
+    #[inline(always)]
+    fn chain(self, value: f64, derivative: f64) -> Self {
+        let mut eps = self.eps;
+        for e in eps.iter_mut() {
+            *e *= derivative;
+        }
+        Dual { re: value, eps }
+    }
+}
+
+impl<const N: usize> Add for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(mut self, rhs: Self) -> Self {
+        self.re += rhs.re;
+        for (a, b) in self.eps.iter_mut().zip(rhs.eps.iter()) {
+            *a += *b;
+        }
+        self
+    }
+}
+
+impl<const N: usize> Sub for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(mut self, rhs: Self) -> Self {
+        self.re -= rhs.re;
+        for (a, b) in self.eps.iter_mut().zip(rhs.eps.iter()) {
+            *a -= *b;
+        }
+        self
+    }
+}
+
+impl<const N: usize> Mul for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, rhs: Self) -> Self {
+        let mut eps = [0.0; N];
+        for k in 0..N {
+            eps[k] = self.eps[k] * rhs.re + self.re * rhs.eps[k];
+        }
+        Dual { re: self.re * rhs.re, eps }
+    }
+}
+
+impl<const N: usize> Div for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, rhs: Self) -> Self {
+        let inv = 1.0 / rhs.re;
+        let re = self.re * inv;
+        let mut eps = [0.0; N];
+        for k in 0..N {
+            eps[k] = (self.eps[k] - re * rhs.eps[k]) * inv;
+        }
+        Dual { re, eps }
+    }
+}
+
+impl<const N: usize> Neg for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(mut self) -> Self {
+        self.re = -self.re;
+        for e in self.eps.iter_mut() {
+            *e = -*e;
+        }
+        self
+    }
+}
+
+impl<const N: usize> Add<f64> for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(mut self, rhs: f64) -> Self {
+        self.re += rhs;
+        self
+    }
+}
+
+impl<const N: usize> Sub<f64> for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(mut self, rhs: f64) -> Self {
+        self.re -= rhs;
+        self
+    }
+}
+
+impl<const N: usize> Mul<f64> for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(mut self, rhs: f64) -> Self {
+        self.re *= rhs;
+        for e in self.eps.iter_mut() {
+            *e *= rhs;
+        }
+        self
+    }
+}
+
+impl<const N: usize> Div<f64> for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, rhs: f64) -> Self {
+        self * (1.0 / rhs)
+    }
+}
+
+impl<const N: usize> AddAssign for Dual<N> {
+    #[inline(always)]
+    fn add_assign(&mut self, rhs: Self) {
+        *self = *self + rhs;
+    }
+}
+
+impl<const N: usize> SubAssign for Dual<N> {
+    #[inline(always)]
+    fn sub_assign(&mut self, rhs: Self) {
+        *self = *self - rhs;
+    }
+}
+
+impl<const N: usize> MulAssign<f64> for Dual<N> {
+    #[inline(always)]
+    fn mul_assign(&mut self, rhs: f64) {
+        *self = *self * rhs;
+    }
+}
+
+impl<const N: usize> Scalar for Dual<N> {
+    #[inline(always)]
+    fn cst(value: f64) -> Self {
+        Dual { re: value, eps: [0.0; N] }
+    }
+    #[inline(always)]
+    fn re(self) -> f64 {
+        self.re
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = self.re.sin_cos();
+        (self.chain(s, c), self.chain(c, -s))
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        let r = self.re.sqrt();
+        self.chain(r, 0.5 / r)
+    }
+    #[inline(always)]
+    fn recip(self) -> Self {
+        let inv = 1.0 / self.re;
+        self.chain(inv, -inv * inv)
+    }
+    #[inline(always)]
+    fn mul_add_f64(mut self, a: f64, b: Self) -> Self {
+        self.re += a * b.re;
+        for k in 0..N {
+            self.eps[k] += a * b.eps[k];
+        }
+        self
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dual_derivatives_match_calculus() {
+        let x = Dual::<2>::variable(0.7, 0);
+        let y = Dual::<2>::variable(1.3, 1);
+        let f = (x * y).sin() + x / y + y.sqrt() * 2.0 - x.recip();
+        let (xr, yr) = (0.7_f64, 1.3_f64);
+        let dfdx = (xr * yr).cos() * yr + 1.0 / yr + 1.0 / (xr * xr);
+        let dfdy = (xr * yr).cos() * xr - xr / (yr * yr) + 1.0 / yr.sqrt();
+        assert!((f.eps[0] - dfdx).abs() < 1e-14);
+        assert!((f.eps[1] - dfdy).abs() < 1e-14);
+    }
+}

@@ -1,0 +1,46 @@
+//! Shared helpers for the integration tests: loading the published
+//! reference orbits from `../shared/reference`.
+
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+use gaitd::orbit::OrbitVector;
+
+/// One published branch.
+pub struct ReferenceBranch {
+    pub gait: String,
+    pub orbits: Vec<OrbitVector>,
+}
+
+/// The reference folder, or `None` (with a skip notice) when it is absent.
+/// Under CI its absence is a failure.
+pub fn reference_dir() -> Option<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference");
+    if dir.join("PF.json").exists() {
+        return Some(dir);
+    }
+    if std::env::var_os("CI").is_some() {
+        panic!("../shared/reference is missing under CI");
+    }
+    eprintln!("SKIP: ../shared/reference not found; reference-orbit tests skipped");
+    None
+}
+
+/// Loads the branch `name` (PF, BG, BE or HG).
+pub fn load(dir: &std::path::Path, name: &str) -> ReferenceBranch {
+    let text = std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap();
+    let value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let orbits = value["orbits"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| {
+            let v: Vec<f64> = o.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+            OrbitVector::from_slice(&v).unwrap()
+        })
+        .collect();
+    ReferenceBranch { gait: name.to_string(), orbits }
+}
+
+pub const BRANCHES: [&str; 4] = ["PF", "BG", "BE", "HG"];
