@@ -197,7 +197,7 @@ impl Dop853 {
         }
 
         let mut s = 0.0_f64;
-        let mut h = (memory.h / length).min(1.0);
+        let mut h = memory.h / length;
         let mut last_rejected = false;
         let mut steps = 0usize;
         loop {
@@ -205,6 +205,9 @@ impl Dop853 {
                 return Err(IntegrateError::TooManySteps(self.max_steps));
             }
             let last = s + h >= 1.0 - 1e-14;
+            // The step the controller wanted, before the end of the piece
+            // cut it short: the next piece starts from it.
+            let planned = h * length;
             if last {
                 h = 1.0 - s;
             }
@@ -241,7 +244,7 @@ impl Dop853 {
                 }
                 last_rejected = false;
                 if last || s >= 1.0 {
-                    memory.h = (h_new * length).max(1e-6);
+                    memory.h = (h_new * length).max(planned);
                     return Ok(y);
                 }
                 h = h_new;

@@ -154,28 +154,38 @@ impl Corrector {
             u.copy_from_slice(p.as_slice());
         }
         let pattern = stance_across_zero(&u).ok_or_else(|| CorrectError::EventOrder("period must be > 0".into()))?;
+        let m = basis.ncols();
+        let has_constraint = !matches!(constraint, Constraint::None);
+        let rows = ORBIT_DIM + has_constraint as usize;
+        // The system matrix [J E; g^T E] of the last linearization; reused
+        // (a chord step) while it keeps contracting the residual quickly.
+        let mut system: Option<DMatrix<f64>> = None;
+        let mut residual = DVector::zeros(rows);
         let mut merit = f64::INFINITY;
         for iteration in 0..self.max_iterations {
-            let lin = linearize_in(model, &self.solver, &u, &basis)?;
-            let r = &lin.residual;
-            let constraint_row = constraint.value_and_gradient(&u);
-            let rows = ORBIT_DIM + constraint_row.is_some() as usize;
-            let m = basis.ncols();
-            let mut a = DMatrix::zeros(rows, m);
-            a.view_mut((0, 0), (ORBIT_DIM, m)).copy_from(&lin.jacobian);
-            let mut b = DVector::zeros(rows);
-            b.rows_mut(0, ORBIT_DIM).copy_from(r);
-            if let Some((c, g)) = &constraint_row {
-                let ge = basis.transpose() * g;
-                for j in 0..m {
-                    a[(ORBIT_DIM, j)] = ge[j];
+            let a = match system.take() {
+                Some(a) => a,
+                None => {
+                    let lin = linearize_in(model, &self.solver, &u, &basis)?;
+                    let mut a = DMatrix::zeros(rows, m);
+                    a.view_mut((0, 0), (ORBIT_DIM, m)).copy_from(&lin.jacobian);
+                    if let Some((_, g)) = constraint.value_and_gradient(&u) {
+                        let ge = basis.transpose() * g;
+                        for j in 0..m {
+                            a[(ORBIT_DIM, j)] = ge[j];
+                        }
+                    }
+                    residual.rows_mut(0, ORBIT_DIM).copy_from(&lin.residual);
+                    a
                 }
-                b[ORBIT_DIM] = *c;
+            };
+            if let Some((c, _)) = constraint.value_and_gradient(&u) {
+                residual[ORBIT_DIM] = c;
             }
             if iteration == 0 {
-                merit = max_abs(b.as_slice());
+                merit = max_abs(residual.as_slice());
             }
-            let dv = least_squares_step(&a, &b, constraint_row.is_none())
+            let dv = least_squares_step(&a, &residual, !has_constraint)
                 .map_err(|ratio| CorrectError::Singular { iterations: iteration, ratio })?;
             let du = &basis * dv;
 
@@ -198,13 +208,13 @@ impl Corrector {
                 }
                 match residual_with(model, &self.solver, &trial, &mut Default::default()) {
                     Ok((rt, _)) => {
-                        let mut trial_merit = max_abs(&rt);
-                        let rmax = trial_merit;
+                        let rmax = max_abs(&rt);
+                        let mut trial_merit = rmax;
                         if let Some((c, _)) = constraint.value_and_gradient(&trial) {
                             trial_merit = trial_merit.max(c.abs());
                         }
                         if trial_merit < merit || trial_merit <= self.tolerance {
-                            accepted = Some((trial, trial_merit, rmax));
+                            accepted = Some((trial, rt, trial_merit, rmax, lambda));
                             break;
                         }
                     }
@@ -213,12 +223,18 @@ impl Corrector {
                 }
                 lambda *= 0.5;
             }
-            let Some((trial, trial_merit, rmax)) = accepted else {
+            let Some((trial, rt, trial_merit, rmax, lambda)) = accepted else {
                 return Err(CorrectError::Diverged { iterations: iteration + 1, residual: merit });
             };
+            // Keep the matrix for a chord step only after a full step that
+            // cut the merit by 20x or more: Newton's quadratic phase.
+            let contraction = trial_merit / merit;
             u = trial;
             merit = trial_merit;
-            let constraint_ok = constraint.value_and_gradient(&u).map_or(true, |(c, _)| c.abs() <= 1e-12_f64.max(self.tolerance * 1e-2));
+            residual.rows_mut(0, ORBIT_DIM).copy_from_slice(&rt);
+            let constraint_ok = constraint
+                .value_and_gradient(&u)
+                .map_or(true, |(c, _)| c.abs() <= 1e-12_f64.max(self.tolerance * 1e-2));
             if rmax <= self.tolerance && constraint_ok {
                 let orbit = OrbitVector(u);
                 if self.check_physical {
@@ -226,6 +242,9 @@ impl Corrector {
                     check_physical(model, &record).map_err(CorrectError::NonPhysical)?;
                 }
                 return Ok(Corrected { orbit, max_abs_residual: rmax, iterations: iteration + 1 });
+            }
+            if lambda == 1.0 && contraction < 0.05 {
+                system = Some(a);
             }
         }
         Err(CorrectError::NotConverged { iterations: self.max_iterations, residual: merit })
@@ -260,4 +279,59 @@ fn least_squares_step(a: &DMatrix<f64>, b: &DVector<f64>, drop_smallest: bool) -
         step -= v_t.row(k).transpose() * coeff;
     }
     Ok(step)
+}
+
+impl Corrector {
+    /// Moves along the branch of `start` (already an orbit) to apex speed
+    /// `target`: speed-constrained corrections with a secant predictor and
+    /// a step that halves on failure and grows on success.
+    pub fn correct_to_speed(
+        &self,
+        model: &Model,
+        start: &OrbitVector,
+        target: f64,
+    ) -> Result<Corrected, CorrectError> {
+        let mut current = *start;
+        let mut previous: Option<OrbitVector> = None;
+        let mut step = (target - start.speed()).abs().min(0.25);
+        let mut total_iterations = 0;
+        let mut last_error = None;
+        loop {
+            let remaining = target - current.speed();
+            if remaining.abs() <= 1e-12 {
+                let r = max_abs(&super::stride::residual(model, &current.0)?);
+                return Ok(Corrected { orbit: current, max_abs_residual: r, iterations: total_iterations });
+            }
+            if step < 1e-6 {
+                return Err(last_error.unwrap_or(CorrectError::NotConverged { iterations: total_iterations, residual: f64::NAN }));
+            }
+            let ds = remaining.signum() * step.min(remaining.abs());
+            let speed = current.speed() + ds;
+            // Secant predictor along the branch, scaled to the speed step.
+            let mut guess = current;
+            if let Some(prev) = previous {
+                let dv = current.speed() - prev.speed();
+                if dv.abs() > 1e-12 {
+                    for i in 0..ORBIT_DIM {
+                        guess.0[i] += (current.0[i] - prev.0[i]) * ds / dv;
+                    }
+                }
+            }
+            guess.0[layout::DX] = speed;
+            match self.correct(model, &guess, &Constraint::Speed(speed)) {
+                Ok(out) => {
+                    total_iterations += out.iterations;
+                    previous = Some(current);
+                    current = out.orbit;
+                    if out.iterations <= 4 {
+                        step *= 1.5;
+                    }
+                }
+                Err(e) => {
+                    last_error = Some(e);
+                    step *= 0.5;
+                }
+            }
+        }
+    }
 }

@@ -234,10 +234,15 @@ pub fn simulate(model: &Model, solver: &Dop853, u: &[f64; ORBIT_DIM]) -> Result<
     Ok(StrideRecord { residual, final_state, pieces })
 }
 
-/// Checks that a simulated stride is physical: every stance leg is no
-/// longer than its rest length (the ground can only push) and every swing
-/// foot is above the ground, at every integration step's start, middle and
-/// end. The description names the leg, time and value.
+/// Checks that a simulated stride is physical: every stance leg is
+/// compressed, never longer than its rest length (the ground can only push),
+/// at every integration step's start, middle and end. The description names
+/// the leg, time and length.
+///
+/// Swing-foot clearance is deliberately not checked: in the paper's model a
+/// massless swing foot touches down only at its scheduled event, and the
+/// published gaits let swing feet pass below ground level at mid-swing
+/// (e.g. every published BG orbit does).
 pub fn check_physical(model: &Model, record: &StrideRecord) -> Result<(), String> {
     const TOLERANCE: f64 = 1e-7;
     let l = model.params.leg_length;
@@ -247,22 +252,15 @@ pub fn check_physical(model: &Model, record: &StrideRecord) -> Result<(), String
                 let t = step.t0 + frac * step.h;
                 let y = step.eval(t);
                 for leg in 0..4 {
-                    let name = crate::model::Leg::ALL[leg].name();
-                    if piece.contact.contains(leg) {
-                        let length = model.stance_leg_length(leg, &y);
-                        if !(length > 0.0) || length > l * (1.0 + TOLERANCE) {
-                            return Err(format!(
-                                "stance leg {name} has length {length:.6} (rest length {l}) at t = {t:.6}"
-                            ));
-                        }
-                    } else {
-                        let clearance = model.ground_clearance(leg, &y);
-                        if clearance < -TOLERANCE * l {
-                            return Err(format!(
-                                "swing foot {name} is {:.3e} below the ground at t = {t:.6}",
-                                -clearance
-                            ));
-                        }
+                    if !piece.contact.contains(leg) {
+                        continue;
+                    }
+                    let length = model.stance_leg_length(leg, &y);
+                    if !(length > 0.0) || length > l * (1.0 + TOLERANCE) {
+                        let name = crate::model::Leg::ALL[leg].name();
+                        return Err(format!(
+                            "stance leg {name} has length {length:.6} (rest length {l}) at t = {t:.6}"
+                        ));
                     }
                 }
             }

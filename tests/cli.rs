@@ -1,0 +1,87 @@
+//! The `gaitd` command line, driven as a user would: JSON on stdin.
+
+mod common;
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+fn run(args: &[&str], stdin: &str) -> (i32, String, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gaitd"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(stdin.as_bytes()).unwrap();
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+fn orbit_json(orbit: &[f64]) -> String {
+    serde_json::json!({ "model": {"k": 10.0, "lb": 0.5}, "orbit": orbit }).to_string()
+}
+
+#[test]
+fn residual_of_a_reference_orbit_is_small() {
+    let Some(dir) = common::reference_dir() else { return };
+    let orbit = common::load(&dir, "BE").orbits[40];
+    let (code, out, err) = run(&["residual"], &orbit_json(&orbit.0));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(v["max_abs_residual"].as_f64().unwrap() < 1e-9);
+    assert_eq!(v["residual"].as_array().unwrap().len(), 22);
+}
+
+#[test]
+fn correct_with_speed_lands_on_the_requested_speed() {
+    let Some(dir) = common::reference_dir() else { return };
+    let mut orbit = common::load(&dir, "BG").orbits[60];
+    for v in orbit.0.iter_mut() {
+        *v += 1e-3;
+    }
+    let (code, out, err) = run(&["correct", "--speed", "5.25"], &orbit_json(&orbit.0));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!((v["speed"].as_f64().unwrap() - 5.25).abs() <= 1e-9);
+    assert!(v["max_abs_residual"].as_f64().unwrap() <= 1e-10);
+    assert_eq!(v["orbit"].as_array().unwrap().len(), 22);
+    assert!(v["period"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn bad_input_is_one_line_naming_the_problem() {
+    let orbit = vec![1.0; 22];
+    let cases: Vec<(Vec<&str>, String, &str)> = vec![
+        (vec!["residual"], r#"{"orbit": [1, 2"#.into(), "invalid input JSON"),
+        (vec!["residual"], r#"{"orbit": [1, 2, 3]}"#.into(), "22 numbers"),
+        (vec!["residual"], serde_json::json!({"model": {"k": -1}, "orbit": orbit}).to_string(), "leg_stiffness"),
+        (vec!["residual"], serde_json::json!({"model": {"lb": 1.5}, "orbit": orbit}).to_string(), "(0, 1)"),
+        (vec!["correct"], serde_json::json!({"model": {"J": 0}, "orbit": orbit}).to_string(), "pitch_inertia"),
+        (vec!["correct"], serde_json::json!({"model": {"bogus": 1}, "orbit": orbit}).to_string(), "bogus"),
+        (vec!["correct", "--speed", "1e9"], orbit_json(&orbit), "--speed"),
+        (vec!["residual"], "not json".into(), "invalid input JSON"),
+    ];
+    for (args, input, needle) in cases {
+        let (code, _, err) = run(&args, &input);
+        assert_ne!(code, 0, "{args:?} {input}");
+        assert_eq!(err.trim().lines().count(), 1, "more than one line: {err}");
+        assert!(err.contains(needle), "{err:?} should mention {needle}");
+        assert!(!err.contains("panicked") && !err.contains("backtrace"), "{err}");
+    }
+}
+
+#[test]
+fn a_guess_far_from_any_orbit_fails_cleanly() {
+    let mut orbit = vec![0.0; 22];
+    orbit[1] = 1.2;
+    orbit[21] = 1.0;
+    let (code, _, err) = run(&["correct"], &orbit_json(&orbit));
+    assert_ne!(code, 0);
+    assert!(err.starts_with("error: "), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+}

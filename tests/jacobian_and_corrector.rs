@@ -1,0 +1,77 @@
+//! The exact Jacobian against finite differences, and the corrector on
+//! perturbed reference orbits.
+
+mod common;
+
+use gaitd::integrate::Dop853;
+use gaitd::model::Model;
+use gaitd::orbit::jacobian::{finite_difference_jacobian, linearize};
+use gaitd::orbit::stride::{max_abs, residual};
+use gaitd::orbit::{Constraint, Corrector, OrbitVector};
+
+/// A deterministic perturbation of size `size` in every component.
+fn perturb(orbit: &OrbitVector, size: f64, seed: u64) -> OrbitVector {
+    let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut out = *orbit;
+    for v in out.0.iter_mut() {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let unit = ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
+        *v += size * unit;
+    }
+    out
+}
+
+#[test]
+fn jacobian_matches_central_differences() {
+    let Some(dir) = common::reference_dir() else { return };
+    let model = Model::default();
+    let solver = Dop853::default();
+    for name in common::BRANCHES {
+        let branch = common::load(&dir, name);
+        for &i in &[branch.orbits.len() / 3, 2 * branch.orbits.len() / 3] {
+            let u = branch.orbits[i].0;
+            let exact = linearize(&model, &solver, &u).unwrap().jacobian;
+            let fd = finite_difference_jacobian(&model, &solver, &u, 1e-6).unwrap();
+            let scale = exact.abs().max();
+            let diff = (&exact - &fd).abs().max();
+            assert!(diff < 1e-6 * scale, "{name}[{i}]: max |J - J_fd| = {diff:e} (scale {scale:e})");
+        }
+    }
+}
+
+#[test]
+fn corrector_brings_perturbed_orbits_back_to_their_branch() {
+    let Some(dir) = common::reference_dir() else { return };
+    let model = Model::default();
+    let corrector = Corrector::default();
+    for name in common::BRANCHES {
+        let branch = common::load(&dir, name);
+        let n = branch.orbits.len();
+        for (k, &i) in [n / 5, n / 2, 4 * n / 5].iter().enumerate() {
+            let reference = branch.orbits[i];
+            let guess = perturb(&reference, 1e-3, (i * 7 + k) as u64);
+            let out = corrector
+                .correct(&model, &guess, &Constraint::None)
+                .unwrap_or_else(|e| panic!("{name}[{i}]: {e}"));
+            assert!(out.iterations <= 10, "{name}[{i}]: {} iterations", out.iterations);
+            assert!(out.max_abs_residual <= 1e-10);
+            assert!(max_abs(&residual(&model, &out.orbit.0).unwrap()) <= 1e-10);
+            // Back on the branch: the corrected orbit is within the
+            // perturbation of the reference one (the family direction may
+            // slide it along the branch by about as much).
+            let dist = out.orbit.0.iter().zip(reference.0.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(dist < 2e-2, "{name}[{i}] moved {dist:e} away");
+
+            // With a speed constraint: land on the requested speed.
+            let speed = reference.speed() + 1e-3;
+            let out = corrector
+                .correct(&model, &guess, &Constraint::Speed(speed))
+                .unwrap_or_else(|e| panic!("{name}[{i}] at speed {speed}: {e}"));
+            assert!(out.iterations <= 10);
+            assert!((out.orbit.speed() - speed).abs() <= 1e-9);
+            assert!(out.max_abs_residual <= 1e-10);
+            let dist = out.orbit.0.iter().zip(reference.0.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(dist < 2e-2, "{name}[{i}] at speed moved {dist:e} away");
+        }
+    }
+}
