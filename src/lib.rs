@@ -1,10 +1,23 @@
 //! gaitd: the natural gaits of a spring-mass quadruped (Ding & Gan, RA-L
 //! 2024) as periodic orbits of a hybrid system, found by continuation.
 //!
-//! The numerical core (`model`, `integrate`, `orbit`, ...) knows nothing of
-//! HTTP, SQL or async; the command line lives in `cli`.
+//! The numerical core knows nothing of HTTP, SQL or async:
+//! - [`model`]: parameters, equations of motion, events, resets;
+//! - [`scalar`]: `f64` and dual numbers for exact derivatives;
+//! - [`integrate`]: the DOP853 integrator with dense output;
+//! - [`orbit`]: the 22-number layout, stride map, residual, Jacobian,
+//!   corrector, Floquet multipliers;
+//! - [`continuation`], [`bifurcation`], [`atlas`]: branches, branch points
+//!   and the tree of gaits;
+//! - [`gait`]: classification and symmetries.
+//!
+//! The command line is [`cli`].
 
+pub mod atlas;
+pub mod bifurcation;
 pub mod cli;
+pub mod continuation;
+pub mod gait;
 pub mod integrate;
 pub mod model;
 pub mod orbit;

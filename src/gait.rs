@@ -1,0 +1,402 @@
+//! Gaits and symmetries (MODEL.md §3): classification of an orbit by which
+//! legs are synchronised and the sign of the apex pitch rate, the leg
+//! permutations an orbit has, its time-reversed image psi, and the linear
+//! symmetry subspaces of the 22-number layout that continuation runs in.
+
+use std::fmt;
+use std::str::FromStr;
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+use crate::model::{Leg, Model};
+use crate::orbit::layout::{self, OrbitVector, ORBIT_DIM};
+use crate::orbit::stride::{max_abs, residual};
+
+/// The nine gaits of the paper.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Gait {
+    /// Pronking: all four legs synchronised, no pitching.
+    PF,
+    /// Bounding, gathered suspension (left = right in both pairs, dphi > 0).
+    BG,
+    /// Bounding, extended suspension (dphi < 0).
+    BE,
+    /// Half-bounding with spread hind legs, gathered (front pair only).
+    HG,
+    /// Half-bounding with spread hind legs, extended.
+    HE,
+    /// Half-bounding with spread front legs, gathered (hind pair only).
+    FG,
+    /// Half-bounding with spread front legs, extended.
+    FE,
+    /// Galloping, gathered (no pair synchronised).
+    GG,
+    /// Galloping, extended.
+    GE,
+}
+
+impl Gait {
+    pub const ALL: [Gait; 9] = [Gait::PF, Gait::BG, Gait::BE, Gait::HG, Gait::HE, Gait::FG, Gait::FE, Gait::GG, Gait::GE];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Gait::PF => "PF",
+            Gait::BG => "BG",
+            Gait::BE => "BE",
+            Gait::HG => "HG",
+            Gait::HE => "HE",
+            Gait::FG => "FG",
+            Gait::FE => "FE",
+            Gait::GG => "GG",
+            Gait::GE => "GE",
+        }
+    }
+
+    pub fn description(self) -> &'static str {
+        match self {
+            Gait::PF => "pronking",
+            Gait::BG => "bounding, gathered suspension",
+            Gait::BE => "bounding, extended suspension",
+            Gait::HG => "half-bounding with spread hind legs, gathered suspension",
+            Gait::HE => "half-bounding with spread hind legs, extended suspension",
+            Gait::FG => "half-bounding with spread front legs, gathered suspension",
+            Gait::FE => "half-bounding with spread front legs, extended suspension",
+            Gait::GG => "galloping, gathered suspension",
+            Gait::GE => "galloping, extended suspension",
+        }
+    }
+
+    /// The smallest symmetry subspace that holds every orbit of this gait.
+    pub fn subspace(self) -> Subspace {
+        match self {
+            Gait::PF => Subspace::Pronking,
+            Gait::BG | Gait::BE => Subspace::Bounding,
+            Gait::HG | Gait::HE => Subspace::FrontSync,
+            Gait::FG | Gait::FE => Subspace::HindSync,
+            Gait::GG | Gait::GE => Subspace::Full,
+        }
+    }
+}
+
+impl fmt::Display for Gait {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Gait {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Gait::ALL
+            .iter()
+            .copied()
+            .find(|g| g.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| format!("unknown gait `{s}`: must be one of PF, BG, BE, HG, HE, FG, FE, GG, GE"))
+    }
+}
+
+/// Two legs are synchronised when their wrapped touchdown and liftoff
+/// times agree within this fraction of the period.
+pub const SYNC_TOLERANCE: f64 = 1e-6;
+/// |dphi| at the apex below this counts as no pitching.
+pub const PITCH_TOLERANCE: f64 = 1e-8;
+
+/// Distance between two wrapped times on the circle of length `period`.
+fn circular_distance(a: f64, b: f64, period: f64) -> f64 {
+    let d = (a - b).rem_euclid(period);
+    d.min(period - d)
+}
+
+/// Whether legs `a` and `b` touch down and lift off together.
+pub fn synchronised(orbit: &OrbitVector, a: Leg, b: Leg) -> bool {
+    let t = orbit.period();
+    let (td_a, lo_a) = orbit.stance_times(a.index());
+    let (td_b, lo_b) = orbit.stance_times(b.index());
+    circular_distance(td_a, td_b, t) <= SYNC_TOLERANCE * t && circular_distance(lo_a, lo_b, t) <= SYNC_TOLERANCE * t
+}
+
+/// The gait of one orbit (MODEL.md §3 table).
+pub fn classify(orbit: &OrbitVector) -> Gait {
+    let front = synchronised(orbit, Leg::FL, Leg::FR);
+    let hind = synchronised(orbit, Leg::BL, Leg::BR);
+    let fore_aft = synchronised(orbit, Leg::BL, Leg::FL);
+    let dphi = orbit.pitch_rate();
+    let gathered = dphi >= 0.0;
+    match (hind, front) {
+        (true, true) if fore_aft && dphi.abs() <= PITCH_TOLERANCE => Gait::PF,
+        (true, true) => pick(gathered, Gait::BG, Gait::BE),
+        (false, true) => pick(gathered, Gait::HG, Gait::HE),
+        (true, false) => pick(gathered, Gait::FG, Gait::FE),
+        (false, false) => pick(gathered, Gait::GG, Gait::GE),
+    }
+}
+
+fn pick(gathered: bool, g: Gait, e: Gait) -> Gait {
+    if gathered {
+        g
+    } else {
+        e
+    }
+}
+
+/// A leg permutation sigma acting on the layout.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Permutation {
+    /// (BL BR): swap the hind pair.
+    SwapHind,
+    /// (FL FR): swap the front pair.
+    SwapFront,
+    /// (BL BR)(FL FR): swap left and right.
+    SwapLeftRight,
+    /// (BL FL)(BR FR): swap hind and front pairs.
+    SwapHindFront,
+}
+
+impl Permutation {
+    pub const ALL: [Permutation; 4] =
+        [Permutation::SwapHind, Permutation::SwapFront, Permutation::SwapLeftRight, Permutation::SwapHindFront];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Permutation::SwapHind => "(BL,BR)",
+            Permutation::SwapFront => "(FL,FR)",
+            Permutation::SwapLeftRight => "(BL,BR)(FL,FR)",
+            Permutation::SwapHindFront => "(BL,FL)(BR,FR)",
+        }
+    }
+
+    /// The image of leg `leg`.
+    pub fn map(self, leg: usize) -> usize {
+        let (bl, fl, br, fr) = (Leg::BL.index(), Leg::FL.index(), Leg::BR.index(), Leg::FR.index());
+        let pairs: &[(usize, usize)] = match self {
+            Permutation::SwapHind => &[(bl, br)],
+            Permutation::SwapFront => &[(fl, fr)],
+            Permutation::SwapLeftRight => &[(bl, br), (fl, fr)],
+            Permutation::SwapHindFront => &[(bl, fl), (br, fr)],
+        };
+        for &(a, b) in pairs {
+            if leg == a {
+                return b;
+            }
+            if leg == b {
+                return a;
+            }
+        }
+        leg
+    }
+
+    /// Applies the permutation to an orbit's leg data.
+    pub fn apply(self, orbit: &OrbitVector) -> OrbitVector {
+        let mut out = *orbit;
+        for leg in 0..4 {
+            let to = self.map(leg);
+            for index in [layout::alpha, layout::dalpha, layout::touchdown, layout::liftoff] {
+                out.0[index(to)] = orbit.0[index(leg)];
+            }
+        }
+        out
+    }
+
+    /// Whether the orbit is unchanged by the permutation (leg states equal
+    /// to 1e-8, timings within [`SYNC_TOLERANCE`]).
+    pub fn holds(self, orbit: &OrbitVector) -> bool {
+        let image = self.apply(orbit);
+        let t = orbit.period();
+        (0..4).all(|leg| {
+            let states = (orbit.0[layout::alpha(leg)] - image.0[layout::alpha(leg)]).abs() <= 1e-8
+                && (orbit.0[layout::dalpha(leg)] - image.0[layout::dalpha(leg)]).abs() <= 1e-8;
+            let (td, lo) = orbit.stance_times(leg);
+            let (td2, lo2) = image.stance_times(leg);
+            states
+                && circular_distance(td, td2, t) <= SYNC_TOLERANCE * t
+                && circular_distance(lo, lo2, t) <= SYNC_TOLERANCE * t
+        })
+    }
+}
+
+/// The time-reversed image psi of an orbit: velocities negated, event
+/// times t -> T - t with touchdown and liftoff swapped.
+pub fn time_reversed(orbit: &OrbitVector) -> OrbitVector {
+    let mut out = *orbit;
+    let t = orbit.period();
+    for i in [layout::DX, layout::DY, layout::DPHI] {
+        out.0[i] = -orbit.0[i];
+    }
+    for leg in 0..4 {
+        out.0[layout::dalpha(leg)] = -orbit.0[layout::dalpha(leg)];
+        out.0[layout::touchdown(leg)] = t - orbit.0[layout::liftoff(leg)];
+        out.0[layout::liftoff(leg)] = t - orbit.0[layout::touchdown(leg)];
+    }
+    out
+}
+
+/// The symmetries an orbit has.
+#[derive(Clone, Debug, Serialize)]
+pub struct Symmetries {
+    /// Leg permutations that leave the orbit unchanged.
+    pub permutations: Vec<&'static str>,
+    /// Max |residual| of the time-reversed image psi under the same model.
+    pub time_reversal_residual: f64,
+    /// Whether psi of the orbit is an orbit of the same model (residual
+    /// below 1e-9): a backward gait for free.
+    pub time_reversible: bool,
+}
+
+/// Which symmetries `orbit` has under `model`.
+pub fn symmetries(model: &Model, orbit: &OrbitVector) -> Symmetries {
+    let permutations = Permutation::ALL.iter().filter(|p| p.holds(orbit)).map(|p| p.name()).collect();
+    let image = time_reversed(orbit);
+    let time_reversal_residual = residual(model, &image.0).map(|r| max_abs(&r)).unwrap_or(f64::INFINITY);
+    Symmetries { permutations, time_reversal_residual, time_reversible: time_reversal_residual < 1e-9 }
+}
+
+/// The linear subspaces of the layout that continuation can run in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Subspace {
+    /// In-place vertical hops: dx = phi = dphi = 0, every leg vertical
+    /// (alpha = dalpha = 0) and synchronised. 5 unknowns.
+    Vertical,
+    /// Pronking: phi = dphi = 0, all four legs equal. 8 unknowns.
+    Pronking,
+    /// Bounding: left = right in both pairs. 14 unknowns.
+    Bounding,
+    /// Front pair synchronised. 18 unknowns.
+    FrontSync,
+    /// Hind pair synchronised. 18 unknowns.
+    HindSync,
+    /// No constraint. 22 unknowns.
+    Full,
+}
+
+impl Subspace {
+    pub fn name(self) -> &'static str {
+        match self {
+            Subspace::Vertical => "vertical",
+            Subspace::Pronking => "pronking",
+            Subspace::Bounding => "bounding",
+            Subspace::FrontSync => "front_sync",
+            Subspace::HindSync => "hind_sync",
+            Subspace::Full => "full",
+        }
+    }
+
+    /// Orthonormal basis (22 x m) of the subspace.
+    pub fn basis(self) -> DMatrix<f64> {
+        let mut columns: Vec<Vec<(usize, f64)>> = Vec::new();
+        let leg_fields = [layout::alpha as fn(usize) -> usize, layout::dalpha, layout::touchdown, layout::liftoff];
+        let (bl, fl, br, fr) = (0, 1, 2, 3);
+        let torso_all = [layout::DX, layout::Y, layout::DY, layout::PHI, layout::DPHI];
+        match self {
+            Subspace::Vertical => {
+                for i in [layout::Y, layout::DY] {
+                    columns.push(vec![(i, 1.0)]);
+                }
+                for field in [layout::touchdown, layout::liftoff] {
+                    columns.push((0..4).map(|leg| (field(leg), 1.0)).collect());
+                }
+            }
+            Subspace::Pronking => {
+                for i in [layout::DX, layout::Y, layout::DY] {
+                    columns.push(vec![(i, 1.0)]);
+                }
+                for field in leg_fields {
+                    columns.push((0..4).map(|leg| (field(leg), 1.0)).collect());
+                }
+            }
+            Subspace::Bounding | Subspace::FrontSync | Subspace::HindSync | Subspace::Full => {
+                for i in torso_all {
+                    columns.push(vec![(i, 1.0)]);
+                }
+                let hind_sync = matches!(self, Subspace::Bounding | Subspace::HindSync);
+                let front_sync = matches!(self, Subspace::Bounding | Subspace::FrontSync);
+                for field in leg_fields {
+                    if hind_sync {
+                        columns.push(vec![(field(bl), 1.0), (field(br), 1.0)]);
+                    } else {
+                        columns.push(vec![(field(bl), 1.0)]);
+                        columns.push(vec![(field(br), 1.0)]);
+                    }
+                    if front_sync {
+                        columns.push(vec![(field(fl), 1.0), (field(fr), 1.0)]);
+                    } else {
+                        columns.push(vec![(field(fl), 1.0)]);
+                        columns.push(vec![(field(fr), 1.0)]);
+                    }
+                }
+            }
+        }
+        columns.push(vec![(layout::PERIOD, 1.0)]);
+        let mut basis = DMatrix::zeros(ORBIT_DIM, columns.len());
+        for (j, col) in columns.iter().enumerate() {
+            let norm = (col.len() as f64).sqrt();
+            for &(i, v) in col {
+                basis[(i, j)] = v / norm;
+            }
+        }
+        basis
+    }
+
+    /// The symmetry-breaking directions (orthonormal, 22 x k) that lead
+    /// from this subspace into `child` (its orthogonal complement there).
+    pub fn breaking_directions(self, child: Subspace) -> DMatrix<f64> {
+        let parent = self.basis();
+        let child = child.basis();
+        // Project the child's basis off the parent's and orthonormalise.
+        let projected = &child - &parent * (parent.transpose() * &child);
+        let svd = projected.svd(true, false);
+        let u = svd.u.unwrap();
+        let keep: Vec<usize> = (0..svd.singular_values.len()).filter(|&i| svd.singular_values[i] > 1e-8).collect();
+        let mut out = DMatrix::zeros(ORBIT_DIM, keep.len());
+        for (j, &i) in keep.iter().enumerate() {
+            out.set_column(j, &u.column(i));
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bases_are_orthonormal_with_expected_sizes() {
+        for (s, m) in [
+            (Subspace::Vertical, 5),
+            (Subspace::Pronking, 8),
+            (Subspace::Bounding, 14),
+            (Subspace::FrontSync, 18),
+            (Subspace::HindSync, 18),
+            (Subspace::Full, 22),
+        ] {
+            let b = s.basis();
+            assert_eq!(b.ncols(), m, "{s:?}");
+            let gram = b.transpose() * &b;
+            assert!((gram - DMatrix::identity(m, m)).abs().max() < 1e-14);
+        }
+        assert_eq!(Subspace::Bounding.breaking_directions(Subspace::FrontSync).ncols(), 4);
+        assert_eq!(Subspace::Pronking.breaking_directions(Subspace::Bounding).ncols(), 6);
+    }
+
+    #[test]
+    fn gait_names_parse_and_reject_unknown() {
+        for g in Gait::ALL {
+            assert_eq!(g.name().parse::<Gait>().unwrap(), g);
+        }
+        assert!("XX".parse::<Gait>().unwrap_err().contains("PF, BG"));
+    }
+
+    #[test]
+    fn time_reversal_is_an_involution() {
+        let mut o = OrbitVector([0.0; ORBIT_DIM]);
+        for (i, v) in o.0.iter_mut().enumerate() {
+            *v = 0.01 * i as f64 + 0.1;
+        }
+        o.0[layout::PERIOD] = 1.3;
+        let back = time_reversed(&time_reversed(&o));
+        for i in 0..ORBIT_DIM {
+            assert!((back.0[i] - o.0[i]).abs() < 1e-15);
+        }
+    }
+}
