@@ -9,10 +9,15 @@
 //! directions. Branches of one generation run in parallel; the result is
 //! assembled in a fixed order, so it does not depend on thread timing.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
-use crate::continuation::{Observer, StopReason};
-use crate::gait::{Gait, Subspace};
+use crate::bifurcation::{self, Breaking, Located};
+use crate::continuation::{continue_branch, describe_with, Observer, Progress, Settings, StopReason, Trace};
+use crate::gait::{Gait, Permutation, Subspace};
 use crate::model::Model;
 use crate::orbit::{Constraint, Corrector, OrbitVector};
 
@@ -76,8 +81,12 @@ pub struct BranchOrbit {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Branch {
     pub id: usize,
-    /// The gait most of its orbits have.
+    /// The gait the branch is born as (that of its first orbit).
     pub gait: Gait,
+    /// Every gait along the branch, in order of appearance: a branch can
+    /// change gait without a bifurcation where dphi at the apex changes
+    /// sign.
+    pub gaits: Vec<Gait>,
     pub subspace: Subspace,
     /// The branch it bifurcates from, and the bifurcation point.
     pub parent: Option<usize>,
@@ -230,5 +239,268 @@ impl Atlas {
 /// Computes the atlas of `model`.
 pub fn compute(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
     options.validate().map_err(AtlasError::Options)?;
-    crate::bifurcation::build_atlas(model, options, observer)
+    build(model, options, observer)
+}
+
+/// Most generations of the tree (PF, bounding, half-bounding, galloping).
+const MAX_GENERATIONS: usize = 4;
+/// Most branches an atlas grows (a guard against runaway trees).
+const MAX_BRANCHES: usize = 48;
+
+/// A branch to compute: where it starts and what it grew out of.
+#[derive(Clone)]
+struct Task {
+    subspace: Subspace,
+    start: OrbitVector,
+    direction: DVector<f64>,
+    parent_subspace: Option<Subspace>,
+    parent_branch: Option<usize>,
+    from_bifurcation: Option<usize>,
+}
+
+/// What a task produced: the branch and the bifurcation points on it,
+/// each with the first orbit and direction of its daughter (if found).
+struct TaskResult {
+    trace: Trace,
+    points: Vec<(Located, Option<(OrbitVector, DVector<f64>)>)>,
+}
+
+fn run_task(model: &Model, task: &Task, settings: &Settings, observer: &dyn Observer) -> TaskResult {
+    let trace = continue_branch(
+        model,
+        task.subspace,
+        task.start,
+        &task.direction,
+        task.parent_subspace,
+        settings,
+        observer,
+    );
+    let mut points = Vec::new();
+    if trace.stop != StopReason::Cancelled {
+        let joined = matches!(trace.stop, StopReason::JoinedParent(_));
+        for located in bifurcation::scan(model, task.subspace, &trace.points, joined, 1e-5) {
+            let speed = located.orbit.speed();
+            if speed < settings.min_speed || speed > settings.max_speed {
+                continue;
+            }
+            let daughter = bifurcation::branching_direction(model, &located).and_then(|d| {
+                // Both signs for a transcritical point (two different
+                // gaits); one for a pitchfork (the other is its mirror).
+                let first = bifurcation::first_daughter_orbit(model, located.breaking, &located.orbit, &d)?;
+                Some((first, d))
+            });
+            points.push((located, daughter));
+        }
+    }
+    TaskResult { trace, points }
+}
+
+/// Runs tasks on `threads` workers; results come back in task order.
+fn run_parallel(model: &Model, tasks: &[Task], settings: &Settings, threads: usize, observer: &dyn Observer) -> Vec<TaskResult> {
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<TaskResult>>> = Mutex::new((0..tasks.len()).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..threads.max(1).min(tasks.len().max(1)) {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                if i >= tasks.len() {
+                    break;
+                }
+                let r = run_task(model, &tasks[i], settings, observer);
+                results.lock().expect("no panics while holding the lock")[i] = Some(r);
+            });
+        }
+    });
+    results.into_inner().expect("threads joined").into_iter().map(|r| r.expect("every task ran")).collect()
+}
+
+/// The paper's letter for a bifurcation from a branch of gait `on` into
+/// subspace `into` (MODEL.md §4 table), used to label matching points.
+fn paper_label(on: Gait, into: Subspace) -> Option<&'static str> {
+    match (on, into) {
+        (Gait::PF, Subspace::Bounding) => Some("A"),
+        (Gait::BG, Subspace::FrontSync) => Some("B"),
+        (Gait::BE, Subspace::FrontSync) => Some("C"),
+        (Gait::BG, Subspace::HindSync) => Some("D"),
+        (Gait::BE, Subspace::HindSync) => Some("E"),
+        (Gait::FG, Subspace::Full) => Some("F"),
+        (Gait::HE, Subspace::Full) => Some("G"),
+        _ => None,
+    }
+}
+
+/// The gaits along a branch, in the order they first appear.
+fn gaits_along(orbits: &[BranchOrbit]) -> Vec<Gait> {
+    let mut out: Vec<Gait> = Vec::new();
+    for o in orbits {
+        if !out.contains(&o.gait) {
+            out.push(o.gait);
+        }
+    }
+    out
+}
+
+fn branch_from(id: usize, task: &Task, trace: &Trace, mirror_of: Option<usize>) -> Branch {
+    let orbits: Vec<BranchOrbit> = trace.points.iter().map(|p| describe_with(&p.orbit, &p.linearization)).collect();
+    finish_branch(id, task.subspace, task.parent_branch, task.from_bifurcation, mirror_of, trace.stop.clone(), orbits)
+}
+
+fn finish_branch(
+    id: usize,
+    subspace: Subspace,
+    parent: Option<usize>,
+    from_bifurcation: Option<usize>,
+    mirror_of: Option<usize>,
+    stop_reason: StopReason,
+    orbits: Vec<BranchOrbit>,
+) -> Branch {
+    let speed_min = orbits.iter().map(|o| o.speed).fold(f64::INFINITY, f64::min);
+    let speed_max = orbits.iter().map(|o| o.speed).fold(f64::NEG_INFINITY, f64::max);
+    let gaits = gaits_along(&orbits);
+    Branch {
+        id,
+        gait: gaits.first().copied().unwrap_or(Gait::PF),
+        gaits,
+        subspace,
+        parent,
+        from_bifurcation,
+        mirror_of,
+        speed_min,
+        speed_max,
+        stop_reason,
+        orbits,
+    }
+}
+
+/// The mirror image of a branch under a leg swap: every orbit permuted
+/// and checked to be periodic.
+fn mirror_branch(model: &Model, id: usize, of: &Branch, swap: Permutation, from_bifurcation: Option<usize>) -> Branch {
+    let orbits = of
+        .orbits
+        .iter()
+        .filter_map(|o| {
+            let image = swap.apply(&o.orbit);
+            let r = crate::orbit::stride::residual(model, &image.0).ok()?;
+            let max = crate::orbit::stride::max_abs(&r);
+            (max <= 1e-9).then(|| BranchOrbit {
+                orbit: image,
+                gait: crate::gait::classify(&image),
+                max_abs_residual: max,
+                ..o.clone()
+            })
+        })
+        .collect();
+    finish_branch(id, of.subspace, of.parent, from_bifurcation, Some(of.id), of.stop_reason.clone(), orbits)
+}
+
+fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+    let settings = Settings { min_speed: options.min_speed, max_speed: options.max_speed, ..Settings::default() };
+    observer.progress(&Progress { fraction: 0.0, current: "seed: vertical hop family".into(), orbits: 0 });
+    // The root: the first branch point of the vertical hops whose pronking
+    // daughter is time-reversal symmetric (the paper's PF, legs vertical
+    // at the apex). Other pronking families (legs swung at the apex) also
+    // branch off the hops; they are not followed.
+    let seeds = crate::seed::find_seeds(model).map_err(AtlasError::NoSeed)?;
+    let vertical = Breaking { from: Subspace::Vertical, into: Subspace::Pronking };
+    let root = seeds
+        .iter()
+        .filter_map(|seed| {
+            let first = bifurcation::first_daughter_orbit(model, vertical, &seed.hop, &seed.direction)?;
+            let psi = crate::gait::symmetries(model, &first);
+            psi.time_reversible.then_some((seed, first))
+        })
+        .next()
+        .ok_or_else(|| AtlasError::NoSeed("no time-reversible pronking branch leaves the vertical hops".into()))?;
+    let mut tasks = vec![Task {
+        subspace: Subspace::Pronking,
+        start: root.1,
+        direction: root.0.direction.clone(),
+        parent_subspace: None,
+        parent_branch: None,
+        from_bifurcation: None,
+    }];
+
+    let mut branches: Vec<Branch> = Vec::new();
+    let mut bifurcations: Vec<Bifurcation> = Vec::new();
+    let mut orbit_count = 0;
+    for generation in 0..MAX_GENERATIONS {
+        if tasks.is_empty() || observer.cancelled() {
+            break;
+        }
+        observer.progress(&Progress {
+            fraction: generation as f64 / MAX_GENERATIONS as f64,
+            current: format!("generation {} ({} branches)", generation + 1, tasks.len()),
+            orbits: orbit_count,
+        });
+        let results = run_parallel(model, &tasks, &settings, options.threads, observer);
+        if observer.cancelled() {
+            return Err(AtlasError::Cancelled);
+        }
+        let mut next = Vec::new();
+        for (task, result) in tasks.iter().zip(results) {
+            if branches.len() >= MAX_BRANCHES {
+                break;
+            }
+            let id = branches.len();
+            let branch = branch_from(id, task, &result.trace, None);
+            orbit_count += branch.orbits.len();
+            let gait = branch.gait;
+            branches.push(branch);
+            // A pitchfork's second daughter is the mirror image of the
+            // first: add it right after the branch it mirrors.
+            if let (Some(bif), Some(parent_subspace)) = (task.from_bifurcation, task.parent_subspace) {
+                if let Some(swap) = (Breaking { from: parent_subspace, into: task.subspace }).mirror() {
+                    let mirror_id = branches.len();
+                    let mirror = mirror_branch(model, mirror_id, &branches[id], swap, Some(bif));
+                    orbit_count += mirror.orbits.len();
+                    branches.push(mirror);
+                    bifurcations[bif].daughters.push(mirror_id);
+                }
+                bifurcations[bif].daughters.push(id);
+            }
+            for (located, daughter) in result.points {
+                let bif_id = bifurcations.len();
+                let base = paper_label(gait, located.breaking.into).map(str::to_string).unwrap_or_else(|| format!("X{bif_id}"));
+                let repeats = bifurcations.iter().filter(|b: &&Bifurcation| b.label.starts_with(&base)).count();
+                let label = if repeats == 0 { base } else { format!("{base}{}", repeats + 1) };
+                bifurcations.push(Bifurcation {
+                    id: bif_id,
+                    label,
+                    speed: located.orbit.speed(),
+                    on_branch: id,
+                    into: located.breaking.into,
+                    daughters: Vec::new(),
+                    orbit: located.orbit,
+                });
+                let Some((first, direction)) = daughter else { continue };
+                let mut signs = vec![1.0];
+                if located.breaking.mirror().is_none() {
+                    signs.push(-1.0);
+                }
+                for sign in signs {
+                    let start = if sign > 0.0 {
+                        Some(first)
+                    } else {
+                        bifurcation::first_daughter_orbit(model, located.breaking, &located.orbit, &(-&direction))
+                    };
+                    if let Some(start) = start {
+                        next.push(Task {
+                            subspace: located.breaking.into,
+                            start,
+                            direction: &direction * sign,
+                            parent_subspace: Some(located.breaking.from),
+                            parent_branch: Some(id),
+                            from_bifurcation: Some(bif_id),
+                        });
+                    }
+                }
+            }
+        }
+        tasks = next;
+    }
+    for b in &mut bifurcations {
+        b.daughters.sort_unstable();
+    }
+    observer.progress(&Progress { fraction: 1.0, current: "done".into(), orbits: orbit_count });
+    Ok(Atlas { branches, bifurcations })
 }

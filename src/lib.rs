@@ -13,12 +13,17 @@
 //!
 //! The command line is [`cli`].
 
+pub mod api;
 pub mod atlas;
 pub mod bifurcation;
 pub mod cli;
 pub mod continuation;
 pub mod gait;
 pub mod integrate;
+pub mod jobs;
 pub mod model;
 pub mod orbit;
 pub mod scalar;
+pub mod store;
+pub mod seed;
+pub mod trajectory;

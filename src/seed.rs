@@ -1,0 +1,159 @@
+//! The seed of every atlas: the family of in-place vertical hops and the
+//! point where pronking leaves it (MODEL.md §4, "The seed").
+//!
+//! With every leg vertical (alpha = dalpha = 0), no pitching and dx = 0,
+//! the model is a 1-D spring-mass hopper with the four legs in parallel
+//! (stiffness `K = sum k_i`): from apex height `h`, flight to touchdown at
+//! `y = l` lasts `sqrt(2 (h - l))`; the stance is a harmonic half-wave of
+//! `y'' = K (l - y) - 1` about `y_e = l - 1/K` with frequency `sqrt(K)`.
+//! That gives the whole orbit in closed form for every `h > l`. The hop
+//! exists when the stance is torque-free: `lb k_hind = (1 - lb) k_front`.
+//!
+//! Forward pronking branches off where the Jacobian restricted to the
+//! directions that break the fore-aft mirror symmetry within pronking
+//! (dx, the common leg angle and its rate) becomes singular.
+
+use nalgebra::DMatrix;
+
+use crate::gait::Subspace;
+use crate::integrate::Dop853;
+use crate::model::Model;
+use crate::orbit::jacobian::linearize_in;
+use crate::orbit::layout::{self, OrbitVector, ORBIT_DIM};
+
+/// The vertical hop with apex height `h` (> l), in closed form.
+pub fn vertical_hop(model: &Model, h: f64) -> OrbitVector {
+    let l = model.params.leg_length;
+    let k_total: f64 = model.stiffness.iter().sum();
+    let omega = k_total.sqrt();
+    let v_td = (2.0 * (h - l)).sqrt();
+    let t_flight = v_td; // time from apex to touchdown under g = 1
+    // Stance: y - y_e = 1/K at touchdown with speed -v_td.
+    let offset = 1.0 / k_total;
+    let amplitude = (offset * offset + v_td * v_td / k_total).sqrt();
+    let half_stance = (-offset / amplitude).acos() / omega;
+    let t_stance = 2.0 * half_stance;
+    let mut u = [0.0; ORBIT_DIM];
+    u[layout::Y] = h;
+    for leg in 0..4 {
+        u[layout::touchdown(leg)] = t_flight;
+        u[layout::liftoff(leg)] = t_flight + t_stance;
+    }
+    u[layout::PERIOD] = 2.0 * t_flight + t_stance;
+    OrbitVector(u)
+}
+
+/// Whether the model has a torque-free vertical hop.
+pub fn has_vertical_hop(model: &Model) -> bool {
+    let lb = model.params.com_from_hind_hip;
+    let (k_hind, k_front) = (model.stiffness[0], model.stiffness[1]);
+    (lb * k_hind - (1.0 - lb) * k_front).abs() <= 1e-12 * (k_hind + k_front)
+}
+
+/// The test function on the vertical family: determinant of the residual
+/// Jacobian restricted to the mirror-breaking directions within pronking.
+fn mirror_test(model: &Model, solver: &Dop853, w: &DMatrix<f64>, h: f64) -> Option<f64> {
+    let u = vertical_hop(model, h);
+    let lin = linearize_in(model, solver, &u.0, w).ok()?;
+    Some((w.transpose() * &lin.jacobian).determinant())
+}
+
+/// The branch point where forward pronking leaves the vertical family: the
+/// hop there and the direction (in the 22-number layout, unit, dx > 0) of
+/// the pronking branch.
+#[derive(Clone, Debug)]
+pub struct Seed {
+    pub apex_height: f64,
+    pub hop: OrbitVector,
+    pub direction: nalgebra::DVector<f64>,
+}
+
+/// Finds the branch points above the rest height, scanning apex heights up
+/// to `2 l` and refining each by bisection to 1e-12, lowest first.
+pub fn find_seeds(model: &Model) -> Result<Vec<Seed>, String> {
+    if !has_vertical_hop(model) {
+        return Err(format!(
+            "the vertical hop needs a torque-free stance (lb k_hind = (1 - lb) k_front), but lb = {} and k_hind, k_front = {:.4}, {:.4}",
+            model.params.com_from_hind_hip, model.stiffness[0], model.stiffness[1]
+        ));
+    }
+    let solver = Dop853::default();
+    let w = Subspace::Vertical.breaking_directions(Subspace::Pronking);
+    let l = model.params.leg_length;
+    let steps = 200;
+    let mut prev: Option<(f64, f64)> = None;
+    let mut seeds = Vec::new();
+    for i in 1..=steps {
+        let h = l * (1.0 + 1.0 * i as f64 / steps as f64);
+        let Some(tau) = mirror_test(model, &solver, &w, h) else { continue };
+        if let Some((h0, tau0)) = prev {
+            if tau0.signum() != tau.signum() {
+                let apex_height = bisect(|h| mirror_test(model, &solver, &w, h), h0, h, tau0)?;
+                let hop = vertical_hop(model, apex_height);
+                let lin = linearize_in(model, &solver, &hop.0, &w).map_err(|e| e.to_string())?;
+                let block = w.transpose() * &lin.jacobian;
+                let svd = block.svd(false, true);
+                let v_t = svd.v_t.ok_or("SVD failed")?;
+                let (k, _) = svd
+                    .singular_values
+                    .iter()
+                    .enumerate()
+                    .min_by(|a, b| a.1.partial_cmp(b.1).unwrap())
+                    .ok_or("empty SVD")?;
+                let mut direction = &w * v_t.row(k).transpose();
+                direction /= direction.norm();
+                if direction[layout::DX] < 0.0 {
+                    direction = -direction;
+                }
+                seeds.push(Seed { apex_height, hop, direction });
+            }
+        }
+        prev = Some((h, tau));
+    }
+    if seeds.is_empty() {
+        return Err("no branch point of the vertical hop family for apex heights up to 2 l".into());
+    }
+    Ok(seeds)
+}
+
+fn bisect<F: Fn(f64) -> Option<f64>>(f: F, mut a: f64, mut b: f64, mut fa: f64) -> Result<f64, String> {
+    for _ in 0..60 {
+        let m = 0.5 * (a + b);
+        let fm = f(m).ok_or("stride failed while refining the seed")?;
+        if fm.signum() == fa.signum() {
+            a = m;
+            fa = fm;
+        } else {
+            b = m;
+        }
+        if (b - a).abs() < 1e-13 {
+            break;
+        }
+    }
+    Ok(0.5 * (a + b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::orbit::stride::{max_abs, residual};
+
+    #[test]
+    fn closed_form_hop_is_periodic() {
+        let model = Model::default();
+        for h in [1.05, 1.117, 1.4] {
+            let r = residual(&model, &vertical_hop(&model, h).0).unwrap();
+            assert!(max_abs(&r) < 1e-10, "h = {h}: {:e}", max_abs(&r));
+        }
+    }
+
+    #[test]
+    fn pronking_leaves_the_reference_hop_family_near_the_published_height() {
+        let seeds = find_seeds(&Model::default()).unwrap();
+        let seed = seeds.iter().find(|s| (s.apex_height - 1.117).abs() < 2e-3).expect("a seed near 1.117");
+        // MODEL.md: y = 1.117, T = 1.564 on the reference model.
+        assert!((seed.apex_height - 1.117).abs() < 2e-3, "{}", seed.apex_height);
+        assert!((seed.hop.period() - 1.564).abs() < 2e-3);
+        assert!(seed.direction[layout::DX] > 0.0);
+    }
+}

@@ -1,0 +1,834 @@
+//! Sampling an orbit into a reference trajectory, SI scaling, and the gait
+//! timing summary.
+//!
+//! This module owns:
+//! - [`sample`]: one stride of an orbit is simulated once with the DOP853
+//!   integrator and its 7th-order dense output is sampled on a uniform grid
+//!   covering any number of consecutive strides, giving torso, leg, foot and
+//!   ground-reaction-force columns ([`Trajectory`], exported as CSV or JSON);
+//! - [`Scaling`]: conversion of the dimensionless model (MODEL.md §1: torso
+//!   mass 1, gravity 1, unit length) to a robot's SI units;
+//! - [`timing_summary`]: per-leg touchdown/liftoff phases and duty factors,
+//!   stride period and frequency, speeds and Froude number ([`GaitTiming`]).
+//!
+//! # Units
+//!
+//! Without a [`Scaling`] every number is dimensionless: lengths in `l0` (the
+//! model's unit length, the resting leg length on the reference model),
+//! time in `sqrt(l0/g)`, speed in `sqrt(g*l0)`, angular rate in
+//! `rad/sqrt(l0/g)`, force in `M*g`. With a scaling, times are in s, lengths
+//! in m, speeds in m/s, angular rates in rad/s and forces in N; angles are
+//! in rad either way. See [`Units`] for the factors.
+
+use serde::ser::{SerializeSeq, SerializeStruct};
+use serde::{Deserialize, Serialize, Serializer};
+
+use crate::integrate::Dop853;
+use crate::model::{state, Leg, Model, STATE_DIM};
+use crate::orbit::layout::OrbitVector;
+use crate::orbit::stride::{simulate, Piece, StrideError, StrideRecord};
+
+/// Largest accepted sampling rate (samples per output time unit).
+pub const MAX_RATE_HZ: f64 = 10_000.0;
+/// Largest accepted number of strides in one trajectory.
+pub const MAX_STRIDES: usize = 100;
+/// Largest accepted number of samples in one trajectory.
+pub const MAX_SAMPLES: usize = 1_000_000;
+
+/// A rejected [`Scaling`] field: which one, its value and the allowed range.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("scaling field `{field}` = {value} is out of range: must be {allowed}")]
+pub struct ScalingError {
+    /// The field's serde name (`mass_kg`, `leg_length_m` or `gravity`).
+    pub field: &'static str,
+    /// The rejected value.
+    pub value: f64,
+    /// The allowed range, in words.
+    pub allowed: &'static str,
+}
+
+/// The physical size of a robot, used to convert the dimensionless model to
+/// SI units.
+///
+/// The model is dimensionless with torso mass `M = 1`, gravity `g = 1` and
+/// the model's unit length `l0` (MODEL.md §1). A robot of mass `m`
+/// (`mass_kg`), resting leg length `l` (`leg_length_m`) and gravity `g`
+/// (`gravity`, m/s²) has `l0 = l / l_model` metres, where `l_model` is the
+/// model's `leg_length` parameter (1 on the reference model, so `l0 = l`).
+/// Then (see [`Units`]):
+/// - time scales by `sqrt(l0/g)` (s),
+/// - length by `l0` (m),
+/// - speed by `sqrt(g l0)` (m/s),
+/// - angular rate by `sqrt(g/l0)` (rad/s),
+/// - force by `m g` (N),
+/// - angles are unchanged (rad).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scaling {
+    /// Robot mass in kg: finite, in (0, 1e5].
+    pub mass_kg: f64,
+    /// Resting leg length in m: finite, in (0, 100].
+    pub leg_length_m: f64,
+    /// Gravitational acceleration in m/s²: finite, in (0, 100].
+    pub gravity: f64,
+}
+
+impl Scaling {
+    /// A validated scaling.
+    pub fn new(mass_kg: f64, leg_length_m: f64, gravity: f64) -> Result<Self, ScalingError> {
+        let scaling = Scaling { mass_kg, leg_length_m, gravity };
+        scaling.validate()?;
+        Ok(scaling)
+    }
+
+    /// Checks every field: finite, `mass_kg` in (0, 1e5], `leg_length_m` in
+    /// (0, 100], `gravity` in (0, 100]. The error names the field and its
+    /// allowed range.
+    pub fn validate(&self) -> Result<(), ScalingError> {
+        let checks: [(&'static str, f64, f64, &'static str); 3] = [
+            ("mass_kg", self.mass_kg, 1e5, "finite and in (0, 1e5] kg"),
+            ("leg_length_m", self.leg_length_m, 100.0, "finite and in (0, 100] m"),
+            ("gravity", self.gravity, 100.0, "finite and in (0, 100] m/s^2"),
+        ];
+        for (field, value, upper, allowed) in checks {
+            if !value.is_finite() || value <= 0.0 || value > upper {
+                return Err(ScalingError { field, value, allowed });
+            }
+        }
+        Ok(())
+    }
+
+    /// The conversion factors from `model`'s dimensionless units to SI.
+    pub fn units(&self, model: &Model) -> Units {
+        let length = self.leg_length_m / model.params.leg_length;
+        let time = (length / self.gravity).sqrt();
+        Units {
+            time,
+            length,
+            speed: (self.gravity * length).sqrt(),
+            angular_rate: 1.0 / time,
+            force: self.mass_kg * self.gravity,
+        }
+    }
+}
+
+/// Multiplicative factors from dimensionless model units to output units
+/// (all 1 when unscaled). Angles are never scaled.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Units {
+    /// Seconds per `sqrt(l0/g)`.
+    pub time: f64,
+    /// Metres per `l0`.
+    pub length: f64,
+    /// m/s per `sqrt(g*l0)`.
+    pub speed: f64,
+    /// rad/s per `rad/sqrt(l0/g)`, i.e. `sqrt(g/l0)`.
+    pub angular_rate: f64,
+    /// Newtons per `M*g`.
+    pub force: f64,
+}
+
+impl Units {
+    /// The identity conversion (dimensionless output).
+    pub const DIMENSIONLESS: Units = Units { time: 1.0, length: 1.0, speed: 1.0, angular_rate: 1.0, force: 1.0 };
+
+    fn resolve(model: &Model, scaling: Option<&Scaling>) -> Result<Units, ScalingError> {
+        match scaling {
+            Some(s) => {
+                s.validate()?;
+                Ok(s.units(model))
+            }
+            None => Ok(Units::DIMENSIONLESS),
+        }
+    }
+}
+
+/// The kind of a column's quantity, which fixes its unit label.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Quantity {
+    Time,
+    Length,
+    Speed,
+    Angle,
+    AngularRate,
+    Force,
+    Flag,
+}
+
+impl Quantity {
+    fn label(self, scaled: bool) -> &'static str {
+        match (self, scaled) {
+            (Quantity::Time, true) => "s",
+            (Quantity::Time, false) => "sqrt(l0/g)",
+            (Quantity::Length, true) => "m",
+            (Quantity::Length, false) => "l0",
+            (Quantity::Speed, true) => "m/s",
+            (Quantity::Speed, false) => "sqrt(g*l0)",
+            (Quantity::Angle, _) => "rad",
+            (Quantity::AngularRate, true) => "rad/s",
+            (Quantity::AngularRate, false) => "rad/sqrt(l0/g)",
+            (Quantity::Force, true) => "N",
+            (Quantity::Force, false) => "M*g",
+            (Quantity::Flag, _) => "1",
+        }
+    }
+}
+
+/// One column of a trajectory: its name and unit label.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Column {
+    /// Name, e.g. `x`, `theta_BL`, `grf_y_FR`.
+    pub name: String,
+    /// Unit label, e.g. `m`, `rad/s`, `N`, or dimensionless `l0`,
+    /// `sqrt(l0/g)`, `sqrt(g*l0)`, `rad/sqrt(l0/g)`, `M*g`; `1` for the 0/1
+    /// contact flags.
+    pub unit: String,
+}
+
+/// The torso columns of a sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct TorsoSample {
+    /// COM forward position.
+    pub x: f64,
+    /// COM height.
+    pub y: f64,
+    /// Pitch angle (rad).
+    pub phi: f64,
+    /// Forward speed.
+    pub dx: f64,
+    /// Vertical speed.
+    pub dy: f64,
+    /// Pitch rate.
+    pub dphi: f64,
+}
+
+/// The columns of one leg in a sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct LegSample {
+    /// Leg angle relative to the torso (rad).
+    pub alpha: f64,
+    /// Its rate.
+    pub dalpha: f64,
+    /// Absolute leg angle from the vertical, `alpha + phi` (rad).
+    pub theta: f64,
+    /// Leg length: `y_h / cos theta` in stance, the rest length in flight.
+    pub length: f64,
+    /// Foot position `hip + length (sin theta, -cos theta)`, forward.
+    pub foot_x: f64,
+    /// Foot height (0 in stance).
+    pub foot_y: f64,
+    /// Ground reaction force on the foot, `-F sin theta` in stance
+    /// (`F = k_i (l - L_i)`), 0 in flight.
+    pub grf_x: f64,
+    /// Vertical ground reaction force, `F cos theta` in stance, 0 in flight.
+    pub grf_y: f64,
+    /// Whether the foot is on the ground.
+    pub contact: bool,
+}
+
+/// One sample of a trajectory, in output units.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Sample {
+    /// Time since the first apex.
+    pub time: f64,
+    /// Torso position, pitch and rates.
+    pub torso: TorsoSample,
+    /// Legs in the order BL, FL, BR, FR.
+    pub legs: [LegSample; 4],
+}
+
+/// Number of columns of a sample: time, 6 torso columns, 9 per leg.
+pub const COLUMN_COUNT: usize = 1 + 6 + 4 * LEG_COLUMNS.len();
+
+const TORSO_COLUMNS: [(&str, Quantity); 6] = [
+    ("x", Quantity::Length),
+    ("y", Quantity::Length),
+    ("phi", Quantity::Angle),
+    ("dx", Quantity::Speed),
+    ("dy", Quantity::Speed),
+    ("dphi", Quantity::AngularRate),
+];
+
+const LEG_COLUMNS: [(&str, Quantity); 9] = [
+    ("alpha", Quantity::Angle),
+    ("dalpha", Quantity::AngularRate),
+    ("theta", Quantity::Angle),
+    ("length", Quantity::Length),
+    ("foot_x", Quantity::Length),
+    ("foot_y", Quantity::Length),
+    ("grf_x", Quantity::Force),
+    ("grf_y", Quantity::Force),
+    ("contact", Quantity::Flag),
+];
+
+impl Sample {
+    /// The sample's values in column order ([`Trajectory::columns`]), with
+    /// the contact flags as 0 or 1.
+    pub fn values(&self) -> [f64; COLUMN_COUNT] {
+        let mut out = [0.0; COLUMN_COUNT];
+        let t = &self.torso;
+        out[..7].copy_from_slice(&[self.time, t.x, t.y, t.phi, t.dx, t.dy, t.dphi]);
+        for (i, leg) in self.legs.iter().enumerate() {
+            let base = 7 + i * LEG_COLUMNS.len();
+            out[base..base + LEG_COLUMNS.len()].copy_from_slice(&[
+                leg.alpha,
+                leg.dalpha,
+                leg.theta,
+                leg.length,
+                leg.foot_x,
+                leg.foot_y,
+                leg.grf_x,
+                leg.grf_y,
+                if leg.contact { 1.0 } else { 0.0 },
+            ]);
+        }
+        out
+    }
+}
+
+/// The columns of a trajectory, with unit labels for scaled (SI) or
+/// dimensionless output.
+pub fn columns(scaled: bool) -> Vec<Column> {
+    let mut out = Vec::with_capacity(COLUMN_COUNT);
+    let mut push = |name: String, q: Quantity| out.push(Column { name, unit: q.label(scaled).to_string() });
+    push("t".to_string(), Quantity::Time);
+    for (name, q) in TORSO_COLUMNS {
+        push(name.to_string(), q);
+    }
+    for leg in Leg::ALL {
+        for (name, q) in LEG_COLUMNS {
+            push(format!("{name}_{}", leg.name()), q);
+        }
+    }
+    out
+}
+
+/// Why a trajectory or timing summary could not be produced.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum TrajectoryError {
+    /// A request parameter outside its allowed range.
+    #[error("parameter `{parameter}` = {value} is out of range: must be {allowed}")]
+    OutOfRange {
+        /// The parameter's name (`rate_hz` or `strides`).
+        parameter: &'static str,
+        /// The rejected value, as written by the caller.
+        value: String,
+        /// The allowed range, in words.
+        allowed: &'static str,
+    },
+    /// The request would produce more than [`MAX_SAMPLES`] samples.
+    #[error(
+        "rate_hz = {rate_hz} over strides = {strides} (duration {duration}) gives {count} samples; \
+         at most {MAX_SAMPLES} are allowed (lower rate_hz or strides)"
+    )]
+    TooManySamples { rate_hz: f64, strides: usize, duration: f64, count: f64 },
+    /// The request would not give one sample interval over the trajectory.
+    #[error(
+        "rate_hz = {rate_hz} is too low: strides * period = {duration} holds less than one sample \
+         interval; rate_hz must be at least {minimum}"
+    )]
+    TooFewSamples { rate_hz: f64, duration: f64, minimum: f64 },
+    /// A bad [`Scaling`].
+    #[error(transparent)]
+    Scaling(#[from] ScalingError),
+    /// The orbit's stride could not be simulated.
+    #[error("cannot simulate the orbit's stride: {0}")]
+    Stride(#[from] StrideError),
+}
+
+/// A sampled reference trajectory.
+///
+/// Samples are uniformly spaced over `[0, strides * period]`, both ends
+/// included: with `D = strides * period` (output time unit) there are
+/// `N = floor(D * rate_hz) + 1` samples at `t_j = j * D / (N - 1)`, so the
+/// actual spacing [`sample_interval`](Self::sample_interval) `= D / (N - 1)`
+/// is the shortest interval that is at least `1 / rate_hz` and divides the
+/// trajectory evenly (the actual rate is at most `rate_hz`, and exactly
+/// `rate_hz` when `D * rate_hz` is an integer). The last sample is the
+/// integrated state at the end of the stride, which equals the first sample
+/// shifted forward by `strides * stride_displacement` up to the orbit's
+/// periodicity residual.
+///
+/// Serialized (JSON) as an object with `columns`, `rows` (each row the
+/// sample's values in column order, contact flags as 0/1) and the metadata
+/// fields below.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trajectory {
+    /// The columns, in the order of [`Sample::values`].
+    pub columns: Vec<Column>,
+    /// The samples, in time order.
+    pub samples: Vec<Sample>,
+    /// The requested rate (per output time unit: Hz when scaled).
+    pub rate_hz: f64,
+    /// The actual time between consecutive samples (output time unit).
+    pub sample_interval: f64,
+    /// Number of strides covered.
+    pub strides: usize,
+    /// Stride period (output time unit).
+    pub period: f64,
+    /// Forward distance travelled in one stride, `x(T)` (output length unit).
+    pub stride_displacement: f64,
+    /// Whether the output is in SI units (else dimensionless).
+    pub scaled: bool,
+}
+
+/// One sample as a sequence of its values (a JSON row).
+struct Row<'a>(&'a Sample);
+
+impl Serialize for Row<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let values = self.0.values();
+        let mut seq = serializer.serialize_seq(Some(values.len()))?;
+        for v in values.iter() {
+            seq.serialize_element(v)?;
+        }
+        seq.end()
+    }
+}
+
+struct Rows<'a>(&'a [Sample]);
+
+impl Serialize for Rows<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_seq(self.0.iter().map(Row))
+    }
+}
+
+impl Serialize for Trajectory {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut s = serializer.serialize_struct("Trajectory", 8)?;
+        s.serialize_field("columns", &self.columns)?;
+        s.serialize_field("rows", &Rows(&self.samples))?;
+        s.serialize_field("rate_hz", &self.rate_hz)?;
+        s.serialize_field("sample_interval", &self.sample_interval)?;
+        s.serialize_field("strides", &self.strides)?;
+        s.serialize_field("period", &self.period)?;
+        s.serialize_field("stride_displacement", &self.stride_displacement)?;
+        s.serialize_field("scaled", &self.scaled)?;
+        s.end()
+    }
+}
+
+impl Trajectory {
+    /// The CSV text: a header line of `name [unit]` per column, then one
+    /// line per sample (numbers in shortest round-trip form, contact flags
+    /// as 0/1). For large trajectories prefer [`write_csv`](Self::write_csv).
+    pub fn to_csv(&self) -> String {
+        let mut out = Vec::with_capacity((self.samples.len() + 1) * COLUMN_COUNT * 20);
+        // Writing to a Vec cannot fail, and the text is ASCII.
+        let _ = self.write_csv(&mut out);
+        String::from_utf8_lossy(&out).into_owned()
+    }
+
+    /// Streams the CSV text of [`to_csv`](Self::to_csv) to `out` (wrap files
+    /// and sockets in a `BufWriter`).
+    pub fn write_csv<W: std::io::Write>(&self, mut out: W) -> std::io::Result<()> {
+        for (i, c) in self.columns.iter().enumerate() {
+            let sep = if i > 0 { "," } else { "" };
+            write!(out, "{sep}{} [{}]", c.name, c.unit)?;
+        }
+        out.write_all(b"\n")?;
+        for sample in &self.samples {
+            for (i, v) in sample.values().iter().enumerate() {
+                let sep = if i > 0 { "," } else { "" };
+                write!(out, "{sep}{v}")?;
+            }
+            out.write_all(b"\n")?;
+        }
+        Ok(())
+    }
+
+    /// The index of the column called `name`.
+    pub fn column_index(&self, name: &str) -> Option<usize> {
+        self.columns.iter().position(|c| c.name == name)
+    }
+
+    /// The values of the column called `name`, one per sample.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let index = self.column_index(name)?;
+        Some(self.samples.iter().map(|s| s.values()[index]).collect())
+    }
+}
+
+fn check_rate(rate_hz: f64) -> Result<(), TrajectoryError> {
+    if !rate_hz.is_finite() || rate_hz <= 0.0 || rate_hz > MAX_RATE_HZ {
+        return Err(TrajectoryError::OutOfRange {
+            parameter: "rate_hz",
+            value: rate_hz.to_string(),
+            allowed: "finite and in (0, 10000]",
+        });
+    }
+    Ok(())
+}
+
+fn check_strides(strides: usize) -> Result<(), TrajectoryError> {
+    if !(1..=MAX_STRIDES).contains(&strides) {
+        return Err(TrajectoryError::OutOfRange {
+            parameter: "strides",
+            value: strides.to_string(),
+            allowed: "an integer in 1..=100",
+        });
+    }
+    Ok(())
+}
+
+/// The number of samples for `duration * rate_hz` (both in output units):
+/// `floor(duration * rate_hz) + 1`, where a product within a few ulps
+/// below an integer counts as that integer.
+fn sample_count(rate_hz: f64, strides: usize, duration: f64) -> Result<usize, TrajectoryError> {
+    let intervals = (duration * rate_hz * (1.0 + 4.0 * f64::EPSILON)).floor();
+    if !intervals.is_finite() || intervals + 1.0 > MAX_SAMPLES as f64 {
+        return Err(TrajectoryError::TooManySamples { rate_hz, strides, duration, count: intervals + 1.0 });
+    }
+    if intervals < 1.0 {
+        return Err(TrajectoryError::TooFewSamples { rate_hz, duration, minimum: 1.0 / duration });
+    }
+    // In [2, MAX_SAMPLES]: the cast is exact.
+    Ok(intervals as usize + 1)
+}
+
+/// Looks up dense output in a simulated stride. Pieces without steps
+/// (zero-length, between simultaneous events) are skipped; at an event time
+/// the later piece (after the reset) is used.
+struct DenseLookup<'a> {
+    pieces: Vec<&'a Piece>,
+}
+
+impl<'a> DenseLookup<'a> {
+    fn new(record: &'a StrideRecord) -> Option<Self> {
+        let pieces: Vec<&Piece> = record.pieces.iter().filter(|p| !p.steps.is_empty()).collect();
+        if pieces.is_empty() {
+            None
+        } else {
+            Some(DenseLookup { pieces })
+        }
+    }
+
+    /// The state and contact set at stride time `tau` in `[0, T]`.
+    fn eval(&self, tau: f64) -> ([f64; STATE_DIM], crate::model::Contact) {
+        let index = self.pieces.partition_point(|p| p.t0 <= tau).saturating_sub(1);
+        let piece = self.pieces[index];
+        let steps = &piece.steps;
+        let step = steps.partition_point(|s| s.t1() < tau).min(steps.len() - 1);
+        (steps[step].eval(tau), piece.contact)
+    }
+}
+
+/// The sample of state `y` (dimensionless, contact set `contact`) at output
+/// time `time`, with x shifted by `x_shift` (dimensionless).
+fn make_sample(
+    model: &Model,
+    units: &Units,
+    time: f64,
+    y: &[f64; STATE_DIM],
+    contact: crate::model::Contact,
+    x_shift: f64,
+) -> Sample {
+    let x = y[state::X] + x_shift;
+    let phi = y[state::PHI];
+    let (sin_phi, cos_phi) = phi.sin_cos();
+    let rest = model.params.leg_length;
+    let mut legs = [LegSample::default(); 4];
+    for (leg, out) in legs.iter_mut().enumerate() {
+        let d = model.hip_offset[leg];
+        let alpha = y[state::alpha(leg)];
+        let theta = alpha + phi;
+        let (sin_theta, cos_theta) = theta.sin_cos();
+        let hip_x = x + d * cos_phi;
+        let hip_y = y[state::Y] + d * sin_phi;
+        let on_ground = contact.contains(leg);
+        let length = if on_ground { model.stance_leg_length(leg, y) } else { rest };
+        let force = if on_ground { model.stiffness[leg] * (rest - length) } else { 0.0 };
+        *out = LegSample {
+            alpha,
+            dalpha: y[state::dalpha(leg)] * units.angular_rate,
+            theta,
+            length: length * units.length,
+            foot_x: (hip_x + length * sin_theta) * units.length,
+            foot_y: (hip_y - length * cos_theta) * units.length,
+            grf_x: -force * sin_theta * units.force,
+            grf_y: force * cos_theta * units.force,
+            contact: on_ground,
+        };
+    }
+    Sample {
+        time,
+        torso: TorsoSample {
+            x: x * units.length,
+            y: y[state::Y] * units.length,
+            phi,
+            dx: y[state::DX] * units.speed,
+            dy: y[state::DY] * units.speed,
+            dphi: y[state::DPHI] * units.angular_rate,
+        },
+        legs,
+    }
+}
+
+/// Samples `strides` consecutive strides of `orbit` at `rate_hz` into a
+/// reference trajectory.
+///
+/// One stride is simulated with [`simulate`] (default [`Dop853`],
+/// tolerances 1e-12) and every sample is evaluated from the 7th-order dense
+/// output of the integration step that contains it. Later strides reuse it:
+/// the state at `k T + tau` is the state at `tau` with x shifted by
+/// `k x(T)`. The sample grid is described on [`Trajectory`]:
+/// `floor(strides * T * rate_hz) + 1` samples from `t = 0` to
+/// `t = strides * T` inclusive.
+///
+/// `rate_hz` is per output time unit: Hz (per second) when `scaling` is
+/// given, else per dimensionless time unit `sqrt(l0/g)`.
+///
+/// Errors: `rate_hz` not finite or outside (0, 10000]; `strides` outside
+/// 1..=100; more than [`MAX_SAMPLES`] samples or fewer than two; a bad
+/// scaling; an orbit whose stride cannot be simulated.
+pub fn sample(
+    model: &Model,
+    orbit: &OrbitVector,
+    rate_hz: f64,
+    strides: usize,
+    scaling: Option<&Scaling>,
+) -> Result<Trajectory, TrajectoryError> {
+    check_rate(rate_hz)?;
+    check_strides(strides)?;
+    let units = Units::resolve(model, scaling)?;
+    let period = orbit.period();
+    if !(period.is_finite() && period > 0.0) {
+        return Err(StrideError::BadPeriod(period).into());
+    }
+    let duration = strides as f64 * period * units.time;
+    let count = sample_count(rate_hz, strides, duration)?;
+
+    let record = simulate(model, &Dop853::default(), &orbit.0)?;
+    let lookup = DenseLookup::new(&record).ok_or(StrideError::BadPeriod(period))?;
+    let displacement = record.final_state[state::X];
+    let intervals = (count - 1) as f64;
+    let end = strides as f64 * period;
+
+    let mut samples = Vec::with_capacity(count);
+    for j in 0..count {
+        // Dimensionless time; exactly `end` at the last sample.
+        let t = end * (j as f64 / intervals);
+        // Stride index k in 0..strides, so that the very end is the end of
+        // the last stride (tau = T), not the start of one more.
+        let k = ((t / period).floor().max(0.0) as usize).min(strides - 1);
+        let tau = (t - k as f64 * period).clamp(0.0, period);
+        let (y, contact) = lookup.eval(tau);
+        samples.push(make_sample(model, &units, t * units.time, &y, contact, k as f64 * displacement));
+    }
+
+    Ok(Trajectory {
+        columns: columns(scaling.is_some()),
+        samples,
+        rate_hz,
+        sample_interval: duration / intervals,
+        strides,
+        period: period * units.time,
+        stride_displacement: displacement * units.length,
+        scaled: scaling.is_some(),
+    })
+}
+
+/// The timing of one leg within a stride.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LegTiming {
+    /// Which leg.
+    pub leg: Leg,
+    /// Touchdown time over the period, wrapped into [0, 1).
+    pub touchdown_phase: f64,
+    /// Liftoff time over the period, wrapped into [0, 1).
+    pub liftoff_phase: f64,
+    /// Stance duration over the period, in [0, 1]; a stance across t = 0
+    /// (touchdown after liftoff) is measured across the wrap.
+    pub duty_factor: f64,
+}
+
+impl LegTiming {
+    /// The timing of `leg` from its touchdown and liftoff times and the
+    /// period `period` (times are wrapped by one period if outside [0, T]).
+    pub fn from_times(leg: Leg, touchdown: f64, liftoff: f64, period: f64) -> Self {
+        let phase = |t: f64| {
+            let p = (t / period).rem_euclid(1.0);
+            // rem_euclid can round up to exactly 1.0 for tiny negatives.
+            if p >= 1.0 {
+                0.0
+            } else {
+                p
+            }
+        };
+        let touchdown_phase = phase(touchdown);
+        let liftoff_phase = phase(liftoff);
+        let mut duty = liftoff_phase - touchdown_phase;
+        if duty < 0.0 {
+            duty += 1.0;
+        }
+        LegTiming { leg, touchdown_phase, liftoff_phase, duty_factor: duty }
+    }
+}
+
+/// Unit labels of a [`GaitTiming`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct TimingUnits {
+    /// Unit of `period`: `s` or `sqrt(l0/g)`.
+    pub time: &'static str,
+    /// Unit of `frequency`: `Hz` or `1/sqrt(l0/g)`.
+    pub frequency: &'static str,
+    /// Unit of the speeds: `m/s` or `sqrt(g*l0)`.
+    pub speed: &'static str,
+    /// Unit of `stride_length`: `m` or `l0`.
+    pub length: &'static str,
+}
+
+/// The timing summary of a gait: what a controller or a gait diagram
+/// needs. In SI units when a [`Scaling`] is given (period in s, frequency
+/// in Hz, speeds in m/s, stride length in m), else dimensionless; phases,
+/// duty factors and the Froude number are dimensionless either way.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GaitTiming {
+    /// Legs in the order BL, FL, BR, FR.
+    pub legs: [LegTiming; 4],
+    /// Stride period T.
+    pub period: f64,
+    /// Stride frequency 1/T.
+    pub frequency: f64,
+    /// Forward speed at the apex (the orbit's `dx`, the paper's speed axis).
+    pub apex_speed: f64,
+    /// Mean forward speed over a stride, `x(T) / T`.
+    pub mean_speed: f64,
+    /// Forward distance per stride, `x(T)`.
+    pub stride_length: f64,
+    /// Froude number of the mean speed, `Fr = v^2 / (g l)` with `l` the
+    /// resting leg length (on the reference model, where `g = l = 1`, it is
+    /// the dimensionless mean speed squared). Dimensionless.
+    pub froude: f64,
+    /// Whether the dimensional fields are in SI units.
+    pub scaled: bool,
+    /// Unit labels of the dimensional fields.
+    pub units: TimingUnits,
+}
+
+/// The timing summary of `orbit` on `model` (one stride is simulated for
+/// the mean speed `x(T)/T`); see [`GaitTiming`] for the fields and units.
+///
+/// Errors: a bad scaling, or an orbit whose stride cannot be simulated.
+pub fn timing_summary(
+    model: &Model,
+    orbit: &OrbitVector,
+    scaling: Option<&Scaling>,
+) -> Result<GaitTiming, TrajectoryError> {
+    let units = Units::resolve(model, scaling)?;
+    let record = simulate(model, &Dop853::default(), &orbit.0)?;
+    let period = orbit.period();
+    let legs = Leg::ALL.map(|leg| {
+        let (td, lo) = orbit.stance_times(leg.index());
+        LegTiming::from_times(leg, td, lo, period)
+    });
+    let displacement = record.final_state[state::X];
+    let mean_speed = displacement / period;
+    let scaled = scaling.is_some();
+    Ok(GaitTiming {
+        legs,
+        period: period * units.time,
+        frequency: 1.0 / (period * units.time),
+        apex_speed: orbit.speed() * units.speed,
+        mean_speed: mean_speed * units.speed,
+        stride_length: displacement * units.length,
+        froude: mean_speed * mean_speed / model.params.leg_length,
+        scaled,
+        units: if scaled {
+            TimingUnits { time: "s", frequency: "Hz", speed: "m/s", length: "m" }
+        } else {
+            TimingUnits { time: "sqrt(l0/g)", frequency: "1/sqrt(l0/g)", speed: "sqrt(g*l0)", length: "l0" }
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_match_sample_values() {
+        let cols = columns(true);
+        assert_eq!(cols.len(), COLUMN_COUNT);
+        assert_eq!(COLUMN_COUNT, 43);
+        assert_eq!(cols[0].name, "t");
+        assert_eq!(cols[0].unit, "s");
+        assert_eq!(cols[7].name, "alpha_BL");
+        assert_eq!(cols[COLUMN_COUNT - 1].name, "contact_FR");
+        assert_eq!(cols[COLUMN_COUNT - 1].unit, "1");
+        let mut s = Sample::default();
+        s.legs[3].contact = true;
+        s.legs[1].grf_y = 2.5;
+        let v = s.values();
+        assert_eq!(v[COLUMN_COUNT - 1], 1.0);
+        let idx = cols.iter().position(|c| c.name == "grf_y_FL").unwrap();
+        assert_eq!(v[idx], 2.5);
+        let unscaled = columns(false);
+        assert_eq!(unscaled[0].unit, "sqrt(l0/g)");
+        assert_eq!(unscaled[4].unit, "sqrt(g*l0)");
+    }
+
+    #[test]
+    fn leg_timing_wraps_stance_across_zero() {
+        let t = LegTiming::from_times(Leg::BL, 0.3, 0.7, 1.0);
+        assert!((t.duty_factor - 0.4).abs() < 1e-15);
+        let t = LegTiming::from_times(Leg::FL, 0.8, 0.2, 1.0);
+        assert!((t.duty_factor - 0.4).abs() < 1e-15);
+        assert!((t.touchdown_phase - 0.8).abs() < 1e-15);
+        let t = LegTiming::from_times(Leg::BR, 2.0, 1.0, 2.0);
+        assert_eq!(t.touchdown_phase, 0.0);
+        assert!((t.liftoff_phase - 0.5).abs() < 1e-15);
+        let t = LegTiming::from_times(Leg::FR, -1e-300, 0.5, 1.0);
+        assert!(t.touchdown_phase >= 0.0 && t.touchdown_phase < 1.0);
+    }
+
+    #[test]
+    fn sample_count_convention() {
+        assert_eq!(sample_count(10.0, 1, 1.55).unwrap(), 16);
+        // A product just below an integer through rounding counts as it.
+        assert_eq!(0.29 * 100.0, 28.999999999999996);
+        assert_eq!(sample_count(100.0, 1, 0.29).unwrap(), 30);
+        assert!(matches!(sample_count(0.5, 1, 1.0), Err(TrajectoryError::TooFewSamples { .. })));
+        assert!(matches!(sample_count(1e4, 100, 200.0), Err(TrajectoryError::TooManySamples { .. })));
+        assert!(matches!(sample_count(1e4, 1, f64::INFINITY), Err(TrajectoryError::TooManySamples { .. })));
+    }
+
+    #[test]
+    fn scaling_limits_name_the_field() {
+        assert!(Scaling::new(12.0, 0.3, 9.81).is_ok());
+        assert!(Scaling::new(1e5, 100.0, 100.0).is_ok());
+        for (s, field) in [
+            (Scaling { mass_kg: 0.0, leg_length_m: 0.3, gravity: 9.81 }, "mass_kg"),
+            (Scaling { mass_kg: 1.1e5, leg_length_m: 0.3, gravity: 9.81 }, "mass_kg"),
+            (Scaling { mass_kg: 12.0, leg_length_m: f64::NAN, gravity: 9.81 }, "leg_length_m"),
+            (Scaling { mass_kg: 12.0, leg_length_m: 101.0, gravity: 9.81 }, "leg_length_m"),
+            (Scaling { mass_kg: 12.0, leg_length_m: 0.3, gravity: -9.81 }, "gravity"),
+            (Scaling { mass_kg: 12.0, leg_length_m: 0.3, gravity: f64::INFINITY }, "gravity"),
+        ] {
+            let err = s.validate().unwrap_err();
+            assert_eq!(err.field, field);
+            let text = err.to_string();
+            assert!(text.contains(field) && text.contains("must be"), "{text}");
+        }
+    }
+
+    #[test]
+    fn units_follow_the_model_length() {
+        let s = Scaling::new(12.0, 0.3, 9.81).unwrap();
+        let u = s.units(&Model::default());
+        assert!((u.time - (0.3f64 / 9.81).sqrt()).abs() < 1e-15);
+        assert!((u.speed - (9.81f64 * 0.3).sqrt()).abs() < 1e-15);
+        assert!((u.angular_rate * u.time - 1.0).abs() < 1e-15);
+        assert!((u.force - 12.0 * 9.81).abs() < 1e-12);
+        let long = crate::model::ModelParams { leg_length: 1.5, ..Default::default() }.build().unwrap();
+        assert!((s.units(&long).length - 0.2).abs() < 1e-15);
+    }
+
+    #[test]
+    fn scaling_deserializes_strictly() {
+        let s: Scaling = serde_json::from_str(r#"{"mass_kg": 12, "leg_length_m": 0.3, "gravity": 9.81}"#).unwrap();
+        assert_eq!(s, Scaling { mass_kg: 12.0, leg_length_m: 0.3, gravity: 9.81 });
+        assert!(serde_json::from_str::<Scaling>(r#"{"mass": 12, "leg_length_m": 0.3, "gravity": 9.81}"#).is_err());
+    }
+}
