@@ -256,6 +256,8 @@ struct Task {
     parent_subspace: Option<Subspace>,
     parent_branch: Option<usize>,
     from_bifurcation: Option<usize>,
+    /// The bifurcation point the branch grows from: its first orbit.
+    origin: Option<OrbitVector>,
 }
 
 /// What a task produced: the branch and the bifurcation points on it,
@@ -286,7 +288,7 @@ fn run_task(model: &Model, task: &Task, settings: &Settings, observer: &dyn Obse
             let daughter = bifurcation::branching_direction(model, &located).and_then(|d| {
                 // Both signs for a transcritical point (two different
                 // gaits); one for a pitchfork (the other is its mirror).
-                let first = bifurcation::first_daughter_orbit(model, located.breaking, &located.orbit, &d)?;
+                let first = bifurcation::first_daughter_orbit(model, located.breaking, &located.orbit, &d, &bifurcation::DAUGHTER_STEPS)?;
                 Some((first, d))
             });
             points.push((located, daughter));
@@ -340,8 +342,10 @@ fn gaits_along(orbits: &[BranchOrbit]) -> Vec<Gait> {
     out
 }
 
-fn branch_from(id: usize, task: &Task, trace: &Trace, mirror_of: Option<usize>) -> Branch {
-    let orbits: Vec<BranchOrbit> = trace.points.iter().map(|p| describe_with(&p.orbit, &p.linearization)).collect();
+fn branch_from(model: &Model, id: usize, task: &Task, trace: &Trace, mirror_of: Option<usize>) -> Branch {
+    let origin = task.origin.and_then(|o| crate::continuation::describe(model, &o).ok());
+    let orbits: Vec<BranchOrbit> =
+        origin.into_iter().chain(trace.points.iter().map(|p| describe_with(&p.orbit, &p.linearization))).collect();
     finish_branch(id, task.subspace, task.parent_branch, task.from_bifurcation, mirror_of, trace.stop.clone(), orbits)
 }
 
@@ -357,9 +361,14 @@ fn finish_branch(
     let speed_min = orbits.iter().map(|o| o.speed).fold(f64::INFINITY, f64::min);
     let speed_max = orbits.iter().map(|o| o.speed).fold(f64::NEG_INFINITY, f64::max);
     let gaits = gaits_along(&orbits);
+    // A daughter's first orbit is its bifurcation point, of the parent's
+    // gait; it is born as the gait of the next one.
+    let born = if from_bifurcation.is_some() { 1 } else { 0 };
+    let gait = orbits.get(born).or(orbits.first()).map(|o| o.gait).unwrap_or(Gait::PF);
+    let gaits = if from_bifurcation.is_some() && orbits.len() > 1 { gaits_along(&orbits[1..]) } else { gaits };
     Branch {
         id,
-        gait: gaits.first().copied().unwrap_or(Gait::PF),
+        gait,
         gaits,
         subspace,
         parent,
@@ -405,19 +414,28 @@ fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Resu
     let root = seeds
         .iter()
         .filter_map(|seed| {
-            let first = bifurcation::first_daughter_orbit(model, vertical, &seed.hop, &seed.direction)?;
+            let first = bifurcation::first_daughter_orbit(model, vertical, &seed.hop, &seed.direction, &bifurcation::DAUGHTER_STEPS)?;
             let psi = crate::gait::symmetries(model, &first);
-            psi.time_reversible.then_some((seed, first))
+            psi.time_reversible.then_some(seed)
         })
         .next()
         .ok_or_else(|| AtlasError::NoSeed("no time-reversible pronking branch leaves the vertical hops".into()))?;
+    // Start just on the backward side of the hop and continue forward
+    // through it, so that the branch covers speed 0 (its backward half
+    // is the mirror image of the forward one).
+    let backward = -&root.direction;
+    let start = bifurcation::first_daughter_orbit(model, vertical, &root.hop, &backward, &[0.05, 0.02])
+        .filter(|o| o.speed() < 0.0 && o.speed() > settings.min_speed - 0.05)
+        .or_else(|| bifurcation::first_daughter_orbit(model, vertical, &root.hop, &root.direction, &bifurcation::DAUGHTER_STEPS))
+        .ok_or_else(|| AtlasError::NoSeed("could not step onto the pronking branch".into()))?;
     let mut tasks = vec![Task {
         subspace: Subspace::Pronking,
-        start: root.1,
-        direction: root.0.direction.clone(),
+        start,
+        direction: root.direction.clone(),
         parent_subspace: None,
         parent_branch: None,
         from_bifurcation: None,
+        origin: None,
     }];
 
     let mut branches: Vec<Branch> = Vec::new();
@@ -442,7 +460,7 @@ fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Resu
                 break;
             }
             let id = branches.len();
-            let branch = branch_from(id, task, &result.trace, None);
+            let branch = branch_from(model, id, task, &result.trace, None);
             orbit_count += branch.orbits.len();
             let gait = branch.gait;
             branches.push(branch);
@@ -481,7 +499,7 @@ fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Resu
                     let start = if sign > 0.0 {
                         Some(first)
                     } else {
-                        bifurcation::first_daughter_orbit(model, located.breaking, &located.orbit, &(-&direction))
+                        bifurcation::first_daughter_orbit(model, located.breaking, &located.orbit, &(-&direction), &bifurcation::DAUGHTER_STEPS)
                     };
                     if let Some(start) = start {
                         next.push(Task {
@@ -491,6 +509,7 @@ fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Resu
                             parent_subspace: Some(located.breaking.from),
                             parent_branch: Some(id),
                             from_bifurcation: Some(bif_id),
+                            origin: Some(located.orbit),
                         });
                     }
                 }

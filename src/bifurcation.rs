@@ -141,20 +141,29 @@ pub struct Located {
 /// With `joined_at_end` (the branch ended by running into a more symmetric
 /// subspace) the last pair is skipped too, for the same reason.
 pub fn scan(model: &Model, subspace: Subspace, points: &[Point], joined_at_end: bool, speed_tolerance: f64) -> Vec<Located> {
-    let mut found = Vec::new();
-    for breaking in Breaking::candidates(subspace) {
+    let values_of = |breaking: Breaking| -> Vec<f64> {
         let mut left: Option<DVector<f64>> = None;
-        let values: Vec<f64> = points
+        points
             .iter()
             .map(|p| {
                 let v = test_at(breaking, p, left.as_ref());
                 left = v.left.clone();
                 v.value
             })
-            .collect();
+            .collect()
+    };
+    let flips = |values: &[f64], k: usize| values[k] != 0.0 && values[k].signum() != values[k + 1].signum();
+    // The bordered test in the branch's own subspace: where it flips, the
+    // branch crosses another branch of its own subspace (the pronking
+    // branch through the in-place hop), and the bordered tests of larger
+    // subspaces flip with it without any symmetry breaking.
+    let own = values_of(Breaking { from: subspace, into: subspace });
+    let mut found = Vec::new();
+    for breaking in Breaking::candidates(subspace) {
+        let values = values_of(breaking);
         let end = points.len().saturating_sub(if joined_at_end { 2 } else { 1 });
         for k in 1..end {
-            if values[k] == 0.0 || values[k].signum() == values[k + 1].signum() {
+            if !flips(&values, k) || (breaking.mirror().is_none() && flips(&own, k)) {
                 continue;
             }
             if let Some(located) = locate(model, subspace, breaking, &points[k], &points[k + 1], k, values[k], speed_tolerance) {
@@ -268,8 +277,11 @@ pub fn branching_direction(model: &Model, located: &Located) -> Option<DVector<f
     (n > 1e-9).then(|| direction / n)
 }
 
+/// Steps off a branch point tried in turn by [`first_daughter_orbit`].
+pub const DAUGHTER_STEPS: [f64; 4] = [0.02, 0.05, 0.01, 0.1];
+
 /// The first orbit of a daughter branch: from the branch point `origin`
-/// a step `epsilon` along `direction`, corrected in the daughter subspace
+/// a step `epsilon` (each of `steps` in turn) along `direction`, corrected in the daughter subspace
 /// under the condition `direction . (u - origin) = epsilon`. Returns it
 /// only when it really left the parent subspace.
 pub fn first_daughter_orbit(
@@ -277,9 +289,10 @@ pub fn first_daughter_orbit(
     breaking: Breaking,
     origin: &OrbitVector,
     direction: &DVector<f64>,
+    steps: &[f64],
 ) -> Option<OrbitVector> {
     let corrector = Corrector::default().with_basis(Some(breaking.into.basis()));
-    for epsilon in [0.02, 0.05, 0.01, 0.1] {
+    for &epsilon in steps {
         let mut guess = *origin;
         for i in 0..ORBIT_DIM {
             guess.0[i] += epsilon * direction[i];

@@ -1,5 +1,6 @@
 //! The command line: `gaitd residual`, `gaitd correct` (JSON on stdin and
-//! stdout), so that other tools and scripts can drive the core.
+//! stdout), `gaitd atlas`, `gaitd solve` and `gaitd serve`, so that other
+//! tools and scripts can drive the core.
 //!
 //! Every failure is one line on stderr (`error: ...`) and a non-zero exit
 //! code: 1 for bad input or a failed computation, 2 for bad usage.
@@ -9,6 +10,9 @@ use std::io::Read;
 use clap::{Parser, Subcommand};
 use serde::{Deserialize, Serialize};
 
+use crate::atlas::AtlasOptions;
+use crate::continuation::{Observer, Progress};
+use crate::gait::Gait;
 use crate::model::{Model, ModelParams};
 use crate::orbit::stride::{max_abs, residual_with};
 use crate::orbit::{Constraint, Corrector, OrbitVector};
@@ -31,6 +35,30 @@ pub enum Command {
         #[arg(long)]
         speed: Option<f64>,
     },
+    /// Compute the gait atlas of a model (JSON on stdout, progress on stderr).
+    Atlas {
+        /// Model parameters as JSON (overrides of the reference model), or
+        /// @FILE to read them from a file.
+        #[arg(long)]
+        model: Option<String>,
+        /// Highest apex speed to continue branches to.
+        #[arg(long, default_value_t = 10.0)]
+        max_speed: f64,
+    },
+    /// The orbit of a gait at an exact apex speed (computes the atlas first).
+    Solve {
+        /// Gait: PF, BG, BE, HG, HE, FG, FE, GG or GE.
+        #[arg(long)]
+        gait: String,
+        /// Apex forward speed.
+        #[arg(long, allow_hyphen_values = true)]
+        speed: f64,
+        /// Model parameters as JSON, or @FILE.
+        #[arg(long)]
+        model: Option<String>,
+    },
+    /// Run the HTTP service: the JSON API described in openapi.yaml.
+    Serve(crate::api::ServeConfig),
 }
 
 /// The JSON input of `residual` and `correct`.
@@ -88,6 +116,45 @@ fn print_json<T: Serialize>(value: &T) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Parses `--model` (JSON, or @FILE) into a validated model.
+fn parse_model(arg: Option<&str>) -> Result<Model, CliError> {
+    let params = match arg {
+        None => ModelParams::default(),
+        Some(text) => {
+            let text = match text.strip_prefix('@') {
+                Some(path) => std::fs::read_to_string(path)
+                    .map_err(|e| CliError::Input(format!("--model: cannot read {path}: {e}")))?,
+                None => text.to_string(),
+            };
+            serde_json::from_str(&text).map_err(|e| CliError::Input(format!("--model: invalid JSON: {e}")))?
+        }
+    };
+    params.build().map_err(|e| CliError::Input(e.to_string()))
+}
+
+/// A progress bar on stderr (hidden when stderr is not a terminal).
+struct Bar(indicatif::ProgressBar);
+
+impl Observer for Bar {
+    fn progress(&self, progress: &Progress) {
+        self.0.set_position((progress.fraction * 1000.0) as u64);
+        self.0.set_message(format!("{} ({} orbits)", progress.current, progress.orbits));
+    }
+}
+
+fn compute_with_progress(model: &Model, options: &AtlasOptions) -> Result<crate::atlas::Atlas, CliError> {
+    let bar = indicatif::ProgressBar::new(1000);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {percent:>3}% {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let observer = Bar(bar);
+    let atlas = crate::atlas::compute(model, options, &observer).map_err(|e| CliError::Compute(e.to_string()));
+    observer.0.finish_and_clear();
+    atlas
+}
+
 fn check_speed(speed: f64) -> Result<f64, CliError> {
     if !speed.is_finite() || !(-20.0..=20.0).contains(&speed) {
         return Err(CliError::Input(format!("--speed {speed} is out of range: must be finite and in [-20, 20]")));
@@ -104,6 +171,47 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             let (r, _) = residual_with(&model, &corrector.solver, &orbit.0, &mut Default::default())
                 .map_err(|e| CliError::Compute(e.to_string()))?;
             print_json(&ResidualOutput { max_abs_residual: max_abs(&r), residual: r.to_vec() })
+        }
+        Command::Atlas { model, max_speed } => {
+            let model = parse_model(model.as_deref())?;
+            let options = AtlasOptions { max_speed, ..AtlasOptions::default() };
+            options.validate().map_err(|e| CliError::Input(format!("--max-speed: {e}")))?;
+            let atlas = compute_with_progress(&model, &options)?;
+            print_json(&atlas)
+        }
+        Command::Solve { gait, speed, model } => {
+            let gait: Gait = gait.parse().map_err(|e| CliError::Input(format!("--gait: {e}")))?;
+            let speed = check_speed(speed)?;
+            let model = parse_model(model.as_deref())?;
+            let options = AtlasOptions { max_speed: (speed + 1.0).clamp(10.0, 20.0), ..AtlasOptions::default() };
+            let atlas = compute_with_progress(&model, &options)?;
+            let solution = atlas.solve(&model, gait, speed).map_err(|e| CliError::Compute(e.to_string()))?;
+            let symmetries = crate::gait::symmetries(&model, &solution.orbit.orbit);
+            print_json(&serde_json::json!({
+                "gait": gait,
+                "orbit": solution.orbit.orbit,
+                "speed": solution.orbit.speed,
+                "mean_speed": solution.orbit.mean_speed,
+                "period": solution.orbit.period,
+                "dphi": solution.orbit.dphi,
+                "max_abs_residual": solution.orbit.max_abs_residual,
+                "multipliers": solution.orbit.multipliers,
+                "stable": solution.orbit.stable,
+                "symmetries": symmetries,
+                "branch": solution.branch,
+            }))
+        }
+        Command::Serve(config) => {
+            let runtime = tokio::runtime::Builder::new_multi_thread()
+                .enable_all()
+                .build()
+                .map_err(|e| CliError::Compute(format!("cannot start the async runtime: {e}")))?;
+            let served = runtime.block_on(crate::api::serve(config));
+            // A computation that ignores cancellation must not keep the
+            // process alive; its job stays in the table and is re-run at
+            // the next start.
+            runtime.shutdown_timeout(std::time::Duration::from_secs(1));
+            served.map_err(|e| CliError::Compute(format!("{e:#}")))
         }
         Command::Correct { speed } => {
             let speed = speed.map(check_speed).transpose()?;

@@ -228,7 +228,10 @@ pub fn continue_branch(
                 };
                 let distances: Vec<f64> = smaller.iter().map(|&s| distance_to(s, &p.orbit.0)).collect();
                 points.push(p);
-                if speed > settings.max_speed || speed < settings.min_speed {
+                // A branch may start a little below the window (pronking
+                // starts just behind the in-place hop).
+                let below = speed < settings.min_speed && (speed < settings.min_speed - 0.05 || points.len() > 3);
+                if speed > settings.max_speed || below {
                     break StopReason::SpeedLimit;
                 }
                 if back_home {

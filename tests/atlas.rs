@@ -1,0 +1,189 @@
+//! The gait atlas of the reference model: branches of all nine gaits from
+//! one in-place hop, the bifurcation points of MODEL.md §4, agreement with
+//! the published branches, and `solve`.
+
+mod common;
+
+use std::sync::OnceLock;
+
+use gaitd::atlas::{compute, Atlas, AtlasOptions, SolveError};
+use gaitd::continuation::Silent;
+use gaitd::gait::{symmetries, Gait};
+use gaitd::model::Model;
+use gaitd::orbit::layout::PERIODIC_DIM;
+use gaitd::orbit::stride::{max_abs, residual};
+use gaitd::orbit::{Constraint, Corrector};
+
+fn atlas() -> &'static Atlas {
+    static ATLAS: OnceLock<Atlas> = OnceLock::new();
+    ATLAS.get_or_init(|| compute(&Model::default(), &AtlasOptions::default(), &Silent).expect("atlas"))
+}
+
+#[test]
+fn atlas_has_branches_of_all_nine_gaits() {
+    let atlas = atlas();
+    for gait in Gait::ALL {
+        assert!(atlas.branches.iter().any(|b| b.gait == gait), "no branch of gait {gait}");
+    }
+    for b in &atlas.branches {
+        assert!(b.speed_max <= 10.0 + 0.5 && b.speed_min >= -0.05, "branch {} out of window", b.id);
+        assert!(!b.orbits.is_empty());
+    }
+}
+
+#[test]
+fn bifurcation_points_match_the_paper() {
+    let atlas = atlas();
+    // MODEL.md §4: point, branch it lies on, branch it spawns, speed.
+    let table = [
+        ("A", Gait::PF, &[Gait::BG, Gait::BE][..], 4.4),
+        ("B", Gait::BG, &[Gait::HG][..], 4.6),
+        ("C", Gait::BE, &[Gait::HE][..], 6.1),
+        ("D", Gait::BG, &[Gait::FG][..], 5.7),
+        ("E", Gait::BE, &[Gait::FE][..], 4.8),
+        ("F", Gait::FG, &[Gait::GG][..], 6.0),
+        ("G", Gait::HE, &[Gait::GE][..], 6.2),
+    ];
+    for (label, on, spawns, speed) in table {
+        let point = atlas
+            .bifurcations
+            .iter()
+            .find(|b| b.label == label)
+            .unwrap_or_else(|| panic!("no bifurcation {label}"));
+        assert_eq!(atlas.branches[point.on_branch].gait, on, "{label} lies on the wrong branch");
+        for gait in spawns {
+            assert!(
+                point.daughters.iter().any(|&d| atlas.branches[d].gait == *gait),
+                "{label} does not spawn {gait}"
+            );
+        }
+        assert!((point.speed - speed).abs() <= 0.15, "{label} at {} (paper {speed})", point.speed);
+    }
+    let a = atlas.bifurcations.iter().find(|b| b.label == "A").unwrap();
+    assert!((a.speed - 4.434).abs() <= 1e-3, "A at {}", a.speed);
+}
+
+#[test]
+fn every_atlas_orbit_is_periodic() {
+    let model = Model::default();
+    let mut count = 0;
+    for b in &atlas().branches {
+        for o in &b.orbits {
+            let r = max_abs(&residual(&model, &o.orbit.0).unwrap());
+            assert!(r <= 1e-9, "branch {} orbit at speed {}: residual {r:e}", b.id, o.speed);
+            assert!(o.max_abs_residual <= 1e-9);
+            assert_eq!(o.multipliers.len(), 12);
+            count += 1;
+        }
+    }
+    assert!(count > 300);
+}
+
+#[test]
+fn published_branches_are_orbits_of_the_computed_ones() {
+    let Some(dir) = common::reference_dir() else { return };
+    let model = Model::default();
+    let atlas = atlas();
+    for name in common::BRANCHES {
+        let gait: Gait = name.parse().unwrap();
+        let reference = common::load(&dir, name);
+        // The computed branches of that gait (a pitchfork's daughter and
+        // its mirror image both count: the published HG may lead with
+        // either hind leg).
+        let branches: Vec<_> = atlas.branches.iter().filter(|b| b.gait == gait && b.from_bifurcation.map_or(true, |f| {
+            let on = atlas.branches[atlas.bifurcations[f].on_branch].gait;
+            // HG also appears on HE's branch past its gait change; take
+            // the branches born as the gait from the paper's parent.
+            matches!((on, gait), (Gait::PF, _) | (Gait::BG, Gait::HG) | (Gait::PF, Gait::BG) | (Gait::PF, Gait::BE))
+        })).collect();
+        assert!(!branches.is_empty(), "no computed {name} branch");
+        let mut worst = 0.0_f64;
+        for (i, published) in reference.orbits.iter().enumerate() {
+            let speed = published.speed();
+            let mut best = f64::INFINITY;
+            'search: for branch in &branches {
+                let corrector = Corrector::default().with_basis(Some(branch.subspace.basis()));
+                // Guesses: interpolation on every bracketing segment, and
+                // near a fold tip (between two computed points of the same
+                // side) the computed orbits close in speed.
+                let mut guesses = Vec::new();
+                for pair in branch.orbits.windows(2) {
+                    let (a, b) = (&pair[0], &pair[1]);
+                    if speed < a.speed.min(b.speed) - 1e-9 || speed > a.speed.max(b.speed) + 1e-9 {
+                        continue;
+                    }
+                    let w = if (b.speed - a.speed).abs() > 0.0 { (speed - a.speed) / (b.speed - a.speed) } else { 0.0 };
+                    let mut guess = a.orbit;
+                    for k in 0..22 {
+                        guess.0[k] += w * (b.orbit.0[k] - a.orbit.0[k]);
+                    }
+                    guesses.push(guess);
+                }
+                guesses.extend(branch.orbits.iter().filter(|o| (o.speed - speed).abs() < 0.02).map(|o| o.orbit));
+                for guess in guesses {
+                    let Ok(out) = corrector.correct(&model, &guess, &Constraint::Speed(speed)) else { continue };
+                    let dist = (0..PERIODIC_DIM).map(|k| (out.orbit.0[k] - published.0[k]).abs()).fold(0.0, f64::max);
+                    best = best.min(dist);
+                    if best <= 1e-6 {
+                        break 'search;
+                    }
+                }
+            }
+            assert!(best <= 1e-6, "{name}[{i}] at speed {speed}: nearest computed orbit differs by {best:e}");
+            worst = worst.max(best);
+        }
+        eprintln!("{name}: {} published orbits matched, worst state difference {worst:e}", reference.orbits.len());
+    }
+}
+
+#[test]
+fn time_reversal_gives_an_orbit_for_bounding_not_for_half_bounding() {
+    let model = Model::default();
+    let atlas = atlas();
+    let pick = |gait: Gait| {
+        let b = atlas.branches.iter().find(|b| b.gait == gait).unwrap();
+        b.orbits[b.orbits.len() / 2].orbit
+    };
+    let bg = symmetries(&model, &pick(Gait::BG));
+    assert!(bg.time_reversible, "psi(BG) residual {:e}", bg.time_reversal_residual);
+    assert!(bg.permutations.contains(&"(BL,BR)(FL,FR)"));
+    let hg = symmetries(&model, &pick(Gait::HG));
+    assert!(!hg.time_reversible, "psi(HG) residual {:e}", hg.time_reversal_residual);
+    assert!(hg.permutations.contains(&"(FL,FR)") && !hg.permutations.contains(&"(BL,BR)"));
+}
+
+#[test]
+fn solve_lands_on_the_exact_speed_or_names_the_intervals() {
+    let model = Model::default();
+    let atlas = atlas();
+    let be = atlas.solve(&model, Gait::BE, 7.0).unwrap();
+    assert_eq!(be.orbit.gait, Gait::BE);
+    assert!((be.orbit.speed - 7.0).abs() <= 1e-9);
+    assert!(max_abs(&residual(&model, &be.orbit.orbit.0).unwrap()) <= 1e-9);
+    match atlas.solve(&model, Gait::HG, 8.0) {
+        Err(SolveError::GaitAbsent { intervals, .. }) => {
+            assert!(!intervals.is_empty());
+            assert!(intervals.iter().all(|&(a, b)| b < 8.0 && a <= b));
+        }
+        other => panic!("HG at speed 8 should be absent, got {other:?}"),
+    }
+}
+
+#[test]
+fn floquet_multipliers_include_the_trivial_one() {
+    for b in &atlas().branches {
+        for o in b.orbits.iter().step_by(7) {
+            let nearest = o.multipliers.iter().map(|m| ((m[0] - 1.0).powi(2) + m[1].powi(2)).sqrt()).fold(f64::INFINITY, f64::min);
+            assert!(nearest < 1e-6, "branch {} speed {}: no multiplier at 1 ({nearest:e})", b.id, o.speed);
+        }
+    }
+}
+
+#[test]
+fn atlas_does_not_depend_on_thread_count() {
+    let model = Model::default();
+    let one = compute(&model, &AtlasOptions { threads: 1, ..AtlasOptions::default() }, &Silent).unwrap();
+    let a = serde_json::to_string(&one).unwrap();
+    let b = serde_json::to_string(atlas()).unwrap();
+    assert_eq!(a, b);
+}
