@@ -90,12 +90,7 @@ fn published_branches_are_orbits_of_the_computed_ones() {
         // The computed branches of that gait (a pitchfork's daughter and
         // its mirror image both count: the published HG may lead with
         // either hind leg).
-        let branches: Vec<_> = atlas.branches.iter().filter(|b| b.gait == gait && b.from_bifurcation.map_or(true, |f| {
-            let on = atlas.branches[atlas.bifurcations[f].on_branch].gait;
-            // HG also appears on HE's branch past its gait change; take
-            // the branches born as the gait from the paper's parent.
-            matches!((on, gait), (Gait::PF, _) | (Gait::BG, Gait::HG) | (Gait::PF, Gait::BG) | (Gait::PF, Gait::BE))
-        })).collect();
+        let branches: Vec<_> = atlas.branches.iter().filter(|b| b.gait == gait).collect();
         assert!(!branches.is_empty(), "no computed {name} branch");
         let mut worst = 0.0_f64;
         for (i, published) in reference.orbits.iter().enumerate() {

@@ -1,0 +1,44 @@
+# gaitd: the gait service in a container.
+#
+#   docker build -t gaitd .
+#   docker run -p 8080:8080 -v gaitd-data:/data gaitd
+#
+# The SQLite database lives on the /data volume; the binary runs as an
+# unprivileged user.
+
+FROM rust:1-bookworm AS builder
+WORKDIR /src
+# Dependencies first, so that a source change does not rebuild them.
+COPY Cargo.toml Cargo.lock ./
+RUN mkdir -p src benches \
+    && echo 'fn main() {}' > src/main.rs \
+    && echo '' > src/lib.rs \
+    && echo 'fn main() {}' > benches/core.rs \
+    && cargo build --release --locked --bin gaitd \
+    && rm -rf src benches
+COPY src ./src
+COPY benches ./benches
+COPY migrations ./migrations
+COPY openapi.yaml ./
+# Make sure the real sources are newer than the stub build.
+RUN touch src/main.rs src/lib.rs \
+    && cargo build --release --locked --bin gaitd \
+    && strip target/release/gaitd
+
+FROM debian:bookworm-slim
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends ca-certificates tini \
+    && rm -rf /var/lib/apt/lists/* \
+    && groupadd --system --gid 10001 gaitd \
+    && useradd --system --uid 10001 --gid gaitd --home-dir /data --shell /usr/sbin/nologin gaitd \
+    && mkdir -p /data \
+    && chown gaitd:gaitd /data
+COPY --from=builder /src/target/release/gaitd /usr/local/bin/gaitd
+USER gaitd
+WORKDIR /data
+VOLUME ["/data"]
+EXPOSE 8080
+ENV RUST_LOG=gaitd=info,tower_http=info
+# tini forwards SIGTERM to gaitd, which shuts down gracefully.
+ENTRYPOINT ["/usr/bin/tini", "--", "gaitd"]
+CMD ["serve", "--addr", "0.0.0.0:8080", "--db", "/data/gaitd.db"]

@@ -1,0 +1,744 @@
+openapi: 3.1.0
+info:
+  title: gaitd
+  version: 0.1.0
+  summary: Natural gaits of a planar spring-mass quadruped as periodic orbits.
+  description: |
+    The gaits of the planar quadrupedal SLIP (Ding & Gan, RA-L 2024): ask for
+    a gait at an apex speed on a model and get its periodic orbit (22
+    numbers in the reference layout), its branch, symmetries, Floquet
+    multipliers, timing, and a sampled trajectory.
+
+    A model is content-addressed: its id is the first 16 hex digits of the
+    SHA-256 of its canonical parameter JSON. The first request on a model
+    computes its atlas (every branch found by continuation from the in-place
+    hop; seconds to minutes), so it answers 202 with a job to poll; later
+    requests are answered from the store.
+
+    Every error is an RFC 9457 problem document (`application/problem+json`)
+    whose `detail` names the offending field and the allowed values.
+  license:
+    name: MIT
+servers:
+  - url: http://127.0.0.1:8080
+tags:
+  - name: gaits
+  - name: jobs
+  - name: models
+  - name: orbits
+  - name: operations
+paths:
+  /healthz:
+    get:
+      tags: [operations]
+      operationId: healthz
+      summary: Liveness, with a database that answers.
+      responses:
+        "200":
+          description: Up.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status, version]
+                properties:
+                  status: { type: string, const: ok }
+                  version: { type: string }
+        "500": { $ref: "#/components/responses/Internal" }
+  /metrics:
+    get:
+      tags: [operations]
+      operationId: metrics
+      summary: Prometheus metrics.
+      description: |
+        Text exposition format 0.0.4. Among others:
+        `gaitd_http_requests_total{method,route,status}`,
+        `gaitd_http_request_duration_seconds` (histogram),
+        `gaitd_job_queue_depth`, `gaitd_jobs_running`,
+        `gaitd_jobs_total{outcome}`, `gaitd_orbits_cached`,
+        `gaitd_solve_seconds` and `gaitd_atlas_seconds` (histograms).
+      responses:
+        "200":
+          description: The metrics.
+          content:
+            text/plain:
+              schema: { type: string }
+  /openapi.yaml:
+    get:
+      tags: [operations]
+      operationId: openapi
+      summary: This document.
+      responses:
+        "200":
+          description: The OpenAPI description of the service.
+          content:
+            application/yaml:
+              schema: { type: string }
+  /v1/gaits:
+    post:
+      tags: [gaits]
+      operationId: requestGait
+      summary: The orbit of a gait at an apex speed on a model.
+      description: |
+        200 with the orbit when it is in the store. Otherwise 202 with a job
+        (and a `Location` header) that computes it; identical requests in
+        flight share one job. 422 when the model's atlas is known and the
+        gait does not exist at that speed: the problem's `intervals` lists
+        the speed intervals where it does.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: "#/components/schemas/GaitRequest" }
+            example: { model: { k: 10, lb: 0.5 }, gait: BG, speed: 5.0 }
+      responses:
+        "200":
+          description: The orbit, from the store.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Orbit" }
+        "202":
+          description: A job computes the orbit; poll the `Location`.
+          headers:
+            Location:
+              description: The job, `/v1/jobs/{id}`.
+              schema: { type: string }
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Job" }
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "413": { $ref: "#/components/responses/TooLarge" }
+        "415": { $ref: "#/components/responses/UnsupportedMediaType" }
+        "422": { $ref: "#/components/responses/GaitAbsent" }
+        "500": { $ref: "#/components/responses/Internal" }
+        "503": { $ref: "#/components/responses/Timeout" }
+  /v1/jobs/{id}:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      tags: [jobs]
+      operationId: getJob
+      summary: A job's status, progress and result link.
+      responses:
+        "200":
+          description: The job.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Job" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "500": { $ref: "#/components/responses/Internal" }
+    delete:
+      tags: [jobs]
+      operationId: cancelJob
+      summary: Cancels a job.
+      description: |
+        A queued job is cancelled at once (200). A running one is asked to
+        stop (202, `cancel_requested: true`) and becomes `cancelled` at the
+        computation's next check. A job cancelled before answers 200; one
+        that succeeded or failed answers 409.
+      responses:
+        "200":
+          description: The job, cancelled.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Job" }
+        "202":
+          description: The job, asked to stop.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Job" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "409": { $ref: "#/components/responses/Conflict" }
+        "500": { $ref: "#/components/responses/Internal" }
+  /v1/models/{model_id}:
+    parameters:
+      - $ref: "#/components/parameters/ModelId"
+    get:
+      tags: [models]
+      operationId: getModel
+      summary: A model's parameters and the status of its atlas.
+      responses:
+        "200":
+          description: The model.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Model" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "500": { $ref: "#/components/responses/Internal" }
+  /v1/models/{model_id}/branches:
+    parameters:
+      - $ref: "#/components/parameters/ModelId"
+    get:
+      tags: [models]
+      operationId: listBranches
+      summary: The branches of a model's atlas (empty until it is computed).
+      responses:
+        "200":
+          description: The branches, in atlas order.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [model_id, branches]
+                properties:
+                  model_id: { type: string }
+                  branches:
+                    type: array
+                    items: { $ref: "#/components/schemas/BranchSummary" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "500": { $ref: "#/components/responses/Internal" }
+  /v1/models/{model_id}/bifurcations:
+    parameters:
+      - $ref: "#/components/parameters/ModelId"
+    get:
+      tags: [models]
+      operationId: listBifurcations
+      summary: The bifurcation points of a model's atlas.
+      responses:
+        "200":
+          description: The bifurcations.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [model_id, bifurcations]
+                properties:
+                  model_id: { type: string }
+                  bifurcations:
+                    type: array
+                    items: { $ref: "#/components/schemas/Bifurcation" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "500": { $ref: "#/components/responses/Internal" }
+  /v1/branches/{id}:
+    parameters:
+      - name: id
+        in: path
+        required: true
+        description: Branch id (from a branch list or an orbit's links).
+        schema: { type: integer, format: int64 }
+    get:
+      tags: [models]
+      operationId: getBranch
+      summary: A branch with its orbits in continuation order.
+      responses:
+        "200":
+          description: The branch.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Branch" }
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "500": { $ref: "#/components/responses/Internal" }
+  /v1/orbits/{id}:
+    parameters:
+      - $ref: "#/components/parameters/OrbitId"
+      - $ref: "#/components/parameters/MassKg"
+      - $ref: "#/components/parameters/LegLengthM"
+      - $ref: "#/components/parameters/Gravity"
+    get:
+      tags: [orbits]
+      operationId: getOrbit
+      summary: An orbit with its symmetries, multipliers and timing summary.
+      description: |
+        The timing summary is dimensionless unless `mass_kg` and
+        `leg_length_m` are given (then SI; `gravity` defaults to 9.81).
+      responses:
+        "200":
+          description: The orbit.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/OrbitDetails" }
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "422": { $ref: "#/components/responses/ComputationFailed" }
+        "500": { $ref: "#/components/responses/Internal" }
+  /v1/orbits/{id}/trajectory:
+    parameters:
+      - $ref: "#/components/parameters/OrbitId"
+      - name: rate_hz
+        in: query
+        description: |
+          Samples per time unit (per second with a scaling, else per
+          sqrt(l0/g)); finite, in (0, 10000]. rate_hz * strides * period
+          may give at most 50000 samples.
+        schema: { type: number, default: 500, exclusiveMinimum: 0, maximum: 10000 }
+      - name: strides
+        in: query
+        description: Consecutive strides to sample.
+        schema: { type: integer, default: 1, minimum: 1, maximum: 100 }
+      - name: format
+        in: query
+        schema: { type: string, enum: [json, csv], default: json }
+      - $ref: "#/components/parameters/MassKg"
+      - $ref: "#/components/parameters/LegLengthM"
+      - $ref: "#/components/parameters/Gravity"
+    get:
+      tags: [orbits]
+      operationId: getTrajectory
+      summary: The orbit sampled in time (torso, legs, feet, ground forces).
+      description: |
+        Dimensionless unless `mass_kg` and `leg_length_m` are given; then
+        times are in s, lengths in m, speeds in m/s, angular rates in rad/s
+        and forces in N (`gravity` defaults to 9.81 m/s^2). Each column
+        names its unit.
+      responses:
+        "200":
+          description: The trajectory.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Trajectory" }
+            text/csv:
+              schema:
+                type: string
+                description: A header line `name [unit],...`, then one line per sample.
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "422": { $ref: "#/components/responses/ComputationFailed" }
+        "500": { $ref: "#/components/responses/Internal" }
+        "503": { $ref: "#/components/responses/Timeout" }
+  /v1/residual:
+    post:
+      tags: [orbits]
+      operationId: residual
+      summary: The 22 residuals of an orbit on a model.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [orbit]
+              additionalProperties: false
+              properties:
+                model: { $ref: "#/components/schemas/ModelParams" }
+                orbit: { $ref: "#/components/schemas/OrbitVector" }
+      responses:
+        "200":
+          description: The residuals (13 periodicity, 8 ground, 1 section).
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [max_abs_residual, residual, layout]
+                properties:
+                  max_abs_residual: { type: number }
+                  residual:
+                    type: array
+                    items: { type: [number, "null"] }
+                    minItems: 22
+                    maxItems: 22
+                  layout: { $ref: "#/components/schemas/Layout" }
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "413": { $ref: "#/components/responses/TooLarge" }
+        "415": { $ref: "#/components/responses/UnsupportedMediaType" }
+        "422": { $ref: "#/components/responses/ComputationFailed" }
+        "500": { $ref: "#/components/responses/Internal" }
+components:
+  parameters:
+    JobId:
+      name: id
+      in: path
+      required: true
+      description: Job id (32 hex digits).
+      schema: { type: string }
+    ModelId:
+      name: model_id
+      in: path
+      required: true
+      description: Model id (16 hex digits, the content address of its parameters).
+      schema: { type: string, pattern: "^[0-9a-f]{16}$" }
+    OrbitId:
+      name: id
+      in: path
+      required: true
+      description: Orbit id.
+      schema: { type: integer, format: int64 }
+    MassKg:
+      name: mass_kg
+      in: query
+      description: Robot mass in kg, in (0, 1e5]; with leg_length_m, output is in SI units.
+      schema: { type: number, exclusiveMinimum: 0, maximum: 100000 }
+    LegLengthM:
+      name: leg_length_m
+      in: query
+      description: Resting leg length in m, in (0, 100]; with mass_kg.
+      schema: { type: number, exclusiveMinimum: 0, maximum: 100 }
+    Gravity:
+      name: gravity
+      in: query
+      description: Gravity in m/s^2, in (0, 100]; only with mass_kg and leg_length_m.
+      schema: { type: number, exclusiveMinimum: 0, maximum: 100, default: 9.81 }
+  responses:
+    BadRequest:
+      description: |
+        The request is malformed (JSON syntax, types, unknown fields, path or
+        query syntax) or a value is out of range; `field` and `allowed` name
+        which and what is accepted.
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
+          example:
+            type: /problems/invalid-input
+            title: Invalid input
+            status: 400
+            detail: "`speed` = 25 is out of range"
+            field: speed
+            allowed: "finite and in [0, 20]"
+    NotFound:
+      description: No such resource (or no such route).
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
+    Conflict:
+      description: The job has already finished.
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
+    TooLarge:
+      description: The request body exceeds the server's limit (64 KiB by default).
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
+    UnsupportedMediaType:
+      description: The body is not `application/json`.
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
+    GaitAbsent:
+      description: |
+        The gait does not exist at this speed on this model (or a
+        correction onto it failed); `intervals` lists the apex speed
+        intervals where it exists.
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
+          example:
+            type: /problems/gait-absent
+            title: Gait does not exist at this speed
+            status: 422
+            detail: "gait HG does not exist at apex speed 8 for this model; it exists for speeds [4.6000, 6.2000]"
+            field: speed
+            intervals: [[4.6, 6.2]]
+    ComputationFailed:
+      description: The orbit could not be evaluated or simulated.
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
+    Internal:
+      description: A server failure (logged; no details are given).
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
+    Timeout:
+      description: The request took longer than the server's limit (30 s by default).
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
+  schemas:
+    Problem:
+      description: An RFC 9457 problem document.
+      type: object
+      required: [type, title, status, detail]
+      properties:
+        type:
+          type: string
+          description: |
+            One of /problems/malformed-body, /problems/malformed-query,
+            /problems/invalid-input, /problems/invalid-model-parameter,
+            /problems/gait-absent, /problems/computation-failed,
+            /problems/not-found, /problems/method-not-allowed,
+            /problems/conflict, /problems/body-too-large, /problems/timeout,
+            /problems/client-error, /problems/internal.
+        title: { type: string }
+        status: { type: integer }
+        detail: { type: string }
+        field:
+          type: string
+          description: The offending field (`speed`, `gait`, `model.leg_stiffness`, `rate_hz`, `body`, ...).
+        allowed: { type: string, description: What the field accepts. }
+        intervals:
+          type: array
+          description: For an absent gait, the speed intervals where it exists.
+          items:
+            type: array
+            items: { type: number }
+            minItems: 2
+            maxItems: 2
+    Gait:
+      type: string
+      description: |
+        PF pronking; BG/BE bounding (gathered/extended suspension); HG/HE
+        half-bounding with spread hind legs; FG/FE half-bounding with spread
+        front legs; GG/GE galloping. Requests accept any letter case.
+      enum: [PF, BG, BE, HG, HE, FG, FE, GG, GE]
+    ModelParams:
+      type: object
+      description: |
+        Overrides of the reference model (dimensionless: torso mass 1,
+        gravity 1, torso length 1). The paper's symbols are accepted as
+        aliases.
+      additionalProperties: false
+      properties:
+        leg_stiffness: { type: number, exclusiveMinimum: 0, default: 10, description: "k; alias `k`" }
+        k: { type: number, exclusiveMinimum: 0 }
+        swing_stiffness: { type: number, minimum: 0, default: 20, description: "ks; alias `ks`" }
+        ks: { type: number, minimum: 0 }
+        pitch_inertia: { type: number, exclusiveMinimum: 0, default: 2, description: "J; alias `J`" }
+        J: { type: number, exclusiveMinimum: 0 }
+        leg_length: { type: number, exclusiveMinimum: 0, default: 1, description: "l; alias `l`" }
+        l: { type: number, exclusiveMinimum: 0 }
+        com_from_hind_hip: { type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5, description: "lb; alias `lb`" }
+        lb: { type: number, exclusiveMinimum: 0, exclusiveMaximum: 1 }
+        stiffness_ratio: { type: number, exclusiveMinimum: 0, default: 1, description: "kr; alias `kr`" }
+        kr: { type: number, exclusiveMinimum: 0 }
+    CanonicalModelParams:
+      type: object
+      required: [leg_stiffness, swing_stiffness, pitch_inertia, leg_length, com_from_hind_hip, stiffness_ratio]
+      properties:
+        leg_stiffness: { type: number }
+        swing_stiffness: { type: number }
+        pitch_inertia: { type: number }
+        leg_length: { type: number }
+        com_from_hind_hip: { type: number }
+        stiffness_ratio: { type: number }
+    GaitRequest:
+      type: object
+      required: [gait, speed]
+      additionalProperties: false
+      properties:
+        model: { $ref: "#/components/schemas/ModelParams" }
+        gait: { $ref: "#/components/schemas/Gait" }
+        speed:
+          type: number
+          minimum: 0
+          maximum: 20
+          description: Apex forward speed dx (the paper's speed axis), finite, in [0, 20].
+    OrbitVector:
+      type: array
+      description: |
+        The 22 numbers of an orbit in the reference layout: dx, y, dy, phi,
+        dphi, alpha/dalpha of BL, FL, BR, FR, the touchdown/liftoff times of
+        BL, FL, BR, FR, and the period T.
+      items: { type: number }
+      minItems: 22
+      maxItems: 22
+    Layout:
+      type: array
+      description: The names of the 22 numbers.
+      items: { type: string }
+      minItems: 22
+      maxItems: 22
+    Progress:
+      type: object
+      required: [fraction, current, orbits]
+      properties:
+        fraction: { type: number, minimum: 0, maximum: 1 }
+        current: { type: string, description: What is computed now. }
+        orbits: { type: integer, description: Orbits computed so far. }
+    Job:
+      type: object
+      required: [id, status, model_id, gait, speed, progress, cancel_requested, created_at, updated_at, links]
+      properties:
+        id: { type: string }
+        status: { type: string, enum: [queued, running, succeeded, failed, cancelled] }
+        model_id: { type: string }
+        gait: { $ref: "#/components/schemas/Gait" }
+        speed: { type: number }
+        progress: { $ref: "#/components/schemas/Progress" }
+        cancel_requested: { type: boolean }
+        result_orbit: { type: [integer, "null"] }
+        error:
+          description: Why the job failed.
+          oneOf:
+            - { $ref: "#/components/schemas/Problem" }
+            - { type: "null" }
+        created_at: { type: string }
+        updated_at: { type: string }
+        links:
+          type: object
+          required: [self, model]
+          properties:
+            self: { type: string }
+            model: { type: string }
+            result: { type: string, description: The orbit, once the job succeeded. }
+    Orbit:
+      type: object
+      required: [id, model_id, gait, speed, mean_speed, dphi, period, stable, max_abs_residual, orbit, layout, links]
+      properties:
+        id: { type: integer }
+        model_id: { type: string }
+        gait: { $ref: "#/components/schemas/Gait" }
+        speed: { type: number, description: Apex forward speed. }
+        requested_speed: { type: [number, "null"] }
+        mean_speed: { type: number, description: "Mean forward speed x(T)/T." }
+        dphi: { type: number, description: Apex pitch rate. }
+        period: { type: number }
+        stable: { type: boolean }
+        max_abs_residual: { type: number }
+        orbit: { $ref: "#/components/schemas/OrbitVector" }
+        layout: { $ref: "#/components/schemas/Layout" }
+        branch_id: { type: [integer, "null"] }
+        links:
+          type: object
+          required: [self, trajectory, model]
+          properties:
+            self: { type: string }
+            trajectory: { type: string }
+            branch: { type: string }
+            model: { type: string }
+    OrbitDetails:
+      allOf:
+        - { $ref: "#/components/schemas/Orbit" }
+        - type: object
+          required: [multipliers, symmetries, timing]
+          properties:
+            multipliers:
+              type: array
+              description: Floquet multipliers (re, im) of the apex return map.
+              items:
+                type: array
+                items: { type: number }
+                minItems: 2
+                maxItems: 2
+            symmetries:
+              type: object
+              properties:
+                permutations: { type: array, items: { type: string } }
+                time_reversal_residual: { type: number }
+                time_reversible: { type: boolean }
+            timing:
+              type: object
+              description: Per-leg phases and duty factors, period, frequency, speeds, stride length, Froude number.
+              properties:
+                legs:
+                  type: array
+                  items:
+                    type: object
+                    properties:
+                      leg: { type: string }
+                      touchdown_phase: { type: number }
+                      liftoff_phase: { type: number }
+                      duty_factor: { type: number }
+                period: { type: number }
+                frequency: { type: number }
+                apex_speed: { type: number }
+                mean_speed: { type: number }
+                stride_length: { type: number }
+                froude: { type: number }
+                scaled: { type: boolean }
+                units: { type: object }
+    Model:
+      type: object
+      required: [id, parameters, created_at, atlas, links]
+      properties:
+        id: { type: string }
+        parameters: { $ref: "#/components/schemas/CanonicalModelParams" }
+        created_at: { type: string }
+        atlas:
+          type: object
+          required: [status, branches]
+          properties:
+            status: { type: string, enum: [none, computing, ready, failed] }
+            error: { type: [string, "null"] }
+            computed_at: { type: [string, "null"] }
+            branches: { type: integer }
+        links:
+          type: object
+          properties:
+            self: { type: string }
+            branches: { type: string }
+            bifurcations: { type: string }
+    StopReason:
+      type: object
+      description: Why a branch ended.
+      required: [kind]
+      properties:
+        kind:
+          type: string
+          enum: [speed_limit, fold_back_to_start, event_order_changed, non_physical, step_below_minimum, joined_parent, max_points, cancelled]
+        detail: { type: string }
+    BranchSummary:
+      type: object
+      required: [id, model_id, index, gait, subspace, speed_min, speed_max, stop_reason, orbit_count, links]
+      properties:
+        id: { type: integer }
+        model_id: { type: string }
+        index: { type: integer, description: Index of the branch in its atlas. }
+        gait: { $ref: "#/components/schemas/Gait" }
+        gaits:
+          type: array
+          description: Every gait along the branch, in order of appearance (dphi can change sign along a branch).
+          items: { $ref: "#/components/schemas/Gait" }
+        subspace: { type: string, enum: [vertical, pronking, bounding, front_sync, hind_sync, full] }
+        parent: { type: [integer, "null"], description: Branch id of the parent. }
+        from_bifurcation_index: { type: [integer, "null"] }
+        mirror_of: { type: [integer, "null"] }
+        speed_min: { type: number }
+        speed_max: { type: number }
+        stop_reason: { $ref: "#/components/schemas/StopReason" }
+        orbit_count: { type: integer }
+        links:
+          type: object
+          properties:
+            self: { type: string }
+            model: { type: string }
+    Branch:
+      allOf:
+        - { $ref: "#/components/schemas/BranchSummary" }
+        - type: object
+          required: [orbits]
+          properties:
+            orbits:
+              type: array
+              items:
+                type: object
+                required: [id, gait, speed, dphi, period, stable]
+                properties:
+                  id: { type: integer }
+                  gait: { $ref: "#/components/schemas/Gait" }
+                  speed: { type: number }
+                  mean_speed: { type: number }
+                  dphi: { type: number }
+                  period: { type: number }
+                  stable: { type: boolean }
+                  max_abs_residual: { type: number }
+                  links:
+                    type: object
+                    properties:
+                      self: { type: string }
+    Bifurcation:
+      type: object
+      required: [id, index, label, speed, into, daughters, orbit]
+      properties:
+        id: { type: integer }
+        index: { type: integer }
+        label: { type: string, description: "A letter; the paper's A-G where the point matches its table." }
+        speed: { type: number }
+        on_branch: { type: [integer, "null"], description: Branch id. }
+        into: { type: string, description: Subspace of the daughters. }
+        daughters: { type: array, items: { type: integer }, description: Branch ids. }
+        orbit: { $ref: "#/components/schemas/OrbitVector" }
+    Trajectory:
+      type: object
+      required: [columns, rows, rate_hz, sample_interval, strides, period, stride_displacement, scaled]
+      properties:
+        columns:
+          type: array
+          items:
+            type: object
+            required: [name, unit]
+            properties:
+              name: { type: string }
+              unit: { type: string }
+        rows:
+          type: array
+          description: One array of numbers per sample, in column order.
+          items:
+            type: array
+            items: { type: number }
+        rate_hz: { type: number }
+        sample_interval: { type: number }
+        strides: { type: integer }
+        period: { type: number }
+        stride_displacement: { type: number }
+        scaled: { type: boolean }

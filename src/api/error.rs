@@ -1,0 +1,253 @@
+//! The service's one error type and its RFC 9457 `application/problem+json`
+//! rendering.
+//!
+//! Handlers return `Result<_, ApiError>` and use `?`; every 4xx says what
+//! was wrong with the request (the field, the value, the allowed range),
+//! every 5xx is logged here with its cause and answered with a generic
+//! text, so internal details never reach the client. Responses that do not
+//! come from a handler (axum's 404/405, the body limit's 413, the timeout's
+//! 408) are rewritten into problems by [`problem_for_plain_errors`].
+
+use axum::extract::rejection::{JsonRejection, QueryRejection};
+use axum::http::{header, HeaderValue, StatusCode};
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+
+use crate::model::ParameterError;
+
+/// The media type of a problem document.
+pub const PROBLEM_JSON: &str = "application/problem+json";
+
+/// A problem document (RFC 9457 §3) with this service's extension members.
+#[derive(Clone, Debug, Serialize, serde::Deserialize, PartialEq)]
+pub struct Problem {
+    /// A URI reference naming the kind of problem (`/problems/...`).
+    #[serde(rename = "type")]
+    pub kind: String,
+    pub title: String,
+    pub status: u16,
+    pub detail: String,
+    /// The request field at fault (a JSON pointer-like dotted path or a
+    /// query parameter name).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub field: Option<String>,
+    /// The values the field accepts.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub allowed: Option<String>,
+    /// For an absent gait: the speed intervals where it exists.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub intervals: Option<Vec<[f64; 2]>>,
+}
+
+/// Every way a request can fail.
+#[derive(Debug, thiserror::Error)]
+pub enum ApiError {
+    /// The body is not the JSON the route expects (syntax, types, unknown
+    /// fields), or is not JSON at all.
+    #[error("{detail}")]
+    MalformedBody { status: StatusCode, detail: String },
+    /// A query string that does not parse.
+    #[error("{0}")]
+    MalformedQuery(String),
+    /// A well-formed value outside what is accepted.
+    #[error("`{field}` {detail}")]
+    InvalidInput { field: String, detail: String, allowed: Option<String> },
+    /// A model parameter outside its range.
+    #[error(transparent)]
+    Parameter(#[from] ParameterError),
+    /// The gait does not exist at the requested speed on this model.
+    #[error("{detail}")]
+    GaitAbsent { detail: String, intervals: Vec<(f64, f64)> },
+    #[error("{what} `{id}` does not exist")]
+    NotFound { what: &'static str, id: String },
+    #[error("{0}")]
+    Conflict(String),
+    /// A computation that ran and failed for a reason that is about the
+    /// request, not the server (a correction that did not converge).
+    #[error("{0}")]
+    Unprocessable(String),
+    #[error("database error")]
+    Database(#[from] sqlx::Error),
+    #[error("internal error")]
+    Internal(#[from] anyhow::Error),
+}
+
+impl ApiError {
+    pub fn invalid(field: impl Into<String>, detail: impl Into<String>, allowed: impl Into<String>) -> Self {
+        ApiError::InvalidInput { field: field.into(), detail: detail.into(), allowed: Some(allowed.into()) }
+    }
+
+    pub fn not_found(what: &'static str, id: impl ToString) -> Self {
+        ApiError::NotFound { what, id: id.to_string() }
+    }
+
+    pub fn status(&self) -> StatusCode {
+        match self {
+            ApiError::MalformedBody { status, .. } => *status,
+            ApiError::MalformedQuery(_) | ApiError::InvalidInput { .. } | ApiError::Parameter(_) => StatusCode::BAD_REQUEST,
+            ApiError::GaitAbsent { .. } | ApiError::Unprocessable(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::NotFound { .. } => StatusCode::NOT_FOUND,
+            ApiError::Conflict(_) => StatusCode::CONFLICT,
+            ApiError::Database(_) | ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+        }
+    }
+
+    /// The problem document; internal errors get a generic detail.
+    pub fn problem(&self) -> Problem {
+        let status = self.status();
+        let base = |kind: &str, title: &str, detail: String| Problem {
+            kind: format!("/problems/{kind}"),
+            title: title.into(),
+            status: status.as_u16(),
+            detail,
+            field: None,
+            allowed: None,
+            intervals: None,
+        };
+        match self {
+            ApiError::MalformedBody { detail, .. } => {
+                let mut p = base("malformed-body", "Malformed request body", detail.clone());
+                p.field = Some("body".into());
+                p
+            }
+            ApiError::MalformedQuery(detail) => {
+                let mut p = base("malformed-query", "Malformed query string", detail.clone());
+                p.field = Some("query".into());
+                p
+            }
+            ApiError::InvalidInput { field, allowed, .. } => {
+                let mut p = base("invalid-input", "Invalid input", self.to_string());
+                p.field = Some(field.clone());
+                p.allowed = allowed.clone();
+                p
+            }
+            ApiError::Parameter(e) => {
+                let mut p = base("invalid-model-parameter", "Invalid model parameter", e.to_string());
+                p.field = Some(format!("model.{}", e.field));
+                p.allowed = Some(e.allowed.to_string());
+                p
+            }
+            ApiError::GaitAbsent { detail, intervals } => {
+                let mut p = base("gait-absent", "Gait does not exist at this speed", detail.clone());
+                p.field = Some("speed".into());
+                p.intervals = Some(intervals.iter().map(|&(a, b)| [a, b]).collect());
+                p
+            }
+            ApiError::NotFound { .. } => base("not-found", "Not found", self.to_string()),
+            ApiError::Conflict(detail) => base("conflict", "Conflict", detail.clone()),
+            ApiError::Unprocessable(detail) => base("computation-failed", "Computation failed", detail.clone()),
+            ApiError::Database(_) | ApiError::Internal(_) => base(
+                "internal",
+                "Internal server error",
+                "the server failed to handle this request; the failure has been logged".into(),
+            ),
+        }
+    }
+}
+
+/// Renders a problem with its status and media type.
+pub fn problem_response(problem: &Problem) -> Response {
+    let status = StatusCode::from_u16(problem.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+    let body = serde_json::to_vec(problem).unwrap_or_else(|_| b"{}".to_vec());
+    let mut response = (status, body).into_response();
+    response.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
+    response
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        match &self {
+            ApiError::Database(e) => tracing::error!(error = %e, "database error"),
+            ApiError::Internal(e) => tracing::error!(error = format!("{e:#}"), "internal error"),
+            _ => {}
+        }
+        problem_response(&self.problem())
+    }
+}
+
+impl From<JsonRejection> for ApiError {
+    fn from(rejection: JsonRejection) -> Self {
+        let status = match &rejection {
+            JsonRejection::MissingJsonContentType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            JsonRejection::BytesRejection(_) => rejection.status(),
+            _ => StatusCode::BAD_REQUEST,
+        };
+        // The rejection text names serde's error (field, line, column); it
+        // is about the client's input, so it is safe to show.
+        ApiError::MalformedBody { status, detail: rejection.body_text() }
+    }
+}
+
+impl From<QueryRejection> for ApiError {
+    fn from(rejection: QueryRejection) -> Self {
+        ApiError::MalformedQuery(rejection.body_text())
+    }
+}
+
+/// Middleware: turns error responses that are not problems yet (axum's
+/// 404 and 405, the body limit's 413, the timeout's 408, ...) into
+/// problem documents, so that every 4xx/5xx is `application/problem+json`.
+pub async fn problem_for_plain_errors(request: axum::extract::Request, next: axum::middleware::Next) -> Response {
+    let response = next.run(request).await;
+    let status = response.status();
+    if !(status.is_client_error() || status.is_server_error()) {
+        return response;
+    }
+    let is_problem = response
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with(PROBLEM_JSON));
+    if is_problem {
+        return response;
+    }
+    let (parts, body) = response.into_parts();
+    // Plain error bodies are short texts from axum or tower-http; keep a
+    // bounded prefix as the detail when they are about the request.
+    let text = match axum::body::to_bytes(body, 4096).await {
+        Ok(bytes) => String::from_utf8_lossy(&bytes).trim().to_string(),
+        Err(_) => String::new(),
+    };
+    let (kind, title, detail) = match status {
+        StatusCode::NOT_FOUND => ("not-found", "Not found", "no resource at this path".to_string()),
+        StatusCode::METHOD_NOT_ALLOWED => {
+            ("method-not-allowed", "Method not allowed", "this path does not accept this method".to_string())
+        }
+        StatusCode::PAYLOAD_TOO_LARGE => {
+            ("body-too-large", "Request body too large", "the request body exceeds the server's limit".to_string())
+        }
+        // The timeout layer answers 503; nothing else does.
+        StatusCode::REQUEST_TIMEOUT | StatusCode::SERVICE_UNAVAILABLE => {
+            ("timeout", "Request timed out", "the request took longer than the server's time limit".to_string())
+        }
+        s if s.is_server_error() => (
+            "internal",
+            "Internal server error",
+            "the server failed to handle this request; the failure has been logged".to_string(),
+        ),
+        s => (
+            "client-error",
+            s.canonical_reason().unwrap_or("Client error"),
+            if text.is_empty() { s.to_string() } else { text },
+        ),
+    };
+    if status.is_server_error() && status != StatusCode::SERVICE_UNAVAILABLE {
+        tracing::error!(status = status.as_u16(), "plain server error response replaced by a problem");
+    }
+    let problem = Problem {
+        kind: format!("/problems/{kind}"),
+        title: title.to_string(),
+        status: status.as_u16(),
+        detail,
+        field: None,
+        allowed: None,
+        intervals: None,
+    };
+    let mut response = problem_response(&problem);
+    for (name, value) in parts.headers.iter() {
+        if name != header::CONTENT_TYPE && name != header::CONTENT_LENGTH {
+            response.headers_mut().insert(name.clone(), value.clone());
+        }
+    }
+    response
+}

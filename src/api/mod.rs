@@ -1,0 +1,464 @@
+//! The HTTP service: `gaitd serve`. JSON over HTTP (axum), the store
+//! ([`crate::store`]) and the job runner ([`crate::jobs`]) behind it.
+//!
+//! One module per resource, each with its own routes; [`routes`] merges
+//! them and [`router`] adds the tower layers once (trace, panic catcher,
+//! problem+json for every error, timeout, body limit, request metrics).
+//! The route table that [`routes`] builds is the single list of what the
+//! server serves; a test compares it with `openapi.yaml`.
+
+pub mod error;
+mod extract;
+
+mod branches;
+mod gaits;
+mod health;
+mod jobs;
+mod models;
+mod orbits;
+mod residual;
+
+use std::future::Future;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::{Arc, OnceLock};
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use axum::extract::{MatchedPath, Request};
+use axum::handler::Handler;
+use axum::http::{Method, StatusCode};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{on, MethodFilter};
+use axum::Router;
+use metrics_exporter_prometheus::{Matcher, PrometheusBuilder, PrometheusHandle};
+use tokio::net::TcpListener;
+use tokio::sync::Semaphore;
+use tower_http::catch_panic::CatchPanicLayer;
+use tower_http::limit::RequestBodyLimitLayer;
+use tower_http::timeout::TimeoutLayer;
+use tower_http::trace::{DefaultMakeSpan, DefaultOnResponse, TraceLayer};
+use tracing::Level;
+
+use crate::atlas::AtlasOptions;
+use crate::jobs::{metric, CoreEngine, Engine, Jobs, JobsConfig};
+use crate::store::Store;
+
+/// Settings of `gaitd serve`; each can also be set from the environment.
+#[derive(Clone, Debug, clap::Args)]
+pub struct ServeConfig {
+    /// Address and port to listen on.
+    #[arg(long, env = "GAITD_ADDR", default_value = "127.0.0.1:8080")]
+    pub addr: SocketAddr,
+    /// SQLite database file; created (with its schema) on first start.
+    #[arg(long, env = "GAITD_DB", default_value = "gaitd.db")]
+    pub db: PathBuf,
+    /// How many jobs compute at the same time (an atlas uses every core).
+    #[arg(long, env = "GAITD_JOBS", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=16))]
+    pub jobs: u16,
+    /// Longest time one request may take, in seconds (jobs run longer, in
+    /// the background).
+    #[arg(long, env = "GAITD_REQUEST_TIMEOUT", default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..=3600))]
+    pub request_timeout_secs: u64,
+    /// Largest accepted request body, in bytes.
+    #[arg(long, env = "GAITD_BODY_LIMIT", default_value_t = 64 * 1024)]
+    pub body_limit: usize,
+    /// Longest time one job may compute, in seconds; then it is stopped
+    /// and failed.
+    #[arg(long, env = "GAITD_JOB_TIMEOUT", default_value_t = 1800, value_parser = clap::value_parser!(u64).range(1..))]
+    pub job_timeout_secs: u64,
+    /// Highest apex speed an atlas covers; faster gaits are reported
+    /// absent.
+    #[arg(long, env = "GAITD_ATLAS_MAX_SPEED", default_value_t = 10.0)]
+    pub atlas_max_speed: f64,
+}
+
+impl ServeConfig {
+    /// The defaults, listening on `addr` with the database at `db`.
+    pub fn new(addr: SocketAddr, db: PathBuf) -> Self {
+        ServeConfig {
+            addr,
+            db,
+            jobs: 1,
+            request_timeout_secs: 30,
+            body_limit: 64 * 1024,
+            job_timeout_secs: 1800,
+            atlas_max_speed: 10.0,
+        }
+    }
+
+    /// The atlas settings of the numerical core for this service.
+    pub fn atlas_options(&self) -> anyhow::Result<AtlasOptions> {
+        let options = AtlasOptions { max_speed: self.atlas_max_speed, ..AtlasOptions::default() };
+        options.validate().map_err(|e| anyhow::anyhow!("--atlas-max-speed: {e}"))?;
+        Ok(options)
+    }
+}
+
+/// What every handler can reach.
+#[derive(Clone)]
+pub struct AppState {
+    pub store: Store,
+    pub jobs: Jobs,
+    pub metrics: PrometheusHandle,
+    /// Bounds the blocking threads that direct evaluations (residuals,
+    /// trajectories, orbit details) occupy at once.
+    pub evaluations: Arc<Semaphore>,
+}
+
+impl AppState {
+    pub fn new(store: Store, jobs: Jobs) -> Self {
+        AppState { store, jobs, metrics: metrics_handle(), evaluations: Arc::new(Semaphore::new(4)) }
+    }
+
+    /// Runs a CPU-bound evaluation on the blocking pool, a few at a time.
+    pub async fn evaluate<T: Send + 'static>(&self, f: impl FnOnce() -> T + Send + 'static) -> Result<T, error::ApiError> {
+        let _permit = self.evaluations.clone().acquire_owned().await.map_err(|e| anyhow::anyhow!(e))?;
+        tokio::task::spawn_blocking(f).await.map_err(|e| error::ApiError::Internal(anyhow::anyhow!("evaluation failed: {e}")))
+    }
+}
+
+/// One route the server serves.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Route {
+    pub method: Method,
+    pub path: &'static str,
+}
+
+/// A resource's routes: the axum router and the table of what it serves,
+/// built together so that they cannot disagree.
+pub struct Routes {
+    router: Router<AppState>,
+    table: Vec<Route>,
+}
+
+impl Default for Routes {
+    fn default() -> Self {
+        Routes { router: Router::new(), table: Vec::new() }
+    }
+}
+
+impl Routes {
+    pub fn route<H, T>(mut self, method: Method, path: &'static str, handler: H) -> Self
+    where
+        H: Handler<T, AppState>,
+        T: 'static,
+    {
+        let filter = MethodFilter::try_from(method.clone()).expect("a standard method");
+        self.router = self.router.route(path, on(filter, handler));
+        self.table.push(Route { method, path });
+        self
+    }
+
+    pub fn merge(mut self, other: Routes) -> Self {
+        self.router = self.router.merge(other.router);
+        self.table.extend(other.table);
+        self
+    }
+
+    /// What these routes serve.
+    pub fn table(&self) -> &[Route] {
+        &self.table
+    }
+}
+
+/// Every route of the service.
+pub fn routes() -> Routes {
+    Routes::default()
+        .merge(health::routes())
+        .merge(gaits::routes())
+        .merge(jobs::routes())
+        .merge(models::routes())
+        .merge(branches::routes())
+        .merge(orbits::routes())
+        .merge(residual::routes())
+}
+
+/// The table of every route the server serves (method, path).
+pub fn route_table() -> Vec<Route> {
+    let mut table = routes().table;
+    table.sort();
+    table
+}
+
+/// Limits applied by [`router_with`].
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    pub request_timeout: Duration,
+    pub body_limit: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits { request_timeout: Duration::from_secs(30), body_limit: 64 * 1024 }
+    }
+}
+
+/// The application with default limits.
+pub fn router(state: AppState) -> Router {
+    router_with(state, Limits::default())
+}
+
+/// The application: every route, with the tower layers added once.
+pub fn router_with(state: AppState, limits: Limits) -> Router {
+    // `Router::layer` wraps what is there already: the last layer added
+    // is the outermost, so this list reads from the inside out.
+    routes()
+        .router
+        .layer(axum::extract::DefaultBodyLimit::max(limits.body_limit))
+        .layer(RequestBodyLimitLayer::new(limits.body_limit))
+        .layer(TimeoutLayer::with_status_code(StatusCode::SERVICE_UNAVAILABLE, limits.request_timeout))
+        .layer(middleware::from_fn(track_request))
+        .layer(CatchPanicLayer::custom(panic_response))
+        .layer(middleware::from_fn(error::problem_for_plain_errors))
+        .layer(
+            TraceLayer::new_for_http()
+                .make_span_with(DefaultMakeSpan::new().level(Level::INFO))
+                .on_response(DefaultOnResponse::new().level(Level::INFO)),
+        )
+        .with_state(state)
+}
+
+fn panic_response(_panic: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    // The panic message is printed by the panic hook; the client gets
+    // the generic internal problem.
+    tracing::error!("a request handler panicked");
+    error::ApiError::Internal(anyhow::anyhow!("panic")).into_response()
+}
+
+/// Counts requests by route and status, and times them.
+async fn track_request(request: Request, next: Next) -> Response {
+    let method = request.method().to_string();
+    let route = request
+        .extensions()
+        .get::<MatchedPath>()
+        .map(|p| p.as_str().to_string())
+        .unwrap_or_else(|| "unmatched".to_string());
+    let start = Instant::now();
+    let response = next.run(request).await;
+    let status = response.status().as_u16().to_string();
+    metrics::counter!("gaitd_http_requests_total", "method" => method.clone(), "route" => route.clone(), "status" => status)
+        .increment(1);
+    metrics::histogram!("gaitd_http_request_duration_seconds", "method" => method, "route" => route)
+        .record(start.elapsed().as_secs_f64());
+    response
+}
+
+/// The process-wide Prometheus recorder (installed once; servers started
+/// in the same process, as in the tests, share it).
+fn metrics_handle() -> PrometheusHandle {
+    static HANDLE: OnceLock<PrometheusHandle> = OnceLock::new();
+    HANDLE
+        .get_or_init(|| {
+            let seconds = [0.001, 0.01, 0.1, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0, 60.0, 300.0, 1800.0];
+            let builder = PrometheusBuilder::new()
+                .set_buckets_for_metric(Matcher::Full(metric::SOLVE_SECONDS.into()), &seconds)
+                .and_then(|b| b.set_buckets_for_metric(Matcher::Full(metric::ATLAS_SECONDS.into()), &seconds))
+                .and_then(|b| b.set_buckets_for_metric(Matcher::Full("gaitd_http_request_duration_seconds".into()), &seconds))
+                .expect("bucket lists are not empty");
+            let recorder = builder.build_recorder();
+            let handle = recorder.handle();
+            if metrics::set_global_recorder(recorder).is_err() {
+                tracing::warn!("a metrics recorder was installed already; /metrics will be empty");
+            }
+            describe_metrics();
+            handle
+        })
+        .clone()
+}
+
+fn describe_metrics() {
+    metrics::describe_counter!("gaitd_http_requests_total", "HTTP requests by method, route and status");
+    metrics::describe_histogram!(
+        "gaitd_http_request_duration_seconds",
+        metrics::Unit::Seconds,
+        "HTTP request handling time"
+    );
+    metrics::describe_gauge!(metric::QUEUE_DEPTH, "jobs waiting for a worker");
+    metrics::describe_gauge!(metric::JOBS_RUNNING, "jobs computing now");
+    metrics::describe_counter!(metric::JOBS_TOTAL, "jobs run, by outcome");
+    metrics::describe_gauge!(metric::ORBITS_CACHED, "orbits in the store (atlas and solved)");
+    metrics::describe_histogram!(metric::SOLVE_SECONDS, metrics::Unit::Seconds, "time to solve a gait on an atlas");
+    metrics::describe_histogram!(metric::ATLAS_SECONDS, metrics::Unit::Seconds, "time to compute an atlas");
+}
+
+/// Logs to stderr, filtered by `RUST_LOG` (default: info for gaitd and
+/// the request trace).
+pub fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("gaitd=info,tower_http=info"));
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_ansi(ansi).try_init();
+}
+
+/// `gaitd serve`: listens on `config.addr` until SIGINT or SIGTERM.
+pub async fn serve(config: ServeConfig) -> anyhow::Result<()> {
+    init_tracing();
+    let engine = Arc::new(CoreEngine { options: config.atlas_options()? });
+    let listener = TcpListener::bind(config.addr).await.with_context(|| format!("cannot listen on {}", config.addr))?;
+    run(listener, &config, engine, shutdown_signal()).await
+}
+
+/// Runs the service on a bound listener until `shutdown` completes, then
+/// stops taking requests, lets running jobs stop (they are re-run at the
+/// next start) and closes the database.
+pub async fn run(
+    listener: TcpListener,
+    config: &ServeConfig,
+    engine: Arc<dyn Engine>,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> anyhow::Result<()> {
+    let store = Store::open(&config.db).await.with_context(|| format!("cannot open the database {}", config.db.display()))?;
+    let jobs_config = JobsConfig {
+        concurrency: usize::from(config.jobs),
+        time_limit: Duration::from_secs(config.job_timeout_secs),
+        ..JobsConfig::default()
+    };
+    let jobs = Jobs::new(store.clone(), engine, jobs_config);
+    let state = AppState::new(store.clone(), jobs.clone());
+    metrics::gauge!(metric::ORBITS_CACHED).set(store.count_orbits().await? as f64);
+    metrics::gauge!(metric::QUEUE_DEPTH).increment(0.0);
+    metrics::gauge!(metric::JOBS_RUNNING).increment(0.0);
+    for outcome in ["succeeded", "failed", "cancelled", "interrupted"] {
+        metrics::counter!(metric::JOBS_TOTAL, "outcome" => outcome).increment(0);
+    }
+    let upkeep = {
+        let handle = state.metrics.clone();
+        tokio::spawn(async move {
+            let mut tick = tokio::time::interval(Duration::from_secs(5));
+            loop {
+                tick.tick().await;
+                handle.run_upkeep();
+            }
+        })
+    };
+    let resumed = jobs.resume().await?;
+    let limits =
+        Limits { request_timeout: Duration::from_secs(config.request_timeout_secs), body_limit: config.body_limit };
+    let app = router_with(state, limits);
+    tracing::info!(addr = %listener.local_addr()?, db = %config.db.display(), resumed, "gaitd listening");
+    let served = axum::serve(listener, app).with_graceful_shutdown(shutdown).await;
+    tracing::info!("shutting down: stopping jobs");
+    jobs.shutdown(Duration::from_secs(5)).await;
+    upkeep.abort();
+    store.close().await;
+    served.context("the server failed")?;
+    tracing::info!("stopped");
+    Ok(())
+}
+
+/// Completes at SIGINT (Ctrl-C) or SIGTERM.
+pub async fn shutdown_signal() {
+    let ctrl_c = async {
+        if let Err(e) = tokio::signal::ctrl_c().await {
+            tracing::error!(error = %e, "cannot listen for Ctrl-C");
+            std::future::pending::<()>().await;
+        }
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(e) => {
+                tracing::error!(error = %e, "cannot listen for SIGTERM");
+                std::future::pending::<()>().await;
+            }
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => tracing::info!("SIGINT received"),
+        _ = terminate => tracing::info!("SIGTERM received"),
+    }
+}
+
+/// Links between resources, in one place.
+pub mod links {
+    pub fn job(id: &str) -> String {
+        format!("/v1/jobs/{id}")
+    }
+    pub fn orbit(id: i64) -> String {
+        format!("/v1/orbits/{id}")
+    }
+    pub fn trajectory(id: i64) -> String {
+        format!("/v1/orbits/{id}/trajectory")
+    }
+    pub fn branch(id: i64) -> String {
+        format!("/v1/branches/{id}")
+    }
+    pub fn model(id: &str) -> String {
+        format!("/v1/models/{id}")
+    }
+    pub fn branches(model_id: &str) -> String {
+        format!("/v1/models/{model_id}/branches")
+    }
+    pub fn bifurcations(model_id: &str) -> String {
+        format!("/v1/models/{model_id}/bifurcations")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use axum::body::Body;
+    use axum::http::Request as HttpRequest;
+    use tower::ServiceExt;
+
+    struct Idle;
+    impl Engine for Idle {
+        fn atlas(
+            &self,
+            _: &crate::model::Model,
+            _: &dyn crate::continuation::Observer,
+        ) -> Result<crate::atlas::Atlas, crate::atlas::AtlasError> {
+            Err(crate::atlas::AtlasError::NoSeed("idle".into()))
+        }
+    }
+
+    async fn app(dir: &std::path::Path) -> Router {
+        let store = Store::open(&dir.join("t.db")).await.unwrap();
+        let jobs = Jobs::new(store.clone(), Arc::new(Idle), JobsConfig::default());
+        router(AppState::new(store, jobs))
+    }
+
+    #[test]
+    fn every_route_is_listed_once() {
+        let table = route_table();
+        let mut dedup = table.clone();
+        dedup.dedup();
+        assert_eq!(table, dedup);
+        assert!(table.iter().all(|r| r.path == "/healthz" || r.path == "/metrics" || r.path == "/openapi.yaml" || r.path.starts_with("/v1/")));
+    }
+
+    #[tokio::test]
+    async fn unknown_routes_and_methods_are_problems() {
+        let dir = tempfile::tempdir().unwrap();
+        let app = app(dir.path()).await;
+        for (method, path, status) in [
+            ("GET", "/nope", StatusCode::NOT_FOUND),
+            ("PUT", "/v1/gaits", StatusCode::METHOD_NOT_ALLOWED),
+            ("GET", "/v1/jobs/x", StatusCode::NOT_FOUND),
+        ] {
+            let request = HttpRequest::builder().method(method).uri(path).body(Body::empty()).unwrap();
+            let response = app.clone().oneshot(request).await.unwrap();
+            assert_eq!(response.status(), status, "{method} {path}");
+            assert_eq!(response.headers()["content-type"], error::PROBLEM_JSON);
+            let bytes = axum::body::to_bytes(response.into_body(), 1 << 16).await.unwrap();
+            let problem: error::Problem = serde_json::from_slice(&bytes).unwrap();
+            assert_eq!(problem.status, status.as_u16());
+        }
+    }
+
+    #[tokio::test]
+    async fn internal_errors_do_not_leak_their_text() {
+        let response = error::ApiError::Internal(anyhow::anyhow!("secret path /etc/x")).into_response();
+        assert_eq!(response.status(), StatusCode::INTERNAL_SERVER_ERROR);
+        let bytes = axum::body::to_bytes(response.into_body(), 1 << 16).await.unwrap();
+        let text = String::from_utf8(bytes.to_vec()).unwrap();
+        assert!(!text.contains("secret"), "{text}");
+    }
+}

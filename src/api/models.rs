@@ -1,0 +1,115 @@
+//! Models: `GET /v1/models/{model_id}` (parameters and atlas status),
+//! `GET /v1/models/{model_id}/branches` and
+//! `GET /v1/models/{model_id}/bifurcations`.
+//!
+//! A model is created by the first gait request that names it; its id is
+//! the content address of its parameters ([`crate::store::model_id`]).
+
+use std::collections::HashMap;
+
+use axum::extract::State;
+use axum::http::Method;
+use axum::Json;
+use serde_json::{json, Value};
+
+use super::error::ApiError;
+use super::extract::ApiPath;
+use super::{links, AppState, Routes};
+use crate::store::{AtlasStatus, BranchRow, ModelRow};
+
+pub fn routes() -> Routes {
+    Routes::default()
+        .route(Method::GET, "/v1/models/{model_id}", show)
+        .route(Method::GET, "/v1/models/{model_id}/branches", branches)
+        .route(Method::GET, "/v1/models/{model_id}/bifurcations", bifurcations)
+}
+
+pub(super) async fn find_model(state: &AppState, id: &str) -> Result<ModelRow, ApiError> {
+    state.store.model(id).await?.ok_or_else(|| ApiError::not_found("model", id))
+}
+
+async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Result<Json<Value>, ApiError> {
+    let model = find_model(&state, &id).await?;
+    let status = match model.atlas_status {
+        AtlasStatus::Ready => "ready",
+        _ if state.jobs.model_busy(&id) => "computing",
+        AtlasStatus::Failed => "failed",
+        AtlasStatus::None => "none",
+    };
+    let branch_count = state.store.branches(&id).await?.len();
+    Ok(Json(json!({
+        "id": model.id,
+        "parameters": model.params,
+        "created_at": model.created_at,
+        "atlas": {
+            "status": status,
+            "error": model.atlas_error,
+            "computed_at": model.atlas_at,
+            "branches": branch_count,
+        },
+        "links": {
+            "self": links::model(&model.id),
+            "branches": links::branches(&model.id),
+            "bifurcations": links::bifurcations(&model.id),
+        },
+    })))
+}
+
+/// Public branch ids by atlas index.
+pub(super) fn branch_ids(rows: &[BranchRow]) -> HashMap<usize, i64> {
+    rows.iter().map(|b| (b.index, b.id)).collect()
+}
+
+/// The JSON of a branch without its orbits.
+pub(super) fn branch_summary(b: &BranchRow, ids: &HashMap<usize, i64>) -> Value {
+    let id_of = |index: Option<usize>| index.and_then(|i| ids.get(&i).copied());
+    json!({
+        "id": b.id,
+        "model_id": b.model_id,
+        "index": b.index,
+        "gait": b.gait,
+        "gaits": b.gaits,
+        "subspace": b.subspace,
+        "parent": id_of(b.parent),
+        "from_bifurcation_index": b.from_bifurcation,
+        "mirror_of": id_of(b.mirror_of),
+        "speed_min": b.speed_min,
+        "speed_max": b.speed_max,
+        "stop_reason": b.stop_reason,
+        "orbit_count": b.orbit_count,
+        "links": { "self": links::branch(b.id), "model": links::model(&b.model_id) },
+    })
+}
+
+async fn branches(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Result<Json<Value>, ApiError> {
+    find_model(&state, &id).await?;
+    let rows = state.store.branches(&id).await?;
+    let ids = branch_ids(&rows);
+    let list: Vec<Value> = rows.iter().map(|b| branch_summary(b, &ids)).collect();
+    Ok(Json(json!({ "model_id": id, "branches": list })))
+}
+
+async fn bifurcations(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Result<Json<Value>, ApiError> {
+    find_model(&state, &id).await?;
+    let ids = branch_ids(&state.store.branches(&id).await?);
+    let list: Vec<Value> = state
+        .store
+        .bifurcations(&id)
+        .await?
+        .iter()
+        .map(|row| {
+            let b = &row.bifurcation;
+            json!({
+                "id": row.id,
+                "index": b.id,
+                "label": b.label,
+                "speed": b.speed,
+                "on_branch": ids.get(&b.on_branch),
+                "into": b.into,
+                "daughters": b.daughters.iter().filter_map(|d| ids.get(d)).collect::<Vec<_>>(),
+                "orbit": b.orbit.0.to_vec(),
+            })
+        })
+        .collect();
+    Ok(Json(json!({ "model_id": id, "bifurcations": list })))
+}

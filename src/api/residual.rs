@@ -1,0 +1,46 @@
+//! `POST /v1/residual`: the 22 residuals of an orbit on a model, to check
+//! an orbit from elsewhere (the paper's published orbits, another solver).
+
+use axum::extract::State;
+use axum::http::Method;
+use axum::Json;
+use serde::Deserialize;
+use serde_json::{json, Value};
+
+use super::error::ApiError;
+use super::extract::ApiJson;
+use super::{AppState, Routes};
+use crate::model::ModelParams;
+use crate::orbit::layout::{NAMES, ORBIT_DIM};
+use crate::orbit::stride::{max_abs, residual, StrideError};
+use crate::orbit::OrbitVector;
+
+pub fn routes() -> Routes {
+    Routes::default().route(Method::POST, "/v1/residual", evaluate)
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ResidualRequest {
+    #[serde(default)]
+    model: ModelParams,
+    orbit: Vec<f64>,
+}
+
+async fn evaluate(State(state): State<AppState>, ApiJson(request): ApiJson<ResidualRequest>) -> Result<Json<Value>, ApiError> {
+    let model = request.model.build()?;
+    let orbit = OrbitVector::from_slice(&request.orbit)
+        .map_err(|e| ApiError::invalid("orbit", e, format!("{ORBIT_DIM} finite numbers in the reference layout")))?;
+    let result = state.evaluate(move || residual(&model, &orbit.0)).await?;
+    match result {
+        Ok(r) => Ok(Json(json!({
+            "max_abs_residual": max_abs(&r),
+            "residual": r.to_vec(),
+            "layout": NAMES.to_vec(),
+        }))),
+        Err(e @ (StrideError::BadPeriod(_) | StrideError::EventOutOfRange { .. } | StrideError::NonFinite { .. })) => {
+            Err(ApiError::invalid("orbit", e.to_string(), "a period > 0 and event times within (-T, 2T)"))
+        }
+        Err(e) => Err(ApiError::Unprocessable(format!("the stride of this orbit cannot be evaluated: {e}"))),
+    }
+}

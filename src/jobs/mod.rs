@@ -1,0 +1,618 @@
+//! Background jobs: "the orbit of gait G at speed V on model M", which
+//! means the model's atlas (computed once, stored, shared by all requests
+//! on the model) and then a solve on it.
+//!
+//! The numerical work runs on `tokio::task::spawn_blocking`, never on the
+//! async runtime, at most `concurrency` jobs at a time (a semaphore; the
+//! others wait queued). Identical requests in flight share one job. A job
+//! reports progress and is cancelled through [`JobObserver`], the
+//! service's implementation of [`Observer`]. Every job is in the `jobs`
+//! table: one that a crash or a shutdown left queued or running is run
+//! again by [`Jobs::resume`] at the next start.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use tokio::sync::Semaphore;
+use tokio_util::sync::CancellationToken;
+use tokio_util::task::TaskTracker;
+
+use crate::api::error::{ApiError, Problem};
+use crate::atlas::{Atlas, AtlasError, AtlasOptions, Solution, SolveError};
+use crate::continuation::{Observer, Progress};
+use crate::gait::Gait;
+use crate::model::{Model, ModelParams};
+use crate::store::{JobRow, Store, StoreError};
+
+pub use crate::store::JobStatus;
+
+/// Metric names, kept in one place for the exporter's bucket settings and
+/// the tests.
+pub mod metric {
+    pub const QUEUE_DEPTH: &str = "gaitd_job_queue_depth";
+    pub const JOBS_RUNNING: &str = "gaitd_jobs_running";
+    pub const JOBS_TOTAL: &str = "gaitd_jobs_total";
+    pub const ORBITS_CACHED: &str = "gaitd_orbits_cached";
+    pub const SOLVE_SECONDS: &str = "gaitd_solve_seconds";
+    pub const ATLAS_SECONDS: &str = "gaitd_atlas_seconds";
+}
+
+/// The computation behind a job. The service uses [`CoreEngine`]; tests
+/// can substitute an engine whose timing they control.
+pub trait Engine: Send + Sync + 'static {
+    /// The atlas of a model; must return [`AtlasError::Cancelled`] soon
+    /// after `observer.cancelled()` turns true.
+    fn atlas(&self, model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError>;
+    /// The orbit of `gait` at apex speed `speed`.
+    fn solve(&self, atlas: &Atlas, model: &Model, gait: Gait, speed: f64) -> Result<Solution, SolveError> {
+        atlas.solve(model, gait, speed)
+    }
+}
+
+/// Settings of the job runner.
+#[derive(Clone, Copy, Debug)]
+pub struct JobsConfig {
+    /// Jobs computing at the same time (at least 1).
+    pub concurrency: usize,
+    /// Longest a job may compute before it is stopped and failed.
+    pub time_limit: Duration,
+    /// A job that a crash or restart interrupted this many times while it
+    /// was running is failed instead of being run again.
+    pub max_attempts: i64,
+}
+
+impl Default for JobsConfig {
+    fn default() -> Self {
+        JobsConfig { concurrency: 1, time_limit: Duration::from_secs(1800), max_attempts: 3 }
+    }
+}
+
+/// The numerical core: [`crate::atlas::compute`] and [`Atlas::solve`].
+#[derive(Clone, Debug, Default)]
+pub struct CoreEngine {
+    pub options: AtlasOptions,
+}
+
+impl Engine for CoreEngine {
+    fn atlas(&self, model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+        crate::atlas::compute(model, &self.options, observer)
+    }
+}
+
+/// A job as the API shows it.
+#[derive(Clone, Debug, Serialize)]
+pub struct JobView {
+    pub id: String,
+    pub status: JobStatus,
+    pub model_id: String,
+    pub gait: Gait,
+    pub speed: f64,
+    pub progress: Progress,
+    /// Set once a cancel was asked for a job still running.
+    pub cancel_requested: bool,
+    /// The solved orbit, when the job succeeded.
+    pub result_orbit: Option<i64>,
+    /// Why the job failed (a problem document), when it failed.
+    pub error: Option<Problem>,
+    pub created_at: String,
+    pub updated_at: String,
+}
+
+/// The shared state of a job in flight.
+struct JobState {
+    id: String,
+    model_id: String,
+    params: ModelParams,
+    gait: Gait,
+    speed: f64,
+    status: Mutex<JobStatus>,
+    progress: Mutex<Progress>,
+    cancel: CancellationToken,
+    shutdown: CancellationToken,
+    /// Cancelled when the job exceeds its time limit.
+    deadline: CancellationToken,
+    created_at: String,
+    updated_at: Mutex<String>,
+}
+
+impl JobState {
+    fn view(&self) -> JobView {
+        JobView {
+            id: self.id.clone(),
+            status: *lock(&self.status),
+            model_id: self.model_id.clone(),
+            gait: self.gait,
+            speed: self.speed,
+            progress: lock(&self.progress).clone(),
+            cancel_requested: self.cancel.is_cancelled(),
+            result_orbit: None,
+            error: None,
+            created_at: self.created_at.clone(),
+            updated_at: lock(&self.updated_at).clone(),
+        }
+    }
+
+    fn set_status(&self, status: JobStatus) {
+        *lock(&self.status) = status;
+        *lock(&self.updated_at) = now();
+    }
+
+    fn set_current(&self, current: impl Into<String>) {
+        lock(&self.progress).current = current.into();
+    }
+}
+
+/// The job's [`Observer`]: progress goes to the job's shared state (read
+/// by `GET /v1/jobs/{id}`); `cancelled` is true once the job was cancelled
+/// or the server is shutting down.
+pub struct JobObserver {
+    job: Arc<JobState>,
+}
+
+impl Observer for JobObserver {
+    fn progress(&self, progress: &Progress) {
+        let mut p = progress.clone();
+        if !p.fraction.is_finite() {
+            p.fraction = 0.0;
+        }
+        p.fraction = p.fraction.clamp(0.0, 1.0);
+        *lock(&self.job.progress) = p;
+    }
+    fn cancelled(&self) -> bool {
+        self.job.cancel.is_cancelled() || self.job.shutdown.is_cancelled() || self.job.deadline.is_cancelled()
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    // A panic while holding one of these short locks cannot leave the
+    // data half-written (each is a plain assignment), so go on.
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn now() -> String {
+    // Seconds since the epoch are enough for the in-memory view; the
+    // table keeps SQLite's timestamps.
+    let t = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    format_timestamp(t.as_secs(), t.subsec_millis())
+}
+
+/// `YYYY-MM-DDTHH:MM:SS.mmmZ` (UTC), the same format as the table's.
+fn format_timestamp(secs: u64, millis: u32) -> String {
+    let days = secs / 86_400;
+    let rem = secs % 86_400;
+    // Civil from days (Howard Hinnant's algorithm).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let y = yoe + era * 400;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = if m <= 2 { y + 1 } else { y };
+    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{millis:03}Z", rem / 3600, rem % 3600 / 60, rem % 60)
+}
+
+/// What a job ended with.
+enum Outcome {
+    Succeeded(i64),
+    Failed(Problem),
+    Cancelled,
+    /// Stopped by a shutdown: left queued for the next start.
+    Interrupted,
+}
+
+type Key = (String, Gait, u64);
+
+struct Inner {
+    store: Store,
+    engine: Arc<dyn Engine>,
+    config: JobsConfig,
+    permits: Arc<Semaphore>,
+    /// Jobs in flight by id, and by request.
+    active: Mutex<HashMap<String, Arc<JobState>>>,
+    by_key: Mutex<HashMap<Key, String>>,
+    /// Serialises submissions, so that identical ones find each other.
+    submit: tokio::sync::Mutex<()>,
+    /// One atlas computation per model at a time.
+    atlas_locks: Mutex<HashMap<String, Arc<tokio::sync::Mutex<()>>>>,
+    /// Recently used atlases.
+    atlases: Mutex<HashMap<String, Arc<Atlas>>>,
+    shutdown: CancellationToken,
+    tracker: TaskTracker,
+}
+
+/// How many atlases are kept in memory.
+const ATLAS_CACHE: usize = 8;
+
+/// The job runner; cheap to clone.
+#[derive(Clone)]
+pub struct Jobs {
+    inner: Arc<Inner>,
+}
+
+/// The result of a cancel request.
+pub enum Cancel {
+    /// Cancelled now (it was queued) or asked to stop (it was running).
+    Done(JobView),
+    /// It had finished already.
+    Finished(JobView),
+    NotFound,
+}
+
+impl Jobs {
+    /// A runner of at most `config.concurrency` jobs at a time.
+    pub fn new(store: Store, engine: Arc<dyn Engine>, config: JobsConfig) -> Self {
+        let inner = Inner {
+            store,
+            engine,
+            config,
+            permits: Arc::new(Semaphore::new(config.concurrency.max(1))),
+            active: Mutex::new(HashMap::new()),
+            by_key: Mutex::new(HashMap::new()),
+            submit: tokio::sync::Mutex::new(()),
+            atlas_locks: Mutex::new(HashMap::new()),
+            atlases: Mutex::new(HashMap::new()),
+            shutdown: CancellationToken::new(),
+            tracker: TaskTracker::new(),
+        };
+        Jobs { inner: Arc::new(inner) }
+    }
+
+    /// Re-runs the jobs a crash or a shutdown left queued or running.
+    /// Returns how many.
+    pub async fn resume(&self) -> Result<usize, StoreError> {
+        let rows = self.inner.store.unfinished_jobs().await?;
+        let mut n = 0;
+        for row in rows {
+            let Some(model) = self.inner.store.model(&row.model_id).await? else {
+                continue;
+            };
+            if row.attempts >= self.inner.config.max_attempts {
+                tracing::warn!(job = %row.id, attempts = row.attempts, "not resuming a job that was interrupted too often");
+                let problem = ApiError::Unprocessable(format!(
+                    "the job was interrupted {} times while running (a crash or a restart) and is not run again",
+                    row.attempts
+                ))
+                .problem();
+                self.inner.store.update_job(&row.id, JobStatus::Failed, row.progress.as_ref(), None, Some(&problem)).await?;
+                continue;
+            }
+            tracing::info!(job = %row.id, model = %row.model_id, gait = %row.gait, speed = row.speed, "resuming job");
+            self.inner.store.update_job(&row.id, JobStatus::Queued, None, None, None).await?;
+            let job = self.state(row.id.clone(), row.model_id.clone(), model.params, row.gait, row.speed, row.created_at);
+            self.launch(job);
+            n += 1;
+        }
+        Ok(n)
+    }
+
+    fn state(&self, id: String, model_id: String, params: ModelParams, gait: Gait, speed: f64, created_at: String) -> Arc<JobState> {
+        Arc::new(JobState {
+            id,
+            model_id,
+            params,
+            gait,
+            speed,
+            status: Mutex::new(JobStatus::Queued),
+            progress: Mutex::new(Progress { fraction: 0.0, current: "queued".into(), orbits: 0 }),
+            cancel: CancellationToken::new(),
+            shutdown: self.inner.shutdown.clone(),
+            deadline: CancellationToken::new(),
+            updated_at: Mutex::new(created_at.clone()),
+            created_at,
+        })
+    }
+
+    fn launch(&self, job: Arc<JobState>) {
+        let key = (job.model_id.clone(), job.gait, job.speed.to_bits());
+        lock(&self.inner.active).insert(job.id.clone(), job.clone());
+        lock(&self.inner.by_key).insert(key, job.id.clone());
+        let this = self.clone();
+        self.inner.tracker.spawn(async move { this.run(job).await });
+    }
+
+    /// The job for "gait at speed on this model": the one in flight for
+    /// the same request, or a new one. `model_id` must be the stored id of
+    /// `params`.
+    pub async fn submit(&self, model_id: &str, params: ModelParams, gait: Gait, speed: f64) -> Result<JobView, StoreError> {
+        let _guard = self.inner.submit.lock().await;
+        let key = (model_id.to_string(), gait, speed.to_bits());
+        let existing = lock(&self.inner.by_key).get(&key).cloned();
+        if let Some(id) = existing {
+            if let Some(job) = lock(&self.inner.active).get(&id).cloned() {
+                if !job.cancel.is_cancelled() {
+                    return Ok(job.view());
+                }
+            }
+        }
+        let id = uuid::Uuid::new_v4().simple().to_string();
+        self.inner.store.insert_job(&id, model_id, gait, speed).await?;
+        let created_at = self.inner.store.job(&id).await?.map(|j| j.created_at).unwrap_or_else(now);
+        let job = self.state(id, model_id.to_string(), params, gait, speed, created_at);
+        let view = job.view();
+        self.launch(job);
+        Ok(view)
+    }
+
+    /// A job, in flight or from the table.
+    pub async fn get(&self, id: &str) -> Result<Option<JobView>, StoreError> {
+        if let Some(job) = lock(&self.inner.active).get(id).cloned() {
+            return Ok(Some(job.view()));
+        }
+        Ok(self.inner.store.job(id).await?.map(view_of_row))
+    }
+
+    /// Cancels a job: a queued one at once, a running one at the next
+    /// point where the computation checks its observer.
+    pub async fn cancel(&self, id: &str) -> Result<Cancel, StoreError> {
+        let job = lock(&self.inner.active).get(id).cloned();
+        if let Some(job) = job {
+            job.cancel.cancel();
+            let status = *lock(&job.status);
+            if status == JobStatus::Queued {
+                // The task wakes from its wait for a permit and records
+                // the cancellation; show it as cancelled already.
+                job.set_status(JobStatus::Cancelled);
+                return Ok(Cancel::Done(job.view()));
+            }
+            return Ok(Cancel::Done(job.view()));
+        }
+        match self.inner.store.job(id).await? {
+            None => Ok(Cancel::NotFound),
+            Some(row) => Ok(Cancel::Finished(view_of_row(row))),
+        }
+    }
+
+    /// Whether a job is computing this model's atlas or waiting to.
+    pub fn model_busy(&self, model_id: &str) -> bool {
+        lock(&self.inner.active).values().any(|j| j.model_id == model_id)
+    }
+
+    /// The atlas of a model if it is ready (memory, else the store).
+    pub async fn ready_atlas(&self, model_id: &str) -> Result<Option<Arc<Atlas>>, StoreError> {
+        if let Some(a) = lock(&self.inner.atlases).get(model_id).cloned() {
+            return Ok(Some(a));
+        }
+        let Some(atlas) = self.inner.store.load_atlas(model_id).await? else {
+            return Ok(None);
+        };
+        let atlas = Arc::new(atlas);
+        self.remember_atlas(model_id, atlas.clone());
+        Ok(Some(atlas))
+    }
+
+    fn remember_atlas(&self, model_id: &str, atlas: Arc<Atlas>) {
+        let mut cache = lock(&self.inner.atlases);
+        if cache.len() >= ATLAS_CACHE && !cache.contains_key(model_id) {
+            if let Some(k) = cache.keys().next().cloned() {
+                cache.remove(&k);
+            }
+        }
+        cache.insert(model_id.to_string(), atlas);
+    }
+
+    /// Stops taking work: running computations see `cancelled()` and their
+    /// jobs go back to `queued` in the table, to be resumed at the next
+    /// start. Waits up to `grace` for them.
+    pub async fn shutdown(&self, grace: Duration) {
+        self.inner.shutdown.cancel();
+        self.inner.tracker.close();
+        if tokio::time::timeout(grace, self.inner.tracker.wait()).await.is_err() {
+            tracing::warn!("jobs still running after {grace:?}; they will be re-run at the next start");
+        }
+    }
+
+    async fn run(&self, job: Arc<JobState>) {
+        metrics::gauge!(metric::QUEUE_DEPTH).increment(1.0);
+        let permit = tokio::select! {
+            p = self.inner.permits.clone().acquire_owned() => p.ok(),
+            _ = job.cancel.cancelled() => None,
+            _ = job.shutdown.cancelled() => None,
+        };
+        metrics::gauge!(metric::QUEUE_DEPTH).decrement(1.0);
+        let outcome = match permit {
+            None if job.cancel.is_cancelled() => Outcome::Cancelled,
+            None => Outcome::Interrupted,
+            Some(_permit) => {
+                job.set_status(JobStatus::Running);
+                job.set_current("starting");
+                metrics::gauge!(metric::JOBS_RUNNING).increment(1.0);
+                let timer = {
+                    let (deadline, limit) = (job.deadline.clone(), self.inner.config.time_limit);
+                    tokio::spawn(async move {
+                        tokio::time::sleep(limit).await;
+                        deadline.cancel();
+                    })
+                };
+                let outcome = match self.inner.store.start_job(&job.id).await {
+                    Ok(_) => self.execute(&job).await,
+                    Err(e) => Err(e),
+                };
+                timer.abort();
+                metrics::gauge!(metric::JOBS_RUNNING).decrement(1.0);
+                match outcome {
+                    Ok(o) => o,
+                    Err(e) => {
+                        tracing::error!(job = %job.id, error = %e, "job failed on the store");
+                        Outcome::Failed(ApiError::Internal(anyhow::anyhow!("store")).problem())
+                    }
+                }
+            }
+        };
+        self.finish(&job, outcome).await;
+    }
+
+    async fn finish(&self, job: &Arc<JobState>, outcome: Outcome) {
+        let mut progress = lock(&job.progress).clone();
+        let (status, result, error, label) = match outcome {
+            Outcome::Succeeded(id) => {
+                progress.fraction = 1.0;
+                progress.current = "done".into();
+                (JobStatus::Succeeded, Some(id), None, "succeeded")
+            }
+            Outcome::Failed(problem) => (JobStatus::Failed, None, Some(problem), "failed"),
+            Outcome::Cancelled => (JobStatus::Cancelled, None, None, "cancelled"),
+            Outcome::Interrupted => (JobStatus::Queued, None, None, "interrupted"),
+        };
+        metrics::counter!(metric::JOBS_TOTAL, "outcome" => label).increment(1);
+        tracing::info!(job = %job.id, outcome = label, "job finished");
+        let saved = if status == JobStatus::Queued {
+            let started = *lock(&job.status) == JobStatus::Running;
+            self.inner.store.requeue_job(&job.id, started).await
+        } else {
+            self.inner.store.update_job(&job.id, status, Some(&progress), result, error.as_ref()).await
+        };
+        if let Err(e) = saved {
+            tracing::error!(job = %job.id, error = %e, "could not record the end of a job");
+        }
+        // Leave the in-memory maps before the state shows the end, so
+        // that whoever sees the final status in memory or in the table
+        // also sees the job gone from the maps.
+        let key = (job.model_id.clone(), job.gait, job.speed.to_bits());
+        {
+            let mut by_key = lock(&self.inner.by_key);
+            if by_key.get(&key) == Some(&job.id) {
+                by_key.remove(&key);
+            }
+        }
+        lock(&self.inner.active).remove(&job.id);
+        job.set_status(status);
+        *lock(&job.progress) = progress;
+    }
+
+    /// Atlas, then solve.
+    async fn execute(&self, job: &Arc<JobState>) -> Result<Outcome, StoreError> {
+        let model = match job.params.build() {
+            Ok(m) => m,
+            Err(e) => return Ok(Outcome::Failed(ApiError::Parameter(e).problem())),
+        };
+        let atlas = match self.atlas_for(job, model).await? {
+            Ok(a) => a,
+            Err(outcome) => return Ok(outcome),
+        };
+        if job.cancel.is_cancelled() {
+            return Ok(Outcome::Cancelled);
+        }
+        job.set_current(format!("solving {} at speed {}", job.gait, job.speed));
+        let engine = self.inner.engine.clone();
+        let (gait, speed) = (job.gait, job.speed);
+        let start = Instant::now();
+        let solved = tokio::task::spawn_blocking(move || engine.solve(&atlas, &model, gait, speed)).await;
+        metrics::histogram!(metric::SOLVE_SECONDS).record(start.elapsed().as_secs_f64());
+        match solved {
+            Ok(Ok(solution)) => {
+                let id = self.inner.store.insert_solved(&job.model_id, solution.branch, speed, &solution.orbit).await?;
+                metrics::gauge!(metric::ORBITS_CACHED).set(self.inner.store.count_orbits().await? as f64);
+                Ok(Outcome::Succeeded(id))
+            }
+            Ok(Err(e)) => Ok(Outcome::Failed(solve_problem(e))),
+            Err(join) => {
+                tracing::error!(job = %job.id, error = %join, "solve panicked");
+                Ok(Outcome::Failed(ApiError::Internal(anyhow::anyhow!("solve panicked")).problem()))
+            }
+        }
+    }
+
+    fn timed_out(&self) -> Outcome {
+        let limit = self.inner.config.time_limit;
+        Outcome::Failed(
+            ApiError::Unprocessable(format!("the computation took longer than the job time limit of {} s", limit.as_secs()))
+                .problem(),
+        )
+    }
+
+    /// The model's atlas: cached, stored, or computed now (once per model
+    /// at a time; a job that waited for another's computation uses its
+    /// result).
+    async fn atlas_for(&self, job: &Arc<JobState>, model: Model) -> Result<Result<Arc<Atlas>, Outcome>, StoreError> {
+        let lock_for_model = lock(&self.inner.atlas_locks).entry(job.model_id.clone()).or_default().clone();
+        job.set_current("waiting for the model's atlas");
+        let _guard = tokio::select! {
+            g = lock_for_model.lock() => g,
+            _ = job.cancel.cancelled() => return Ok(Err(Outcome::Cancelled)),
+            _ = job.shutdown.cancelled() => return Ok(Err(Outcome::Interrupted)),
+            _ = job.deadline.cancelled() => return Ok(Err(self.timed_out())),
+        };
+        if let Some(atlas) = self.ready_atlas(&job.model_id).await? {
+            return Ok(Ok(atlas));
+        }
+        job.set_current("computing the atlas");
+        let engine = self.inner.engine.clone();
+        let observer = JobObserver { job: job.clone() };
+        let start = Instant::now();
+        let computed = tokio::task::spawn_blocking(move || engine.atlas(&model, &observer)).await;
+        metrics::histogram!(metric::ATLAS_SECONDS).record(start.elapsed().as_secs_f64());
+        match computed {
+            Ok(Ok(atlas)) => {
+                job.set_current("storing the atlas");
+                self.inner.store.write_atlas(&job.model_id, &atlas).await?;
+                metrics::gauge!(metric::ORBITS_CACHED).set(self.inner.store.count_orbits().await? as f64);
+                let atlas = Arc::new(atlas);
+                self.remember_atlas(&job.model_id, atlas.clone());
+                Ok(Ok(atlas))
+            }
+            Ok(Err(AtlasError::Cancelled)) => Ok(Err(if job.cancel.is_cancelled() {
+                Outcome::Cancelled
+            } else if job.shutdown.is_cancelled() {
+                Outcome::Interrupted
+            } else {
+                self.timed_out()
+            })),
+            Ok(Err(e)) => {
+                tracing::warn!(job = %job.id, model = %job.model_id, error = %e, "atlas failed");
+                let problem = match &e {
+                    AtlasError::Options(_) => ApiError::Internal(anyhow::anyhow!(e.clone())).problem(),
+                    _ => ApiError::Unprocessable(format!("the atlas of model {} could not be computed: {e}", job.model_id))
+                        .problem(),
+                };
+                self.inner.store.set_atlas_failed(&job.model_id, &e.to_string()).await?;
+                Ok(Err(Outcome::Failed(problem)))
+            }
+            Err(join) => {
+                tracing::error!(job = %job.id, error = %join, "atlas computation panicked");
+                Ok(Err(Outcome::Failed(ApiError::Internal(anyhow::anyhow!("atlas panicked")).problem())))
+            }
+        }
+    }
+}
+
+/// The problem a failed solve is reported as.
+pub fn solve_problem(e: SolveError) -> Problem {
+    match e {
+        SolveError::GaitAbsent { ref intervals, .. } => {
+            ApiError::GaitAbsent { detail: e.to_string(), intervals: intervals.clone() }.problem()
+        }
+        SolveError::Failed { .. } => ApiError::Unprocessable(e.to_string()).problem(),
+    }
+}
+
+fn view_of_row(row: JobRow) -> JobView {
+    JobView {
+        id: row.id,
+        status: row.status,
+        model_id: row.model_id,
+        gait: row.gait,
+        speed: row.speed,
+        progress: row.progress.unwrap_or_default(),
+        cancel_requested: false,
+        result_orbit: row.result_orbit,
+        error: row.error,
+        created_at: row.created_at,
+        updated_at: row.updated_at,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::format_timestamp;
+
+    #[test]
+    fn timestamps_are_civil_utc() {
+        assert_eq!(format_timestamp(0, 0), "1970-01-01T00:00:00.000Z");
+        assert_eq!(format_timestamp(951_782_400 + 3_661, 5), "2000-02-29T01:01:01.005Z");
+    }
+}

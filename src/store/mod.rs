@@ -1,0 +1,710 @@
+//! The service's persistent store: an embedded SQLite file (WAL mode)
+//! holding content-addressed models, their atlases (branches, orbits,
+//! bifurcations), the solved orbits that answer gait requests, and the job
+//! log that lets an interrupted job be re-run after a restart.
+//!
+//! The schema is in `migrations/` and applied at open. Orbit vectors are
+//! stored as little-endian `f64` blobs so that a cached orbit reads back
+//! bit for bit (a JSON text round trip is not guaranteed to).
+
+use std::path::Path;
+use std::str::FromStr;
+use std::time::Duration;
+
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteRow, SqliteSynchronous};
+use sqlx::{Row, SqlitePool};
+
+use crate::atlas::{Atlas, Bifurcation, Branch, BranchOrbit};
+use crate::continuation::{Progress, StopReason};
+use crate::gait::{Gait, Subspace};
+use crate::model::ModelParams;
+use crate::orbit::layout::ORBIT_DIM;
+use crate::orbit::OrbitVector;
+
+/// Why a store operation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    #[error("database error: {0}")]
+    Database(#[from] sqlx::Error),
+    #[error("migration failed: {0}")]
+    Migrate(#[from] sqlx::migrate::MigrateError),
+    #[error("corrupt row in table {table}: {detail}")]
+    Corrupt { table: &'static str, detail: String },
+}
+
+impl From<StoreError> for crate::api::error::ApiError {
+    fn from(e: StoreError) -> Self {
+        match e {
+            StoreError::Database(e) => crate::api::error::ApiError::Database(e),
+            other => crate::api::error::ApiError::Internal(other.into()),
+        }
+    }
+}
+
+fn corrupt(table: &'static str, detail: impl ToString) -> StoreError {
+    StoreError::Corrupt { table, detail: detail.to_string() }
+}
+
+/// The canonical JSON of a parameter set: fixed field order, each number
+/// as its shortest round-trip decimal (Rust's `{:?}` for `f64`), `-0.0`
+/// written as `0.0`. Equal models give equal text, whatever the aliases,
+/// field order or number spelling of the request.
+pub fn canonical_params(params: &ModelParams) -> String {
+    let fields = [
+        ("leg_stiffness", params.leg_stiffness),
+        ("swing_stiffness", params.swing_stiffness),
+        ("pitch_inertia", params.pitch_inertia),
+        ("leg_length", params.leg_length),
+        ("com_from_hind_hip", params.com_from_hind_hip),
+        ("stiffness_ratio", params.stiffness_ratio),
+    ];
+    let body: Vec<String> = fields
+        .iter()
+        .map(|(name, v)| {
+            let v = if *v == 0.0 { 0.0 } else { *v };
+            format!("\"{name}\":{v:?}")
+        })
+        .collect();
+    format!("{{{}}}", body.join(","))
+}
+
+/// The content address of a model: the first 16 hex digits of the SHA-256
+/// of its canonical JSON.
+pub fn model_id(params: &ModelParams) -> String {
+    let digest = Sha256::digest(canonical_params(params).as_bytes());
+    digest.iter().take(8).map(|b| format!("{b:02x}")).collect()
+}
+
+fn f64s_to_blob(values: impl IntoIterator<Item = f64>) -> Vec<u8> {
+    values.into_iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+fn blob_to_f64s(table: &'static str, blob: &[u8]) -> Result<Vec<f64>, StoreError> {
+    if blob.len() % 8 != 0 {
+        return Err(corrupt(table, format!("blob of {} bytes is not a list of f64", blob.len())));
+    }
+    Ok(blob.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect())
+}
+
+fn blob_to_orbit(table: &'static str, blob: &[u8]) -> Result<OrbitVector, StoreError> {
+    let values = blob_to_f64s(table, blob)?;
+    let array: [f64; ORBIT_DIM] =
+        values.try_into().map_err(|v: Vec<f64>| corrupt(table, format!("orbit has {} numbers", v.len())))?;
+    Ok(OrbitVector(array))
+}
+
+fn parse_gait(table: &'static str, text: &str) -> Result<Gait, StoreError> {
+    Gait::from_str(text).map_err(|e| corrupt(table, e))
+}
+
+fn parse_json<T: serde::de::DeserializeOwned>(table: &'static str, text: &str) -> Result<T, StoreError> {
+    serde_json::from_str(text).map_err(|e| corrupt(table, e))
+}
+
+fn to_json<T: Serialize>(value: &T) -> String {
+    serde_json::to_string(value).expect("serialisable")
+}
+
+fn subspace_text(s: Subspace) -> String {
+    s.name().to_string()
+}
+
+fn parse_subspace(table: &'static str, text: &str) -> Result<Subspace, StoreError> {
+    parse_json(table, &to_json(&text))
+}
+
+fn opt_usize(v: Option<i64>) -> Option<usize> {
+    v.and_then(|v| usize::try_from(v).ok())
+}
+
+/// Whether a model's atlas has been computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AtlasStatus {
+    None,
+    Ready,
+    Failed,
+}
+
+impl AtlasStatus {
+    fn parse(text: &str) -> Result<Self, StoreError> {
+        match text {
+            "none" => Ok(AtlasStatus::None),
+            "ready" => Ok(AtlasStatus::Ready),
+            "failed" => Ok(AtlasStatus::Failed),
+            other => Err(corrupt("models", format!("atlas_status `{other}`"))),
+        }
+    }
+}
+
+/// A row of `models`.
+#[derive(Clone, Debug)]
+pub struct ModelRow {
+    pub id: String,
+    pub params: ModelParams,
+    pub atlas_status: AtlasStatus,
+    pub atlas_error: Option<String>,
+    pub created_at: String,
+    pub atlas_at: Option<String>,
+}
+
+/// A row of `branches`, with the number of its orbits.
+#[derive(Clone, Debug)]
+pub struct BranchRow {
+    pub id: i64,
+    pub model_id: String,
+    pub index: usize,
+    pub gait: Gait,
+    /// Every gait along the branch, in order of appearance.
+    pub gaits: Vec<Gait>,
+    pub subspace: Subspace,
+    pub parent: Option<usize>,
+    pub from_bifurcation: Option<usize>,
+    pub mirror_of: Option<usize>,
+    pub speed_min: f64,
+    pub speed_max: f64,
+    pub stop_reason: StopReason,
+    pub orbit_count: i64,
+}
+
+/// A row of `orbits`.
+#[derive(Clone, Debug)]
+pub struct OrbitRow {
+    pub id: i64,
+    pub model_id: String,
+    /// The branch (public id) the orbit lies on or was corrected from.
+    pub branch_id: Option<i64>,
+    /// Position on the branch, for atlas orbits.
+    pub seq: Option<i64>,
+    /// The speed a solved orbit was requested at.
+    pub request_speed: Option<f64>,
+    pub orbit: BranchOrbit,
+}
+
+/// A row of `bifurcations`.
+#[derive(Clone, Debug)]
+pub struct BifurcationRow {
+    pub id: i64,
+    pub model_id: String,
+    pub bifurcation: Bifurcation,
+}
+
+/// The life of a job.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JobStatus {
+    Queued,
+    Running,
+    Succeeded,
+    Failed,
+    Cancelled,
+}
+
+impl JobStatus {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobStatus::Queued => "queued",
+            JobStatus::Running => "running",
+            JobStatus::Succeeded => "succeeded",
+            JobStatus::Failed => "failed",
+            JobStatus::Cancelled => "cancelled",
+        }
+    }
+    fn parse(text: &str) -> Result<Self, StoreError> {
+        match text {
+            "queued" => Ok(JobStatus::Queued),
+            "running" => Ok(JobStatus::Running),
+            "succeeded" => Ok(JobStatus::Succeeded),
+            "failed" => Ok(JobStatus::Failed),
+            "cancelled" => Ok(JobStatus::Cancelled),
+            other => Err(corrupt("jobs", format!("status `{other}`"))),
+        }
+    }
+    pub fn is_finished(self) -> bool {
+        matches!(self, JobStatus::Succeeded | JobStatus::Failed | JobStatus::Cancelled)
+    }
+}
+
+/// A row of `jobs`.
+#[derive(Clone, Debug)]
+pub struct JobRow {
+    pub id: String,
+    pub model_id: String,
+    pub gait: Gait,
+    pub speed: f64,
+    pub status: JobStatus,
+    pub progress: Option<Progress>,
+    pub result_orbit: Option<i64>,
+    pub error: Option<crate::api::error::Problem>,
+    /// How many times the job started running.
+    pub attempts: i64,
+    pub created_at: String,
+    pub updated_at: String,
+}
+
+/// A handle on the database; cheap to clone.
+#[derive(Clone, Debug)]
+pub struct Store {
+    pool: SqlitePool,
+}
+
+const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
+
+impl Store {
+    /// Opens (creating it if missing) the SQLite file at `path`, in WAL
+    /// mode with foreign keys on, and applies the migrations.
+    pub async fn open(path: &Path) -> Result<Self, StoreError> {
+        let options = SqliteConnectOptions::new()
+            .filename(path)
+            .create_if_missing(true)
+            .journal_mode(SqliteJournalMode::Wal)
+            .synchronous(SqliteSynchronous::Normal)
+            .foreign_keys(true)
+            .busy_timeout(Duration::from_secs(10));
+        let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
+        sqlx::migrate!().run(&pool).await?;
+        Ok(Store { pool })
+    }
+
+    /// A trivial query: the database answers.
+    pub async fn ping(&self) -> Result<(), StoreError> {
+        sqlx::query("SELECT 1").execute(&self.pool).await?;
+        Ok(())
+    }
+
+    /// Closes the pool (checkpointing the WAL).
+    pub async fn close(&self) {
+        self.pool.close().await;
+    }
+
+    /// Records a model (once; later calls keep the row). Returns its id.
+    pub async fn upsert_model(&self, params: &ModelParams) -> Result<String, StoreError> {
+        let id = model_id(params);
+        sqlx::query("INSERT OR IGNORE INTO models (id, params) VALUES (?, ?)")
+            .bind(&id)
+            .bind(canonical_params(params))
+            .execute(&self.pool)
+            .await?;
+        Ok(id)
+    }
+
+    pub async fn model(&self, id: &str) -> Result<Option<ModelRow>, StoreError> {
+        let row = sqlx::query("SELECT id, params, atlas_status, atlas_error, created_at, atlas_at FROM models WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?;
+        row.map(|row| {
+            Ok(ModelRow {
+                id: row.try_get("id")?,
+                params: parse_json("models", &row.try_get::<String, _>("params")?)?,
+                atlas_status: AtlasStatus::parse(&row.try_get::<String, _>("atlas_status")?)?,
+                atlas_error: row.try_get("atlas_error")?,
+                created_at: row.try_get("created_at")?,
+                atlas_at: row.try_get("atlas_at")?,
+            })
+        })
+        .transpose()
+    }
+
+    /// Records that the atlas of a model could not be computed.
+    pub async fn set_atlas_failed(&self, model_id: &str, error: &str) -> Result<(), StoreError> {
+        sqlx::query(&format!("UPDATE models SET atlas_status = 'failed', atlas_error = ?, atlas_at = {NOW} WHERE id = ?"))
+            .bind(error)
+            .bind(model_id)
+            .execute(&self.pool)
+            .await?;
+        Ok(())
+    }
+
+    /// Writes an atlas (all its branches, orbits and bifurcations, replacing
+    /// any earlier one) and marks the model ready, in one transaction.
+    pub async fn write_atlas(&self, model_id: &str, atlas: &Atlas) -> Result<(), StoreError> {
+        let mut tx = self.pool.begin().await?;
+        sqlx::query("DELETE FROM orbits WHERE model_id = ? AND solved = 0").bind(model_id).execute(&mut *tx).await?;
+        sqlx::query("DELETE FROM bifurcations WHERE model_id = ?").bind(model_id).execute(&mut *tx).await?;
+        sqlx::query("DELETE FROM branches WHERE model_id = ?").bind(model_id).execute(&mut *tx).await?;
+        for branch in &atlas.branches {
+            let branch_id: i64 = sqlx::query(
+                "INSERT INTO branches (model_id, idx, gait, gaits, subspace, parent_idx, from_bifurcation, mirror_of_idx, \
+                 speed_min, speed_max, stop_reason) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            )
+            .bind(model_id)
+            .bind(branch.id as i64)
+            .bind(branch.gait.name())
+            .bind(to_json(&branch.gaits))
+            .bind(subspace_text(branch.subspace))
+            .bind(branch.parent.map(|v| v as i64))
+            .bind(branch.from_bifurcation.map(|v| v as i64))
+            .bind(branch.mirror_of.map(|v| v as i64))
+            .bind(branch.speed_min)
+            .bind(branch.speed_max)
+            .bind(to_json(&branch.stop_reason))
+            .fetch_one(&mut *tx)
+            .await?
+            .try_get("id")?;
+            for (seq, orbit) in branch.orbits.iter().enumerate() {
+                insert_orbit(&mut tx, model_id, Some(branch_id), Some(seq as i64), None, orbit).await?;
+            }
+        }
+        for b in &atlas.bifurcations {
+            sqlx::query(
+                "INSERT INTO bifurcations (model_id, idx, label, speed, on_branch_idx, into_subspace, daughters, orbit) \
+                 VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+            )
+            .bind(model_id)
+            .bind(b.id as i64)
+            .bind(&b.label)
+            .bind(b.speed)
+            .bind(b.on_branch as i64)
+            .bind(subspace_text(b.into))
+            .bind(to_json(&b.daughters))
+            .bind(f64s_to_blob(b.orbit.0))
+            .execute(&mut *tx)
+            .await?;
+        }
+        sqlx::query(&format!(
+            "UPDATE models SET atlas_status = 'ready', atlas_error = NULL, atlas_at = {NOW} WHERE id = ?"
+        ))
+        .bind(model_id)
+        .execute(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// The stored atlas of a model, if it is ready.
+    pub async fn load_atlas(&self, model_id: &str) -> Result<Option<Atlas>, StoreError> {
+        match self.model(model_id).await? {
+            Some(m) if m.atlas_status == AtlasStatus::Ready => {}
+            _ => return Ok(None),
+        }
+        let rows = self.branches(model_id).await?;
+        let mut branches = Vec::with_capacity(rows.len());
+        for row in rows {
+            let orbits = self.branch_orbits(row.id).await?.into_iter().map(|o| o.orbit).collect();
+            branches.push(Branch {
+                id: row.index,
+                gait: row.gait,
+                gaits: row.gaits,
+                subspace: row.subspace,
+                parent: row.parent,
+                from_bifurcation: row.from_bifurcation,
+                mirror_of: row.mirror_of,
+                speed_min: row.speed_min,
+                speed_max: row.speed_max,
+                stop_reason: row.stop_reason,
+                orbits,
+            });
+        }
+        let bifurcations = self.bifurcations(model_id).await?.into_iter().map(|b| b.bifurcation).collect();
+        Ok(Some(Atlas { branches, bifurcations }))
+    }
+
+    /// The branches of a model, in atlas order.
+    pub async fn branches(&self, model_id: &str) -> Result<Vec<BranchRow>, StoreError> {
+        let rows = sqlx::query(&format!("{BRANCH_SELECT} WHERE b.model_id = ? ORDER BY b.idx"))
+            .bind(model_id)
+            .fetch_all(&self.pool)
+            .await?;
+        rows.iter().map(branch_from_row).collect()
+    }
+
+    pub async fn branch(&self, id: i64) -> Result<Option<BranchRow>, StoreError> {
+        let row = sqlx::query(&format!("{BRANCH_SELECT} WHERE b.id = ?")).bind(id).fetch_optional(&self.pool).await?;
+        row.as_ref().map(branch_from_row).transpose()
+    }
+
+    /// The public id of branch `index` of a model's atlas.
+    pub async fn branch_id(&self, model_id: &str, index: usize) -> Result<Option<i64>, StoreError> {
+        let row = sqlx::query("SELECT id FROM branches WHERE model_id = ? AND idx = ?")
+            .bind(model_id)
+            .bind(index as i64)
+            .fetch_optional(&self.pool)
+            .await?;
+        Ok(row.map(|r| r.try_get("id")).transpose()?)
+    }
+
+    /// The atlas orbits of a branch, in continuation order.
+    pub async fn branch_orbits(&self, branch_id: i64) -> Result<Vec<OrbitRow>, StoreError> {
+        let rows = sqlx::query(&format!("{ORBIT_SELECT} WHERE branch_id = ? AND solved = 0 ORDER BY seq"))
+            .bind(branch_id)
+            .fetch_all(&self.pool)
+            .await?;
+        rows.iter().map(orbit_from_row).collect()
+    }
+
+    pub async fn bifurcations(&self, model_id: &str) -> Result<Vec<BifurcationRow>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT id, model_id, idx, label, speed, on_branch_idx, into_subspace, daughters, orbit \
+             FROM bifurcations WHERE model_id = ? ORDER BY idx",
+        )
+        .bind(model_id)
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter()
+            .map(|row| {
+                let t = "bifurcations";
+                Ok(BifurcationRow {
+                    id: row.try_get("id")?,
+                    model_id: row.try_get("model_id")?,
+                    bifurcation: Bifurcation {
+                        id: row.try_get::<i64, _>("idx")? as usize,
+                        label: row.try_get("label")?,
+                        speed: row.try_get("speed")?,
+                        on_branch: row.try_get::<i64, _>("on_branch_idx")? as usize,
+                        into: parse_subspace(t, &row.try_get::<String, _>("into_subspace")?)?,
+                        daughters: parse_json(t, &row.try_get::<String, _>("daughters")?)?,
+                        orbit: blob_to_orbit(t, &row.try_get::<Vec<u8>, _>("orbit")?)?,
+                    },
+                })
+            })
+            .collect()
+    }
+
+    /// The cached answer to "gait at speed" on a model.
+    pub async fn solved_orbit(&self, model_id: &str, gait: Gait, speed: f64) -> Result<Option<OrbitRow>, StoreError> {
+        let row = sqlx::query(&format!("{ORBIT_SELECT} WHERE model_id = ? AND solved = 1 AND gait = ? AND request_speed = ?"))
+            .bind(model_id)
+            .bind(gait.name())
+            .bind(speed)
+            .fetch_optional(&self.pool)
+            .await?;
+        row.as_ref().map(orbit_from_row).transpose()
+    }
+
+    /// Caches a solved orbit (keeping an earlier one for the same request)
+    /// and returns the id of the cached row.
+    pub async fn insert_solved(
+        &self,
+        model_id: &str,
+        branch_index: usize,
+        request_speed: f64,
+        orbit: &BranchOrbit,
+    ) -> Result<i64, StoreError> {
+        let branch_id = self.branch_id(model_id, branch_index).await?;
+        let mut tx = self.pool.begin().await?;
+        if let Some(row) = sqlx::query("SELECT id FROM orbits WHERE model_id = ? AND solved = 1 AND gait = ? AND request_speed = ?")
+            .bind(model_id)
+            .bind(orbit.gait.name())
+            .bind(request_speed)
+            .fetch_optional(&mut *tx)
+            .await?
+        {
+            return Ok(row.try_get("id")?);
+        }
+        let id = insert_orbit(&mut tx, model_id, branch_id, None, Some(request_speed), orbit).await?;
+        tx.commit().await?;
+        Ok(id)
+    }
+
+    pub async fn orbit(&self, id: i64) -> Result<Option<OrbitRow>, StoreError> {
+        let row = sqlx::query(&format!("{ORBIT_SELECT} WHERE id = ?")).bind(id).fetch_optional(&self.pool).await?;
+        row.as_ref().map(orbit_from_row).transpose()
+    }
+
+    pub async fn count_orbits(&self) -> Result<i64, StoreError> {
+        Ok(sqlx::query("SELECT COUNT(*) AS n FROM orbits").fetch_one(&self.pool).await?.try_get("n")?)
+    }
+
+    pub async fn insert_job(&self, id: &str, model_id: &str, gait: Gait, speed: f64) -> Result<(), StoreError> {
+        sqlx::query("INSERT INTO jobs (id, model_id, gait, speed, status) VALUES (?, ?, ?, ?, 'queued')")
+            .bind(id)
+            .bind(model_id)
+            .bind(gait.name())
+            .bind(speed)
+            .execute(&self.pool)
+            .await?;
+        Ok(())
+    }
+
+    /// Updates a job's status and what it has to show for it.
+    pub async fn update_job(
+        &self,
+        id: &str,
+        status: JobStatus,
+        progress: Option<&Progress>,
+        result_orbit: Option<i64>,
+        error: Option<&crate::api::error::Problem>,
+    ) -> Result<(), StoreError> {
+        sqlx::query(&format!(
+            "UPDATE jobs SET status = ?, progress = ?, result_orbit = ?, error = ?, updated_at = {NOW} WHERE id = ?"
+        ))
+        .bind(status.as_str())
+        .bind(progress.map(to_json))
+        .bind(result_orbit)
+        .bind(error.map(to_json))
+        .bind(id)
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
+    /// Marks a job running and counts the attempt; returns the count.
+    pub async fn start_job(&self, id: &str) -> Result<i64, StoreError> {
+        let row = sqlx::query(&format!(
+            "UPDATE jobs SET status = 'running', attempts = attempts + 1, updated_at = {NOW} WHERE id = ? RETURNING attempts"
+        ))
+        .bind(id)
+        .fetch_one(&self.pool)
+        .await?;
+        Ok(row.try_get("attempts")?)
+    }
+
+    /// Puts a job that a shutdown stopped cleanly back in the queue; a
+    /// clean stop does not count as an attempt.
+    pub async fn requeue_job(&self, id: &str, started: bool) -> Result<(), StoreError> {
+        sqlx::query(&format!(
+            "UPDATE jobs SET status = 'queued', progress = NULL, \
+             attempts = CASE WHEN ? AND attempts > 0 THEN attempts - 1 ELSE attempts END, updated_at = {NOW} WHERE id = ?"
+        ))
+        .bind(started)
+        .bind(id)
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
+    pub async fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
+        let row = sqlx::query(&format!("{JOB_SELECT} WHERE id = ?")).bind(id).fetch_optional(&self.pool).await?;
+        row.as_ref().map(job_from_row).transpose()
+    }
+
+    /// Jobs left queued or running (by a crash or a restart), oldest first.
+    pub async fn unfinished_jobs(&self) -> Result<Vec<JobRow>, StoreError> {
+        let rows = sqlx::query(&format!("{JOB_SELECT} WHERE status IN ('queued', 'running') ORDER BY created_at, rowid"))
+            .fetch_all(&self.pool)
+            .await?;
+        rows.iter().map(job_from_row).collect()
+    }
+}
+
+const BRANCH_SELECT: &str = "SELECT b.id, b.model_id, b.idx, b.gait, b.gaits, b.subspace, b.parent_idx, b.from_bifurcation, \
+     b.mirror_of_idx, b.speed_min, b.speed_max, b.stop_reason, \
+     (SELECT COUNT(*) FROM orbits o WHERE o.branch_id = b.id AND o.solved = 0) AS orbit_count FROM branches b";
+
+const ORBIT_SELECT: &str = "SELECT id, model_id, branch_id, seq, request_speed, gait, speed, dphi, period, mean_speed, \
+     stable, max_abs_residual, orbit, multipliers FROM orbits";
+
+const JOB_SELECT: &str =
+    "SELECT id, model_id, gait, speed, status, progress, result_orbit, error, attempts, created_at, updated_at FROM jobs";
+
+async fn insert_orbit(
+    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
+    model_id: &str,
+    branch_id: Option<i64>,
+    seq: Option<i64>,
+    request_speed: Option<f64>,
+    o: &BranchOrbit,
+) -> Result<i64, StoreError> {
+    let row = sqlx::query(
+        "INSERT INTO orbits (model_id, branch_id, seq, solved, request_speed, gait, speed, dphi, period, mean_speed, \
+         stable, max_abs_residual, orbit, multipliers) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+    )
+    .bind(model_id)
+    .bind(branch_id)
+    .bind(seq)
+    .bind(request_speed.is_some() as i64)
+    .bind(request_speed)
+    .bind(o.gait.name())
+    .bind(o.speed)
+    .bind(o.dphi)
+    .bind(o.period)
+    .bind(o.mean_speed)
+    .bind(o.stable as i64)
+    .bind(o.max_abs_residual)
+    .bind(f64s_to_blob(o.orbit.0))
+    .bind(f64s_to_blob(o.multipliers.iter().flat_map(|m| *m)))
+    .fetch_one(&mut **tx)
+    .await?;
+    Ok(row.try_get("id")?)
+}
+
+fn branch_from_row(row: &SqliteRow) -> Result<BranchRow, StoreError> {
+    let t = "branches";
+    Ok(BranchRow {
+        id: row.try_get("id")?,
+        model_id: row.try_get("model_id")?,
+        index: row.try_get::<i64, _>("idx")? as usize,
+        gait: parse_gait(t, &row.try_get::<String, _>("gait")?)?,
+        gaits: parse_json(t, &row.try_get::<String, _>("gaits")?)?,
+        subspace: parse_subspace(t, &row.try_get::<String, _>("subspace")?)?,
+        parent: opt_usize(row.try_get("parent_idx")?),
+        from_bifurcation: opt_usize(row.try_get("from_bifurcation")?),
+        mirror_of: opt_usize(row.try_get("mirror_of_idx")?),
+        speed_min: row.try_get("speed_min")?,
+        speed_max: row.try_get("speed_max")?,
+        stop_reason: parse_json(t, &row.try_get::<String, _>("stop_reason")?)?,
+        orbit_count: row.try_get("orbit_count")?,
+    })
+}
+
+fn orbit_from_row(row: &SqliteRow) -> Result<OrbitRow, StoreError> {
+    let t = "orbits";
+    let multipliers = blob_to_f64s(t, &row.try_get::<Vec<u8>, _>("multipliers")?)?;
+    if multipliers.len() % 2 != 0 {
+        return Err(corrupt(t, "odd number of multiplier parts"));
+    }
+    Ok(OrbitRow {
+        id: row.try_get("id")?,
+        model_id: row.try_get("model_id")?,
+        branch_id: row.try_get("branch_id")?,
+        seq: row.try_get("seq")?,
+        request_speed: row.try_get("request_speed")?,
+        orbit: BranchOrbit {
+            orbit: blob_to_orbit(t, &row.try_get::<Vec<u8>, _>("orbit")?)?,
+            speed: row.try_get("speed")?,
+            dphi: row.try_get("dphi")?,
+            period: row.try_get("period")?,
+            mean_speed: row.try_get("mean_speed")?,
+            gait: parse_gait(t, &row.try_get::<String, _>("gait")?)?,
+            multipliers: multipliers.chunks_exact(2).map(|c| [c[0], c[1]]).collect(),
+            stable: row.try_get::<i64, _>("stable")? != 0,
+            max_abs_residual: row.try_get("max_abs_residual")?,
+        },
+    })
+}
+
+fn job_from_row(row: &SqliteRow) -> Result<JobRow, StoreError> {
+    let t = "jobs";
+    Ok(JobRow {
+        id: row.try_get("id")?,
+        model_id: row.try_get("model_id")?,
+        gait: parse_gait(t, &row.try_get::<String, _>("gait")?)?,
+        speed: row.try_get("speed")?,
+        status: JobStatus::parse(&row.try_get::<String, _>("status")?)?,
+        progress: row.try_get::<Option<String>, _>("progress")?.map(|p| parse_json(t, &p)).transpose()?,
+        result_orbit: row.try_get("result_orbit")?,
+        error: row.try_get::<Option<String>, _>("error")?.map(|p| parse_json(t, &p)).transpose()?,
+        attempts: row.try_get("attempts")?,
+        created_at: row.try_get("created_at")?,
+        updated_at: row.try_get("updated_at")?,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn model_id_ignores_spelling_and_negative_zero() {
+        let a = ModelParams::default();
+        let b: ModelParams = serde_json::from_str(r#"{"ks": 20.000000000000000, "k": 1e1}"#).unwrap();
+        assert_eq!(model_id(&a), model_id(&b));
+        let zero = ModelParams { swing_stiffness: 0.0, ..ModelParams::default() };
+        let negative_zero = ModelParams { swing_stiffness: -0.0, ..ModelParams::default() };
+        assert_eq!(model_id(&zero), model_id(&negative_zero));
+        assert_eq!(model_id(&a).len(), 16);
+        let next = ModelParams { leg_stiffness: 10.000000000000002, ..ModelParams::default() };
+        assert_ne!(model_id(&a), model_id(&next));
+    }
+
+    #[test]
+    fn canonical_json_is_parseable_and_ordered() {
+        let text = canonical_params(&ModelParams::default());
+        assert!(text.starts_with("{\"leg_stiffness\":10.0,\"swing_stiffness\":20.0"));
+        let back: ModelParams = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, ModelParams::default());
+    }
+}

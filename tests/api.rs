@@ -1,0 +1,993 @@
+//! The HTTP service end to end: each test starts the real server
+//! (`gaitd::api::run`) on an ephemeral port with a fresh SQLite file and
+//! talks HTTP to it.
+//!
+//! Most tests drive jobs with [`GateEngine`], an engine whose "atlas" runs
+//! until it is cancelled, so that queueing, sharing, cancelling and
+//! resuming can be observed without the numerical core, and
+//! [`ReferenceEngine`], whose one-branch atlas holds a published orbit.
+//! The `real_atlas_*` tests run the real atlas (`gaitd::atlas::compute`,
+//! seconds per model).
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use gaitd::api::{self, ServeConfig};
+use gaitd::atlas::{Atlas, AtlasError};
+use gaitd::continuation::{Observer, Progress};
+use gaitd::jobs::{CoreEngine, Engine};
+use gaitd::model::Model;
+use reqwest::{Client, Response, StatusCode};
+use serde_json::{json, Value};
+use tokio::sync::oneshot;
+
+/// A published pronking orbit of the reference model (PF.json, orbit 50):
+/// its residual is below 1e-9.
+const PF_ORBIT: [f64; 22] = [
+    0.8204965526547537,
+    1.1007137253576407,
+    5.979357334395749e-14,
+    4.093884639279921e-15,
+    2.0015291090201204e-14,
+    -7.214029913348702e-13,
+    1.1678537024824465,
+    -6.544881209946922e-13,
+    1.1678537024824343,
+    -7.201836502613175e-13,
+    1.1678537024824478,
+    -6.556891395161468e-13,
+    1.1678537024824351,
+    0.4949426195724683,
+    1.0206642439049247,
+    0.4949426195724706,
+    1.020664243904869,
+    0.4949426195724673,
+    1.0206642439049236,
+    0.49494261957247165,
+    1.0206642439048699,
+    1.5156068634764548,
+];
+
+/// An engine whose atlas reports progress until it is cancelled (or
+/// released, when it fails as if no seed were found).
+#[derive(Default)]
+struct GateEngine {
+    calls: AtomicUsize,
+    release: AtomicBool,
+}
+
+impl Engine for GateEngine {
+    fn atlas(&self, _model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+        self.calls.fetch_add(1, Ordering::SeqCst);
+        let mut orbits = 0;
+        loop {
+            if observer.cancelled() {
+                return Err(AtlasError::Cancelled);
+            }
+            if self.release.load(Ordering::SeqCst) {
+                return Err(AtlasError::NoSeed("released by the test".into()));
+            }
+            orbits += 1;
+            observer.progress(&Progress { fraction: 0.5, current: "branch 0 (PF)".into(), orbits });
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+struct Server {
+    base: String,
+    client: Client,
+    shutdown: Option<oneshot::Sender<()>>,
+    task: tokio::task::JoinHandle<anyhow::Result<()>>,
+}
+
+impl Server {
+    async fn start(db: &Path, engine: Arc<dyn Engine>) -> Server {
+        Server::start_with(db, engine, |_| {}).await
+    }
+
+    async fn start_with(db: &Path, engine: Arc<dyn Engine>, configure: impl FnOnce(&mut ServeConfig)) -> Server {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let addr: SocketAddr = listener.local_addr().unwrap();
+        let mut config = ServeConfig::new(addr, db.to_path_buf());
+        configure(&mut config);
+        let (tx, rx) = oneshot::channel::<()>();
+        let task = tokio::spawn(async move {
+            api::run(listener, &config, engine, async move {
+                let _ = rx.await;
+            })
+            .await
+        });
+        let server = Server { base: format!("http://{addr}"), client: Client::new(), shutdown: Some(tx), task };
+        // Ready once it answers.
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            if let Ok(r) = server.client.get(server.url("/healthz")).send().await {
+                if r.status() == StatusCode::OK {
+                    break;
+                }
+            }
+            assert!(Instant::now() < deadline, "server did not start");
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        server
+    }
+
+    fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    async fn get(&self, path: &str) -> Response {
+        self.client.get(self.url(path)).send().await.unwrap()
+    }
+
+    async fn post(&self, path: &str, body: &Value) -> Response {
+        self.client.post(self.url(path)).json(body).send().await.unwrap()
+    }
+
+    async fn post_raw(&self, path: &str, body: &str) -> Response {
+        self.client
+            .post(self.url(path))
+            .header("content-type", "application/json")
+            .body(body.to_string())
+            .send()
+            .await
+            .unwrap()
+    }
+
+    async fn delete(&self, path: &str) -> Response {
+        self.client.delete(self.url(path)).send().await.unwrap()
+    }
+
+    /// Graceful shutdown, as at SIGTERM.
+    async fn stop(mut self) {
+        let _ = self.shutdown.take().unwrap().send(());
+        tokio::time::timeout(Duration::from_secs(60), &mut self.task)
+            .await
+            .expect("server stops within 60 s")
+            .unwrap()
+            .unwrap();
+    }
+
+    /// Polls a job until `done` accepts it.
+    async fn wait_job(&self, location: &str, timeout: Duration, done: impl Fn(&Value) -> bool) -> Value {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let r = self.get(location).await;
+            assert_eq!(r.status(), StatusCode::OK);
+            let job: Value = r.json().await.unwrap();
+            if done(&job) {
+                return job;
+            }
+            assert!(Instant::now() < deadline, "job did not reach the expected state: {job}");
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    }
+}
+
+fn temp_db() -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("gaitd.db");
+    (dir, db)
+}
+
+/// Asserts a problem+json response and returns the problem.
+async fn problem(r: Response, status: StatusCode) -> Value {
+    assert_eq!(r.status(), status);
+    let content_type = r.headers()["content-type"].to_str().unwrap().to_string();
+    assert_eq!(content_type, "application/problem+json");
+    let p: Value = r.json().await.unwrap();
+    assert_eq!(p["status"], status.as_u16());
+    for key in ["type", "title", "detail"] {
+        assert!(p[key].is_string(), "problem lacks {key}: {p}");
+    }
+    p
+}
+
+fn status_of(job: &Value) -> &str {
+    job["status"].as_str().unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn healthz_answers_and_creates_the_database() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+    let r = server.get("/healthz").await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let body: Value = r.json().await.unwrap();
+    assert_eq!(body["status"], "ok");
+    assert!(db.exists(), "the SQLite file is created on first start");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn metrics_are_prometheus_text() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+    server.get("/healthz").await;
+    let r = server.get("/metrics").await;
+    assert_eq!(r.status(), StatusCode::OK);
+    assert!(r.headers()["content-type"].to_str().unwrap().starts_with("text/plain"));
+    let text = r.text().await.unwrap();
+    for name in [
+        "gaitd_http_requests_total",
+        "gaitd_job_queue_depth",
+        "gaitd_jobs_running",
+        "gaitd_jobs_total",
+        "gaitd_orbits_cached",
+        "# TYPE gaitd_http_request_duration_seconds histogram",
+    ] {
+        assert!(text.contains(name), "/metrics lacks {name}:\n{text}");
+    }
+    assert!(text.contains("route=\"/healthz\""), "requests are counted by route:\n{text}");
+    server.stop().await;
+}
+
+/// The (METHOD, path) pairs of an OpenAPI document.
+fn spec_routes(spec: &serde_yaml::Value) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let paths = spec["paths"].as_mapping().expect("paths is a mapping");
+    for (path, item) in paths {
+        for (method, _) in item.as_mapping().unwrap() {
+            let method = method.as_str().unwrap();
+            if ["get", "put", "post", "delete", "patch", "head", "options", "trace"].contains(&method) {
+                out.push((method.to_uppercase(), path.as_str().unwrap().to_string()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn openapi_describes_exactly_the_served_routes() {
+    let file = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("openapi.yaml")).unwrap();
+    let spec: serde_yaml::Value = serde_yaml::from_str(&file).unwrap();
+    assert_eq!(spec["openapi"].as_str().unwrap(), "3.1.0");
+    let mut served: Vec<(String, String)> =
+        api::route_table().iter().map(|r| (r.method.as_str().to_string(), r.path.to_string())).collect();
+    served.sort();
+    let described = spec_routes(&spec);
+    let missing: Vec<_> = served.iter().filter(|r| !described.contains(r)).collect();
+    let extra: Vec<_> = described.iter().filter(|r| !served.contains(r)).collect();
+    assert!(missing.is_empty(), "served but not in openapi.yaml: {missing:?}");
+    assert!(extra.is_empty(), "in openapi.yaml but not served: {extra:?}");
+
+    // Every served route answers something other than 404/405 for its
+    // method (path parameters filled with placeholders), and the spec is
+    // served as it is in the repository.
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+    for (method, path) in &served {
+        let concrete = path.replace("{model_id}", "0000000000000000").replace("{id}", "1");
+        let method = reqwest::Method::from_bytes(method.as_bytes()).unwrap();
+        let mut request = server.client.request(method.clone(), server.url(&concrete));
+        if method == reqwest::Method::POST {
+            request = request.json(&json!({}));
+        }
+        let r = request.send().await.unwrap();
+        assert_ne!(r.status(), StatusCode::METHOD_NOT_ALLOWED, "{method} {concrete}");
+        if r.status() == StatusCode::NOT_FOUND {
+            // Only "no such resource", never "no such route".
+            let p = problem(r, StatusCode::NOT_FOUND).await;
+            assert_ne!(p["detail"], "no resource at this path", "{method} {concrete}");
+        }
+    }
+    let served_spec = server.get("/openapi.yaml").await.text().await.unwrap();
+    assert_eq!(served_spec, file);
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_requests_are_problem_json() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+
+    // Malformed JSON.
+    let p = problem(server.post_raw("/v1/gaits", "{\"gait\": ").await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["type"], "/problems/malformed-body");
+    // Not JSON at all (no content type).
+    let r = server.client.post(server.url("/v1/gaits")).body("gait=BG").send().await.unwrap();
+    problem(r, StatusCode::UNSUPPORTED_MEDIA_TYPE).await;
+    // A missing field and an unknown one.
+    let p = problem(server.post("/v1/gaits", &json!({"gait": "BG"})).await, StatusCode::BAD_REQUEST).await;
+    assert!(p["detail"].as_str().unwrap().contains("speed"), "{p}");
+    let p = problem(server.post("/v1/gaits", &json!({"gait": "BG", "speed": 5, "colour": 1})).await, StatusCode::BAD_REQUEST)
+        .await;
+    assert!(p["detail"].as_str().unwrap().contains("colour"), "{p}");
+
+    // Unknown gait.
+    let p = problem(server.post("/v1/gaits", &json!({"gait": "XX", "speed": 5.0})).await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "gait");
+    assert!(p["allowed"].as_str().unwrap().contains("BG"), "{p}");
+
+    // Non-finite and out-of-range speeds.
+    let p = problem(server.post_raw("/v1/gaits", r#"{"gait": "BG", "speed": 1e999}"#).await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["type"], "/problems/malformed-body");
+    problem(server.post_raw("/v1/gaits", r#"{"gait": "BG", "speed": NaN}"#).await, StatusCode::BAD_REQUEST).await;
+    problem(server.post("/v1/gaits", &json!({"gait": "BG", "speed": "fast"})).await, StatusCode::BAD_REQUEST).await;
+    for speed in [-0.5, 20.5, 1e300] {
+        let p = problem(server.post("/v1/gaits", &json!({"gait": "BG", "speed": speed})).await, StatusCode::BAD_REQUEST).await;
+        assert_eq!(p["field"], "speed");
+        assert_eq!(p["allowed"], "finite and in [0, 20]");
+    }
+
+    // A bad model parameter, by its paper alias.
+    let body = json!({"model": {"k": -1.0}, "gait": "BG", "speed": 5.0});
+    let p = problem(server.post("/v1/gaits", &body).await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "model.leg_stiffness");
+    assert_eq!(p["allowed"], "finite and > 0");
+    let body = json!({"model": {"lb": 1.5}, "gait": "BG", "speed": 5.0});
+    let p = problem(server.post("/v1/gaits", &body).await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "model.com_from_hind_hip");
+    let body = json!({"model": {"stiffness": 3}, "gait": "BG", "speed": 5.0});
+    problem(server.post("/v1/gaits", &body).await, StatusCode::BAD_REQUEST).await;
+
+    // Huge or malformed trajectory parameters are rejected before the
+    // orbit is looked up.
+    let p = problem(server.get("/v1/orbits/1/trajectory?rate_hz=1e12").await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "rate_hz");
+    let p = problem(server.get("/v1/orbits/1/trajectory?rate_hz=inf").await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "rate_hz");
+    let p = problem(server.get("/v1/orbits/1/trajectory?strides=1000000").await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "strides");
+    problem(server.get("/v1/orbits/1/trajectory?strides=99999999999999999999999").await, StatusCode::BAD_REQUEST).await;
+    problem(server.get("/v1/orbits/1/trajectory?strides=-1").await, StatusCode::BAD_REQUEST).await;
+    let p = problem(server.get("/v1/orbits/1/trajectory?format=xml").await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "format");
+    let p = problem(server.get("/v1/orbits/1/trajectory?mass_kg=20").await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "leg_length_m");
+    let p = problem(server.get("/v1/orbits/1/trajectory?mass_kg=-2&leg_length_m=0.5").await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "mass_kg");
+    // A path parameter that is not an id.
+    problem(server.get("/v1/orbits/abc").await, StatusCode::BAD_REQUEST).await;
+    problem(server.get("/v1/orbits/99999").await, StatusCode::NOT_FOUND).await;
+    problem(server.get("/v1/jobs/nope").await, StatusCode::NOT_FOUND).await;
+    problem(server.get("/v1/models/0123456789abcdef").await, StatusCode::NOT_FOUND).await;
+    problem(server.get("/v1/branches/7").await, StatusCode::NOT_FOUND).await;
+
+    // Routing errors.
+    problem(server.get("/v1/nothing-here").await, StatusCode::NOT_FOUND).await;
+    problem(server.delete("/v1/gaits").await, StatusCode::METHOD_NOT_ALLOWED).await;
+
+    // A body over the limit.
+    let huge = format!("{{\"gait\": \"BG\", \"speed\": 5, \"pad\": \"{}\"}}", "x".repeat(200 * 1024));
+    problem(server.post_raw("/v1/gaits", &huge).await, StatusCode::PAYLOAD_TOO_LARGE).await;
+
+    // Still healthy after all that.
+    assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_request_over_the_time_limit_is_a_503_problem() {
+    let (_dir, db) = temp_db();
+    let server = Server::start_with(&db, Arc::new(GateEngine::default()), |c| c.request_timeout_secs = 1).await;
+    // A body that never arrives keeps the handler waiting.
+    let addr = server.base.trim_start_matches("http://").to_string();
+    let response = tokio::task::spawn_blocking(move || {
+        use std::io::{Read, Write};
+        let mut stream = std::net::TcpStream::connect(addr).unwrap();
+        stream.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+        let head = "POST /v1/residual HTTP/1.1\r\nHost: test\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n{";
+        stream.write_all(head.as_bytes()).unwrap();
+        let mut buffer = vec![0u8; 4096];
+        let n = stream.read(&mut buffer).unwrap();
+        String::from_utf8_lossy(&buffer[..n]).to_string()
+    })
+    .await
+    .unwrap();
+    assert!(response.starts_with("HTTP/1.1 503"), "{response}");
+    assert!(response.contains("application/problem+json"), "{response}");
+    assert!(response.contains("/problems/timeout"), "{response}");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn residual_of_a_published_orbit_vanishes() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+    let body = json!({"model": {"k": 10.0, "ks": 20.0, "J": 2.0, "l": 1.0, "lb": 0.5, "kr": 1.0}, "orbit": PF_ORBIT});
+    let r = server.post("/v1/residual", &body).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let out: Value = r.json().await.unwrap();
+    let residual: Vec<f64> = out["residual"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(residual.len(), 22);
+    let max = residual.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(max <= 1e-9, "max |residual| = {max}");
+    assert_eq!(out["max_abs_residual"].as_f64().unwrap(), max);
+    assert_eq!(out["layout"][21], "T");
+
+    // The model defaults to the reference one.
+    let r = server.post("/v1/residual", &json!({"orbit": PF_ORBIT})).await;
+    assert_eq!(r.status(), StatusCode::OK);
+
+    // A perturbed orbit has a residual.
+    let mut off = PF_ORBIT;
+    off[1] += 0.01;
+    let out: Value = server.post("/v1/residual", &json!({"orbit": off})).await.json().await.unwrap();
+    assert!(out["max_abs_residual"].as_f64().unwrap() > 1e-4);
+
+    // Wrong length, bad period, bad model.
+    let p = problem(server.post("/v1/residual", &json!({"orbit": &PF_ORBIT[..21]})).await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "orbit");
+    let mut bad = PF_ORBIT;
+    bad[21] = -1.0;
+    let p = problem(server.post("/v1/residual", &json!({"orbit": bad})).await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "orbit");
+    let p = problem(server.post("/v1/residual", &json!({"model": {"J": 0}, "orbit": PF_ORBIT})).await, StatusCode::BAD_REQUEST)
+        .await;
+    assert_eq!(p["field"], "model.pitch_inertia");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_new_request_is_a_job_with_location() {
+    let (_dir, db) = temp_db();
+    let engine = Arc::new(GateEngine::default());
+    let server = Server::start(&db, engine.clone()).await;
+    let r = server.post("/v1/gaits", &json!({"gait": "bg", "speed": 5.0})).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job: Value = r.json().await.unwrap();
+    assert_eq!(location, format!("/v1/jobs/{}", job["id"].as_str().unwrap()));
+    assert_eq!(job["gait"], "BG");
+    assert_eq!(job["speed"], 5.0);
+    assert_eq!(job["links"]["self"], location);
+
+    // It runs, with progress from the observer.
+    let job = server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "running" && j["progress"]["orbits"].as_u64() > Some(0))
+        .await;
+    assert_eq!(job["progress"]["current"], "branch 0 (PF)");
+    assert_eq!(job["progress"]["fraction"], 0.5);
+
+    // The model exists and its atlas is being computed.
+    let model_id = job["model_id"].as_str().unwrap();
+    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    assert_eq!(model["atlas"]["status"], "computing");
+    assert_eq!(model["parameters"]["leg_stiffness"], 10.0);
+
+    // Released, the engine fails as if no seed was found: a 422 problem
+    // on the job, and the model's atlas is marked failed.
+    engine.release.store(true, Ordering::SeqCst);
+    let job = server.wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed").await;
+    assert_eq!(job["error"]["status"], 422);
+    assert!(job["error"]["detail"].as_str().unwrap().contains("released by the test"));
+    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    assert_eq!(model["atlas"]["status"], "failed");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn identical_concurrent_requests_share_one_job() {
+    let (_dir, db) = temp_db();
+    let engine = Arc::new(GateEngine::default());
+    let server = Arc::new(Server::start(&db, engine.clone()).await);
+    let body = json!({"model": {"k": 12.0}, "gait": "BG", "speed": 5.0});
+    let mut handles = Vec::new();
+    for _ in 0..6 {
+        let (server, body) = (server.clone(), body.clone());
+        handles.push(tokio::spawn(async move {
+            let r = server.post("/v1/gaits", &body).await;
+            assert_eq!(r.status(), StatusCode::ACCEPTED);
+            let job: Value = r.json().await.unwrap();
+            job["id"].as_str().unwrap().to_string()
+        }));
+    }
+    let mut ids = Vec::new();
+    for h in handles {
+        ids.push(h.await.unwrap());
+    }
+    assert!(ids.iter().all(|id| id == &ids[0]), "{ids:?}");
+    server.wait_job(&format!("/v1/jobs/{}", ids[0]), Duration::from_secs(30), |j| status_of(j) == "running").await;
+    // The same model spelled differently is the same request.
+    let same = json!({"model": {"leg_stiffness": 12, "ks": 20.0}, "gait": "BG", "speed": 5});
+    let job: Value = server.post("/v1/gaits", &same).await.json().await.unwrap();
+    assert_eq!(job["id"], ids[0].as_str());
+    // Another speed is another job, queued behind the first (one worker).
+    let other: Value = server
+        .post("/v1/gaits", &json!({"model": {"k": 12.0}, "gait": "BG", "speed": 5.5}))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_ne!(other["id"], ids[0].as_str());
+    let other = server.wait_job(&format!("/v1/jobs/{}", other["id"].as_str().unwrap()), Duration::from_secs(5), |_| true).await;
+    assert_eq!(status_of(&other), "queued");
+    let metrics = server.get("/metrics").await.text().await.unwrap();
+    assert!(metrics.lines().any(|l| l.starts_with("gaitd_job_queue_depth ") && !l.ends_with(" 0")), "{metrics}");
+
+    engine.release.store(true, Ordering::SeqCst);
+    let server = Arc::try_unwrap(server).ok().unwrap();
+    server.wait_job(&format!("/v1/jobs/{}", ids[0]), Duration::from_secs(30), |j| status_of(j) == "failed").await;
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn delete_cancels_a_running_and_a_queued_job() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+    let r = server.post("/v1/gaits", &json!({"gait": "HG", "speed": 4.0})).await;
+    let running = r.headers()["location"].to_str().unwrap().to_string();
+    server.wait_job(&running, Duration::from_secs(30), |j| status_of(j) == "running").await;
+    let r = server.post("/v1/gaits", &json!({"gait": "HG", "speed": 4.5})).await;
+    let queued = r.headers()["location"].to_str().unwrap().to_string();
+
+    // The queued one is cancelled at once.
+    let r = server.delete(&queued).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let job: Value = r.json().await.unwrap();
+    assert_eq!(status_of(&job), "cancelled");
+
+    // The running one stops at its observer's next check.
+    let r = server.delete(&running).await;
+    assert!(r.status() == StatusCode::ACCEPTED || r.status() == StatusCode::OK, "{}", r.status());
+    let job: Value = r.json().await.unwrap();
+    assert_eq!(job["cancel_requested"], true);
+    let job = server.wait_job(&running, Duration::from_secs(30), |j| status_of(j) == "cancelled").await;
+    assert!(job["error"].is_null());
+    server.wait_job(&queued, Duration::from_secs(30), |j| status_of(j) == "cancelled").await;
+
+    // Cancelling again is harmless; a new identical request is a new job.
+    assert_eq!(server.delete(&running).await.status(), StatusCode::OK);
+    problem(server.delete("/v1/jobs/unknown").await, StatusCode::NOT_FOUND).await;
+    let r = server.post("/v1/gaits", &json!({"gait": "HG", "speed": 4.0})).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    assert_ne!(r.headers()["location"].to_str().unwrap(), running);
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_restart_keeps_models_and_resumes_interrupted_jobs() {
+    let (_dir, db) = temp_db();
+    let first = Arc::new(GateEngine::default());
+    let server = Server::start(&db, first.clone()).await;
+    let r = server.post("/v1/gaits", &json!({"model": {"J": 2.5}, "gait": "BE", "speed": 3.0})).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let computing = |j: &Value| status_of(j) == "running" && j["progress"]["orbits"].as_u64() > Some(0);
+    let job = server.wait_job(&location, Duration::from_secs(30), computing).await;
+    let model_id = job["model_id"].as_str().unwrap().to_string();
+    // Shut down while the job runs: it is put back in the queue.
+    server.stop().await;
+    assert_eq!(first.calls.load(Ordering::SeqCst), 1);
+
+    let second = Arc::new(GateEngine::default());
+    let server = Server::start(&db, second.clone()).await;
+    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    assert_eq!(model["id"], model_id.as_str());
+    assert_eq!(model["parameters"]["pitch_inertia"], 2.5);
+    // The interrupted job runs again under the same id.
+    server.wait_job(&location, Duration::from_secs(30), computing).await;
+    assert_eq!(second.calls.load(Ordering::SeqCst), 1);
+    // And a new identical request joins it.
+    let r = server.post("/v1/gaits", &json!({"model": {"J": 2.5}, "gait": "BE", "speed": 3.0})).await;
+    assert_eq!(r.headers()["location"].to_str().unwrap(), location);
+    assert_eq!(server.delete(&location).await.status(), StatusCode::ACCEPTED);
+    server.wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "cancelled").await;
+    server.stop().await;
+
+    // A cancelled job is not resumed.
+    let third = Arc::new(GateEngine::default());
+    let server = Server::start(&db, third.clone()).await;
+    let job: Value = server.get(&location).await.json().await.unwrap();
+    assert_eq!(status_of(&job), "cancelled");
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    assert_eq!(third.calls.load(Ordering::SeqCst), 0);
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_over_its_time_limit_fails() {
+    let (_dir, db) = temp_db();
+    let server = Server::start_with(&db, Arc::new(GateEngine::default()), |c| c.job_timeout_secs = 1).await;
+    let r = server.post("/v1/gaits", &json!({"gait": "PF", "speed": 1.0})).await;
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job = server.wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed").await;
+    assert_eq!(job["error"]["status"], 422);
+    assert!(job["error"]["detail"].as_str().unwrap().contains("time limit"), "{job}");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_that_keeps_crashing_the_server_is_not_resumed_forever() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+    let r = server.post("/v1/gaits", &json!({"gait": "PF", "speed": 1.0})).await;
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let computing = |j: &Value| status_of(j) == "running" && j["progress"]["orbits"].as_u64() > Some(0);
+    server.wait_job(&location, Duration::from_secs(30), computing).await;
+    // A clean shutdown does not count against the job...
+    server.stop().await;
+    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", db.display())).await.unwrap();
+    let (status, attempts): (String, i64) =
+        sqlx::query_as("SELECT status, attempts FROM jobs").fetch_one(&pool).await.unwrap();
+    assert_eq!((status.as_str(), attempts), ("queued", 0));
+    // ...but being left running by three crashes does.
+    sqlx::query("UPDATE jobs SET status = 'running', attempts = 3").execute(&pool).await.unwrap();
+    pool.close().await;
+    let engine = Arc::new(GateEngine::default());
+    let server = Server::start(&db, engine.clone()).await;
+    let job: Value = server.get(&location).await.json().await.unwrap();
+    assert_eq!(status_of(&job), "failed");
+    assert!(job["error"]["detail"].as_str().unwrap().contains("interrupted 3 times"), "{job}");
+    assert_eq!(engine.calls.load(Ordering::SeqCst), 0);
+    server.stop().await;
+}
+
+// ---------------------------------------------------------------------
+// With a stand-in atlas made of one published orbit: the cache, the
+// stored atlas and the orbit, branch and trajectory routes, without the
+// continuation.
+
+/// An "atlas" of one pronking branch holding [`PF_ORBIT`], with one
+/// bifurcation point on it; its solve answers PF at that orbit's speed.
+#[derive(Default)]
+struct ReferenceEngine {
+    atlases: AtomicUsize,
+    solves: AtomicUsize,
+}
+
+fn reference_orbit(model: &Model) -> gaitd::atlas::BranchOrbit {
+    gaitd::continuation::describe(model, &gaitd::orbit::OrbitVector(PF_ORBIT)).unwrap()
+}
+
+impl Engine for ReferenceEngine {
+    fn atlas(&self, model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+        self.atlases.fetch_add(1, Ordering::SeqCst);
+        observer.progress(&Progress { fraction: 1.0, current: "branch 0 (PF)".into(), orbits: 1 });
+        let orbit = reference_orbit(model);
+        let branch = gaitd::atlas::Branch {
+            id: 0,
+            gait: gaitd::gait::Gait::PF,
+            gaits: vec![gaitd::gait::Gait::PF],
+            subspace: gaitd::gait::Subspace::Pronking,
+            parent: None,
+            from_bifurcation: None,
+            mirror_of: None,
+            speed_min: orbit.speed,
+            speed_max: orbit.speed,
+            stop_reason: gaitd::continuation::StopReason::SpeedLimit,
+            orbits: vec![orbit.clone(), orbit.clone()],
+        };
+        let bifurcation = gaitd::atlas::Bifurcation {
+            id: 0,
+            label: "A".into(),
+            speed: orbit.speed,
+            on_branch: 0,
+            into: gaitd::gait::Subspace::Bounding,
+            daughters: vec![],
+            orbit: orbit.orbit,
+        };
+        Ok(Atlas { branches: vec![branch], bifurcations: vec![bifurcation] })
+    }
+
+    fn solve(
+        &self,
+        atlas: &Atlas,
+        model: &Model,
+        gait: gaitd::gait::Gait,
+        speed: f64,
+    ) -> Result<gaitd::atlas::Solution, gaitd::atlas::SolveError> {
+        self.solves.fetch_add(1, Ordering::SeqCst);
+        if gait == gaitd::gait::Gait::PF && speed == PF_ORBIT[0] {
+            return Ok(gaitd::atlas::Solution { orbit: reference_orbit(model), branch: 0 });
+        }
+        Err(gaitd::atlas::SolveError::GaitAbsent { gait, speed, intervals: atlas.intervals(gait) })
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_solved_orbit_is_cached_stored_and_served() {
+    let (_dir, db) = temp_db();
+    let engine = Arc::new(ReferenceEngine::default());
+    let server = Server::start(&db, engine.clone()).await;
+    let body = json!({"gait": "PF", "speed": PF_ORBIT[0]});
+    let orbit = solve(&server, &body).await;
+    assert_eq!(orbit["gait"], "PF");
+    assert_eq!(orbit_vector(&orbit), PF_ORBIT.to_vec(), "the orbit reads back bit for bit");
+    assert!(orbit["max_abs_residual"].as_f64().unwrap() <= 1e-9);
+    assert_eq!(orbit["requested_speed"].as_f64().unwrap(), PF_ORBIT[0]);
+
+    // Cached: 200, the same orbit, no new solve.
+    let r = server.post("/v1/gaits", &body).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let cached: Value = r.json().await.unwrap();
+    assert_eq!(cached["id"], orbit["id"]);
+    assert_eq!(engine.solves.load(Ordering::SeqCst), 1);
+
+    // With the atlas known, an absent gait is a 422 at once.
+    let p = problem(server.post("/v1/gaits", &json!({"gait": "BG", "speed": 5.0})).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(p["type"], "/problems/gait-absent");
+    assert_eq!(p["intervals"], json!([]));
+    let p = problem(server.post("/v1/gaits", &json!({"gait": "PF", "speed": 3.0})).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(p["intervals"], json!([[PF_ORBIT[0], PF_ORBIT[0]]]));
+    assert_eq!(engine.atlases.load(Ordering::SeqCst), 1);
+
+    // The orbit's details.
+    let details: Value = server.get(orbit["links"]["self"].as_str().unwrap()).await.json().await.unwrap();
+    assert_eq!(details["symmetries"]["time_reversible"], true);
+    assert!(!details["symmetries"]["permutations"].as_array().unwrap().is_empty());
+    assert!(!details["multipliers"].as_array().unwrap().is_empty());
+    assert_eq!(details["timing"]["legs"].as_array().unwrap().len(), 4);
+    assert_eq!(details["timing"]["scaled"], false);
+    let si: Value = server
+        .get(&format!("{}?mass_kg=20&leg_length_m=0.5", orbit["links"]["self"].as_str().unwrap()))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(si["timing"]["scaled"], true);
+    let expected = PF_ORBIT[21] * (0.5f64 / 9.81).sqrt();
+    assert!((si["timing"]["period"].as_f64().unwrap() - expected).abs() < 1e-12);
+
+    // Its branch, the model, the atlas lists.
+    let branch: Value = server.get(orbit["links"]["branch"].as_str().unwrap()).await.json().await.unwrap();
+    assert_eq!(branch["gait"], "PF");
+    assert_eq!(branch["subspace"], "pronking");
+    assert_eq!(branch["gaits"], json!(["PF"]));
+    assert_eq!(branch["stop_reason"]["kind"], "speed_limit");
+    let orbits = branch["orbits"].as_array().unwrap();
+    assert_eq!(orbits.len(), 2);
+    assert_eq!(orbits[0]["speed"].as_f64().unwrap(), PF_ORBIT[0]);
+    let model_id = orbit["model_id"].as_str().unwrap().to_string();
+    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    assert_eq!(model["atlas"]["status"], "ready");
+    assert_eq!(model["atlas"]["branches"], 1);
+    let branches: Value = server.get(&format!("/v1/models/{model_id}/branches")).await.json().await.unwrap();
+    assert_eq!(branches["branches"][0]["id"], branch["id"]);
+    assert_eq!(branches["branches"][0]["orbit_count"], 2);
+    let bifurcations: Value = server.get(&format!("/v1/models/{model_id}/bifurcations")).await.json().await.unwrap();
+    assert_eq!(bifurcations["bifurcations"][0]["label"], "A");
+    assert_eq!(bifurcations["bifurcations"][0]["on_branch"], branch["id"]);
+    assert_eq!(bifurcations["bifurcations"][0]["orbit"], json!(PF_ORBIT));
+
+    // The trajectory, JSON and CSV, SI and dimensionless.
+    let link = orbit["links"]["trajectory"].as_str().unwrap().to_string();
+    let period_s = PF_ORBIT[21] * (0.5f64 / 9.81).sqrt();
+    let rows = (period_s * 500.0 * (1.0 + 1e-12)).floor() as usize + 1;
+    let t: Value = server
+        .get(&format!("{link}?rate_hz=500&mass_kg=20&leg_length_m=0.5"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(t["rows"].as_array().unwrap().len(), rows);
+    assert_eq!(t["scaled"], true);
+    assert_eq!(t["columns"][0]["unit"], "s");
+    let r = server.get(&format!("{link}?rate_hz=500&format=csv&mass_kg=20&leg_length_m=0.5&gravity=9.81")).await;
+    assert!(r.headers()["content-type"].to_str().unwrap().starts_with("text/csv"));
+    assert_eq!(r.text().await.unwrap().lines().count(), rows + 1);
+    let t: Value = server.get(&format!("{link}?strides=2&rate_hz=50")).await.json().await.unwrap();
+    assert_eq!(t["scaled"], false);
+    assert_eq!(t["rows"].as_array().unwrap().len(), (2.0 * PF_ORBIT[21] * 50.0 * (1.0 + 1e-12)).floor() as usize + 1);
+    let p = problem(server.get(&format!("{link}?rate_hz=10000&strides=100")).await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "rate_hz");
+    let metrics = server.get("/metrics").await.text().await.unwrap();
+    assert!(metrics.contains("gaitd_solve_seconds_bucket"), "{metrics}");
+    assert!(metrics.contains("gaitd_atlas_seconds_bucket"), "{metrics}");
+    server.stop().await;
+
+    // After a restart: the cache and the atlas are still there.
+    let engine = Arc::new(ReferenceEngine::default());
+    let server = Server::start(&db, engine.clone()).await;
+    let r = server.post("/v1/gaits", &body).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let again: Value = r.json().await.unwrap();
+    assert_eq!(again["id"], orbit["id"]);
+    assert_eq!(orbit_vector(&again), PF_ORBIT.to_vec());
+    problem(server.post("/v1/gaits", &json!({"gait": "BG", "speed": 5.0})).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(engine.atlases.load(Ordering::SeqCst), 0);
+    assert_eq!(engine.solves.load(Ordering::SeqCst), 0);
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_failed_solve_is_a_failed_job_with_a_problem() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(ReferenceEngine::default())).await;
+    // Before the atlas is known, an absent gait is a job that fails with
+    // the 422 problem; afterwards the answer is immediate.
+    let r = server.post("/v1/gaits", &json!({"gait": "GE", "speed": 7.0})).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job = server.wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed").await;
+    assert_eq!(job["error"]["status"], 422);
+    assert_eq!(job["error"]["type"], "/problems/gait-absent");
+    assert!(job["error"]["detail"].as_str().unwrap().contains("GE"));
+    assert!(job["links"]["result"].is_null());
+    // A finished job cannot be cancelled.
+    problem(server.delete(&location).await, StatusCode::CONFLICT).await;
+    problem(server.post("/v1/gaits", &json!({"gait": "GE", "speed": 7.0})).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+    server.stop().await;
+}
+
+// ---------------------------------------------------------------------
+// With the real atlas (`gaitd::atlas::compute`, seconds per model); run
+// these alone with `cargo test --test api real_atlas`.
+
+fn real_engine() -> Arc<dyn Engine> {
+    Arc::new(CoreEngine::default())
+}
+
+async fn solve(server: &Server, body: &Value) -> Value {
+    let r = server.post("/v1/gaits", body).await;
+    if r.status() == StatusCode::OK {
+        return r.json().await.unwrap();
+    }
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job = server.wait_job(&location, Duration::from_secs(600), |j| status_of(j) != "queued" && status_of(j) != "running").await;
+    assert_eq!(status_of(&job), "succeeded", "{job}");
+    let r = server.get(job["links"]["result"].as_str().unwrap()).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    r.json().await.unwrap()
+}
+
+fn orbit_vector(orbit: &Value) -> Vec<f64> {
+    orbit["orbit"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_atlas_bounding_at_speed_5_is_solved_cached_and_kept_across_restarts() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    let body = json!({"gait": "BG", "speed": 5.0});
+    let orbit = solve(&server, &body).await;
+    assert_eq!(orbit["gait"], "BG");
+    let v = orbit_vector(&orbit);
+    assert_eq!(v.len(), 22);
+    assert!((v[0] - 5.0).abs() <= 1e-9, "apex speed {}", v[0]);
+    assert!((orbit["speed"].as_f64().unwrap() - 5.0).abs() <= 1e-9);
+    assert!(orbit["max_abs_residual"].as_f64().unwrap() <= 1e-9, "{orbit}");
+    assert!(orbit["period"].as_f64().unwrap() > 0.0);
+
+    // An independent check of the residual.
+    let check: Value = server.post("/v1/residual", &json!({"orbit": v})).await.json().await.unwrap();
+    assert!(check["max_abs_residual"].as_f64().unwrap() <= 1e-9, "{check}");
+
+    // The second request is answered from the cache.
+    let r = server.post("/v1/gaits", &body).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let cached: Value = r.json().await.unwrap();
+    assert_eq!(cached["id"], orbit["id"]);
+    assert_eq!(orbit_vector(&cached), v);
+
+    // The orbit's details and its branch.
+    let details: Value = server.get(orbit["links"]["self"].as_str().unwrap()).await.json().await.unwrap();
+    assert_eq!(details["symmetries"]["time_reversible"], true);
+    assert!(!details["multipliers"].as_array().unwrap().is_empty());
+    assert_eq!(details["timing"]["legs"].as_array().unwrap().len(), 4);
+    let branch: Value = server.get(orbit["links"]["branch"].as_str().unwrap()).await.json().await.unwrap();
+    assert!(branch["orbits"].as_array().unwrap().len() > 2);
+    let first = &branch["orbits"][0];
+    for key in ["speed", "dphi", "period", "stable"] {
+        assert!(!first[key].is_null(), "branch orbit lacks {key}");
+    }
+
+    // The model's atlas.
+    let model_id = orbit["model_id"].as_str().unwrap().to_string();
+    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    assert_eq!(model["atlas"]["status"], "ready");
+    let branches: Value = server.get(&format!("/v1/models/{model_id}/branches")).await.json().await.unwrap();
+    let gaits: Vec<&str> = branches["branches"].as_array().unwrap().iter().map(|b| b["gait"].as_str().unwrap()).collect();
+    assert!(gaits.contains(&"PF") && gaits.contains(&"BG"), "{gaits:?}");
+    let bifurcations: Value = server.get(&format!("/v1/models/{model_id}/bifurcations")).await.json().await.unwrap();
+    assert!(!bifurcations["bifurcations"].as_array().unwrap().is_empty());
+    let metrics = server.get("/metrics").await.text().await.unwrap();
+    assert!(metrics.contains("gaitd_solve_seconds_bucket"), "{metrics}");
+    server.stop().await;
+
+    // After a restart the cache is still there.
+    let server = Server::start(&db, real_engine()).await;
+    let r = server.post("/v1/gaits", &body).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let again: Value = r.json().await.unwrap();
+    assert_eq!(again["id"], orbit["id"]);
+    assert_eq!(orbit_vector(&again), v);
+    // Another speed on the same model needs no new atlas: a quick job.
+    let other = solve(&server, &json!({"gait": "BG", "speed": 5.2})).await;
+    assert!((other["speed"].as_f64().unwrap() - 5.2).abs() <= 1e-9);
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_atlas_trajectory_in_si_units_as_json_and_csv() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    let orbit = solve(&server, &json!({"gait": "BG", "speed": 5.0})).await;
+    let period = orbit["period"].as_f64().unwrap();
+    let (mass, leg, g) = (20.0_f64, 0.5_f64, 9.81_f64);
+    let period_s = period * (leg / g).sqrt();
+    let expected_rows = (period_s * 500.0 * (1.0 + 1e-12)).floor() as usize + 1;
+    let link = orbit["links"]["trajectory"].as_str().unwrap();
+
+    let r = server.get(&format!("{link}?rate_hz=500&strides=1&mass_kg={mass}&leg_length_m={leg}")).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    assert!(r.headers()["content-type"].to_str().unwrap().starts_with("application/json"));
+    let t: Value = r.json().await.unwrap();
+    assert_eq!(t["scaled"], true);
+    let rows = t["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), expected_rows);
+    let columns: Vec<(String, String)> = t["columns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| (c["name"].as_str().unwrap().to_string(), c["unit"].as_str().unwrap().to_string()))
+        .collect();
+    let col = |name: &str| columns.iter().position(|c| c.0 == name).unwrap_or_else(|| panic!("no column {name}"));
+    assert_eq!(columns[col("t")].1, "s");
+    assert_eq!(columns[col("y")].1, "m");
+    assert_eq!(columns[col("dx")].1, "m/s");
+    let value = |row: &Value, c: usize| row[c].as_f64().unwrap();
+    let (time, x, y, dy) = (col("t"), col("x"), col("y"), col("dy"));
+    // Evenly spaced from 0 to exactly one period: floor(T * rate)
+    // intervals, so a little over 1/rate each.
+    let dt = t["sample_interval"].as_f64().unwrap();
+    assert!((dt - period_s / (rows.len() - 1) as f64).abs() < 1e-15, "dt {dt}");
+    assert!(dt >= 1.0 / 500.0 - 1e-15 && dt < 1.0 / (500.0 - 1.0 / period_s), "dt {dt}");
+    assert_eq!(value(&rows[0], time), 0.0);
+    assert!((value(&rows[1], time) - dt).abs() < 1e-12);
+    let last = &rows[rows.len() - 1];
+    assert!((value(last, time) - period_s).abs() < 1e-12 * period_s.max(1.0));
+    assert!((t["period"].as_f64().unwrap() - period_s).abs() < 1e-12);
+    // The stride ends where it began, one stride length further on.
+    assert!((value(last, y) - value(&rows[0], y)).abs() < 1e-8, "y is periodic");
+    assert!((value(last, dy) - value(&rows[0], dy)).abs() < 1e-7, "dy is periodic");
+    let stride = t["stride_displacement"].as_f64().unwrap();
+    assert!((value(last, x) - value(&rows[0], x) - stride).abs() < 1e-9);
+    let mean_speed = orbit["mean_speed"].as_f64().unwrap() * (g * leg).sqrt();
+    assert!((stride / period_s - mean_speed).abs() < 1e-6, "x(T)/T is the mean speed");
+    assert!((value(&rows[0], y) - v0(&orbit, 1) * leg).abs() < 1e-9);
+    assert!((value(&rows[0], col("dx")) - 5.0 * (g * leg).sqrt()).abs() < 1e-9);
+
+    let r = server.get(&format!("{link}?rate_hz=500&format=csv&mass_kg={mass}&leg_length_m={leg}&gravity={g}")).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    assert!(r.headers()["content-type"].to_str().unwrap().starts_with("text/csv"));
+    let csv = r.text().await.unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), expected_rows + 1);
+    assert!(lines[0].starts_with("t [s]"), "{}", lines[0]);
+    assert_eq!(lines[1].split(',').count(), columns.len());
+
+    // Dimensionless by default; too many samples is a 400.
+    let t: Value = server.get(&format!("{link}?rate_hz=100")).await.json().await.unwrap();
+    assert_eq!(t["scaled"], false);
+    assert_eq!(t["rows"].as_array().unwrap().len(), (period * 100.0 * (1.0 + 1e-12)).floor() as usize + 1);
+    let p = problem(server.get(&format!("{link}?rate_hz=10000&strides=100")).await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "rate_hz");
+    server.stop().await;
+}
+
+fn v0(orbit: &Value, i: usize) -> f64 {
+    orbit["orbit"][i].as_f64().unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_atlas_an_absent_gait_is_422_naming_its_intervals() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    let body = json!({"gait": "HG", "speed": 8.0});
+    let r = server.post("/v1/gaits", &body).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job = server.wait_job(&location, Duration::from_secs(600), |j| status_of(j) == "failed" || status_of(j) == "succeeded").await;
+    assert_eq!(status_of(&job), "failed", "{job}");
+    assert_eq!(job["error"]["status"], 422);
+    assert_eq!(job["error"]["type"], "/problems/gait-absent");
+    // With the atlas known, the answer is immediate.
+    let p = problem(server.post("/v1/gaits", &body).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(p["field"], "speed");
+    let intervals = p["intervals"].as_array().unwrap();
+    assert!(!intervals.is_empty(), "HG exists somewhere on the reference model");
+    for i in intervals {
+        let (a, b) = (i[0].as_f64().unwrap(), i[1].as_f64().unwrap());
+        assert!(a <= b && !(a..=b).contains(&8.0));
+    }
+    assert!(p["detail"].as_str().unwrap().contains("HG"));
+    server.stop().await;
+}
