@@ -8,16 +8,17 @@
 
 FROM rust:1-bookworm AS builder
 WORKDIR /src
-# Dependencies first, so that a source change does not rebuild them.
+# Dependencies first, so that a source change does not rebuild them. The
+# bench files are only read for the manifest's [[bench]] targets (a build
+# of the binary does not compile them).
 COPY Cargo.toml Cargo.lock ./
-RUN mkdir -p src benches \
+COPY benches ./benches
+RUN mkdir -p src \
     && echo 'fn main() {}' > src/main.rs \
     && echo '' > src/lib.rs \
-    && echo 'fn main() {}' > benches/core.rs \
     && cargo build --release --locked --bin gaitd \
-    && rm -rf src benches
+    && rm -rf src
 COPY src ./src
-COPY benches ./benches
 COPY migrations ./migrations
 COPY openapi.yaml ./
 # Make sure the real sources are newer than the stub build.
