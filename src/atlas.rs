@@ -18,7 +18,8 @@ use serde::{Deserialize, Serialize};
 use crate::bifurcation::{self, Breaking, Located};
 use crate::continuation::{continue_branch, describe_with, Observer, Progress, Settings, StopReason, Trace};
 use crate::gait::{Gait, Permutation, Subspace};
-use crate::model::Model;
+use crate::model::{Model, ModelParams};
+use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::{Constraint, Corrector, OrbitVector};
 
 /// Settings of an atlas computation.
@@ -176,7 +177,7 @@ impl Atlas {
                 raw.push(r);
             }
         }
-        raw.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
+        raw.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut merged: Vec<(f64, f64)> = Vec::new();
         for (a, b) in raw {
             match merged.last_mut() {
@@ -217,7 +218,7 @@ impl Atlas {
         if candidates.is_empty() {
             return Err(absent());
         }
-        candidates.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap().then(a.1.cmp(&b.1)));
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let mut last_reason = String::new();
         for (_, branch_id, guess) in candidates {
             let subspace = self.branches[branch_id].subspace;
@@ -258,6 +259,9 @@ struct Task {
     from_bifurcation: Option<usize>,
     /// The bifurcation point the branch grows from: its first orbit.
     origin: Option<OrbitVector>,
+    /// Root tasks from one homotopy sample share a group (> 0); a root
+    /// whose start lies on a branch of another group is a duplicate.
+    group: usize,
 }
 
 /// What a task produced: the branch and the bifurcation points on it,
@@ -404,6 +408,17 @@ fn mirror_branch(model: &Model, id: usize, of: &Branch, swap: Permutation, from_
 
 fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
     let settings = Settings { min_speed: options.min_speed, max_speed: options.max_speed, ..Settings::default() };
+    let tasks = if crate::seed::has_vertical_hop(model) {
+        vertical_hop_tasks(model, &settings, observer)?
+    } else {
+        homotopy_tasks(model, options, &settings, observer)?
+    };
+    grow_tree(model, options, &settings, observer, tasks)
+}
+
+/// The root task of a model with an in-place vertical hop: the pronking
+/// branch where it leaves the hop family.
+fn vertical_hop_tasks(model: &Model, settings: &Settings, observer: &dyn Observer) -> Result<Vec<Task>, AtlasError> {
     observer.progress(&Progress { fraction: 0.0, current: "seed: vertical hop family".into(), orbits: 0 });
     // The root: the first branch point of the vertical hops whose pronking
     // daughter is time-reversal symmetric (the paper's PF, legs vertical
@@ -428,7 +443,7 @@ fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Resu
         .filter(|o| o.speed() < 0.0 && o.speed() > settings.min_speed - 0.05)
         .or_else(|| bifurcation::first_daughter_orbit(model, vertical, &root.hop, &root.direction, &bifurcation::DAUGHTER_STEPS))
         .ok_or_else(|| AtlasError::NoSeed("could not step onto the pronking branch".into()))?;
-    let mut tasks = vec![Task {
+    let tasks = vec![Task {
         subspace: Subspace::Pronking,
         start,
         direction: root.direction.clone(),
@@ -436,8 +451,108 @@ fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Resu
         parent_branch: None,
         from_bifurcation: None,
         origin: None,
+        group: 0,
     }];
+    Ok(tasks)
+}
 
+/// The root tasks of a model without a vertical hop (COM off centre, or
+/// hind and front legs differing so that a vertical stance pitches): every
+/// branch of the nearest fore-aft symmetric model (same parameters with
+/// `lb = 0.5`, `kr = 1`) is sampled at several speeds and each sample is
+/// carried to this model by parameter homotopy at fixed speed; each orbit
+/// that arrives starts two branches (both directions in speed). Pronking
+/// samples continue in the bounding subspace: hind = front is not
+/// invariant here.
+fn homotopy_tasks(
+    model: &Model,
+    options: &AtlasOptions,
+    settings: &Settings,
+    observer: &dyn Observer,
+) -> Result<Vec<Task>, AtlasError> {
+    let anchor_params = ModelParams { com_from_hind_hip: 0.5, stiffness_ratio: 1.0, ..model.params };
+    let anchor = anchor_params.build().map_err(|e| AtlasError::NoSeed(e.to_string()))?;
+    let anchor_atlas = build(&anchor, options, observer)?;
+    observer.progress(&Progress { fraction: 0.5, current: "parameter homotopy from the symmetric model".into(), orbits: 0 });
+    let mut samples: Vec<(Subspace, OrbitVector)> = Vec::new();
+    for branch in anchor_atlas.branches.iter().filter(|b| b.mirror_of.is_none() && b.orbits.len() > 2) {
+        let subspace = if branch.subspace == Subspace::Pronking { Subspace::Bounding } else { branch.subspace };
+        let n = branch.orbits.len();
+        let picks = if branch.gait == Gait::PF { 8 } else { 3 };
+        for k in 0..picks {
+            let orbit = &branch.orbits[(2 * k + 1) * (n - 1) / (2 * picks)];
+            if orbit.speed < settings.min_speed || orbit.speed > settings.max_speed {
+                continue;
+            }
+            samples.push((subspace, orbit.orbit));
+        }
+    }
+    let carried: Vec<Option<(Subspace, OrbitVector)>> = parallel_map(&samples, options.threads, |(subspace, orbit)| {
+        crate::homotopy::carry(&anchor_params, &model.params, orbit, *subspace).ok().map(|o| (*subspace, o))
+    });
+    let mut tasks = Vec::new();
+    for (group, (subspace, start)) in carried.into_iter().flatten().enumerate() {
+        let Ok(p) = crate::continuation::point(model, subspace, start, &DVector::from_element(ORBIT_DIM, 0.0)) else { continue };
+        for sign in [1.0, -1.0] {
+            tasks.push(Task {
+                subspace,
+                start,
+                direction: &p.tangent * sign,
+                parent_subspace: None,
+                parent_branch: None,
+                from_bifurcation: None,
+                origin: None,
+                group: group + 1,
+            });
+        }
+    }
+    if tasks.is_empty() {
+        return Err(AtlasError::NoSeed("no branch of the symmetric model could be carried to this model".into()));
+    }
+    Ok(tasks)
+}
+
+/// Maps `f` over `items` on `threads` workers, keeping the order.
+fn parallel_map<T: Sync, R: Send, F: Fn(&T) -> R + Sync>(items: &[T], threads: usize, f: F) -> Vec<R> {
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<R>>> = Mutex::new((0..items.len()).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..threads.max(1).min(items.len().max(1)) {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                if i >= items.len() {
+                    break;
+                }
+                let r = f(&items[i]);
+                results.lock().expect("no panics while holding the lock")[i] = Some(r);
+            });
+        }
+    });
+    results.into_inner().expect("threads joined").into_iter().map(|r| r.expect("every item ran")).collect()
+}
+
+/// Whether `orbit` lies on the polyline of a branch's orbits (within 1e-2).
+fn lies_on(orbit: &OrbitVector, points: &[crate::continuation::Point]) -> bool {
+    let o = DVector::from_row_slice(&orbit.0);
+    points.windows(2).any(|w| {
+        let a = DVector::from_row_slice(&w[0].orbit.0);
+        let b = DVector::from_row_slice(&w[1].orbit.0);
+        let ab = &b - &a;
+        let t = ((&o - &a).dot(&ab) / ab.norm_squared().max(1e-300)).clamp(0.0, 1.0);
+        (&o - &a - ab * t).norm() < 1e-2
+    })
+}
+
+/// Grows the tree from the root tasks: each generation's branches run in
+/// parallel, are scanned for bifurcation points, and spawn the next.
+fn grow_tree(
+    model: &Model,
+    options: &AtlasOptions,
+    settings: &Settings,
+    observer: &dyn Observer,
+    mut tasks: Vec<Task>,
+) -> Result<Atlas, AtlasError> {
+    let settings = settings.clone();
     let mut branches: Vec<Branch> = Vec::new();
     let mut bifurcations: Vec<Bifurcation> = Vec::new();
     let mut orbit_count = 0;
@@ -455,9 +570,20 @@ fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Resu
             return Err(AtlasError::Cancelled);
         }
         let mut next = Vec::new();
+        let mut kept: Vec<(usize, Subspace, Vec<crate::continuation::Point>)> = Vec::new();
         for (task, result) in tasks.iter().zip(results) {
             if branches.len() >= MAX_BRANCHES {
                 break;
+            }
+            if task.group > 0 {
+                // Homotopy roots: several samples can land on one branch.
+                let duplicate = kept
+                    .iter()
+                    .any(|(g, s, pts)| *g != task.group && *s == task.subspace && lies_on(&task.start, pts));
+                if duplicate {
+                    continue;
+                }
+                kept.push((task.group, task.subspace, result.trace.points.clone()));
             }
             let id = branches.len();
             let branch = branch_from(model, id, task, &result.trace, None);
@@ -510,6 +636,7 @@ fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Resu
                             parent_branch: Some(id),
                             from_bifurcation: Some(bif_id),
                             origin: Some(located.orbit),
+                            group: 0,
                         });
                     }
                 }

@@ -96,7 +96,7 @@ fn test_from(
         .singular_values
         .iter()
         .enumerate()
-        .min_by(|a, b| a.1.partial_cmp(b.1).unwrap())
+        .min_by(|a, b| a.1.total_cmp(b.1))
         .expect("non-empty");
     let mut w = u.column(k).into_owned();
     if let Some(prev) = previous_left {
@@ -257,7 +257,7 @@ pub fn branching_direction(model: &Model, located: &Located) -> Option<DVector<f
     let svd = block.svd(false, true);
     let v_t = svd.v_t?;
     let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
-    order.sort_by(|&i, &j| svd.singular_values[i].partial_cmp(&svd.singular_values[j]).unwrap());
+    order.sort_by(|&i, &j| svd.singular_values[i].total_cmp(&svd.singular_values[j]));
     let direction = if breaking.mirror().is_some() {
         &d * v_t.row(order[0]).transpose()
     } else {

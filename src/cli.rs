@@ -177,7 +177,15 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             let options = AtlasOptions { max_speed, ..AtlasOptions::default() };
             options.validate().map_err(|e| CliError::Input(format!("--max-speed: {e}")))?;
             let atlas = compute_with_progress(&model, &options)?;
-            print_json(&atlas)
+            // Every orbit with the symmetries it has (leg permutations, and
+            // whether its time-reversed image is an orbit of the model).
+            let mut value = serde_json::to_value(&atlas).map_err(|e| CliError::Compute(e.to_string()))?;
+            for (branch, json) in atlas.branches.iter().zip(value["branches"].as_array_mut().into_iter().flatten()) {
+                for (orbit, json) in branch.orbits.iter().zip(json["orbits"].as_array_mut().into_iter().flatten()) {
+                    json["symmetries"] = serde_json::json!(crate::gait::symmetries(&model, &orbit.orbit));
+                }
+            }
+            print_json(&value)
         }
         Command::Solve { gait, speed, model } => {
             let gait: Gait = gait.parse().map_err(|e| CliError::Input(format!("--gait: {e}")))?;

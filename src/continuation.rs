@@ -144,7 +144,7 @@ pub fn tangent(jacobian: &DMatrix<f64>, basis: &DMatrix<f64>, previous: &DVector
         .singular_values
         .iter()
         .enumerate()
-        .min_by(|a, b| a.1.partial_cmp(b.1).unwrap())
+        .min_by(|a, b| a.1.total_cmp(b.1))
         .expect("non-empty");
     let mut t = basis * v_t.row(k).transpose();
     t /= t.norm();

@@ -19,6 +19,7 @@ pub mod bifurcation;
 pub mod cli;
 pub mod continuation;
 pub mod gait;
+pub mod homotopy;
 pub mod integrate;
 pub mod jobs;
 pub mod model;

@@ -98,7 +98,7 @@ pub fn find_seeds(model: &Model) -> Result<Vec<Seed>, String> {
                     .singular_values
                     .iter()
                     .enumerate()
-                    .min_by(|a, b| a.1.partial_cmp(b.1).unwrap())
+                    .min_by(|a, b| a.1.total_cmp(b.1))
                     .ok_or("empty SVD")?;
                 let mut direction = &w * v_t.row(k).transpose();
                 direction /= direction.norm();

@@ -387,6 +387,50 @@ async fn a_request_over_the_time_limit_is_a_503_problem() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn garbage_is_always_a_4xx_problem() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+    let deep = format!("{}{}", "[".repeat(10_000), "]".repeat(10_000));
+    let bodies: Vec<String> = vec![
+        "".into(),
+        "null".into(),
+        "[]".into(),
+        "42".into(),
+        "\"BG\"".into(),
+        "{".into(),
+        "{}".into(),
+        deep,
+        r#"{"gait": null, "speed": null}"#.into(),
+        r#"{"gait": ["BG"], "speed": 5}"#.into(),
+        r#"{"gait": "BG", "speed": 5, "gait": "BE"}"#.into(),
+        r#"{"gait": "\u0000", "speed": 5}"#.into(),
+        r#"{"gait": "ＢＧ", "speed": 5}"#.into(),
+        r#"{"gait": "BG", "speed": -1e-320}"#.into(),
+        r#"{"gait": "BG", "speed": 5, "model": []}"#.into(),
+        r#"{"gait": "BG", "speed": 5, "model": {"k": 10, "leg_stiffness": 10}}"#.into(),
+        r#"{"gait": "BG", "speed": 5, "model": {"k": 1e400}}"#.into(),
+        r#"{"orbit": "x"}"#.into(),
+        r#"{"orbit": [1, 2, 3]}"#.into(),
+        r#"{"orbit": [1e308, 1e308, 1e308, 1e308, 1e308, 1e308, 1e308, 1e308, 1e308, 1e308, 1e308,
+                      1e308, 1e308, 1e308, 1e308, 1e308, 1e308, 1e308, 1e308, 1e308, 1e308, 1e308]}"#
+            .into(),
+        "\u{feff}{}".into(),
+        "\x7f\u{1}".into(),
+    ];
+    for path in ["/v1/gaits", "/v1/residual"] {
+        for body in &bodies {
+            let r = server.post_raw(path, body).await;
+            let status = r.status();
+            assert!(status.is_client_error(), "{path} {body:.60}: {status}");
+            let content_type = r.headers()["content-type"].to_str().unwrap().to_string();
+            assert_eq!(content_type, "application/problem+json", "{path} {body:.60}");
+        }
+    }
+    assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn residual_of_a_published_orbit_vanishes() {
     let (_dir, db) = temp_db();
     let server = Server::start(&db, Arc::new(GateEngine::default())).await;

@@ -29,7 +29,7 @@ pub fn routes() -> Routes {
 #[serde(deny_unknown_fields)]
 struct GaitRequest {
     /// Overrides of the reference parameters.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::extract::model_object")]
     model: ModelParams,
     gait: String,
     speed: f64,

@@ -5,7 +5,18 @@
 //! them and [`router`] adds the tower layers once (trace, panic catcher,
 //! problem+json for every error, timeout, body limit, request metrics).
 //! The route table that [`routes`] builds is the single list of what the
-//! server serves; a test compares it with `openapi.yaml`.
+//! server serves; a test compares it with `openapi.yaml`, which describes
+//! each route, its parameters, schemas and problems:
+//!
+//! ```text
+//! GET    /healthz, /metrics, /openapi.yaml
+//! POST   /v1/gaits                      200 cached orbit | 202 job | 422 absent
+//! GET    /v1/jobs/{id}                  DELETE /v1/jobs/{id} (cancel)
+//! GET    /v1/models/{model_id}          .../branches, .../bifurcations
+//! GET    /v1/branches/{id}
+//! GET    /v1/orbits/{id}                .../trajectory (json | csv, SI scaling)
+//! POST   /v1/residual
+//! ```
 
 pub mod error;
 mod extract;

@@ -22,7 +22,7 @@ pub fn routes() -> Routes {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ResidualRequest {
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::extract::model_object")]
     model: ModelParams,
     orbit: Vec<f64>,
 }

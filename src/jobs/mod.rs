@@ -530,6 +530,21 @@ impl Jobs {
     /// result).
     async fn atlas_for(&self, job: &Arc<JobState>, model: Model) -> Result<Result<Arc<Atlas>, Outcome>, StoreError> {
         let lock_for_model = lock(&self.inner.atlas_locks).entry(job.model_id.clone()).or_default().clone();
+        let result = self.atlas_under(job, model, &lock_for_model).await;
+        // Forget the model's lock when no other job holds or waits for it.
+        let mut locks = lock(&self.inner.atlas_locks);
+        if Arc::strong_count(&lock_for_model) == 2 {
+            locks.remove(&job.model_id);
+        }
+        result
+    }
+
+    async fn atlas_under(
+        &self,
+        job: &Arc<JobState>,
+        model: Model,
+        lock_for_model: &tokio::sync::Mutex<()>,
+    ) -> Result<Result<Arc<Atlas>, Outcome>, StoreError> {
         job.set_current("waiting for the model's atlas");
         let _guard = tokio::select! {
             g = lock_for_model.lock() => g,

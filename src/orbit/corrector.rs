@@ -267,7 +267,7 @@ fn least_squares_step(a: &DMatrix<f64>, b: &DVector<f64>, drop_smallest: bool) -
     }
     // Order the singular values (nalgebra does not promise an order).
     let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&i, &j| sigma[j].partial_cmp(&sigma[i]).unwrap());
+    order.sort_by(|&i, &j| sigma[j].total_cmp(&sigma[i]));
     let keep = if drop_smallest { n - 1 } else { n };
     let smallest_kept = sigma[order[keep - 1]] / sigma_max;
     if smallest_kept < 1e-14 {

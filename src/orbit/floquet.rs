@@ -52,14 +52,23 @@ pub fn return_map_jacobian(jacobian: &DMatrix<f64>) -> Option<DMatrix<f64>> {
 
 /// Multipliers and stability of the orbit with full Jacobian `jacobian`.
 pub fn multipliers(jacobian: &DMatrix<f64>) -> Option<Floquet> {
+    if jacobian.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
     let dp = return_map_jacobian(jacobian)?;
+    if dp.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
     let eig = dp.complex_eigenvalues();
     let mut values: Vec<Complex<f64>> = eig.iter().copied().collect();
-    values.sort_by(|a, b| b.norm().partial_cmp(&a.norm()).unwrap_or(std::cmp::Ordering::Equal));
+    if values.iter().any(|v| !v.re.is_finite() || !v.im.is_finite()) {
+        return None;
+    }
+    values.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
     let trivial = values
         .iter()
         .enumerate()
-        .min_by(|a, b| (a.1 - 1.0).norm().partial_cmp(&(b.1 - 1.0).norm()).unwrap())
+        .min_by(|a, b| (a.1 - 1.0).norm().total_cmp(&(b.1 - 1.0).norm()))
         .map(|(i, _)| i)?;
     let spectral_radius = values
         .iter()
@@ -79,3 +88,28 @@ pub fn multipliers(jacobian: &DMatrix<f64>) -> Option<Floquet> {
 }
 
 pub use multipliers as compute;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn regression_nan_eigenvalue_gives_none_instead_of_panicking() {
+        let mut j = DMatrix::<f64>::identity(ORBIT_DIM, ORBIT_DIM);
+        j[(0, 1)] = f64::NAN;
+        assert!(multipliers(&j).is_none());
+    }
+
+    #[test]
+    fn identity_return_map_is_marginally_stable() {
+        // J = 0 in the periodicity block means DP = I on the section.
+        let mut j = DMatrix::<f64>::zeros(ORBIT_DIM, ORBIT_DIM);
+        for i in PERIODIC_DIM..ORBIT_DIM {
+            j[(i, i)] = 1.0;
+        }
+        let f = multipliers(&j).unwrap();
+        assert_eq!(f.multipliers.len(), 12);
+        assert!(f.stable);
+        assert!((f.spectral_radius - 1.0).abs() < 1e-12);
+    }
+}

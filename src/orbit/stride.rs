@@ -82,7 +82,7 @@ pub fn event_schedule<S: Scalar>(u: &[S; ORBIT_DIM]) -> Result<(Contact, [Event<
     }
     // Stable: simultaneous events keep layout order. The map is C^1 across
     // such ties because a leg's force vanishes at its own events.
-    events.sort_by(|a, b| a.time.re().partial_cmp(&b.time.re()).unwrap());
+    events.sort_by(|a, b| a.time.re().total_cmp(&b.time.re()));
     Ok((initial, events))
 }
 

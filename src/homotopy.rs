@@ -1,0 +1,115 @@
+//! Parameter homotopy: an orbit of one model carried to another model by
+//! continuation in the model parameters at fixed gait subspace and fixed
+//! apex speed.
+//!
+//! The parameters move along the straight line `p(s) = p0 + s (p1 - p0)`,
+//! `s` from 0 to 1, by natural-parameter continuation: a secant predictor,
+//! a speed-constrained Newton correction in the branch's subspace, and a
+//! step in `s` that grows on easy steps and halves on failures. Where the
+//! step falls below its minimum the orbit has met a fold in the parameters
+//! (the orbit at that speed vanishes), which is reported with the `s`
+//! reached.
+
+use crate::gait::Subspace;
+use crate::model::{Model, ModelParams, ParameterError};
+use crate::orbit::layout::ORBIT_DIM;
+use crate::orbit::{Constraint, Corrector, OrbitVector};
+
+/// Why a homotopy stopped short of the target model.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum HomotopyError {
+    #[error("the orbit folds back or vanishes at homotopy parameter s = {reached:.4} (0 = start model, 1 = target): {reason}")]
+    Vanished { reached: f64, reason: String },
+    #[error(transparent)]
+    Parameter(#[from] ParameterError),
+}
+
+/// The parameters a fraction `s` of the way from `from` to `to`.
+pub fn interpolate(from: &ModelParams, to: &ModelParams, s: f64) -> ModelParams {
+    let lerp = |a: f64, b: f64| a + s * (b - a);
+    ModelParams {
+        leg_stiffness: lerp(from.leg_stiffness, to.leg_stiffness),
+        swing_stiffness: lerp(from.swing_stiffness, to.swing_stiffness),
+        pitch_inertia: lerp(from.pitch_inertia, to.pitch_inertia),
+        leg_length: lerp(from.leg_length, to.leg_length),
+        com_from_hind_hip: lerp(from.com_from_hind_hip, to.com_from_hind_hip),
+        stiffness_ratio: lerp(from.stiffness_ratio, to.stiffness_ratio),
+    }
+}
+
+/// Carries `orbit` (an orbit of `from`) to the model `to` at its apex
+/// speed, inside `subspace`.
+pub fn carry(from: &ModelParams, to: &ModelParams, orbit: &OrbitVector, subspace: Subspace) -> Result<OrbitVector, HomotopyError> {
+    to.validate()?;
+    let speed = orbit.speed();
+    let corrector = Corrector::default().with_basis(Some(subspace.basis()));
+    let (mut s, mut ds) = (0.0_f64, 0.25_f64);
+    let mut current = *orbit;
+    let mut previous: Option<(f64, OrbitVector)> = None;
+    let mut last_error = String::new();
+    while s < 1.0 {
+        let step = ds.min(1.0 - s);
+        let target = s + step;
+        let model: Model = interpolate(from, to, target).build()?;
+        let mut guess = current;
+        if let Some((s_prev, prev)) = previous {
+            let scale = step / (s - s_prev);
+            for i in 0..ORBIT_DIM {
+                guess.0[i] += (current.0[i] - prev.0[i]) * scale;
+            }
+        }
+        match corrector.correct(&model, &guess, &Constraint::Speed(speed)) {
+            Ok(out) => {
+                previous = Some((s, current));
+                current = out.orbit;
+                s = target;
+                if out.iterations <= 4 {
+                    ds = (ds * 1.5).min(0.5);
+                }
+            }
+            Err(e) => {
+                last_error = e.to_string();
+                ds *= 0.5;
+                if ds < 1e-4 {
+                    return Err(HomotopyError::Vanished { reached: s, reason: last_error });
+                }
+            }
+        }
+    }
+    let _ = last_error;
+    Ok(current)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bifurcation::{first_daughter_orbit, Breaking, DAUGHTER_STEPS};
+    use crate::orbit::stride::{max_abs, residual};
+
+    /// A slow forward pronk of `params`, from its vertical hops.
+    fn slow_pronk(params: &ModelParams) -> OrbitVector {
+        let model = params.build().unwrap();
+        let seed = crate::seed::find_seeds(&model).unwrap().remove(0);
+        let breaking = Breaking { from: Subspace::Vertical, into: Subspace::Pronking };
+        first_daughter_orbit(&model, breaking, &seed.hop, &seed.direction, &DAUGHTER_STEPS).unwrap()
+    }
+
+    #[test]
+    fn identity_homotopy_keeps_the_orbit() {
+        let p = ModelParams::default();
+        let pronk = slow_pronk(&p);
+        let out = carry(&p, &p, &pronk, Subspace::Pronking).unwrap();
+        assert!(out.0.iter().zip(pronk.0.iter()).all(|(a, b)| (a - b).abs() < 1e-8));
+    }
+
+    #[test]
+    fn a_pronk_carried_to_stiffer_legs_is_an_orbit_of_the_stiffer_model_at_the_same_speed() {
+        let from = ModelParams::default();
+        let to = ModelParams { leg_stiffness: 14.0, pitch_inertia: 1.5, ..from };
+        let pronk = slow_pronk(&from);
+        let out = carry(&from, &to, &pronk, Subspace::Pronking).unwrap();
+        let r = residual(&to.build().unwrap(), &out.0).unwrap();
+        assert!(max_abs(&r) <= 1e-10);
+        assert!((out.speed() - pronk.speed()).abs() < 1e-9);
+    }
+}
