@@ -1035,3 +1035,38 @@ async fn real_atlas_an_absent_gait_is_422_naming_its_intervals() {
     assert!(p["detail"].as_str().unwrap().contains("HG"));
     server.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_atlas_healthz_answers_promptly_while_a_continuation_runs() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    // A model never seen before: its atlas is computed on the blocking pool.
+    let r = server.post("/v1/gaits", &json!({"model": {"k": 11.0}, "gait": "BE", "speed": 6.0})).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let started = Instant::now();
+    let mut slowest = Duration::ZERO;
+    let mut probes_while_running = 0;
+    loop {
+        let job: Value = server.get(&location).await.json().await.unwrap();
+        let status = status_of(&job).to_string();
+        if status != "queued" && status != "running" {
+            assert_eq!(status, "succeeded", "{job}");
+            break;
+        }
+        if status == "running" {
+            let t = Instant::now();
+            assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
+            slowest = slowest.max(t.elapsed());
+            probes_while_running += 1;
+        }
+        assert!(started.elapsed() < Duration::from_secs(600), "job did not finish");
+        tokio::time::sleep(Duration::from_millis(25)).await;
+    }
+    let job_time = started.elapsed();
+    assert!(probes_while_running >= 3, "the job ran too briefly to probe ({job_time:?})");
+    // Relative, not absolute: every probe answered in a small fraction of
+    // the time the continuation took.
+    assert!(slowest * 10 < job_time, "slowest /healthz {slowest:?} during a {job_time:?} job");
+    server.stop().await;
+}
