@@ -82,7 +82,8 @@ pub struct BranchOrbit {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Branch {
     pub id: usize,
-    /// The gait the branch is born as (that of its first orbit).
+    /// The gait the branch is born as (that of its first orbit past the
+    /// bifurcation point it starts from).
     pub gait: Gait,
     /// Every gait along the branch, in order of appearance: a branch can
     /// change gait without a bifurcation where dphi at the apex changes
@@ -303,21 +304,7 @@ fn run_task(model: &Model, task: &Task, settings: &Settings, observer: &dyn Obse
 
 /// Runs tasks on `threads` workers; results come back in task order.
 fn run_parallel(model: &Model, tasks: &[Task], settings: &Settings, threads: usize, observer: &dyn Observer) -> Vec<TaskResult> {
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<TaskResult>>> = Mutex::new((0..tasks.len()).map(|_| None).collect());
-    std::thread::scope(|scope| {
-        for _ in 0..threads.max(1).min(tasks.len().max(1)) {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::SeqCst);
-                if i >= tasks.len() {
-                    break;
-                }
-                let r = run_task(model, &tasks[i], settings, observer);
-                results.lock().expect("no panics while holding the lock")[i] = Some(r);
-            });
-        }
-    });
-    results.into_inner().expect("threads joined").into_iter().map(|r| r.expect("every task ran")).collect()
+    parallel_map(tasks, threads, |task| run_task(model, task, settings, observer))
 }
 
 /// The paper's letter for a bifurcation from a branch of gait `on` into

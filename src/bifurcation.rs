@@ -92,13 +92,7 @@ fn test_from(
     let m = block.nrows();
     let svd = block.clone().svd(true, false);
     let u = svd.u.expect("computed");
-    let (k, _) = svd
-        .singular_values
-        .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(b.1))
-        .expect("non-empty");
-    let mut w = u.column(k).into_owned();
+    let mut w = u.column(crate::continuation::smallest(&svd.singular_values)).into_owned();
     if let Some(prev) = previous_left {
         if w.dot(prev) < 0.0 {
             w = -w;

@@ -134,18 +134,18 @@ pub struct Trace {
     pub stop: StopReason,
 }
 
+/// Index of the smallest singular value (nalgebra does not sort them).
+pub fn smallest(singular_values: &DVector<f64>) -> usize {
+    singular_values.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(i, _)| i)
+}
+
 /// The unit tangent of the branch through a point: the null vector of
 /// `J E`, oriented along `previous`.
 pub fn tangent(jacobian: &DMatrix<f64>, basis: &DMatrix<f64>, previous: &DVector<f64>) -> DVector<f64> {
     let je = jacobian * basis;
     let svd = je.svd(false, true);
     let v_t = svd.v_t.expect("computed");
-    let (k, _) = svd
-        .singular_values
-        .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(b.1))
-        .expect("non-empty");
+    let k = smallest(&svd.singular_values);
     let mut t = basis * v_t.row(k).transpose();
     t /= t.norm();
     if t.dot(previous) < 0.0 {

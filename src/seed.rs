@@ -94,12 +94,7 @@ pub fn find_seeds(model: &Model) -> Result<Vec<Seed>, String> {
                 let block = w.transpose() * &lin.jacobian;
                 let svd = block.svd(false, true);
                 let v_t = svd.v_t.ok_or("SVD failed")?;
-                let (k, _) = svd
-                    .singular_values
-                    .iter()
-                    .enumerate()
-                    .min_by(|a, b| a.1.total_cmp(b.1))
-                    .ok_or("empty SVD")?;
+                let k = crate::continuation::smallest(&svd.singular_values);
                 let mut direction = &w * v_t.row(k).transpose();
                 direction /= direction.norm();
                 if direction[layout::DX] < 0.0 {
