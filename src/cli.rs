@@ -32,7 +32,7 @@ pub enum Command {
     /// Correct an orbit guess to a periodic orbit. Stdin as for `residual`.
     Correct {
         /// Move along the orbit's branch to this apex speed.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         speed: Option<f64>,
     },
     /// Compute the gait atlas of a model (JSON on stdout, progress on stderr).
@@ -42,7 +42,7 @@ pub enum Command {
         #[arg(long)]
         model: Option<String>,
         /// Highest apex speed to continue branches to.
-        #[arg(long, default_value_t = 10.0)]
+        #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
         max_speed: f64,
     },
     /// The orbit of a gait at an exact apex speed (computes the atlas first).
@@ -126,7 +126,13 @@ fn parse_model(arg: Option<&str>) -> Result<Model, CliError> {
                     .map_err(|e| CliError::Input(format!("--model: cannot read {path}: {e}")))?,
                 None => text.to_string(),
             };
-            serde_json::from_str(&text).map_err(|e| CliError::Input(format!("--model: invalid JSON: {e}")))?
+            let value: serde_json::Value =
+                serde_json::from_str(&text).map_err(|e| CliError::Input(format!("--model: invalid JSON: {e}")))?;
+            // serde would also take a positional array; only a named object is clear.
+            if !value.is_object() {
+                return Err(CliError::Input("--model must be a JSON object of named parameters".into()));
+            }
+            serde_json::from_value(value).map_err(|e| CliError::Input(format!("--model: {e}")))?
         }
     };
     params.build().map_err(|e| CliError::Input(e.to_string()))

@@ -65,6 +65,10 @@ fn bad_input_is_one_line_naming_the_problem() {
         (vec!["correct"], serde_json::json!({"model": {"bogus": 1}, "orbit": orbit}).to_string(), "bogus"),
         (vec!["correct", "--speed", "1e9"], orbit_json(&orbit), "--speed"),
         (vec!["residual"], "not json".into(), "invalid input JSON"),
+        (vec!["atlas", "--model", "[10, 20, 2, 1, 0.5, 1]"], String::new(), "JSON object"),
+        (vec!["solve", "--gait", "XX", "--speed", "5"], String::new(), "--gait"),
+        (vec!["solve", "--gait", "BG", "--speed", "5", "--model", r#"{"lb": 2}"#], String::new(), "com_from_hind_hip"),
+        (vec!["atlas", "--max-speed", "-1"], String::new(), "--max-speed"),
     ];
     for (args, input, needle) in cases {
         let (code, _, err) = run(&args, &input);
