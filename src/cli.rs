@@ -54,8 +54,12 @@ pub enum Command {
         #[arg(long, allow_hyphen_values = true)]
         speed: f64,
         /// Model parameters as JSON, or @FILE.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "robot")]
         model: Option<String>,
+        /// The robot in SI units as JSON (see `gaitd::robot::Robot`), or
+        /// @FILE; the output then also gives period and speeds in SI.
+        #[arg(long)]
+        robot: Option<String>,
     },
     /// Run the HTTP service: the JSON API described in openapi.yaml.
     Serve(crate::api::ServeConfig),
@@ -138,6 +142,22 @@ fn parse_model(arg: Option<&str>) -> Result<Model, CliError> {
     params.build().map_err(|e| CliError::Input(e.to_string()))
 }
 
+/// Parses `--robot` (JSON, or @FILE).
+fn parse_robot(text: &str) -> Result<crate::robot::Robot, CliError> {
+    let text = match text.strip_prefix('@') {
+        Some(path) => {
+            std::fs::read_to_string(path).map_err(|e| CliError::Input(format!("--robot: cannot read {path}: {e}")))?
+        }
+        None => text.to_string(),
+    };
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| CliError::Input(format!("--robot: invalid JSON: {e}")))?;
+    if !value.is_object() {
+        return Err(CliError::Input("--robot must be a JSON object".into()));
+    }
+    serde_json::from_value(value).map_err(|e| CliError::Input(format!("--robot: {e}")))
+}
+
 /// A progress bar on stderr (hidden when stderr is not a terminal).
 struct Bar(indicatif::ProgressBar);
 
@@ -193,15 +213,36 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             }
             print_json(&value)
         }
-        Command::Solve { gait, speed, model } => {
+        Command::Solve { gait, speed, model, robot } => {
             let gait: Gait = gait.parse().map_err(|e| CliError::Input(format!("--gait: {e}")))?;
+            let robot = robot.as_deref().map(parse_robot).transpose()?;
+            let model = match &robot {
+                Some(r) => r.to_params().and_then(|p| p.build()).map_err(|e| CliError::Input(format!("--robot: {e}")))?,
+                None => parse_model(model.as_deref())?,
+            };
+            // With a robot the speed is in m/s.
+            let speed = match &robot {
+                Some(r) => speed / (r.gravity * r.torso_length_m.unwrap_or(r.leg_length_m)).sqrt(),
+                None => speed,
+            };
             let speed = check_speed(speed)?;
-            let model = parse_model(model.as_deref())?;
             let options = AtlasOptions { max_speed: (speed + 1.0).clamp(10.0, 20.0), ..AtlasOptions::default() };
             let atlas = compute_with_progress(&model, &options)?;
             let solution = atlas.solve(&model, gait, speed).map_err(|e| CliError::Compute(e.to_string()))?;
             let symmetries = crate::gait::symmetries(&model, &solution.orbit.orbit);
+            let si = robot.map(|r| {
+                let length = r.torso_length_m.unwrap_or(r.leg_length_m);
+                let time = (length / r.gravity).sqrt();
+                let velocity = (r.gravity * length).sqrt();
+                serde_json::json!({
+                    "period_s": solution.orbit.period * time,
+                    "speed_m_per_s": solution.orbit.speed * velocity,
+                    "mean_speed_m_per_s": solution.orbit.mean_speed * velocity,
+                })
+            });
             print_json(&serde_json::json!({
+                "parameters_used": model.params,
+                "si": si,
                 "gait": gait,
                 "orbit": solution.orbit.orbit,
                 "speed": solution.orbit.speed,

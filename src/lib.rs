@@ -24,6 +24,7 @@ pub mod integrate;
 pub mod jobs;
 pub mod model;
 pub mod orbit;
+pub mod robot;
 pub mod scalar;
 pub mod store;
 pub mod seed;

@@ -182,3 +182,16 @@ fn atlas_does_not_depend_on_thread_count() {
     let b = serde_json::to_string(atlas()).unwrap();
     assert_eq!(a, b);
 }
+
+/// Regression: nalgebra's unbounded Schur iteration spun forever on the
+/// return map of a bifurcation point of this model (a 1-ulp change of the
+/// swing stiffness); the multipliers now come from a bounded iteration.
+#[test]
+fn regression_schur_hang_on_a_one_ulp_perturbed_model() {
+    let params = gaitd::model::ModelParams { swing_stiffness: 20.000000000000004, ..Default::default() };
+    let model = params.build().unwrap();
+    let atlas = compute(&model, &AtlasOptions::default(), &Silent).unwrap();
+    assert!(atlas.bifurcations.iter().any(|b| b.label == "A"));
+    let described = atlas.branches.iter().flat_map(|b| b.orbits.iter()).filter(|o| o.multipliers.len() == 12).count();
+    assert!(described > 300);
+}

@@ -89,3 +89,24 @@ fn a_guess_far_from_any_orbit_fails_cleanly() {
     assert!(err.starts_with("error: "), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
+
+#[test]
+fn a_robot_in_si_units_gets_its_period_and_speed_scaled() {
+    // The reference model as a 12 kg robot with 0.3 m legs.
+    let params = gaitd::model::ModelParams::default();
+    let robot = gaitd::robot::Robot::from_params(&params, 12.0, 0.3, 9.81);
+    let velocity = (9.81_f64 * 0.3).sqrt();
+    let speed_si = 5.0 * velocity;
+    let robot_json = serde_json::to_string(&robot).unwrap();
+    let (code, out, err) = run(&["solve", "--gait", "BG", "--speed", &speed_si.to_string(), "--robot", &robot_json], "");
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let period = v["period"].as_f64().unwrap();
+    assert!((v["speed"].as_f64().unwrap() - 5.0).abs() <= 1e-9);
+    assert!((v["si"]["period_s"].as_f64().unwrap() - period * (0.3_f64 / 9.81).sqrt()).abs() < 1e-12);
+    assert!((v["si"]["speed_m_per_s"].as_f64().unwrap() - speed_si).abs() < 1e-9);
+    assert!((v["parameters_used"]["leg_stiffness"].as_f64().unwrap() - 10.0).abs() < 1e-9);
+    let (code, _, err) = run(&["solve", "--gait", "BG", "--speed", "1", "--robot", r#"{"mass_kg": 12}"#], "");
+    assert_ne!(code, 0);
+    assert!(err.contains("--robot"), "{err}");
+}

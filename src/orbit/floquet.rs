@@ -59,7 +59,10 @@ pub fn multipliers(jacobian: &DMatrix<f64>) -> Option<Floquet> {
     if dp.iter().any(|v| !v.is_finite()) {
         return None;
     }
-    let eig = dp.complex_eigenvalues();
+    // `complex_eigenvalues()` iterates the Schur QR sweeps without a bound
+    // and can spin forever on a nearly defective matrix; bound them.
+    let schur = nalgebra::linalg::Schur::try_new(dp, f64::EPSILON, 10_000)?;
+    let eig = schur.complex_eigenvalues();
     let mut values: Vec<Complex<f64>> = eig.iter().copied().collect();
     if values.iter().any(|v| !v.re.is_finite() || !v.im.is_finite()) {
         return None;
