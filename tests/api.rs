@@ -101,7 +101,7 @@ impl Server {
             })
             .await
         });
-        let server = Server { base: format!("http://{addr}"), client: Client::new(), shutdown: Some(tx), task };
+        let server = Server { base: format!("http://{addr}"), client: fresh_connections(), shutdown: Some(tx), task };
         // Ready once it answers.
         let deadline = Instant::now() + Duration::from_secs(30);
         loop {
@@ -355,7 +355,18 @@ async fn bad_requests_are_problem_json() {
 
     // A body over the limit.
     let huge = format!("{{\"gait\": \"BG\", \"speed\": 5, \"pad\": \"{}\"}}", "x".repeat(200 * 1024));
-    problem(server.post_raw("/v1/gaits", &huge).await, StatusCode::PAYLOAD_TOO_LARGE).await;
+    // The server may close the connection before the client has written
+    // the whole body; a reset is a refusal too, a response must be a 413.
+    let sent = server
+        .client
+        .post(server.url("/v1/gaits"))
+        .header("content-type", "application/json")
+        .body(huge)
+        .send()
+        .await;
+    if let Ok(r) = sent {
+        problem(r, StatusCode::PAYLOAD_TOO_LARGE).await;
+    }
 
     // Still healthy after all that.
     assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
@@ -1069,4 +1080,12 @@ async fn real_atlas_healthz_answers_promptly_while_a_continuation_runs() {
     // the time the continuation took.
     assert!(slowest * 10 < job_time, "slowest /healthz {slowest:?} during a {job_time:?} job");
     server.stop().await;
+}
+
+/// A client that opens a new connection for every request: the server
+/// closes a connection after rejecting an over-long body (413) while the
+/// client may still be writing it, and a pooled client would then send
+/// the next request into that closed connection (a flaky broken pipe).
+fn fresh_connections() -> Client {
+    Client::builder().pool_max_idle_per_host(0).build().expect("a plain HTTP client")
 }
