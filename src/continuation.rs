@@ -216,7 +216,7 @@ pub fn continue_branch(
             guess.0[i] += ds * last.tangent[i];
         }
         let constraint = Constraint::Arclength { tangent: last.tangent.clone(), origin: last.orbit.0, step: ds };
-        let outcome = corrector.correct(model, &guess, &constraint).map_err(|e| e).and_then(|c| {
+        let outcome = corrector.correct(model, &guess, &constraint).and_then(|c| {
             point(model, subspace, c.orbit, &last.tangent).map(|p| (p, c.iterations)).map_err(CorrectError::from)
         });
         match outcome {

@@ -46,7 +46,6 @@ pub fn carry(from: &ModelParams, to: &ModelParams, orbit: &OrbitVector, subspace
     let (mut s, mut ds) = (0.0_f64, 0.25_f64);
     let mut current = *orbit;
     let mut previous: Option<(f64, OrbitVector)> = None;
-    let mut last_error = String::new();
     while s < 1.0 {
         let step = ds.min(1.0 - s);
         let target = s + step;
@@ -68,15 +67,13 @@ pub fn carry(from: &ModelParams, to: &ModelParams, orbit: &OrbitVector, subspace
                 }
             }
             Err(e) => {
-                last_error = e.to_string();
                 ds *= 0.5;
                 if ds < 1e-4 {
-                    return Err(HomotopyError::Vanished { reached: s, reason: last_error });
+                    return Err(HomotopyError::Vanished { reached: s, reason: e.to_string() });
                 }
             }
         }
     }
-    let _ = last_error;
     Ok(current)
 }
 

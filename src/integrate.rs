@@ -154,9 +154,8 @@ impl Dop853 {
         let scale = duration;
         let mut extra_evals = 0;
         let result = self.run(field, y0, duration, memory, stats, |s0, hs, k, (y, y1)| {
-            let step = dense_step(field, scale, y, y1, k, hs);
+            let mut step = dense_step(field, scale, y, y1, k, hs);
             extra_evals += 3;
-            let mut step = step;
             // Convert the interpolant from normalised time to physical time.
             step.t0 = t_start + s0 * scale;
             step.h = hs * scale;

@@ -90,7 +90,6 @@ pub fn multipliers(jacobian: &DMatrix<f64>) -> Option<Floquet> {
     })
 }
 
-pub use multipliers as compute;
 
 #[cfg(test)]
 mod tests {
