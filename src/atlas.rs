@@ -102,6 +102,48 @@ pub struct Branch {
     pub orbits: Vec<BranchOrbit>,
 }
 
+/// A turning point of a branch in speed: the branch reaches `speed` and
+/// comes back. Where a gait "ends" at a fold it folds over into another
+/// part of the same family rather than vanishing.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SpeedFold {
+    /// Index of the orbit of the branch at the turning point.
+    pub index: usize,
+    pub speed: f64,
+    /// `true` where speed is a local maximum along the branch.
+    pub maximum: bool,
+}
+
+impl Branch {
+    /// The turning points in speed along the branch (orbits where the
+    /// apex speed stops increasing and starts decreasing, or back),
+    /// ignoring wiggles smaller than 1e-6.
+    pub fn speed_folds(&self) -> Vec<SpeedFold> {
+        let mut folds = Vec::new();
+        // Index of the last extremum candidate and the current direction.
+        let mut direction = 0.0_f64;
+        let mut extreme = 0usize;
+        for (i, o) in self.orbits.iter().enumerate().skip(1) {
+            let change = o.speed - self.orbits[extreme].speed;
+            if direction == 0.0 {
+                if change.abs() > 1e-6 {
+                    direction = change.signum();
+                    extreme = i;
+                }
+                continue;
+            }
+            if change * direction > 0.0 {
+                extreme = i;
+            } else if change.abs() > 1e-6 {
+                folds.push(SpeedFold { index: extreme, speed: self.orbits[extreme].speed, maximum: direction > 0.0 });
+                direction = -direction;
+                extreme = i;
+            }
+        }
+        folds
+    }
+}
+
 /// A bifurcation point on a branch.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Bifurcation {
@@ -518,16 +560,68 @@ fn parallel_map<T: Sync, R: Send, F: Fn(&T) -> R + Sync>(items: &[T], threads: u
     results.into_inner().expect("threads joined").into_iter().map(|r| r.expect("every item ran")).collect()
 }
 
-/// Whether `orbit` lies on the polyline of a branch's orbits (within 1e-2).
-fn lies_on(orbit: &OrbitVector, points: &[crate::continuation::Point]) -> bool {
+/// Whether `orbit` lies on the polyline through `curve` (within 1e-2).
+fn lies_on(orbit: &OrbitVector, curve: &[OrbitVector]) -> bool {
     let o = DVector::from_row_slice(&orbit.0);
-    points.windows(2).any(|w| {
-        let a = DVector::from_row_slice(&w[0].orbit.0);
-        let b = DVector::from_row_slice(&w[1].orbit.0);
+    curve.windows(2).any(|w| {
+        let a = DVector::from_row_slice(&w[0].0);
+        let b = DVector::from_row_slice(&w[1].0);
         let ab = &b - &a;
         let t = ((&o - &a).dot(&ab) / ab.norm_squared().max(1e-300)).clamp(0.0, 1.0);
         (&o - &a - ab * t).norm() < 1e-2
     })
+}
+
+/// A computed branch as a curve, for recognising a task that would walk a
+/// branch already found.
+struct Curve {
+    branch: usize,
+    subspace: Subspace,
+    /// Homotopy group of a root branch (0 for daughters).
+    group: usize,
+    /// The continuation points (without the bifurcation point a daughter
+    /// starts from, which also lies on its sibling).
+    orbits: Vec<OrbitVector>,
+}
+
+impl Curve {
+    fn of(branch: &Branch, group: usize) -> Curve {
+        let skip = usize::from(branch.from_bifurcation.is_some());
+        Curve {
+            branch: branch.id,
+            subspace: branch.subspace,
+            group,
+            orbits: branch.orbits.iter().skip(skip).map(|o| o.orbit).collect(),
+        }
+    }
+}
+
+/// The branch already found that `task` would walk again, if any: one in
+/// the same subspace whose curve passes through the task's start (for a
+/// homotopy root, one from another sample; both directions from one
+/// sample start at the same orbit).
+fn walked_before(curves: &[Curve], task: &Task) -> Option<usize> {
+    curves
+        .iter()
+        .find(|c| c.subspace == task.subspace && (task.group == 0 || c.group != task.group) && lies_on(&task.start, &c.orbits))
+        .map(|c| c.branch)
+}
+
+/// Records that the daughter `task` of a bifurcation point is the branch
+/// `existing` (and, at a pitchfork, its mirror image) found before.
+fn link_duplicate(bifurcations: &mut [Bifurcation], branches: &[Branch], task: &Task, existing: usize) {
+    let Some(bif) = task.from_bifurcation else { return };
+    let partner = branches
+        .iter()
+        .find(|b| b.mirror_of == Some(existing) || branches[existing].mirror_of == Some(b.id))
+        .map(|b| b.id);
+    let pitchfork = task.parent_subspace.is_some_and(|from| (Breaking { from, into: task.subspace }).mirror().is_some());
+    let daughters = &mut bifurcations[bif].daughters;
+    for id in std::iter::once(existing).chain(partner.filter(|_| pitchfork)) {
+        if !daughters.contains(&id) {
+            daughters.push(id);
+        }
+    }
 }
 
 /// Grows the tree from the root tasks: each generation's branches run in
@@ -542,6 +636,7 @@ fn grow_tree(
     let settings = settings.clone();
     let mut branches: Vec<Branch> = Vec::new();
     let mut bifurcations: Vec<Bifurcation> = Vec::new();
+    let mut curves: Vec<Curve> = Vec::new();
     let mut orbit_count = 0;
     for generation in 0..MAX_GENERATIONS {
         if tasks.is_empty() || observer.cancelled() {
@@ -552,30 +647,36 @@ fn grow_tree(
             current: format!("generation {} ({} branches)", generation + 1, tasks.len()),
             orbits: orbit_count,
         });
+        // Tasks that would walk a branch of an earlier generation again are
+        // dropped before running (their bifurcation point is linked to it).
+        tasks.retain(|task| match walked_before(&curves, task) {
+            Some(existing) => {
+                link_duplicate(&mut bifurcations, &branches, task, existing);
+                false
+            }
+            None => true,
+        });
         let results = run_parallel(model, &tasks, &settings, options.threads, observer);
         if observer.cancelled() {
             return Err(AtlasError::Cancelled);
         }
         let mut next = Vec::new();
-        let mut kept: Vec<(usize, Subspace, Vec<crate::continuation::Point>)> = Vec::new();
         for (task, result) in tasks.iter().zip(results) {
             if branches.len() >= MAX_BRANCHES {
                 break;
             }
-            if task.group > 0 {
-                // Homotopy roots: several samples can land on one branch.
-                let duplicate = kept
-                    .iter()
-                    .any(|(g, s, pts)| *g != task.group && *s == task.subspace && lies_on(&task.start, pts));
-                if duplicate {
-                    continue;
-                }
-                kept.push((task.group, task.subspace, result.trace.points.clone()));
+            // Tasks of one generation can walk one branch: several homotopy
+            // samples land on it, or two bifurcation points are its two
+            // ends (the galloping branch from F reaches G). Keep the first.
+            if let Some(existing) = walked_before(&curves, task) {
+                link_duplicate(&mut bifurcations, &branches, task, existing);
+                continue;
             }
             let id = branches.len();
             let branch = branch_from(model, id, task, &result.trace, None);
             orbit_count += branch.orbits.len();
             let gait = branch.gait;
+            curves.push(Curve::of(&branch, task.group));
             branches.push(branch);
             // A pitchfork's second daughter is the mirror image of the
             // first: add it right after the branch it mirrors.
@@ -584,6 +685,7 @@ fn grow_tree(
                     let mirror_id = branches.len();
                     let mirror = mirror_branch(model, mirror_id, &branches[id], swap, Some(bif));
                     orbit_count += mirror.orbits.len();
+                    curves.push(Curve::of(&mirror, 0));
                     branches.push(mirror);
                     bifurcations[bif].daughters.push(mirror_id);
                 }

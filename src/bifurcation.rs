@@ -135,6 +135,20 @@ pub struct Located {
 /// With `joined_at_end` (the branch ended by running into a more symmetric
 /// subspace) the last pair is skipped too, for the same reason.
 pub fn scan(model: &Model, subspace: Subspace, points: &[Point], joined_at_end: bool, speed_tolerance: f64) -> Vec<Located> {
+    let end = points.len().saturating_sub(if joined_at_end { 2 } else { 1 });
+    scan_for(model, subspace, points, &Breaking::candidates(subspace), 1..end, speed_tolerance)
+}
+
+/// Scans the pairs `(k, k + 1)` for `k` in `pairs` of a branch for sign
+/// changes of the test functions of `breakings`, and locates each one.
+pub fn scan_for(
+    model: &Model,
+    subspace: Subspace,
+    points: &[Point],
+    breakings: &[Breaking],
+    pairs: std::ops::Range<usize>,
+    speed_tolerance: f64,
+) -> Vec<Located> {
     let values_of = |breaking: Breaking| -> Vec<f64> {
         let mut left: Option<DVector<f64>> = None;
         points
@@ -153,10 +167,9 @@ pub fn scan(model: &Model, subspace: Subspace, points: &[Point], joined_at_end: 
     // subspaces flip with it without any symmetry breaking.
     let own = values_of(Breaking { from: subspace, into: subspace });
     let mut found = Vec::new();
-    for breaking in Breaking::candidates(subspace) {
+    for &breaking in breakings {
         let values = values_of(breaking);
-        let end = points.len().saturating_sub(if joined_at_end { 2 } else { 1 });
-        for k in 1..end {
+        for k in pairs.start..pairs.end.min(points.len().saturating_sub(1)) {
             if !flips(&values, k) || (breaking.mirror().is_none() && flips(&own, k)) {
                 continue;
             }

@@ -9,7 +9,11 @@
 //!   corrector, Floquet multipliers;
 //! - [`continuation`], [`bifurcation`], [`atlas`]: branches, branch points
 //!   and the tree of gaits;
-//! - [`gait`]: classification and symmetries.
+//! - [`gait`]: classification and symmetries;
+//! - [`seed`], [`homotopy`]: where an atlas starts (the in-place hop, or
+//!   orbits carried over from the fore-aft symmetric model);
+//! - [`locus`]: a bifurcation point followed over a model parameter;
+//! - [`robot`], [`trajectory`]: SI units and sampled reference trajectories.
 //!
 //! The command line is [`cli`].
 
@@ -22,6 +26,7 @@ pub mod gait;
 pub mod homotopy;
 pub mod integrate;
 pub mod jobs;
+pub mod locus;
 pub mod model;
 pub mod orbit;
 pub mod robot;

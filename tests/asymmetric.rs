@@ -1,30 +1,96 @@
 //! Models without an in-place vertical hop (COM off centre): the atlas is
-//! seeded by parameter homotopy from the fore-aft symmetric model.
+//! seeded by parameter homotopy from the fore-aft symmetric model, and its
+//! bounding gaits match the paper's Fig. 4 (MODEL.md §4).
 
-use gaitd::atlas::{compute, AtlasOptions};
+use gaitd::atlas::{compute, Atlas, AtlasOptions, Branch, BranchOrbit};
 use gaitd::continuation::Silent;
-use gaitd::gait::Gait;
-use gaitd::model::ModelParams;
+use gaitd::gait::{Gait, Subspace};
+use gaitd::model::{Model, ModelParams};
 use gaitd::orbit::stride::{max_abs, residual};
 
-#[test]
-fn com_towards_the_hind_legs_bounds_extended_when_slow_and_gathered_when_fast() {
-    let params = ModelParams { com_from_hind_hip: 0.4, ..ModelParams::default() };
+fn atlas_with_com_at(lb: f64) -> (Model, Atlas) {
+    let params = ModelParams { com_from_hind_hip: lb, ..ModelParams::default() };
     let model = params.build().unwrap();
     let atlas = compute(&model, &AtlasOptions::default(), &Silent).unwrap();
-    let orbits: Vec<_> = atlas.branches.iter().flat_map(|b| b.orbits.iter()).collect();
+    (model, atlas)
+}
+
+fn all_orbits(atlas: &Atlas) -> Vec<&BranchOrbit> {
+    atlas.branches.iter().flat_map(|b| b.orbits.iter()).collect()
+}
+
+fn max_speed<'a>(orbits: impl IntoIterator<Item = &'a BranchOrbit>, gait: Gait) -> f64 {
+    orbits.into_iter().filter(|o| o.gait == gait).map(|o| o.speed).fold(f64::NEG_INFINITY, f64::max)
+}
+
+fn check_periodic_and_no_pronking(model: &Model, atlas: &Atlas) {
+    let orbits = all_orbits(atlas);
     assert!(!orbits.is_empty());
     for o in &orbits {
-        assert!(max_abs(&residual(&model, &o.orbit.0).unwrap()) <= 1e-9);
+        assert!(max_abs(&residual(model, &o.orbit.0).unwrap()) <= 1e-9);
     }
     // Pronking does not exist for forward speeds (MODEL.md §4).
     assert!(!orbits.iter().any(|o| o.gait == Gait::PF && o.speed > 0.1));
+}
+
+/// The bounding branches the homotopy started (both directions from each
+/// carried orbit), each up to its first turning point in speed: what a
+/// continuation in speed from the carried orbit reaches, as in the paper.
+fn seed_segments(atlas: &Atlas) -> Vec<&[BranchOrbit]> {
+    atlas
+        .branches
+        .iter()
+        .filter(|b: &&Branch| b.parent.is_none() && b.subspace == Subspace::Bounding)
+        .map(|b| match b.speed_folds().first() {
+            Some(fold) => &b.orbits[..=fold.index],
+            None => &b.orbits[..],
+        })
+        .collect()
+}
+
+#[test]
+fn com_towards_the_hind_legs_bounds_extended_when_slow_and_gathered_when_fast() {
+    let (model, atlas) = atlas_with_com_at(0.4);
+    check_periodic_and_no_pronking(&model, &atlas);
+    let orbits = all_orbits(&atlas);
     // BE at lower speeds, BG the only bounding gait above 3.2 (+- 0.2).
-    let be_max = orbits.iter().filter(|o| o.gait == Gait::BE).map(|o| o.speed).fold(f64::NEG_INFINITY, f64::max);
-    let bg_max = orbits.iter().filter(|o| o.gait == Gait::BG).map(|o| o.speed).fold(f64::NEG_INFINITY, f64::max);
+    let be_max = max_speed(orbits.iter().copied(), Gait::BE);
+    let bg_max = max_speed(orbits.iter().copied(), Gait::BG);
     assert!(be_max > 1.0 && (be_max - 3.2).abs() <= 0.2, "BE exists up to {be_max}");
     assert!(bg_max > be_max + 1.0, "BG exists up to {bg_max}");
     // Both bounding gaits end near speed 5 (reported, loosely checked).
     assert!(bg_max < 6.0, "BG exists up to {bg_max}");
     eprintln!("lb = 0.4: BE up to {be_max:.3}, BG up to {bg_max:.3}");
+}
+
+#[test]
+fn com_towards_the_front_legs_bounds_extended_above_2_5() {
+    let (model, atlas) = atlas_with_com_at(0.6);
+    check_periodic_and_no_pronking(&model, &atlas);
+    let segments = seed_segments(&atlas);
+    assert!(!segments.is_empty(), "no bounding branch was carried to lb = 0.6");
+    let near: Vec<&BranchOrbit> = segments.iter().flat_map(|s| s.iter()).collect();
+    // BE is the only bounding gait above 2.5 (+- 0.2) ...
+    let bg_max = max_speed(near.iter().copied(), Gait::BG);
+    let be_max = max_speed(near.iter().copied(), Gait::BE);
+    assert!(bg_max <= 2.5 + 0.2, "BG exists up to {bg_max} next to the carried orbits");
+    // ... and covers every speed from there to 5: consecutive BE orbits
+    // of the segments leave no gap wider than 0.3 in speed.
+    let mut be: Vec<f64> = near.iter().filter(|o| o.gait == Gait::BE).map(|o| o.speed).collect();
+    be.sort_by(f64::total_cmp);
+    for w in be.windows(2).filter(|w| w[1] >= 2.7 && w[0] <= 5.0) {
+        assert!(w[1] - w[0] <= 0.3, "BE is missing between speeds {} and {}", w[0], w[1]);
+    }
+    assert!(be.first().is_some_and(|&v| v <= 2.7) && be_max >= 5.0, "BE spans {be:?}");
+    // Where the segments end: each turns back at a fold in speed.
+    let ends: Vec<f64> = segments.iter().map(|s| s.last().unwrap().speed).collect();
+    assert!(be_max < 6.5, "BE exists up to {be_max}");
+    eprintln!("lb = 0.6: next to the carried orbits BG up to {bg_max:.3}, BE up to {be_max:.3}; segments end at {ends:.3?}");
+    // The whole bounding family, past further folds.
+    let orbits = all_orbits(&atlas);
+    eprintln!(
+        "lb = 0.6, whole atlas: BG up to {:.3}, BE up to {:.3}",
+        max_speed(orbits.iter().copied(), Gait::BG),
+        max_speed(orbits.iter().copied(), Gait::BE)
+    );
 }

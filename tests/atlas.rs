@@ -23,7 +23,10 @@ fn atlas() -> &'static Atlas {
 fn atlas_has_branches_of_all_nine_gaits() {
     let atlas = atlas();
     for gait in Gait::ALL {
-        assert!(atlas.branches.iter().any(|b| b.gait == gait), "no branch of gait {gait}");
+        // A branch can change gait (dphi at the apex changes sign), and a
+        // branch walked from two bifurcation points is kept once: the
+        // galloping branch from F carries GG and, towards G, GE.
+        assert!(atlas.branches.iter().any(|b| b.gaits.contains(&gait)), "no branch of gait {gait}");
     }
     for b in &atlas.branches {
         assert!(b.speed_max <= 10.0 + 0.5 && b.speed_min >= -0.05, "branch {} out of window", b.id);
@@ -53,7 +56,7 @@ fn bifurcation_points_match_the_paper() {
         assert_eq!(atlas.branches[point.on_branch].gait, on, "{label} lies on the wrong branch");
         for gait in spawns {
             assert!(
-                point.daughters.iter().any(|&d| atlas.branches[d].gait == *gait),
+                point.daughters.iter().any(|&d| atlas.branches[d].gaits.contains(gait)),
                 "{label} does not spawn {gait}"
             );
         }
