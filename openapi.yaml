@@ -15,6 +15,15 @@ info:
     hop; seconds to minutes), so it answers 202 with a job to poll; later
     requests are answered from the store.
 
+    A model is given either in its own units (`model`: dimensionless
+    parameters, with `speed` in sqrt(g L)) or as a robot in SI units
+    (`robot`, with `speed_m_per_s` in m/s). A robot is converted to its
+    dimensionless model, so a robot and a `model` request with the same
+    parameters share the stored atlas and orbits; the answers to a robot's
+    request add the SI figures and carry the robot's scaling (`mass_kg`,
+    `leg_length_m`, `gravity`) in their links, so that the job, the orbit
+    and the trajectory they lead to are in SI units too.
+
     Every error is an RFC 9457 problem document (`application/problem+json`)
     whose `detail` names the offending field and the allowed values.
   license:
@@ -80,17 +89,44 @@ paths:
       operationId: requestGait
       summary: The orbit of a gait at an apex speed on a model.
       description: |
+        Either `model` with `speed` (the model's units), or `robot` with
+        `speed_m_per_s` (SI units); never `model` and `robot` together, nor
+        a speed field of the other kind (422, `/problems/conflicting-fields`,
+        with `fields` naming them).
+
         200 with the orbit when it is in the store. Otherwise 202 with a job
         (and a `Location` header) that computes it; identical requests in
         flight share one job. 422 when the model's atlas is known and the
         gait does not exist at that speed: the problem's `intervals` lists
-        the speed intervals where it does.
+        the speed intervals where it does (and, for a robot,
+        `intervals_m_per_s` the same in m/s).
+
+        For a robot, the 200 and 202 bodies add `robot` (the robot, with
+        its defaults), `parameters_used` (its dimensionless model) and `si`
+        (SI figures), and their links (and the `Location`) carry the
+        robot's scaling as query parameters: the job's `result`, the
+        orbit's `self` and its `trajectory` then answer in SI units.
       requestBody:
         required: true
         content:
           application/json:
             schema: { $ref: "#/components/schemas/GaitRequest" }
-            example: { model: { k: 10, lb: 0.5 }, gait: BG, speed: 5.0 }
+            examples:
+              model:
+                summary: A model in its own units.
+                value: { model: { k: 10, lb: 0.5 }, gait: BG, speed: 5.0 }
+              robot:
+                summary: A 12 kg robot with 0.3 m legs, at 8.6 m/s.
+                value:
+                  robot:
+                    mass_kg: 12
+                    leg_length_m: 0.3
+                    leg_stiffness_n_per_m: 3924
+                    pitch_inertia_kg_m2: 2.16
+                    com_from_hind_hip_m: 0.15
+                    swing_frequency_hz: 4.07
+                  gait: BG
+                  speed_m_per_s: 8.6
       responses:
         "200":
           description: The orbit, from the store.
@@ -101,7 +137,9 @@ paths:
           description: A job computes the orbit; poll the `Location`.
           headers:
             Location:
-              description: The job, `/v1/jobs/{id}`.
+              description: |
+                The job, `/v1/jobs/{id}`; for a robot with its scaling,
+                `/v1/jobs/{id}?mass_kg=..&leg_length_m=..&gravity=..`.
               schema: { type: string }
           content:
             application/json:
@@ -109,7 +147,31 @@ paths:
         "400": { $ref: "#/components/responses/BadRequest" }
         "413": { $ref: "#/components/responses/TooLarge" }
         "415": { $ref: "#/components/responses/UnsupportedMediaType" }
-        "422": { $ref: "#/components/responses/GaitAbsent" }
+        "422":
+          description: |
+            The gait does not exist at this speed (`/problems/gait-absent`,
+            see the GaitAbsent response), or fields were given that do not
+            go together (`/problems/conflicting-fields`).
+          content:
+            application/problem+json:
+              schema: { $ref: "#/components/schemas/Problem" }
+              examples:
+                absent:
+                  value:
+                    type: /problems/gait-absent
+                    title: Gait does not exist at this speed
+                    status: 422
+                    detail: "gait HG does not exist at 13.7241 m/s (apex speed 8) for this robot; it exists for [7.8914, 10.6362] m/s (apex speed [4.6000, 6.2000])"
+                    field: speed_m_per_s
+                    intervals: [[4.6, 6.2]]
+                    intervals_m_per_s: [[7.8914, 10.6362]]
+                conflict:
+                  value:
+                    type: /problems/conflicting-fields
+                    title: Conflicting fields
+                    status: 422
+                    detail: "give either `model` (dimensionless parameters) or `robot` (SI units), not both"
+                    fields: [model, robot]
         "500": { $ref: "#/components/responses/Internal" }
         "503": { $ref: "#/components/responses/Timeout" }
   /v1/jobs/{id}:
@@ -119,12 +181,23 @@ paths:
       tags: [jobs]
       operationId: getJob
       summary: A job's status, progress and result link.
+      description: |
+        With a scaling (`mass_kg` and `leg_length_m`, as in the `Location`
+        of a robot's request) the job is shown in SI units: `si` gives its
+        speed in m/s, the `self` and `result` links keep the scaling, and
+        the problem of a job that found its gait absent gives the speeds in
+        m/s too (`intervals_m_per_s`, `field: speed_m_per_s`).
+      parameters:
+        - $ref: "#/components/parameters/MassKg"
+        - $ref: "#/components/parameters/LegLengthM"
+        - $ref: "#/components/parameters/Gravity"
       responses:
         "200":
           description: The job.
           content:
             application/json:
               schema: { $ref: "#/components/schemas/Job" }
+        "400": { $ref: "#/components/responses/BadRequest" }
         "404": { $ref: "#/components/responses/NotFound" }
         "500": { $ref: "#/components/responses/Internal" }
     delete:
@@ -241,7 +314,10 @@ paths:
       summary: An orbit with its symmetries, multipliers and timing summary.
       description: |
         The timing summary is dimensionless unless `mass_kg` and
-        `leg_length_m` are given (then SI; `gravity` defaults to 9.81).
+        `leg_length_m` are given (then SI; `gravity` defaults to 9.81);
+        with them the orbit also gets `si` (period and speeds in SI units)
+        and `self` and `trajectory` links that keep the scaling.
+        `parameters_used` are the parameters of the orbit's model.
       responses:
         "200":
           description: The orbit.
@@ -280,7 +356,10 @@ paths:
         Dimensionless unless `mass_kg` and `leg_length_m` are given; then
         times are in s, lengths in m, speeds in m/s, angular rates in rad/s
         and forces in N (`gravity` defaults to 9.81 m/s^2). Each column
-        names its unit.
+        names its unit. The length unit is `leg_length_m` divided by the
+        model's `leg_length` (for a robot: its torso length). The
+        `trajectory` link of a robot's orbit has the robot's scaling filled
+        in; add `rate_hz`, `strides` and `format` to it.
       responses:
         "200":
           description: The trajectory.
@@ -445,6 +524,7 @@ components:
           description: |
             One of /problems/malformed-body, /problems/malformed-query,
             /problems/invalid-input, /problems/invalid-model-parameter,
+            /problems/conflicting-fields,
             /problems/gait-absent, /problems/computation-failed,
             /problems/not-found, /problems/method-not-allowed,
             /problems/conflict, /problems/body-too-large, /problems/timeout,
@@ -454,11 +534,25 @@ components:
         detail: { type: string }
         field:
           type: string
-          description: The offending field (`speed`, `gait`, `model.leg_stiffness`, `rate_hz`, `body`, ...).
+          description: |
+            The offending field (`speed`, `speed_m_per_s`, `gait`,
+            `model.leg_stiffness`, `robot.mass_kg`, `rate_hz`, `body`, ...).
+        fields:
+          type: array
+          description: For fields that do not go together, every field involved.
+          items: { type: string }
         allowed: { type: string, description: What the field accepts. }
         intervals:
           type: array
-          description: For an absent gait, the speed intervals where it exists.
+          description: For an absent gait, the apex speed intervals where it exists (the model's units).
+          items:
+            type: array
+            items: { type: number }
+            minItems: 2
+            maxItems: 2
+        intervals_m_per_s:
+          type: array
+          description: For an absent gait of a robot, the same intervals in m/s.
           items:
             type: array
             items: { type: number }
@@ -503,16 +597,92 @@ components:
         stiffness_ratio: { type: number }
     GaitRequest:
       type: object
-      required: [gait, speed]
+      description: |
+        `model` (or neither: the reference model) with `speed`, or `robot`
+        with `speed_m_per_s`.
+      required: [gait]
       additionalProperties: false
+      oneOf:
+        - required: [speed]
+          not: { anyOf: [{ required: [robot] }, { required: [speed_m_per_s] }] }
+        - required: [robot, speed_m_per_s]
+          not: { anyOf: [{ required: [model] }, { required: [speed] }] }
       properties:
         model: { $ref: "#/components/schemas/ModelParams" }
+        robot: { $ref: "#/components/schemas/Robot" }
         gait: { $ref: "#/components/schemas/Gait" }
         speed:
           type: number
           minimum: 0
           maximum: 20
-          description: Apex forward speed dx (the paper's speed axis), finite, in [0, 20].
+          description: |
+            Apex forward speed dx (the paper's speed axis) in the model's
+            units sqrt(g L), finite, in [0, 20]. Not with `robot`.
+        speed_m_per_s:
+          type: number
+          description: |
+            Apex forward speed in m/s; only with `robot`. Converted to the
+            model's units by sqrt(g L) (L the robot's torso length, g its
+            gravity) and rounded to 12 significant digits, it must be in
+            [0, 20]: the error then states the range in m/s for this robot.
+    Robot:
+      type: object
+      description: |
+        A robot in SI units (`gaitd::robot::Robot`). The model's units are
+        its mass m, gravity g and torso length L (default: the leg length):
+        k = k_SI L / (m g), J = J_SI / (m L^2), l = leg / L, lb = com / L,
+        ks = (2 pi f l sqrt(L/g))^2, kr unchanged; each rounded to 12
+        significant digits. Results come back with time in sqrt(L/g) s and
+        speed in sqrt(g L) m/s. Every field is checked against its range;
+        an error names it (`robot.mass_kg`) with the range (`allowed`).
+      required: [mass_kg, leg_length_m, leg_stiffness_n_per_m, pitch_inertia_kg_m2, com_from_hind_hip_m, swing_frequency_hz]
+      additionalProperties: false
+      properties:
+        mass_kg: { type: number, minimum: 0.00001, maximum: 100000, description: Total mass (feet massless), kg. }
+        leg_length_m: { type: number, minimum: 0.0001, maximum: 100, description: Resting leg length, m. }
+        torso_length_m:
+          type: [number, "null"]
+          minimum: 0.0001
+          maximum: 100
+          description: Hip-to-shoulder distance, m; default the leg length.
+        gravity: { type: number, minimum: 0.1, maximum: 100, default: 9.81, description: "m/s^2" }
+        leg_stiffness_n_per_m: { type: number, minimum: 0.001, maximum: 1000000000, description: Linear stiffness of one leg (mean of hind and front), N/m. }
+        pitch_inertia_kg_m2: { type: number, minimum: 1.0e-15, maximum: 1000000000, description: Torso pitch inertia about the COM, kg m^2. }
+        com_from_hind_hip_m: { type: number, exclusiveMinimum: 0, description: Hind hip to COM along the torso, m; less than the torso length. }
+        swing_frequency_hz: { type: number, minimum: 0, maximum: 1000, description: Natural frequency of a swinging leg, Hz. }
+        stiffness_ratio: { type: number, minimum: 0.001, maximum: 1000, default: 1, description: Hind/front leg stiffness ratio. }
+    Scaling:
+      type: object
+      description: The SI size of a robot as trajectories use it (the query parameters of SI links).
+      required: [mass_kg, leg_length_m, gravity]
+      properties:
+        mass_kg: { type: number }
+        leg_length_m: { type: number }
+        gravity: { type: number }
+    SiUnits:
+      type: object
+      description: |
+        The SI value of each model unit: time sqrt(L/g) in s, length L in m,
+        speed sqrt(g L) in m/s, angular rate sqrt(g/L) in rad/s, force m g
+        in N, where L = leg_length_m / leg_length (the torso length).
+      required: [time, length, speed, angular_rate, force]
+      properties:
+        time: { type: number }
+        length: { type: number }
+        speed: { type: number }
+        angular_rate: { type: number }
+        force: { type: number }
+    OrbitSi:
+      type: object
+      description: An orbit's figures in SI units.
+      required: [period_s, speed_m_per_s, mean_speed_m_per_s, units, scaling]
+      properties:
+        period_s: { type: number, description: "period x sqrt(L/g)" }
+        speed_m_per_s: { type: number, description: "Apex speed x sqrt(g L)." }
+        mean_speed_m_per_s: { type: number, description: "Mean speed x sqrt(g L)." }
+        requested_speed_m_per_s: { type: [number, "null"], description: The speed asked for, in m/s. }
+        units: { $ref: "#/components/schemas/SiUnits" }
+        scaling: { $ref: "#/components/schemas/Scaling" }
     OrbitVector:
       type: array
       description: |
@@ -554,13 +724,23 @@ components:
             - { type: "null" }
         created_at: { type: string }
         updated_at: { type: string }
+        robot: { $ref: "#/components/schemas/Robot", description: "The robot (answer to a robot's POST only)." }
+        parameters_used: { $ref: "#/components/schemas/CanonicalModelParams", description: "The robot's dimensionless model (answer to a robot's POST only)." }
+        si:
+          type: object
+          description: With a robot or a scaling, the job's speed in SI units.
+          properties:
+            speed_m_per_s: { type: number, description: "speed x sqrt(g L)" }
+            requested_speed_m_per_s: { type: number, description: The speed the robot's POST asked for. }
+            units: { $ref: "#/components/schemas/SiUnits" }
+            scaling: { $ref: "#/components/schemas/Scaling" }
         links:
           type: object
           required: [self, model]
           properties:
-            self: { type: string }
+            self: { type: string, description: The job (with the scaling, if any). }
             model: { type: string }
-            result: { type: string, description: The orbit, once the job succeeded. }
+            result: { type: string, description: "The orbit, once the job succeeded (with the scaling, if any)." }
     Orbit:
       type: object
       required: [id, model_id, gait, speed, mean_speed, dphi, period, stable, max_abs_residual, orbit, layout, links]
@@ -578,12 +758,17 @@ components:
         orbit: { $ref: "#/components/schemas/OrbitVector" }
         layout: { $ref: "#/components/schemas/Layout" }
         branch_id: { type: [integer, "null"] }
+        robot: { $ref: "#/components/schemas/Robot", description: "The robot (answer to a robot's POST only)." }
+        parameters_used:
+          $ref: "#/components/schemas/CanonicalModelParams"
+          description: The parameters of the orbit's model (a robot's POST and GET /v1/orbits/{id}).
+        si: { $ref: "#/components/schemas/OrbitSi" }
         links:
           type: object
           required: [self, trajectory, model]
           properties:
-            self: { type: string }
-            trajectory: { type: string }
+            self: { type: string, description: The orbit (with the scaling, if any). }
+            trajectory: { type: string, description: "Its trajectory (with the scaling, if any: then in SI units)." }
             branch: { type: string }
             model: { type: string }
     OrbitDetails:

@@ -10,12 +10,13 @@ use std::io::Read;
 use clap::{Parser, Subcommand};
 use serde::{Deserialize, Serialize};
 
-use crate::atlas::AtlasOptions;
+use crate::atlas::{AtlasOptions, SolveError};
 use crate::continuation::{Observer, Progress};
 use crate::gait::Gait;
 use crate::model::{Model, ModelParams};
 use crate::orbit::stride::{max_abs, residual_with};
 use crate::orbit::{Constraint, Corrector, OrbitVector};
+use crate::robot::Robot;
 
 /// gaitd: natural gaits of a spring-mass quadruped.
 #[derive(Debug, Parser)]
@@ -50,7 +51,8 @@ pub enum Command {
         /// Gait: PF, BG, BE, HG, HE, FG, FE, GG or GE.
         #[arg(long)]
         gait: String,
-        /// Apex forward speed.
+        /// Apex forward speed: in the model's units, sqrt(g L), or in m/s
+        /// with --robot.
         #[arg(long, allow_hyphen_values = true)]
         speed: f64,
         /// Model parameters as JSON, or @FILE.
@@ -60,6 +62,29 @@ pub enum Command {
         /// @FILE; the output then also gives period and speeds in SI.
         #[arg(long)]
         robot: Option<String>,
+    },
+    /// Follow one bifurcation point of the atlas (e.g. A) as a model
+    /// parameter varies: the curve of its speed (JSON on stdout).
+    Locus {
+        /// Label of the bifurcation point in the model's atlas (A-G, ...).
+        #[arg(long)]
+        point: String,
+        /// The parameter: leg_stiffness (k), swing_stiffness (ks),
+        /// pitch_inertia (J), leg_length (l), com_from_hind_hip (lb),
+        /// stiffness_ratio (kr).
+        #[arg(long)]
+        parameter: String,
+        /// Interval of the parameter; it must contain the model's value.
+        #[arg(long, allow_hyphen_values = true)]
+        from: f64,
+        #[arg(long, allow_hyphen_values = true)]
+        to: f64,
+        /// Spacing of the points (default: 1/20 of the interval).
+        #[arg(long)]
+        step: Option<f64>,
+        /// Model parameters as JSON, or @FILE.
+        #[arg(long)]
+        model: Option<String>,
     },
     /// Run the HTTP service: the JSON API described in openapi.yaml.
     Serve(crate::api::ServeConfig),
@@ -142,8 +167,8 @@ fn parse_model(arg: Option<&str>) -> Result<Model, CliError> {
     params.build().map_err(|e| CliError::Input(e.to_string()))
 }
 
-/// Parses `--robot` (JSON, or @FILE).
-fn parse_robot(text: &str) -> Result<crate::robot::Robot, CliError> {
+/// Parses `--robot` (JSON, or @FILE); an error names the robot field.
+fn parse_robot(text: &str) -> Result<Robot, CliError> {
     let text = match text.strip_prefix('@') {
         Some(path) => {
             std::fs::read_to_string(path).map_err(|e| CliError::Input(format!("--robot: cannot read {path}: {e}")))?
@@ -152,10 +177,10 @@ fn parse_robot(text: &str) -> Result<crate::robot::Robot, CliError> {
     };
     let value: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| CliError::Input(format!("--robot: invalid JSON: {e}")))?;
-    if !value.is_object() {
+    let Some(object) = value.as_object() else {
         return Err(CliError::Input("--robot must be a JSON object".into()));
-    }
-    serde_json::from_value(value).map_err(|e| CliError::Input(format!("--robot: {e}")))
+    };
+    Robot::from_json(object).map_err(|e| CliError::Input(format!("--robot: {e}")))
 }
 
 /// A progress bar on stderr (hidden when stderr is not a terminal).
@@ -168,14 +193,18 @@ impl Observer for Bar {
     }
 }
 
-fn compute_with_progress(model: &Model, options: &AtlasOptions) -> Result<crate::atlas::Atlas, CliError> {
+fn progress_bar() -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(1000);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {percent:>3}% {msg}")
             .expect("valid template")
             .progress_chars("=> "),
     );
-    let observer = Bar(bar);
+    bar
+}
+
+fn compute_with_progress(model: &Model, options: &AtlasOptions) -> Result<crate::atlas::Atlas, CliError> {
+    let observer = Bar(progress_bar());
     let atlas = crate::atlas::compute(model, options, &observer).map_err(|e| CliError::Compute(e.to_string()));
     observer.0.finish_and_clear();
     atlas
@@ -186,6 +215,21 @@ fn check_speed(speed: f64) -> Result<f64, CliError> {
         return Err(CliError::Input(format!("--speed {speed} is out of range: must be finite and in [-20, 20]")));
     }
     Ok(speed)
+}
+
+/// Converts `--speed` in m/s into the model's apex speed for a robot
+/// whose units are `units`, and checks it.
+fn check_speed_m_per_s(speed: f64, units: &crate::trajectory::Units) -> Result<f64, CliError> {
+    let model_speed = crate::robot::model_speed(speed, units);
+    if !model_speed.is_finite() || !(-20.0..=20.0).contains(&model_speed) {
+        let top = 20.0 * units.speed;
+        return Err(CliError::Input(format!(
+            "--speed {speed} m/s is out of range for this robot: must be finite and in [{:.4}, {top:.4}] m/s \
+             (apex speed [-20, 20] in units of sqrt(g L) = {:.4} m/s)",
+            -top, units.speed
+        )));
+    }
+    Ok(model_speed)
 }
 
 /// Runs a parsed command.
@@ -217,30 +261,37 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             let gait: Gait = gait.parse().map_err(|e| CliError::Input(format!("--gait: {e}")))?;
             let robot = robot.as_deref().map(parse_robot).transpose()?;
             let model = match &robot {
-                Some(r) => r.to_params().and_then(|p| p.build()).map_err(|e| CliError::Input(format!("--robot: {e}")))?,
+                Some(r) => {
+                    let params = r.to_params().map_err(|e| CliError::Input(format!("--robot: {e}")))?;
+                    params.build().map_err(|e| CliError::Input(format!("--robot: {e}")))?
+                }
                 None => parse_model(model.as_deref())?,
             };
             // With a robot the speed is in m/s.
-            let speed = match &robot {
-                Some(r) => speed / (r.gravity * r.torso_length_m.unwrap_or(r.leg_length_m)).sqrt(),
-                None => speed,
+            let units = robot.map(|r| r.units(&model.params));
+            let speed = match &units {
+                Some(units) => check_speed_m_per_s(speed, units)?,
+                None => check_speed(speed)?,
             };
-            let speed = check_speed(speed)?;
             let options = AtlasOptions { max_speed: (speed + 1.0).clamp(10.0, 20.0), ..AtlasOptions::default() };
             let atlas = compute_with_progress(&model, &options)?;
-            let solution = atlas.solve(&model, gait, speed).map_err(|e| CliError::Compute(e.to_string()))?;
+            let solution = atlas.solve(&model, gait, speed).map_err(|e| match (&e, &units) {
+                (SolveError::GaitAbsent { gait, speed, intervals }, Some(units)) => {
+                    CliError::Compute(crate::robot::absent_message(*gait, *speed, intervals, units))
+                }
+                _ => CliError::Compute(e.to_string()),
+            })?;
             let symmetries = crate::gait::symmetries(&model, &solution.orbit.orbit);
-            let si = robot.map(|r| {
-                let length = r.torso_length_m.unwrap_or(r.leg_length_m);
-                let time = (length / r.gravity).sqrt();
-                let velocity = (r.gravity * length).sqrt();
+            let si = units.map(|units| {
                 serde_json::json!({
-                    "period_s": solution.orbit.period * time,
-                    "speed_m_per_s": solution.orbit.speed * velocity,
-                    "mean_speed_m_per_s": solution.orbit.mean_speed * velocity,
+                    "period_s": solution.orbit.period * units.time,
+                    "speed_m_per_s": solution.orbit.speed * units.speed,
+                    "mean_speed_m_per_s": solution.orbit.mean_speed * units.speed,
+                    "units": units,
                 })
             });
             print_json(&serde_json::json!({
+                "robot": robot,
                 "parameters_used": model.params,
                 "si": si,
                 "gait": gait,
@@ -255,6 +306,21 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 "symmetries": symmetries,
                 "branch": solution.branch,
             }))
+        }
+        Command::Locus { point, parameter, from, to, step, model } => {
+            let parameter: crate::locus::Parameter = parameter.parse().map_err(|e| CliError::Input(format!("--parameter: {e}")))?;
+            let model = parse_model(model.as_deref())?;
+            let request = crate::locus::LocusRequest { label: point, parameter, from, to, step };
+            crate::locus::check_request(&model, &request).map_err(|e| CliError::Input(e.to_string()))?;
+            let atlas = compute_with_progress(&model, &AtlasOptions::default())?;
+            let observer = Bar(progress_bar());
+            let loci = crate::locus::follow(&model, &atlas, &request, &observer);
+            observer.0.finish_and_clear();
+            let loci = loci.map_err(|e| match e {
+                crate::locus::LocusError::Cancelled => CliError::Compute(e.to_string()),
+                other => CliError::Input(other.to_string()),
+            })?;
+            print_json(&serde_json::json!({ "parameters_used": model.params, "loci": loci }))
         }
         Command::Serve(config) => {
             let runtime = tokio::runtime::Builder::new_multi_thread()

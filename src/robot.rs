@@ -13,10 +13,34 @@
 //! | `com_from_hind_hip` (lb) | in L | `com_from_hind_hip_m / L` |
 //! | `swing_stiffness` (ks) | swing frequency sqrt(ks)/l in sqrt(g/L) | `(2 pi f l sqrt(L/g))^2` |
 //! | `stiffness_ratio` (kr) | hind/front | unchanged |
+//!
+//! and results come back with time in `sqrt(L/g)` s, speed in `sqrt(g L)`
+//! m/s and length in `L` m ([`Robot::units`]).
+//!
+//! Every field has a physical range ([`FIELDS`]); [`Robot::from_json`]
+//! reads a robot from a JSON object and names the field at fault. The
+//! converted parameters and speeds are rounded to [`SIGNIFICANT_DIGITS`]
+//! digits: the conversion is not exact in binary (`12 * 9.81 / 0.3` is
+//! not), and unrounded, the robot made from the reference model would be a
+//! model of its own, one ulp away, with an atlas of its own.
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::{ModelParams, ParameterError};
+use crate::gait::Gait;
+use crate::model::ModelParams;
+use crate::trajectory::{Scaling, Units};
+
+/// Significant digits kept of a converted parameter or speed.
+pub const SIGNIFICANT_DIGITS: usize = 12;
+
+/// `value` rounded to [`SIGNIFICANT_DIGITS`] significant decimal digits
+/// (non-finite values and zero unchanged).
+pub fn round_significant(value: f64) -> f64 {
+    if !value.is_finite() || value == 0.0 {
+        return value;
+    }
+    format!("{:.*e}", SIGNIFICANT_DIGITS - 1, value).parse().unwrap_or(value)
+}
 
 /// A robot in SI units.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -53,57 +77,228 @@ fn default_ratio() -> f64 {
     1.0
 }
 
+/// What a field accepts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Bounds {
+    /// Finite and in `[min, max]`.
+    Closed(f64, f64),
+    /// Finite and strictly between 0 and the torso length.
+    InsideTorso,
+}
+
+/// A field of a robot's JSON: its name, whether it must be given, and the
+/// range it accepts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Field {
+    pub name: &'static str,
+    /// Whether the field must be given (the others have defaults).
+    pub required: bool,
+    /// The accepted values in words, with their unit.
+    pub allowed: &'static str,
+    bounds: Bounds,
+}
+
+/// Every field of [`Robot`], in order, with its physical range: from a
+/// 10 mg insect-sized robot with 0.1 mm legs to a 100 t machine with
+/// 100 m legs, on anything from a small asteroid to ten times Earth's
+/// gravity. The ranges also keep every converted parameter finite and
+/// positive.
+pub const FIELDS: [Field; 9] = [
+    Field { name: "mass_kg", required: true, allowed: "finite and in [1e-5, 1e5] kg", bounds: Bounds::Closed(1e-5, 1e5) },
+    Field { name: "leg_length_m", required: true, allowed: "finite and in [1e-4, 100] m", bounds: Bounds::Closed(1e-4, 100.0) },
+    Field {
+        name: "torso_length_m",
+        required: false,
+        allowed: "finite and in [1e-4, 100] m (default: leg_length_m)",
+        bounds: Bounds::Closed(1e-4, 100.0),
+    },
+    Field { name: "gravity", required: false, allowed: "finite and in [0.1, 100] m/s^2 (default 9.81)", bounds: Bounds::Closed(0.1, 100.0) },
+    Field {
+        name: "leg_stiffness_n_per_m",
+        required: true,
+        allowed: "finite and in [1e-3, 1e9] N/m",
+        bounds: Bounds::Closed(1e-3, 1e9),
+    },
+    Field {
+        name: "pitch_inertia_kg_m2",
+        required: true,
+        allowed: "finite and in [1e-15, 1e9] kg m^2",
+        bounds: Bounds::Closed(1e-15, 1e9),
+    },
+    Field {
+        name: "com_from_hind_hip_m",
+        required: true,
+        allowed: "finite and strictly between 0 and the torso length (torso_length_m, default leg_length_m) in m",
+        bounds: Bounds::InsideTorso,
+    },
+    Field { name: "swing_frequency_hz", required: true, allowed: "finite and in [0, 1000] Hz", bounds: Bounds::Closed(0.0, 1000.0) },
+    Field { name: "stiffness_ratio", required: false, allowed: "finite and in [1e-3, 1e3] (default 1)", bounds: Bounds::Closed(1e-3, 1e3) },
+];
+
+/// The field named `name`.
+pub fn field(name: &str) -> Option<&'static Field> {
+    FIELDS.iter().find(|f| f.name == name)
+}
+
+/// A rejected robot: the field at fault, what is wrong with it and what
+/// it accepts.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("robot field `{field}` {problem}: must be {allowed}")]
+pub struct RobotError {
+    /// The field's name (as in JSON), or an unknown name that was given.
+    pub field: String,
+    /// What is wrong, e.g. `= -1 is out of range`, `is missing`.
+    pub problem: String,
+    /// What the field accepts.
+    pub allowed: String,
+}
+
+impl RobotError {
+    fn new(field: &str, problem: impl Into<String>, allowed: impl Into<String>) -> Self {
+        RobotError { field: field.to_string(), problem: problem.into(), allowed: allowed.into() }
+    }
+}
+
+/// The JSON type of a value, for messages.
+fn json_kind(value: &serde_json::Value) -> &'static str {
+    match value {
+        serde_json::Value::Null => "null",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "an array",
+        serde_json::Value::Object(_) => "an object",
+    }
+}
+
 impl Robot {
-    fn torso_length(&self) -> f64 {
+    /// Reads a robot from a JSON object of its fields. Unlike serde's
+    /// derived `Deserialize` (kept for the Rust API), every failure names
+    /// the field and the range it accepts: a missing field, an unknown
+    /// one, a value that is not a number (`"NaN"`), one out of range.
+    pub fn from_json(object: &serde_json::Map<String, serde_json::Value>) -> Result<Robot, RobotError> {
+        if let Some(unknown) = object.keys().find(|k| field(k).is_none()) {
+            let names: Vec<&str> = FIELDS.iter().map(|f| f.name).collect();
+            return Err(RobotError::new(unknown, "is not a field of a robot", format!("one of {}", names.join(", "))));
+        }
+        let number = |f: &Field| -> Result<Option<f64>, RobotError> {
+            match object.get(f.name) {
+                // An explicit null leaves an optional field at its default.
+                None => Ok(None),
+                Some(serde_json::Value::Null) if !f.required => Ok(None),
+                Some(value) => match value.as_f64() {
+                    Some(v) => Ok(Some(v)),
+                    None => Err(RobotError::new(
+                        f.name,
+                        format!("is {}, not a number", json_kind(value)),
+                        format!("a number, {}", f.allowed),
+                    )),
+                },
+            }
+        };
+        let mut values = [None; FIELDS.len()];
+        for (value, f) in values.iter_mut().zip(&FIELDS) {
+            *value = number(f)?;
+            if value.is_none() && f.required {
+                return Err(RobotError::new(f.name, "is missing", f.allowed));
+            }
+        }
+        let [mass_kg, leg_length_m, torso_length_m, gravity, leg_stiffness_n_per_m, pitch_inertia_kg_m2, com_from_hind_hip_m, swing_frequency_hz, stiffness_ratio] =
+            values;
+        let robot = Robot {
+            mass_kg: mass_kg.unwrap_or_default(),
+            leg_length_m: leg_length_m.unwrap_or_default(),
+            torso_length_m,
+            gravity: gravity.unwrap_or_else(default_gravity),
+            leg_stiffness_n_per_m: leg_stiffness_n_per_m.unwrap_or_default(),
+            pitch_inertia_kg_m2: pitch_inertia_kg_m2.unwrap_or_default(),
+            com_from_hind_hip_m: com_from_hind_hip_m.unwrap_or_default(),
+            swing_frequency_hz: swing_frequency_hz.unwrap_or_default(),
+            stiffness_ratio: stiffness_ratio.unwrap_or_else(default_ratio),
+        };
+        robot.check()?;
+        Ok(robot)
+    }
+
+    /// The length unit `L` of the model: the torso length, by default the
+    /// leg length [m].
+    pub fn torso_length(&self) -> f64 {
         self.torso_length_m.unwrap_or(self.leg_length_m)
     }
 
-    fn check(&self) -> Result<(), ParameterError> {
-        let positive: [(&'static str, f64); 7] = [
-            ("mass_kg", self.mass_kg),
-            ("leg_length_m", self.leg_length_m),
-            ("torso_length_m", self.torso_length()),
-            ("gravity", self.gravity),
-            ("leg_stiffness_n_per_m", self.leg_stiffness_n_per_m),
-            ("pitch_inertia_kg_m2", self.pitch_inertia_kg_m2),
-            ("stiffness_ratio", self.stiffness_ratio),
+    /// Checks every field against its range ([`FIELDS`]).
+    pub fn check(&self) -> Result<(), RobotError> {
+        let torso = self.torso_length();
+        let values = [
+            Some(self.mass_kg),
+            Some(self.leg_length_m),
+            self.torso_length_m,
+            Some(self.gravity),
+            Some(self.leg_stiffness_n_per_m),
+            Some(self.pitch_inertia_kg_m2),
+            Some(self.com_from_hind_hip_m),
+            Some(self.swing_frequency_hz),
+            Some(self.stiffness_ratio),
         ];
-        for (field, value) in positive {
-            if !value.is_finite() || value <= 0.0 {
-                return Err(ParameterError { field, value, allowed: "finite and > 0" });
-            }
-        }
-        for (field, value) in [("swing_frequency_hz", self.swing_frequency_hz), ("com_from_hind_hip_m", self.com_from_hind_hip_m)] {
-            if !value.is_finite() || value < 0.0 {
-                return Err(ParameterError { field, value, allowed: "finite and >= 0" });
+        for (f, value) in FIELDS.iter().zip(values) {
+            let Some(value) = value else { continue };
+            let inside = match f.bounds {
+                Bounds::Closed(min, max) => (min..=max).contains(&value),
+                // With a bad torso length the check of the torso reports first.
+                Bounds::InsideTorso => value > 0.0 && value < torso,
+            };
+            if !value.is_finite() || !inside {
+                let allowed = match f.bounds {
+                    Bounds::InsideTorso if torso.is_finite() => format!("finite and in (0, {torso}) m, strictly inside the torso"),
+                    _ => f.allowed.to_string(),
+                };
+                return Err(RobotError::new(f.name, format!("= {value} is out of range"), allowed));
             }
         }
         Ok(())
     }
 
-    /// The dimensionless model parameters of this robot (validated).
-    pub fn to_params(&self) -> Result<ModelParams, ParameterError> {
+    /// The dimensionless model parameters of this robot (validated, each
+    /// rounded to [`SIGNIFICANT_DIGITS`] digits).
+    pub fn to_params(&self) -> Result<ModelParams, RobotError> {
         self.check()?;
         let (m, g, torso) = (self.mass_kg, self.gravity, self.torso_length());
         let l = self.leg_length_m / torso;
         let omega = 2.0 * std::f64::consts::PI * self.swing_frequency_hz * (torso / g).sqrt();
         let params = ModelParams {
-            leg_stiffness: self.leg_stiffness_n_per_m * torso / (m * g),
-            swing_stiffness: (omega * l).powi(2),
-            pitch_inertia: self.pitch_inertia_kg_m2 / (m * torso * torso),
-            leg_length: l,
-            com_from_hind_hip: self.com_from_hind_hip_m / torso,
+            leg_stiffness: round_significant(self.leg_stiffness_n_per_m * torso / (m * g)),
+            swing_stiffness: round_significant((omega * l).powi(2)),
+            pitch_inertia: round_significant(self.pitch_inertia_kg_m2 / (m * torso * torso)),
+            leg_length: round_significant(l),
+            com_from_hind_hip: round_significant(self.com_from_hind_hip_m / torso),
             stiffness_ratio: self.stiffness_ratio,
         };
+        // The ranges keep every parameter finite and positive; only a COM
+        // within rounding of the shoulder can still fail.
         params.validate().map_err(|e| match e.field {
-            "com_from_hind_hip" => ParameterError {
-                field: "com_from_hind_hip_m",
-                value: self.com_from_hind_hip_m,
-                allowed: "strictly between 0 and the torso length",
-            },
-            _ => e,
+            "com_from_hind_hip" => RobotError::new(
+                "com_from_hind_hip_m",
+                format!("= {} is out of range", self.com_from_hind_hip_m),
+                "strictly between 0 and the torso length",
+            ),
+            _ => RobotError::new("robot", format!("gives the model parameter {e}"), "a robot inside the ranges of every field"),
         })?;
         Ok(params)
+    }
+
+    /// The scaling that turns the model's trajectories into this robot's
+    /// SI units ([`crate::trajectory::Scaling`]).
+    pub fn scaling(&self) -> Scaling {
+        Scaling { mass_kg: self.mass_kg, leg_length_m: self.leg_length_m, gravity: self.gravity }
+    }
+
+    /// The SI value of each unit of the model `params` made of this robot
+    /// (`params` = [`Robot::to_params`]): time `sqrt(L/g)` s, speed
+    /// `sqrt(g L)` m/s, length `L` m, where `L = leg_length_m /
+    /// params.leg_length` is the torso length (up to the rounding of the
+    /// parameters). The same factors scale its trajectories.
+    pub fn units(&self, params: &ModelParams) -> Units {
+        self.scaling().units_of(params)
     }
 
     /// The robot of mass `mass_kg`, torso length `torso_length_m` and
@@ -126,9 +321,120 @@ impl Robot {
     }
 }
 
+/// The model's apex speed for a speed in m/s of a robot whose units are
+/// `units` ([`Robot::units`]), rounded to [`SIGNIFICANT_DIGITS`] digits so
+/// that `v * sqrt(g L)` asks for `v` exactly.
+pub fn model_speed(speed_m_per_s: f64, units: &Units) -> f64 {
+    round_significant(speed_m_per_s / units.speed)
+}
+
+/// Speed intervals of the model (apex speeds) in m/s.
+pub fn intervals_m_per_s(intervals: &[(f64, f64)], units: &Units) -> Vec<(f64, f64)> {
+    intervals.iter().map(|&(a, b)| (a * units.speed, b * units.speed)).collect()
+}
+
+/// Why a robot has no `gait` at apex speed `speed` (the model's units):
+/// the speeds in m/s, with the model's in brackets.
+pub fn absent_message(gait: Gait, speed: f64, intervals: &[(f64, f64)], units: &Units) -> String {
+    let exists = if intervals.is_empty() {
+        "nowhere in the computed speed window".to_string()
+    } else {
+        intervals_m_per_s(intervals, units)
+            .iter()
+            .zip(intervals)
+            .map(|((a, b), (p, q))| format!("[{a:.4}, {b:.4}] m/s (apex speed [{p:.4}, {q:.4}])"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    format!(
+        "gait {gait} does not exist at {:.4} m/s (apex speed {speed}) for this robot; it exists for {exists}",
+        speed * units.speed
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn twelve_kg() -> Robot {
+        Robot::from_params(&ModelParams::default(), 12.0, 0.3, 9.81)
+    }
+
+    #[test]
+    fn the_reference_model_as_a_robot_is_exactly_the_reference_model() {
+        // Unrounded, 10 * 12 * 9.81 / 0.3 * 0.3 / (12 * 9.81) is not 10.
+        assert_eq!(twelve_kg().to_params().unwrap(), ModelParams::default());
+        let units = twelve_kg().units(&ModelParams::default());
+        assert_eq!(model_speed(5.0 * (9.81f64 * 0.3).sqrt(), &units), 5.0);
+        assert_eq!(round_significant(0.1 + 0.2), 0.3);
+        assert_eq!(round_significant(-0.0), 0.0);
+        assert!(round_significant(f64::INFINITY).is_infinite());
+    }
+
+    #[test]
+    fn json_errors_name_the_field_and_its_range() {
+        let good = serde_json::to_value(twelve_kg()).unwrap();
+        let good = good.as_object().unwrap().clone();
+        assert_eq!(Robot::from_json(&good).unwrap(), twelve_kg());
+        let with = |name: &str, value: serde_json::Value| {
+            let mut object = good.clone();
+            object.insert(name.into(), value);
+            Robot::from_json(&object).unwrap_err()
+        };
+        let e = with("mass_kg", serde_json::json!("NaN"));
+        assert_eq!((e.field.as_str(), e.problem.as_str()), ("mass_kg", "is a string, not a number"));
+        assert!(e.allowed.contains("[1e-5, 1e5] kg"), "{e}");
+        let e = with("mass_kg", serde_json::json!(-1.0));
+        assert_eq!(e.to_string(), "robot field `mass_kg` = -1 is out of range: must be finite and in [1e-5, 1e5] kg");
+        assert_eq!(with("colour", serde_json::json!(1)).field, "colour");
+        assert_eq!(with("leg_length_m", serde_json::Value::Null).problem, "is null, not a number");
+        let mut missing = good.clone();
+        missing.remove("leg_stiffness_n_per_m");
+        assert_eq!(Robot::from_json(&missing).unwrap_err().problem, "is missing");
+        // An optional field may be null or left out.
+        let mut defaults = good.clone();
+        defaults.insert("torso_length_m".into(), serde_json::Value::Null);
+        defaults.remove("gravity");
+        let robot = Robot::from_json(&defaults).unwrap();
+        assert_eq!((robot.torso_length(), robot.gravity), (0.3, 9.81));
+    }
+
+    #[test]
+    fn each_range_is_closed_at_its_ends() {
+        let good = twelve_kg();
+        assert!(Robot { mass_kg: 1e5, ..good }.check().is_ok());
+        assert!(Robot { mass_kg: 1e5 * (1.0 + f64::EPSILON), ..good }.check().is_err());
+        assert!(Robot { swing_frequency_hz: 0.0, ..good }.to_params().is_ok());
+        assert!(Robot { gravity: 0.1, ..good }.to_params().is_ok());
+        assert!(Robot { gravity: 0.099, ..good }.check().is_err());
+        let e = Robot { com_from_hind_hip_m: 0.3, ..good }.check().unwrap_err();
+        assert_eq!(e.allowed, "finite and in (0, 0.3) m, strictly inside the torso");
+        // The extreme corners still convert to a valid model.
+        for (m, l, g) in [(1e-5, 100.0, 0.1), (1e5, 1e-4, 100.0)] {
+            let robot = Robot {
+                mass_kg: m,
+                leg_length_m: l,
+                torso_length_m: None,
+                gravity: g,
+                leg_stiffness_n_per_m: 1e9,
+                pitch_inertia_kg_m2: 1e-15,
+                com_from_hind_hip_m: l / 2.0,
+                swing_frequency_hz: 1000.0,
+                stiffness_ratio: 1e3,
+            };
+            robot.to_params().unwrap();
+        }
+    }
+
+    #[test]
+    fn an_absent_gait_is_described_in_m_per_s() {
+        let units = twelve_kg().units(&ModelParams::default());
+        let message = absent_message(Gait::HG, 8.0, &[(4.6, 6.2)], &units);
+        let unit = (9.81f64 * 0.3).sqrt();
+        assert!(message.contains(&format!("{:.4} m/s (apex speed 8)", 8.0 * unit)), "{message}");
+        assert!(message.contains(&format!("[{:.4}, {:.4}] m/s (apex speed [4.6000, 6.2000])", 4.6 * unit, 6.2 * unit)), "{message}");
+        assert!(absent_message(Gait::HG, 8.0, &[], &units).ends_with("nowhere in the computed speed window"));
+    }
 
     #[test]
     fn the_reference_model_round_trips_through_a_12_kg_robot() {

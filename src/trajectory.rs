@@ -24,7 +24,7 @@ use serde::ser::{SerializeSeq, SerializeStruct};
 use serde::{Deserialize, Serialize, Serializer};
 
 use crate::integrate::Dop853;
-use crate::model::{state, Leg, Model, STATE_DIM};
+use crate::model::{state, Leg, Model, ModelParams, STATE_DIM};
 use crate::orbit::layout::OrbitVector;
 use crate::orbit::stride::{simulate, Piece, StrideError, StrideRecord};
 
@@ -100,7 +100,13 @@ impl Scaling {
 
     /// The conversion factors from `model`'s dimensionless units to SI.
     pub fn units(&self, model: &Model) -> Units {
-        let length = self.leg_length_m / model.params.leg_length;
+        self.units_of(&model.params)
+    }
+
+    /// The conversion factors from the dimensionless units of a model with
+    /// parameters `params` to SI.
+    pub fn units_of(&self, params: &ModelParams) -> Units {
+        let length = self.leg_length_m / params.leg_length;
         let time = (length / self.gravity).sqrt();
         Units {
             time,

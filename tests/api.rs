@@ -427,6 +427,16 @@ async fn garbage_is_always_a_4xx_problem() {
             .into(),
         "\u{feff}{}".into(),
         "\x7f\u{1}".into(),
+        r#"{"gait": "BG", "speed_m_per_s": 5, "robot": null}"#.into(),
+        r#"{"gait": "BG", "speed_m_per_s": 5, "robot": "12 kg"}"#.into(),
+        r#"{"gait": "BG", "speed_m_per_s": 5, "robot": {"mass_kg": {}}}"#.into(),
+        r#"{"gait": "BG", "speed_m_per_s": 5, "robot": {"mass_kg": 1e308, "leg_length_m": 1e308, "leg_stiffness_n_per_m": 1e308,
+            "pitch_inertia_kg_m2": 1e-308, "com_from_hind_hip_m": 1e-308, "swing_frequency_hz": 1e308}}"#
+            .into(),
+        r#"{"gait": "BG", "speed_m_per_s": 1e308, "robot": {"mass_kg": 12, "leg_length_m": 0.3, "leg_stiffness_n_per_m": 3924,
+            "pitch_inertia_kg_m2": 2.16, "com_from_hind_hip_m": 0.15, "swing_frequency_hz": 4}}"#
+            .into(),
+        r#"{"gait": "BG", "speed": 5, "speed_m_per_s": 5}"#.into(),
     ];
     for path in ["/v1/gaits", "/v1/residual"] {
         for body in &bodies {
@@ -1020,6 +1030,249 @@ async fn real_atlas_trajectory_in_si_units_as_json_and_csv() {
 
 fn v0(orbit: &Value, i: usize) -> f64 {
     orbit["orbit"][i].as_f64().unwrap()
+}
+
+// ---------------------------------------------------------------------
+// Robots in SI units: `POST /v1/gaits` with `robot` and `speed_m_per_s`.
+
+const GRAVITY: f64 = 9.81;
+/// Leg (and torso) length of the test robot, m.
+const LEG: f64 = 0.3;
+
+/// A 12 kg robot with 0.3 m legs whose dimensionless parameters are the
+/// reference model's (k = 10, ks = 20, J = 2, lb = 0.5): 3924 N/m legs
+/// swinging at 4.07 Hz, 2.16 kg m^2 of pitch inertia.
+fn twelve_kg_robot() -> Value {
+    let robot = gaitd::robot::Robot::from_params(&gaitd::model::ModelParams::default(), 12.0, LEG, GRAVITY);
+    json!(robot)
+}
+
+fn with_robot_field(name: &str, value: Value) -> Value {
+    let mut robot = twelve_kg_robot();
+    robot[name] = value;
+    robot
+}
+
+/// sqrt(g L), m/s per model speed unit.
+fn speed_unit() -> f64 {
+    (GRAVITY * LEG).sqrt()
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+fn assert_relative(a: f64, b: f64, what: &str) {
+    assert!((a - b).abs() <= 1e-9 * b.abs(), "{what}: {a} vs {b}");
+}
+
+/// The SI figures of an orbit body are its dimensionless ones scaled by
+/// sqrt(L/g) and sqrt(g L).
+fn assert_si_figures(orbit: &Value) {
+    let si = &orbit["si"];
+    assert_relative(f(&si["period_s"]), f(&orbit["period"]) * (LEG / GRAVITY).sqrt(), "period_s");
+    assert_relative(f(&si["speed_m_per_s"]), f(&orbit["speed"]) * speed_unit(), "speed_m_per_s");
+    assert_relative(f(&si["mean_speed_m_per_s"]), f(&orbit["mean_speed"]) * speed_unit(), "mean_speed_m_per_s");
+    assert_relative(f(&si["units"]["speed"]), speed_unit(), "units.speed");
+    assert_eq!(si["scaling"], json!({"mass_kg": 12.0, "leg_length_m": LEG, "gravity": GRAVITY}));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_atlas_a_robot_gets_its_orbit_and_trajectory_in_si_units() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    let speed_m_per_s = 5.0 * speed_unit();
+    let body = json!({"robot": twelve_kg_robot(), "gait": "BG", "speed_m_per_s": speed_m_per_s});
+
+    // A job, whose Location keeps the robot's scaling.
+    let r = server.post("/v1/gaits", &body).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job: Value = r.json().await.unwrap();
+    assert_eq!(location, format!("/v1/jobs/{}?mass_kg=12&leg_length_m=0.3&gravity=9.81", job["id"].as_str().unwrap()));
+    assert_eq!(job["links"]["self"], location.as_str());
+    assert_eq!(job["robot"], twelve_kg_robot());
+    // The conversion is rounded to 12 digits: exactly the reference model,
+    // at exactly apex speed 5.
+    assert_eq!(job["parameters_used"], json!(gaitd::model::ModelParams::default()));
+    assert_eq!(job["speed"], 5.0);
+    assert_eq!(f(&job["si"]["requested_speed_m_per_s"]), speed_m_per_s);
+    let job = server.wait_job(&location, Duration::from_secs(600), |j| status_of(j) != "queued" && status_of(j) != "running").await;
+    assert_eq!(status_of(&job), "succeeded", "{job}");
+    let result = job["links"]["result"].as_str().unwrap();
+    assert!(result.ends_with("?mass_kg=12&leg_length_m=0.3&gravity=9.81"), "{result}");
+
+    // The job's result in SI units.
+    let details: Value = server.get(result).await.json().await.unwrap();
+    assert_eq!(details["gait"], "BG");
+    assert_si_figures(&details);
+    assert_relative(f(&details["si"]["speed_m_per_s"]), speed_m_per_s, "apex speed");
+    assert_eq!(details["parameters_used"], json!(gaitd::model::ModelParams::default()));
+    assert_eq!(details["timing"]["scaled"], true);
+    assert_relative(f(&details["timing"]["period"]), f(&details["si"]["period_s"]), "timing period");
+
+    // The same request now answers 200 from the cache, in SI units.
+    let r = server.post("/v1/gaits", &body).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let orbit: Value = r.json().await.unwrap();
+    assert_eq!(orbit["id"], details["id"]);
+    assert_si_figures(&orbit);
+    assert_eq!(orbit["robot"], twelve_kg_robot());
+    assert_eq!(orbit["parameters_used"], json!(gaitd::model::ModelParams::default()));
+    assert_eq!(f(&orbit["si"]["requested_speed_m_per_s"]), speed_m_per_s);
+    assert_eq!(orbit["links"]["self"], result);
+
+    // Its trajectory link gives SI units with no conversion by the client.
+    let link = orbit["links"]["trajectory"].as_str().unwrap();
+    assert!(link.ends_with("/trajectory?mass_kg=12&leg_length_m=0.3&gravity=9.81"), "{link}");
+    let t: Value = server.get(&format!("{link}&rate_hz=1000")).await.json().await.unwrap();
+    assert_eq!(t["scaled"], true);
+    let names: Vec<&str> = t["columns"].as_array().unwrap().iter().map(|c| c["name"].as_str().unwrap()).collect();
+    let col = |name: &str| names.iter().position(|n| *n == name).unwrap();
+    assert_eq!(t["columns"][col("t")]["unit"], "s");
+    assert_eq!(t["columns"][col("y")]["unit"], "m");
+    assert_eq!(t["columns"][col("dx")]["unit"], "m/s");
+    let period_s = f(&orbit["si"]["period_s"]);
+    assert_relative(f(&t["period"]), period_s, "trajectory period");
+    let rows = t["rows"].as_array().unwrap();
+    assert_relative(f(&rows[0][col("dx")]), f(&orbit["si"]["speed_m_per_s"]), "dx at the apex");
+    assert_relative(f(&rows[0][col("y")]), v0(&orbit, 1) * LEG, "apex height");
+    assert_relative(f(&rows[rows.len() - 1][col("t")]), period_s, "last sample time");
+    let mean = f(&t["stride_displacement"]) / period_s;
+    assert!((mean - f(&orbit["si"]["mean_speed_m_per_s"])).abs() < 1e-6, "x(T)/T is the mean speed: {mean}");
+
+    // The robot is the reference model: a request in the model's units
+    // shares the cached orbit.
+    let r = server.post("/v1/gaits", &json!({"gait": "BG", "speed": 5.0})).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let plain: Value = r.json().await.unwrap();
+    assert_eq!(plain["id"], orbit["id"]);
+    assert!(plain.get("si").is_none() && plain.get("robot").is_none(), "{plain}");
+    assert_eq!(plain["links"]["trajectory"], format!("/v1/orbits/{}/trajectory", orbit["id"]));
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn robot_and_model_together_bad_robot_fields_and_out_of_range_speeds_are_problems() {
+    let (_dir, db) = temp_db();
+    let engine = Arc::new(GateEngine::default());
+    let server = Server::start(&db, engine.clone()).await;
+    let request = |robot: Value, speed_m_per_s: f64| json!({"robot": robot, "gait": "BG", "speed_m_per_s": speed_m_per_s});
+
+    // Fields that do not go together: 422 naming each.
+    for (body, fields) in [
+        (json!({"model": {"k": 10}, "robot": twelve_kg_robot(), "gait": "BG", "speed_m_per_s": 5.0}), json!(["model", "robot"])),
+        (json!({"model": {}, "robot": twelve_kg_robot(), "gait": "BG", "speed": 5.0}), json!(["model", "robot"])),
+        (json!({"robot": twelve_kg_robot(), "gait": "BG", "speed": 5.0}), json!(["robot", "speed"])),
+        (json!({"gait": "BG", "speed_m_per_s": 5.0}), json!(["speed_m_per_s", "robot"])),
+        (json!({"model": {"k": 10}, "gait": "BG", "speed_m_per_s": 5.0}), json!(["speed_m_per_s", "robot"])),
+        (json!({"robot": twelve_kg_robot(), "gait": "BG", "speed": 1.0, "speed_m_per_s": 5.0}), json!(["speed", "speed_m_per_s"])),
+    ] {
+        let p = problem(server.post("/v1/gaits", &body).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+        assert_eq!(p["type"], "/problems/conflicting-fields", "{body}");
+        assert_eq!(p["fields"], fields, "{body}");
+        for field in fields.as_array().unwrap() {
+            assert!(p["detail"].as_str().unwrap().contains(&format!("`{}`", field.as_str().unwrap())), "{p}");
+        }
+    }
+
+    // A bad robot field: 400 naming `robot.FIELD` and its range.
+    for (robot, field, allowed) in [
+        (with_robot_field("mass_kg", json!(-1.0)), "robot.mass_kg", "[1e-5, 1e5] kg"),
+        (with_robot_field("mass_kg", json!("NaN")), "robot.mass_kg", "[1e-5, 1e5] kg"),
+        (with_robot_field("mass_kg", json!(null)), "robot.mass_kg", "[1e-5, 1e5] kg"),
+        (with_robot_field("mass_kg", json!(1e6)), "robot.mass_kg", "[1e-5, 1e5] kg"),
+        (with_robot_field("leg_length_m", json!("0.3")), "robot.leg_length_m", "[1e-4, 100] m"),
+        (with_robot_field("gravity", json!(0.0)), "robot.gravity", "[0.1, 100] m/s^2"),
+        (with_robot_field("swing_frequency_hz", json!(-4.0)), "robot.swing_frequency_hz", "[0, 1000] Hz"),
+        (with_robot_field("com_from_hind_hip_m", json!(0.3)), "robot.com_from_hind_hip_m", "(0, 0.3) m"),
+        (with_robot_field("colour", json!("red")), "robot.colour", "mass_kg"),
+        (json!({"mass_kg": 12, "leg_length_m": 0.3}), "robot.leg_stiffness_n_per_m", "N/m"),
+        (json!([12, 0.3]), "robot", "mass_kg"),
+    ] {
+        let p = problem(server.post("/v1/gaits", &request(robot.clone(), 1.0)).await, StatusCode::BAD_REQUEST).await;
+        assert_eq!(p["type"], "/problems/invalid-input", "{robot}");
+        assert_eq!(p["field"], field, "{robot}");
+        assert!(p["allowed"].as_str().unwrap().contains(allowed), "{robot}: {p}");
+        assert!(p["detail"].as_str().unwrap().contains(&format!("`{field}`")), "{p}");
+    }
+    let p = problem(server.post("/v1/gaits", &json!({"robot": twelve_kg_robot(), "gait": "BG"})).await, StatusCode::BAD_REQUEST)
+        .await;
+    assert_eq!(p["field"], "speed_m_per_s");
+
+    // A speed outside [0, 20] once converted: the range in m/s for this
+    // robot, 20 sqrt(g L) = 34.3103 m/s.
+    let top = format!("{:.4}", 20.0 * speed_unit());
+    for speed_m_per_s in [-0.5, 20.0 * speed_unit() * 1.001, 1e300] {
+        let p = problem(server.post("/v1/gaits", &request(twelve_kg_robot(), speed_m_per_s)).await, StatusCode::BAD_REQUEST)
+            .await;
+        assert_eq!(p["field"], "speed_m_per_s");
+        let allowed = p["allowed"].as_str().unwrap();
+        assert!(allowed.contains(&format!("[0, {top}] m/s")), "{allowed}");
+        assert!(p["detail"].as_str().unwrap().contains(&format!("= {speed_m_per_s} m/s")), "{p}");
+    }
+    // A longer robot has a wider range in m/s: 20 m/s is apex speed 20 / sqrt(9.81 * 1.2).
+    let long = json!({"mass_kg": 50, "leg_length_m": 1.2, "leg_stiffness_n_per_m": 4000, "pitch_inertia_kg_m2": 14,
+                      "com_from_hind_hip_m": 0.6, "swing_frequency_hz": 2});
+    let r = server.post("/v1/gaits", &request(long, 20.0)).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job: Value = r.json().await.unwrap();
+    assert_relative(f(&job["speed"]), 20.0 / (9.81f64 * 1.2).sqrt(), "converted speed");
+    assert_relative(f(&job["parameters_used"]["leg_stiffness"]), 4000.0 * 1.2 / (50.0 * 9.81), "k");
+    assert_relative(f(&job["si"]["speed_m_per_s"]), 20.0, "job speed in m/s");
+
+    // None of the rejected requests started a computation.
+    let computing = |j: &Value| status_of(j) == "running" && j["progress"]["orbits"].as_u64() > Some(0);
+    server.wait_job(&location, Duration::from_secs(30), computing).await;
+    assert_eq!(engine.calls.load(Ordering::SeqCst), 1);
+    engine.release.store(true, Ordering::SeqCst);
+    server.wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed").await;
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_absent_gait_of_a_robot_is_reported_in_m_per_s() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(ReferenceEngine::default())).await;
+    // The stand-in atlas has PF only at PF_ORBIT's apex speed.
+    let body = json!({"robot": twelve_kg_robot(), "gait": "PF", "speed_m_per_s": 3.0 * speed_unit()});
+    let pf = [PF_ORBIT[0], PF_ORBIT[0]];
+    let pf_m_per_s = [PF_ORBIT[0] * speed_unit(), PF_ORBIT[0] * speed_unit()];
+    let check = |p: &Value| {
+        assert_eq!(p["type"], "/problems/gait-absent");
+        assert_eq!(p["field"], "speed_m_per_s");
+        assert_eq!(p["intervals"], json!([pf]));
+        let si = p["intervals_m_per_s"][0].as_array().unwrap();
+        assert_relative(f(&si[0]), pf_m_per_s[0], "interval start");
+        assert_relative(f(&si[1]), pf_m_per_s[1], "interval end");
+        let detail = p["detail"].as_str().unwrap();
+        assert!(detail.contains(&format!("{:.4} m/s (apex speed 3)", 3.0 * speed_unit())), "{detail}");
+        assert!(detail.contains(&format!("[{0:.4}, {0:.4}] m/s", pf_m_per_s[0])), "{detail}");
+    };
+
+    // Before the atlas is known: a job, which fails with the problem in m/s
+    // when polled at its Location.
+    let r = server.post("/v1/gaits", &body).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job = server.wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed").await;
+    check(&job["error"]);
+    assert_relative(f(&job["si"]["speed_m_per_s"]), 3.0 * speed_unit(), "job speed");
+    // Without the scaling the job is in the model's units.
+    let plain: Value = server.get(location.split('?').next().unwrap()).await.json().await.unwrap();
+    assert_eq!(plain["error"]["field"], "speed");
+    assert!(plain["error"].get("intervals_m_per_s").is_none(), "{plain}");
+
+    // With the atlas known, at once.
+    let p = problem(server.post("/v1/gaits", &body).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+    check(&p);
+    // In the model's units, as before.
+    let p = problem(server.post("/v1/gaits", &json!({"gait": "PF", "speed": 3.0})).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(p["field"], "speed");
+    assert_eq!(p["intervals"], json!([pf]));
+    assert!(p.get("intervals_m_per_s").is_none(), "{p}");
+    server.stop().await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -13,7 +13,11 @@ fn run(args: &[&str], stdin: &str) -> (i32, String, String) {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    child.stdin.take().unwrap().write_all(stdin.as_bytes()).unwrap();
+    // A command that fails before it reads its input (a bad --speed)
+    // may have closed stdin already: a flaky broken pipe, not a failure.
+    if let Err(e) = child.stdin.take().unwrap().write_all(stdin.as_bytes()) {
+        assert_eq!(e.kind(), std::io::ErrorKind::BrokenPipe, "{e}");
+    }
     let out = child.wait_with_output().unwrap();
     (
         out.status.code().unwrap_or(-1),
@@ -109,4 +113,37 @@ fn a_robot_in_si_units_gets_its_period_and_speed_scaled() {
     let (code, _, err) = run(&["solve", "--gait", "BG", "--speed", "1", "--robot", r#"{"mass_kg": 12}"#], "");
     assert_ne!(code, 0);
     assert!(err.contains("--robot"), "{err}");
+}
+
+fn twelve_kg_robot() -> serde_json::Value {
+    let robot = gaitd::robot::Robot::from_params(&gaitd::model::ModelParams::default(), 12.0, 0.3, 9.81);
+    serde_json::json!(robot)
+}
+
+#[test]
+fn a_robot_without_the_gait_at_its_speed_is_told_the_speeds_in_m_per_s() {
+    // HG exists on the reference model, but not at apex speed 8.
+    let unit = (9.81_f64 * 0.3).sqrt();
+    let speed = (8.0 * unit).to_string();
+    let robot = twelve_kg_robot().to_string();
+    let (code, _, err) = run(&["solve", "--gait", "HG", "--speed", &speed, "--robot", &robot], "");
+    assert_ne!(code, 0);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains(&format!("does not exist at {:.4} m/s (apex speed 8)", 8.0 * unit)), "{err}");
+    assert!(err.contains("] m/s (apex speed ["), "the intervals in m/s and in the model's units: {err}");
+}
+
+#[test]
+fn a_robot_speed_or_field_out_of_range_is_named_in_si_units() {
+    let robot = twelve_kg_robot().to_string();
+    let (code, _, err) = run(&["solve", "--gait", "BG", "--speed", "40", "--robot", &robot], "");
+    assert_ne!(code, 0);
+    let top = 20.0 * (9.81_f64 * 0.3).sqrt();
+    assert!(err.contains(&format!("--speed 40 m/s is out of range for this robot: must be finite and in [{:.4}, {top:.4}] m/s", -top)), "{err}");
+    let mut bad = twelve_kg_robot();
+    bad["mass_kg"] = serde_json::json!("NaN");
+    let (code, _, err) = run(&["solve", "--gait", "BG", "--speed", "5", "--robot", &bad.to_string()], "");
+    assert_ne!(code, 0);
+    assert!(err.contains("--robot: robot field `mass_kg` is a string, not a number"), "{err}");
+    assert!(err.contains("[1e-5, 1e5] kg"), "{err}");
 }

@@ -31,12 +31,20 @@ pub struct Problem {
     /// query parameter name).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub field: Option<String>,
+    /// For fields that cannot be given together (or one without the
+    /// other): every field involved.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub fields: Option<Vec<String>>,
     /// The values the field accepts.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub allowed: Option<String>,
-    /// For an absent gait: the speed intervals where it exists.
+    /// For an absent gait: the speed intervals where it exists (apex
+    /// speeds in the model's units).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub intervals: Option<Vec<[f64; 2]>>,
+    /// For an absent gait of a robot: the same intervals in m/s.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub intervals_m_per_s: Option<Vec<[f64; 2]>>,
 }
 
 /// Every way a request can fail.
@@ -55,9 +63,20 @@ pub enum ApiError {
     /// A model parameter outside its range.
     #[error(transparent)]
     Parameter(#[from] ParameterError),
-    /// The gait does not exist at the requested speed on this model.
+    /// Fields that exclude each other were given together, or one was
+    /// given without the one it needs.
     #[error("{detail}")]
-    GaitAbsent { detail: String, intervals: Vec<(f64, f64)> },
+    ConflictingFields { fields: Vec<&'static str>, detail: String },
+    /// The gait does not exist at the requested speed on this model.
+    /// `field` is the request's speed field; for a robot the intervals
+    /// are also given in m/s.
+    #[error("{detail}")]
+    GaitAbsent {
+        detail: String,
+        field: &'static str,
+        intervals: Vec<(f64, f64)>,
+        intervals_m_per_s: Option<Vec<(f64, f64)>>,
+    },
     #[error("{what} `{id}` does not exist")]
     NotFound { what: &'static str, id: String },
     #[error("{0}")]
@@ -77,6 +96,11 @@ impl ApiError {
         ApiError::InvalidInput { field: field.into(), detail: detail.into(), allowed: Some(allowed.into()) }
     }
 
+    /// An absent gait, for a request in the model's units.
+    pub fn gait_absent(detail: String, intervals: Vec<(f64, f64)>) -> Self {
+        ApiError::GaitAbsent { detail, field: "speed", intervals, intervals_m_per_s: None }
+    }
+
     pub fn not_found(what: &'static str, id: impl ToString) -> Self {
         ApiError::NotFound { what, id: id.to_string() }
     }
@@ -85,7 +109,9 @@ impl ApiError {
         match self {
             ApiError::MalformedBody { status, .. } => *status,
             ApiError::MalformedQuery(_) | ApiError::InvalidInput { .. } | ApiError::Parameter(_) => StatusCode::BAD_REQUEST,
-            ApiError::GaitAbsent { .. } | ApiError::Unprocessable(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::ConflictingFields { .. } | ApiError::GaitAbsent { .. } | ApiError::Unprocessable(_) => {
+                StatusCode::UNPROCESSABLE_ENTITY
+            }
             ApiError::NotFound { .. } => StatusCode::NOT_FOUND,
             ApiError::Conflict(_) => StatusCode::CONFLICT,
             ApiError::Database(_) | ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
@@ -101,9 +127,12 @@ impl ApiError {
             status: status.as_u16(),
             detail,
             field: None,
+            fields: None,
             allowed: None,
             intervals: None,
+            intervals_m_per_s: None,
         };
+        let pairs = |intervals: &[(f64, f64)]| intervals.iter().map(|&(a, b)| [a, b]).collect::<Vec<_>>();
         match self {
             ApiError::MalformedBody { detail, .. } => {
                 let mut p = base("malformed-body", "Malformed request body", detail.clone());
@@ -127,10 +156,16 @@ impl ApiError {
                 p.allowed = Some(e.allowed.to_string());
                 p
             }
-            ApiError::GaitAbsent { detail, intervals } => {
+            ApiError::ConflictingFields { fields, detail } => {
+                let mut p = base("conflicting-fields", "Conflicting fields", detail.clone());
+                p.fields = Some(fields.iter().map(|f| f.to_string()).collect());
+                p
+            }
+            ApiError::GaitAbsent { detail, field, intervals, intervals_m_per_s } => {
                 let mut p = base("gait-absent", "Gait does not exist at this speed", detail.clone());
-                p.field = Some("speed".into());
-                p.intervals = Some(intervals.iter().map(|&(a, b)| [a, b]).collect());
+                p.field = Some(field.to_string());
+                p.intervals = Some(pairs(intervals));
+                p.intervals_m_per_s = intervals_m_per_s.as_deref().map(pairs);
                 p
             }
             ApiError::NotFound { .. } => base("not-found", "Not found", self.to_string()),
@@ -240,8 +275,10 @@ pub async fn problem_for_plain_errors(request: axum::extract::Request, next: axu
         status: status.as_u16(),
         detail,
         field: None,
+        fields: None,
         allowed: None,
         intervals: None,
+        intervals_m_per_s: None,
     };
     let mut response = problem_response(&problem);
     for (name, value) in parts.headers.iter() {

@@ -56,3 +56,23 @@ where
     let map = serde_json::Map::<String, serde_json::Value>::deserialize(deserializer)?;
     crate::model::ModelParams::deserialize(serde_json::Value::Object(map)).map_err(serde::de::Error::custom)
 }
+
+/// [`model_object`] for an optional `model` (with `#[serde(default)]`):
+/// absent is `None`, given (even `{}`) is `Some`.
+pub fn some_model_object<'de, D>(deserializer: D) -> Result<Option<crate::model::ModelParams>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    model_object(deserializer).map(Some)
+}
+
+/// Any JSON value, `null` included, as `Some` (with `#[serde(default)]`):
+/// an absent field is `None`, a present one is `Some` whatever it holds,
+/// for the handler to check with a message of its own.
+pub fn present<'de, D>(deserializer: D) -> Result<Option<serde_json::Value>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    use serde::Deserialize;
+    serde_json::Value::deserialize(deserializer).map(Some)
+}

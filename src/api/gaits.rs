@@ -2,6 +2,18 @@
 //! Answered from the cache (200), by a job (202 + `Location`), or, when the
 //! model's atlas is known and the gait absent at that speed, with 422
 //! naming the speed intervals where it exists.
+//!
+//! The model is given either as `model` (dimensionless overrides of the
+//! reference parameters) with `speed`, the apex speed in the model's
+//! units, or as `robot` (SI units, [`crate::robot::Robot`]) with
+//! `speed_m_per_s`, the apex speed in m/s. Each speed field has one unit,
+//! so that a speed cannot be read in the wrong one; the pairs do not mix.
+//! A robot is converted to its dimensionless model first, and everything
+//! behind (model ids, cache, jobs, atlases) knows only that model: a robot
+//! and a `model` request with the same parameters share their work. What
+//! is the robot's is added to the answers here: the robot, the parameters
+//! used, the SI figures and links that keep its scaling
+//! ([`super::orbits::scaled_orbit_body`], [`super::jobs::scaled_job_body`]).
 
 use std::str::FromStr;
 
@@ -10,6 +22,7 @@ use axum::http::{header, Method, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::Deserialize;
+use serde_json::{json, Value};
 
 use super::error::ApiError;
 use super::extract::ApiJson;
@@ -17,6 +30,8 @@ use super::{jobs, links, orbits, AppState, Routes};
 use crate::atlas::SolveError;
 use crate::gait::Gait;
 use crate::model::ModelParams;
+use crate::robot::{self, Robot};
+use crate::trajectory::Units;
 
 /// Apex speeds a request may ask for.
 pub const SPEED_RANGE: (f64, f64) = (0.0, 20.0);
@@ -28,11 +43,37 @@ pub fn routes() -> Routes {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct GaitRequest {
-    /// Overrides of the reference parameters.
-    #[serde(default, deserialize_with = "super::extract::model_object")]
-    model: ModelParams,
+    /// Overrides of the reference parameters; not with `robot`.
+    #[serde(default, deserialize_with = "super::extract::some_model_object")]
+    model: Option<ModelParams>,
+    /// A robot in SI units, read by [`Robot::from_json`] so that an error
+    /// names the robot's field.
+    #[serde(default, deserialize_with = "super::extract::present")]
+    robot: Option<Value>,
     gait: String,
+    /// Apex speed in the model's units, sqrt(g L); not with `robot`.
+    #[serde(default)]
+    speed: Option<f64>,
+    /// Apex speed in m/s; only with `robot`.
+    #[serde(default)]
+    speed_m_per_s: Option<f64>,
+}
+
+/// A robot's side of a request.
+struct RobotRequest {
+    robot: Robot,
+    /// The SI value of the model's units for this robot.
+    units: Units,
+    speed_m_per_s: f64,
+}
+
+/// A request in the model's units.
+struct Resolved {
+    gait: Gait,
+    params: ModelParams,
+    /// Apex speed in the model's units.
     speed: f64,
+    robot: Option<RobotRequest>,
 }
 
 /// Parses a gait name (case-insensitive).
@@ -53,23 +94,140 @@ pub fn check_speed(speed: f64) -> Result<f64, ApiError> {
     Ok(if speed == 0.0 { 0.0 } else { speed })
 }
 
+/// Converts a speed in m/s to the model's apex speed for a robot whose
+/// units are `units`, and checks it against [`SPEED_RANGE`]; the error
+/// states the range in m/s for this robot.
+fn check_speed_m_per_s(speed_m_per_s: f64, units: &Units) -> Result<f64, ApiError> {
+    let speed = robot::model_speed(speed_m_per_s, units);
+    check_speed(speed).map_err(|_| {
+        let (lo, hi) = SPEED_RANGE;
+        ApiError::invalid(
+            "speed_m_per_s",
+            format!(
+                "= {speed_m_per_s} m/s is out of range for this robot (it is apex speed {speed} in units of sqrt(g L) = {:.4} m/s)",
+                units.speed
+            ),
+            format!(
+                "finite and in [{}, {:.4}] m/s for this robot (apex speed [{lo}, {hi}] times sqrt(g L) = {:.4} m/s)",
+                lo * units.speed,
+                hi * units.speed,
+                units.speed
+            ),
+        )
+    })
+}
+
+/// Reads the `robot` member: a JSON object of SI fields.
+fn parse_robot(value: &Value) -> Result<Robot, ApiError> {
+    let names: Vec<&str> = robot::FIELDS.iter().map(|f| f.name).collect();
+    let object = value.as_object().ok_or_else(|| {
+        ApiError::invalid("robot", "is not a JSON object", format!("an object of SI fields: {}", names.join(", ")))
+    })?;
+    Robot::from_json(object).map_err(robot_error)
+}
+
+fn robot_error(e: robot::RobotError) -> ApiError {
+    ApiError::invalid(format!("robot.{}", e.field), e.problem, e.allowed)
+}
+
+/// Checks which fields were given together, then every value; the
+/// request in the model's units.
+fn resolve(request: GaitRequest) -> Result<Resolved, ApiError> {
+    let conflict = |fields: Vec<&'static str>, detail: &str| ApiError::ConflictingFields { fields, detail: detail.into() };
+    let GaitRequest { model, robot, gait, speed, speed_m_per_s } = request;
+    if model.is_some() && robot.is_some() {
+        return Err(conflict(
+            vec!["model", "robot"],
+            "give either `model` (dimensionless parameters) or `robot` (SI units), not both",
+        ));
+    }
+    if speed.is_some() && speed_m_per_s.is_some() {
+        return Err(conflict(
+            vec!["speed", "speed_m_per_s"],
+            "give the apex speed once: `speed` in the model's units, or `speed_m_per_s` in m/s with a `robot`",
+        ));
+    }
+    if robot.is_some() && speed.is_some() {
+        return Err(conflict(
+            vec!["robot", "speed"],
+            "with `robot` the apex speed is given in m/s, as `speed_m_per_s`; `speed` is in the model's units, sqrt(g L)",
+        ));
+    }
+    if robot.is_none() && speed_m_per_s.is_some() {
+        return Err(conflict(
+            vec!["speed_m_per_s", "robot"],
+            "`speed_m_per_s` is in m/s and needs a `robot` to convert it; with `model` (or neither), give `speed` in the model's units",
+        ));
+    }
+    let gait = parse_gait("gait", &gait)?;
+    let Some(robot) = robot else {
+        let speed = speed.ok_or_else(|| {
+            let (lo, hi) = SPEED_RANGE;
+            ApiError::invalid("speed", "is missing", format!("the apex speed in the model's units, finite and in [{lo}, {hi}]"))
+        })?;
+        let speed = check_speed(speed)?;
+        let params = model.unwrap_or_default();
+        params.validate()?;
+        return Ok(Resolved { gait, params, speed, robot: None });
+    };
+    let speed_m_per_s = speed_m_per_s
+        .ok_or_else(|| ApiError::invalid("speed_m_per_s", "is missing", "the apex speed in m/s (with `robot`)"))?;
+    let robot = parse_robot(&robot)?;
+    let params = robot.to_params().map_err(robot_error)?;
+    let units = robot.units(&params);
+    let speed = check_speed_m_per_s(speed_m_per_s, &units)?;
+    Ok(Resolved { gait, params, speed, robot: Some(RobotRequest { robot, units, speed_m_per_s }) })
+}
+
+/// What a robot's answer adds to a body: the robot, the parameters it
+/// became, and the speed it asked for in m/s.
+fn add_robot(body: &mut Value, params: &ModelParams, request: &RobotRequest) {
+    body["robot"] = json!(request.robot);
+    body["parameters_used"] = json!(params);
+    body["si"]["requested_speed_m_per_s"] = json!(request.speed_m_per_s);
+}
+
 async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitRequest>) -> Result<Response, ApiError> {
-    let gait = parse_gait("gait", &request.gait)?;
-    let speed = check_speed(request.speed)?;
-    request.model.validate()?;
-    let model_id = state.store.upsert_model(&request.model).await?;
+    let Resolved { gait, params, speed, robot } = resolve(request)?;
+    let model_id = state.store.upsert_model(&params).await?;
     if let Some(orbit) = state.store.solved_orbit(&model_id, gait, speed).await? {
-        return Ok((StatusCode::OK, Json(orbits::orbit_body(&orbit))).into_response());
+        let body = match &robot {
+            None => orbits::orbit_body(&orbit),
+            Some(r) => {
+                let mut body = orbits::scaled_orbit_body(&orbit, &params, &r.robot.scaling());
+                add_robot(&mut body, &params, r);
+                body
+            }
+        };
+        return Ok((StatusCode::OK, Json(body)).into_response());
     }
     if let Some(atlas) = state.jobs.ready_atlas(&model_id).await? {
         let intervals = atlas.intervals(gait);
         let inside = intervals.iter().any(|&(a, b)| speed >= a - 1e-12 && speed <= b + 1e-12);
         if !inside {
-            let detail = SolveError::GaitAbsent { gait, speed, intervals: intervals.clone() }.to_string();
-            return Err(ApiError::GaitAbsent { detail, intervals });
+            return Err(match &robot {
+                None => {
+                    let detail = SolveError::GaitAbsent { gait, speed, intervals: intervals.clone() }.to_string();
+                    ApiError::gait_absent(detail, intervals)
+                }
+                Some(r) => ApiError::GaitAbsent {
+                    detail: robot::absent_message(gait, speed, &intervals, &r.units),
+                    field: "speed_m_per_s",
+                    intervals_m_per_s: Some(robot::intervals_m_per_s(&intervals, &r.units)),
+                    intervals,
+                },
+            });
         }
     }
-    let job = state.jobs.submit(&model_id, request.model, gait, speed).await?;
-    let location = links::job(&job.id);
-    Ok((StatusCode::ACCEPTED, [(header::LOCATION, location)], Json(jobs::job_body(&job))).into_response())
+    let job = state.jobs.submit(&model_id, params, gait, speed).await?;
+    let (location, body) = match &robot {
+        None => (links::job(&job.id), jobs::job_body(&job)),
+        Some(r) => {
+            let scaling = r.robot.scaling();
+            let mut body = jobs::scaled_job_body(&job, &params, &scaling);
+            add_robot(&mut body, &params, r);
+            (links::scaled(&links::job(&job.id), &scaling), body)
+        }
+    };
+    Ok((StatusCode::ACCEPTED, [(header::LOCATION, location)], Json(body)).into_response())
 }

@@ -1,5 +1,11 @@
 //! Jobs: `GET /v1/jobs/{id}` (status, progress, result link) and
 //! `DELETE /v1/jobs/{id}` (cancel).
+//!
+//! A job is shared by every request for the same gait, speed and
+//! dimensionless model, so it does not know any one robot; a robot's
+//! request gets a `Location` with the robot's scaling in the query
+//! (`mass_kg`, `leg_length_m`, `gravity`), and `GET` with a scaling shows
+//! the job in SI units ([`scaled_job_body`]).
 
 use axum::extract::State;
 use axum::http::{Method, StatusCode};
@@ -8,9 +14,13 @@ use axum::Json;
 use serde_json::{json, Value};
 
 use super::error::ApiError;
-use super::extract::ApiPath;
+use super::extract::{ApiPath, ApiQuery};
+use super::models::find_model;
+use super::orbits::ScalingQuery;
 use super::{links, AppState, Routes};
 use crate::jobs::{Cancel, JobStatus, JobView};
+use crate::model::ModelParams;
+use crate::trajectory::Scaling;
 
 pub fn routes() -> Routes {
     Routes::default().route(Method::GET, "/v1/jobs/{id}", show).route(Method::DELETE, "/v1/jobs/{id}", cancel)
@@ -27,9 +37,43 @@ pub fn job_body(job: &JobView) -> Value {
     body
 }
 
-async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Result<Json<Value>, ApiError> {
+/// [`job_body`] in a scaling's SI units (`params` are the job's model's):
+/// `si` gives the requested speed in m/s, the `self` and `result` links
+/// carry the scaling, and an absent gait's problem gives its speeds in
+/// m/s too (`intervals_m_per_s`).
+pub fn scaled_job_body(job: &JobView, params: &ModelParams, scaling: &Scaling) -> Value {
+    let units = scaling.units_of(params);
+    let mut job = job.clone();
+    if let Some(problem) = job.error.as_mut().filter(|p| p.kind == "/problems/gait-absent") {
+        let intervals: Vec<(f64, f64)> = problem.intervals.iter().flatten().map(|&[a, b]| (a, b)).collect();
+        problem.detail = crate::robot::absent_message(job.gait, job.speed, &intervals, &units);
+        problem.field = Some("speed_m_per_s".into());
+        problem.intervals_m_per_s =
+            Some(crate::robot::intervals_m_per_s(&intervals, &units).iter().map(|&(a, b)| [a, b]).collect());
+    }
+    let mut body = job_body(&job);
+    body["links"]["self"] = json!(links::scaled(&links::job(&job.id), scaling));
+    if let Some(orbit) = job.result_orbit {
+        body["links"]["result"] = json!(links::scaled(&links::orbit(orbit), scaling));
+    }
+    body["si"] = json!({ "speed_m_per_s": job.speed * units.speed, "units": units, "scaling": scaling });
+    body
+}
+
+async fn show(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+    ApiQuery(query): ApiQuery<ScalingQuery>,
+) -> Result<Json<Value>, ApiError> {
+    let scaling = query.scaling()?;
     let job = state.jobs.get(&id).await?.ok_or_else(|| ApiError::not_found("job", &id))?;
-    Ok(Json(job_body(&job)))
+    match scaling {
+        None => Ok(Json(job_body(&job))),
+        Some(scaling) => {
+            let model = find_model(&state, &job.model_id).await?;
+            Ok(Json(scaled_job_body(&job, &model.params, &scaling)))
+        }
+    }
 }
 
 /// 200 with the job when it is cancelled (it was queued, or had been

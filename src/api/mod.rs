@@ -11,6 +11,7 @@
 //! ```text
 //! GET    /healthz, /metrics, /openapi.yaml
 //! POST   /v1/gaits                      200 cached orbit | 202 job | 422 absent
+//!                                       (model in its units, or a robot in SI)
 //! GET    /v1/jobs/{id}                  DELETE /v1/jobs/{id} (cancel)
 //! GET    /v1/models/{model_id}          .../branches, .../bifurcations
 //! GET    /v1/branches/{id}
@@ -409,6 +410,12 @@ pub mod links {
     }
     pub fn bifurcations(model_id: &str) -> String {
         format!("/v1/models/{model_id}/bifurcations")
+    }
+    /// `path` with a scaling as its query, so that whoever follows the
+    /// link gets SI units (f64 `Display` is the shortest text that reads
+    /// back to the same number).
+    pub fn scaled(path: &str, scaling: &crate::trajectory::Scaling) -> String {
+        format!("{path}?mass_kg={}&leg_length_m={}&gravity={}", scaling.mass_kg, scaling.leg_length_m, scaling.gravity)
     }
 }
 

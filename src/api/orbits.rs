@@ -2,6 +2,12 @@
 //! Floquet multipliers, timing summary) and
 //! `GET /v1/orbits/{id}/trajectory` (sampled in time, JSON or CSV,
 //! dimensionless or in SI units).
+//!
+//! Both take a scaling (`mass_kg`, `leg_length_m`, `gravity`) in the query;
+//! with one, an orbit also gets its SI figures ([`scaled_orbit_body`]) and
+//! links that keep the scaling, which is how the answer to a robot's
+//! request (`POST /v1/gaits` with `robot`) stays in SI units all the way to
+//! its trajectory.
 
 use axum::extract::State;
 use axum::http::{header, Method};
@@ -13,10 +19,10 @@ use serde_json::{json, Value};
 use super::error::ApiError;
 use super::extract::{ApiPath, ApiQuery};
 use super::{links, AppState, Routes};
-use crate::model::Model;
+use crate::model::{Model, ModelParams};
 use crate::orbit::layout::NAMES;
 use crate::store::OrbitRow;
-use crate::trajectory::{self, Scaling, TrajectoryError};
+use crate::trajectory::{self, Scaling, TrajectoryError, Units};
 
 /// Most samples one trajectory response may hold (the core allows more;
 /// a response this size is already tens of megabytes of CSV).
@@ -59,18 +65,43 @@ pub fn orbit_body(row: &OrbitRow) -> Value {
     })
 }
 
+/// The SI figures of an orbit under a scaling whose factors are `units`:
+/// period, apex, mean and requested speed, and the factors themselves.
+fn si_figures(row: &OrbitRow, scaling: &Scaling, units: &Units) -> Value {
+    let o = &row.orbit;
+    json!({
+        "period_s": o.period * units.time,
+        "speed_m_per_s": o.speed * units.speed,
+        "mean_speed_m_per_s": o.mean_speed * units.speed,
+        "requested_speed_m_per_s": row.request_speed.map(|v| v * units.speed),
+        "units": units,
+        "scaling": scaling,
+    })
+}
+
+/// [`orbit_body`] in a scaling's SI units: with `si` (the SI figures;
+/// `params` are the orbit's model's) and `self` and `trajectory` links
+/// that carry the scaling.
+pub fn scaled_orbit_body(row: &OrbitRow, params: &ModelParams, scaling: &Scaling) -> Value {
+    let mut body = orbit_body(row);
+    body["si"] = si_figures(row, scaling, &scaling.units_of(params));
+    body["links"]["self"] = json!(links::scaled(&links::orbit(row.id), scaling));
+    body["links"]["trajectory"] = json!(links::scaled(&links::trajectory(row.id), scaling));
+    body
+}
+
 /// The scaling of a request: none, or mass and leg length (gravity
 /// defaults to 9.81 m/s^2).
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct ScalingQuery {
+pub(super) struct ScalingQuery {
     mass_kg: Option<f64>,
     leg_length_m: Option<f64>,
     gravity: Option<f64>,
 }
 
 impl ScalingQuery {
-    fn scaling(&self) -> Result<Option<Scaling>, ApiError> {
+    pub(super) fn scaling(&self) -> Result<Option<Scaling>, ApiError> {
         match (self.mass_kg, self.leg_length_m) {
             (None, None) => {
                 if self.gravity.is_some() {
@@ -127,6 +158,7 @@ async fn show(
     let scaling = query.scaling()?;
     let (row, model) = load(&state, id).await?;
     let orbit = row.orbit.orbit;
+    let params = model.params;
     let (symmetries, timing) = state
         .evaluate(move || {
             let symmetries = crate::gait::symmetries(&model, &orbit);
@@ -135,7 +167,11 @@ async fn show(
         })
         .await?;
     let timing = timing.map_err(trajectory_error)?;
-    let mut body = orbit_body(&row);
+    let mut body = match &scaling {
+        Some(scaling) => scaled_orbit_body(&row, &params, scaling),
+        None => orbit_body(&row),
+    };
+    body["parameters_used"] = json!(params);
     body["multipliers"] = json!(row.orbit.multipliers);
     body["symmetries"] = json!(symmetries);
     body["timing"] = json!(timing);

@@ -599,7 +599,7 @@ impl Jobs {
 pub fn solve_problem(e: SolveError) -> Problem {
     match e {
         SolveError::GaitAbsent { ref intervals, .. } => {
-            ApiError::GaitAbsent { detail: e.to_string(), intervals: intervals.clone() }.problem()
+            ApiError::gait_absent(e.to_string(), intervals.clone()).problem()
         }
         SolveError::Failed { .. } => ApiError::Unprocessable(e.to_string()).problem(),
     }
