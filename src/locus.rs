@@ -7,9 +7,14 @@
 //! family is continued a short way in both directions, and the point is
 //! located again by the sign change of its test function
 //! ([`crate::bifurcation::scan_for`]); the located point nearest the last
-//! one continues the locus. Steps that fail are halved; where they cannot
-//! be made smaller the locus ends and says why (the point has left the
-//! family, typically at a fold of the family).
+//! one continues the locus. Where the curve stands nearly upright in the
+//! parameter (its speed moving much faster than the parameter, as at a
+//! fold of the locus) the sweep steps in speed instead: at a fixed apex
+//! speed, the parameter value where the test function vanishes is found by
+//! secant iteration. That way the curve is followed through its folds in
+//! the parameter. Steps that fail are halved; where they cannot be made
+//! smaller the locus ends and says why. It also ends where it leaves the
+//! parameter interval or the speed window [0, 10].
 //!
 //! Point A (pronking into bounding) needs care: pronking, and so A as a
 //! branch point of pronking, exists only on fore-aft symmetric models
@@ -25,7 +30,7 @@ use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
 use crate::atlas::Atlas;
-use crate::bifurcation::{scan_for, Breaking, Located};
+use crate::bifurcation::{scan_for, test_at, Breaking, Located};
 use crate::continuation::{continue_branch, point, Observer, Progress, Settings};
 use crate::gait::Subspace;
 use crate::model::{Model, ModelParams};
@@ -160,7 +165,9 @@ pub struct Locus {
     /// The symmetry breaking followed (for A, one of the two pitchforks).
     pub breaking: Breaking,
     pub parameter: Parameter,
-    /// Points in increasing parameter value.
+    /// Points in order along the curve, through the starting model's
+    /// point; the curve can turn back in the parameter (a fold of the
+    /// locus), so the values need not be monotone.
     pub points: Vec<LocusPoint>,
     /// Why the locus stops short of either end of the interval, if it does.
     pub ends: Vec<String>,
@@ -181,6 +188,12 @@ pub enum LocusError {
 const MIN_STEP_FRACTION: f64 = 1.0 / 512.0;
 /// First parameter step, as a fraction of the requested spacing.
 const FIRST_STEP_FRACTION: f64 = 1.0 / 64.0;
+/// Apex speeds a locus is followed over (the atlas's default window).
+const SPEED_WINDOW: (f64, f64) = (0.0, 10.0);
+/// Largest step in apex speed where the locus is followed in speed.
+const SPEED_STEP: f64 = 0.05;
+/// Most points on one side of a locus.
+const MAX_LOCUS_POINTS: usize = 400;
 /// Atlas orbits within this distance of a point are its neighbours.
 const NEIGHBOURHOOD: f64 = 0.3;
 /// Largest distance (22-number layout) between consecutive locus points.
@@ -231,58 +244,117 @@ pub fn follow(model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &d
         vec![Breaking { from: parent.subspace, into: bif.into }]
     };
     let start_value = request.parameter.get(&model.params);
-    // Orbits of the atlas close to the point on the branches through it:
-    // other starts for the first step, where the point itself is a
-    // singular orbit of the family (A, where PF and bounding cross).
+    // Orbits of the atlas close to the point on the branches through it
+    // (the two nearest on each): other starts for the first step. Where the
+    // point is a singular orbit of its family (A, where PF and bounding
+    // cross) the family of a nearby model comes in separate pieces, and
+    // the point's continuations can lie on different ones.
     let distance = |o: &OrbitVector| (0..ORBIT_DIM).map(|i| (o.0[i] - bif.orbit.0[i]).powi(2)).sum::<f64>().sqrt();
-    let mut neighbours: Vec<OrbitVector> = std::iter::once(bif.on_branch)
-        .chain(bif.daughters.iter().copied())
-        .flat_map(|b| atlas.branches[b].orbits.iter().map(|o| o.orbit))
-        .filter(|o| (1e-3..NEIGHBOURHOOD).contains(&distance(o)))
-        .collect();
-    neighbours.sort_by(|a, b| distance(a).total_cmp(&distance(b)));
-    // Every (breaking, direction) sweep is independent: run them on
-    // threads of their own, with progress as the mean of their fractions.
-    let sweeps: Vec<(Breaking, f64, f64)> =
-        breakings.iter().flat_map(|&b| [(b, request.to, 1.0), (b, request.from, -1.0)]).collect();
-    let fractions: Vec<std::sync::Mutex<f64>> = sweeps.iter().map(|_| std::sync::Mutex::new(0.0)).collect();
-    let start = Start { orbit: bif.orbit, value: start_value, neighbours: &neighbours };
-    let results: Vec<Result<(Vec<LocusPoint>, Option<String>), LocusError>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = sweeps
+    let mut guesses = vec![bif.orbit];
+    for b in std::iter::once(bif.on_branch).chain(bif.daughters.iter().copied()) {
+        let mut near: Vec<OrbitVector> =
+            atlas.branches[b].orbits.iter().map(|o| o.orbit).filter(|o| (1e-3..NEIGHBOURHOOD).contains(&distance(o))).collect();
+        near.sort_by(|x, y| distance(x).total_cmp(&distance(y)));
+        guesses.extend(near.into_iter().take(2));
+    }
+    // The first step each way, for each breaking: every continuation of
+    // the point found there starts an arm of the curve.
+    let first_steps: Vec<(Breaking, f64)> = breakings.iter().flat_map(|&b| [(b, 1.0), (b, -1.0)]).collect();
+    let firsts: Vec<(f64, Vec<OrbitVector>)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = first_steps
             .iter()
-            .enumerate()
-            .map(|(i, &(breaking, target, sign))| {
-                let (fractions, start) = (&fractions, &start);
+            .map(|&(breaking, sign)| {
+                let guesses = &guesses;
+                scope.spawn(move || {
+                    let value = (start_value + sign * step * FIRST_STEP_FRACTION).clamp(request.from, request.to);
+                    let found = parameter_model(model, request.parameter, value)
+                        .map(|m| relocate_all(&m, breaking, guesses, &bif.orbit))
+                        .unwrap_or_default();
+                    (value, found)
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap_or((start_value, Vec::new()))).collect()
+    });
+    observer.progress(&Progress { fraction: 0.05, current: format!("{}: first steps", request.label), orbits: 0 });
+    // Arms: (index of the breaking, direction, first value and orbit).
+    let mut arms: Vec<(usize, f64, f64, OrbitVector)> = Vec::new();
+    for (k, ((_, sign), (value, found))) in first_steps.iter().zip(&firsts).enumerate() {
+        for orbit in found {
+            arms.push((k / 2, *sign, *value, *orbit));
+        }
+    }
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let arm_count = arms.len().max(1);
+    let results: Vec<Result<Arm, LocusError>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = arms
+            .iter()
+            .map(|&(b, sign, value, orbit)| {
+                let done = &done;
+                let breaking = breakings[b];
                 scope.spawn(move || {
                     let progress = |reached: f64| {
-                        let own = ((reached - start_value) / (target - start_value)).clamp(0.0, 1.0);
-                        *fractions[i].lock().unwrap_or_else(|e| e.into_inner()) = own;
-                        let total: f64 = fractions.iter().map(|f| *f.lock().unwrap_or_else(|e| e.into_inner())).sum();
                         observer.progress(&Progress {
-                            fraction: total / fractions.len() as f64,
+                            fraction: 0.05 + 0.95 * done.load(std::sync::atomic::Ordering::Relaxed) as f64 / arm_count as f64,
                             current: format!("{} ({}) at {} = {reached:.4}", request.label, breaking.into.name(), request.parameter.symbol()),
                             orbits: 0,
                         });
                     };
-                    sweep(model, request.parameter, breaking, start, target, sign * step, &progress, observer)
+                    let first = (value, orbit);
+                    let before = (start_value, bif.orbit);
+                    let out = sweep(model, request.parameter, breaking, first, before, (request.from, request.to), sign * step, &progress, observer);
+                    done.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    out.map(|(mut points, end)| {
+                        let first_model = parameter_model(model, request.parameter, value).expect("built for the first step");
+                        points.insert(0, locus_point(&first_model, value, orbit));
+                        (points, end)
+                    })
                 })
             })
             .collect();
         handles.into_iter().map(|h| h.join().unwrap_or(Err(LocusError::Cancelled))).collect()
     });
-    let mut results = results.into_iter();
+    let mut per_breaking: Vec<Vec<Arm>> = breakings.iter().map(|_| Vec::new()).collect();
+    for (&(b, ..), result) in arms.iter().zip(results) {
+        per_breaking[b].push(result?);
+    }
     let mut loci = Vec::new();
-    for &breaking in &breakings {
-        let (up, up_end) = results.next().expect("one result per sweep")?;
-        let (mut down, down_end) = results.next().expect("one result per sweep")?;
-        down.reverse();
-        let mut points = down;
-        points.push(locus_point(model, start_value, bif.orbit));
-        points.extend(up);
-        let ends = [down_end, up_end].into_iter().flatten().collect();
-        loci.push(Locus { label: request.label.clone(), breaking, parameter: request.parameter, points, ends });
+    for (b, mut arms) in per_breaking.into_iter().enumerate() {
+        let breaking = breakings[b];
+        let here = locus_point(model, start_value, bif.orbit);
+        let sides = |first: bool| if first { "below" } else { "above" };
+        if arms.is_empty() {
+            let ends = vec![format!("no continuation of the point found next to {} = {start_value}", request.parameter.name())];
+            loci.push(Locus { label: request.label.clone(), breaking, parameter: request.parameter, points: vec![here], ends });
+            continue;
+        }
+        // Arms in pairs, each pair one curve through the point.
+        while !arms.is_empty() {
+            let (mut first, first_end) = arms.remove(0);
+            let second = if arms.is_empty() { None } else { Some(arms.remove(0)) };
+            first.reverse();
+            let mut points = first;
+            points.push(here.clone());
+            let mut ends: Vec<String> = first_end.into_iter().collect();
+            if let Some((rest, end)) = second {
+                points.extend(rest);
+                ends.extend(end);
+            } else {
+                let below = points.first().is_some_and(|p| p.value < start_value);
+                ends.push(format!(
+                    "no other continuation of the point {} {} = {start_value}",
+                    sides(!below),
+                    request.parameter.name()
+                ));
+            }
+            loci.push(Locus { label: request.label.clone(), breaking, parameter: request.parameter, points, ends });
+        }
     }
     Ok(loci)
+}
+
+fn parameter_model(model: &Model, parameter: Parameter, value: f64) -> Option<Model> {
+    parameter.set(&model.params, value).build().ok()
 }
 
 fn locus_point(model: &Model, value: f64, orbit: OrbitVector) -> LocusPoint {
@@ -290,97 +362,225 @@ fn locus_point(model: &Model, value: f64, orbit: OrbitVector) -> LocusPoint {
     LocusPoint { value, speed: orbit.speed(), period: orbit.period(), orbit, max_abs_residual }
 }
 
-/// Where a sweep starts: the point on the model, and orbits near it to
-/// start the first step from if the point itself does not do.
-struct Start<'a> {
-    orbit: OrbitVector,
-    value: f64,
-    neighbours: &'a [OrbitVector],
+/// One arm of a locus: its points after the starting point, in order,
+/// and why it ends.
+type Arm = (Vec<LocusPoint>, Option<String>);
+
+/// How a sweep steps: in the parameter (the point is found again on the
+/// family of each new model), or, where the locus stands nearly upright
+/// in the parameter, in speed (the parameter value is found at which the
+/// family's orbit of that speed is the point).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mode {
+    Parameter,
+    Speed,
 }
 
-/// Sweeps from the start to `target` in steps of `step` (signed); returns
-/// the points past the start and, if it stops short, why.
+/// Sweeps from the start towards `target` (first in steps of `step`,
+/// signed) and on along the curve while it stays inside the interval
+/// `[from, to]`; returns the points past the start in order along the
+/// curve and, if it stops, why.
 #[allow(clippy::too_many_arguments)]
 fn sweep(
     model: &Model,
     parameter: Parameter,
     breaking: Breaking,
-    start: &Start<'_>,
-    target: f64,
+    first: (f64, OrbitVector),
+    before: (f64, OrbitVector),
+    (from, to): (f64, f64),
     step: f64,
     progress: &dyn Fn(f64),
     observer: &dyn Observer,
-) -> Result<(Vec<LocusPoint>, Option<String>), LocusError> {
-    let mut out = Vec::new();
-    let (mut value, mut orbit) = (start.value, start.orbit);
-    let mut previous: Option<(f64, OrbitVector)> = None;
-    // The first step is short: the point may be a singular orbit of its
-    // family (at A the unfolded family passes at a distance of order the
-    // square root of the step); later steps grow back to `step`.
-    let mut h = step * FIRST_STEP_FRACTION;
-    while (target - value) * step.signum() > 1e-12 {
+) -> Result<Arm, LocusError> {
+    let mut out: Vec<LocusPoint> = Vec::new();
+    let (mut value, mut orbit) = first;
+    let mut previous: Option<(f64, OrbitVector)> = Some(before);
+    let mut mode = Mode::Parameter;
+    // Signed step in the parameter: the first step was short (the point
+    // may be a singular orbit of its family: at A the unfolded family
+    // passes at a distance of order the square root of the step); steps
+    // grow back to `|step|`.
+    let mut h = 2.0 * step * FIRST_STEP_FRACTION;
+    // Signed step in speed (speed mode).
+    let mut hv = 0.0_f64;
+    let inside = |v: f64| v >= from - 1e-12 && v <= to + 1e-12;
+    while out.len() < MAX_LOCUS_POINTS {
         if observer.cancelled() {
             return Err(LocusError::Cancelled);
         }
-        let next = if (target - (value + h)) * step.signum() < 0.0 { target } else { value + h };
-        let params = parameter.set(&model.params, next);
-        let Ok(next_model) = params.build() else {
-            return Ok((out, Some(format!("{} = {next} is not a valid model", parameter.name()))));
-        };
-        // Secant predictor in the parameter.
-        let mut guess = orbit;
-        if let Some((v_prev, o_prev)) = previous {
-            let scale = (next - value) / (value - v_prev);
-            for i in 0..ORBIT_DIM {
-                guess.0[i] += (orbit.0[i] - o_prev.0[i]) * scale;
+        let found = match mode {
+            Mode::Parameter => {
+                let bound = if h > 0.0 { to } else { from };
+                if (bound - value) * h.signum() <= 1e-12 {
+                    return Ok((out, Some(format!("reaches the end of the interval, {} = {bound}", parameter.name()))));
+                }
+                let next = if (bound - (value + h)) * h.signum() < 0.0 { bound } else { value + h };
+                let Ok(next_model) = parameter.set(&model.params, next).build() else {
+                    return Ok((out, Some(format!("{} = {next} is not a valid model", parameter.name()))));
+                };
+                // Secant predictor along the curve.
+                let mut guess = orbit;
+                if let Some((v_prev, o_prev)) = previous {
+                    let scale = (next - value) / (value - v_prev);
+                    if scale.is_finite() && scale.abs() < 4.0 {
+                        for i in 0..ORBIT_DIM {
+                            guess.0[i] += (orbit.0[i] - o_prev.0[i]) * scale;
+                        }
+                    }
+                }
+                relocate_all(&next_model, breaking, &[guess], &orbit).first().map(|&o| (next, o))
             }
-        }
-        let mut found = relocate(&next_model, breaking, &guess, &orbit);
-        if found.is_none() && out.is_empty() {
-            found = start.neighbours.iter().find_map(|n| relocate(&next_model, breaking, n, &orbit));
-        }
+            Mode::Speed => {
+                let target_speed = orbit.speed() + hv;
+                at_speed(model, parameter, breaking, &orbit, value, previous.map(|p| p.0), target_speed)
+                    .filter(|&(v, _)| inside(v))
+            }
+        };
         match found {
-            Some(found) => {
-                let p = locus_point(&next_model, next, found.orbit);
+            Some((next, next_orbit)) => {
+                let next_model = parameter.set(&model.params, next).build().expect("checked above");
+                let p = locus_point(&next_model, next, next_orbit);
                 if p.max_abs_residual > 1e-9 {
                     return Ok((out, Some(format!("the point at {} = {next} did not converge", parameter.name()))));
                 }
+                if !(SPEED_WINDOW.0..=SPEED_WINDOW.1).contains(&next_orbit.speed()) {
+                    let reason = format!(
+                        "leaves the speed window [{}, {}] near {} = {next:.5}",
+                        SPEED_WINDOW.0,
+                        SPEED_WINDOW.1,
+                        parameter.name()
+                    );
+                    return Ok((out, Some(reason)));
+                }
+                let (dv, ds) = (next - value, next_orbit.speed() - orbit.speed());
                 previous = Some((value, orbit));
                 value = next;
-                orbit = found.orbit;
+                orbit = next_orbit;
                 out.push(p);
                 progress(value);
-                h = (h * 2.0).abs().min(step.abs()) * step.signum();
+                // The slope decides the mode: speed steps where the speed
+                // moves much faster than the parameter (scaled to `step`
+                // against SPEED_STEP), parameter steps otherwise.
+                let upright = ds.abs() * step.abs() > 2.0 * dv.abs() * SPEED_STEP;
+                match mode {
+                    Mode::Parameter => {
+                        h = (h * 2.0).abs().min(step.abs()) * h.signum();
+                        if upright {
+                            mode = Mode::Speed;
+                            hv = SPEED_STEP * ds.signum();
+                        }
+                    }
+                    Mode::Speed => {
+                        hv = (hv * 1.5).abs().min(SPEED_STEP) * hv.signum();
+                        if !upright {
+                            mode = Mode::Parameter;
+                            h = step.abs() * FIRST_STEP_FRACTION * dv.signum();
+                        }
+                    }
+                }
             }
             None => {
-                h *= 0.5;
-                if h.abs() < step.abs() * MIN_STEP_FRACTION {
-                    // Speed racing while the parameter stalls: the locus
-                    // turns back in the parameter (two such points meet
-                    // and vanish); past it there is no such point nearby.
-                    let turning = previous.is_some_and(|(v_prev, o_prev)| {
-                        (orbit.speed() - o_prev.speed()).abs() > 50.0 * (value - v_prev).abs()
-                    });
-                    let what = if turning { "the locus turns back in the parameter (a fold)" } else { "the point was not found again past it" };
-                    let reason = format!(
-                        "ends at {} = {value:.5}, speed {:.4}: {what}",
-                        parameter.name(),
-                        orbit.speed()
-                    );
+                let small = match mode {
+                    Mode::Parameter => {
+                        h *= 0.5;
+                        h.abs() < step.abs() * MIN_STEP_FRACTION
+                    }
+                    Mode::Speed => {
+                        hv *= 0.5;
+                        hv.abs() < SPEED_STEP * MIN_STEP_FRACTION
+                    }
+                };
+                if small {
+                    if mode == Mode::Speed && !inside(value + (value - previous.map_or(value, |p| p.0)) * 2.0) {
+                        return Ok((out, Some(format!("leaves the interval near {} = {value:.5}", parameter.name()))));
+                    }
+                    // In speed mode the orbit of the next speed could not be
+                    // found on models near this one: the family itself turns
+                    // in speed here, and the point with it.
+                    let why = match mode {
+                        Mode::Parameter => "the point was not found again past it",
+                        Mode::Speed => "the point meets a turning point in speed of its family and was not followed past it",
+                    };
+                    let reason = format!("ends at {} = {value:.5}, speed {:.4}: {why}", parameter.name(), orbit.speed());
                     return Ok((out, Some(reason)));
                 }
             }
         }
     }
-    Ok((out, None))
+    Ok((out, Some(format!("stopped after {MAX_LOCUS_POINTS} points"))))
 }
 
-/// The bifurcation point of `breaking` on the family of `model` nearest
-/// `last` (the point on the previous model), starting from `guess`.
-fn relocate(model: &Model, breaking: Breaking, guess: &OrbitVector, last: &OrbitVector) -> Option<Located> {
+/// The point on the curve at apex speed `speed`: the parameter value at
+/// which the family's orbit of that speed has the test function of
+/// `breaking` zero, by secant iteration from `value` (the last point,
+/// `orbit`) and the one before it.
+#[allow(clippy::too_many_arguments)]
+fn at_speed(
+    model: &Model,
+    parameter: Parameter,
+    breaking: Breaking,
+    orbit: &OrbitVector,
+    value: f64,
+    previous_value: Option<f64>,
+    speed: f64,
+) -> Option<(f64, OrbitVector)> {
     let subspace = breaking.from;
     let corrector = Corrector::default().with_basis(Some(subspace.basis()));
-    let landed = corrector.correct(model, guess, &Constraint::None).ok()?.orbit;
+    let mut guess = *orbit;
+    let evaluate = |v: f64, guess: &mut OrbitVector| -> Option<f64> {
+        let m = parameter.set(&model.params, v).build().ok()?;
+        let c = corrector.correct(&m, guess, &Constraint::Speed(speed)).ok()?;
+        *guess = c.orbit;
+        let p = point(&m, subspace, c.orbit, &DVector::from_element(ORBIT_DIM, 0.0)).ok()?;
+        Some(test_at(breaking, &p, None).value)
+    };
+    let delta = previous_value.map_or(1e-4, |p| (value - p).abs().clamp(1e-7, 1e-3));
+    let (mut v0, mut v1) = (value, value + delta);
+    let mut g0 = evaluate(v0, &mut guess)?;
+    let mut g1 = evaluate(v1, &mut guess)?;
+    for _ in 0..30 {
+        if (v1 - v0).abs() < 1e-11 || g1 == 0.0 {
+            return Some((v1, guess));
+        }
+        let v2 = v1 - g1 * (v1 - v0) / (g1 - g0);
+        if !v2.is_finite() || (v2 - value).abs() > 50.0 * delta.max(1e-3) {
+            return None;
+        }
+        let g2 = evaluate(v2, &mut guess)?;
+        (v0, g0, v1, g1) = (v1, g1, v2, g2);
+    }
+    None
+}
+
+/// The bifurcation points of `breaking` on the family of `model` near
+/// `last` (the point on the previous model), nearest first: from each
+/// guess the orbit is corrected onto the family, the family continued a
+/// short way each side and scanned.
+fn relocate_all(model: &Model, breaking: Breaking, guesses: &[OrbitVector], last: &OrbitVector) -> Vec<OrbitVector> {
+    let distance = |o: &OrbitVector| (0..ORBIT_DIM).map(|i| (o.0[i] - last.0[i]).powi(2)).sum::<f64>().sqrt();
+    let mut found: Vec<OrbitVector> = Vec::new();
+    for guess in guesses {
+        for located in relocate(model, breaking, guess) {
+            // A point far from the last one is another point of the same
+            // kind: the step was too long to tell.
+            let o = located.orbit;
+            let new = found.iter().all(|f| (0..ORBIT_DIM).map(|i| (f.0[i] - o.0[i]).powi(2)).sum::<f64>().sqrt() > 1e-3);
+            if distance(&o) < MAX_JUMP && new {
+                found.push(o);
+            }
+        }
+    }
+    found.sort_by(|a, b| distance(a).total_cmp(&distance(b)));
+    found
+}
+
+/// The bifurcation points of `breaking` on the family of `model` through
+/// the orbit that `guess` corrects to, a short way each side.
+fn relocate(model: &Model, breaking: Breaking, guess: &OrbitVector) -> Vec<Located> {
+    let subspace = breaking.from;
+    let corrector = Corrector::default().with_basis(Some(subspace.basis()));
+    let Ok(landed) = corrector.correct(model, guess, &Constraint::None) else { return Vec::new() };
+    let landed = landed.orbit;
     // The family through the landed orbit, a short way each side.
     let speed = landed.speed();
     let settings = Settings {
@@ -391,7 +591,7 @@ fn relocate(model: &Model, breaking: Breaking, guess: &OrbitVector, last: &Orbit
         max_points: LOCAL_POINTS,
         ..Settings::default()
     };
-    let first = point(model, subspace, landed, &DVector::from_element(ORBIT_DIM, 0.0)).ok()?;
+    let Ok(first) = point(model, subspace, landed, &DVector::from_element(ORBIT_DIM, 0.0)) else { return Vec::new() };
     let silent = crate::continuation::Silent;
     let forward = continue_branch(model, subspace, landed, &first.tangent, None, &settings, &silent);
     let backward = continue_branch(model, subspace, landed, &(-&first.tangent), None, &settings, &silent);
@@ -402,11 +602,7 @@ fn relocate(model: &Model, breaking: Breaking, guess: &OrbitVector, last: &Orbit
     }
     points.extend(forward.points);
     if points.len() < 2 {
-        return None;
+        return Vec::new();
     }
-    let distance = |o: &OrbitVector| (0..ORBIT_DIM).map(|i| (o.0[i] - last.0[i]).powi(2)).sum::<f64>().sqrt();
-    let found = scan_for(model, subspace, &points, &[breaking], 0..points.len(), 1e-6);
-    // A point far from the last one is another point of the same kind:
-    // the step was too long to tell.
-    found.into_iter().filter(|l| distance(&l.orbit) < MAX_JUMP).min_by(|a, b| distance(&a.orbit).total_cmp(&distance(&b.orbit)))
+    scan_for(model, subspace, &points, &[breaking], 0..points.len(), 1e-6)
 }

@@ -3,7 +3,7 @@
 use gaitd::atlas::{compute, AtlasOptions};
 use gaitd::continuation::Silent;
 use gaitd::locus::{follow, LocusError, LocusRequest, Parameter};
-use gaitd::model::Model;
+use gaitd::model::{Model, ModelParams};
 use gaitd::orbit::stride::{max_abs, residual};
 
 #[test]
@@ -14,35 +14,45 @@ fn a_over_lb_is_a_continuous_curve_through_4_43_at_lb_0_5() {
     let loci = follow(&model, &atlas, &request, &Silent).unwrap();
     // A is followed as the two left/right pitchforks that meet there.
     assert_eq!(loci.len(), 2);
-    let mut curve = Vec::new();
     for locus in &loci {
         let at_half = locus.points.iter().find(|p| p.value == 0.5).expect("the locus holds A itself");
         assert!((at_half.speed - 4.434).abs() < 5e-3, "A at speed {}", at_half.speed);
         for p in &locus.points {
-            let m = gaitd::model::ModelParams { com_from_hind_hip: p.value, ..model.params }.build().unwrap();
+            assert!((0.45..=0.55).contains(&p.value) && (0.0..=10.0).contains(&p.speed));
+            let m = ModelParams { com_from_hind_hip: p.value, ..model.params }.build().unwrap();
             assert!(max_abs(&residual(&m, &p.orbit.0).unwrap()) <= 1e-9, "not periodic at lb = {}", p.value);
             assert!((p.speed - p.orbit.speed()).abs() < 1e-12);
         }
-        assert!(locus.points.windows(2).all(|w| w[0].value <= w[1].value), "points in increasing lb");
-        // Each side of lb = 0.5 is covered by one of the two.
-        if locus.points.len() > 3 {
-            curve.extend(locus.points.iter().filter(|p| p.value != 0.5).map(|p| (p.value, p.speed)));
+        // Continuous along the curve: neighbouring points are close in lb,
+        // in speed (steps switch from lb to speed where the slope passes
+        // 0.05 / 0.005 per step) and as orbits.
+        for w in locus.points.windows(2) {
+            let (a, b) = (&w[0], &w[1]);
+            assert!((b.value - a.value).abs() <= 0.005 + 1e-12, "lb jumps from {} to {}", a.value, b.value);
+            assert!((b.speed - a.speed).abs() <= 0.15, "speed jumps from {} to {} at lb {}", a.speed, b.speed, a.value);
+            let distance = (0..22).map(|i| (b.orbit.0[i] - a.orbit.0[i]).powi(2)).sum::<f64>().sqrt();
+            assert!(distance <= 0.5, "orbit jumps by {distance} at lb {}", a.value);
         }
-        eprintln!("{:?}: {} points over lb [{:.4}, {:.4}]; ends: {:?}", locus.breaking, locus.points.len(),
-            locus.points.first().unwrap().value, locus.points.last().unwrap().value, locus.ends);
+        let lbs = locus.points.iter().map(|p| p.value);
+        let (lo, hi) = (lbs.clone().fold(f64::INFINITY, f64::min), lbs.fold(f64::NEG_INFINITY, f64::max));
+        eprintln!("{:?}: {} points over lb [{lo:.4}, {hi:.4}]; ends: {:?}", locus.breaking, locus.points.len(), locus.ends);
     }
-    curve.push((0.5, loci[0].points.iter().find(|p| p.value == 0.5).unwrap().speed));
-    curve.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let (lo, hi) = (curve.first().unwrap().0, curve.last().unwrap().0);
-    assert!(lo < 0.48 && hi > 0.52, "the curve covers only lb in [{lo}, {hi}]");
-    // Continuous: no jump between neighbouring points (the speed goes
-    // like the square root of |lb - 0.5| next to A, so steps there are
-    // short).
-    for w in curve.windows(2) {
-        assert!((w[1].1 - w[0].1).abs() < 0.3, "jump from {:?} to {:?}", w[0], w[1]);
-        assert!(w[1].0 - w[0].0 <= 0.005 + 1e-12);
-    }
-    eprintln!("A over lb: {curve:.4?}");
+    // Each pitchfork leaves A in two arms on one side of lb = 0.5 (the
+    // front pair's below it, the hind pair's above): the curve covers the
+    // interval from its lower end to past 0.54, where it turns back.
+    let covers = |pred: &dyn Fn(f64) -> bool| loci.iter().any(|l| l.points.iter().any(|p| pred(p.value)));
+    assert!(covers(&|v| v < 0.455) && covers(&|v| v > 0.54), "the curve does not reach lb 0.455 and 0.54");
+    // The front-pair pitchfork that leaves A towards larger lb turns back
+    // and crosses lb = 0.5 again at E (BE into FE, 4.834 in the atlas).
+    let e = atlas.bifurcations.iter().find(|b| b.label == "E").unwrap().speed;
+    let crossings: Vec<f64> = loci
+        .iter()
+        .flat_map(|l| l.points.windows(2).filter(|w| (w[0].value - 0.5) * (w[1].value - 0.5) < 0.0).map(|w| {
+            let t = (0.5 - w[0].value) / (w[1].value - w[0].value);
+            w[0].speed + t * (w[1].speed - w[0].speed)
+        }))
+        .collect();
+    assert!(crossings.iter().any(|v| (v - e).abs() < 0.02), "crossings of lb = 0.5 at {crossings:?}, E at {e}");
 }
 
 #[test]
