@@ -5,7 +5,8 @@ mod common;
 
 use gaitd::integrate::Dop853;
 use gaitd::model::Model;
-use gaitd::orbit::jacobian::{finite_difference_jacobian, linearize};
+use gaitd::gait::Subspace;
+use gaitd::orbit::jacobian::{finite_difference_jacobian, linearize, linearize_in, linearize_through_stride};
 use gaitd::orbit::stride::{max_abs, residual};
 use gaitd::orbit::{Constraint, Corrector, OrbitVector};
 
@@ -35,6 +36,29 @@ fn jacobian_matches_central_differences() {
             let scale = exact.abs().max();
             let diff = (&exact - &fd).abs().max();
             assert!(diff < 1e-6 * scale, "{name}[{i}]: max |J - J_fd| = {diff:e} (scale {scale:e})");
+        }
+    }
+}
+
+#[test]
+fn per_piece_composition_matches_duals_through_the_stride() {
+    let Some(dir) = common::reference_dir() else { return };
+    let model = Model::default();
+    let solver = Dop853::default();
+    for name in common::BRANCHES {
+        let branch = common::load(&dir, name);
+        for &i in &[0, branch.orbits.len() / 2, branch.orbits.len() - 1] {
+            let u = branch.orbits[i].0;
+            for subspace in [Subspace::Full, Subspace::FrontSync, Subspace::HindSync] {
+                let basis = subspace.basis();
+                let composed = linearize_in(&model, &solver, &u, &basis).unwrap();
+                let through = linearize_through_stride(&model, &solver, &u, &basis).unwrap();
+                let scale = through.jacobian.abs().max();
+                let diff = (&composed.jacobian - &through.jacobian).abs().max();
+                assert!(diff <= 1e-9 * scale, "{name}[{i}] {subspace:?}: max difference {diff:e} (scale {scale:e})");
+                assert!((&composed.residual - &through.residual).abs().max() <= 1e-13);
+                assert!((composed.final_x - through.final_x).abs() <= 1e-13);
+            }
         }
     }
 }

@@ -96,7 +96,7 @@ pub fn initial_state<S: Scalar>(u: &[S; ORBIT_DIM]) -> [S; STATE_DIM] {
 
 /// Rejects stance states where the leg geometry has no meaning (hip at or
 /// below the ground, leg horizontal).
-fn check_stance<S: Scalar>(model: &Model, contact: Contact, y: &[S; STATE_DIM]) -> Result<(), StrideError> {
+pub(crate) fn check_stance<S: Scalar>(model: &Model, contact: Contact, y: &[S; STATE_DIM]) -> Result<(), StrideError> {
     for leg in 0..4 {
         if contact.contains(leg) {
             let hip = model.hip_height(leg, y).re();
