@@ -24,6 +24,12 @@ info:
     `leg_length_m`, `gravity`) in their links, so that the job, the orbit
     and the trajectory they lead to are in SI units too.
 
+    The two-parameter view: a bifurcation point of a model's atlas (its
+    label, A-G or such as D2) followed as one model parameter varies over an
+    interval gives the curve(s) of its speed (`POST
+    /v1/models/{model_id}/loci`): a job like a gait's, cached by model and
+    request.
+
     Every error is an RFC 9457 problem document (`application/problem+json`)
     whose `detail` names the offending field and the allowed values.
   license:
@@ -34,6 +40,7 @@ tags:
   - name: gaits
   - name: jobs
   - name: models
+  - name: loci
   - name: orbits
   - name: operations
 paths:
@@ -65,7 +72,8 @@ paths:
         `gaitd_http_request_duration_seconds` (histogram),
         `gaitd_job_queue_depth`, `gaitd_jobs_running`,
         `gaitd_jobs_total{outcome}`, `gaitd_orbits_cached`,
-        `gaitd_solve_seconds` and `gaitd_atlas_seconds` (histograms).
+        `gaitd_solve_seconds`, `gaitd_atlas_seconds` and
+        `gaitd_locus_seconds` (histograms).
       responses:
         "200":
           description: The metrics.
@@ -182,11 +190,18 @@ paths:
       operationId: getJob
       summary: A job's status, progress and result link.
       description: |
+        A job is a gait job (`kind: gait`, from `POST /v1/gaits`; its
+        result is `result_orbit`) or a locus job (`kind: locus`, from `POST
+        /v1/models/{model_id}/loci`; its result is `result_locus`).
+        `links.result` leads to the result once the job succeeded.
+
+
         With a scaling (`mass_kg` and `leg_length_m`, as in the `Location`
         of a robot's request) the job is shown in SI units: `si` gives its
         speed in m/s, the `self` and `result` links keep the scaling, and
         the problem of a job that found its gait absent gives the speeds in
-        m/s too (`intervals_m_per_s`, `field: speed_m_per_s`).
+        m/s too (`intervals_m_per_s`, `field: speed_m_per_s`). A locus job
+        ignores a scaling.
       parameters:
         - $ref: "#/components/parameters/MassKg"
         - $ref: "#/components/parameters/LegLengthM"
@@ -280,6 +295,139 @@ paths:
                   bifurcations:
                     type: array
                     items: { $ref: "#/components/schemas/Bifurcation" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "500": { $ref: "#/components/responses/Internal" }
+  /v1/models/{model_id}/loci:
+    parameters:
+      - $ref: "#/components/parameters/ModelId"
+    post:
+      tags: [loci]
+      operationId: requestLocus
+      summary: A bifurcation point of the model's atlas followed over a model parameter.
+      description: |
+        The two-parameter view: the point `point` of the model's atlas is
+        followed as `parameter` goes over [`from`, `to`] (which must contain
+        the model's value of it, where the point is known), with points
+        every `step`, giving the curve(s) of its apex speed
+        (`gaitd::locus::follow`). A is followed as the two left/right
+        pitchforks of the bounding family that meet at lb = 0.5, so it
+        gives two curves.
+
+        200 with the locus when it is in the store (the key is the model
+        and the normalised request: upper-case point, the parameter's
+        field name, from, to and the step, the default made explicit).
+        Otherwise 202 with a job (and a `Location` header) that makes sure
+        the model's atlas is there (the stored one, or computed and stored
+        as for a gait: the first half of the job's progress) and follows
+        the point; identical requests in flight share one job, which
+        `DELETE /v1/jobs/{id}` cancels. 422 when the model's atlas is known
+        and has no such point (`/problems/unknown-point`, `labels` lists
+        its points); before the atlas is known the job fails with that
+        problem.
+
+        The model must exist: it is created by the first gait request on
+        it (`POST /v1/gaits`; its id is in the answer's `model_id`).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: "#/components/schemas/LocusRequest" }
+            example: { point: A, parameter: lb, from: 0.45, to: 0.55, step: 0.005 }
+      responses:
+        "200":
+          description: The locus, from the store.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/LocusResult" }
+        "202":
+          description: A job follows the point; poll the `Location`.
+          headers:
+            Location:
+              description: The job, `/v1/jobs/{id}`.
+              schema: { type: string }
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Job" }
+        "400":
+          description: |
+            The request is malformed, or a field is out of range: `field`
+            names it and `allowed` what it accepts. An interval that does
+            not contain the model's value names the end to move (`field`)
+            and both (`fields: [from, to]`).
+          content:
+            application/problem+json:
+              schema: { $ref: "#/components/schemas/Problem" }
+              examples:
+                parameter:
+                  value:
+                    type: /problems/invalid-input
+                    title: Invalid input
+                    status: 400
+                    detail: "`parameter` = `colour` is not a model parameter"
+                    field: parameter
+                    allowed: "one of leg_stiffness (k), swing_stiffness (ks), pitch_inertia (J), leg_length (l), com_from_hind_hip (lb), stiffness_ratio (kr)"
+                interval:
+                  value:
+                    type: /problems/invalid-input
+                    title: Invalid input
+                    status: 400
+                    detail: "`from` = 0.51 is above the model's com_from_hind_hip = 0.5: the interval must contain it, where the point is known"
+                    field: from
+                    fields: [from, to]
+                    allowed: "<= 0.5 (the model's com_from_hind_hip) and finite and in (0, 1)"
+                step:
+                  value:
+                    type: /problems/invalid-input
+                    title: Invalid input
+                    status: 400
+                    detail: "`step` = 0.00001 gives 2000 points over [0.49, 0.51]"
+                    field: step
+                    fields: [from, to, step]
+                    allowed: "> 0 and >= 0.00005 (at most 400 points over [0.49, 0.51])"
+        "404": { $ref: "#/components/responses/NotFound" }
+        "413": { $ref: "#/components/responses/TooLarge" }
+        "415": { $ref: "#/components/responses/UnsupportedMediaType" }
+        "422": { $ref: "#/components/responses/UnknownPoint" }
+        "500": { $ref: "#/components/responses/Internal" }
+        "503": { $ref: "#/components/responses/Timeout" }
+    get:
+      tags: [loci]
+      operationId: listLoci
+      summary: The cached loci of a model (without their curves), oldest first.
+      responses:
+        "200":
+          description: The loci.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [model_id, loci]
+                properties:
+                  model_id: { type: string }
+                  loci:
+                    type: array
+                    items: { $ref: "#/components/schemas/LocusSummary" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "500": { $ref: "#/components/responses/Internal" }
+  /v1/models/{model_id}/loci/{locus_id}:
+    parameters:
+      - $ref: "#/components/parameters/ModelId"
+      - name: locus_id
+        in: path
+        required: true
+        description: Locus id (from the list, or a locus job's `result_locus`).
+        schema: { type: integer, format: int64 }
+    get:
+      tags: [loci]
+      operationId: getLocus
+      summary: A cached locus with its curves.
+      responses:
+        "200":
+          description: The locus.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/LocusResult" }
+        "400": { $ref: "#/components/responses/BadRequest" }
         "404": { $ref: "#/components/responses/NotFound" }
         "500": { $ref: "#/components/responses/Internal" }
   /v1/branches/{id}:
@@ -498,6 +646,22 @@ components:
             detail: "gait HG does not exist at apex speed 8 for this model; it exists for speeds [4.6000, 6.2000]"
             field: speed
             intervals: [[4.6, 6.2]]
+    UnknownPoint:
+      description: |
+        The model's atlas has no bifurcation point with this label;
+        `labels` lists the labels it has (as in
+        `GET /v1/models/{model_id}/bifurcations`).
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
+          example:
+            type: /problems/unknown-point
+            title: No such bifurcation point
+            status: 422
+            detail: "the atlas of model 66a3bfa3e8c1cd4e has no bifurcation point labelled `Z`; it has A, B, C, D, E, F, G"
+            field: point
+            allowed: "one of A, B, C, D, E, F, G"
+            labels: [A, B, C, D, E, F, G]
     ComputationFailed:
       description: The orbit could not be evaluated or simulated.
       content:
@@ -525,7 +689,8 @@ components:
             One of /problems/malformed-body, /problems/malformed-query,
             /problems/invalid-input, /problems/invalid-model-parameter,
             /problems/conflicting-fields,
-            /problems/gait-absent, /problems/computation-failed,
+            /problems/gait-absent, /problems/unknown-point,
+            /problems/computation-failed,
             /problems/not-found, /problems/method-not-allowed,
             /problems/conflict, /problems/body-too-large, /problems/timeout,
             /problems/client-error, /problems/internal.
@@ -536,10 +701,14 @@ components:
           type: string
           description: |
             The offending field (`speed`, `speed_m_per_s`, `gait`,
-            `model.leg_stiffness`, `robot.mass_kg`, `rate_hz`, `body`, ...).
+            `model.leg_stiffness`, `robot.mass_kg`, `rate_hz`, `point`,
+            `parameter`, `from`, `body`, ...).
         fields:
           type: array
-          description: For fields that do not go together, every field involved.
+          description: |
+            For fields that do not go together, or whose values are wrong
+            together (an interval that does not contain the model's value),
+            every field involved.
           items: { type: string }
         allowed: { type: string, description: What the field accepts. }
         intervals:
@@ -558,6 +727,10 @@ components:
             items: { type: number }
             minItems: 2
             maxItems: 2
+        labels:
+          type: array
+          description: For an unknown bifurcation point, the labels of the points the model's atlas has.
+          items: { type: string }
     Gait:
       type: string
       description: |
@@ -707,16 +880,22 @@ components:
         orbits: { type: integer, description: Orbits computed so far. }
     Job:
       type: object
-      required: [id, status, model_id, gait, speed, progress, cancel_requested, created_at, updated_at, links]
+      description: |
+        A gait job (`kind: gait`: `gait`, `speed`, `result_orbit`) or a locus
+        job (`kind: locus`: `locus`, `result_locus`).
+      required: [id, status, kind, model_id, progress, cancel_requested, created_at, updated_at, links]
       properties:
         id: { type: string }
         status: { type: string, enum: [queued, running, succeeded, failed, cancelled] }
+        kind: { type: string, enum: [gait, locus] }
         model_id: { type: string }
-        gait: { $ref: "#/components/schemas/Gait" }
-        speed: { type: number }
+        gait: { $ref: "#/components/schemas/Gait", description: "Gait jobs." }
+        speed: { type: number, description: "Gait jobs." }
+        locus: { $ref: "#/components/schemas/LocusSpec", description: "Locus jobs: the normalised request." }
         progress: { $ref: "#/components/schemas/Progress" }
         cancel_requested: { type: boolean }
-        result_orbit: { type: [integer, "null"] }
+        result_orbit: { type: [integer, "null"], description: "Gait jobs: the solved orbit." }
+        result_locus: { type: [integer, "null"], description: "Locus jobs: the cached locus." }
         error:
           description: Why the job failed.
           oneOf:
@@ -740,7 +919,7 @@ components:
           properties:
             self: { type: string, description: The job (with the scaling, if any). }
             model: { type: string }
-            result: { type: string, description: "The orbit, once the job succeeded (with the scaling, if any)." }
+            result: { type: string, description: "The orbit (with the scaling, if any) or the locus, once the job succeeded." }
     Orbit:
       type: object
       required: [id, model_id, gait, speed, mean_speed, dphi, period, stable, max_abs_residual, orbit, layout, links]
@@ -833,6 +1012,7 @@ components:
             self: { type: string }
             branches: { type: string }
             bifurcations: { type: string }
+            loci: { type: string }
     StopReason:
       type: object
       description: Why a branch ended.
@@ -903,6 +1083,110 @@ components:
         into: { type: string, description: Subspace of the daughters. }
         daughters: { type: array, items: { type: integer }, description: Branch ids. }
         orbit: { $ref: "#/components/schemas/OrbitVector" }
+    LocusRequest:
+      type: object
+      required: [point, parameter, from, to]
+      additionalProperties: false
+      properties:
+        point:
+          type: string
+          description: |
+            Label of a bifurcation point of the model's atlas (A-G, or a
+            label such as D2; see its bifurcations). Letters and digits, at
+            most 16; any letter case.
+        parameter:
+          type: string
+          description: The model parameter that varies, by field name or the paper's symbol.
+          enum: [leg_stiffness, k, swing_stiffness, ks, pitch_inertia, J, leg_length, l, com_from_hind_hip, lb, stiffness_ratio, kr]
+        from:
+          type: number
+          description: |
+            Lower end of the interval: a valid value of the parameter (its
+            range in ModelParams), at most the model's value.
+        to:
+          type: number
+          description: Upper end, above `from` and at least the model's value.
+        step:
+          type: number
+          exclusiveMinimum: 0
+          description: |
+            Spacing of the points in the parameter; (to - from) / step at
+            most 400. Default (to - from) / 20.
+    LocusSpec:
+      type: object
+      description: A locus request as it is cached and run (normalised).
+      required: [point, parameter, from, to, step]
+      properties:
+        point: { type: string, description: Upper case. }
+        parameter: { type: string, description: The field name (never the symbol). }
+        from: { type: number }
+        to: { type: number }
+        step: { type: number, description: The spacing used (the default made explicit). }
+    Locus:
+      type: object
+      description: |
+        One curve of a bifurcation point over the parameter, as the
+        library returns it (`gaitd::locus::Locus`; it may gain members).
+      required: [label, breaking, parameter, points, ends]
+      properties:
+        label: { type: string }
+        breaking:
+          type: object
+          description: The symmetry breaking followed (for A, one of its two pitchforks).
+          properties:
+            from: { type: string, description: The subspace of the family the point is on. }
+            into: { type: string, description: The subspace of the daughters. }
+        parameter: { type: string, description: The parameter's field name. }
+        points:
+          type: array
+          description: |
+            The points in order along the curve, through the model's own
+            point; the curve can turn back in the parameter (a fold of the
+            locus), so the values need not be monotone.
+          items:
+            type: object
+            required: [value, speed, period, orbit, max_abs_residual]
+            properties:
+              value: { type: number, description: The parameter's value. }
+              speed: { type: number, description: Apex speed of the bifurcation point. }
+              period: { type: number }
+              orbit: { $ref: "#/components/schemas/OrbitVector" }
+              max_abs_residual: { type: [number, "null"] }
+        ends:
+          type: array
+          description: Why the curve stops short of the interval's ends, if it does.
+          items: { type: string }
+    LocusResult:
+      type: object
+      required: [id, model_id, request, parameters_used, loci, created_at, links]
+      properties:
+        id: { type: integer }
+        model_id: { type: string }
+        request: { $ref: "#/components/schemas/LocusSpec" }
+        parameters_used: { $ref: "#/components/schemas/CanonicalModelParams" }
+        loci:
+          type: array
+          items: { $ref: "#/components/schemas/Locus" }
+        created_at: { type: string }
+        links:
+          type: object
+          required: [self, model]
+          properties:
+            self: { type: string }
+            model: { type: string }
+            bifurcations: { type: string }
+            loci: { type: string, description: The model's cached loci. }
+    LocusSummary:
+      type: object
+      required: [id, request, created_at, links]
+      properties:
+        id: { type: integer }
+        request: { $ref: "#/components/schemas/LocusSpec" }
+        created_at: { type: string }
+        links:
+          type: object
+          properties:
+            self: { type: string }
     Trajectory:
       type: object
       required: [columns, rows, rate_hz, sample_interval, strides, period, stride_displacement, scaled]

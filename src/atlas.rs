@@ -163,6 +163,50 @@ pub struct Bifurcation {
 pub struct Atlas {
     pub branches: Vec<Branch>,
     pub bifurcations: Vec<Bifurcation>,
+    /// Where the atlas started.
+    #[serde(default)]
+    pub seeding: Seeding,
+}
+
+/// How an atlas was started: from the model's in-place hop, or (a model
+/// without one) by parameter homotopy of the branches of the fore-aft
+/// symmetric model with the same other parameters.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Seeding {
+    /// The symmetric model the homotopy started from (`None`: the
+    /// in-place hop of the model itself).
+    pub homotopy_from: Option<ModelParams>,
+    /// Every sample carried over, and what became of it.
+    pub samples: Vec<CarriedSample>,
+}
+
+/// One orbit of the symmetric model carried to this model at fixed speed.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CarriedSample {
+    /// Its gait on the symmetric model, its apex speed and the subspace it
+    /// was carried in.
+    pub gait: Gait,
+    pub speed: f64,
+    pub subspace: Subspace,
+    /// In JSON: `"outcome": "arrived" | "on_branch" | "vanished" |
+    /// "not_followed"` with the variant's fields beside it.
+    #[serde(flatten)]
+    pub outcome: CarryOutcome,
+}
+
+/// What became of a carried sample.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum CarryOutcome {
+    /// It arrived and started these branches (both directions in speed).
+    Arrived { branches: Vec<usize> },
+    /// It arrived on a branch started by an earlier sample.
+    OnBranch { branch: usize },
+    /// Its branch folded back or vanished on the way: `reached` is the
+    /// fraction of the way to this model (0 = symmetric model).
+    Vanished { reached: f64, reason: String },
+    /// It arrived, but the atlas had reached its size limit.
+    NotFollowed,
 }
 
 /// Why an atlas or a solve failed.
@@ -270,7 +314,11 @@ impl Atlas {
                 Ok(out) if crate::gait::classify(&out.orbit) == gait => {
                     let orbit = crate::continuation::describe(model, &out.orbit)
                         .map_err(|e| SolveError::Failed { gait, speed, reason: e.to_string() })?;
-                    return Ok(Solution { orbit, branch: branch_id });
+                    // Only an orbit that is periodic to 1e-9 is an answer.
+                    if orbit.max_abs_residual <= 1e-9 {
+                        return Ok(Solution { orbit, branch: branch_id });
+                    }
+                    last_reason = format!("the corrected orbit has residual {:e}", orbit.max_abs_residual);
                 }
                 Ok(out) => last_reason = format!("the corrected orbit is {}", crate::gait::classify(&out.orbit)),
                 Err(e) => last_reason = e.to_string(),
@@ -437,12 +485,38 @@ fn mirror_branch(model: &Model, id: usize, of: &Branch, swap: Permutation, from_
 
 fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
     let settings = Settings { min_speed: options.min_speed, max_speed: options.max_speed, ..Settings::default() };
-    let tasks = if crate::seed::has_vertical_hop(model) {
-        vertical_hop_tasks(model, &settings, observer)?
+    let (tasks, seeding) = if crate::seed::has_vertical_hop(model) {
+        (vertical_hop_tasks(model, &settings, observer)?, Seeding::default())
     } else {
         homotopy_tasks(model, options, &settings, observer)?
     };
-    grow_tree(model, options, &settings, observer, tasks)
+    let (mut atlas, roots) = grow_tree(model, options, &settings, observer, tasks)?;
+    atlas.seeding = seeding;
+    // Root task groups are sample indices + 1.
+    for (group, outcome) in roots {
+        let Some(sample) = atlas.seeding.samples.get_mut(group - 1) else { continue };
+        match (&mut sample.outcome, outcome) {
+            (CarryOutcome::Arrived { branches }, RootOutcome::Branch(id)) => branches.push(id),
+            (o @ CarryOutcome::Arrived { .. }, RootOutcome::Duplicate(id)) => {
+                if matches!(o, CarryOutcome::Arrived { branches } if branches.is_empty()) {
+                    *o = CarryOutcome::OnBranch { branch: id };
+                }
+            }
+            _ => {}
+        }
+    }
+    for sample in &mut atlas.seeding.samples {
+        if matches!(&sample.outcome, CarryOutcome::Arrived { branches } if branches.is_empty()) {
+            sample.outcome = CarryOutcome::NotFollowed;
+        }
+    }
+    Ok(atlas)
+}
+
+/// What became of a root task of a homotopy group.
+enum RootOutcome {
+    Branch(usize),
+    Duplicate(usize),
 }
 
 /// The root task of a model with an in-place vertical hop: the pronking
@@ -498,12 +572,12 @@ fn homotopy_tasks(
     options: &AtlasOptions,
     settings: &Settings,
     observer: &dyn Observer,
-) -> Result<Vec<Task>, AtlasError> {
+) -> Result<(Vec<Task>, Seeding), AtlasError> {
     let anchor_params = ModelParams { com_from_hind_hip: 0.5, stiffness_ratio: 1.0, ..model.params };
     let anchor = anchor_params.build().map_err(|e| AtlasError::NoSeed(e.to_string()))?;
     let anchor_atlas = build(&anchor, options, observer)?;
     observer.progress(&Progress { fraction: 0.5, current: "parameter homotopy from the symmetric model".into(), orbits: 0 });
-    let mut samples: Vec<(Subspace, OrbitVector)> = Vec::new();
+    let mut samples: Vec<(Gait, Subspace, OrbitVector)> = Vec::new();
     for branch in anchor_atlas.branches.iter().filter(|b| b.mirror_of.is_none() && b.orbits.len() > 2) {
         let subspace = if branch.subspace == Subspace::Pronking { Subspace::Bounding } else { branch.subspace };
         let n = branch.orbits.len();
@@ -513,32 +587,43 @@ fn homotopy_tasks(
             if orbit.speed < settings.min_speed || orbit.speed > settings.max_speed {
                 continue;
             }
-            samples.push((subspace, orbit.orbit));
+            samples.push((orbit.gait, subspace, orbit.orbit));
         }
     }
-    let carried: Vec<Option<(Subspace, OrbitVector)>> = parallel_map(&samples, options.threads, |(subspace, orbit)| {
-        crate::homotopy::carry(&anchor_params, &model.params, orbit, *subspace).ok().map(|o| (*subspace, o))
+    let carried = parallel_map(&samples, options.threads, |(_, subspace, orbit)| {
+        crate::homotopy::carry(&anchor_params, &model.params, orbit, *subspace)
     });
     let mut tasks = Vec::new();
-    for (group, (subspace, start)) in carried.into_iter().flatten().enumerate() {
-        let Ok(p) = crate::continuation::point(model, subspace, start, &DVector::from_element(ORBIT_DIM, 0.0)) else { continue };
-        for sign in [1.0, -1.0] {
-            tasks.push(Task {
-                subspace,
-                start,
-                direction: &p.tangent * sign,
-                parent_subspace: None,
-                parent_branch: None,
-                from_bifurcation: None,
-                origin: None,
-                group: group + 1,
-            });
-        }
+    let mut report = Vec::new();
+    for (index, ((gait, subspace, orbit), result)) in samples.iter().zip(carried).enumerate() {
+        let outcome = match result {
+            Err(crate::homotopy::HomotopyError::Vanished { reached, reason }) => CarryOutcome::Vanished { reached, reason },
+            Err(other) => CarryOutcome::Vanished { reached: 0.0, reason: other.to_string() },
+            Ok(start) => match crate::continuation::point(model, *subspace, start, &DVector::from_element(ORBIT_DIM, 0.0)) {
+                Err(e) => CarryOutcome::Vanished { reached: 1.0, reason: e.to_string() },
+                Ok(p) => {
+                    for sign in [1.0, -1.0] {
+                        tasks.push(Task {
+                            subspace: *subspace,
+                            start,
+                            direction: &p.tangent * sign,
+                            parent_subspace: None,
+                            parent_branch: None,
+                            from_bifurcation: None,
+                            origin: None,
+                            group: index + 1,
+                        });
+                    }
+                    CarryOutcome::Arrived { branches: Vec::new() }
+                }
+            },
+        };
+        report.push(CarriedSample { gait: *gait, speed: orbit.speed(), subspace: *subspace, outcome });
     }
     if tasks.is_empty() {
         return Err(AtlasError::NoSeed("no branch of the symmetric model could be carried to this model".into()));
     }
-    Ok(tasks)
+    Ok((tasks, Seeding { homotopy_from: Some(anchor_params), samples: report }))
 }
 
 /// Maps `f` over `items` on `threads` workers, keeping the order.
@@ -632,8 +717,9 @@ fn grow_tree(
     settings: &Settings,
     observer: &dyn Observer,
     mut tasks: Vec<Task>,
-) -> Result<Atlas, AtlasError> {
+) -> Result<(Atlas, Vec<(usize, RootOutcome)>), AtlasError> {
     let settings = settings.clone();
+    let mut roots: Vec<(usize, RootOutcome)> = Vec::new();
     let mut branches: Vec<Branch> = Vec::new();
     let mut bifurcations: Vec<Bifurcation> = Vec::new();
     let mut curves: Vec<Curve> = Vec::new();
@@ -652,6 +738,9 @@ fn grow_tree(
         tasks.retain(|task| match walked_before(&curves, task) {
             Some(existing) => {
                 link_duplicate(&mut bifurcations, &branches, task, existing);
+                if task.group > 0 {
+                    roots.push((task.group, RootOutcome::Duplicate(existing)));
+                }
                 false
             }
             None => true,
@@ -670,9 +759,15 @@ fn grow_tree(
             // ends (the galloping branch from F reaches G). Keep the first.
             if let Some(existing) = walked_before(&curves, task) {
                 link_duplicate(&mut bifurcations, &branches, task, existing);
+                if task.group > 0 {
+                    roots.push((task.group, RootOutcome::Duplicate(existing)));
+                }
                 continue;
             }
             let id = branches.len();
+            if task.group > 0 {
+                roots.push((task.group, RootOutcome::Branch(id)));
+            }
             let branch = branch_from(model, id, task, &result.trace, None);
             orbit_count += branch.orbits.len();
             let gait = branch.gait;
@@ -737,5 +832,5 @@ fn grow_tree(
         b.daughters.sort_unstable();
     }
     observer.progress(&Progress { fraction: 1.0, current: "done".into(), orbits: orbit_count });
-    Ok(Atlas { branches, bifurcations })
+    Ok((Atlas { branches, bifurcations, seeding: Seeding::default() }, roots))
 }

@@ -251,6 +251,8 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             // whether its time-reversed image is an orbit of the model).
             let mut value = serde_json::to_value(&atlas).map_err(|e| CliError::Compute(e.to_string()))?;
             for (branch, json) in atlas.branches.iter().zip(value["branches"].as_array_mut().into_iter().flatten()) {
+                // Where the branch turns back in speed (a gait "ends" there).
+                json["speed_folds"] = serde_json::json!(branch.speed_folds());
                 for (orbit, json) in branch.orbits.iter().zip(json["orbits"].as_array_mut().into_iter().flatten()) {
                     json["symmetries"] = serde_json::json!(crate::gait::symmetries(&model, &orbit.orbit));
                 }

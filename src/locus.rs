@@ -305,8 +305,10 @@ pub fn follow(model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &d
                     let out = sweep(model, request.parameter, breaking, first, before, (request.from, request.to), sign * step, &progress, observer);
                     done.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     out.map(|(mut points, end)| {
-                        let first_model = parameter_model(model, request.parameter, value).expect("built for the first step");
-                        points.insert(0, locus_point(&first_model, value, orbit));
+                        // The first step's model was built to find `orbit`.
+                        if let Some(first_model) = parameter_model(model, request.parameter, value) {
+                            points.insert(0, locus_point(&first_model, value, orbit));
+                        }
                         (points, end)
                     })
                 })
@@ -438,7 +440,9 @@ fn sweep(
         };
         match found {
             Some((next, next_orbit)) => {
-                let next_model = parameter.set(&model.params, next).build().expect("checked above");
+                let Some(next_model) = parameter_model(model, parameter, next) else {
+                    return Ok((out, Some(format!("{} = {next} is not a valid model", parameter.name()))));
+                };
                 let p = locus_point(&next_model, next, next_orbit);
                 if p.max_abs_residual > 1e-9 {
                     return Ok((out, Some(format!("the point at {} = {next} did not converge", parameter.name()))));

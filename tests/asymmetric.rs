@@ -2,7 +2,7 @@
 //! seeded by parameter homotopy from the fore-aft symmetric model, and its
 //! bounding gaits match the paper's Fig. 4 (MODEL.md §4).
 
-use gaitd::atlas::{compute, Atlas, AtlasOptions, Branch, BranchOrbit};
+use gaitd::atlas::{compute, Atlas, AtlasOptions, Branch, BranchOrbit, CarryOutcome};
 use gaitd::continuation::Silent;
 use gaitd::gait::{Gait, Subspace};
 use gaitd::model::{Model, ModelParams};
@@ -31,6 +31,29 @@ fn check_periodic_and_no_pronking(model: &Model, atlas: &Atlas) {
     }
     // Pronking does not exist for forward speeds (MODEL.md §4).
     assert!(!orbits.iter().any(|o| o.gait == Gait::PF && o.speed > 0.1));
+    // The homotopy is reported sample by sample: where each orbit of the
+    // centred model went.
+    let seeding = &atlas.seeding;
+    let from = seeding.homotopy_from.expect("seeded by homotopy");
+    assert_eq!((from.com_from_hind_hip, from.stiffness_ratio), (0.5, 1.0));
+    assert!(!seeding.samples.is_empty());
+    let mut started = 0;
+    for s in &seeding.samples {
+        match &s.outcome {
+            CarryOutcome::Arrived { branches } => {
+                started += branches.len();
+                for &b in branches {
+                    assert!(atlas.branches[b].parent.is_none() && atlas.branches[b].subspace == s.subspace);
+                }
+            }
+            CarryOutcome::OnBranch { branch } => assert!(*branch < atlas.branches.len()),
+            CarryOutcome::Vanished { reached, reason } => assert!((0.0..=1.0).contains(reached) && !reason.is_empty()),
+            CarryOutcome::NotFollowed => {}
+        }
+    }
+    assert_eq!(started, atlas.branches.iter().filter(|b| b.parent.is_none()).count());
+    let vanished = seeding.samples.iter().filter(|s| matches!(s.outcome, CarryOutcome::Vanished { .. })).count();
+    eprintln!("{} samples carried, {vanished} vanished on the way, {started} root branches", seeding.samples.len());
 }
 
 /// The bounding branches the homotopy started (both directions from each

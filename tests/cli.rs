@@ -147,3 +147,39 @@ fn a_robot_speed_or_field_out_of_range_is_named_in_si_units() {
     assert!(err.contains("--robot: robot field `mass_kg` is a string, not a number"), "{err}");
     assert!(err.contains("[1e-5, 1e5] kg"), "{err}");
 }
+
+#[test]
+fn locus_of_a_prints_its_curves_and_bad_requests_name_the_field() {
+    let (code, out, err) = run(&["locus", "--point", "A", "--parameter", "lb", "--from", "0.495", "--to", "0.505", "--step", "0.005"], "");
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["parameters_used"]["com_from_hind_hip"], 0.5);
+    let loci = v["loci"].as_array().unwrap();
+    assert_eq!(loci.len(), 2);
+    for locus in loci {
+        let points = locus["points"].as_array().unwrap();
+        assert!(points.len() > 3);
+        let a = points.iter().find(|p| p["value"] == 0.5).unwrap();
+        assert!((a["speed"].as_f64().unwrap() - 4.434).abs() < 5e-3);
+        assert!(points.iter().all(|p| p["max_abs_residual"].as_f64().unwrap() <= 1e-9));
+    }
+    let (code, _, err) = run(&["locus", "--point", "A", "--parameter", "mass", "--from", "0.4", "--to", "0.6"], "");
+    assert_ne!(code, 0);
+    assert!(err.contains("--parameter") && err.contains("com_from_hind_hip (lb)"), "{err}");
+    let (code, _, err) = run(&["locus", "--point", "A", "--parameter", "lb", "--from", "0.6", "--to", "0.7"], "");
+    assert_ne!(code, 0);
+    assert!(err.contains("must contain the model's com_from_hind_hip = 0.5"), "{err}");
+}
+
+#[test]
+fn atlas_of_an_off_centre_model_reports_its_homotopy_and_folds() {
+    let (code, out, err) = run(&["atlas", "--model", r#"{"lb": 0.45}"#, "--max-speed", "6"], "");
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["seeding"]["homotopy_from"]["com_from_hind_hip"], 0.5);
+    let samples = v["seeding"]["samples"].as_array().unwrap();
+    assert!(samples.iter().any(|s| s["outcome"] == "arrived"));
+    assert!(samples.iter().all(|s| ["arrived", "on_branch", "vanished", "not_followed"].contains(&s["outcome"].as_str().unwrap())));
+    let branches = v["branches"].as_array().unwrap();
+    assert!(branches.iter().all(|b| b["speed_folds"].is_array()));
+}

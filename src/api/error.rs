@@ -45,6 +45,10 @@ pub struct Problem {
     /// For an absent gait of a robot: the same intervals in m/s.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub intervals_m_per_s: Option<Vec<[f64; 2]>>,
+    /// For an unknown bifurcation point: the labels of the points the
+    /// model's atlas has.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub labels: Option<Vec<String>>,
 }
 
 /// Every way a request can fail.
@@ -60,6 +64,11 @@ pub enum ApiError {
     /// A well-formed value outside what is accepted.
     #[error("`{field}` {detail}")]
     InvalidInput { field: String, detail: String, allowed: Option<String> },
+    /// A value that is wrong given the others (an interval that does not
+    /// contain the model's value): `field` is the one to change, if one
+    /// is, `fields` every field involved.
+    #[error("{}{detail}", field.map(|f| format!("`{f}` ")).unwrap_or_default())]
+    InvalidTogether { field: Option<&'static str>, fields: Vec<&'static str>, detail: String, allowed: String },
     /// A model parameter outside its range.
     #[error(transparent)]
     Parameter(#[from] ParameterError),
@@ -77,6 +86,9 @@ pub enum ApiError {
         intervals: Vec<(f64, f64)>,
         intervals_m_per_s: Option<Vec<(f64, f64)>>,
     },
+    /// The model's atlas has no bifurcation point with this label.
+    #[error("{detail}")]
+    UnknownPoint { detail: String, labels: Vec<String> },
     #[error("{what} `{id}` does not exist")]
     NotFound { what: &'static str, id: String },
     #[error("{0}")]
@@ -101,6 +113,16 @@ impl ApiError {
         ApiError::GaitAbsent { detail, field: "speed", intervals, intervals_m_per_s: None }
     }
 
+    /// No point `point` among the bifurcation points `labels` of the
+    /// atlas of model `model_id`.
+    pub fn unknown_point(model_id: &str, point: &str, labels: Vec<String>) -> Self {
+        let has = if labels.is_empty() { "it has none".to_string() } else { format!("it has {}", labels.join(", ")) };
+        ApiError::UnknownPoint {
+            detail: format!("the atlas of model {model_id} has no bifurcation point labelled `{point}`; {has}"),
+            labels,
+        }
+    }
+
     pub fn not_found(what: &'static str, id: impl ToString) -> Self {
         ApiError::NotFound { what, id: id.to_string() }
     }
@@ -108,10 +130,14 @@ impl ApiError {
     pub fn status(&self) -> StatusCode {
         match self {
             ApiError::MalformedBody { status, .. } => *status,
-            ApiError::MalformedQuery(_) | ApiError::InvalidInput { .. } | ApiError::Parameter(_) => StatusCode::BAD_REQUEST,
-            ApiError::ConflictingFields { .. } | ApiError::GaitAbsent { .. } | ApiError::Unprocessable(_) => {
-                StatusCode::UNPROCESSABLE_ENTITY
-            }
+            ApiError::MalformedQuery(_)
+            | ApiError::InvalidInput { .. }
+            | ApiError::InvalidTogether { .. }
+            | ApiError::Parameter(_) => StatusCode::BAD_REQUEST,
+            ApiError::ConflictingFields { .. }
+            | ApiError::GaitAbsent { .. }
+            | ApiError::UnknownPoint { .. }
+            | ApiError::Unprocessable(_) => StatusCode::UNPROCESSABLE_ENTITY,
             ApiError::NotFound { .. } => StatusCode::NOT_FOUND,
             ApiError::Conflict(_) => StatusCode::CONFLICT,
             ApiError::Database(_) | ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
@@ -131,6 +157,7 @@ impl ApiError {
             allowed: None,
             intervals: None,
             intervals_m_per_s: None,
+            labels: None,
         };
         let pairs = |intervals: &[(f64, f64)]| intervals.iter().map(|&(a, b)| [a, b]).collect::<Vec<_>>();
         match self {
@@ -150,6 +177,13 @@ impl ApiError {
                 p.allowed = allowed.clone();
                 p
             }
+            ApiError::InvalidTogether { field, fields, allowed, .. } => {
+                let mut p = base("invalid-input", "Invalid input", self.to_string());
+                p.field = field.map(str::to_string);
+                p.fields = Some(fields.iter().map(|f| f.to_string()).collect());
+                p.allowed = Some(allowed.clone());
+                p
+            }
             ApiError::Parameter(e) => {
                 let mut p = base("invalid-model-parameter", "Invalid model parameter", e.to_string());
                 p.field = Some(format!("model.{}", e.field));
@@ -166,6 +200,17 @@ impl ApiError {
                 p.field = Some(field.to_string());
                 p.intervals = Some(pairs(intervals));
                 p.intervals_m_per_s = intervals_m_per_s.as_deref().map(pairs);
+                p
+            }
+            ApiError::UnknownPoint { detail, labels } => {
+                let mut p = base("unknown-point", "No such bifurcation point", detail.clone());
+                p.field = Some("point".into());
+                p.allowed = Some(if labels.is_empty() {
+                    "none: the model's atlas has no bifurcation points".into()
+                } else {
+                    format!("one of {}", labels.join(", "))
+                });
+                p.labels = Some(labels.clone());
                 p
             }
             ApiError::NotFound { .. } => base("not-found", "Not found", self.to_string()),
@@ -279,6 +324,7 @@ pub async fn problem_for_plain_errors(request: axum::extract::Request, next: axu
         allowed: None,
         intervals: None,
         intervals_m_per_s: None,
+        labels: None,
     };
     let mut response = problem_response(&problem);
     for (name, value) in parts.headers.iter() {

@@ -29,6 +29,7 @@ use super::extract::ApiJson;
 use super::{jobs, links, orbits, AppState, Routes};
 use crate::atlas::SolveError;
 use crate::gait::Gait;
+use crate::jobs::Work;
 use crate::model::ModelParams;
 use crate::robot::{self, Robot};
 use crate::trajectory::Units;
@@ -219,7 +220,7 @@ async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitReq
             });
         }
     }
-    let job = state.jobs.submit(&model_id, params, gait, speed).await?;
+    let job = state.jobs.submit(&model_id, params, Work::Gait { gait, speed }).await?;
     let (location, body) = match &robot {
         None => (links::job(&job.id), jobs::job_body(&job)),
         Some(r) => {

@@ -1,11 +1,13 @@
 //! Jobs: `GET /v1/jobs/{id}` (status, progress, result link) and
-//! `DELETE /v1/jobs/{id}` (cancel).
+//! `DELETE /v1/jobs/{id}` (cancel), for both kinds of job: a gait's orbit
+//! (`POST /v1/gaits`) and a locus (`POST /v1/models/{model_id}/loci`).
 //!
 //! A job is shared by every request for the same gait, speed and
 //! dimensionless model, so it does not know any one robot; a robot's
 //! request gets a `Location` with the robot's scaling in the query
 //! (`mass_kg`, `leg_length_m`, `gravity`), and `GET` with a scaling shows
-//! the job in SI units ([`scaled_job_body`]).
+//! the job in SI units ([`scaled_job_body`]); a locus job has no SI
+//! figures and ignores a scaling.
 
 use axum::extract::State;
 use axum::http::{Method, StatusCode};
@@ -18,7 +20,7 @@ use super::extract::{ApiPath, ApiQuery};
 use super::models::find_model;
 use super::orbits::ScalingQuery;
 use super::{links, AppState, Routes};
-use crate::jobs::{Cancel, JobStatus, JobView};
+use crate::jobs::{Cancel, JobStatus, JobView, Work};
 use crate::model::ModelParams;
 use crate::trajectory::Scaling;
 
@@ -26,13 +28,26 @@ pub fn routes() -> Routes {
     Routes::default().route(Method::GET, "/v1/jobs/{id}", show).route(Method::DELETE, "/v1/jobs/{id}", cancel)
 }
 
-/// The JSON of a job, with its links.
+/// The JSON of a job, with its links. The result is `result_orbit` for a
+/// gait job and `result_locus` for a locus job (null until it succeeded),
+/// and `links.result` leads to it.
 pub fn job_body(job: &JobView) -> Value {
     let mut links = json!({ "self": links::job(&job.id), "model": links::model(&job.model_id) });
-    if let Some(orbit) = job.result_orbit {
-        links["result"] = json!(links::orbit(orbit));
-    }
     let mut body = serde_json::to_value(job).unwrap_or_else(|_| json!({}));
+    match job.work {
+        Work::Gait { .. } => {
+            body["result_orbit"] = json!(job.result);
+            if let Some(orbit) = job.result {
+                links["result"] = json!(links::orbit(orbit));
+            }
+        }
+        Work::Locus { .. } => {
+            body["result_locus"] = json!(job.result);
+            if let Some(locus) = job.result {
+                links["result"] = json!(links::locus(&job.model_id, locus));
+            }
+        }
+    }
     body["links"] = links;
     body
 }
@@ -42,21 +57,24 @@ pub fn job_body(job: &JobView) -> Value {
 /// carry the scaling, and an absent gait's problem gives its speeds in
 /// m/s too (`intervals_m_per_s`).
 pub fn scaled_job_body(job: &JobView, params: &ModelParams, scaling: &Scaling) -> Value {
+    let Work::Gait { gait, speed } = job.work else {
+        return job_body(job);
+    };
     let units = scaling.units_of(params);
     let mut job = job.clone();
     if let Some(problem) = job.error.as_mut().filter(|p| p.kind == "/problems/gait-absent") {
         let intervals: Vec<(f64, f64)> = problem.intervals.iter().flatten().map(|&[a, b]| (a, b)).collect();
-        problem.detail = crate::robot::absent_message(job.gait, job.speed, &intervals, &units);
+        problem.detail = crate::robot::absent_message(gait, speed, &intervals, &units);
         problem.field = Some("speed_m_per_s".into());
         problem.intervals_m_per_s =
             Some(crate::robot::intervals_m_per_s(&intervals, &units).iter().map(|&(a, b)| [a, b]).collect());
     }
     let mut body = job_body(&job);
     body["links"]["self"] = json!(links::scaled(&links::job(&job.id), scaling));
-    if let Some(orbit) = job.result_orbit {
+    if let Some(orbit) = job.result {
         body["links"]["result"] = json!(links::scaled(&links::orbit(orbit), scaling));
     }
-    body["si"] = json!({ "speed_m_per_s": job.speed * units.speed, "units": units, "scaling": scaling });
+    body["si"] = json!({ "speed_m_per_s": speed * units.speed, "units": units, "scaling": scaling });
     body
 }
 

@@ -14,6 +14,8 @@
 //!                                       (model in its units, or a robot in SI)
 //! GET    /v1/jobs/{id}                  DELETE /v1/jobs/{id} (cancel)
 //! GET    /v1/models/{model_id}          .../branches, .../bifurcations
+//! POST   /v1/models/{model_id}/loci     200 cached locus | 202 job | 422 unknown point
+//! GET    /v1/models/{model_id}/loci     .../loci/{locus_id}
 //! GET    /v1/branches/{id}
 //! GET    /v1/orbits/{id}                .../trajectory (json | csv, SI scaling)
 //! POST   /v1/residual
@@ -26,6 +28,7 @@ mod branches;
 mod gaits;
 mod health;
 mod jobs;
+mod loci;
 mod models;
 mod orbits;
 mod residual;
@@ -182,6 +185,7 @@ pub fn routes() -> Routes {
         .merge(gaits::routes())
         .merge(jobs::routes())
         .merge(models::routes())
+        .merge(loci::routes())
         .merge(branches::routes())
         .merge(orbits::routes())
         .merge(residual::routes())
@@ -267,6 +271,7 @@ fn metrics_handle() -> PrometheusHandle {
             let builder = PrometheusBuilder::new()
                 .set_buckets_for_metric(Matcher::Full(metric::SOLVE_SECONDS.into()), &seconds)
                 .and_then(|b| b.set_buckets_for_metric(Matcher::Full(metric::ATLAS_SECONDS.into()), &seconds))
+                .and_then(|b| b.set_buckets_for_metric(Matcher::Full(metric::LOCUS_SECONDS.into()), &seconds))
                 .and_then(|b| b.set_buckets_for_metric(Matcher::Full("gaitd_http_request_duration_seconds".into()), &seconds))
                 .expect("bucket lists are not empty");
             let recorder = builder.build_recorder();
@@ -293,6 +298,7 @@ fn describe_metrics() {
     metrics::describe_gauge!(metric::ORBITS_CACHED, "orbits in the store (atlas and solved)");
     metrics::describe_histogram!(metric::SOLVE_SECONDS, metrics::Unit::Seconds, "time to solve a gait on an atlas");
     metrics::describe_histogram!(metric::ATLAS_SECONDS, metrics::Unit::Seconds, "time to compute an atlas");
+    metrics::describe_histogram!(metric::LOCUS_SECONDS, metrics::Unit::Seconds, "time to follow a locus on an atlas");
 }
 
 /// Logs to stderr, filtered by `RUST_LOG` (default: info for gaitd and
@@ -410,6 +416,12 @@ pub mod links {
     }
     pub fn bifurcations(model_id: &str) -> String {
         format!("/v1/models/{model_id}/bifurcations")
+    }
+    pub fn loci(model_id: &str) -> String {
+        format!("/v1/models/{model_id}/loci")
+    }
+    pub fn locus(model_id: &str, id: i64) -> String {
+        format!("/v1/models/{model_id}/loci/{id}")
     }
     /// `path` with a scaling as its query, so that whoever follows the
     /// link gets SI units (f64 `Display` is the shortest text that reads

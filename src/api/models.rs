@@ -1,6 +1,7 @@
 //! Models: `GET /v1/models/{model_id}` (parameters and atlas status),
 //! `GET /v1/models/{model_id}/branches` and
-//! `GET /v1/models/{model_id}/bifurcations`.
+//! `GET /v1/models/{model_id}/bifurcations` (its loci are in
+//! [`super::loci`]).
 //!
 //! A model is created by the first gait request that names it; its id is
 //! the content address of its parameters ([`crate::store::model_id`]).
@@ -51,6 +52,7 @@ async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Re
             "self": links::model(&model.id),
             "branches": links::branches(&model.id),
             "bifurcations": links::bifurcations(&model.id),
+            "loci": links::loci(&model.id),
         },
     })))
 }

@@ -1,6 +1,9 @@
-//! Background jobs: "the orbit of gait G at speed V on model M", which
-//! means the model's atlas (computed once, stored, shared by all requests
-//! on the model) and then a solve on it.
+//! Background jobs: "the orbit of gait G at speed V on model M" and "the
+//! locus of bifurcation point P of model M over parameter X in [a, b]".
+//! Both need the model's atlas (computed once, stored, shared by all
+//! requests on the model); then a gait job solves on it and a locus job
+//! follows the point ([`crate::locus::follow`]). What a job computes is
+//! its [`Work`].
 //!
 //! The numerical work runs on `tokio::task::spawn_blocking`, never on the
 //! async runtime, at most `concurrency` jobs at a time (a semaphore; the
@@ -23,10 +26,11 @@ use crate::api::error::{ApiError, Problem};
 use crate::atlas::{Atlas, AtlasError, AtlasOptions, Solution, SolveError};
 use crate::continuation::{Observer, Progress};
 use crate::gait::Gait;
+use crate::locus::{Locus, LocusError, LocusRequest};
 use crate::model::{Model, ModelParams};
 use crate::store::{JobRow, Store, StoreError};
 
-pub use crate::store::JobStatus;
+pub use crate::store::{JobStatus, LocusSpec, Work};
 
 /// Metric names, kept in one place for the exporter's bucket settings and
 /// the tests.
@@ -37,6 +41,7 @@ pub mod metric {
     pub const ORBITS_CACHED: &str = "gaitd_orbits_cached";
     pub const SOLVE_SECONDS: &str = "gaitd_solve_seconds";
     pub const ATLAS_SECONDS: &str = "gaitd_atlas_seconds";
+    pub const LOCUS_SECONDS: &str = "gaitd_locus_seconds";
 }
 
 /// The computation behind a job. The service uses [`CoreEngine`]; tests
@@ -48,6 +53,12 @@ pub trait Engine: Send + Sync + 'static {
     /// The orbit of `gait` at apex speed `speed`.
     fn solve(&self, atlas: &Atlas, model: &Model, gait: Gait, speed: f64) -> Result<Solution, SolveError> {
         atlas.solve(model, gait, speed)
+    }
+    /// The locus of a bifurcation point of `atlas` (the atlas of `model`);
+    /// must return [`LocusError::Cancelled`] soon after
+    /// `observer.cancelled()` turns true.
+    fn locus(&self, model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &dyn Observer) -> Result<Vec<Locus>, LocusError> {
+        crate::locus::follow(model, atlas, request, observer)
     }
 }
 
@@ -87,13 +98,17 @@ pub struct JobView {
     pub id: String,
     pub status: JobStatus,
     pub model_id: String,
-    pub gait: Gait,
-    pub speed: f64,
+    /// What it computes: `kind` and the request's members.
+    #[serde(flatten)]
+    pub work: Work,
     pub progress: Progress,
     /// Set once a cancel was asked for a job still running.
     pub cancel_requested: bool,
-    /// The solved orbit, when the job succeeded.
-    pub result_orbit: Option<i64>,
+    /// What the job made, when it succeeded: the solved orbit of a gait
+    /// job, the cached locus of a locus job. The API names it by kind
+    /// (`result_orbit`, `result_locus`) and links it.
+    #[serde(skip)]
+    pub result: Option<i64>,
     /// Why the job failed (a problem document), when it failed.
     pub error: Option<Problem>,
     pub created_at: String,
@@ -105,8 +120,7 @@ struct JobState {
     id: String,
     model_id: String,
     params: ModelParams,
-    gait: Gait,
-    speed: f64,
+    work: Work,
     status: Mutex<JobStatus>,
     progress: Mutex<Progress>,
     cancel: CancellationToken,
@@ -123,11 +137,10 @@ impl JobState {
             id: self.id.clone(),
             status: *lock(&self.status),
             model_id: self.model_id.clone(),
-            gait: self.gait,
-            speed: self.speed,
+            work: self.work.clone(),
             progress: lock(&self.progress).clone(),
             cancel_requested: self.cancel.is_cancelled(),
-            result_orbit: None,
+            result: None,
             error: None,
             created_at: self.created_at.clone(),
             updated_at: lock(&self.updated_at).clone(),
@@ -147,8 +160,21 @@ impl JobState {
 /// The job's [`Observer`]: progress goes to the job's shared state (read
 /// by `GET /v1/jobs/{id}`); `cancelled` is true once the job was cancelled
 /// or the server is shutting down.
+///
+/// A computation that is one stage of its job reports its fraction
+/// within `span`, the part of the job's progress that is its own, and
+/// its messages after `prefix`.
 pub struct JobObserver {
     job: Arc<JobState>,
+    span: (f64, f64),
+    prefix: &'static str,
+}
+
+impl JobObserver {
+    /// Progress of the whole job.
+    fn whole(job: &Arc<JobState>) -> Self {
+        JobObserver { job: job.clone(), span: (0.0, 1.0), prefix: "" }
+    }
 }
 
 impl Observer for JobObserver {
@@ -157,7 +183,11 @@ impl Observer for JobObserver {
         if !p.fraction.is_finite() {
             p.fraction = 0.0;
         }
-        p.fraction = p.fraction.clamp(0.0, 1.0);
+        let (lo, hi) = self.span;
+        p.fraction = (lo + (hi - lo) * p.fraction.clamp(0.0, 1.0)).clamp(0.0, 1.0);
+        if !self.prefix.is_empty() {
+            p.current = format!("{}{}", self.prefix, p.current);
+        }
         *lock(&self.job.progress) = p;
     }
     fn cancelled(&self) -> bool {
@@ -199,13 +229,42 @@ fn format_timestamp(secs: u64, millis: u32) -> String {
 /// What a job ended with.
 enum Outcome {
     Succeeded(i64),
-    Failed(Problem),
+    Failed(Box<Problem>),
     Cancelled,
     /// Stopped by a shutdown: left queued for the next start.
     Interrupted,
 }
 
-type Key = (String, Gait, u64);
+fn failed(problem: Problem) -> Outcome {
+    Outcome::Failed(Box::new(problem))
+}
+
+/// What makes two jobs the same: the model and the request, numbers by
+/// their bits (requests are normalised before, `-0` to `0`).
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+enum Key {
+    Gait { model_id: String, gait: Gait, speed: u64 },
+    Locus { model_id: String, point: String, parameter: &'static str, interval: [u64; 3] },
+}
+
+impl Key {
+    fn of(model_id: &str, work: &Work) -> Key {
+        let model_id = model_id.to_string();
+        match work {
+            Work::Gait { gait, speed } => Key::Gait { model_id, gait: *gait, speed: speed.to_bits() },
+            Work::Locus { locus } => Key::Locus {
+                model_id,
+                point: locus.point.clone(),
+                parameter: locus.parameter.name(),
+                interval: [locus.from.to_bits(), locus.to.to_bits(), locus.step.to_bits()],
+            },
+        }
+    }
+}
+
+/// The share of a locus job's progress that computing the atlas takes,
+/// when it has to.
+const ATLAS_SHARE_OF_LOCUS: f64 = 0.5;
 
 struct Inner {
     store: Store,
@@ -281,22 +340,21 @@ impl Jobs {
                 self.inner.store.update_job(&row.id, JobStatus::Failed, row.progress.as_ref(), None, Some(&problem)).await?;
                 continue;
             }
-            tracing::info!(job = %row.id, model = %row.model_id, gait = %row.gait, speed = row.speed, "resuming job");
+            tracing::info!(job = %row.id, model = %row.model_id, work = %row.work, "resuming job");
             self.inner.store.update_job(&row.id, JobStatus::Queued, None, None, None).await?;
-            let job = self.state(row.id.clone(), row.model_id.clone(), model.params, row.gait, row.speed, row.created_at);
+            let job = self.state(row.id.clone(), row.model_id.clone(), model.params, row.work, row.created_at);
             self.launch(job);
             n += 1;
         }
         Ok(n)
     }
 
-    fn state(&self, id: String, model_id: String, params: ModelParams, gait: Gait, speed: f64, created_at: String) -> Arc<JobState> {
+    fn state(&self, id: String, model_id: String, params: ModelParams, work: Work, created_at: String) -> Arc<JobState> {
         Arc::new(JobState {
             id,
             model_id,
             params,
-            gait,
-            speed,
+            work,
             status: Mutex::new(JobStatus::Queued),
             progress: Mutex::new(Progress { fraction: 0.0, current: "queued".into(), orbits: 0 }),
             cancel: CancellationToken::new(),
@@ -308,19 +366,19 @@ impl Jobs {
     }
 
     fn launch(&self, job: Arc<JobState>) {
-        let key = (job.model_id.clone(), job.gait, job.speed.to_bits());
+        let key = Key::of(&job.model_id, &job.work);
         lock(&self.inner.active).insert(job.id.clone(), job.clone());
         lock(&self.inner.by_key).insert(key, job.id.clone());
         let this = self.clone();
         self.inner.tracker.spawn(async move { this.run(job).await });
     }
 
-    /// The job for "gait at speed on this model": the one in flight for
-    /// the same request, or a new one. `model_id` must be the stored id of
-    /// `params`.
-    pub async fn submit(&self, model_id: &str, params: ModelParams, gait: Gait, speed: f64) -> Result<JobView, StoreError> {
+    /// The job for `work` on this model ("gait at speed", "locus of a
+    /// point"): the one in flight for the same request, or a new one.
+    /// `model_id` must be the stored id of `params`.
+    pub async fn submit(&self, model_id: &str, params: ModelParams, work: Work) -> Result<JobView, StoreError> {
         let _guard = self.inner.submit.lock().await;
-        let key = (model_id.to_string(), gait, speed.to_bits());
+        let key = Key::of(model_id, &work);
         let existing = lock(&self.inner.by_key).get(&key).cloned();
         if let Some(id) = existing {
             if let Some(job) = lock(&self.inner.active).get(&id).cloned() {
@@ -330,9 +388,9 @@ impl Jobs {
             }
         }
         let id = uuid::Uuid::new_v4().simple().to_string();
-        self.inner.store.insert_job(&id, model_id, gait, speed).await?;
+        self.inner.store.insert_job(&id, model_id, &work).await?;
         let created_at = self.inner.store.job(&id).await?.map(|j| j.created_at).unwrap_or_else(now);
-        let job = self.state(id, model_id.to_string(), params, gait, speed, created_at);
+        let job = self.state(id, model_id.to_string(), params, work, created_at);
         let view = job.view();
         self.launch(job);
         Ok(view)
@@ -438,7 +496,7 @@ impl Jobs {
                     Ok(o) => o,
                     Err(e) => {
                         tracing::error!(job = %job.id, error = %e, "job failed on the store");
-                        Outcome::Failed(ApiError::Internal(anyhow::anyhow!("store")).problem())
+                        failed(ApiError::Internal(anyhow::anyhow!("store")).problem())
                     }
                 }
             }
@@ -454,7 +512,7 @@ impl Jobs {
                 progress.current = "done".into();
                 (JobStatus::Succeeded, Some(id), None, "succeeded")
             }
-            Outcome::Failed(problem) => (JobStatus::Failed, None, Some(problem), "failed"),
+            Outcome::Failed(problem) => (JobStatus::Failed, None, Some(*problem), "failed"),
             Outcome::Cancelled => (JobStatus::Cancelled, None, None, "cancelled"),
             Outcome::Interrupted => (JobStatus::Queued, None, None, "interrupted"),
         };
@@ -472,7 +530,7 @@ impl Jobs {
         // Leave the in-memory maps before the state shows the end, so
         // that whoever sees the final status in memory or in the table
         // also sees the job gone from the maps.
-        let key = (job.model_id.clone(), job.gait, job.speed.to_bits());
+        let key = Key::of(&job.model_id, &job.work);
         {
             let mut by_key = lock(&self.inner.by_key);
             if by_key.get(&key) == Some(&job.id) {
@@ -484,12 +542,19 @@ impl Jobs {
         *lock(&job.progress) = progress;
     }
 
-    /// Atlas, then solve.
+    /// Atlas, then solve or follow.
     async fn execute(&self, job: &Arc<JobState>) -> Result<Outcome, StoreError> {
         let model = match job.params.build() {
             Ok(m) => m,
-            Err(e) => return Ok(Outcome::Failed(ApiError::Parameter(e).problem())),
+            Err(e) => return Ok(failed(ApiError::Parameter(e).problem())),
         };
+        if let Work::Locus { locus } = &job.work {
+            // Cached meanwhile (by a job that finished after this one was
+            // submitted, or before a restart).
+            if let Some(row) = self.inner.store.locus(&job.model_id, locus).await? {
+                return Ok(Outcome::Succeeded(row.id));
+            }
+        }
         let atlas = match self.atlas_for(job, model).await? {
             Ok(a) => a,
             Err(outcome) => return Ok(outcome),
@@ -497,9 +562,16 @@ impl Jobs {
         if job.cancel.is_cancelled() {
             return Ok(Outcome::Cancelled);
         }
-        job.set_current(format!("solving {} at speed {}", job.gait, job.speed));
+        match &job.work {
+            Work::Gait { gait, speed } => self.solve(job, model, atlas, *gait, *speed).await,
+            Work::Locus { locus } => self.follow(job, model, atlas, locus).await,
+        }
+    }
+
+    /// The orbit of `gait` at `speed` on the atlas, stored.
+    async fn solve(&self, job: &Arc<JobState>, model: Model, atlas: Arc<Atlas>, gait: Gait, speed: f64) -> Result<Outcome, StoreError> {
+        job.set_current(format!("solving {gait} at speed {speed}"));
         let engine = self.inner.engine.clone();
-        let (gait, speed) = (job.gait, job.speed);
         let start = Instant::now();
         let solved = tokio::task::spawn_blocking(move || engine.solve(&atlas, &model, gait, speed)).await;
         metrics::histogram!(metric::SOLVE_SECONDS).record(start.elapsed().as_secs_f64());
@@ -509,17 +581,68 @@ impl Jobs {
                 metrics::gauge!(metric::ORBITS_CACHED).set(self.inner.store.count_orbits().await? as f64);
                 Ok(Outcome::Succeeded(id))
             }
-            Ok(Err(e)) => Ok(Outcome::Failed(solve_problem(e))),
+            Ok(Err(e)) => Ok(failed(solve_problem(e))),
             Err(join) => {
                 tracing::error!(job = %job.id, error = %join, "solve panicked");
-                Ok(Outcome::Failed(ApiError::Internal(anyhow::anyhow!("solve panicked")).problem()))
+                Ok(failed(ApiError::Internal(anyhow::anyhow!("solve panicked")).problem()))
             }
+        }
+    }
+
+    /// The locus of a point of the atlas, stored; its progress fills what
+    /// the atlas left of the job's.
+    async fn follow(&self, job: &Arc<JobState>, model: Model, atlas: Arc<Atlas>, spec: &LocusSpec) -> Result<Outcome, StoreError> {
+        job.set_current(format!("following {} over {}", spec.point, spec.parameter.name()));
+        let done = lock(&job.progress).fraction;
+        let observer = JobObserver { job: job.clone(), span: (done, 1.0), prefix: "" };
+        let engine = self.inner.engine.clone();
+        let request = spec.request();
+        let labels = point_labels(&atlas);
+        let start = Instant::now();
+        let followed = tokio::task::spawn_blocking(move || engine.locus(&model, &atlas, &request, &observer)).await;
+        metrics::histogram!(metric::LOCUS_SECONDS).record(start.elapsed().as_secs_f64());
+        match followed {
+            Ok(Ok(loci)) => {
+                let loci = match serde_json::to_value(&loci) {
+                    Ok(v) => v,
+                    Err(e) => {
+                        tracing::error!(job = %job.id, error = %e, "a locus could not be written as JSON");
+                        return Ok(failed(ApiError::Internal(anyhow::anyhow!("locus JSON")).problem()));
+                    }
+                };
+                job.set_current("storing the locus");
+                let id = self.inner.store.insert_locus(&job.model_id, spec, &loci).await?;
+                Ok(Outcome::Succeeded(id))
+            }
+            Ok(Err(LocusError::Cancelled)) => Ok(self.stopped(job)),
+            Ok(Err(LocusError::UnknownLabel { label, .. })) => {
+                Ok(failed(ApiError::unknown_point(&job.model_id, &label, labels).problem()))
+            }
+            Ok(Err(e @ LocusError::Interval(_))) => {
+                Ok(failed(ApiError::Unprocessable(format!("the locus cannot be followed: {e}")).problem()))
+            }
+            Err(join) => {
+                tracing::error!(job = %job.id, error = %join, "locus panicked");
+                Ok(failed(ApiError::Internal(anyhow::anyhow!("locus panicked")).problem()))
+            }
+        }
+    }
+
+    /// How a computation that saw `cancelled()` ended: cancelled, stopped
+    /// by a shutdown, or over the time limit.
+    fn stopped(&self, job: &JobState) -> Outcome {
+        if job.cancel.is_cancelled() {
+            Outcome::Cancelled
+        } else if job.shutdown.is_cancelled() {
+            Outcome::Interrupted
+        } else {
+            self.timed_out()
         }
     }
 
     fn timed_out(&self) -> Outcome {
         let limit = self.inner.config.time_limit;
-        Outcome::Failed(
+        failed(
             ApiError::Unprocessable(format!("the computation took longer than the job time limit of {} s", limit.as_secs()))
                 .problem(),
         )
@@ -557,7 +680,10 @@ impl Jobs {
         }
         job.set_current("computing the atlas");
         let engine = self.inner.engine.clone();
-        let observer = JobObserver { job: job.clone() };
+        let observer = match job.work {
+            Work::Gait { .. } => JobObserver::whole(job),
+            Work::Locus { .. } => JobObserver { job: job.clone(), span: (0.0, ATLAS_SHARE_OF_LOCUS), prefix: "atlas: " },
+        };
         let start = Instant::now();
         let computed = tokio::task::spawn_blocking(move || engine.atlas(&model, &observer)).await;
         metrics::histogram!(metric::ATLAS_SECONDS).record(start.elapsed().as_secs_f64());
@@ -570,13 +696,7 @@ impl Jobs {
                 self.remember_atlas(&job.model_id, atlas.clone());
                 Ok(Ok(atlas))
             }
-            Ok(Err(AtlasError::Cancelled)) => Ok(Err(if job.cancel.is_cancelled() {
-                Outcome::Cancelled
-            } else if job.shutdown.is_cancelled() {
-                Outcome::Interrupted
-            } else {
-                self.timed_out()
-            })),
+            Ok(Err(AtlasError::Cancelled)) => Ok(Err(self.stopped(job))),
             Ok(Err(e)) => {
                 tracing::warn!(job = %job.id, model = %job.model_id, error = %e, "atlas failed");
                 let problem = match &e {
@@ -585,14 +705,25 @@ impl Jobs {
                         .problem(),
                 };
                 self.inner.store.set_atlas_failed(&job.model_id, &e.to_string()).await?;
-                Ok(Err(Outcome::Failed(problem)))
+                Ok(Err(failed(problem)))
             }
             Err(join) => {
                 tracing::error!(job = %job.id, error = %join, "atlas computation panicked");
-                Ok(Err(Outcome::Failed(ApiError::Internal(anyhow::anyhow!("atlas panicked")).problem())))
+                Ok(Err(failed(ApiError::Internal(anyhow::anyhow!("atlas panicked")).problem())))
             }
         }
     }
+}
+
+/// The labels of the bifurcation points of an atlas, in atlas order.
+pub fn point_labels(atlas: &Atlas) -> Vec<String> {
+    let mut labels: Vec<String> = Vec::with_capacity(atlas.bifurcations.len());
+    for b in &atlas.bifurcations {
+        if !labels.contains(&b.label) {
+            labels.push(b.label.clone());
+        }
+    }
+    labels
 }
 
 /// The problem a failed solve is reported as.
@@ -610,11 +741,10 @@ fn view_of_row(row: JobRow) -> JobView {
         id: row.id,
         status: row.status,
         model_id: row.model_id,
-        gait: row.gait,
-        speed: row.speed,
+        work: row.work,
         progress: row.progress.unwrap_or_default(),
         cancel_requested: false,
-        result_orbit: row.result_orbit,
+        result: row.result,
         error: row.error,
         created_at: row.created_at,
         updated_at: row.updated_at,

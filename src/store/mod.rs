@@ -1,17 +1,20 @@
 //! The service's persistent store: an embedded SQLite file (WAL mode)
 //! holding content-addressed models, their atlases (branches, orbits,
-//! bifurcations), the solved orbits that answer gait requests, and the job
-//! log that lets an interrupted job be re-run after a restart.
+//! bifurcations), the solved orbits that answer gait requests, the loci
+//! that answer locus requests, and the job log that lets an interrupted
+//! job be re-run after a restart.
 //!
 //! The schema is in `migrations/` and applied at open. Orbit vectors are
 //! stored as little-endian `f64` blobs so that a cached orbit reads back
-//! bit for bit (a JSON text round trip is not guaranteed to).
+//! bit for bit (a JSON text round trip is not guaranteed to). A locus is
+//! stored as the JSON of the library's result, opaque to the store; its
+//! key is the model and the normalised request ([`LocusSpec`]).
 
 use std::path::Path;
 use std::str::FromStr;
 use std::time::Duration;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteRow, SqliteSynchronous};
 use sqlx::{Row, SqlitePool};
@@ -19,6 +22,7 @@ use sqlx::{Row, SqlitePool};
 use crate::atlas::{Atlas, Bifurcation, Branch, BranchOrbit};
 use crate::continuation::{Progress, StopReason};
 use crate::gait::{Gait, Subspace};
+use crate::locus::{LocusRequest, Parameter};
 use crate::model::ModelParams;
 use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::OrbitVector;
@@ -227,21 +231,98 @@ impl JobStatus {
     }
 }
 
+/// A locus request as it is cached and run: the point's label in upper
+/// case, the parameter, the interval and the spacing of the points (the
+/// default made explicit), each `-0` written as `0`. Equal requests give
+/// equal specs, whatever the parameter's spelling or an omitted step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LocusSpec {
+    pub point: String,
+    pub parameter: Parameter,
+    pub from: f64,
+    pub to: f64,
+    pub step: f64,
+}
+
+impl LocusSpec {
+    /// The request of the numerical core.
+    pub fn request(&self) -> LocusRequest {
+        LocusRequest { label: self.point.clone(), parameter: self.parameter, from: self.from, to: self.to, step: Some(self.step) }
+    }
+}
+
+/// What a job computes. As JSON (in a job's view) the kind is the `kind`
+/// member, next to the request's own members.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Work {
+    /// The orbit of a gait at an apex speed.
+    Gait { gait: Gait, speed: f64 },
+    /// The locus of a bifurcation point over a model parameter.
+    Locus { locus: LocusSpec },
+}
+
+impl Work {
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Work::Gait { .. } => "gait",
+            Work::Locus { .. } => "locus",
+        }
+    }
+}
+
+impl std::fmt::Display for Work {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Work::Gait { gait, speed } => write!(f, "{gait} at speed {speed}"),
+            Work::Locus { locus } => write!(
+                f,
+                "locus of {} over {} in [{}, {}] step {}",
+                locus.point,
+                locus.parameter.name(),
+                locus.from,
+                locus.to,
+                locus.step
+            ),
+        }
+    }
+}
+
 /// A row of `jobs`.
 #[derive(Clone, Debug)]
 pub struct JobRow {
     pub id: String,
     pub model_id: String,
-    pub gait: Gait,
-    pub speed: f64,
+    pub work: Work,
     pub status: JobStatus,
     pub progress: Option<Progress>,
-    pub result_orbit: Option<i64>,
+    /// The result: an orbit for a gait job, a locus for a locus job.
+    pub result: Option<i64>,
     pub error: Option<crate::api::error::Problem>,
     /// How many times the job started running.
     pub attempts: i64,
     pub created_at: String,
     pub updated_at: String,
+}
+
+/// A row of `loci`: a cached locus.
+#[derive(Clone, Debug)]
+pub struct LocusRow {
+    pub id: i64,
+    pub model_id: String,
+    pub spec: LocusSpec,
+    /// The library's `Vec<Locus>` as JSON.
+    pub loci: serde_json::Value,
+    pub created_at: String,
+}
+
+/// A cached locus without its curves.
+#[derive(Clone, Debug)]
+pub struct LocusSummary {
+    pub id: i64,
+    pub model_id: String,
+    pub spec: LocusSpec,
+    pub created_at: String,
 }
 
 /// A handle on the database; cheap to clone.
@@ -399,7 +480,7 @@ impl Store {
             });
         }
         let bifurcations = self.bifurcations(model_id).await?.into_iter().map(|b| b.bifurcation).collect();
-        Ok(Some(Atlas { branches, bifurcations }))
+        Ok(Some(Atlas { branches, bifurcations, seeding: Default::default() }))
     }
 
     /// The branches of a model, in atlas order.
@@ -508,32 +589,42 @@ impl Store {
         Ok(sqlx::query("SELECT COUNT(*) AS n FROM orbits").fetch_one(&self.pool).await?.try_get("n")?)
     }
 
-    pub async fn insert_job(&self, id: &str, model_id: &str, gait: Gait, speed: f64) -> Result<(), StoreError> {
-        sqlx::query("INSERT INTO jobs (id, model_id, gait, speed, status) VALUES (?, ?, ?, ?, 'queued')")
+    pub async fn insert_job(&self, id: &str, model_id: &str, work: &Work) -> Result<(), StoreError> {
+        let (gait, speed, locus) = match work {
+            Work::Gait { gait, speed } => (Some(gait.name()), Some(*speed), None),
+            Work::Locus { locus } => (None, None, Some(to_json(locus))),
+        };
+        sqlx::query("INSERT INTO jobs (id, model_id, kind, gait, speed, locus, status) VALUES (?, ?, ?, ?, ?, ?, 'queued')")
             .bind(id)
             .bind(model_id)
-            .bind(gait.name())
+            .bind(work.kind())
+            .bind(gait)
             .bind(speed)
+            .bind(locus)
             .execute(&self.pool)
             .await?;
         Ok(())
     }
 
-    /// Updates a job's status and what it has to show for it.
+    /// Updates a job's status and what it has to show for it; `result`
+    /// is an orbit or a locus, by the job's kind.
     pub async fn update_job(
         &self,
         id: &str,
         status: JobStatus,
         progress: Option<&Progress>,
-        result_orbit: Option<i64>,
+        result: Option<i64>,
         error: Option<&crate::api::error::Problem>,
     ) -> Result<(), StoreError> {
         sqlx::query(&format!(
-            "UPDATE jobs SET status = ?, progress = ?, result_orbit = ?, error = ?, updated_at = {NOW} WHERE id = ?"
+            "UPDATE jobs SET status = ?, progress = ?, \
+             result_orbit = CASE WHEN kind = 'gait' THEN ? END, result_locus = CASE WHEN kind = 'locus' THEN ? END, \
+             error = ?, updated_at = {NOW} WHERE id = ?"
         ))
         .bind(status.as_str())
         .bind(progress.map(to_json))
-        .bind(result_orbit)
+        .bind(result)
+        .bind(result)
         .bind(error.map(to_json))
         .bind(id)
         .execute(&self.pool)
@@ -578,7 +669,80 @@ impl Store {
             .await?;
         rows.iter().map(job_from_row).collect()
     }
+
+    /// The cached locus for a request on a model.
+    pub async fn locus(&self, model_id: &str, spec: &LocusSpec) -> Result<Option<LocusRow>, StoreError> {
+        let row = sqlx::query(&format!(
+            "{LOCUS_SELECT} WHERE model_id = ? AND label = ? AND parameter = ? AND from_value = ? AND to_value = ? AND step = ?"
+        ))
+        .bind(model_id)
+        .bind(&spec.point)
+        .bind(spec.parameter.name())
+        .bind(spec.from)
+        .bind(spec.to)
+        .bind(spec.step)
+        .fetch_optional(&self.pool)
+        .await?;
+        row.as_ref().map(locus_from_row).transpose()
+    }
+
+    /// A cached locus of a model by its id.
+    pub async fn locus_by_id(&self, model_id: &str, id: i64) -> Result<Option<LocusRow>, StoreError> {
+        let row = sqlx::query(&format!("{LOCUS_SELECT} WHERE model_id = ? AND id = ?"))
+            .bind(model_id)
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?;
+        row.as_ref().map(locus_from_row).transpose()
+    }
+
+    /// The cached loci of a model, oldest first, without their curves.
+    pub async fn loci(&self, model_id: &str) -> Result<Vec<LocusSummary>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT id, model_id, label, parameter, from_value, to_value, step, created_at FROM loci \
+             WHERE model_id = ? ORDER BY id",
+        )
+        .bind(model_id)
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter()
+            .map(|row| {
+                Ok(LocusSummary {
+                    id: row.try_get("id")?,
+                    model_id: row.try_get("model_id")?,
+                    spec: locus_spec_from_row(row)?,
+                    created_at: row.try_get("created_at")?,
+                })
+            })
+            .collect()
+    }
+
+    /// Caches a locus (keeping an earlier one for the same request: a
+    /// cached locus is never replaced) and returns the id of the cached
+    /// row.
+    pub async fn insert_locus(&self, model_id: &str, spec: &LocusSpec, loci: &serde_json::Value) -> Result<i64, StoreError> {
+        sqlx::query(
+            "INSERT INTO loci (model_id, label, parameter, from_value, to_value, step, loci) VALUES (?, ?, ?, ?, ?, ?, ?) \
+             ON CONFLICT (model_id, label, parameter, from_value, to_value, step) DO NOTHING",
+        )
+        .bind(model_id)
+        .bind(&spec.point)
+        .bind(spec.parameter.name())
+        .bind(spec.from)
+        .bind(spec.to)
+        .bind(spec.step)
+        .bind(to_json(loci))
+        .execute(&self.pool)
+        .await?;
+        match self.locus(model_id, spec).await? {
+            Some(row) => Ok(row.id),
+            None => Err(corrupt("loci", "a locus just inserted cannot be read back")),
+        }
+    }
 }
+
+const LOCUS_SELECT: &str =
+    "SELECT id, model_id, label, parameter, from_value, to_value, step, loci, created_at FROM loci";
 
 const BRANCH_SELECT: &str = "SELECT b.id, b.model_id, b.idx, b.gait, b.gaits, b.subspace, b.parent_idx, b.from_bifurcation, \
      b.mirror_of_idx, b.speed_min, b.speed_max, b.stop_reason, \
@@ -587,8 +751,8 @@ const BRANCH_SELECT: &str = "SELECT b.id, b.model_id, b.idx, b.gait, b.gaits, b.
 const ORBIT_SELECT: &str = "SELECT id, model_id, branch_id, seq, request_speed, gait, speed, dphi, period, mean_speed, \
      stable, max_abs_residual, orbit, multipliers FROM orbits";
 
-const JOB_SELECT: &str =
-    "SELECT id, model_id, gait, speed, status, progress, result_orbit, error, attempts, created_at, updated_at FROM jobs";
+const JOB_SELECT: &str = "SELECT id, model_id, kind, gait, speed, locus, status, progress, result_orbit, result_locus, error, \
+     attempts, created_at, updated_at FROM jobs";
 
 async fn insert_orbit(
     tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
@@ -668,18 +832,52 @@ fn orbit_from_row(row: &SqliteRow) -> Result<OrbitRow, StoreError> {
 
 fn job_from_row(row: &SqliteRow) -> Result<JobRow, StoreError> {
     let t = "jobs";
+    let kind: String = row.try_get("kind")?;
+    let (work, result) = match kind.as_str() {
+        "gait" => {
+            let gait = row.try_get::<Option<String>, _>("gait")?.ok_or_else(|| corrupt(t, "a gait job without a gait"))?;
+            let speed = row.try_get::<Option<f64>, _>("speed")?.ok_or_else(|| corrupt(t, "a gait job without a speed"))?;
+            (Work::Gait { gait: parse_gait(t, &gait)?, speed }, row.try_get("result_orbit")?)
+        }
+        "locus" => {
+            let locus = row.try_get::<Option<String>, _>("locus")?.ok_or_else(|| corrupt(t, "a locus job without its request"))?;
+            (Work::Locus { locus: parse_json(t, &locus)? }, row.try_get("result_locus")?)
+        }
+        other => return Err(corrupt(t, format!("kind `{other}`"))),
+    };
     Ok(JobRow {
         id: row.try_get("id")?,
         model_id: row.try_get("model_id")?,
-        gait: parse_gait(t, &row.try_get::<String, _>("gait")?)?,
-        speed: row.try_get("speed")?,
+        work,
         status: JobStatus::parse(&row.try_get::<String, _>("status")?)?,
         progress: row.try_get::<Option<String>, _>("progress")?.map(|p| parse_json(t, &p)).transpose()?,
-        result_orbit: row.try_get("result_orbit")?,
+        result,
         error: row.try_get::<Option<String>, _>("error")?.map(|p| parse_json(t, &p)).transpose()?,
         attempts: row.try_get("attempts")?,
         created_at: row.try_get("created_at")?,
         updated_at: row.try_get("updated_at")?,
+    })
+}
+
+fn locus_spec_from_row(row: &SqliteRow) -> Result<LocusSpec, StoreError> {
+    let t = "loci";
+    let parameter: String = row.try_get("parameter")?;
+    Ok(LocusSpec {
+        point: row.try_get("label")?,
+        parameter: Parameter::from_str(&parameter).map_err(|e| corrupt(t, e))?,
+        from: row.try_get("from_value")?,
+        to: row.try_get("to_value")?,
+        step: row.try_get("step")?,
+    })
+}
+
+fn locus_from_row(row: &SqliteRow) -> Result<LocusRow, StoreError> {
+    Ok(LocusRow {
+        id: row.try_get("id")?,
+        model_id: row.try_get("model_id")?,
+        spec: locus_spec_from_row(row)?,
+        loci: parse_json("loci", &row.try_get::<String, _>("loci")?)?,
+        created_at: row.try_get("created_at")?,
     })
 }
 
@@ -706,5 +904,80 @@ mod tests {
         assert!(text.starts_with("{\"leg_stiffness\":10.0,\"swing_stiffness\":20.0"));
         let back: ModelParams = serde_json::from_str(&text).unwrap();
         assert_eq!(back, ModelParams::default());
+    }
+
+    fn spec(step: f64) -> LocusSpec {
+        LocusSpec { point: "A".into(), parameter: Parameter::ComFromHindHip, from: 0.49, to: 0.51, step }
+    }
+
+    /// A database made by the first schema, with a finished and an
+    /// unfinished gait job, keeps both through the migration that gives
+    /// jobs a kind, and then takes locus jobs and loci.
+    #[tokio::test]
+    async fn the_loci_migration_keeps_every_job() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("old.db");
+        let first = dir.path().join("first");
+        std::fs::create_dir(&first).unwrap();
+        let init = "20261212000000_init.sql";
+        std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join("migrations").join(init), first.join(init)).unwrap();
+        {
+            let options = SqliteConnectOptions::new().filename(&path).create_if_missing(true).foreign_keys(true);
+            let pool = SqlitePoolOptions::new().max_connections(1).connect_with(options).await.unwrap();
+            sqlx::migrate::Migrator::new(first.as_path()).await.unwrap().run(&pool).await.unwrap();
+            let params = ModelParams::default();
+            sqlx::query("INSERT INTO models (id, params) VALUES (?, ?)")
+                .bind(model_id(&params))
+                .bind(canonical_params(&params))
+                .execute(&pool)
+                .await
+                .unwrap();
+            for (id, status) in [("done", "succeeded"), ("waiting", "queued")] {
+                sqlx::query("INSERT INTO jobs (id, model_id, gait, speed, status, attempts) VALUES (?, ?, 'BG', 5.0, ?, 1)")
+                    .bind(id)
+                    .bind(model_id(&params))
+                    .bind(status)
+                    .execute(&pool)
+                    .await
+                    .unwrap();
+            }
+            pool.close().await;
+        }
+        let store = Store::open(&path).await.unwrap();
+        let done = store.job("done").await.unwrap().unwrap();
+        assert_eq!(done.work, Work::Gait { gait: Gait::BG, speed: 5.0 });
+        assert_eq!((done.status, done.attempts, done.result), (JobStatus::Succeeded, 1, None));
+        let unfinished = store.unfinished_jobs().await.unwrap();
+        assert_eq!(unfinished.iter().map(|j| j.id.as_str()).collect::<Vec<_>>(), ["waiting"]);
+
+        let model = model_id(&ModelParams::default());
+        let work = Work::Locus { locus: spec(0.005) };
+        store.insert_job("locus", &model, &work).await.unwrap();
+        let id = store.insert_locus(&model, &spec(0.005), &serde_json::json!([{"label": "A"}])).await.unwrap();
+        store.update_job("locus", JobStatus::Succeeded, None, Some(id), None).await.unwrap();
+        let job = store.job("locus").await.unwrap().unwrap();
+        assert_eq!((job.work, job.result), (work, Some(id)));
+        store.close().await;
+    }
+
+    /// A locus is cached once per request; a later insert for the same
+    /// request keeps the first, another step is another locus.
+    #[tokio::test]
+    async fn a_cached_locus_is_never_replaced() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("t.db")).await.unwrap();
+        let model = store.upsert_model(&ModelParams::default()).await.unwrap();
+        let first = store.insert_locus(&model, &spec(0.005), &serde_json::json!(["first"])).await.unwrap();
+        let again = store.insert_locus(&model, &spec(0.005), &serde_json::json!(["second"])).await.unwrap();
+        assert_eq!(first, again);
+        let row = store.locus(&model, &spec(0.005)).await.unwrap().unwrap();
+        assert_eq!(row.loci, serde_json::json!(["first"]));
+        assert_eq!(row.spec, spec(0.005));
+        let other = store.insert_locus(&model, &spec(0.01), &serde_json::json!(["other"])).await.unwrap();
+        assert_ne!(other, first);
+        let listed: Vec<i64> = store.loci(&model).await.unwrap().iter().map(|l| l.id).collect();
+        assert_eq!(listed, [first, other]);
+        assert!(store.locus_by_id("0000000000000000", first).await.unwrap().is_none());
+        store.close().await;
     }
 }
