@@ -1006,6 +1006,40 @@ components:
             error: { type: [string, "null"] }
             computed_at: { type: [string, "null"] }
             branches: { type: integer }
+            homotopy_from:
+              description: >-
+                For a model without an in-place hop (COM off centre, or hind and
+                front legs making a vertical stance pitch): the fore-aft symmetric
+                model (same parameters, lb = 0.5, kr = 1) whose branches were
+                carried to this one. Null when the atlas started from the
+                model's own in-place hop.
+              oneOf:
+                - { $ref: "#/components/schemas/CanonicalModelParams" }
+                - { type: "null" }
+            homotopy_samples:
+              description: >-
+                Every orbit of the symmetric model carried to this model at fixed
+                apex speed and what became of it; null before the atlas exists.
+              type: [array, "null"]
+              items:
+                type: object
+                required: [gait, speed, subspace, outcome]
+                properties:
+                  gait: { type: string }
+                  speed: { type: number, description: Apex speed of the sample. }
+                  subspace: { type: string }
+                  outcome:
+                    type: string
+                    enum: [arrived, on_branch, vanished, not_followed]
+                    description: >-
+                      arrived: it started the root branches `branches`; on_branch:
+                      it landed on `branch`, started by an earlier sample; vanished:
+                      its branch folded back or vanished a fraction `reached` of the
+                      way, for `reason`; not_followed: the atlas was full.
+                  branches: { type: array, items: { type: integer } }
+                  branch: { type: integer }
+                  reached: { type: number }
+                  reason: { type: string }
         links:
           type: object
           properties:

@@ -961,6 +961,41 @@ async fn real_atlas_bounding_at_speed_5_is_solved_cached_and_kept_across_restart
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_atlas_an_off_centre_model_never_seen_is_answered_by_homotopy() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    // COM towards the hind legs: no in-place hop, no pronking; BG exists
+    // at intermediate speeds (MODEL.md §4).
+    let orbit = solve(&server, &json!({"model": {"lb": 0.45}, "gait": "BG", "speed": 4.0})).await;
+    assert_eq!(orbit["gait"], "BG");
+    assert!((orbit["speed"].as_f64().unwrap() - 4.0).abs() <= 1e-9);
+    assert!(orbit["max_abs_residual"].as_f64().unwrap() <= 1e-9, "{orbit}");
+    let check: Value = server
+        .post("/v1/residual", &json!({"model": {"lb": 0.45}, "orbit": orbit_vector(&orbit)}))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert!(check["max_abs_residual"].as_f64().unwrap() <= 1e-9, "{check}");
+    // The model says where its atlas came from, sample by sample.
+    let model_id = orbit["model_id"].as_str().unwrap().to_string();
+    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    assert_eq!(model["atlas"]["homotopy_from"]["com_from_hind_hip"], 0.5, "{model}");
+    let samples = model["atlas"]["homotopy_samples"].as_array().unwrap();
+    assert!(samples.iter().any(|s| s["outcome"] == "arrived"), "{samples:?}");
+    // Pronking at a forward speed is absent here: 422 naming intervals.
+    let r = server.post("/v1/gaits", &json!({"model": {"lb": 0.45}, "gait": "PF", "speed": 2.0})).await;
+    let p = problem(r, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert!(p["intervals"].is_array(), "{p}");
+    // After a restart the homotopy report is still there.
+    server.stop().await;
+    let server = Server::start(&db, real_engine()).await;
+    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    assert_eq!(model["atlas"]["homotopy_samples"].as_array().unwrap().len(), samples.len());
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn real_atlas_trajectory_in_si_units_as_json_and_csv() {
     let (_dir, db) = temp_db();
     let server = Server::start(&db, real_engine()).await;

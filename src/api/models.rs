@@ -47,6 +47,10 @@ async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Re
             "error": model.atlas_error,
             "computed_at": model.atlas_at,
             "branches": branch_count,
+            // Where the atlas started: null for an in-place hop, else the
+            // centred model and each carried sample's outcome.
+            "homotopy_from": model.atlas_seeding.as_ref().and_then(|s| s.homotopy_from),
+            "homotopy_samples": model.atlas_seeding.as_ref().map(|s| &s.samples),
         },
         "links": {
             "self": links::model(&model.id),

@@ -152,6 +152,9 @@ pub struct ModelRow {
     pub atlas_error: Option<String>,
     pub created_at: String,
     pub atlas_at: Option<String>,
+    /// How the atlas was started (`None` before it is computed, or for an
+    /// atlas stored before this was recorded).
+    pub atlas_seeding: Option<crate::atlas::Seeding>,
 }
 
 /// A row of `branches`, with the number of its orbits.
@@ -372,7 +375,9 @@ impl Store {
     }
 
     pub async fn model(&self, id: &str) -> Result<Option<ModelRow>, StoreError> {
-        let row = sqlx::query("SELECT id, params, atlas_status, atlas_error, created_at, atlas_at FROM models WHERE id = ?")
+        let row = sqlx::query(
+            "SELECT id, params, atlas_status, atlas_error, created_at, atlas_at, atlas_seeding FROM models WHERE id = ?",
+        )
             .bind(id)
             .fetch_optional(&self.pool)
             .await?;
@@ -384,6 +389,10 @@ impl Store {
                 atlas_error: row.try_get("atlas_error")?,
                 created_at: row.try_get("created_at")?,
                 atlas_at: row.try_get("atlas_at")?,
+                atlas_seeding: row
+                    .try_get::<Option<String>, _>("atlas_seeding")?
+                    .map(|text| parse_json("models", &text))
+                    .transpose()?,
             })
         })
         .transpose()
@@ -446,8 +455,9 @@ impl Store {
             .await?;
         }
         sqlx::query(&format!(
-            "UPDATE models SET atlas_status = 'ready', atlas_error = NULL, atlas_at = {NOW} WHERE id = ?"
+            "UPDATE models SET atlas_status = 'ready', atlas_error = NULL, atlas_at = {NOW}, atlas_seeding = ? WHERE id = ?"
         ))
+        .bind(to_json(&atlas.seeding))
         .bind(model_id)
         .execute(&mut *tx)
         .await?;
@@ -457,10 +467,10 @@ impl Store {
 
     /// The stored atlas of a model, if it is ready.
     pub async fn load_atlas(&self, model_id: &str) -> Result<Option<Atlas>, StoreError> {
-        match self.model(model_id).await? {
-            Some(m) if m.atlas_status == AtlasStatus::Ready => {}
+        let seeding = match self.model(model_id).await? {
+            Some(m) if m.atlas_status == AtlasStatus::Ready => m.atlas_seeding.unwrap_or_default(),
             _ => return Ok(None),
-        }
+        };
         let rows = self.branches(model_id).await?;
         let mut branches = Vec::with_capacity(rows.len());
         for row in rows {
@@ -480,7 +490,7 @@ impl Store {
             });
         }
         let bifurcations = self.bifurcations(model_id).await?.into_iter().map(|b| b.bifurcation).collect();
-        Ok(Some(Atlas { branches, bifurcations, seeding: Default::default() }))
+        Ok(Some(Atlas { branches, bifurcations, seeding }))
     }
 
     /// The branches of a model, in atlas order.
