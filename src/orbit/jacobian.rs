@@ -159,25 +159,21 @@ pub fn linearize_in(
     u: &[f64; ORBIT_DIM],
     basis: &DMatrix<f64>,
 ) -> Result<Linearization, StrideError> {
-    assert_eq!(basis.nrows(), ORBIT_DIM, "basis must have 22 rows");
-    // Monomorphised sizes: the symmetry subspaces have 5, 8 or 14
-    // directions (anything else rounds up to the next size); beyond 15
-    // directions (18 and 22) the per-piece composition is cheaper.
-    match basis.ncols() {
-        0..=4 => evaluate::<4>(model, solver, u, basis),
-        5..=8 => evaluate::<8>(model, solver, u, basis),
-        9..=14 => evaluate::<14>(model, solver, u, basis),
-        15..=22 => {
-            let full = evaluate_composed(model, solver, u)?;
-            let jacobian = if basis.ncols() == ORBIT_DIM && basis.is_identity(0.0) { full.jacobian } else { &full.jacobian * basis };
-            Ok(Linearization { jacobian, ..full })
-        }
-        m => panic!("basis with {m} columns exceeds the 22 unknowns"),
+    // Beyond 15 directions (the 18- and 22-direction subspaces) the
+    // per-piece composition is cheaper.
+    if basis.ncols() <= STATE_DIM || basis.ncols() > ORBIT_DIM {
+        return linearize_through_stride(model, solver, u, basis);
     }
+    assert_eq!(basis.nrows(), ORBIT_DIM, "basis must have 22 rows");
+    let full = evaluate_composed(model, solver, u)?;
+    let jacobian = if basis.ncols() == ORBIT_DIM && basis.is_identity(0.0) { full.jacobian } else { &full.jacobian * basis };
+    Ok(Linearization { jacobian, ..full })
 }
 
 /// Residual and `J E` by dual numbers through the whole stride, for any
-/// basis (tests compare it with the per-piece composition).
+/// basis (tests compare it with the per-piece composition). Monomorphised
+/// sizes: the symmetry subspaces have 5, 8, 14, 18 or 22 directions;
+/// anything else rounds up to the next size.
 pub fn linearize_through_stride(
     model: &Model,
     solver: &Dop853,
