@@ -183,3 +183,19 @@ fn atlas_of_an_off_centre_model_reports_its_homotopy_and_folds() {
     let branches = v["branches"].as_array().unwrap();
     assert!(branches.iter().all(|b| b["speed_folds"].is_array()));
 }
+
+#[test]
+fn solve_on_a_model_never_seen_finds_the_gait_by_homotopy_or_says_it_is_absent() {
+    let model = r#"{"lb": 0.45, "kr": 1.1}"#;
+    let (code, out, err) = run(&["solve", "--gait", "BG", "--speed", "4", "--model", model], "");
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["gait"], "BG");
+    assert!((v["speed"].as_f64().unwrap() - 4.0).abs() <= 1e-9);
+    assert!(v["max_abs_residual"].as_f64().unwrap() <= 1e-9);
+    assert_eq!(v["parameters_used"]["stiffness_ratio"], 1.1);
+    // Pronking does not exist at a forward speed on this model.
+    let (code, _, err) = run(&["solve", "--gait", "PF", "--speed", "3", "--model", model], "");
+    assert_ne!(code, 0);
+    assert!(err.contains("does not exist at apex speed 3"), "{err}");
+}
