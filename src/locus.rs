@@ -324,7 +324,6 @@ pub fn follow(model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &d
     for (b, mut arms) in per_breaking.into_iter().enumerate() {
         let breaking = breakings[b];
         let here = locus_point(model, start_value, bif.orbit);
-        let sides = |first: bool| if first { "below" } else { "above" };
         if arms.is_empty() {
             let ends = vec![format!("no continuation of the point found next to {} = {start_value}", request.parameter.name())];
             loci.push(Locus { label: request.label.clone(), breaking, parameter: request.parameter, points: vec![here], ends });
@@ -342,12 +341,9 @@ pub fn follow(model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &d
                 points.extend(rest);
                 ends.extend(end);
             } else {
-                let below = points.first().is_some_and(|p| p.value < start_value);
-                ends.push(format!(
-                    "no other continuation of the point {} {} = {start_value}",
-                    sides(!below),
-                    request.parameter.name()
-                ));
+                // The one arm leaves on one side; nothing was found on the other.
+                let other_side = if points.first().is_some_and(|p| p.value < start_value) { "above" } else { "below" };
+                ends.push(format!("no continuation of the point {other_side} {} = {start_value}", request.parameter.name()));
             }
             loci.push(Locus { label: request.label.clone(), breaking, parameter: request.parameter, points, ends });
         }
