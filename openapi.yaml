@@ -1032,10 +1032,14 @@ components:
                     type: string
                     enum: [arrived, on_branch, vanished, not_followed]
                     description: >-
-                      arrived: it started the root branches `branches`; on_branch:
+                      arrived: it reached the model at apex speed `arrival_speed`
+                      (its own, unless the orbit of that speed folded away and it
+                      drifted along its family) and started the root branches
+                      `branches`; on_branch:
                       it landed on `branch`, started by an earlier sample; vanished:
                       its branch folded back or vanished a fraction `reached` of the
                       way, for `reason`; not_followed: the atlas was full.
+                  arrival_speed: { type: number }
                   branches: { type: array, items: { type: integer } }
                   branch: { type: integer }
                   reached: { type: number }

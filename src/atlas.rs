@@ -198,8 +198,10 @@ pub struct CarriedSample {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "outcome", rename_all = "snake_case")]
 pub enum CarryOutcome {
-    /// It arrived and started these branches (both directions in speed).
-    Arrived { branches: Vec<usize> },
+    /// It arrived, at apex speed `arrival_speed` (its own, unless the
+    /// orbit of its speed folded away on the way and it drifted along its
+    /// family), and started these branches (both directions in speed).
+    Arrived { arrival_speed: f64, branches: Vec<usize> },
     /// It arrived on a branch started by an earlier sample.
     OnBranch { branch: usize },
     /// Its branch folded back or vanished on the way: `reached` is the
@@ -496,9 +498,9 @@ fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Resu
     for (group, outcome) in roots {
         let Some(sample) = atlas.seeding.samples.get_mut(group - 1) else { continue };
         match (&mut sample.outcome, outcome) {
-            (CarryOutcome::Arrived { branches }, RootOutcome::Branch(id)) => branches.push(id),
+            (CarryOutcome::Arrived { branches, .. }, RootOutcome::Branch(id)) => branches.push(id),
             (o @ CarryOutcome::Arrived { .. }, RootOutcome::Duplicate(id)) => {
-                if matches!(o, CarryOutcome::Arrived { branches } if branches.is_empty()) {
+                if matches!(o, CarryOutcome::Arrived { branches, .. } if branches.is_empty()) {
                     *o = CarryOutcome::OnBranch { branch: id };
                 }
             }
@@ -506,7 +508,7 @@ fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Resu
         }
     }
     for sample in &mut atlas.seeding.samples {
-        if matches!(&sample.outcome, CarryOutcome::Arrived { branches } if branches.is_empty()) {
+        if matches!(&sample.outcome, CarryOutcome::Arrived { branches, .. } if branches.is_empty()) {
             sample.outcome = CarryOutcome::NotFollowed;
         }
     }
@@ -590,8 +592,12 @@ fn homotopy_tasks(
             samples.push((orbit.gait, subspace, orbit.orbit));
         }
     }
+    // At fixed speed first; where the orbit of that speed folds away, let
+    // it drift along its family instead (any orbit of the family seeds it).
     let carried = parallel_map(&samples, options.threads, |(_, subspace, orbit)| {
-        crate::homotopy::carry(&anchor_params, &model.params, orbit, *subspace)
+        use crate::homotopy::{carry_holding, Hold};
+        carry_holding(&anchor_params, &model.params, orbit, *subspace, Hold::Speed)
+            .or_else(|_| carry_holding(&anchor_params, &model.params, orbit, *subspace, Hold::Nothing))
     });
     let mut tasks = Vec::new();
     let mut report = Vec::new();
@@ -614,7 +620,7 @@ fn homotopy_tasks(
                             group: index + 1,
                         });
                     }
-                    CarryOutcome::Arrived { branches: Vec::new() }
+                    CarryOutcome::Arrived { arrival_speed: start.speed(), branches: Vec::new() }
                 }
             },
         };
@@ -653,7 +659,7 @@ fn lies_on(orbit: &OrbitVector, curve: &[OrbitVector]) -> bool {
         let b = DVector::from_row_slice(&w[1].0);
         let ab = &b - &a;
         let t = ((&o - &a).dot(&ab) / ab.norm_squared().max(1e-300)).clamp(0.0, 1.0);
-        (&o - &a - ab * t).norm() < 1e-2
+        (&o - &a - &ab * t).norm() < 1e-2
     })
 }
 
@@ -686,9 +692,23 @@ impl Curve {
 /// homotopy root, one from another sample; both directions from one
 /// sample start at the same orbit).
 fn walked_before(curves: &[Curve], task: &Task) -> Option<usize> {
+    // The start and its mirror images under the leg swaps that keep the
+    // subspace (a homotopy sample can land on the mirror image of a
+    // branch; a pitchfork daughter's mirror is a branch of its own).
+    let swaps: &[Permutation] = match task.subspace {
+        Subspace::FrontSync => &[Permutation::SwapHind],
+        Subspace::HindSync => &[Permutation::SwapFront],
+        Subspace::Full => &[Permutation::SwapHind, Permutation::SwapFront, Permutation::SwapLeftRight],
+        _ => &[],
+    };
+    let starts: Vec<OrbitVector> = std::iter::once(task.start).chain(swaps.iter().map(|p| p.apply(&task.start))).collect();
     curves
         .iter()
-        .find(|c| c.subspace == task.subspace && (task.group == 0 || c.group != task.group) && lies_on(&task.start, &c.orbits))
+        .find(|c| {
+            c.subspace == task.subspace
+                && (task.group == 0 || c.group != task.group)
+                && starts.iter().any(|s| lies_on(s, &c.orbits))
+        })
         .map(|c| c.branch)
 }
 

@@ -37,11 +37,37 @@ pub fn interpolate(from: &ModelParams, to: &ModelParams, s: f64) -> ModelParams 
     }
 }
 
+/// What a homotopy holds fixed while the parameters move.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Hold {
+    /// The apex speed: the orbit arrives at the speed it left with.
+    Speed,
+    /// Nothing: each step lands on the nearest orbit of the family
+    /// (minimum-norm correction), so the orbit drifts along its family
+    /// where the orbit of its speed folds away. For seeding an atlas,
+    /// where any orbit of the family will do.
+    Nothing,
+}
+
 /// Carries `orbit` (an orbit of `from`) to the model `to` at its apex
 /// speed, inside `subspace`.
 pub fn carry(from: &ModelParams, to: &ModelParams, orbit: &OrbitVector, subspace: Subspace) -> Result<OrbitVector, HomotopyError> {
+    carry_holding(from, to, orbit, subspace, Hold::Speed)
+}
+
+/// Carries `orbit` from `from` to `to` inside `subspace`, holding `hold`.
+pub fn carry_holding(
+    from: &ModelParams,
+    to: &ModelParams,
+    orbit: &OrbitVector,
+    subspace: Subspace,
+    hold: Hold,
+) -> Result<OrbitVector, HomotopyError> {
     to.validate()?;
-    let speed = orbit.speed();
+    let constraint = match hold {
+        Hold::Speed => Constraint::Speed(orbit.speed()),
+        Hold::Nothing => Constraint::None,
+    };
     let corrector = Corrector::default().with_basis(Some(subspace.basis()));
     let (mut s, mut ds) = (0.0_f64, 0.25_f64);
     let mut current = *orbit;
@@ -57,7 +83,7 @@ pub fn carry(from: &ModelParams, to: &ModelParams, orbit: &OrbitVector, subspace
                 guess.0[i] += (current.0[i] - prev.0[i]) * scale;
             }
         }
-        match corrector.correct(&model, &guess, &Constraint::Speed(speed)) {
+        match corrector.correct(&model, &guess, &constraint) {
             Ok(out) => {
                 previous = Some((s, current));
                 current = out.orbit;
@@ -108,5 +134,15 @@ mod tests {
         let r = residual(&to.build().unwrap(), &out.0).unwrap();
         assert!(max_abs(&r) <= 1e-10);
         assert!((out.speed() - pronk.speed()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn holding_nothing_still_lands_on_an_orbit_of_the_target_model() {
+        let from = ModelParams::default();
+        let to = ModelParams { com_from_hind_hip: 0.6, ..from };
+        let pronk = slow_pronk(&from);
+        let out = carry_holding(&from, &to, &pronk, Subspace::Bounding, Hold::Nothing).unwrap();
+        let r = residual(&to.build().unwrap(), &out.0).unwrap();
+        assert!(max_abs(&r) <= 1e-10);
     }
 }

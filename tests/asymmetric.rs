@@ -40,7 +40,8 @@ fn check_periodic_and_no_pronking(model: &Model, atlas: &Atlas) {
     let mut started = 0;
     for s in &seeding.samples {
         match &s.outcome {
-            CarryOutcome::Arrived { branches } => {
+            CarryOutcome::Arrived { branches, arrival_speed } => {
+                assert!(arrival_speed.is_finite());
                 started += branches.len();
                 for &b in branches {
                     assert!(atlas.branches[b].parent.is_none() && atlas.branches[b].subspace == s.subspace);
