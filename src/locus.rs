@@ -22,9 +22,11 @@
 //! branch unfolds. What persists is what else happens at A: the left/right
 //! symmetry of each leg pair breaks there (MODEL.md §4: the half-bounding
 //! branches join PF at A), and left/right symmetry is exact on every
-//! model. So A is followed as the two pitchforks of the bounding family at
-//! which the hind pair (HG/HE join) and the front pair (FG/FE join) split;
-//! at `lb = 0.5` both are A itself.
+//! model. So over `lb` or `kr`, A is followed as the two pitchforks of the
+//! bounding family at which the hind pair (HG/HE join) and the front pair
+//! (FG/FE join) split; at `lb = 0.5` both are A itself. Over a parameter
+//! that keeps the model fore-aft symmetric (k, ks, J, l), A stays a branch
+//! point of pronking and is followed as one.
 
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
@@ -234,7 +236,12 @@ pub fn follow(model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &d
         available: atlas.bifurcations.iter().map(|b| b.label.as_str()).collect::<Vec<_>>().join(", "),
     })?;
     let parent = &atlas.branches[bif.on_branch];
-    let breakings: Vec<Breaking> = if parent.subspace == Subspace::Pronking {
+    // A over a parameter that keeps the model fore-aft symmetric stays a
+    // branch point of pronking, and is followed as one; otherwise pronking
+    // is gone and A is followed as the two left/right pitchforks.
+    let keeps_pronking = model.params.is_fore_aft_symmetric()
+        && !matches!(request.parameter, Parameter::ComFromHindHip | Parameter::StiffnessRatio);
+    let breakings: Vec<Breaking> = if parent.subspace == Subspace::Pronking && !keeps_pronking {
         // A: the two left/right pitchforks of the bounding family.
         vec![
             Breaking { from: Subspace::Bounding, into: Subspace::FrontSync },
@@ -344,6 +351,11 @@ pub fn follow(model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &d
                 // The one arm leaves on one side; nothing was found on the other.
                 let other_side = if points.first().is_some_and(|p| p.value < start_value) { "above" } else { "below" };
                 ends.push(format!("no continuation of the point {other_side} {} = {start_value}", request.parameter.name()));
+            }
+            // Start from the lower parameter value where the arms allow.
+            if points.first().map(|p| p.value) > points.last().map(|p| p.value) {
+                points.reverse();
+                ends.reverse();
             }
             loci.push(Locus { label: request.label.clone(), breaking, parameter: request.parameter, points, ends });
         }
@@ -527,12 +539,21 @@ fn at_speed(
     let subspace = breaking.from;
     let corrector = Corrector::default().with_basis(Some(subspace.basis()));
     let mut guess = *orbit;
-    let evaluate = |v: f64, guess: &mut OrbitVector| -> Option<f64> {
+    // A bordered test (pronking into bounding) has a sign only up to the
+    // orientation of the tangent and the left null vector: keep both
+    // oriented by continuity over the evaluations, so that the secant
+    // compares like with like.
+    let mut tangent = DVector::from_element(ORBIT_DIM, 0.0);
+    let mut left: Option<DVector<f64>> = None;
+    let mut evaluate = |v: f64, guess: &mut OrbitVector| -> Option<f64> {
         let m = parameter.set(&model.params, v).build().ok()?;
         let c = corrector.correct(&m, guess, &Constraint::Speed(speed)).ok()?;
         *guess = c.orbit;
-        let p = point(&m, subspace, c.orbit, &DVector::from_element(ORBIT_DIM, 0.0)).ok()?;
-        Some(test_at(breaking, &p, None).value)
+        let p = point(&m, subspace, c.orbit, &tangent).ok()?;
+        let test = test_at(breaking, &p, left.as_ref());
+        tangent = p.tangent;
+        left = test.left.or(left.take());
+        Some(test.value)
     };
     let delta = previous_value.map_or(1e-4, |p| (value - p).abs().clamp(1e-7, 1e-3));
     let (mut v0, mut v1) = (value, value + delta);

@@ -73,3 +73,27 @@ fn bad_locus_requests_name_what_is_wrong() {
     assert!("q".parse::<Parameter>().unwrap_err().contains("com_from_hind_hip (lb)"));
     assert_eq!("lb".parse::<Parameter>().unwrap(), Parameter::ComFromHindHip);
 }
+
+#[test]
+fn a_over_a_parameter_that_keeps_pronking_is_one_branch_point_of_pronking() {
+    let model = Model::default();
+    let atlas = compute(&model, &AtlasOptions::default(), &Silent).unwrap();
+    let request = LocusRequest { label: "A".into(), parameter: "ks".parse().unwrap(), from: 19.0, to: 21.0, step: Some(0.5) };
+    let loci = follow(&model, &atlas, &request, &Silent).unwrap();
+    assert_eq!(loci.len(), 1);
+    let locus = &loci[0];
+    assert_eq!(locus.breaking.from, gaitd::gait::Subspace::Pronking);
+    let values: Vec<f64> = locus.points.iter().map(|p| p.value).collect();
+    assert_eq!((values.first().copied(), values.last().copied()), (Some(19.0), Some(21.0)), "{values:?}");
+    for w in locus.points.windows(2) {
+        assert!(w[0].value < w[1].value && (w[1].speed - w[0].speed).abs() < 0.1);
+    }
+    for p in &locus.points {
+        let m = ModelParams { swing_stiffness: p.value, ..model.params }.build().unwrap();
+        assert!(max_abs(&residual(&m, &p.orbit.0).unwrap()) <= 1e-9);
+        // Still pronking: no pitch, all legs together.
+        assert_eq!(gaitd::gait::classify(&p.orbit), gaitd::gait::Gait::PF);
+    }
+    // Stiffer swing springs move A to higher speed.
+    assert!(locus.points.last().unwrap().speed > locus.points[0].speed);
+}
