@@ -51,6 +51,24 @@ pub struct Problem {
     pub labels: Option<Vec<String>>,
 }
 
+impl Problem {
+    /// A problem of kind `/problems/{kind}` with no extension members.
+    pub fn new(kind: &str, title: &str, status: StatusCode, detail: String) -> Problem {
+        Problem {
+            kind: format!("/problems/{kind}"),
+            title: title.to_string(),
+            status: status.as_u16(),
+            detail,
+            field: None,
+            fields: None,
+            allowed: None,
+            intervals: None,
+            intervals_m_per_s: None,
+            labels: None,
+        }
+    }
+}
+
 /// Every way a request can fail.
 #[derive(Debug, thiserror::Error)]
 pub enum ApiError {
@@ -147,18 +165,7 @@ impl ApiError {
     /// The problem document; internal errors get a generic detail.
     pub fn problem(&self) -> Problem {
         let status = self.status();
-        let base = |kind: &str, title: &str, detail: String| Problem {
-            kind: format!("/problems/{kind}"),
-            title: title.into(),
-            status: status.as_u16(),
-            detail,
-            field: None,
-            fields: None,
-            allowed: None,
-            intervals: None,
-            intervals_m_per_s: None,
-            labels: None,
-        };
+        let base = |kind: &str, title: &str, detail: String| Problem::new(kind, title, status, detail);
         let pairs = |intervals: &[(f64, f64)]| intervals.iter().map(|&(a, b)| [a, b]).collect::<Vec<_>>();
         match self {
             ApiError::MalformedBody { detail, .. } => {
@@ -314,18 +321,7 @@ pub async fn problem_for_plain_errors(request: axum::extract::Request, next: axu
     if status.is_server_error() && status != StatusCode::SERVICE_UNAVAILABLE {
         tracing::error!(status = status.as_u16(), "plain server error response replaced by a problem");
     }
-    let problem = Problem {
-        kind: format!("/problems/{kind}"),
-        title: title.to_string(),
-        status: status.as_u16(),
-        detail,
-        field: None,
-        fields: None,
-        allowed: None,
-        intervals: None,
-        intervals_m_per_s: None,
-        labels: None,
-    };
+    let problem = Problem::new(kind, title, status, detail);
     let mut response = problem_response(&problem);
     for (name, value) in parts.headers.iter() {
         if name != header::CONTENT_TYPE && name != header::CONTENT_LENGTH {
