@@ -25,9 +25,18 @@ fn main() {
     }
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let atlas = last.unwrap();
-    println!("full atlas, reference model, speeds 0..10, {} threads", AtlasOptions::default().threads);
-    println!("wall time: median {:.2} s (min {:.2}, max {:.2}) over 3 runs", times[1], times[0], times[2]);
-    println!("{:>3} {:<4} {:<11} {:>6} {:>16}  stop", "id", "gait", "subspace", "points", "speed range");
+    println!(
+        "full atlas, reference model, speeds 0..10, {} threads",
+        AtlasOptions::default().threads
+    );
+    println!(
+        "wall time: median {:.2} s (min {:.2}, max {:.2}) over 3 runs",
+        times[1], times[0], times[2]
+    );
+    println!(
+        "{:>3} {:<4} {:<11} {:>6} {:>16}  stop",
+        "id", "gait", "subspace", "points", "speed range"
+    );
     let mut total = 0;
     for b in &atlas.branches {
         total += b.orbits.len();
@@ -45,29 +54,71 @@ fn main() {
     }
     println!("{total} orbits in {} branches", atlas.branches.len());
     for f in &atlas.bifurcations {
-        println!("point {:<3} speed {:.5} on branch {:>2} into {:<10} daughters {:?}", f.label, f.speed, f.on_branch, f.into.name(), f.daughters);
+        println!(
+            "point {:<3} speed {:.5} on branch {:>2} into {:<10} daughters {:?}",
+            f.label,
+            f.speed,
+            f.on_branch,
+            f.into.name(),
+            f.daughters
+        );
     }
 
     for lb in [0.4, 0.6] {
-        let model = ModelParams { com_from_hind_hip: lb, ..ModelParams::default() }.build().expect("valid");
+        let model = ModelParams {
+            com_from_hind_hip: lb,
+            ..ModelParams::default()
+        }
+        .build()
+        .expect("valid");
         let start = Instant::now();
         let atlas = compute(&model, &AtlasOptions::default(), &Silent).expect("atlas");
         let seconds = start.elapsed().as_secs_f64();
         let orbits: usize = atlas.branches.iter().map(|b| b.orbits.len()).sum();
-        println!("\natlas of lb = {lb}: {seconds:.2} s, {orbits} orbits in {} branches", atlas.branches.len());
+        println!(
+            "\natlas of lb = {lb}: {seconds:.2} s, {orbits} orbits in {} branches",
+            atlas.branches.len()
+        );
         for gait in Gait::ALL {
-            let intervals: Vec<String> = atlas.intervals(gait).iter().map(|(a, b)| format!("[{a:.3}, {b:.3}]")).collect();
-            println!("  {gait}: {}", if intervals.is_empty() { "absent".to_string() } else { intervals.join(" ") });
+            let intervals: Vec<String> = atlas
+                .intervals(gait)
+                .iter()
+                .map(|(a, b)| format!("[{a:.3}, {b:.3}]"))
+                .collect();
+            println!(
+                "  {gait}: {}",
+                if intervals.is_empty() {
+                    "absent".to_string()
+                } else {
+                    intervals.join(" ")
+                }
+            );
         }
         for b in atlas.branches.iter().filter(|b| b.parent.is_none()) {
             let folds: Vec<String> = b.speed_folds().iter().map(|f| format!("{:.3}", f.speed)).collect();
-            println!("  root branch {} ({}): speeds {:.3}..{:.3}, folds at [{}]", b.id, b.subspace.name(), b.speed_min, b.speed_max, folds.join(", "));
+            println!(
+                "  root branch {} ({}): speeds {:.3}..{:.3}, folds at [{}]",
+                b.id,
+                b.subspace.name(),
+                b.speed_min,
+                b.speed_max,
+                folds.join(", ")
+            );
         }
     }
-    let request = LocusRequest { label: "A".into(), parameter: Parameter::ComFromHindHip, from: 0.45, to: 0.55, step: Some(0.005) };
+    let request = LocusRequest {
+        label: "A".into(),
+        parameter: Parameter::ComFromHindHip,
+        from: 0.45,
+        to: 0.55,
+        step: Some(0.005),
+    };
     let start = Instant::now();
     let loci = follow(&model, &atlas, &request, &Silent).expect("locus");
-    println!("\nlocus of A over lb in [0.45, 0.55]: {:.2} s", start.elapsed().as_secs_f64());
+    println!(
+        "\nlocus of A over lb in [0.45, 0.55]: {:.2} s",
+        start.elapsed().as_secs_f64()
+    );
     for locus in &loci {
         let first = locus.points.first().expect("non-empty");
         let last = locus.points.last().expect("non-empty");

@@ -48,7 +48,10 @@ fn main() {
     let model = Model::default();
     let solver = Dop853::default();
     let corrector = Corrector::default();
-    println!("{:<6} {:>14} {:>14} {:>18} {:>8} {:>7}", "branch", "stride", "resid+jac", "correct(1e-3)", "steps", "iters");
+    println!(
+        "{:<6} {:>14} {:>14} {:>18} {:>8} {:>7}",
+        "branch", "stride", "resid+jac", "correct(1e-3)", "steps", "iters"
+    );
     for name in ["PF", "BG", "BE", "HG"] {
         let orbits = load(name);
         let orbit = orbits[orbits.len() / 2];

@@ -135,7 +135,11 @@ impl Branch {
             if change * direction > 0.0 {
                 extreme = i;
             } else if change.abs() > 1e-6 {
-                folds.push(SpeedFold { index: extreme, speed: self.orbits[extreme].speed, maximum: direction > 0.0 });
+                folds.push(SpeedFold {
+                    index: extreme,
+                    speed: self.orbits[extreme].speed,
+                    maximum: direction > 0.0,
+                });
                 direction = -direction;
                 extreme = i;
             }
@@ -226,7 +230,11 @@ pub enum AtlasError {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SolveError {
     #[error("gait {gait} does not exist at apex speed {speed} for this model; it exists for speeds {}", format_intervals(.intervals))]
-    GaitAbsent { gait: Gait, speed: f64, intervals: Vec<(f64, f64)> },
+    GaitAbsent {
+        gait: Gait,
+        speed: f64,
+        intervals: Vec<(f64, f64)>,
+    },
     #[error("the correction onto gait {gait} at speed {speed} failed: {reason}")]
     Failed { gait: Gait, speed: f64, reason: String },
 }
@@ -235,7 +243,11 @@ fn format_intervals(intervals: &[(f64, f64)]) -> String {
     if intervals.is_empty() {
         return "nowhere in the computed speed window".into();
     }
-    intervals.iter().map(|(a, b)| format!("[{a:.4}, {b:.4}]")).collect::<Vec<_>>().join(", ")
+    intervals
+        .iter()
+        .map(|(a, b)| format!("[{a:.4}, {b:.4}]"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// A solved orbit of a requested gait and speed.
@@ -281,7 +293,11 @@ impl Atlas {
     /// atlas orbits of that gait bracketing the speed, interpolated and
     /// corrected under the speed constraint in the branch's subspace.
     pub fn solve(&self, model: &Model, gait: Gait, speed: f64) -> Result<Solution, SolveError> {
-        let absent = || SolveError::GaitAbsent { gait, speed, intervals: self.intervals(gait) };
+        let absent = || SolveError::GaitAbsent {
+            gait,
+            speed,
+            intervals: self.intervals(gait),
+        };
         // Candidate segments: consecutive orbits of the gait whose speeds
         // bracket the request (a fold gives two; take both, nearest first).
         let mut candidates: Vec<(f64, usize, OrbitVector)> = Vec::new();
@@ -314,11 +330,17 @@ impl Atlas {
             let corrector = Corrector::default().with_basis(Some(subspace.basis()));
             match corrector.correct(model, &guess, &Constraint::Speed(speed)) {
                 Ok(out) if crate::gait::classify(&out.orbit) == gait => {
-                    let orbit = crate::continuation::describe(model, &out.orbit)
-                        .map_err(|e| SolveError::Failed { gait, speed, reason: e.to_string() })?;
+                    let orbit = crate::continuation::describe(model, &out.orbit).map_err(|e| SolveError::Failed {
+                        gait,
+                        speed,
+                        reason: e.to_string(),
+                    })?;
                     // Only an orbit that is periodic to 1e-9 is an answer.
                     if orbit.max_abs_residual <= 1e-9 {
-                        return Ok(Solution { orbit, branch: branch_id });
+                        return Ok(Solution {
+                            orbit,
+                            branch: branch_id,
+                        });
                     }
                     last_reason = format!("the corrected orbit has residual {:e}", orbit.max_abs_residual);
                 }
@@ -326,7 +348,11 @@ impl Atlas {
                 Err(e) => last_reason = e.to_string(),
             }
         }
-        Err(SolveError::Failed { gait, speed, reason: last_reason })
+        Err(SolveError::Failed {
+            gait,
+            speed,
+            reason: last_reason,
+        })
     }
 }
 
@@ -385,7 +411,13 @@ fn run_task(model: &Model, task: &Task, settings: &Settings, observer: &dyn Obse
             let daughter = bifurcation::branching_direction(model, &located).and_then(|d| {
                 // Both signs for a transcritical point (two different
                 // gaits); one for a pitchfork (the other is its mirror).
-                let first = bifurcation::first_daughter_orbit(model, located.breaking, &located.orbit, &d, &bifurcation::DAUGHTER_STEPS)?;
+                let first = bifurcation::first_daughter_orbit(
+                    model,
+                    located.breaking,
+                    &located.orbit,
+                    &d,
+                    &bifurcation::DAUGHTER_STEPS,
+                )?;
                 Some((first, d))
             });
             points.push((located, daughter));
@@ -395,7 +427,13 @@ fn run_task(model: &Model, task: &Task, settings: &Settings, observer: &dyn Obse
 }
 
 /// Runs tasks on `threads` workers; results come back in task order.
-fn run_parallel(model: &Model, tasks: &[Task], settings: &Settings, threads: usize, observer: &dyn Observer) -> Vec<TaskResult> {
+fn run_parallel(
+    model: &Model,
+    tasks: &[Task],
+    settings: &Settings,
+    threads: usize,
+    observer: &dyn Observer,
+) -> Vec<TaskResult> {
     parallel_map(tasks, threads, |task| run_task(model, task, settings, observer))
 }
 
@@ -427,9 +465,19 @@ fn gaits_along(orbits: &[BranchOrbit]) -> Vec<Gait> {
 
 fn branch_from(model: &Model, id: usize, task: &Task, trace: &Trace, mirror_of: Option<usize>) -> Branch {
     let origin = task.origin.and_then(|o| crate::continuation::describe(model, &o).ok());
-    let orbits: Vec<BranchOrbit> =
-        origin.into_iter().chain(trace.points.iter().map(|p| describe_with(&p.orbit, &p.linearization))).collect();
-    finish_branch(id, task.subspace, task.parent_branch, task.from_bifurcation, mirror_of, trace.stop.clone(), orbits)
+    let orbits: Vec<BranchOrbit> = origin
+        .into_iter()
+        .chain(trace.points.iter().map(|p| describe_with(&p.orbit, &p.linearization)))
+        .collect();
+    finish_branch(
+        id,
+        task.subspace,
+        task.parent_branch,
+        task.from_bifurcation,
+        mirror_of,
+        trace.stop.clone(),
+        orbits,
+    )
 }
 
 fn finish_branch(
@@ -448,7 +496,11 @@ fn finish_branch(
     // gait; it is born as the gait of the next one.
     let born = if from_bifurcation.is_some() { 1 } else { 0 };
     let gait = orbits.get(born).or(orbits.first()).map(|o| o.gait).unwrap_or(Gait::PF);
-    let gaits = if from_bifurcation.is_some() && orbits.len() > 1 { gaits_along(&orbits[1..]) } else { gaits };
+    let gaits = if from_bifurcation.is_some() && orbits.len() > 1 {
+        gaits_along(&orbits[1..])
+    } else {
+        gaits
+    };
     Branch {
         id,
         gait,
@@ -482,11 +534,23 @@ fn mirror_branch(model: &Model, id: usize, of: &Branch, swap: Permutation, from_
             })
         })
         .collect();
-    finish_branch(id, of.subspace, of.parent, from_bifurcation, Some(of.id), of.stop_reason.clone(), orbits)
+    finish_branch(
+        id,
+        of.subspace,
+        of.parent,
+        from_bifurcation,
+        Some(of.id),
+        of.stop_reason.clone(),
+        orbits,
+    )
 }
 
 fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
-    let settings = Settings { min_speed: options.min_speed, max_speed: options.max_speed, ..Settings::default() };
+    let settings = Settings {
+        min_speed: options.min_speed,
+        max_speed: options.max_speed,
+        ..Settings::default()
+    };
     let (tasks, seeding) = if crate::seed::has_vertical_hop(model) {
         (vertical_hop_tasks(model, &settings, observer)?, Seeding::default())
     } else {
@@ -496,7 +560,9 @@ fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Resu
     atlas.seeding = seeding;
     // Root task groups are sample indices + 1.
     for (group, outcome) in roots {
-        let Some(sample) = atlas.seeding.samples.get_mut(group - 1) else { continue };
+        let Some(sample) = atlas.seeding.samples.get_mut(group - 1) else {
+            continue;
+        };
         match (&mut sample.outcome, outcome) {
             (CarryOutcome::Arrived { branches, .. }, RootOutcome::Branch(id)) => branches.push(id),
             (o @ CarryOutcome::Arrived { .. }, RootOutcome::Duplicate(id)) => {
@@ -524,17 +590,30 @@ enum RootOutcome {
 /// The root task of a model with an in-place vertical hop: the pronking
 /// branch where it leaves the hop family.
 fn vertical_hop_tasks(model: &Model, settings: &Settings, observer: &dyn Observer) -> Result<Vec<Task>, AtlasError> {
-    observer.progress(&Progress { fraction: 0.0, current: "seed: vertical hop family".into(), orbits: 0 });
+    observer.progress(&Progress {
+        fraction: 0.0,
+        current: "seed: vertical hop family".into(),
+        orbits: 0,
+    });
     // The root: the first branch point of the vertical hops whose pronking
     // daughter is time-reversal symmetric (the paper's PF, legs vertical
     // at the apex). Other pronking families (legs swung at the apex) also
     // branch off the hops; they are not followed.
     let seeds = crate::seed::find_seeds(model).map_err(AtlasError::NoSeed)?;
-    let vertical = Breaking { from: Subspace::Vertical, into: Subspace::Pronking };
+    let vertical = Breaking {
+        from: Subspace::Vertical,
+        into: Subspace::Pronking,
+    };
     let root = seeds
         .iter()
         .filter_map(|seed| {
-            let first = bifurcation::first_daughter_orbit(model, vertical, &seed.hop, &seed.direction, &bifurcation::DAUGHTER_STEPS)?;
+            let first = bifurcation::first_daughter_orbit(
+                model,
+                vertical,
+                &seed.hop,
+                &seed.direction,
+                &bifurcation::DAUGHTER_STEPS,
+            )?;
             let psi = crate::gait::symmetries(model, &first);
             psi.time_reversible.then_some(seed)
         })
@@ -546,7 +625,15 @@ fn vertical_hop_tasks(model: &Model, settings: &Settings, observer: &dyn Observe
     let backward = -&root.direction;
     let start = bifurcation::first_daughter_orbit(model, vertical, &root.hop, &backward, &[0.05, 0.02])
         .filter(|o| o.speed() < 0.0 && o.speed() > settings.min_speed - 0.05)
-        .or_else(|| bifurcation::first_daughter_orbit(model, vertical, &root.hop, &root.direction, &bifurcation::DAUGHTER_STEPS))
+        .or_else(|| {
+            bifurcation::first_daughter_orbit(
+                model,
+                vertical,
+                &root.hop,
+                &root.direction,
+                &bifurcation::DAUGHTER_STEPS,
+            )
+        })
         .ok_or_else(|| AtlasError::NoSeed("could not step onto the pronking branch".into()))?;
     let tasks = vec![Task {
         subspace: Subspace::Pronking,
@@ -575,13 +662,29 @@ fn homotopy_tasks(
     settings: &Settings,
     observer: &dyn Observer,
 ) -> Result<(Vec<Task>, Seeding), AtlasError> {
-    let anchor_params = ModelParams { com_from_hind_hip: 0.5, stiffness_ratio: 1.0, ..model.params };
+    let anchor_params = ModelParams {
+        com_from_hind_hip: 0.5,
+        stiffness_ratio: 1.0,
+        ..model.params
+    };
     let anchor = anchor_params.build().map_err(|e| AtlasError::NoSeed(e.to_string()))?;
     let anchor_atlas = build(&anchor, options, observer)?;
-    observer.progress(&Progress { fraction: 0.5, current: "parameter homotopy from the symmetric model".into(), orbits: 0 });
+    observer.progress(&Progress {
+        fraction: 0.5,
+        current: "parameter homotopy from the symmetric model".into(),
+        orbits: 0,
+    });
     let mut samples: Vec<(Gait, Subspace, OrbitVector)> = Vec::new();
-    for branch in anchor_atlas.branches.iter().filter(|b| b.mirror_of.is_none() && b.orbits.len() > 2) {
-        let subspace = if branch.subspace == Subspace::Pronking { Subspace::Bounding } else { branch.subspace };
+    for branch in anchor_atlas
+        .branches
+        .iter()
+        .filter(|b| b.mirror_of.is_none() && b.orbits.len() > 2)
+    {
+        let subspace = if branch.subspace == Subspace::Pronking {
+            Subspace::Bounding
+        } else {
+            branch.subspace
+        };
         let n = branch.orbits.len();
         let picks = if branch.gait == Gait::PF { 8 } else { 3 };
         for k in 0..picks {
@@ -603,33 +706,59 @@ fn homotopy_tasks(
     let mut report = Vec::new();
     for (index, ((gait, subspace, orbit), result)) in samples.iter().zip(carried).enumerate() {
         let outcome = match result {
-            Err(crate::homotopy::HomotopyError::Vanished { reached, reason }) => CarryOutcome::Vanished { reached, reason },
-            Err(other) => CarryOutcome::Vanished { reached: 0.0, reason: other.to_string() },
-            Ok(start) => match crate::continuation::point(model, *subspace, start, &DVector::from_element(ORBIT_DIM, 0.0)) {
-                Err(e) => CarryOutcome::Vanished { reached: 1.0, reason: e.to_string() },
-                Ok(p) => {
-                    for sign in [1.0, -1.0] {
-                        tasks.push(Task {
-                            subspace: *subspace,
-                            start,
-                            direction: &p.tangent * sign,
-                            parent_subspace: None,
-                            parent_branch: None,
-                            from_bifurcation: None,
-                            origin: None,
-                            group: index + 1,
-                        });
-                    }
-                    CarryOutcome::Arrived { arrival_speed: start.speed(), branches: Vec::new() }
-                }
+            Err(crate::homotopy::HomotopyError::Vanished { reached, reason }) => {
+                CarryOutcome::Vanished { reached, reason }
+            }
+            Err(other) => CarryOutcome::Vanished {
+                reached: 0.0,
+                reason: other.to_string(),
             },
+            Ok(start) => {
+                match crate::continuation::point(model, *subspace, start, &DVector::from_element(ORBIT_DIM, 0.0)) {
+                    Err(e) => CarryOutcome::Vanished {
+                        reached: 1.0,
+                        reason: e.to_string(),
+                    },
+                    Ok(p) => {
+                        for sign in [1.0, -1.0] {
+                            tasks.push(Task {
+                                subspace: *subspace,
+                                start,
+                                direction: &p.tangent * sign,
+                                parent_subspace: None,
+                                parent_branch: None,
+                                from_bifurcation: None,
+                                origin: None,
+                                group: index + 1,
+                            });
+                        }
+                        CarryOutcome::Arrived {
+                            arrival_speed: start.speed(),
+                            branches: Vec::new(),
+                        }
+                    }
+                }
+            }
         };
-        report.push(CarriedSample { gait: *gait, speed: orbit.speed(), subspace: *subspace, outcome });
+        report.push(CarriedSample {
+            gait: *gait,
+            speed: orbit.speed(),
+            subspace: *subspace,
+            outcome,
+        });
     }
     if tasks.is_empty() {
-        return Err(AtlasError::NoSeed("no branch of the symmetric model could be carried to this model".into()));
+        return Err(AtlasError::NoSeed(
+            "no branch of the symmetric model could be carried to this model".into(),
+        ));
     }
-    Ok((tasks, Seeding { homotopy_from: Some(anchor_params), samples: report }))
+    Ok((
+        tasks,
+        Seeding {
+            homotopy_from: Some(anchor_params),
+            samples: report,
+        },
+    ))
 }
 
 /// Maps `f` over `items` on `threads` workers, keeping the order.
@@ -648,7 +777,12 @@ fn parallel_map<T: Sync, R: Send, F: Fn(&T) -> R + Sync>(items: &[T], threads: u
             });
         }
     });
-    results.into_inner().expect("threads joined").into_iter().map(|r| r.expect("every item ran")).collect()
+    results
+        .into_inner()
+        .expect("threads joined")
+        .into_iter()
+        .map(|r| r.expect("every item ran"))
+        .collect()
 }
 
 /// Whether `orbit` lies on the polyline through `curve` (within 1e-2).
@@ -698,10 +832,16 @@ fn walked_before(curves: &[Curve], task: &Task) -> Option<usize> {
     let swaps: &[Permutation] = match task.subspace {
         Subspace::FrontSync => &[Permutation::SwapHind],
         Subspace::HindSync => &[Permutation::SwapFront],
-        Subspace::Full => &[Permutation::SwapHind, Permutation::SwapFront, Permutation::SwapLeftRight],
+        Subspace::Full => &[
+            Permutation::SwapHind,
+            Permutation::SwapFront,
+            Permutation::SwapLeftRight,
+        ],
         _ => &[],
     };
-    let starts: Vec<OrbitVector> = std::iter::once(task.start).chain(swaps.iter().map(|p| p.apply(&task.start))).collect();
+    let starts: Vec<OrbitVector> = std::iter::once(task.start)
+        .chain(swaps.iter().map(|p| p.apply(&task.start)))
+        .collect();
     curves
         .iter()
         .find(|c| {
@@ -720,7 +860,14 @@ fn link_duplicate(bifurcations: &mut [Bifurcation], branches: &[Branch], task: &
         .iter()
         .find(|b| b.mirror_of == Some(existing) || branches[existing].mirror_of == Some(b.id))
         .map(|b| b.id);
-    let pitchfork = task.parent_subspace.is_some_and(|from| (Breaking { from, into: task.subspace }).mirror().is_some());
+    let pitchfork = task.parent_subspace.is_some_and(|from| {
+        (Breaking {
+            from,
+            into: task.subspace,
+        })
+        .mirror()
+        .is_some()
+    });
     let daughters = &mut bifurcations[bif].daughters;
     for id in std::iter::once(existing).chain(partner.filter(|_| pitchfork)) {
         if !daughters.contains(&id) {
@@ -796,7 +943,12 @@ fn grow_tree(
             // A pitchfork's second daughter is the mirror image of the
             // first: add it right after the branch it mirrors.
             if let (Some(bif), Some(parent_subspace)) = (task.from_bifurcation, task.parent_subspace) {
-                if let Some(swap) = (Breaking { from: parent_subspace, into: task.subspace }).mirror() {
+                if let Some(swap) = (Breaking {
+                    from: parent_subspace,
+                    into: task.subspace,
+                })
+                .mirror()
+                {
                     let mirror_id = branches.len();
                     let mirror = mirror_branch(model, mirror_id, &branches[id], swap, Some(bif));
                     orbit_count += mirror.orbits.len();
@@ -808,9 +960,18 @@ fn grow_tree(
             }
             for (located, daughter) in result.points {
                 let bif_id = bifurcations.len();
-                let base = paper_label(gait, located.breaking.into).map(str::to_string).unwrap_or_else(|| format!("X{bif_id}"));
-                let repeats = bifurcations.iter().filter(|b: &&Bifurcation| b.label.starts_with(&base)).count();
-                let label = if repeats == 0 { base } else { format!("{base}{}", repeats + 1) };
+                let base = paper_label(gait, located.breaking.into)
+                    .map(str::to_string)
+                    .unwrap_or_else(|| format!("X{bif_id}"));
+                let repeats = bifurcations
+                    .iter()
+                    .filter(|b: &&Bifurcation| b.label.starts_with(&base))
+                    .count();
+                let label = if repeats == 0 {
+                    base
+                } else {
+                    format!("{base}{}", repeats + 1)
+                };
                 bifurcations.push(Bifurcation {
                     id: bif_id,
                     label,
@@ -829,7 +990,13 @@ fn grow_tree(
                     let start = if sign > 0.0 {
                         Some(first)
                     } else {
-                        bifurcation::first_daughter_orbit(model, located.breaking, &located.orbit, &(-&direction), &bifurcation::DAUGHTER_STEPS)
+                        bifurcation::first_daughter_orbit(
+                            model,
+                            located.breaking,
+                            &located.orbit,
+                            &(-&direction),
+                            &bifurcation::DAUGHTER_STEPS,
+                        )
                     };
                     if let Some(start) = start {
                         next.push(Task {
@@ -851,6 +1018,17 @@ fn grow_tree(
     for b in &mut bifurcations {
         b.daughters.sort_unstable();
     }
-    observer.progress(&Progress { fraction: 1.0, current: "done".into(), orbits: orbit_count });
-    Ok((Atlas { branches, bifurcations, seeding: Seeding::default() }, roots))
+    observer.progress(&Progress {
+        fraction: 1.0,
+        current: "done".into(),
+        orbits: orbit_count,
+    });
+    Ok((
+        Atlas {
+            branches,
+            bifurcations,
+            seeding: Seeding::default(),
+        },
+        roots,
+    ))
 }

@@ -52,8 +52,12 @@ impl Breaking {
     /// (its two daughters are mirror images), if it is a group complement.
     pub fn mirror(self) -> Option<Permutation> {
         match (self.from, self.into) {
-            (Subspace::Bounding, Subspace::FrontSync) | (Subspace::HindSync, Subspace::Full) => Some(Permutation::SwapHind),
-            (Subspace::Bounding, Subspace::HindSync) | (Subspace::FrontSync, Subspace::Full) => Some(Permutation::SwapFront),
+            (Subspace::Bounding, Subspace::FrontSync) | (Subspace::HindSync, Subspace::Full) => {
+                Some(Permutation::SwapHind)
+            }
+            (Subspace::Bounding, Subspace::HindSync) | (Subspace::FrontSync, Subspace::Full) => {
+                Some(Permutation::SwapFront)
+            }
             _ => None,
         }
     }
@@ -86,13 +90,18 @@ fn test_from(
     let d = breaking.directions();
     let block = d.transpose() * jd;
     if breaking.mirror().is_some() {
-        return TestValue { value: block.determinant(), left: None };
+        return TestValue {
+            value: block.determinant(),
+            left: None,
+        };
     }
     // Bordered determinant in C.
     let m = block.nrows();
     let svd = block.clone().svd(true, false);
     let u = svd.u.expect("computed");
-    let mut w = u.column(crate::continuation::smallest(&svd.singular_values)).into_owned();
+    let mut w = u
+        .column(crate::continuation::smallest(&svd.singular_values))
+        .into_owned();
     if let Some(prev) = previous_left {
         if w.dot(prev) < 0.0 {
             w = -w;
@@ -105,7 +114,10 @@ fn test_from(
         bordered[(i, m)] = w[i];
         bordered[(m, i)] = t[i];
     }
-    TestValue { value: bordered.determinant(), left: Some(w) }
+    TestValue {
+        value: bordered.determinant(),
+        left: Some(w),
+    }
 }
 
 /// Test function at a branch point that already has its full Jacobian.
@@ -134,9 +146,22 @@ pub struct Located {
 ///
 /// With `joined_at_end` (the branch ended by running into a more symmetric
 /// subspace) the last pair is skipped too, for the same reason.
-pub fn scan(model: &Model, subspace: Subspace, points: &[Point], joined_at_end: bool, speed_tolerance: f64) -> Vec<Located> {
+pub fn scan(
+    model: &Model,
+    subspace: Subspace,
+    points: &[Point],
+    joined_at_end: bool,
+    speed_tolerance: f64,
+) -> Vec<Located> {
     let end = points.len().saturating_sub(if joined_at_end { 2 } else { 1 });
-    scan_for(model, subspace, points, &Breaking::candidates(subspace), 1..end, speed_tolerance)
+    scan_for(
+        model,
+        subspace,
+        points,
+        &Breaking::candidates(subspace),
+        1..end,
+        speed_tolerance,
+    )
 }
 
 /// Scans the pairs `(k, k + 1)` for `k` in `pairs` of a branch for sign
@@ -165,7 +190,10 @@ pub fn scan_for(
     // branch crosses another branch of its own subspace (the pronking
     // branch through the in-place hop), and the bordered tests of larger
     // subspaces flip with it without any symmetry breaking.
-    let own = values_of(Breaking { from: subspace, into: subspace });
+    let own = values_of(Breaking {
+        from: subspace,
+        into: subspace,
+    });
     let mut found = Vec::new();
     for &breaking in breakings {
         let values = values_of(breaking);
@@ -173,7 +201,16 @@ pub fn scan_for(
             if !flips(&values, k) || (breaking.mirror().is_none() && flips(&own, k)) {
                 continue;
             }
-            if let Some(located) = locate(model, subspace, breaking, &points[k], &points[k + 1], k, values[k], speed_tolerance) {
+            if let Some(located) = locate(
+                model,
+                subspace,
+                breaking,
+                &points[k],
+                &points[k + 1],
+                k,
+                values[k],
+                speed_tolerance,
+            ) {
                 found.push(located);
             }
         }
@@ -201,7 +238,10 @@ fn locate(
     let at_a = test_at(breaking, a, None);
     debug_assert!(at_a.value.signum() == value_a.signum() || breaking.mirror().is_none());
     let mut left = at_a.left;
-    let length: f64 = (0..ORBIT_DIM).map(|i| (b.orbit.0[i] - a.orbit.0[i]).powi(2)).sum::<f64>().sqrt();
+    let length: f64 = (0..ORBIT_DIM)
+        .map(|i| (b.orbit.0[i] - a.orbit.0[i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
     let (mut s_lo, mut f_lo, mut o_lo) = (0.0, at_a.value, a.orbit);
     let value_b = test_at(breaking, b, left.as_ref()).value;
     let (mut s_hi, mut f_hi, mut o_hi) = (length, value_b, b.orbit);
@@ -218,10 +258,16 @@ fn locate(
         for i in 0..ORBIT_DIM {
             guess.0[i] += s * a.tangent[i];
         }
-        let constraint = Constraint::Arclength { tangent: a.tangent.clone(), origin: a.orbit.0, step: s };
+        let constraint = Constraint::Arclength {
+            tangent: a.tangent.clone(),
+            origin: a.orbit.0,
+            step: s,
+        };
         let out = corrector.correct(model, &guess, &constraint).ok()?;
         let lin = linearize_in(model, &solver, &out.orbit.0, &d).ok()?;
-        let full_tangent = crate::continuation::point(model, subspace, out.orbit, &a.tangent).ok()?.tangent;
+        let full_tangent = crate::continuation::point(model, subspace, out.orbit, &a.tangent)
+            .ok()?
+            .tangent;
         let v = test_from(breaking, &lin.jacobian, &full_tangent, left.as_ref());
         left = v.left.clone().or(left);
         if v.value.signum() == f_lo.signum() {
@@ -304,7 +350,11 @@ pub fn first_daughter_orbit(
         for i in 0..ORBIT_DIM {
             guess.0[i] += epsilon * direction[i];
         }
-        let constraint = Constraint::Arclength { tangent: direction.clone(), origin: origin.0, step: epsilon };
+        let constraint = Constraint::Arclength {
+            tangent: direction.clone(),
+            origin: origin.0,
+            step: epsilon,
+        };
         if let Ok(out) = corrector.correct(model, &guess, &constraint) {
             if crate::continuation::distance_to(breaking.from, &out.orbit.0) > 0.05 * epsilon {
                 return Some(out.orbit);

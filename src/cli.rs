@@ -159,7 +159,9 @@ fn parse_model(arg: Option<&str>) -> Result<Model, CliError> {
                 serde_json::from_str(&text).map_err(|e| CliError::Input(format!("--model: invalid JSON: {e}")))?;
             // serde would also take a positional array; only a named object is clear.
             if !value.is_object() {
-                return Err(CliError::Input("--model must be a JSON object of named parameters".into()));
+                return Err(CliError::Input(
+                    "--model must be a JSON object of named parameters".into(),
+                ));
             }
             serde_json::from_value(value).map_err(|e| CliError::Input(format!("--model: {e}")))?
         }
@@ -189,7 +191,8 @@ struct Bar(indicatif::ProgressBar);
 impl Observer for Bar {
     fn progress(&self, progress: &Progress) {
         self.0.set_position((progress.fraction * 1000.0) as u64);
-        self.0.set_message(format!("{} ({} orbits)", progress.current, progress.orbits));
+        self.0
+            .set_message(format!("{} ({} orbits)", progress.current, progress.orbits));
     }
 }
 
@@ -212,7 +215,9 @@ fn compute_with_progress(model: &Model, options: &AtlasOptions) -> Result<crate:
 
 fn check_speed(speed: f64) -> Result<f64, CliError> {
     if !speed.is_finite() || !(-20.0..=20.0).contains(&speed) {
-        return Err(CliError::Input(format!("--speed {speed} is out of range: must be finite and in [-20, 20]")));
+        return Err(CliError::Input(format!(
+            "--speed {speed} is out of range: must be finite and in [-20, 20]"
+        )));
     }
     Ok(speed)
 }
@@ -240,26 +245,47 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             let corrector = Corrector::default();
             let (r, _) = residual_with(&model, &corrector.solver, &orbit.0, &mut Default::default())
                 .map_err(|e| CliError::Compute(e.to_string()))?;
-            print_json(&ResidualOutput { max_abs_residual: max_abs(&r), residual: r.to_vec() })
+            print_json(&ResidualOutput {
+                max_abs_residual: max_abs(&r),
+                residual: r.to_vec(),
+            })
         }
         Command::Atlas { model, max_speed } => {
             let model = parse_model(model.as_deref())?;
-            let options = AtlasOptions { max_speed, ..AtlasOptions::default() };
-            options.validate().map_err(|e| CliError::Input(format!("--max-speed: {e}")))?;
+            let options = AtlasOptions {
+                max_speed,
+                ..AtlasOptions::default()
+            };
+            options
+                .validate()
+                .map_err(|e| CliError::Input(format!("--max-speed: {e}")))?;
             let atlas = compute_with_progress(&model, &options)?;
             // Every orbit with the symmetries it has (leg permutations, and
             // whether its time-reversed image is an orbit of the model).
             let mut value = serde_json::to_value(&atlas).map_err(|e| CliError::Compute(e.to_string()))?;
-            for (branch, json) in atlas.branches.iter().zip(value["branches"].as_array_mut().into_iter().flatten()) {
+            for (branch, json) in atlas
+                .branches
+                .iter()
+                .zip(value["branches"].as_array_mut().into_iter().flatten())
+            {
                 // Where the branch turns back in speed (a gait "ends" there).
                 json["speed_folds"] = serde_json::json!(branch.speed_folds());
-                for (orbit, json) in branch.orbits.iter().zip(json["orbits"].as_array_mut().into_iter().flatten()) {
+                for (orbit, json) in branch
+                    .orbits
+                    .iter()
+                    .zip(json["orbits"].as_array_mut().into_iter().flatten())
+                {
                     json["symmetries"] = serde_json::json!(crate::gait::symmetries(&model, &orbit.orbit));
                 }
             }
             print_json(&value)
         }
-        Command::Solve { gait, speed, model, robot } => {
+        Command::Solve {
+            gait,
+            speed,
+            model,
+            robot,
+        } => {
             let gait: Gait = gait.parse().map_err(|e| CliError::Input(format!("--gait: {e}")))?;
             let robot = robot.as_deref().map(parse_robot).transpose()?;
             let model = match &robot {
@@ -275,7 +301,10 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 Some(units) => check_speed_m_per_s(speed, units)?,
                 None => check_speed(speed)?,
             };
-            let options = AtlasOptions { max_speed: (speed + 1.0).clamp(10.0, 20.0), ..AtlasOptions::default() };
+            let options = AtlasOptions {
+                max_speed: (speed + 1.0).clamp(10.0, 20.0),
+                ..AtlasOptions::default()
+            };
             let atlas = compute_with_progress(&model, &options)?;
             let solution = atlas.solve(&model, gait, speed).map_err(|e| match (&e, &units) {
                 (SolveError::GaitAbsent { gait, speed, intervals }, Some(units)) => {
@@ -309,10 +338,25 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 "branch": solution.branch,
             }))
         }
-        Command::Locus { point, parameter, from, to, step, model } => {
-            let parameter: crate::locus::Parameter = parameter.parse().map_err(|e| CliError::Input(format!("--parameter: {e}")))?;
+        Command::Locus {
+            point,
+            parameter,
+            from,
+            to,
+            step,
+            model,
+        } => {
+            let parameter: crate::locus::Parameter = parameter
+                .parse()
+                .map_err(|e| CliError::Input(format!("--parameter: {e}")))?;
             let model = parse_model(model.as_deref())?;
-            let request = crate::locus::LocusRequest { label: point, parameter, from, to, step };
+            let request = crate::locus::LocusRequest {
+                label: point,
+                parameter,
+                from,
+                to,
+                step,
+            };
             crate::locus::check_request(&model, &request).map_err(|e| CliError::Input(e.to_string()))?;
             let atlas = compute_with_progress(&model, &AtlasOptions::default())?;
             let observer = Bar(progress_bar());

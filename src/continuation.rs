@@ -136,7 +136,11 @@ pub struct Trace {
 
 /// Index of the smallest singular value (nalgebra does not sort them).
 pub fn smallest(singular_values: &DVector<f64>) -> usize {
-    singular_values.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(i, _)| i)
+    singular_values
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .map_or(0, |(i, _)| i)
 }
 
 /// The unit tangent of the branch through a point: the null vector of
@@ -155,10 +159,19 @@ pub fn tangent(jacobian: &DMatrix<f64>, basis: &DMatrix<f64>, previous: &DVector
 }
 
 /// A converged orbit as a branch point: full Jacobian and tangent.
-pub fn point(model: &Model, subspace: Subspace, orbit: OrbitVector, previous: &DVector<f64>) -> Result<Point, StrideError> {
+pub fn point(
+    model: &Model,
+    subspace: Subspace,
+    orbit: OrbitVector,
+    previous: &DVector<f64>,
+) -> Result<Point, StrideError> {
     let linearization = linearize(model, &Dop853::default(), &orbit.0)?;
     let tangent = tangent(&linearization.jacobian, &subspace.basis(), previous);
-    Ok(Point { orbit, linearization, tangent })
+    Ok(Point {
+        orbit,
+        linearization,
+        tangent,
+    })
 }
 
 /// Distance of `u` from the linear subspace `s`.
@@ -198,7 +211,13 @@ pub fn continue_branch(
     let mut points = Vec::new();
     let first = match point(model, subspace, start, direction) {
         Ok(p) => p,
-        Err(e) => return Trace { subspace, points, stop: StopReason::StepBelowMinimum(e.to_string()) },
+        Err(e) => {
+            return Trace {
+                subspace,
+                points,
+                stop: StopReason::StepBelowMinimum(e.to_string()),
+            }
+        }
     };
     points.push(first);
     let mut ds = settings.initial_step;
@@ -215,15 +234,26 @@ pub fn continue_branch(
         for i in 0..ORBIT_DIM {
             guess.0[i] += ds * last.tangent[i];
         }
-        let constraint = Constraint::Arclength { tangent: last.tangent.clone(), origin: last.orbit.0, step: ds };
+        let constraint = Constraint::Arclength {
+            tangent: last.tangent.clone(),
+            origin: last.orbit.0,
+            step: ds,
+        };
         let outcome = corrector.correct(model, &guess, &constraint).and_then(|c| {
-            point(model, subspace, c.orbit, &last.tangent).map(|p| (p, c.iterations)).map_err(CorrectError::from)
+            point(model, subspace, c.orbit, &last.tangent)
+                .map(|p| (p, c.iterations))
+                .map_err(CorrectError::from)
         });
         match outcome {
-            Ok((p, iterations)) if p.tangent.dot(&last.tangent) >= settings.min_tangent_cosine || ds <= settings.min_step * 1.01 => {
+            Ok((p, iterations))
+                if p.tangent.dot(&last.tangent) >= settings.min_tangent_cosine || ds <= settings.min_step * 1.01 =>
+            {
                 let speed = p.orbit.speed();
                 let back_home = points.len() > 5 && {
-                    let d: f64 = (0..ORBIT_DIM).map(|i| (p.orbit.0[i] - start.0[i]).powi(2)).sum::<f64>().sqrt();
+                    let d: f64 = (0..ORBIT_DIM)
+                        .map(|i| (p.orbit.0[i] - start.0[i]).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
                     d < 0.5 * ds
                 };
                 let distances: Vec<f64> = smaller.iter().map(|&s| distance_to(s, &p.orbit.0)).collect();
@@ -237,19 +267,31 @@ pub fn continue_branch(
                 if back_home {
                     break StopReason::FoldBackToStart;
                 }
-                let joined = smaller.iter().zip(distances.iter()).zip(max_distance.iter_mut()).find_map(|((s, &d), max)| {
-                    *max = max.max(d);
-                    // A branch returns to its parent subspace tangentially
-                    // (the daughters of a pitchfork meet it like a
-                    // parabola), so that needs to come close; another
-                    // subspace it crosses transversally, where the distance
-                    // falls linearly with arclength: within half a step
-                    // means the crossing is on this step.
-                    let near = if Some(*s) == parent { 0.02 } else { 0.02_f64.max(0.5 * ds) };
-                    (points.len() > 3 && d < 0.2 * *max && d < near).then_some(*s)
-                });
+                let joined = smaller
+                    .iter()
+                    .zip(distances.iter())
+                    .zip(max_distance.iter_mut())
+                    .find_map(|((s, &d), max)| {
+                        *max = max.max(d);
+                        // A branch returns to its parent subspace tangentially
+                        // (the daughters of a pitchfork meet it like a
+                        // parabola), so that needs to come close; another
+                        // subspace it crosses transversally, where the distance
+                        // falls linearly with arclength: within half a step
+                        // means the crossing is on this step.
+                        let near = if Some(*s) == parent {
+                            0.02
+                        } else {
+                            0.02_f64.max(0.5 * ds)
+                        };
+                        (points.len() > 3 && d < 0.2 * *max && d < near).then_some(*s)
+                    });
                 if let Some(s) = joined {
-                    break StopReason::JoinedParent(format!("returned into the {} subspace at speed {:.4}", s.name(), speed));
+                    break StopReason::JoinedParent(format!(
+                        "returned into the {} subspace at speed {:.4}",
+                        s.name(),
+                        speed
+                    ));
                 }
                 if iterations <= 3 {
                     ds = (ds * 1.5).min(settings.max_step);

@@ -37,7 +37,17 @@ pub enum Gait {
 }
 
 impl Gait {
-    pub const ALL: [Gait; 9] = [Gait::PF, Gait::BG, Gait::BE, Gait::HG, Gait::HE, Gait::FG, Gait::FE, Gait::GG, Gait::GE];
+    pub const ALL: [Gait; 9] = [
+        Gait::PF,
+        Gait::BG,
+        Gait::BE,
+        Gait::HG,
+        Gait::HE,
+        Gait::FG,
+        Gait::FE,
+        Gait::GG,
+        Gait::GE,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -154,8 +164,12 @@ pub enum Permutation {
 }
 
 impl Permutation {
-    pub const ALL: [Permutation; 4] =
-        [Permutation::SwapHind, Permutation::SwapFront, Permutation::SwapLeftRight, Permutation::SwapHindFront];
+    pub const ALL: [Permutation; 4] = [
+        Permutation::SwapHind,
+        Permutation::SwapFront,
+        Permutation::SwapLeftRight,
+        Permutation::SwapHindFront,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -245,10 +259,18 @@ pub struct Symmetries {
 
 /// Which symmetries `orbit` has under `model`.
 pub fn symmetries(model: &Model, orbit: &OrbitVector) -> Symmetries {
-    let permutations = Permutation::ALL.iter().filter(|p| p.holds(orbit)).map(|p| p.name()).collect();
+    let permutations = Permutation::ALL
+        .iter()
+        .filter(|p| p.holds(orbit))
+        .map(|p| p.name())
+        .collect();
     let image = time_reversed(orbit);
     let time_reversal_residual = residual(model, &image.0).map(|r| max_abs(&r)).unwrap_or(f64::INFINITY);
-    Symmetries { permutations, time_reversal_residual, time_reversible: time_reversal_residual < 1e-9 }
+    Symmetries {
+        permutations,
+        time_reversal_residual,
+        time_reversible: time_reversal_residual < 1e-9,
+    }
 }
 
 /// The linear subspaces of the layout that continuation can run in.
@@ -285,7 +307,12 @@ impl Subspace {
     /// Orthonormal basis (22 x m) of the subspace.
     pub fn basis(self) -> DMatrix<f64> {
         let mut columns: Vec<Vec<(usize, f64)>> = Vec::new();
-        let leg_fields = [layout::alpha as fn(usize) -> usize, layout::dalpha, layout::touchdown, layout::liftoff];
+        let leg_fields = [
+            layout::alpha as fn(usize) -> usize,
+            layout::dalpha,
+            layout::touchdown,
+            layout::liftoff,
+        ];
         let (bl, fl, br, fr) = (0, 1, 2, 3);
         let torso_all = [layout::DX, layout::Y, layout::DY, layout::PHI, layout::DPHI];
         match self {
@@ -347,7 +374,9 @@ impl Subspace {
         let projected = &child - &parent * (parent.transpose() * &child);
         let svd = projected.svd(true, false);
         let u = svd.u.unwrap();
-        let keep: Vec<usize> = (0..svd.singular_values.len()).filter(|&i| svd.singular_values[i] > 1e-8).collect();
+        let keep: Vec<usize> = (0..svd.singular_values.len())
+            .filter(|&i| svd.singular_values[i] > 1e-8)
+            .collect();
         let mut out = DMatrix::zeros(ORBIT_DIM, keep.len());
         for (j, &i) in keep.iter().enumerate() {
             out.set_column(j, &u.column(i));

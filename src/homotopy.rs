@@ -51,7 +51,12 @@ pub enum Hold {
 
 /// Carries `orbit` (an orbit of `from`) to the model `to` at its apex
 /// speed, inside `subspace`.
-pub fn carry(from: &ModelParams, to: &ModelParams, orbit: &OrbitVector, subspace: Subspace) -> Result<OrbitVector, HomotopyError> {
+pub fn carry(
+    from: &ModelParams,
+    to: &ModelParams,
+    orbit: &OrbitVector,
+    subspace: Subspace,
+) -> Result<OrbitVector, HomotopyError> {
     carry_holding(from, to, orbit, subspace, Hold::Speed)
 }
 
@@ -95,7 +100,10 @@ pub fn carry_holding(
             Err(e) => {
                 ds *= 0.5;
                 if ds < 1e-4 {
-                    return Err(HomotopyError::Vanished { reached: s, reason: e.to_string() });
+                    return Err(HomotopyError::Vanished {
+                        reached: s,
+                        reason: e.to_string(),
+                    });
                 }
             }
         }
@@ -113,7 +121,10 @@ mod tests {
     fn slow_pronk(params: &ModelParams) -> OrbitVector {
         let model = params.build().unwrap();
         let seed = crate::seed::find_seeds(&model).unwrap().remove(0);
-        let breaking = Breaking { from: Subspace::Vertical, into: Subspace::Pronking };
+        let breaking = Breaking {
+            from: Subspace::Vertical,
+            into: Subspace::Pronking,
+        };
         first_daughter_orbit(&model, breaking, &seed.hop, &seed.direction, &DAUGHTER_STEPS).unwrap()
     }
 
@@ -128,7 +139,11 @@ mod tests {
     #[test]
     fn a_pronk_carried_to_stiffer_legs_is_an_orbit_of_the_stiffer_model_at_the_same_speed() {
         let from = ModelParams::default();
-        let to = ModelParams { leg_stiffness: 14.0, pitch_inertia: 1.5, ..from };
+        let to = ModelParams {
+            leg_stiffness: 14.0,
+            pitch_inertia: 1.5,
+            ..from
+        };
         let pronk = slow_pronk(&from);
         let out = carry(&from, &to, &pronk, Subspace::Pronking).unwrap();
         let r = residual(&to.build().unwrap(), &out.0).unwrap();
@@ -139,7 +154,10 @@ mod tests {
     #[test]
     fn holding_nothing_still_lands_on_an_orbit_of_the_target_model() {
         let from = ModelParams::default();
-        let to = ModelParams { com_from_hind_hip: 0.6, ..from };
+        let to = ModelParams {
+            com_from_hind_hip: 0.6,
+            ..from
+        };
         let pronk = slow_pronk(&from);
         let out = carry_holding(&from, &to, &pronk, Subspace::Bounding, Hold::Nothing).unwrap();
         let r = residual(&to.build().unwrap(), &out.0).unwrap();

@@ -39,7 +39,10 @@ pub struct Tolerances {
 
 impl Default for Tolerances {
     fn default() -> Self {
-        Tolerances { relative: 1e-12, absolute: 1e-12 }
+        Tolerances {
+            relative: 1e-12,
+            absolute: 1e-12,
+        }
     }
 }
 
@@ -76,14 +79,17 @@ pub struct DenseStep<const D: usize> {
 impl<const D: usize> DenseStep<D> {
     /// The interpolated state at physical time `t` (clamped to the step).
     pub fn eval(&self, t: f64) -> [f64; D] {
-        let theta = if self.h > 0.0 { ((t - self.t0) / self.h).clamp(0.0, 1.0) } else { 0.0 };
+        let theta = if self.h > 0.0 {
+            ((t - self.t0) / self.h).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         let theta1 = 1.0 - theta;
         let r = &self.coefficients;
         let mut out = [0.0; D];
         for i in 0..D {
             let tail = r[4][i] + theta * (r[5][i] + theta1 * (r[6][i] + theta * r[7][i]));
-            out[i] = r[0][i]
-                + theta * (r[1][i] + theta1 * (r[2][i] + theta * (r[3][i] + theta1 * tail)));
+            out[i] = r[0][i] + theta * (r[1][i] + theta1 * (r[2][i] + theta * (r[3][i] + theta1 * tail)));
         }
         out
     }
@@ -103,7 +109,10 @@ pub struct Dop853 {
 
 impl Default for Dop853 {
     fn default() -> Self {
-        Dop853 { tolerances: Tolerances::default(), max_steps: 100_000 }
+        Dop853 {
+            tolerances: Tolerances::default(),
+            max_steps: 100_000,
+        }
     }
 }
 
@@ -122,7 +131,10 @@ impl Default for StepMemory {
 
 impl Dop853 {
     pub fn new(tolerances: Tolerances) -> Self {
-        Dop853 { tolerances, ..Dop853::default() }
+        Dop853 {
+            tolerances,
+            ..Dop853::default()
+        }
     }
 
     /// Integrates `dy/dt = f(y)` from `y0` over `duration` and returns the
@@ -258,12 +270,7 @@ impl Dop853 {
 
 /// `out = duration * f(y)`.
 #[inline(always)]
-fn eval_scaled<S: Scalar, F: VectorField<D>, const D: usize>(
-    field: &F,
-    y: &[S; D],
-    duration: S,
-    out: &mut [S; D],
-) {
+fn eval_scaled<S: Scalar, F: VectorField<D>, const D: usize>(field: &F, y: &[S; D], duration: S, out: &mut [S; D]) {
     field.eval(y, out);
     for v in out.iter_mut() {
         *v = *v * duration;
@@ -278,7 +285,9 @@ struct Stages<S, const D: usize> {
 
 impl<S: Scalar, const D: usize> Stages<S, D> {
     fn new() -> Self {
-        Stages { k: [[S::cst(0.0); D]; 13] }
+        Stages {
+            k: [[S::cst(0.0); D]; 13],
+        }
     }
 
     /// `y + h * sum_j a[j] * k[j]` over the listed stages.
@@ -380,7 +389,11 @@ fn dense_step<F: VectorField<D>, const D: usize>(
             r[4 + row][i] = h * (r[4 + row][i] + add);
         }
     }
-    DenseStep { t0: 0.0, h, coefficients: r }
+    DenseStep {
+        t0: 0.0,
+        h,
+        coefficients: r,
+    }
 }
 
 /// The DOP853 tableau (Hairer's `dop853.f`), stages numbered from 0.
@@ -389,8 +402,14 @@ mod coefficients {
     /// Stage rows 2..12 as (stage index, coefficient) lists.
     pub const A: [&[(usize, f64)]; 11] = [
         &[(0, 5.26001519587677318785587544488e-2)],
-        &[(0, 1.97250569845378994544595329183e-2), (1, 5.91751709536136983633785987549e-2)],
-        &[(0, 2.95875854768068491816892993775e-2), (2, 8.87627564304205475450678981324e-2)],
+        &[
+            (0, 1.97250569845378994544595329183e-2),
+            (1, 5.91751709536136983633785987549e-2),
+        ],
+        &[
+            (0, 2.95875854768068491816892993775e-2),
+            (2, 8.87627564304205475450678981324e-2),
+        ],
         &[
             (0, 2.41365134159266685502369798665e-1),
             (2, -8.84549479328286085344864962717e-1),
@@ -682,9 +701,15 @@ mod tests {
         let osc = Oscillator { omega: 3.0 };
         let mut steps = Vec::new();
         Dop853::default()
-            .integrate_dense(&osc, [1.0, 0.0], 0.5, 4.0, &mut StepMemory::default(), &mut Stats::default(), &mut |s| {
-                steps.push(s)
-            })
+            .integrate_dense(
+                &osc,
+                [1.0, 0.0],
+                0.5,
+                4.0,
+                &mut StepMemory::default(),
+                &mut Stats::default(),
+                &mut |s| steps.push(s),
+            )
             .unwrap();
         assert!((steps.last().unwrap().t1() - 4.5).abs() < 1e-12);
         let mut worst: f64 = 0.0;

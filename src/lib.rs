@@ -31,6 +31,6 @@ pub mod model;
 pub mod orbit;
 pub mod robot;
 pub mod scalar;
-pub mod store;
 pub mod seed;
+pub mod store;
 pub mod trajectory;

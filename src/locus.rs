@@ -127,7 +127,11 @@ impl std::str::FromStr for Parameter {
             .ok_or_else(|| {
                 format!(
                     "unknown parameter `{s}`: must be one of {}",
-                    Parameter::ALL.iter().map(|p| format!("{} ({})", p.name(), p.symbol())).collect::<Vec<_>>().join(", ")
+                    Parameter::ALL
+                        .iter()
+                        .map(|p| format!("{} ({})", p.name(), p.symbol()))
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 )
             })
     }
@@ -209,10 +213,16 @@ pub fn check_request(model: &Model, request: &LocusRequest) -> Result<f64, Locus
     let (from, to) = (request.from, request.to);
     let name = request.parameter.name();
     if !from.is_finite() || !to.is_finite() || from >= to {
-        return Err(LocusError::Interval(format!("`from` ({from}) must be finite and below `to` ({to})")));
+        return Err(LocusError::Interval(format!(
+            "`from` ({from}) must be finite and below `to` ({to})"
+        )));
     }
     for end in [from, to] {
-        request.parameter.set(&model.params, end).validate().map_err(|e| LocusError::Interval(format!("interval end: {e}")))?;
+        request
+            .parameter
+            .set(&model.params, end)
+            .validate()
+            .map_err(|e| LocusError::Interval(format!("interval end: {e}")))?;
     }
     let value = request.parameter.get(&model.params);
     if value < from || value > to {
@@ -222,19 +232,35 @@ pub fn check_request(model: &Model, request: &LocusRequest) -> Result<f64, Locus
     }
     let step = request.step.unwrap_or((to - from) / 20.0);
     if !step.is_finite() || step <= 0.0 || (to - from) / step > 400.0 {
-        return Err(LocusError::Interval(format!("`step` ({step}) must be > 0 and give at most 400 points over the interval")));
+        return Err(LocusError::Interval(format!(
+            "`step` ({step}) must be > 0 and give at most 400 points over the interval"
+        )));
     }
     Ok(step)
 }
 
 /// Follows the bifurcation point `request.label` of `atlas` (the atlas of
 /// `model`) over the parameter interval.
-pub fn follow(model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &dyn Observer) -> Result<Vec<Locus>, LocusError> {
+pub fn follow(
+    model: &Model,
+    atlas: &Atlas,
+    request: &LocusRequest,
+    observer: &dyn Observer,
+) -> Result<Vec<Locus>, LocusError> {
     let step = check_request(model, request)?;
-    let bif = atlas.bifurcations.iter().find(|b| b.label == request.label).ok_or_else(|| LocusError::UnknownLabel {
-        label: request.label.clone(),
-        available: atlas.bifurcations.iter().map(|b| b.label.as_str()).collect::<Vec<_>>().join(", "),
-    })?;
+    let bif = atlas
+        .bifurcations
+        .iter()
+        .find(|b| b.label == request.label)
+        .ok_or_else(|| LocusError::UnknownLabel {
+            label: request.label.clone(),
+            available: atlas
+                .bifurcations
+                .iter()
+                .map(|b| b.label.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+        })?;
     let parent = &atlas.branches[bif.on_branch];
     // A over a parameter that keeps the model fore-aft symmetric stays a
     // branch point of pronking, and is followed as one; otherwise pronking
@@ -244,11 +270,20 @@ pub fn follow(model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &d
     let breakings: Vec<Breaking> = if parent.subspace == Subspace::Pronking && !keeps_pronking {
         // A: the two left/right pitchforks of the bounding family.
         vec![
-            Breaking { from: Subspace::Bounding, into: Subspace::FrontSync },
-            Breaking { from: Subspace::Bounding, into: Subspace::HindSync },
+            Breaking {
+                from: Subspace::Bounding,
+                into: Subspace::FrontSync,
+            },
+            Breaking {
+                from: Subspace::Bounding,
+                into: Subspace::HindSync,
+            },
         ]
     } else {
-        vec![Breaking { from: parent.subspace, into: bif.into }]
+        vec![Breaking {
+            from: parent.subspace,
+            into: bif.into,
+        }]
     };
     let start_value = request.parameter.get(&model.params);
     // Orbits of the atlas close to the point on the branches through it
@@ -256,11 +291,20 @@ pub fn follow(model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &d
     // point is a singular orbit of its family (A, where PF and bounding
     // cross) the family of a nearby model comes in separate pieces, and
     // the point's continuations can lie on different ones.
-    let distance = |o: &OrbitVector| (0..ORBIT_DIM).map(|i| (o.0[i] - bif.orbit.0[i]).powi(2)).sum::<f64>().sqrt();
+    let distance = |o: &OrbitVector| {
+        (0..ORBIT_DIM)
+            .map(|i| (o.0[i] - bif.orbit.0[i]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
     let mut guesses = vec![bif.orbit];
     for b in std::iter::once(bif.on_branch).chain(bif.daughters.iter().copied()) {
-        let mut near: Vec<OrbitVector> =
-            atlas.branches[b].orbits.iter().map(|o| o.orbit).filter(|o| (1e-3..NEIGHBOURHOOD).contains(&distance(o))).collect();
+        let mut near: Vec<OrbitVector> = atlas.branches[b]
+            .orbits
+            .iter()
+            .map(|o| o.orbit)
+            .filter(|o| (1e-3..NEIGHBOURHOOD).contains(&distance(o)))
+            .collect();
         near.sort_by(|x, y| distance(x).total_cmp(&distance(y)));
         guesses.extend(near.into_iter().take(2));
     }
@@ -281,9 +325,16 @@ pub fn follow(model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &d
                 })
             })
             .collect();
-        handles.into_iter().map(|h| h.join().unwrap_or((start_value, Vec::new()))).collect()
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or((start_value, Vec::new())))
+            .collect()
     });
-    observer.progress(&Progress { fraction: 0.05, current: format!("{}: first steps", request.label), orbits: 0 });
+    observer.progress(&Progress {
+        fraction: 0.05,
+        current: format!("{}: first steps", request.label),
+        orbits: 0,
+    });
     // Arms: (index of the breaking, direction, first value and orbit).
     let mut arms: Vec<(usize, f64, f64, OrbitVector)> = Vec::new();
     for (k, ((_, sign), (value, found))) in first_steps.iter().zip(&firsts).enumerate() {
@@ -302,14 +353,30 @@ pub fn follow(model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &d
                 scope.spawn(move || {
                     let progress = |reached: f64| {
                         observer.progress(&Progress {
-                            fraction: 0.05 + 0.95 * done.load(std::sync::atomic::Ordering::Relaxed) as f64 / arm_count as f64,
-                            current: format!("{} ({}) at {} = {reached:.4}", request.label, breaking.into.name(), request.parameter.symbol()),
+                            fraction: 0.05
+                                + 0.95 * done.load(std::sync::atomic::Ordering::Relaxed) as f64 / arm_count as f64,
+                            current: format!(
+                                "{} ({}) at {} = {reached:.4}",
+                                request.label,
+                                breaking.into.name(),
+                                request.parameter.symbol()
+                            ),
                             orbits: 0,
                         });
                     };
                     let first = (value, orbit);
                     let before = (start_value, bif.orbit);
-                    let out = sweep(model, request.parameter, breaking, first, before, (request.from, request.to), sign * step, &progress, observer);
+                    let out = sweep(
+                        model,
+                        request.parameter,
+                        breaking,
+                        first,
+                        before,
+                        (request.from, request.to),
+                        sign * step,
+                        &progress,
+                        observer,
+                    );
                     done.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     out.map(|(mut points, end)| {
                         // The first step's model was built to find `orbit`.
@@ -321,7 +388,10 @@ pub fn follow(model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &d
                 })
             })
             .collect();
-        handles.into_iter().map(|h| h.join().unwrap_or(Err(LocusError::Cancelled))).collect()
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or(Err(LocusError::Cancelled)))
+            .collect()
     });
     let mut per_breaking: Vec<Vec<Arm>> = breakings.iter().map(|_| Vec::new()).collect();
     for (&(b, ..), result) in arms.iter().zip(results) {
@@ -332,8 +402,17 @@ pub fn follow(model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &d
         let breaking = breakings[b];
         let here = locus_point(model, start_value, bif.orbit);
         if arms.is_empty() {
-            let ends = vec![format!("no continuation of the point found next to {} = {start_value}", request.parameter.name())];
-            loci.push(Locus { label: request.label.clone(), breaking, parameter: request.parameter, points: vec![here], ends });
+            let ends = vec![format!(
+                "no continuation of the point found next to {} = {start_value}",
+                request.parameter.name()
+            )];
+            loci.push(Locus {
+                label: request.label.clone(),
+                breaking,
+                parameter: request.parameter,
+                points: vec![here],
+                ends,
+            });
             continue;
         }
         // Arms in pairs, each pair one curve through the point.
@@ -349,15 +428,28 @@ pub fn follow(model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &d
                 ends.extend(end);
             } else {
                 // The one arm leaves on one side; nothing was found on the other.
-                let other_side = if points.first().is_some_and(|p| p.value < start_value) { "above" } else { "below" };
-                ends.push(format!("no continuation of the point {other_side} {} = {start_value}", request.parameter.name()));
+                let other_side = if points.first().is_some_and(|p| p.value < start_value) {
+                    "above"
+                } else {
+                    "below"
+                };
+                ends.push(format!(
+                    "no continuation of the point {other_side} {} = {start_value}",
+                    request.parameter.name()
+                ));
             }
             // Start from the lower parameter value where the arms allow.
             if points.first().map(|p| p.value) > points.last().map(|p| p.value) {
                 points.reverse();
                 ends.reverse();
             }
-            loci.push(Locus { label: request.label.clone(), breaking, parameter: request.parameter, points, ends });
+            loci.push(Locus {
+                label: request.label.clone(),
+                breaking,
+                parameter: request.parameter,
+                points,
+                ends,
+            });
         }
     }
     Ok(loci)
@@ -369,7 +461,13 @@ fn parameter_model(model: &Model, parameter: Parameter, value: f64) -> Option<Mo
 
 fn locus_point(model: &Model, value: f64, orbit: OrbitVector) -> LocusPoint {
     let max_abs_residual = residual(model, &orbit.0).map(|r| max_abs(&r)).unwrap_or(f64::INFINITY);
-    LocusPoint { value, speed: orbit.speed(), period: orbit.period(), orbit, max_abs_residual }
+    LocusPoint {
+        value,
+        speed: orbit.speed(),
+        period: orbit.period(),
+        orbit,
+        max_abs_residual,
+    }
 }
 
 /// One arm of a locus: its points after the starting point, in order,
@@ -422,9 +520,19 @@ fn sweep(
             Mode::Parameter => {
                 let bound = if h > 0.0 { to } else { from };
                 if (bound - value) * h.signum() <= 1e-12 {
-                    return Ok((out, Some(format!("reaches the end of the interval, {} = {bound}", parameter.name()))));
+                    return Ok((
+                        out,
+                        Some(format!(
+                            "reaches the end of the interval, {} = {bound}",
+                            parameter.name()
+                        )),
+                    ));
                 }
-                let next = if (bound - (value + h)) * h.signum() < 0.0 { bound } else { value + h };
+                let next = if (bound - (value + h)) * h.signum() < 0.0 {
+                    bound
+                } else {
+                    value + h
+                };
                 let Ok(next_model) = parameter.set(&model.params, next).build() else {
                     return Ok((out, Some(format!("{} = {next} is not a valid model", parameter.name()))));
                 };
@@ -438,12 +546,22 @@ fn sweep(
                         }
                     }
                 }
-                relocate_all(&next_model, breaking, &[guess], &orbit).first().map(|&o| (next, o))
+                relocate_all(&next_model, breaking, &[guess], &orbit)
+                    .first()
+                    .map(|&o| (next, o))
             }
             Mode::Speed => {
                 let target_speed = orbit.speed() + hv;
-                at_speed(model, parameter, breaking, &orbit, value, previous.map(|p| p.0), target_speed)
-                    .filter(|&(v, _)| inside(v))
+                at_speed(
+                    model,
+                    parameter,
+                    breaking,
+                    &orbit,
+                    value,
+                    previous.map(|p| p.0),
+                    target_speed,
+                )
+                .filter(|&(v, _)| inside(v))
             }
         };
         match found {
@@ -453,7 +571,10 @@ fn sweep(
                 };
                 let p = locus_point(&next_model, next, next_orbit);
                 if p.max_abs_residual > 1e-9 {
-                    return Ok((out, Some(format!("the point at {} = {next} did not converge", parameter.name()))));
+                    return Ok((
+                        out,
+                        Some(format!("the point at {} = {next} did not converge", parameter.name())),
+                    ));
                 }
                 if !(SPEED_WINDOW.0..=SPEED_WINDOW.1).contains(&next_orbit.speed()) {
                     let reason = format!(
@@ -504,16 +625,25 @@ fn sweep(
                 };
                 if small {
                     if mode == Mode::Speed && !inside(value + (value - previous.map_or(value, |p| p.0)) * 2.0) {
-                        return Ok((out, Some(format!("leaves the interval near {} = {value:.5}", parameter.name()))));
+                        return Ok((
+                            out,
+                            Some(format!("leaves the interval near {} = {value:.5}", parameter.name())),
+                        ));
                     }
                     // In speed mode the orbit of the next speed could not be
                     // found on models near this one: the family itself turns
                     // in speed here, and the point with it.
                     let why = match mode {
                         Mode::Parameter => "the point was not found again past it",
-                        Mode::Speed => "the point meets a turning point in speed of its family and was not followed past it",
+                        Mode::Speed => {
+                            "the point meets a turning point in speed of its family and was not followed past it"
+                        }
                     };
-                    let reason = format!("ends at {} = {value:.5}, speed {:.4}: {why}", parameter.name(), orbit.speed());
+                    let reason = format!(
+                        "ends at {} = {value:.5}, speed {:.4}: {why}",
+                        parameter.name(),
+                        orbit.speed()
+                    );
                     return Ok((out, Some(reason)));
                 }
             }
@@ -585,7 +715,9 @@ fn relocate_all(model: &Model, breaking: Breaking, guesses: &[OrbitVector], last
             // A point far from the last one is another point of the same
             // kind: the step was too long to tell.
             let o = located.orbit;
-            let new = found.iter().all(|f| (0..ORBIT_DIM).map(|i| (f.0[i] - o.0[i]).powi(2)).sum::<f64>().sqrt() > 1e-3);
+            let new = found
+                .iter()
+                .all(|f| (0..ORBIT_DIM).map(|i| (f.0[i] - o.0[i]).powi(2)).sum::<f64>().sqrt() > 1e-3);
             if distance(&o) < MAX_JUMP && new {
                 found.push(o);
             }
@@ -600,7 +732,9 @@ fn relocate_all(model: &Model, breaking: Breaking, guesses: &[OrbitVector], last
 fn relocate(model: &Model, breaking: Breaking, guess: &OrbitVector) -> Vec<Located> {
     let subspace = breaking.from;
     let corrector = Corrector::default().with_basis(Some(subspace.basis()));
-    let Ok(landed) = corrector.correct(model, guess, &Constraint::None) else { return Vec::new() };
+    let Ok(landed) = corrector.correct(model, guess, &Constraint::None) else {
+        return Vec::new();
+    };
     let landed = landed.orbit;
     // The family through the landed orbit, a short way each side.
     let speed = landed.speed();
@@ -612,7 +746,9 @@ fn relocate(model: &Model, breaking: Breaking, guess: &OrbitVector) -> Vec<Locat
         max_points: LOCAL_POINTS,
         ..Settings::default()
     };
-    let Ok(first) = point(model, subspace, landed, &DVector::from_element(ORBIT_DIM, 0.0)) else { return Vec::new() };
+    let Ok(first) = point(model, subspace, landed, &DVector::from_element(ORBIT_DIM, 0.0)) else {
+        return Vec::new();
+    };
     let silent = crate::continuation::Silent;
     let forward = continue_branch(model, subspace, landed, &first.tangent, None, &settings, &silent);
     let backward = continue_branch(model, subspace, landed, &(-&first.tangent), None, &settings, &silent);

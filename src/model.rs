@@ -137,7 +137,12 @@ impl ModelParams {
             ("swing_stiffness", self.swing_stiffness, "finite and >= 0", |v| v >= 0.0),
             ("pitch_inertia", self.pitch_inertia, "finite and > 0", |v| v > 0.0),
             ("leg_length", self.leg_length, "finite and > 0", |v| v > 0.0),
-            ("com_from_hind_hip", self.com_from_hind_hip, "finite and in (0, 1)", |v| v > 0.0 && v < 1.0),
+            (
+                "com_from_hind_hip",
+                self.com_from_hind_hip,
+                "finite and in (0, 1)",
+                |v| v > 0.0 && v < 1.0,
+            ),
             ("stiffness_ratio", self.stiffness_ratio, "finite and > 0", |v| v > 0.0),
         ];
         for (field, value, allowed, ok) in checks {
@@ -196,7 +201,11 @@ impl Model {
                 stiffness[i] = k_front;
             }
         }
-        Model { params, hip_offset, stiffness }
+        Model {
+            params,
+            hip_offset,
+            stiffness,
+        }
     }
 
     /// The vector field in a fixed contact set.
@@ -337,10 +346,9 @@ impl VectorField<STATE_DIM> for Phase<'_> {
                 let dtheta = -(hip_dx * c + hip_dy * s) * c * inv_yh;
                 // ddtheta = -((ddx_h + ddy_h tan) cos^2 + 2 dy_h dtheta
                 //            + 2 y_h tan dtheta^2) / y_h
-                let ddtheta = -((hip_ddx * c + hip_ddy * s) * c
-                    + hip_dy * dtheta * 2.0
-                    + yh * (s / c) * dtheta * dtheta * 2.0)
-                    * inv_yh;
+                let ddtheta =
+                    -((hip_ddx * c + hip_ddy * s) * c + hip_dy * dtheta * 2.0 + yh * (s / c) * dtheta * dtheta * 2.0)
+                        * inv_yh;
                 dydt[state::alpha(leg)] = dtheta - dphi;
                 dydt[state::dalpha(leg)] = ddtheta - ddphi;
             } else {
@@ -375,7 +383,12 @@ mod tests {
 
     #[test]
     fn stiffness_ratio_splits_hind_and_front() {
-        let m = ModelParams { stiffness_ratio: 3.0, ..Default::default() }.build().unwrap();
+        let m = ModelParams {
+            stiffness_ratio: 3.0,
+            ..Default::default()
+        }
+        .build()
+        .unwrap();
         assert!((m.stiffness[0] - 2.0 * 10.0 / (1.0 + 1.0 / 3.0)).abs() < 1e-12);
         assert!((m.stiffness[1] - 2.0 * 10.0 / 4.0).abs() < 1e-12);
     }
@@ -383,14 +396,62 @@ mod tests {
     #[test]
     fn each_bad_parameter_is_named_with_its_range() {
         let cases = [
-            (ModelParams { leg_stiffness: 0.0, ..Default::default() }, "leg_stiffness"),
-            (ModelParams { leg_stiffness: f64::NAN, ..Default::default() }, "leg_stiffness"),
-            (ModelParams { swing_stiffness: -1e-9, ..Default::default() }, "swing_stiffness"),
-            (ModelParams { pitch_inertia: 0.0, ..Default::default() }, "pitch_inertia"),
-            (ModelParams { leg_length: -1.0, ..Default::default() }, "leg_length"),
-            (ModelParams { com_from_hind_hip: 0.0, ..Default::default() }, "com_from_hind_hip"),
-            (ModelParams { com_from_hind_hip: 1.0, ..Default::default() }, "com_from_hind_hip"),
-            (ModelParams { stiffness_ratio: f64::INFINITY, ..Default::default() }, "stiffness_ratio"),
+            (
+                ModelParams {
+                    leg_stiffness: 0.0,
+                    ..Default::default()
+                },
+                "leg_stiffness",
+            ),
+            (
+                ModelParams {
+                    leg_stiffness: f64::NAN,
+                    ..Default::default()
+                },
+                "leg_stiffness",
+            ),
+            (
+                ModelParams {
+                    swing_stiffness: -1e-9,
+                    ..Default::default()
+                },
+                "swing_stiffness",
+            ),
+            (
+                ModelParams {
+                    pitch_inertia: 0.0,
+                    ..Default::default()
+                },
+                "pitch_inertia",
+            ),
+            (
+                ModelParams {
+                    leg_length: -1.0,
+                    ..Default::default()
+                },
+                "leg_length",
+            ),
+            (
+                ModelParams {
+                    com_from_hind_hip: 0.0,
+                    ..Default::default()
+                },
+                "com_from_hind_hip",
+            ),
+            (
+                ModelParams {
+                    com_from_hind_hip: 1.0,
+                    ..Default::default()
+                },
+                "com_from_hind_hip",
+            ),
+            (
+                ModelParams {
+                    stiffness_ratio: f64::INFINITY,
+                    ..Default::default()
+                },
+                "stiffness_ratio",
+            ),
         ];
         for (params, field) in cases {
             let err = params.validate().unwrap_err();
@@ -398,13 +459,24 @@ mod tests {
             assert!(err.to_string().contains(field) && err.to_string().contains("must be"));
         }
         // Edges of the accepted ranges.
-        assert!(ModelParams { swing_stiffness: 0.0, ..Default::default() }.validate().is_ok());
-        assert!(ModelParams { com_from_hind_hip: 1e-9, ..Default::default() }.validate().is_ok());
+        assert!(ModelParams {
+            swing_stiffness: 0.0,
+            ..Default::default()
+        }
+        .validate()
+        .is_ok());
+        assert!(ModelParams {
+            com_from_hind_hip: 1e-9,
+            ..Default::default()
+        }
+        .validate()
+        .is_ok());
     }
 
     #[test]
     fn paper_symbols_are_aliases() {
-        let p: ModelParams = serde_json::from_str(r#"{"k": 12, "ks": 18, "J": 1.5, "l": 0.9, "lb": 0.4, "kr": 2}"#).unwrap();
+        let p: ModelParams =
+            serde_json::from_str(r#"{"k": 12, "ks": 18, "J": 1.5, "l": 0.9, "lb": 0.4, "kr": 2}"#).unwrap();
         assert_eq!(p.leg_stiffness, 12.0);
         assert_eq!(p.swing_stiffness, 18.0);
         assert_eq!(p.pitch_inertia, 1.5);

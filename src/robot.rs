@@ -39,7 +39,9 @@ pub fn round_significant(value: f64) -> f64 {
     if !value.is_finite() || value == 0.0 {
         return value;
     }
-    format!("{:.*e}", SIGNIFICANT_DIGITS - 1, value).parse().unwrap_or(value)
+    format!("{:.*e}", SIGNIFICANT_DIGITS - 1, value)
+        .parse()
+        .unwrap_or(value)
 }
 
 /// A robot in SI units.
@@ -104,15 +106,30 @@ pub struct Field {
 /// gravity. The ranges also keep every converted parameter finite and
 /// positive.
 pub const FIELDS: [Field; 9] = [
-    Field { name: "mass_kg", required: true, allowed: "finite and in [1e-5, 1e5] kg", bounds: Bounds::Closed(1e-5, 1e5) },
-    Field { name: "leg_length_m", required: true, allowed: "finite and in [1e-4, 100] m", bounds: Bounds::Closed(1e-4, 100.0) },
+    Field {
+        name: "mass_kg",
+        required: true,
+        allowed: "finite and in [1e-5, 1e5] kg",
+        bounds: Bounds::Closed(1e-5, 1e5),
+    },
+    Field {
+        name: "leg_length_m",
+        required: true,
+        allowed: "finite and in [1e-4, 100] m",
+        bounds: Bounds::Closed(1e-4, 100.0),
+    },
     Field {
         name: "torso_length_m",
         required: false,
         allowed: "finite and in [1e-4, 100] m (default: leg_length_m)",
         bounds: Bounds::Closed(1e-4, 100.0),
     },
-    Field { name: "gravity", required: false, allowed: "finite and in [0.1, 100] m/s^2 (default 9.81)", bounds: Bounds::Closed(0.1, 100.0) },
+    Field {
+        name: "gravity",
+        required: false,
+        allowed: "finite and in [0.1, 100] m/s^2 (default 9.81)",
+        bounds: Bounds::Closed(0.1, 100.0),
+    },
     Field {
         name: "leg_stiffness_n_per_m",
         required: true,
@@ -131,8 +148,18 @@ pub const FIELDS: [Field; 9] = [
         allowed: "finite and strictly between 0 and the torso length (torso_length_m, default leg_length_m) in m",
         bounds: Bounds::InsideTorso,
     },
-    Field { name: "swing_frequency_hz", required: true, allowed: "finite and in [0, 1000] Hz", bounds: Bounds::Closed(0.0, 1000.0) },
-    Field { name: "stiffness_ratio", required: false, allowed: "finite and in [1e-3, 1e3] (default 1)", bounds: Bounds::Closed(1e-3, 1e3) },
+    Field {
+        name: "swing_frequency_hz",
+        required: true,
+        allowed: "finite and in [0, 1000] Hz",
+        bounds: Bounds::Closed(0.0, 1000.0),
+    },
+    Field {
+        name: "stiffness_ratio",
+        required: false,
+        allowed: "finite and in [1e-3, 1e3] (default 1)",
+        bounds: Bounds::Closed(1e-3, 1e3),
+    },
 ];
 
 /// The field named `name`.
@@ -155,7 +182,11 @@ pub struct RobotError {
 
 impl RobotError {
     fn new(field: &str, problem: impl Into<String>, allowed: impl Into<String>) -> Self {
-        RobotError { field: field.to_string(), problem: problem.into(), allowed: allowed.into() }
+        RobotError {
+            field: field.to_string(),
+            problem: problem.into(),
+            allowed: allowed.into(),
+        }
     }
 }
 
@@ -179,7 +210,11 @@ impl Robot {
     pub fn from_json(object: &serde_json::Map<String, serde_json::Value>) -> Result<Robot, RobotError> {
         if let Some(unknown) = object.keys().find(|k| field(k).is_none()) {
             let names: Vec<&str> = FIELDS.iter().map(|f| f.name).collect();
-            return Err(RobotError::new(unknown, "is not a field of a robot", format!("one of {}", names.join(", "))));
+            return Err(RobotError::new(
+                unknown,
+                "is not a field of a robot",
+                format!("one of {}", names.join(", ")),
+            ));
         }
         let number = |f: &Field| -> Result<Option<f64>, RobotError> {
             match object.get(f.name) {
@@ -249,7 +284,9 @@ impl Robot {
             };
             if !value.is_finite() || !inside {
                 let allowed = match f.bounds {
-                    Bounds::InsideTorso if torso.is_finite() => format!("finite and in (0, {torso}) m, strictly inside the torso"),
+                    Bounds::InsideTorso if torso.is_finite() => {
+                        format!("finite and in (0, {torso}) m, strictly inside the torso")
+                    }
                     _ => f.allowed.to_string(),
                 };
                 return Err(RobotError::new(f.name, format!("= {value} is out of range"), allowed));
@@ -281,7 +318,11 @@ impl Robot {
                 format!("= {} is out of range", self.com_from_hind_hip_m),
                 "strictly between 0 and the torso length",
             ),
-            _ => RobotError::new("robot", format!("gives the model parameter {e}"), "a robot inside the ranges of every field"),
+            _ => RobotError::new(
+                "robot",
+                format!("gives the model parameter {e}"),
+                "a robot inside the ranges of every field",
+            ),
         })?;
         Ok(params)
     }
@@ -289,7 +330,11 @@ impl Robot {
     /// The scaling that turns the model's trajectories into this robot's
     /// SI units ([`crate::trajectory::Scaling`]).
     pub fn scaling(&self) -> Scaling {
-        Scaling { mass_kg: self.mass_kg, leg_length_m: self.leg_length_m, gravity: self.gravity }
+        Scaling {
+            mass_kg: self.mass_kg,
+            leg_length_m: self.leg_length_m,
+            gravity: self.gravity,
+        }
     }
 
     /// The SI value of each unit of the model `params` made of this robot
@@ -330,7 +375,10 @@ pub fn model_speed(speed_m_per_s: f64, units: &Units) -> f64 {
 
 /// Speed intervals of the model (apex speeds) in m/s.
 pub fn intervals_m_per_s(intervals: &[(f64, f64)], units: &Units) -> Vec<(f64, f64)> {
-    intervals.iter().map(|&(a, b)| (a * units.speed, b * units.speed)).collect()
+    intervals
+        .iter()
+        .map(|&(a, b)| (a * units.speed, b * units.speed))
+        .collect()
 }
 
 /// Why a robot has no `gait` at apex speed `speed` (the model's units):
@@ -382,12 +430,21 @@ mod tests {
             Robot::from_json(&object).unwrap_err()
         };
         let e = with("mass_kg", serde_json::json!("NaN"));
-        assert_eq!((e.field.as_str(), e.problem.as_str()), ("mass_kg", "is a string, not a number"));
+        assert_eq!(
+            (e.field.as_str(), e.problem.as_str()),
+            ("mass_kg", "is a string, not a number")
+        );
         assert!(e.allowed.contains("[1e-5, 1e5] kg"), "{e}");
         let e = with("mass_kg", serde_json::json!(-1.0));
-        assert_eq!(e.to_string(), "robot field `mass_kg` = -1 is out of range: must be finite and in [1e-5, 1e5] kg");
+        assert_eq!(
+            e.to_string(),
+            "robot field `mass_kg` = -1 is out of range: must be finite and in [1e-5, 1e5] kg"
+        );
         assert_eq!(with("colour", serde_json::json!(1)).field, "colour");
-        assert_eq!(with("leg_length_m", serde_json::Value::Null).problem, "is null, not a number");
+        assert_eq!(
+            with("leg_length_m", serde_json::Value::Null).problem,
+            "is null, not a number"
+        );
         let mut missing = good.clone();
         missing.remove("leg_stiffness_n_per_m");
         assert_eq!(Robot::from_json(&missing).unwrap_err().problem, "is missing");
@@ -403,11 +460,26 @@ mod tests {
     fn each_range_is_closed_at_its_ends() {
         let good = twelve_kg();
         assert!(Robot { mass_kg: 1e5, ..good }.check().is_ok());
-        assert!(Robot { mass_kg: 1e5 * (1.0 + f64::EPSILON), ..good }.check().is_err());
-        assert!(Robot { swing_frequency_hz: 0.0, ..good }.to_params().is_ok());
+        assert!(Robot {
+            mass_kg: 1e5 * (1.0 + f64::EPSILON),
+            ..good
+        }
+        .check()
+        .is_err());
+        assert!(Robot {
+            swing_frequency_hz: 0.0,
+            ..good
+        }
+        .to_params()
+        .is_ok());
         assert!(Robot { gravity: 0.1, ..good }.to_params().is_ok());
         assert!(Robot { gravity: 0.099, ..good }.check().is_err());
-        let e = Robot { com_from_hind_hip_m: 0.3, ..good }.check().unwrap_err();
+        let e = Robot {
+            com_from_hind_hip_m: 0.3,
+            ..good
+        }
+        .check()
+        .unwrap_err();
         assert_eq!(e.allowed, "finite and in (0, 0.3) m, strictly inside the torso");
         // The extreme corners still convert to a valid model.
         for (m, l, g) in [(1e-5, 100.0, 0.1), (1e5, 1e-4, 100.0)] {
@@ -431,8 +503,18 @@ mod tests {
         let units = twelve_kg().units(&ModelParams::default());
         let message = absent_message(Gait::HG, 8.0, &[(4.6, 6.2)], &units);
         let unit = (9.81f64 * 0.3).sqrt();
-        assert!(message.contains(&format!("{:.4} m/s (apex speed 8)", 8.0 * unit)), "{message}");
-        assert!(message.contains(&format!("[{:.4}, {:.4}] m/s (apex speed [4.6000, 6.2000])", 4.6 * unit, 6.2 * unit)), "{message}");
+        assert!(
+            message.contains(&format!("{:.4} m/s (apex speed 8)", 8.0 * unit)),
+            "{message}"
+        );
+        assert!(
+            message.contains(&format!(
+                "[{:.4}, {:.4}] m/s (apex speed [4.6000, 6.2000])",
+                4.6 * unit,
+                6.2 * unit
+            )),
+            "{message}"
+        );
         assert!(absent_message(Gait::HG, 8.0, &[], &units).ends_with("nowhere in the computed speed window"));
     }
 
@@ -461,9 +543,19 @@ mod tests {
         assert!(good.to_params().is_ok());
         let e = Robot { mass_kg: -1.0, ..good }.to_params().unwrap_err();
         assert_eq!(e.field, "mass_kg");
-        let e = Robot { com_from_hind_hip_m: 0.5, ..good }.to_params().unwrap_err();
+        let e = Robot {
+            com_from_hind_hip_m: 0.5,
+            ..good
+        }
+        .to_params()
+        .unwrap_err();
         assert_eq!(e.field, "com_from_hind_hip_m");
-        let e = Robot { swing_frequency_hz: f64::NAN, ..good }.to_params().unwrap_err();
+        let e = Robot {
+            swing_frequency_hz: f64::NAN,
+            ..good
+        }
+        .to_params()
+        .unwrap_err();
         assert_eq!(e.field, "swing_frequency_hz");
     }
 }

@@ -145,7 +145,10 @@ impl<const N: usize> Mul for Dual<N> {
         for k in 0..N {
             eps[k] = self.eps[k] * rhs.re + self.re * rhs.eps[k];
         }
-        Dual { re: self.re * rhs.re, eps }
+        Dual {
+            re: self.re * rhs.re,
+            eps,
+        }
     }
 }
 
@@ -237,7 +240,10 @@ impl<const N: usize> MulAssign<f64> for Dual<N> {
 impl<const N: usize> Scalar for Dual<N> {
     #[inline(always)]
     fn cst(value: f64) -> Self {
-        Dual { re: value, eps: [0.0; N] }
+        Dual {
+            re: value,
+            eps: [0.0; N],
+        }
     }
     #[inline(always)]
     fn re(self) -> f64 {

@@ -28,7 +28,7 @@ pub fn vertical_hop(model: &Model, h: f64) -> OrbitVector {
     let omega = k_total.sqrt();
     let v_td = (2.0 * (h - l)).sqrt();
     let t_flight = v_td; // time from apex to touchdown under g = 1
-    // Stance: y - y_e = 1/K at touchdown with speed -v_td.
+                         // Stance: y - y_e = 1/K at touchdown with speed -v_td.
     let offset = 1.0 / k_total;
     let amplitude = (offset * offset + v_td * v_td / k_total).sqrt();
     let half_stance = (-offset / amplitude).acos() / omega;
@@ -85,7 +85,9 @@ pub fn find_seeds(model: &Model) -> Result<Vec<Seed>, String> {
     let mut seeds = Vec::new();
     for i in 1..=steps {
         let h = l * (1.0 + 1.0 * i as f64 / steps as f64);
-        let Some(tau) = mirror_test(model, &solver, &w, h) else { continue };
+        let Some(tau) = mirror_test(model, &solver, &w, h) else {
+            continue;
+        };
         if let Some((h0, tau0)) = prev {
             if tau0.signum() != tau.signum() {
                 let apex_height = bisect(|h| mirror_test(model, &solver, &w, h), h0, h, tau0)?;
@@ -100,7 +102,11 @@ pub fn find_seeds(model: &Model) -> Result<Vec<Seed>, String> {
                 if direction[layout::DX] < 0.0 {
                     direction = -direction;
                 }
-                seeds.push(Seed { apex_height, hop, direction });
+                seeds.push(Seed {
+                    apex_height,
+                    hop,
+                    direction,
+                });
             }
         }
         prev = Some((h, tau));
@@ -145,7 +151,10 @@ mod tests {
     #[test]
     fn pronking_leaves_the_reference_hop_family_near_the_published_height() {
         let seeds = find_seeds(&Model::default()).unwrap();
-        let seed = seeds.iter().find(|s| (s.apex_height - 1.117).abs() < 2e-3).expect("a seed near 1.117");
+        let seed = seeds
+            .iter()
+            .find(|s| (s.apex_height - 1.117).abs() < 2e-3)
+            .expect("a seed near 1.117");
         // MODEL.md: y = 1.117, T = 1.564 on the reference model.
         assert!((seed.apex_height - 1.117).abs() < 2e-3, "{}", seed.apex_height);
         assert!((seed.hop.period() - 1.564).abs() < 2e-3);

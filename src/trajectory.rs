@@ -76,7 +76,11 @@ pub struct Scaling {
 impl Scaling {
     /// A validated scaling.
     pub fn new(mass_kg: f64, leg_length_m: f64, gravity: f64) -> Result<Self, ScalingError> {
-        let scaling = Scaling { mass_kg, leg_length_m, gravity };
+        let scaling = Scaling {
+            mass_kg,
+            leg_length_m,
+            gravity,
+        };
         scaling.validate()?;
         Ok(scaling)
     }
@@ -136,7 +140,13 @@ pub struct Units {
 
 impl Units {
     /// The identity conversion (dimensionless output).
-    pub const DIMENSIONLESS: Units = Units { time: 1.0, length: 1.0, speed: 1.0, angular_rate: 1.0, force: 1.0 };
+    pub const DIMENSIONLESS: Units = Units {
+        time: 1.0,
+        length: 1.0,
+        speed: 1.0,
+        angular_rate: 1.0,
+        force: 1.0,
+    };
 
     fn resolve(model: &Model, scaling: Option<&Scaling>) -> Result<Units, ScalingError> {
         match scaling {
@@ -296,7 +306,12 @@ impl Sample {
 /// dimensionless output.
 pub fn columns(scaled: bool) -> Vec<Column> {
     let mut out = Vec::with_capacity(COLUMN_COUNT);
-    let mut push = |name: String, q: Quantity| out.push(Column { name, unit: q.label(scaled).to_string() });
+    let mut push = |name: String, q: Quantity| {
+        out.push(Column {
+            name,
+            unit: q.label(scaled).to_string(),
+        })
+    };
     push("t".to_string(), Quantity::Time);
     for (name, q) in TORSO_COLUMNS {
         push(name.to_string(), q);
@@ -327,7 +342,12 @@ pub enum TrajectoryError {
         "rate_hz = {rate_hz} over strides = {strides} (duration {duration}) gives {count} samples; \
          at most {MAX_SAMPLES} are allowed (lower rate_hz or strides)"
     )]
-    TooManySamples { rate_hz: f64, strides: usize, duration: f64, count: f64 },
+    TooManySamples {
+        rate_hz: f64,
+        strides: usize,
+        duration: f64,
+        count: f64,
+    },
     /// The request would not give one sample interval over the trajectory.
     #[error(
         "rate_hz = {rate_hz} is too low: strides * period = {duration} holds less than one sample \
@@ -484,10 +504,19 @@ fn check_strides(strides: usize) -> Result<(), TrajectoryError> {
 fn sample_count(rate_hz: f64, strides: usize, duration: f64) -> Result<usize, TrajectoryError> {
     let intervals = (duration * rate_hz * (1.0 + 4.0 * f64::EPSILON)).floor();
     if !intervals.is_finite() || intervals + 1.0 > MAX_SAMPLES as f64 {
-        return Err(TrajectoryError::TooManySamples { rate_hz, strides, duration, count: intervals + 1.0 });
+        return Err(TrajectoryError::TooManySamples {
+            rate_hz,
+            strides,
+            duration,
+            count: intervals + 1.0,
+        });
     }
     if intervals < 1.0 {
-        return Err(TrajectoryError::TooFewSamples { rate_hz, duration, minimum: 1.0 / duration });
+        return Err(TrajectoryError::TooFewSamples {
+            rate_hz,
+            duration,
+            minimum: 1.0 / duration,
+        });
     }
     // In [2, MAX_SAMPLES]: the cast is exact.
     Ok(intervals as usize + 1)
@@ -543,8 +572,16 @@ fn make_sample(
         let hip_x = x + d * cos_phi;
         let hip_y = y[state::Y] + d * sin_phi;
         let on_ground = contact.contains(leg);
-        let length = if on_ground { model.stance_leg_length(leg, y) } else { rest };
-        let force = if on_ground { model.stiffness[leg] * (rest - length) } else { 0.0 };
+        let length = if on_ground {
+            model.stance_leg_length(leg, y)
+        } else {
+            rest
+        };
+        let force = if on_ground {
+            model.stiffness[leg] * (rest - length)
+        } else {
+            0.0
+        };
         *out = LegSample {
             alpha,
             dalpha: y[state::dalpha(leg)] * units.angular_rate,
@@ -620,7 +657,14 @@ pub fn sample(
         let k = ((t / period).floor().max(0.0) as usize).min(strides - 1);
         let tau = (t - k as f64 * period).clamp(0.0, period);
         let (y, contact) = lookup.eval(tau);
-        samples.push(make_sample(model, &units, t * units.time, &y, contact, k as f64 * displacement));
+        samples.push(make_sample(
+            model,
+            &units,
+            t * units.time,
+            &y,
+            contact,
+            k as f64 * displacement,
+        ));
     }
 
     Ok(Trajectory {
@@ -668,7 +712,12 @@ impl LegTiming {
         if duty < 0.0 {
             duty += 1.0;
         }
-        LegTiming { leg, touchdown_phase, liftoff_phase, duty_factor: duty }
+        LegTiming {
+            leg,
+            touchdown_phase,
+            liftoff_phase,
+            duty_factor: duty,
+        }
     }
 }
 
@@ -742,9 +791,19 @@ pub fn timing_summary(
         froude: mean_speed * mean_speed / model.params.leg_length,
         scaled,
         units: if scaled {
-            TimingUnits { time: "s", frequency: "Hz", speed: "m/s", length: "m" }
+            TimingUnits {
+                time: "s",
+                frequency: "Hz",
+                speed: "m/s",
+                length: "m",
+            }
         } else {
-            TimingUnits { time: "sqrt(l0/g)", frequency: "1/sqrt(l0/g)", speed: "sqrt(g*l0)", length: "l0" }
+            TimingUnits {
+                time: "sqrt(l0/g)",
+                frequency: "1/sqrt(l0/g)",
+                speed: "sqrt(g*l0)",
+                length: "l0",
+            }
         },
     })
 }
@@ -795,9 +854,18 @@ mod tests {
         // A product just below an integer through rounding counts as it.
         assert_eq!(0.29 * 100.0, 28.999999999999996);
         assert_eq!(sample_count(100.0, 1, 0.29).unwrap(), 30);
-        assert!(matches!(sample_count(0.5, 1, 1.0), Err(TrajectoryError::TooFewSamples { .. })));
-        assert!(matches!(sample_count(1e4, 100, 200.0), Err(TrajectoryError::TooManySamples { .. })));
-        assert!(matches!(sample_count(1e4, 1, f64::INFINITY), Err(TrajectoryError::TooManySamples { .. })));
+        assert!(matches!(
+            sample_count(0.5, 1, 1.0),
+            Err(TrajectoryError::TooFewSamples { .. })
+        ));
+        assert!(matches!(
+            sample_count(1e4, 100, 200.0),
+            Err(TrajectoryError::TooManySamples { .. })
+        ));
+        assert!(matches!(
+            sample_count(1e4, 1, f64::INFINITY),
+            Err(TrajectoryError::TooManySamples { .. })
+        ));
     }
 
     #[test]
@@ -805,12 +873,54 @@ mod tests {
         assert!(Scaling::new(12.0, 0.3, 9.81).is_ok());
         assert!(Scaling::new(1e5, 100.0, 100.0).is_ok());
         for (s, field) in [
-            (Scaling { mass_kg: 0.0, leg_length_m: 0.3, gravity: 9.81 }, "mass_kg"),
-            (Scaling { mass_kg: 1.1e5, leg_length_m: 0.3, gravity: 9.81 }, "mass_kg"),
-            (Scaling { mass_kg: 12.0, leg_length_m: f64::NAN, gravity: 9.81 }, "leg_length_m"),
-            (Scaling { mass_kg: 12.0, leg_length_m: 101.0, gravity: 9.81 }, "leg_length_m"),
-            (Scaling { mass_kg: 12.0, leg_length_m: 0.3, gravity: -9.81 }, "gravity"),
-            (Scaling { mass_kg: 12.0, leg_length_m: 0.3, gravity: f64::INFINITY }, "gravity"),
+            (
+                Scaling {
+                    mass_kg: 0.0,
+                    leg_length_m: 0.3,
+                    gravity: 9.81,
+                },
+                "mass_kg",
+            ),
+            (
+                Scaling {
+                    mass_kg: 1.1e5,
+                    leg_length_m: 0.3,
+                    gravity: 9.81,
+                },
+                "mass_kg",
+            ),
+            (
+                Scaling {
+                    mass_kg: 12.0,
+                    leg_length_m: f64::NAN,
+                    gravity: 9.81,
+                },
+                "leg_length_m",
+            ),
+            (
+                Scaling {
+                    mass_kg: 12.0,
+                    leg_length_m: 101.0,
+                    gravity: 9.81,
+                },
+                "leg_length_m",
+            ),
+            (
+                Scaling {
+                    mass_kg: 12.0,
+                    leg_length_m: 0.3,
+                    gravity: -9.81,
+                },
+                "gravity",
+            ),
+            (
+                Scaling {
+                    mass_kg: 12.0,
+                    leg_length_m: 0.3,
+                    gravity: f64::INFINITY,
+                },
+                "gravity",
+            ),
         ] {
             let err = s.validate().unwrap_err();
             assert_eq!(err.field, field);
@@ -827,14 +937,26 @@ mod tests {
         assert!((u.speed - (9.81f64 * 0.3).sqrt()).abs() < 1e-15);
         assert!((u.angular_rate * u.time - 1.0).abs() < 1e-15);
         assert!((u.force - 12.0 * 9.81).abs() < 1e-12);
-        let long = crate::model::ModelParams { leg_length: 1.5, ..Default::default() }.build().unwrap();
+        let long = crate::model::ModelParams {
+            leg_length: 1.5,
+            ..Default::default()
+        }
+        .build()
+        .unwrap();
         assert!((s.units(&long).length - 0.2).abs() < 1e-15);
     }
 
     #[test]
     fn scaling_deserializes_strictly() {
         let s: Scaling = serde_json::from_str(r#"{"mass_kg": 12, "leg_length_m": 0.3, "gravity": 9.81}"#).unwrap();
-        assert_eq!(s, Scaling { mass_kg: 12.0, leg_length_m: 0.3, gravity: 9.81 });
+        assert_eq!(
+            s,
+            Scaling {
+                mass_kg: 12.0,
+                leg_length_m: 0.3,
+                gravity: 9.81
+            }
+        );
         assert!(serde_json::from_str::<Scaling>(r#"{"mass": 12, "leg_length_m": 0.3, "gravity": 9.81}"#).is_err());
     }
 }

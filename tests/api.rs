@@ -71,7 +71,11 @@ impl Engine for GateEngine {
                 return Err(AtlasError::NoSeed("released by the test".into()));
             }
             orbits += 1;
-            observer.progress(&Progress { fraction: 0.5, current: "branch 0 (PF)".into(), orbits });
+            observer.progress(&Progress {
+                fraction: 0.5,
+                current: "branch 0 (PF)".into(),
+                orbits,
+            });
             std::thread::sleep(Duration::from_millis(5));
         }
     }
@@ -101,7 +105,12 @@ impl Server {
             })
             .await
         });
-        let server = Server { base: format!("http://{addr}"), client: fresh_connections(), shutdown: Some(tx), task };
+        let server = Server {
+            base: format!("http://{addr}"),
+            client: fresh_connections(),
+            shutdown: Some(tx),
+            task,
+        };
         // Ready once it answers.
         let deadline = Instant::now() + Duration::from_secs(30);
         loop {
@@ -222,7 +231,10 @@ async fn metrics_are_prometheus_text() {
     ] {
         assert!(text.contains(name), "/metrics lacks {name}:\n{text}");
     }
-    assert!(text.contains("route=\"/healthz\""), "requests are counted by route:\n{text}");
+    assert!(
+        text.contains("route=\"/healthz\""),
+        "requests are counted by route:\n{text}"
+    );
     server.stop().await;
 }
 
@@ -247,8 +259,10 @@ async fn openapi_describes_exactly_the_served_routes() {
     let file = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("openapi.yaml")).unwrap();
     let spec: serde_yaml::Value = serde_yaml::from_str(&file).unwrap();
     assert_eq!(spec["openapi"].as_str().unwrap(), "3.1.0");
-    let mut served: Vec<(String, String)> =
-        api::route_table().iter().map(|r| (r.method.as_str().to_string(), r.path.to_string())).collect();
+    let mut served: Vec<(String, String)> = api::route_table()
+        .iter()
+        .map(|r| (r.method.as_str().to_string(), r.path.to_string()))
+        .collect();
     served.sort();
     let described = spec_routes(&spec);
     let missing: Vec<_> = served.iter().filter(|r| !described.contains(r)).collect();
@@ -262,7 +276,10 @@ async fn openapi_describes_exactly_the_served_routes() {
     let (_dir, db) = temp_db();
     let server = Server::start(&db, Arc::new(GateEngine::default())).await;
     for (method, path) in &served {
-        let concrete = path.replace("{model_id}", "0000000000000000").replace("{id}", "1").replace("{locus_id}", "1");
+        let concrete = path
+            .replace("{model_id}", "0000000000000000")
+            .replace("{id}", "1")
+            .replace("{locus_id}", "1");
         let method = reqwest::Method::from_bytes(method.as_bytes()).unwrap();
         let mut request = server.client.request(method.clone(), server.url(&concrete));
         if method == reqwest::Method::POST {
@@ -287,30 +304,69 @@ async fn bad_requests_are_problem_json() {
     let server = Server::start(&db, Arc::new(GateEngine::default())).await;
 
     // Malformed JSON.
-    let p = problem(server.post_raw("/v1/gaits", "{\"gait\": ").await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.post_raw("/v1/gaits", "{\"gait\": ").await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["type"], "/problems/malformed-body");
     // Not JSON at all (no content type).
-    let r = server.client.post(server.url("/v1/gaits")).body("gait=BG").send().await.unwrap();
+    let r = server
+        .client
+        .post(server.url("/v1/gaits"))
+        .body("gait=BG")
+        .send()
+        .await
+        .unwrap();
     problem(r, StatusCode::UNSUPPORTED_MEDIA_TYPE).await;
     // A missing field and an unknown one.
-    let p = problem(server.post("/v1/gaits", &json!({"gait": "BG"})).await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.post("/v1/gaits", &json!({"gait": "BG"})).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert!(p["detail"].as_str().unwrap().contains("speed"), "{p}");
-    let p = problem(server.post("/v1/gaits", &json!({"gait": "BG", "speed": 5, "colour": 1})).await, StatusCode::BAD_REQUEST)
-        .await;
+    let p = problem(
+        server
+            .post("/v1/gaits", &json!({"gait": "BG", "speed": 5, "colour": 1}))
+            .await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert!(p["detail"].as_str().unwrap().contains("colour"), "{p}");
 
     // Unknown gait.
-    let p = problem(server.post("/v1/gaits", &json!({"gait": "XX", "speed": 5.0})).await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.post("/v1/gaits", &json!({"gait": "XX", "speed": 5.0})).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "gait");
     assert!(p["allowed"].as_str().unwrap().contains("BG"), "{p}");
 
     // Non-finite and out-of-range speeds.
-    let p = problem(server.post_raw("/v1/gaits", r#"{"gait": "BG", "speed": 1e999}"#).await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.post_raw("/v1/gaits", r#"{"gait": "BG", "speed": 1e999}"#).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["type"], "/problems/malformed-body");
-    problem(server.post_raw("/v1/gaits", r#"{"gait": "BG", "speed": NaN}"#).await, StatusCode::BAD_REQUEST).await;
-    problem(server.post("/v1/gaits", &json!({"gait": "BG", "speed": "fast"})).await, StatusCode::BAD_REQUEST).await;
+    problem(
+        server.post_raw("/v1/gaits", r#"{"gait": "BG", "speed": NaN}"#).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
+    problem(
+        server.post("/v1/gaits", &json!({"gait": "BG", "speed": "fast"})).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     for speed in [-0.5, 20.5, 1e300] {
-        let p = problem(server.post("/v1/gaits", &json!({"gait": "BG", "speed": speed})).await, StatusCode::BAD_REQUEST).await;
+        let p = problem(
+            server.post("/v1/gaits", &json!({"gait": "BG", "speed": speed})).await,
+            StatusCode::BAD_REQUEST,
+        )
+        .await;
         assert_eq!(p["field"], "speed");
         assert_eq!(p["allowed"], "finite and in [0, 20]");
     }
@@ -328,19 +384,53 @@ async fn bad_requests_are_problem_json() {
 
     // Huge or malformed trajectory parameters are rejected before the
     // orbit is looked up.
-    let p = problem(server.get("/v1/orbits/1/trajectory?rate_hz=1e12").await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.get("/v1/orbits/1/trajectory?rate_hz=1e12").await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "rate_hz");
-    let p = problem(server.get("/v1/orbits/1/trajectory?rate_hz=inf").await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.get("/v1/orbits/1/trajectory?rate_hz=inf").await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "rate_hz");
-    let p = problem(server.get("/v1/orbits/1/trajectory?strides=1000000").await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.get("/v1/orbits/1/trajectory?strides=1000000").await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "strides");
-    problem(server.get("/v1/orbits/1/trajectory?strides=99999999999999999999999").await, StatusCode::BAD_REQUEST).await;
-    problem(server.get("/v1/orbits/1/trajectory?strides=-1").await, StatusCode::BAD_REQUEST).await;
-    let p = problem(server.get("/v1/orbits/1/trajectory?format=xml").await, StatusCode::BAD_REQUEST).await;
+    problem(
+        server
+            .get("/v1/orbits/1/trajectory?strides=99999999999999999999999")
+            .await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
+    problem(
+        server.get("/v1/orbits/1/trajectory?strides=-1").await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
+    let p = problem(
+        server.get("/v1/orbits/1/trajectory?format=xml").await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "format");
-    let p = problem(server.get("/v1/orbits/1/trajectory?mass_kg=20").await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.get("/v1/orbits/1/trajectory?mass_kg=20").await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "leg_length_m");
-    let p = problem(server.get("/v1/orbits/1/trajectory?mass_kg=-2&leg_length_m=0.5").await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.get("/v1/orbits/1/trajectory?mass_kg=-2&leg_length_m=0.5").await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "mass_kg");
     // A path parameter that is not an id.
     problem(server.get("/v1/orbits/abc").await, StatusCode::BAD_REQUEST).await;
@@ -354,7 +444,10 @@ async fn bad_requests_are_problem_json() {
     problem(server.delete("/v1/gaits").await, StatusCode::METHOD_NOT_ALLOWED).await;
 
     // A body over the limit.
-    let huge = format!("{{\"gait\": \"BG\", \"speed\": 5, \"pad\": \"{}\"}}", "x".repeat(200 * 1024));
+    let huge = format!(
+        "{{\"gait\": \"BG\", \"speed\": 5, \"pad\": \"{}\"}}",
+        "x".repeat(200 * 1024)
+    );
     // The server may close the connection before the client has written
     // the whole body; a reset is a refusal too, a response must be a 413.
     let sent = server
@@ -459,7 +552,12 @@ async fn residual_of_a_published_orbit_vanishes() {
     let r = server.post("/v1/residual", &body).await;
     assert_eq!(r.status(), StatusCode::OK);
     let out: Value = r.json().await.unwrap();
-    let residual: Vec<f64> = out["residual"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let residual: Vec<f64> = out["residual"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
     assert_eq!(residual.len(), 22);
     let max = residual.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(max <= 1e-9, "max |residual| = {max}");
@@ -473,18 +571,36 @@ async fn residual_of_a_published_orbit_vanishes() {
     // A perturbed orbit has a residual.
     let mut off = PF_ORBIT;
     off[1] += 0.01;
-    let out: Value = server.post("/v1/residual", &json!({"orbit": off})).await.json().await.unwrap();
+    let out: Value = server
+        .post("/v1/residual", &json!({"orbit": off}))
+        .await
+        .json()
+        .await
+        .unwrap();
     assert!(out["max_abs_residual"].as_f64().unwrap() > 1e-4);
 
     // Wrong length, bad period, bad model.
-    let p = problem(server.post("/v1/residual", &json!({"orbit": &PF_ORBIT[..21]})).await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.post("/v1/residual", &json!({"orbit": &PF_ORBIT[..21]})).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "orbit");
     let mut bad = PF_ORBIT;
     bad[21] = -1.0;
-    let p = problem(server.post("/v1/residual", &json!({"orbit": bad})).await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.post("/v1/residual", &json!({"orbit": bad})).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "orbit");
-    let p = problem(server.post("/v1/residual", &json!({"model": {"J": 0}, "orbit": PF_ORBIT})).await, StatusCode::BAD_REQUEST)
-        .await;
+    let p = problem(
+        server
+            .post("/v1/residual", &json!({"model": {"J": 0}, "orbit": PF_ORBIT}))
+            .await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "model.pitch_inertia");
     server.stop().await;
 }
@@ -505,24 +621,41 @@ async fn a_new_request_is_a_job_with_location() {
 
     // It runs, with progress from the observer.
     let job = server
-        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "running" && j["progress"]["orbits"].as_u64() > Some(0))
+        .wait_job(&location, Duration::from_secs(30), |j| {
+            status_of(j) == "running" && j["progress"]["orbits"].as_u64() > Some(0)
+        })
         .await;
     assert_eq!(job["progress"]["current"], "branch 0 (PF)");
     assert_eq!(job["progress"]["fraction"], 0.5);
 
     // The model exists and its atlas is being computed.
     let model_id = job["model_id"].as_str().unwrap();
-    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    let model: Value = server
+        .get(&format!("/v1/models/{model_id}"))
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(model["atlas"]["status"], "computing");
     assert_eq!(model["parameters"]["leg_stiffness"], 10.0);
 
     // Released, the engine fails as if no seed was found: a 422 problem
     // on the job, and the model's atlas is marked failed.
     engine.release.store(true, Ordering::SeqCst);
-    let job = server.wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed").await;
+    let job = server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed")
+        .await;
     assert_eq!(job["error"]["status"], 422);
-    assert!(job["error"]["detail"].as_str().unwrap().contains("released by the test"));
-    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    assert!(job["error"]["detail"]
+        .as_str()
+        .unwrap()
+        .contains("released by the test"));
+    let model: Value = server
+        .get(&format!("/v1/models/{model_id}"))
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(model["atlas"]["status"], "failed");
     server.stop().await;
 }
@@ -548,7 +681,11 @@ async fn identical_concurrent_requests_share_one_job() {
         ids.push(h.await.unwrap());
     }
     assert!(ids.iter().all(|id| id == &ids[0]), "{ids:?}");
-    server.wait_job(&format!("/v1/jobs/{}", ids[0]), Duration::from_secs(30), |j| status_of(j) == "running").await;
+    server
+        .wait_job(&format!("/v1/jobs/{}", ids[0]), Duration::from_secs(30), |j| {
+            status_of(j) == "running"
+        })
+        .await;
     // The same model spelled differently is the same request.
     let same = json!({"model": {"leg_stiffness": 12, "ks": 20.0}, "gait": "BG", "speed": 5});
     let job: Value = server.post("/v1/gaits", &same).await.json().await.unwrap();
@@ -561,14 +698,29 @@ async fn identical_concurrent_requests_share_one_job() {
         .await
         .unwrap();
     assert_ne!(other["id"], ids[0].as_str());
-    let other = server.wait_job(&format!("/v1/jobs/{}", other["id"].as_str().unwrap()), Duration::from_secs(5), |_| true).await;
+    let other = server
+        .wait_job(
+            &format!("/v1/jobs/{}", other["id"].as_str().unwrap()),
+            Duration::from_secs(5),
+            |_| true,
+        )
+        .await;
     assert_eq!(status_of(&other), "queued");
     let metrics = server.get("/metrics").await.text().await.unwrap();
-    assert!(metrics.lines().any(|l| l.starts_with("gaitd_job_queue_depth ") && !l.ends_with(" 0")), "{metrics}");
+    assert!(
+        metrics
+            .lines()
+            .any(|l| l.starts_with("gaitd_job_queue_depth ") && !l.ends_with(" 0")),
+        "{metrics}"
+    );
 
     engine.release.store(true, Ordering::SeqCst);
     let server = Arc::try_unwrap(server).ok().unwrap();
-    server.wait_job(&format!("/v1/jobs/{}", ids[0]), Duration::from_secs(30), |j| status_of(j) == "failed").await;
+    server
+        .wait_job(&format!("/v1/jobs/{}", ids[0]), Duration::from_secs(30), |j| {
+            status_of(j) == "failed"
+        })
+        .await;
     server.stop().await;
 }
 
@@ -578,7 +730,9 @@ async fn delete_cancels_a_running_and_a_queued_job() {
     let server = Server::start(&db, Arc::new(GateEngine::default())).await;
     let r = server.post("/v1/gaits", &json!({"gait": "HG", "speed": 4.0})).await;
     let running = r.headers()["location"].to_str().unwrap().to_string();
-    server.wait_job(&running, Duration::from_secs(30), |j| status_of(j) == "running").await;
+    server
+        .wait_job(&running, Duration::from_secs(30), |j| status_of(j) == "running")
+        .await;
     let r = server.post("/v1/gaits", &json!({"gait": "HG", "speed": 4.5})).await;
     let queued = r.headers()["location"].to_str().unwrap().to_string();
 
@@ -590,12 +744,20 @@ async fn delete_cancels_a_running_and_a_queued_job() {
 
     // The running one stops at its observer's next check.
     let r = server.delete(&running).await;
-    assert!(r.status() == StatusCode::ACCEPTED || r.status() == StatusCode::OK, "{}", r.status());
+    assert!(
+        r.status() == StatusCode::ACCEPTED || r.status() == StatusCode::OK,
+        "{}",
+        r.status()
+    );
     let job: Value = r.json().await.unwrap();
     assert_eq!(job["cancel_requested"], true);
-    let job = server.wait_job(&running, Duration::from_secs(30), |j| status_of(j) == "cancelled").await;
+    let job = server
+        .wait_job(&running, Duration::from_secs(30), |j| status_of(j) == "cancelled")
+        .await;
     assert!(job["error"].is_null());
-    server.wait_job(&queued, Duration::from_secs(30), |j| status_of(j) == "cancelled").await;
+    server
+        .wait_job(&queued, Duration::from_secs(30), |j| status_of(j) == "cancelled")
+        .await;
 
     // Cancelling again is harmless; a new identical request is a new job.
     assert_eq!(server.delete(&running).await.status(), StatusCode::OK);
@@ -611,7 +773,9 @@ async fn a_restart_keeps_models_and_resumes_interrupted_jobs() {
     let (_dir, db) = temp_db();
     let first = Arc::new(GateEngine::default());
     let server = Server::start(&db, first.clone()).await;
-    let r = server.post("/v1/gaits", &json!({"model": {"J": 2.5}, "gait": "BE", "speed": 3.0})).await;
+    let r = server
+        .post("/v1/gaits", &json!({"model": {"J": 2.5}, "gait": "BE", "speed": 3.0}))
+        .await;
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let location = r.headers()["location"].to_str().unwrap().to_string();
     let computing = |j: &Value| status_of(j) == "running" && j["progress"]["orbits"].as_u64() > Some(0);
@@ -623,17 +787,26 @@ async fn a_restart_keeps_models_and_resumes_interrupted_jobs() {
 
     let second = Arc::new(GateEngine::default());
     let server = Server::start(&db, second.clone()).await;
-    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    let model: Value = server
+        .get(&format!("/v1/models/{model_id}"))
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(model["id"], model_id.as_str());
     assert_eq!(model["parameters"]["pitch_inertia"], 2.5);
     // The interrupted job runs again under the same id.
     server.wait_job(&location, Duration::from_secs(30), computing).await;
     assert_eq!(second.calls.load(Ordering::SeqCst), 1);
     // And a new identical request joins it.
-    let r = server.post("/v1/gaits", &json!({"model": {"J": 2.5}, "gait": "BE", "speed": 3.0})).await;
+    let r = server
+        .post("/v1/gaits", &json!({"model": {"J": 2.5}, "gait": "BE", "speed": 3.0}))
+        .await;
     assert_eq!(r.headers()["location"].to_str().unwrap(), location);
     assert_eq!(server.delete(&location).await.status(), StatusCode::ACCEPTED);
-    server.wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "cancelled").await;
+    server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "cancelled")
+        .await;
     server.stop().await;
 
     // A cancelled job is not resumed.
@@ -652,7 +825,9 @@ async fn a_job_over_its_time_limit_fails() {
     let server = Server::start_with(&db, Arc::new(GateEngine::default()), |c| c.job_timeout_secs = 1).await;
     let r = server.post("/v1/gaits", &json!({"gait": "PF", "speed": 1.0})).await;
     let location = r.headers()["location"].to_str().unwrap().to_string();
-    let job = server.wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed").await;
+    let job = server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed")
+        .await;
     assert_eq!(job["error"]["status"], 422);
     assert!(job["error"]["detail"].as_str().unwrap().contains("time limit"), "{job}");
     server.stop().await;
@@ -668,18 +843,28 @@ async fn a_job_that_keeps_crashing_the_server_is_not_resumed_forever() {
     server.wait_job(&location, Duration::from_secs(30), computing).await;
     // A clean shutdown does not count against the job...
     server.stop().await;
-    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", db.display())).await.unwrap();
-    let (status, attempts): (String, i64) =
-        sqlx::query_as("SELECT status, attempts FROM jobs").fetch_one(&pool).await.unwrap();
+    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", db.display()))
+        .await
+        .unwrap();
+    let (status, attempts): (String, i64) = sqlx::query_as("SELECT status, attempts FROM jobs")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
     assert_eq!((status.as_str(), attempts), ("queued", 0));
     // ...but being left running by three crashes does.
-    sqlx::query("UPDATE jobs SET status = 'running', attempts = 3").execute(&pool).await.unwrap();
+    sqlx::query("UPDATE jobs SET status = 'running', attempts = 3")
+        .execute(&pool)
+        .await
+        .unwrap();
     pool.close().await;
     let engine = Arc::new(GateEngine::default());
     let server = Server::start(&db, engine.clone()).await;
     let job: Value = server.get(&location).await.json().await.unwrap();
     assert_eq!(status_of(&job), "failed");
-    assert!(job["error"]["detail"].as_str().unwrap().contains("interrupted 3 times"), "{job}");
+    assert!(
+        job["error"]["detail"].as_str().unwrap().contains("interrupted 3 times"),
+        "{job}"
+    );
     assert_eq!(engine.calls.load(Ordering::SeqCst), 0);
     server.stop().await;
 }
@@ -704,7 +889,11 @@ fn reference_orbit(model: &Model) -> gaitd::atlas::BranchOrbit {
 impl Engine for ReferenceEngine {
     fn atlas(&self, model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
         self.atlases.fetch_add(1, Ordering::SeqCst);
-        observer.progress(&Progress { fraction: 1.0, current: "branch 0 (PF)".into(), orbits: 1 });
+        observer.progress(&Progress {
+            fraction: 1.0,
+            current: "branch 0 (PF)".into(),
+            orbits: 1,
+        });
         let orbit = reference_orbit(model);
         let branch = gaitd::atlas::Branch {
             id: 0,
@@ -728,7 +917,11 @@ impl Engine for ReferenceEngine {
             daughters: vec![],
             orbit: orbit.orbit,
         };
-        Ok(Atlas { branches: vec![branch], bifurcations: vec![bifurcation], seeding: Default::default() })
+        Ok(Atlas {
+            branches: vec![branch],
+            bifurcations: vec![bifurcation],
+            seeding: Default::default(),
+        })
     }
 
     fn solve(
@@ -740,9 +933,16 @@ impl Engine for ReferenceEngine {
     ) -> Result<gaitd::atlas::Solution, gaitd::atlas::SolveError> {
         self.solves.fetch_add(1, Ordering::SeqCst);
         if gait == gaitd::gait::Gait::PF && speed == PF_ORBIT[0] {
-            return Ok(gaitd::atlas::Solution { orbit: reference_orbit(model), branch: 0 });
+            return Ok(gaitd::atlas::Solution {
+                orbit: reference_orbit(model),
+                branch: 0,
+            });
         }
-        Err(gaitd::atlas::SolveError::GaitAbsent { gait, speed, intervals: atlas.intervals(gait) })
+        Err(gaitd::atlas::SolveError::GaitAbsent {
+            gait,
+            speed,
+            intervals: atlas.intervals(gait),
+        })
     }
 }
 
@@ -754,7 +954,11 @@ async fn a_solved_orbit_is_cached_stored_and_served() {
     let body = json!({"gait": "PF", "speed": PF_ORBIT[0]});
     let orbit = solve(&server, &body).await;
     assert_eq!(orbit["gait"], "PF");
-    assert_eq!(orbit_vector(&orbit), PF_ORBIT.to_vec(), "the orbit reads back bit for bit");
+    assert_eq!(
+        orbit_vector(&orbit),
+        PF_ORBIT.to_vec(),
+        "the orbit reads back bit for bit"
+    );
     assert!(orbit["max_abs_residual"].as_f64().unwrap() <= 1e-9);
     assert_eq!(orbit["requested_speed"].as_f64().unwrap(), PF_ORBIT[0]);
 
@@ -766,22 +970,38 @@ async fn a_solved_orbit_is_cached_stored_and_served() {
     assert_eq!(engine.solves.load(Ordering::SeqCst), 1);
 
     // With the atlas known, an absent gait is a 422 at once.
-    let p = problem(server.post("/v1/gaits", &json!({"gait": "BG", "speed": 5.0})).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+    let p = problem(
+        server.post("/v1/gaits", &json!({"gait": "BG", "speed": 5.0})).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
     assert_eq!(p["type"], "/problems/gait-absent");
     assert_eq!(p["intervals"], json!([]));
-    let p = problem(server.post("/v1/gaits", &json!({"gait": "PF", "speed": 3.0})).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+    let p = problem(
+        server.post("/v1/gaits", &json!({"gait": "PF", "speed": 3.0})).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
     assert_eq!(p["intervals"], json!([[PF_ORBIT[0], PF_ORBIT[0]]]));
     assert_eq!(engine.atlases.load(Ordering::SeqCst), 1);
 
     // The orbit's details.
-    let details: Value = server.get(orbit["links"]["self"].as_str().unwrap()).await.json().await.unwrap();
+    let details: Value = server
+        .get(orbit["links"]["self"].as_str().unwrap())
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(details["symmetries"]["time_reversible"], true);
     assert!(!details["symmetries"]["permutations"].as_array().unwrap().is_empty());
     assert!(!details["multipliers"].as_array().unwrap().is_empty());
     assert_eq!(details["timing"]["legs"].as_array().unwrap().len(), 4);
     assert_eq!(details["timing"]["scaled"], false);
     let si: Value = server
-        .get(&format!("{}?mass_kg=20&leg_length_m=0.5", orbit["links"]["self"].as_str().unwrap()))
+        .get(&format!(
+            "{}?mass_kg=20&leg_length_m=0.5",
+            orbit["links"]["self"].as_str().unwrap()
+        ))
         .await
         .json()
         .await
@@ -791,7 +1011,12 @@ async fn a_solved_orbit_is_cached_stored_and_served() {
     assert!((si["timing"]["period"].as_f64().unwrap() - expected).abs() < 1e-12);
 
     // Its branch, the model, the atlas lists.
-    let branch: Value = server.get(orbit["links"]["branch"].as_str().unwrap()).await.json().await.unwrap();
+    let branch: Value = server
+        .get(orbit["links"]["branch"].as_str().unwrap())
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(branch["gait"], "PF");
     assert_eq!(branch["subspace"], "pronking");
     assert_eq!(branch["gaits"], json!(["PF"]));
@@ -800,13 +1025,28 @@ async fn a_solved_orbit_is_cached_stored_and_served() {
     assert_eq!(orbits.len(), 2);
     assert_eq!(orbits[0]["speed"].as_f64().unwrap(), PF_ORBIT[0]);
     let model_id = orbit["model_id"].as_str().unwrap().to_string();
-    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    let model: Value = server
+        .get(&format!("/v1/models/{model_id}"))
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(model["atlas"]["status"], "ready");
     assert_eq!(model["atlas"]["branches"], 1);
-    let branches: Value = server.get(&format!("/v1/models/{model_id}/branches")).await.json().await.unwrap();
+    let branches: Value = server
+        .get(&format!("/v1/models/{model_id}/branches"))
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(branches["branches"][0]["id"], branch["id"]);
     assert_eq!(branches["branches"][0]["orbit_count"], 2);
-    let bifurcations: Value = server.get(&format!("/v1/models/{model_id}/bifurcations")).await.json().await.unwrap();
+    let bifurcations: Value = server
+        .get(&format!("/v1/models/{model_id}/bifurcations"))
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(bifurcations["bifurcations"][0]["label"], "A");
     assert_eq!(bifurcations["bifurcations"][0]["on_branch"], branch["id"]);
     assert_eq!(bifurcations["bifurcations"][0]["orbit"], json!(PF_ORBIT));
@@ -824,13 +1064,29 @@ async fn a_solved_orbit_is_cached_stored_and_served() {
     assert_eq!(t["rows"].as_array().unwrap().len(), rows);
     assert_eq!(t["scaled"], true);
     assert_eq!(t["columns"][0]["unit"], "s");
-    let r = server.get(&format!("{link}?rate_hz=500&format=csv&mass_kg=20&leg_length_m=0.5&gravity=9.81")).await;
+    let r = server
+        .get(&format!(
+            "{link}?rate_hz=500&format=csv&mass_kg=20&leg_length_m=0.5&gravity=9.81"
+        ))
+        .await;
     assert!(r.headers()["content-type"].to_str().unwrap().starts_with("text/csv"));
     assert_eq!(r.text().await.unwrap().lines().count(), rows + 1);
-    let t: Value = server.get(&format!("{link}?strides=2&rate_hz=50")).await.json().await.unwrap();
+    let t: Value = server
+        .get(&format!("{link}?strides=2&rate_hz=50"))
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(t["scaled"], false);
-    assert_eq!(t["rows"].as_array().unwrap().len(), (2.0 * PF_ORBIT[21] * 50.0 * (1.0 + 1e-12)).floor() as usize + 1);
-    let p = problem(server.get(&format!("{link}?rate_hz=10000&strides=100")).await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(
+        t["rows"].as_array().unwrap().len(),
+        (2.0 * PF_ORBIT[21] * 50.0 * (1.0 + 1e-12)).floor() as usize + 1
+    );
+    let p = problem(
+        server.get(&format!("{link}?rate_hz=10000&strides=100")).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "rate_hz");
     let metrics = server.get("/metrics").await.text().await.unwrap();
     assert!(metrics.contains("gaitd_solve_seconds_bucket"), "{metrics}");
@@ -845,7 +1101,11 @@ async fn a_solved_orbit_is_cached_stored_and_served() {
     let again: Value = r.json().await.unwrap();
     assert_eq!(again["id"], orbit["id"]);
     assert_eq!(orbit_vector(&again), PF_ORBIT.to_vec());
-    problem(server.post("/v1/gaits", &json!({"gait": "BG", "speed": 5.0})).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+    problem(
+        server.post("/v1/gaits", &json!({"gait": "BG", "speed": 5.0})).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
     assert_eq!(engine.atlases.load(Ordering::SeqCst), 0);
     assert_eq!(engine.solves.load(Ordering::SeqCst), 0);
     server.stop().await;
@@ -860,14 +1120,20 @@ async fn a_failed_solve_is_a_failed_job_with_a_problem() {
     let r = server.post("/v1/gaits", &json!({"gait": "GE", "speed": 7.0})).await;
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let location = r.headers()["location"].to_str().unwrap().to_string();
-    let job = server.wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed").await;
+    let job = server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed")
+        .await;
     assert_eq!(job["error"]["status"], 422);
     assert_eq!(job["error"]["type"], "/problems/gait-absent");
     assert!(job["error"]["detail"].as_str().unwrap().contains("GE"));
     assert!(job["links"]["result"].is_null());
     // A finished job cannot be cancelled.
     problem(server.delete(&location).await, StatusCode::CONFLICT).await;
-    problem(server.post("/v1/gaits", &json!({"gait": "GE", "speed": 7.0})).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+    problem(
+        server.post("/v1/gaits", &json!({"gait": "GE", "speed": 7.0})).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
     server.stop().await;
 }
 
@@ -886,7 +1152,11 @@ async fn solve(server: &Server, body: &Value) -> Value {
     }
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let location = r.headers()["location"].to_str().unwrap().to_string();
-    let job = server.wait_job(&location, Duration::from_secs(600), |j| status_of(j) != "queued" && status_of(j) != "running").await;
+    let job = server
+        .wait_job(&location, Duration::from_secs(600), |j| {
+            status_of(j) != "queued" && status_of(j) != "running"
+        })
+        .await;
     assert_eq!(status_of(&job), "succeeded", "{job}");
     let r = server.get(job["links"]["result"].as_str().unwrap()).await;
     assert_eq!(r.status(), StatusCode::OK);
@@ -894,7 +1164,12 @@ async fn solve(server: &Server, body: &Value) -> Value {
 }
 
 fn orbit_vector(orbit: &Value) -> Vec<f64> {
-    orbit["orbit"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect()
+    orbit["orbit"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -912,7 +1187,12 @@ async fn real_atlas_bounding_at_speed_5_is_solved_cached_and_kept_across_restart
     assert!(orbit["period"].as_f64().unwrap() > 0.0);
 
     // An independent check of the residual.
-    let check: Value = server.post("/v1/residual", &json!({"orbit": v})).await.json().await.unwrap();
+    let check: Value = server
+        .post("/v1/residual", &json!({"orbit": v}))
+        .await
+        .json()
+        .await
+        .unwrap();
     assert!(check["max_abs_residual"].as_f64().unwrap() <= 1e-9, "{check}");
 
     // The second request is answered from the cache.
@@ -923,11 +1203,21 @@ async fn real_atlas_bounding_at_speed_5_is_solved_cached_and_kept_across_restart
     assert_eq!(orbit_vector(&cached), v);
 
     // The orbit's details and its branch.
-    let details: Value = server.get(orbit["links"]["self"].as_str().unwrap()).await.json().await.unwrap();
+    let details: Value = server
+        .get(orbit["links"]["self"].as_str().unwrap())
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(details["symmetries"]["time_reversible"], true);
     assert!(!details["multipliers"].as_array().unwrap().is_empty());
     assert_eq!(details["timing"]["legs"].as_array().unwrap().len(), 4);
-    let branch: Value = server.get(orbit["links"]["branch"].as_str().unwrap()).await.json().await.unwrap();
+    let branch: Value = server
+        .get(orbit["links"]["branch"].as_str().unwrap())
+        .await
+        .json()
+        .await
+        .unwrap();
     assert!(branch["orbits"].as_array().unwrap().len() > 2);
     let first = &branch["orbits"][0];
     for key in ["speed", "dphi", "period", "stable"] {
@@ -936,12 +1226,32 @@ async fn real_atlas_bounding_at_speed_5_is_solved_cached_and_kept_across_restart
 
     // The model's atlas.
     let model_id = orbit["model_id"].as_str().unwrap().to_string();
-    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    let model: Value = server
+        .get(&format!("/v1/models/{model_id}"))
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(model["atlas"]["status"], "ready");
-    let branches: Value = server.get(&format!("/v1/models/{model_id}/branches")).await.json().await.unwrap();
-    let gaits: Vec<&str> = branches["branches"].as_array().unwrap().iter().map(|b| b["gait"].as_str().unwrap()).collect();
+    let branches: Value = server
+        .get(&format!("/v1/models/{model_id}/branches"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let gaits: Vec<&str> = branches["branches"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["gait"].as_str().unwrap())
+        .collect();
     assert!(gaits.contains(&"PF") && gaits.contains(&"BG"), "{gaits:?}");
-    let bifurcations: Value = server.get(&format!("/v1/models/{model_id}/bifurcations")).await.json().await.unwrap();
+    let bifurcations: Value = server
+        .get(&format!("/v1/models/{model_id}/bifurcations"))
+        .await
+        .json()
+        .await
+        .unwrap();
     assert!(!bifurcations["bifurcations"].as_array().unwrap().is_empty());
     let metrics = server.get("/metrics").await.text().await.unwrap();
     assert!(metrics.contains("gaitd_solve_seconds_bucket"), "{metrics}");
@@ -971,7 +1281,10 @@ async fn real_atlas_an_off_centre_model_never_seen_is_answered_by_homotopy() {
     assert!((orbit["speed"].as_f64().unwrap() - 4.0).abs() <= 1e-9);
     assert!(orbit["max_abs_residual"].as_f64().unwrap() <= 1e-9, "{orbit}");
     let check: Value = server
-        .post("/v1/residual", &json!({"model": {"lb": 0.45}, "orbit": orbit_vector(&orbit)}))
+        .post(
+            "/v1/residual",
+            &json!({"model": {"lb": 0.45}, "orbit": orbit_vector(&orbit)}),
+        )
         .await
         .json()
         .await
@@ -979,19 +1292,34 @@ async fn real_atlas_an_off_centre_model_never_seen_is_answered_by_homotopy() {
     assert!(check["max_abs_residual"].as_f64().unwrap() <= 1e-9, "{check}");
     // The model says where its atlas came from, sample by sample.
     let model_id = orbit["model_id"].as_str().unwrap().to_string();
-    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    let model: Value = server
+        .get(&format!("/v1/models/{model_id}"))
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(model["atlas"]["homotopy_from"]["com_from_hind_hip"], 0.5, "{model}");
     let samples = model["atlas"]["homotopy_samples"].as_array().unwrap();
     assert!(samples.iter().any(|s| s["outcome"] == "arrived"), "{samples:?}");
     // Pronking at a forward speed is absent here: 422 naming intervals.
-    let r = server.post("/v1/gaits", &json!({"model": {"lb": 0.45}, "gait": "PF", "speed": 2.0})).await;
+    let r = server
+        .post("/v1/gaits", &json!({"model": {"lb": 0.45}, "gait": "PF", "speed": 2.0}))
+        .await;
     let p = problem(r, StatusCode::UNPROCESSABLE_ENTITY).await;
     assert!(p["intervals"].is_array(), "{p}");
     // After a restart the homotopy report is still there.
     server.stop().await;
     let server = Server::start(&db, real_engine()).await;
-    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
-    assert_eq!(model["atlas"]["homotopy_samples"].as_array().unwrap().len(), samples.len());
+    let model: Value = server
+        .get(&format!("/v1/models/{model_id}"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(
+        model["atlas"]["homotopy_samples"].as_array().unwrap().len(),
+        samples.len()
+    );
     server.stop().await;
 }
 
@@ -1006,9 +1334,16 @@ async fn real_atlas_trajectory_in_si_units_as_json_and_csv() {
     let expected_rows = (period_s * 500.0 * (1.0 + 1e-12)).floor() as usize + 1;
     let link = orbit["links"]["trajectory"].as_str().unwrap();
 
-    let r = server.get(&format!("{link}?rate_hz=500&strides=1&mass_kg={mass}&leg_length_m={leg}")).await;
+    let r = server
+        .get(&format!(
+            "{link}?rate_hz=500&strides=1&mass_kg={mass}&leg_length_m={leg}"
+        ))
+        .await;
     assert_eq!(r.status(), StatusCode::OK);
-    assert!(r.headers()["content-type"].to_str().unwrap().starts_with("application/json"));
+    assert!(r.headers()["content-type"]
+        .to_str()
+        .unwrap()
+        .starts_with("application/json"));
     let t: Value = r.json().await.unwrap();
     assert_eq!(t["scaled"], true);
     let rows = t["rows"].as_array().unwrap();
@@ -1017,9 +1352,19 @@ async fn real_atlas_trajectory_in_si_units_as_json_and_csv() {
         .as_array()
         .unwrap()
         .iter()
-        .map(|c| (c["name"].as_str().unwrap().to_string(), c["unit"].as_str().unwrap().to_string()))
+        .map(|c| {
+            (
+                c["name"].as_str().unwrap().to_string(),
+                c["unit"].as_str().unwrap().to_string(),
+            )
+        })
         .collect();
-    let col = |name: &str| columns.iter().position(|c| c.0 == name).unwrap_or_else(|| panic!("no column {name}"));
+    let col = |name: &str| {
+        columns
+            .iter()
+            .position(|c| c.0 == name)
+            .unwrap_or_else(|| panic!("no column {name}"))
+    };
     assert_eq!(columns[col("t")].1, "s");
     assert_eq!(columns[col("y")].1, "m");
     assert_eq!(columns[col("dx")].1, "m/s");
@@ -1029,7 +1374,10 @@ async fn real_atlas_trajectory_in_si_units_as_json_and_csv() {
     // intervals, so a little over 1/rate each.
     let dt = t["sample_interval"].as_f64().unwrap();
     assert!((dt - period_s / (rows.len() - 1) as f64).abs() < 1e-15, "dt {dt}");
-    assert!(dt >= 1.0 / 500.0 - 1e-15 && dt < 1.0 / (500.0 - 1.0 / period_s), "dt {dt}");
+    assert!(
+        dt >= 1.0 / 500.0 - 1e-15 && dt < 1.0 / (500.0 - 1.0 / period_s),
+        "dt {dt}"
+    );
     assert_eq!(value(&rows[0], time), 0.0);
     assert!((value(&rows[1], time) - dt).abs() < 1e-12);
     let last = &rows[rows.len() - 1];
@@ -1041,11 +1389,18 @@ async fn real_atlas_trajectory_in_si_units_as_json_and_csv() {
     let stride = t["stride_displacement"].as_f64().unwrap();
     assert!((value(last, x) - value(&rows[0], x) - stride).abs() < 1e-9);
     let mean_speed = orbit["mean_speed"].as_f64().unwrap() * (g * leg).sqrt();
-    assert!((stride / period_s - mean_speed).abs() < 1e-6, "x(T)/T is the mean speed");
+    assert!(
+        (stride / period_s - mean_speed).abs() < 1e-6,
+        "x(T)/T is the mean speed"
+    );
     assert!((value(&rows[0], y) - v0(&orbit, 1) * leg).abs() < 1e-9);
     assert!((value(&rows[0], col("dx")) - 5.0 * (g * leg).sqrt()).abs() < 1e-9);
 
-    let r = server.get(&format!("{link}?rate_hz=500&format=csv&mass_kg={mass}&leg_length_m={leg}&gravity={g}")).await;
+    let r = server
+        .get(&format!(
+            "{link}?rate_hz=500&format=csv&mass_kg={mass}&leg_length_m={leg}&gravity={g}"
+        ))
+        .await;
     assert_eq!(r.status(), StatusCode::OK);
     assert!(r.headers()["content-type"].to_str().unwrap().starts_with("text/csv"));
     let csv = r.text().await.unwrap();
@@ -1057,8 +1412,15 @@ async fn real_atlas_trajectory_in_si_units_as_json_and_csv() {
     // Dimensionless by default; too many samples is a 400.
     let t: Value = server.get(&format!("{link}?rate_hz=100")).await.json().await.unwrap();
     assert_eq!(t["scaled"], false);
-    assert_eq!(t["rows"].as_array().unwrap().len(), (period * 100.0 * (1.0 + 1e-12)).floor() as usize + 1);
-    let p = problem(server.get(&format!("{link}?rate_hz=10000&strides=100")).await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(
+        t["rows"].as_array().unwrap().len(),
+        (period * 100.0 * (1.0 + 1e-12)).floor() as usize + 1
+    );
+    let p = problem(
+        server.get(&format!("{link}?rate_hz=10000&strides=100")).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "rate_hz");
     server.stop().await;
 }
@@ -1105,11 +1467,26 @@ fn assert_relative(a: f64, b: f64, what: &str) {
 /// sqrt(L/g) and sqrt(g L).
 fn assert_si_figures(orbit: &Value) {
     let si = &orbit["si"];
-    assert_relative(f(&si["period_s"]), f(&orbit["period"]) * (LEG / GRAVITY).sqrt(), "period_s");
-    assert_relative(f(&si["speed_m_per_s"]), f(&orbit["speed"]) * speed_unit(), "speed_m_per_s");
-    assert_relative(f(&si["mean_speed_m_per_s"]), f(&orbit["mean_speed"]) * speed_unit(), "mean_speed_m_per_s");
+    assert_relative(
+        f(&si["period_s"]),
+        f(&orbit["period"]) * (LEG / GRAVITY).sqrt(),
+        "period_s",
+    );
+    assert_relative(
+        f(&si["speed_m_per_s"]),
+        f(&orbit["speed"]) * speed_unit(),
+        "speed_m_per_s",
+    );
+    assert_relative(
+        f(&si["mean_speed_m_per_s"]),
+        f(&orbit["mean_speed"]) * speed_unit(),
+        "mean_speed_m_per_s",
+    );
     assert_relative(f(&si["units"]["speed"]), speed_unit(), "units.speed");
-    assert_eq!(si["scaling"], json!({"mass_kg": 12.0, "leg_length_m": LEG, "gravity": GRAVITY}));
+    assert_eq!(
+        si["scaling"],
+        json!({"mass_kg": 12.0, "leg_length_m": LEG, "gravity": GRAVITY})
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -1124,7 +1501,13 @@ async fn real_atlas_a_robot_gets_its_orbit_and_trajectory_in_si_units() {
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let location = r.headers()["location"].to_str().unwrap().to_string();
     let job: Value = r.json().await.unwrap();
-    assert_eq!(location, format!("/v1/jobs/{}?mass_kg=12&leg_length_m=0.3&gravity=9.81", job["id"].as_str().unwrap()));
+    assert_eq!(
+        location,
+        format!(
+            "/v1/jobs/{}?mass_kg=12&leg_length_m=0.3&gravity=9.81",
+            job["id"].as_str().unwrap()
+        )
+    );
     assert_eq!(job["links"]["self"], location.as_str());
     assert_eq!(job["robot"], twelve_kg_robot());
     // The conversion is rounded to 12 digits: exactly the reference model,
@@ -1132,10 +1515,17 @@ async fn real_atlas_a_robot_gets_its_orbit_and_trajectory_in_si_units() {
     assert_eq!(job["parameters_used"], json!(gaitd::model::ModelParams::default()));
     assert_eq!(job["speed"], 5.0);
     assert_eq!(f(&job["si"]["requested_speed_m_per_s"]), speed_m_per_s);
-    let job = server.wait_job(&location, Duration::from_secs(600), |j| status_of(j) != "queued" && status_of(j) != "running").await;
+    let job = server
+        .wait_job(&location, Duration::from_secs(600), |j| {
+            status_of(j) != "queued" && status_of(j) != "running"
+        })
+        .await;
     assert_eq!(status_of(&job), "succeeded", "{job}");
     let result = job["links"]["result"].as_str().unwrap();
-    assert!(result.ends_with("?mass_kg=12&leg_length_m=0.3&gravity=9.81"), "{result}");
+    assert!(
+        result.ends_with("?mass_kg=12&leg_length_m=0.3&gravity=9.81"),
+        "{result}"
+    );
 
     // The job's result in SI units.
     let details: Value = server.get(result).await.json().await.unwrap();
@@ -1144,7 +1534,11 @@ async fn real_atlas_a_robot_gets_its_orbit_and_trajectory_in_si_units() {
     assert_relative(f(&details["si"]["speed_m_per_s"]), speed_m_per_s, "apex speed");
     assert_eq!(details["parameters_used"], json!(gaitd::model::ModelParams::default()));
     assert_eq!(details["timing"]["scaled"], true);
-    assert_relative(f(&details["timing"]["period"]), f(&details["si"]["period_s"]), "timing period");
+    assert_relative(
+        f(&details["timing"]["period"]),
+        f(&details["si"]["period_s"]),
+        "timing period",
+    );
 
     // The same request now answers 200 from the cache, in SI units.
     let r = server.post("/v1/gaits", &body).await;
@@ -1159,10 +1553,18 @@ async fn real_atlas_a_robot_gets_its_orbit_and_trajectory_in_si_units() {
 
     // Its trajectory link gives SI units with no conversion by the client.
     let link = orbit["links"]["trajectory"].as_str().unwrap();
-    assert!(link.ends_with("/trajectory?mass_kg=12&leg_length_m=0.3&gravity=9.81"), "{link}");
+    assert!(
+        link.ends_with("/trajectory?mass_kg=12&leg_length_m=0.3&gravity=9.81"),
+        "{link}"
+    );
     let t: Value = server.get(&format!("{link}&rate_hz=1000")).await.json().await.unwrap();
     assert_eq!(t["scaled"], true);
-    let names: Vec<&str> = t["columns"].as_array().unwrap().iter().map(|c| c["name"].as_str().unwrap()).collect();
+    let names: Vec<&str> = t["columns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
     let col = |name: &str| names.iter().position(|n| *n == name).unwrap();
     assert_eq!(t["columns"][col("t")]["unit"], "s");
     assert_eq!(t["columns"][col("y")]["unit"], "m");
@@ -1170,11 +1572,18 @@ async fn real_atlas_a_robot_gets_its_orbit_and_trajectory_in_si_units() {
     let period_s = f(&orbit["si"]["period_s"]);
     assert_relative(f(&t["period"]), period_s, "trajectory period");
     let rows = t["rows"].as_array().unwrap();
-    assert_relative(f(&rows[0][col("dx")]), f(&orbit["si"]["speed_m_per_s"]), "dx at the apex");
+    assert_relative(
+        f(&rows[0][col("dx")]),
+        f(&orbit["si"]["speed_m_per_s"]),
+        "dx at the apex",
+    );
     assert_relative(f(&rows[0][col("y")]), v0(&orbit, 1) * LEG, "apex height");
     assert_relative(f(&rows[rows.len() - 1][col("t")]), period_s, "last sample time");
     let mean = f(&t["stride_displacement"]) / period_s;
-    assert!((mean - f(&orbit["si"]["mean_speed_m_per_s"])).abs() < 1e-6, "x(T)/T is the mean speed: {mean}");
+    assert!(
+        (mean - f(&orbit["si"]["mean_speed_m_per_s"])).abs() < 1e-6,
+        "x(T)/T is the mean speed: {mean}"
+    );
 
     // The robot is the reference model: a request in the model's units
     // shares the cached orbit.
@@ -1183,7 +1592,10 @@ async fn real_atlas_a_robot_gets_its_orbit_and_trajectory_in_si_units() {
     let plain: Value = r.json().await.unwrap();
     assert_eq!(plain["id"], orbit["id"]);
     assert!(plain.get("si").is_none() && plain.get("robot").is_none(), "{plain}");
-    assert_eq!(plain["links"]["trajectory"], format!("/v1/orbits/{}/trajectory", orbit["id"]));
+    assert_eq!(
+        plain["links"]["trajectory"],
+        format!("/v1/orbits/{}/trajectory", orbit["id"])
+    );
     server.stop().await;
 }
 
@@ -1192,59 +1604,140 @@ async fn robot_and_model_together_bad_robot_fields_and_out_of_range_speeds_are_p
     let (_dir, db) = temp_db();
     let engine = Arc::new(GateEngine::default());
     let server = Server::start(&db, engine.clone()).await;
-    let request = |robot: Value, speed_m_per_s: f64| json!({"robot": robot, "gait": "BG", "speed_m_per_s": speed_m_per_s});
+    let request =
+        |robot: Value, speed_m_per_s: f64| json!({"robot": robot, "gait": "BG", "speed_m_per_s": speed_m_per_s});
 
     // Fields that do not go together: 422 naming each.
     for (body, fields) in [
-        (json!({"model": {"k": 10}, "robot": twelve_kg_robot(), "gait": "BG", "speed_m_per_s": 5.0}), json!(["model", "robot"])),
-        (json!({"model": {}, "robot": twelve_kg_robot(), "gait": "BG", "speed": 5.0}), json!(["model", "robot"])),
-        (json!({"robot": twelve_kg_robot(), "gait": "BG", "speed": 5.0}), json!(["robot", "speed"])),
-        (json!({"gait": "BG", "speed_m_per_s": 5.0}), json!(["speed_m_per_s", "robot"])),
-        (json!({"model": {"k": 10}, "gait": "BG", "speed_m_per_s": 5.0}), json!(["speed_m_per_s", "robot"])),
-        (json!({"robot": twelve_kg_robot(), "gait": "BG", "speed": 1.0, "speed_m_per_s": 5.0}), json!(["speed", "speed_m_per_s"])),
+        (
+            json!({"model": {"k": 10}, "robot": twelve_kg_robot(), "gait": "BG", "speed_m_per_s": 5.0}),
+            json!(["model", "robot"]),
+        ),
+        (
+            json!({"model": {}, "robot": twelve_kg_robot(), "gait": "BG", "speed": 5.0}),
+            json!(["model", "robot"]),
+        ),
+        (
+            json!({"robot": twelve_kg_robot(), "gait": "BG", "speed": 5.0}),
+            json!(["robot", "speed"]),
+        ),
+        (
+            json!({"gait": "BG", "speed_m_per_s": 5.0}),
+            json!(["speed_m_per_s", "robot"]),
+        ),
+        (
+            json!({"model": {"k": 10}, "gait": "BG", "speed_m_per_s": 5.0}),
+            json!(["speed_m_per_s", "robot"]),
+        ),
+        (
+            json!({"robot": twelve_kg_robot(), "gait": "BG", "speed": 1.0, "speed_m_per_s": 5.0}),
+            json!(["speed", "speed_m_per_s"]),
+        ),
     ] {
         let p = problem(server.post("/v1/gaits", &body).await, StatusCode::UNPROCESSABLE_ENTITY).await;
         assert_eq!(p["type"], "/problems/conflicting-fields", "{body}");
         assert_eq!(p["fields"], fields, "{body}");
         for field in fields.as_array().unwrap() {
-            assert!(p["detail"].as_str().unwrap().contains(&format!("`{}`", field.as_str().unwrap())), "{p}");
+            assert!(
+                p["detail"]
+                    .as_str()
+                    .unwrap()
+                    .contains(&format!("`{}`", field.as_str().unwrap())),
+                "{p}"
+            );
         }
     }
 
     // A bad robot field: 400 naming `robot.FIELD` and its range.
     for (robot, field, allowed) in [
-        (with_robot_field("mass_kg", json!(-1.0)), "robot.mass_kg", "[1e-5, 1e5] kg"),
-        (with_robot_field("mass_kg", json!("NaN")), "robot.mass_kg", "[1e-5, 1e5] kg"),
-        (with_robot_field("mass_kg", json!(null)), "robot.mass_kg", "[1e-5, 1e5] kg"),
-        (with_robot_field("mass_kg", json!(1e6)), "robot.mass_kg", "[1e-5, 1e5] kg"),
-        (with_robot_field("leg_length_m", json!("0.3")), "robot.leg_length_m", "[1e-4, 100] m"),
-        (with_robot_field("gravity", json!(0.0)), "robot.gravity", "[0.1, 100] m/s^2"),
-        (with_robot_field("swing_frequency_hz", json!(-4.0)), "robot.swing_frequency_hz", "[0, 1000] Hz"),
-        (with_robot_field("com_from_hind_hip_m", json!(0.3)), "robot.com_from_hind_hip_m", "(0, 0.3) m"),
+        (
+            with_robot_field("mass_kg", json!(-1.0)),
+            "robot.mass_kg",
+            "[1e-5, 1e5] kg",
+        ),
+        (
+            with_robot_field("mass_kg", json!("NaN")),
+            "robot.mass_kg",
+            "[1e-5, 1e5] kg",
+        ),
+        (
+            with_robot_field("mass_kg", json!(null)),
+            "robot.mass_kg",
+            "[1e-5, 1e5] kg",
+        ),
+        (
+            with_robot_field("mass_kg", json!(1e6)),
+            "robot.mass_kg",
+            "[1e-5, 1e5] kg",
+        ),
+        (
+            with_robot_field("leg_length_m", json!("0.3")),
+            "robot.leg_length_m",
+            "[1e-4, 100] m",
+        ),
+        (
+            with_robot_field("gravity", json!(0.0)),
+            "robot.gravity",
+            "[0.1, 100] m/s^2",
+        ),
+        (
+            with_robot_field("swing_frequency_hz", json!(-4.0)),
+            "robot.swing_frequency_hz",
+            "[0, 1000] Hz",
+        ),
+        (
+            with_robot_field("com_from_hind_hip_m", json!(0.3)),
+            "robot.com_from_hind_hip_m",
+            "(0, 0.3) m",
+        ),
         (with_robot_field("colour", json!("red")), "robot.colour", "mass_kg"),
-        (json!({"mass_kg": 12, "leg_length_m": 0.3}), "robot.leg_stiffness_n_per_m", "N/m"),
+        (
+            json!({"mass_kg": 12, "leg_length_m": 0.3}),
+            "robot.leg_stiffness_n_per_m",
+            "N/m",
+        ),
         (json!([12, 0.3]), "robot", "mass_kg"),
     ] {
-        let p = problem(server.post("/v1/gaits", &request(robot.clone(), 1.0)).await, StatusCode::BAD_REQUEST).await;
+        let p = problem(
+            server.post("/v1/gaits", &request(robot.clone(), 1.0)).await,
+            StatusCode::BAD_REQUEST,
+        )
+        .await;
         assert_eq!(p["type"], "/problems/invalid-input", "{robot}");
         assert_eq!(p["field"], field, "{robot}");
         assert!(p["allowed"].as_str().unwrap().contains(allowed), "{robot}: {p}");
         assert!(p["detail"].as_str().unwrap().contains(&format!("`{field}`")), "{p}");
     }
-    let p = problem(server.post("/v1/gaits", &json!({"robot": twelve_kg_robot(), "gait": "BG"})).await, StatusCode::BAD_REQUEST)
-        .await;
+    let p = problem(
+        server
+            .post("/v1/gaits", &json!({"robot": twelve_kg_robot(), "gait": "BG"}))
+            .await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "speed_m_per_s");
 
     // A speed outside [0, 20] once converted: the range in m/s for this
     // robot, 20 sqrt(g L) = 34.3103 m/s.
     let top = format!("{:.4}", 20.0 * speed_unit());
     for speed_m_per_s in [-0.5, 20.0 * speed_unit() * 1.001, 1e300] {
-        let p = problem(server.post("/v1/gaits", &request(twelve_kg_robot(), speed_m_per_s)).await, StatusCode::BAD_REQUEST)
-            .await;
+        let p = problem(
+            server
+                .post("/v1/gaits", &request(twelve_kg_robot(), speed_m_per_s))
+                .await,
+            StatusCode::BAD_REQUEST,
+        )
+        .await;
         assert_eq!(p["field"], "speed_m_per_s");
         let allowed = p["allowed"].as_str().unwrap();
         assert!(allowed.contains(&format!("[0, {top}] m/s")), "{allowed}");
-        assert!(p["detail"].as_str().unwrap().contains(&format!("= {speed_m_per_s} m/s")), "{p}");
+        assert!(
+            p["detail"]
+                .as_str()
+                .unwrap()
+                .contains(&format!("= {speed_m_per_s} m/s")),
+            "{p}"
+        );
     }
     // A longer robot has a wider range in m/s: 20 m/s is apex speed 20 / sqrt(9.81 * 1.2).
     let long = json!({"mass_kg": 50, "leg_length_m": 1.2, "leg_stiffness_n_per_m": 4000, "pitch_inertia_kg_m2": 14,
@@ -1254,7 +1747,11 @@ async fn robot_and_model_together_bad_robot_fields_and_out_of_range_speeds_are_p
     let location = r.headers()["location"].to_str().unwrap().to_string();
     let job: Value = r.json().await.unwrap();
     assert_relative(f(&job["speed"]), 20.0 / (9.81f64 * 1.2).sqrt(), "converted speed");
-    assert_relative(f(&job["parameters_used"]["leg_stiffness"]), 4000.0 * 1.2 / (50.0 * 9.81), "k");
+    assert_relative(
+        f(&job["parameters_used"]["leg_stiffness"]),
+        4000.0 * 1.2 / (50.0 * 9.81),
+        "k",
+    );
     assert_relative(f(&job["si"]["speed_m_per_s"]), 20.0, "job speed in m/s");
 
     // None of the rejected requests started a computation.
@@ -1262,7 +1759,9 @@ async fn robot_and_model_together_bad_robot_fields_and_out_of_range_speeds_are_p
     server.wait_job(&location, Duration::from_secs(30), computing).await;
     assert_eq!(engine.calls.load(Ordering::SeqCst), 1);
     engine.release.store(true, Ordering::SeqCst);
-    server.wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed").await;
+    server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed")
+        .await;
     server.stop().await;
 }
 
@@ -1282,8 +1781,14 @@ async fn an_absent_gait_of_a_robot_is_reported_in_m_per_s() {
         assert_relative(f(&si[0]), pf_m_per_s[0], "interval start");
         assert_relative(f(&si[1]), pf_m_per_s[1], "interval end");
         let detail = p["detail"].as_str().unwrap();
-        assert!(detail.contains(&format!("{:.4} m/s (apex speed 3)", 3.0 * speed_unit())), "{detail}");
-        assert!(detail.contains(&format!("[{0:.4}, {0:.4}] m/s", pf_m_per_s[0])), "{detail}");
+        assert!(
+            detail.contains(&format!("{:.4} m/s (apex speed 3)", 3.0 * speed_unit())),
+            "{detail}"
+        );
+        assert!(
+            detail.contains(&format!("[{0:.4}, {0:.4}] m/s", pf_m_per_s[0])),
+            "{detail}"
+        );
     };
 
     // Before the atlas is known: a job, which fails with the problem in m/s
@@ -1291,11 +1796,18 @@ async fn an_absent_gait_of_a_robot_is_reported_in_m_per_s() {
     let r = server.post("/v1/gaits", &body).await;
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let location = r.headers()["location"].to_str().unwrap().to_string();
-    let job = server.wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed").await;
+    let job = server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed")
+        .await;
     check(&job["error"]);
     assert_relative(f(&job["si"]["speed_m_per_s"]), 3.0 * speed_unit(), "job speed");
     // Without the scaling the job is in the model's units.
-    let plain: Value = server.get(location.split('?').next().unwrap()).await.json().await.unwrap();
+    let plain: Value = server
+        .get(location.split('?').next().unwrap())
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(plain["error"]["field"], "speed");
     assert!(plain["error"].get("intervals_m_per_s").is_none(), "{plain}");
 
@@ -1303,7 +1815,11 @@ async fn an_absent_gait_of_a_robot_is_reported_in_m_per_s() {
     let p = problem(server.post("/v1/gaits", &body).await, StatusCode::UNPROCESSABLE_ENTITY).await;
     check(&p);
     // In the model's units, as before.
-    let p = problem(server.post("/v1/gaits", &json!({"gait": "PF", "speed": 3.0})).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+    let p = problem(
+        server.post("/v1/gaits", &json!({"gait": "PF", "speed": 3.0})).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
     assert_eq!(p["field"], "speed");
     assert_eq!(p["intervals"], json!([pf]));
     assert!(p.get("intervals_m_per_s").is_none(), "{p}");
@@ -1318,7 +1834,11 @@ async fn real_atlas_an_absent_gait_is_422_naming_its_intervals() {
     let r = server.post("/v1/gaits", &body).await;
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let location = r.headers()["location"].to_str().unwrap().to_string();
-    let job = server.wait_job(&location, Duration::from_secs(600), |j| status_of(j) == "failed" || status_of(j) == "succeeded").await;
+    let job = server
+        .wait_job(&location, Duration::from_secs(600), |j| {
+            status_of(j) == "failed" || status_of(j) == "succeeded"
+        })
+        .await;
     assert_eq!(status_of(&job), "failed", "{job}");
     assert_eq!(job["error"]["status"], 422);
     assert_eq!(job["error"]["type"], "/problems/gait-absent");
@@ -1340,7 +1860,9 @@ async fn real_atlas_healthz_answers_promptly_while_a_continuation_runs() {
     let (_dir, db) = temp_db();
     let server = Server::start(&db, real_engine()).await;
     // A model never seen before: its atlas is computed on the blocking pool.
-    let r = server.post("/v1/gaits", &json!({"model": {"k": 11.0}, "gait": "BE", "speed": 6.0})).await;
+    let r = server
+        .post("/v1/gaits", &json!({"model": {"k": 11.0}, "gait": "BE", "speed": 6.0}))
+        .await;
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let location = r.headers()["location"].to_str().unwrap().to_string();
     let started = Instant::now();
@@ -1363,10 +1885,16 @@ async fn real_atlas_healthz_answers_promptly_while_a_continuation_runs() {
         tokio::time::sleep(Duration::from_millis(25)).await;
     }
     let job_time = started.elapsed();
-    assert!(probes_while_running >= 3, "the job ran too briefly to probe ({job_time:?})");
+    assert!(
+        probes_while_running >= 3,
+        "the job ran too briefly to probe ({job_time:?})"
+    );
     // Relative, not absolute: every probe answered in a small fraction of
     // the time the continuation took.
-    assert!(slowest * 10 < job_time, "slowest /healthz {slowest:?} during a {job_time:?} job");
+    assert!(
+        slowest * 10 < job_time,
+        "slowest /healthz {slowest:?} during a {job_time:?} job"
+    );
     server.stop().await;
 }
 
@@ -1403,17 +1931,34 @@ async fn bad_locus_requests_are_problems_naming_the_field() {
     };
 
     // An unknown model: 404 on every locus route.
-    problem(server.post(&loci_path("0123456789abcdef"), &good).await, StatusCode::NOT_FOUND).await;
+    problem(
+        server.post(&loci_path("0123456789abcdef"), &good).await,
+        StatusCode::NOT_FOUND,
+    )
+    .await;
     problem(server.get(&loci_path("0123456789abcdef")).await, StatusCode::NOT_FOUND).await;
-    problem(server.get(&format!("{}/1", loci_path("0123456789abcdef"))).await, StatusCode::NOT_FOUND).await;
+    problem(
+        server.get(&format!("{}/1", loci_path("0123456789abcdef"))).await,
+        StatusCode::NOT_FOUND,
+    )
+    .await;
     problem(server.get(&format!("{path}/1")).await, StatusCode::NOT_FOUND).await;
     problem(server.get(&format!("{path}/x")).await, StatusCode::BAD_REQUEST).await;
 
     // An unknown parameter: its allowed names, readable and symbols.
-    let p = problem(server.post(&path, &with("parameter", json!("colour"))).await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.post(&path, &with("parameter", json!("colour"))).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "parameter");
     let allowed = p["allowed"].as_str().unwrap();
-    for name in ["leg_stiffness (k)", "com_from_hind_hip (lb)", "stiffness_ratio (kr)", "pitch_inertia (J)"] {
+    for name in [
+        "leg_stiffness (k)",
+        "com_from_hind_hip (lb)",
+        "stiffness_ratio (kr)",
+        "pitch_inertia (J)",
+    ] {
         assert!(allowed.contains(name), "{allowed}");
     }
     assert!(p["detail"].as_str().unwrap().contains("colour"), "{p}");
@@ -1431,9 +1976,17 @@ async fn bad_locus_requests_are_problems_naming_the_field() {
         assert!(p["detail"].as_str().unwrap().contains("com_from_hind_hip = 0.5"), "{p}");
     }
     // Reversed, or an end that is not a valid model.
-    let p = problem(server.post(&path, &with("from", json!(0.6))).await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.post(&path, &with("from", json!(0.6))).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "to");
-    let p = problem(server.post(&path, &with("to", json!(1.2))).await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.post(&path, &with("to", json!(1.2))).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert_eq!(p["field"], "to");
     assert!(p["allowed"].as_str().unwrap().contains("(0, 1)"), "{p}");
     let body = json!({"point": "A", "parameter": "k", "from": -1.0, "to": 11.0});
@@ -1443,7 +1996,11 @@ async fn bad_locus_requests_are_problems_naming_the_field() {
 
     // Steps: positive, and at most 400 points.
     for step in [json!(0.0), json!(-0.005), json!(1e-5)] {
-        let p = problem(server.post(&path, &with("step", step.clone())).await, StatusCode::BAD_REQUEST).await;
+        let p = problem(
+            server.post(&path, &with("step", step.clone())).await,
+            StatusCode::BAD_REQUEST,
+        )
+        .await;
         assert_eq!(p["field"], "step", "{step}");
         assert!(p["allowed"].as_str().unwrap().contains("400 points"), "{p}");
     }
@@ -1454,14 +2011,35 @@ async fn bad_locus_requests_are_problems_naming_the_field() {
         assert_eq!(p["field"], "point");
     }
     let raw = r#"{"point": "A", "parameter": "lb", "from": NaN, "to": 0.51}"#;
-    assert_eq!(problem(server.post_raw(&path, raw).await, StatusCode::BAD_REQUEST).await["type"], "/problems/malformed-body");
+    assert_eq!(
+        problem(server.post_raw(&path, raw).await, StatusCode::BAD_REQUEST).await["type"],
+        "/problems/malformed-body"
+    );
     let raw = r#"{"point": "A", "parameter": "lb", "from": 0.49, "to": 1e999}"#;
     problem(server.post_raw(&path, raw).await, StatusCode::BAD_REQUEST).await;
-    problem(server.post(&path, &with("from", json!("0.49"))).await, StatusCode::BAD_REQUEST).await;
-    problem(server.post(&path, &with("parameter", json!(3))).await, StatusCode::BAD_REQUEST).await;
-    let p = problem(server.post(&path, &json!({"point": "A", "parameter": "lb", "from": 0.49})).await, StatusCode::BAD_REQUEST).await;
+    problem(
+        server.post(&path, &with("from", json!("0.49"))).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
+    problem(
+        server.post(&path, &with("parameter", json!(3))).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
+    let p = problem(
+        server
+            .post(&path, &json!({"point": "A", "parameter": "lb", "from": 0.49}))
+            .await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert!(p["detail"].as_str().unwrap().contains("`to`"), "{p}");
-    let p = problem(server.post(&path, &with("colour", json!(1))).await, StatusCode::BAD_REQUEST).await;
+    let p = problem(
+        server.post(&path, &with("colour", json!(1))).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     assert!(p["detail"].as_str().unwrap().contains("colour"), "{p}");
     for body in ["", "null", "[]", "{", r#"{"point": null}"#, "\u{feff}{}"] {
         let r = server.post_raw(&path, body).await;
@@ -1472,13 +2050,20 @@ async fn bad_locus_requests_are_problems_naming_the_field() {
     // None of them made a job or a locus.
     let list: Value = server.get(&path).await.json().await.unwrap();
     assert_eq!(list, json!({"model_id": model_id, "loci": []}));
-    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", db.display())).await.unwrap();
-    let (jobs,): (i64,) = sqlx::query_as("SELECT COUNT(*) FROM jobs").fetch_one(&pool).await.unwrap();
+    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", db.display()))
+        .await
+        .unwrap();
+    let (jobs,): (i64,) = sqlx::query_as("SELECT COUNT(*) FROM jobs")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
     pool.close().await;
     assert_eq!(jobs, 1, "only the gait job");
     assert_eq!(engine.calls.load(Ordering::SeqCst), 1);
     engine.release.store(true, Ordering::SeqCst);
-    server.wait_job(&gait_job, Duration::from_secs(30), |j| status_of(j) == "failed").await;
+    server
+        .wait_job(&gait_job, Duration::from_secs(30), |j| status_of(j) == "failed")
+        .await;
     server.stop().await;
 }
 
@@ -1487,10 +2072,17 @@ async fn a_locus_is_a_job_shared_by_identical_requests_with_progress_and_cancel(
     let (_dir, db) = temp_db();
     let server = Server::start(&db, Arc::new(GateEngine::default())).await;
     let (model_id, gait_job) = reference_model(&server).await;
-    server.wait_job(&gait_job, Duration::from_secs(30), |j| status_of(j) == "running").await;
+    server
+        .wait_job(&gait_job, Duration::from_secs(30), |j| status_of(j) == "running")
+        .await;
 
     // Queued behind the gait job (one worker); the request is normalised.
-    let r = server.post(&loci_path(&model_id), &json!({"point": "a", "parameter": "lb", "from": 0.45, "to": 0.55})).await;
+    let r = server
+        .post(
+            &loci_path(&model_id),
+            &json!({"point": "a", "parameter": "lb", "from": 0.45, "to": 0.55}),
+        )
+        .await;
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let location = r.headers()["location"].to_str().unwrap().to_string();
     let job: Value = r.json().await.unwrap();
@@ -1501,12 +2093,17 @@ async fn a_locus_is_a_job_shared_by_identical_requests_with_progress_and_cancel(
     assert_eq!(job["locus"]["point"], "A");
     assert_eq!(job["locus"]["parameter"], "com_from_hind_hip");
     assert_eq!((f(&job["locus"]["from"]), f(&job["locus"]["to"])), (0.45, 0.55));
-    assert_eq!(f(&job["locus"]["step"]), (0.55 - 0.45) / 20.0, "the default step, made explicit");
+    assert_eq!(
+        f(&job["locus"]["step"]),
+        (0.55 - 0.45) / 20.0,
+        "the default step, made explicit"
+    );
     assert!(job["result_locus"].is_null() && job.get("gait").is_none(), "{job}");
 
     // The same request spelled otherwise shares the job; another step is
     // another job.
-    let same = json!({"point": "A", "parameter": "com_from_hind_hip", "from": 0.45, "to": 0.55, "step": (0.55 - 0.45) / 20.0});
+    let same =
+        json!({"point": "A", "parameter": "com_from_hind_hip", "from": 0.45, "to": 0.55, "step": (0.55 - 0.45) / 20.0});
     let again: Value = server.post(&loci_path(&model_id), &same).await.json().await.unwrap();
     assert_eq!(again["id"], job["id"]);
     let other = json!({"point": "A", "parameter": "lb", "from": 0.45, "to": 0.55, "step": 0.01});
@@ -1515,7 +2112,10 @@ async fn a_locus_is_a_job_shared_by_identical_requests_with_progress_and_cancel(
     let other_location = format!("/v1/jobs/{}", other["id"].as_str().unwrap());
     // A gait job shows its kind too.
     let gait: Value = server.get(&gait_job).await.json().await.unwrap();
-    assert_eq!((gait["kind"].as_str(), gait["gait"].as_str()), (Some("gait"), Some("BG")));
+    assert_eq!(
+        (gait["kind"].as_str(), gait["gait"].as_str()),
+        (Some("gait"), Some("BG"))
+    );
 
     // With the gait job cancelled, the locus job computes the model's
     // atlas, which is the first half of its progress.
@@ -1524,7 +2124,12 @@ async fn a_locus_is_a_job_shared_by_identical_requests_with_progress_and_cancel(
     let running = server.wait_job(&location, Duration::from_secs(30), computing).await;
     assert_eq!(running["progress"]["current"], "atlas: branch 0 (PF)");
     assert_eq!(running["progress"]["fraction"], 0.25);
-    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    let model: Value = server
+        .get(&format!("/v1/models/{model_id}"))
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(model["atlas"]["status"], "computing");
     assert_eq!(model["links"]["loci"], loci_path(&model_id));
 
@@ -1532,7 +2137,9 @@ async fn a_locus_is_a_job_shared_by_identical_requests_with_progress_and_cancel(
     assert_eq!(server.delete(&other_location).await.status(), StatusCode::OK);
     let r = server.delete(&location).await;
     assert_eq!(r.status(), StatusCode::ACCEPTED);
-    let job = server.wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "cancelled").await;
+    let job = server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "cancelled")
+        .await;
     assert!(job["error"].is_null() && job["links"]["result"].is_null(), "{job}");
     let list: Value = server.get(&loci_path(&model_id)).await.json().await.unwrap();
     assert_eq!(list["loci"], json!([]));
@@ -1555,7 +2162,9 @@ async fn an_unknown_point_is_422_listing_the_labels_at_once_or_in_the_job() {
 
     // The stand-in atlas has one point, A.
     let server = Server::start(&db, Arc::new(ReferenceEngine::default())).await;
-    let job = server.wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed").await;
+    let job = server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed")
+        .await;
     assert_eq!(job["kind"], "locus");
     let check = |p: &Value| {
         assert_eq!(p["status"], 422);
@@ -1571,7 +2180,12 @@ async fn an_unknown_point_is_422_listing_the_labels_at_once_or_in_the_job() {
     // With the atlas known, at once, and no job.
     let r = server.post(&loci_path(&model_id), &body).await;
     check(&problem(r, StatusCode::UNPROCESSABLE_ENTITY).await);
-    let model: Value = server.get(&format!("/v1/models/{model_id}")).await.json().await.unwrap();
+    let model: Value = server
+        .get(&format!("/v1/models/{model_id}"))
+        .await
+        .json()
+        .await
+        .unwrap();
     assert_eq!(model["atlas"]["status"], "ready");
     let list: Value = server.get(&loci_path(&model_id)).await.json().await.unwrap();
     assert_eq!(list["loci"], json!([]));
@@ -1580,8 +2194,13 @@ async fn an_unknown_point_is_422_listing_the_labels_at_once_or_in_the_job() {
 
 /// The points of a locus with their parameter value and speed.
 fn locus_points(locus: &Value) -> Vec<(f64, f64, f64)> {
-    let points = locus["points"].as_array().unwrap_or_else(|| panic!("no points: {locus}"));
-    points.iter().map(|p| (f(&p["value"]), f(&p["speed"]), f(&p["max_abs_residual"]))).collect()
+    let points = locus["points"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no points: {locus}"));
+    points
+        .iter()
+        .map(|p| (f(&p["value"]), f(&p["speed"]), f(&p["max_abs_residual"])))
+        .collect()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -1621,7 +2240,10 @@ async fn real_atlas_the_locus_of_a_over_lb_is_computed_cached_and_listed_while_h
     let job_time = started.elapsed();
     assert_eq!(status_of(&job), "succeeded", "{job}");
     assert!(probes >= 3, "the job ran too briefly to probe ({job_time:?})");
-    assert!(slowest * 10 < job_time, "slowest /healthz {slowest:?} during a {job_time:?} job");
+    assert!(
+        slowest * 10 < job_time,
+        "slowest /healthz {slowest:?} during a {job_time:?} job"
+    );
     assert!(progress_seen, "the locus's progress was shown while it ran");
     let result = job["links"]["result"].as_str().unwrap().to_string();
     assert_eq!(result, format!("{}/{}", loci_path(&model_id), job["result_locus"]));
@@ -1629,7 +2251,10 @@ async fn real_atlas_the_locus_of_a_over_lb_is_computed_cached_and_listed_while_h
     let r = server.get(&result).await;
     assert_eq!(r.status(), StatusCode::OK);
     let locus: Value = r.json().await.unwrap();
-    assert_eq!(locus["request"], json!({"point": "A", "parameter": "com_from_hind_hip", "from": 0.49, "to": 0.51, "step": 0.005}));
+    assert_eq!(
+        locus["request"],
+        json!({"point": "A", "parameter": "com_from_hind_hip", "from": 0.49, "to": 0.51, "step": 0.005})
+    );
     assert_eq!(locus["parameters_used"], json!(gaitd::model::ModelParams::default()));
     assert_eq!(locus["links"]["self"], result.as_str());
     let loci = locus["loci"].as_array().unwrap();
@@ -1641,11 +2266,16 @@ async fn real_atlas_the_locus_of_a_over_lb_is_computed_cached_and_listed_while_h
         let points = locus_points(l);
         assert!(points.len() >= 2, "{l}");
         // A itself (a curve may cross lb = 0.5 again elsewhere).
-        let at_a = points.iter().any(|p| (p.0 - 0.5).abs() < 1e-12 && (p.1 - 4.434).abs() <= 0.005);
+        let at_a = points
+            .iter()
+            .any(|p| (p.0 - 0.5).abs() < 1e-12 && (p.1 - 4.434).abs() <= 0.005);
         assert!(at_a, "no point at lb = 0.5, speed 4.434: {points:?}");
         for &(value, speed, residual) in &points {
             assert!((0.49 - 1e-12..=0.51 + 1e-12).contains(&value), "{value}");
-            assert!(residual <= 1e-9, "max |residual| {residual} at lb = {value} (speed {speed})");
+            assert!(
+                residual <= 1e-9,
+                "max |residual| {residual} at lb = {value} (speed {speed})"
+            );
         }
         assert_eq!(l["points"][0]["orbit"].as_array().unwrap().len(), 22);
     }
@@ -1664,7 +2294,10 @@ async fn real_atlas_the_locus_of_a_over_lb_is_computed_cached_and_listed_while_h
     assert_eq!(listed[0]["id"], locus["id"]);
     assert_eq!(listed[0]["request"], locus["request"]);
     assert_eq!(listed[0]["links"]["self"], result.as_str());
-    assert!(listed[0]["created_at"].is_string() && listed[0].get("loci").is_none(), "{list}");
+    assert!(
+        listed[0]["created_at"].is_string() && listed[0].get("loci").is_none(),
+        "{list}"
+    );
     let metrics = server.get("/metrics").await.text().await.unwrap();
     assert!(metrics.contains("gaitd_locus_seconds_bucket"), "{metrics}");
     server.stop().await;
@@ -1675,5 +2308,8 @@ async fn real_atlas_the_locus_of_a_over_lb_is_computed_cached_and_listed_while_h
 /// client may still be writing it, and a pooled client would then send
 /// the next request into that closed connection (a flaky broken pipe).
 fn fresh_connections() -> Client {
-    Client::builder().pool_max_idle_per_host(0).build().expect("a plain HTTP client")
+    Client::builder()
+        .pool_max_idle_per_host(0)
+        .build()
+        .expect("a plain HTTP client")
 }

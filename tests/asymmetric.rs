@@ -9,7 +9,10 @@ use gaitd::model::{Model, ModelParams};
 use gaitd::orbit::stride::{max_abs, residual};
 
 fn atlas_with_com_at(lb: f64) -> (Model, Atlas) {
-    let params = ModelParams { com_from_hind_hip: lb, ..ModelParams::default() };
+    let params = ModelParams {
+        com_from_hind_hip: lb,
+        ..ModelParams::default()
+    };
     let model = params.build().unwrap();
     let atlas = compute(&model, &AtlasOptions::default(), &Silent).unwrap();
     (model, atlas)
@@ -20,7 +23,11 @@ fn all_orbits(atlas: &Atlas) -> Vec<&BranchOrbit> {
 }
 
 fn max_speed<'a>(orbits: impl IntoIterator<Item = &'a BranchOrbit>, gait: Gait) -> f64 {
-    orbits.into_iter().filter(|o| o.gait == gait).map(|o| o.speed).fold(f64::NEG_INFINITY, f64::max)
+    orbits
+        .into_iter()
+        .filter(|o| o.gait == gait)
+        .map(|o| o.speed)
+        .fold(f64::NEG_INFINITY, f64::max)
 }
 
 fn check_periodic_and_no_pronking(model: &Model, atlas: &Atlas) {
@@ -40,7 +47,10 @@ fn check_periodic_and_no_pronking(model: &Model, atlas: &Atlas) {
     let mut started = 0;
     for s in &seeding.samples {
         match &s.outcome {
-            CarryOutcome::Arrived { branches, arrival_speed } => {
+            CarryOutcome::Arrived {
+                branches,
+                arrival_speed,
+            } => {
                 assert!(arrival_speed.is_finite());
                 started += branches.len();
                 for &b in branches {
@@ -53,8 +63,15 @@ fn check_periodic_and_no_pronking(model: &Model, atlas: &Atlas) {
         }
     }
     assert_eq!(started, atlas.branches.iter().filter(|b| b.parent.is_none()).count());
-    let vanished = seeding.samples.iter().filter(|s| matches!(s.outcome, CarryOutcome::Vanished { .. })).count();
-    eprintln!("{} samples carried, {vanished} vanished on the way, {started} root branches", seeding.samples.len());
+    let vanished = seeding
+        .samples
+        .iter()
+        .filter(|s| matches!(s.outcome, CarryOutcome::Vanished { .. }))
+        .count();
+    eprintln!(
+        "{} samples carried, {vanished} vanished on the way, {started} root branches",
+        seeding.samples.len()
+    );
 }
 
 /// The bounding branches the homotopy started (both directions from each
@@ -97,7 +114,10 @@ fn com_towards_the_front_legs_bounds_extended_above_2_5() {
     // BE is the only bounding gait above 2.5 (+- 0.2) ...
     let bg_max = max_speed(near.iter().copied(), Gait::BG);
     let be_max = max_speed(near.iter().copied(), Gait::BE);
-    assert!(bg_max <= 2.5 + 0.2, "BG exists up to {bg_max} next to the carried orbits");
+    assert!(
+        bg_max <= 2.5 + 0.2,
+        "BG exists up to {bg_max} next to the carried orbits"
+    );
     // ... and covers every speed from there to 5: consecutive BE orbits
     // of the segments leave no gap wider than 0.3 in speed.
     let mut be: Vec<f64> = near.iter().filter(|o| o.gait == Gait::BE).map(|o| o.speed).collect();
@@ -105,11 +125,16 @@ fn com_towards_the_front_legs_bounds_extended_above_2_5() {
     for w in be.windows(2).filter(|w| w[1] >= 2.7 && w[0] <= 5.0) {
         assert!(w[1] - w[0] <= 0.3, "BE is missing between speeds {} and {}", w[0], w[1]);
     }
-    assert!(be.first().is_some_and(|&v| v <= 2.7) && be_max >= 5.0, "BE spans {be:?}");
+    assert!(
+        be.first().is_some_and(|&v| v <= 2.7) && be_max >= 5.0,
+        "BE spans {be:?}"
+    );
     // Where the segments end: each turns back at a fold in speed.
     let ends: Vec<f64> = segments.iter().map(|s| s.last().unwrap().speed).collect();
     assert!(be_max < 6.5, "BE exists up to {be_max}");
-    eprintln!("lb = 0.6: next to the carried orbits BG up to {bg_max:.3}, BE up to {be_max:.3}; segments end at {ends:.3?}");
+    eprintln!(
+        "lb = 0.6: next to the carried orbits BG up to {bg_max:.3}, BE up to {be_max:.3}; segments end at {ends:.3?}"
+    );
     // The whole bounding family, past further folds.
     let orbits = all_orbits(&atlas);
     eprintln!(

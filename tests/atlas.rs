@@ -26,10 +26,17 @@ fn atlas_has_branches_of_all_nine_gaits() {
         // A branch can change gait (dphi at the apex changes sign), and a
         // branch walked from two bifurcation points is kept once: the
         // galloping branch from F carries GG and, towards G, GE.
-        assert!(atlas.branches.iter().any(|b| b.gaits.contains(&gait)), "no branch of gait {gait}");
+        assert!(
+            atlas.branches.iter().any(|b| b.gaits.contains(&gait)),
+            "no branch of gait {gait}"
+        );
     }
     for b in &atlas.branches {
-        assert!(b.speed_max <= 10.0 + 0.5 && b.speed_min >= -0.05, "branch {} out of window", b.id);
+        assert!(
+            b.speed_max <= 10.0 + 0.5 && b.speed_min >= -0.05,
+            "branch {} out of window",
+            b.id
+        );
         assert!(!b.orbits.is_empty());
     }
 }
@@ -53,14 +60,21 @@ fn bifurcation_points_match_the_paper() {
             .iter()
             .find(|b| b.label == label)
             .unwrap_or_else(|| panic!("no bifurcation {label}"));
-        assert_eq!(atlas.branches[point.on_branch].gait, on, "{label} lies on the wrong branch");
+        assert_eq!(
+            atlas.branches[point.on_branch].gait, on,
+            "{label} lies on the wrong branch"
+        );
         for gait in spawns {
             assert!(
                 point.daughters.iter().any(|&d| atlas.branches[d].gaits.contains(gait)),
                 "{label} does not spawn {gait}"
             );
         }
-        assert!((point.speed - speed).abs() <= 0.15, "{label} at {} (paper {speed})", point.speed);
+        assert!(
+            (point.speed - speed).abs() <= 0.15,
+            "{label} at {} (paper {speed})",
+            point.speed
+        );
     }
     let a = atlas.bifurcations.iter().find(|b| b.label == "A").unwrap();
     assert!((a.speed - 4.434).abs() <= 1e-3, "A at {}", a.speed);
@@ -110,27 +124,47 @@ fn published_branches_are_orbits_of_the_computed_ones() {
                     if speed < a.speed.min(b.speed) - 1e-9 || speed > a.speed.max(b.speed) + 1e-9 {
                         continue;
                     }
-                    let w = if (b.speed - a.speed).abs() > 0.0 { (speed - a.speed) / (b.speed - a.speed) } else { 0.0 };
+                    let w = if (b.speed - a.speed).abs() > 0.0 {
+                        (speed - a.speed) / (b.speed - a.speed)
+                    } else {
+                        0.0
+                    };
                     let mut guess = a.orbit;
                     for k in 0..22 {
                         guess.0[k] += w * (b.orbit.0[k] - a.orbit.0[k]);
                     }
                     guesses.push(guess);
                 }
-                guesses.extend(branch.orbits.iter().filter(|o| (o.speed - speed).abs() < 0.02).map(|o| o.orbit));
+                guesses.extend(
+                    branch
+                        .orbits
+                        .iter()
+                        .filter(|o| (o.speed - speed).abs() < 0.02)
+                        .map(|o| o.orbit),
+                );
                 for guess in guesses {
-                    let Ok(out) = corrector.correct(&model, &guess, &Constraint::Speed(speed)) else { continue };
-                    let dist = (0..PERIODIC_DIM).map(|k| (out.orbit.0[k] - published.0[k]).abs()).fold(0.0, f64::max);
+                    let Ok(out) = corrector.correct(&model, &guess, &Constraint::Speed(speed)) else {
+                        continue;
+                    };
+                    let dist = (0..PERIODIC_DIM)
+                        .map(|k| (out.orbit.0[k] - published.0[k]).abs())
+                        .fold(0.0, f64::max);
                     best = best.min(dist);
                     if best <= 1e-6 {
                         break 'search;
                     }
                 }
             }
-            assert!(best <= 1e-6, "{name}[{i}] at speed {speed}: nearest computed orbit differs by {best:e}");
+            assert!(
+                best <= 1e-6,
+                "{name}[{i}] at speed {speed}: nearest computed orbit differs by {best:e}"
+            );
             worst = worst.max(best);
         }
-        eprintln!("{name}: {} published orbits matched, worst state difference {worst:e}", reference.orbits.len());
+        eprintln!(
+            "{name}: {} published orbits matched, worst state difference {worst:e}",
+            reference.orbits.len()
+        );
     }
 }
 
@@ -171,8 +205,17 @@ fn solve_lands_on_the_exact_speed_or_names_the_intervals() {
 fn floquet_multipliers_include_the_trivial_one() {
     for b in &atlas().branches {
         for o in b.orbits.iter().step_by(7) {
-            let nearest = o.multipliers.iter().map(|m| ((m[0] - 1.0).powi(2) + m[1].powi(2)).sqrt()).fold(f64::INFINITY, f64::min);
-            assert!(nearest < 1e-6, "branch {} speed {}: no multiplier at 1 ({nearest:e})", b.id, o.speed);
+            let nearest = o
+                .multipliers
+                .iter()
+                .map(|m| ((m[0] - 1.0).powi(2) + m[1].powi(2)).sqrt())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                nearest < 1e-6,
+                "branch {} speed {}: no multiplier at 1 ({nearest:e})",
+                b.id,
+                o.speed
+            );
         }
     }
 }
@@ -180,7 +223,15 @@ fn floquet_multipliers_include_the_trivial_one() {
 #[test]
 fn atlas_does_not_depend_on_thread_count() {
     let model = Model::default();
-    let one = compute(&model, &AtlasOptions { threads: 1, ..AtlasOptions::default() }, &Silent).unwrap();
+    let one = compute(
+        &model,
+        &AtlasOptions {
+            threads: 1,
+            ..AtlasOptions::default()
+        },
+        &Silent,
+    )
+    .unwrap();
     let a = serde_json::to_string(&one).unwrap();
     let b = serde_json::to_string(atlas()).unwrap();
     assert_eq!(a, b);
@@ -191,10 +242,18 @@ fn atlas_does_not_depend_on_thread_count() {
 /// swing stiffness); the multipliers now come from a bounded iteration.
 #[test]
 fn regression_schur_hang_on_a_one_ulp_perturbed_model() {
-    let params = gaitd::model::ModelParams { swing_stiffness: 20.000000000000004, ..Default::default() };
+    let params = gaitd::model::ModelParams {
+        swing_stiffness: 20.000000000000004,
+        ..Default::default()
+    };
     let model = params.build().unwrap();
     let atlas = compute(&model, &AtlasOptions::default(), &Silent).unwrap();
     assert!(atlas.bifurcations.iter().any(|b| b.label == "A"));
-    let described = atlas.branches.iter().flat_map(|b| b.orbits.iter()).filter(|o| o.multipliers.len() == 12).count();
+    let described = atlas
+        .branches
+        .iter()
+        .flat_map(|b| b.orbits.iter())
+        .filter(|o| o.multipliers.len() == 12)
+        .count();
     assert!(described > 300);
 }

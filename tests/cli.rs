@@ -63,15 +63,39 @@ fn bad_input_is_one_line_naming_the_problem() {
     let cases: Vec<(Vec<&str>, String, &str)> = vec![
         (vec!["residual"], r#"{"orbit": [1, 2"#.into(), "invalid input JSON"),
         (vec!["residual"], r#"{"orbit": [1, 2, 3]}"#.into(), "22 numbers"),
-        (vec!["residual"], serde_json::json!({"model": {"k": -1}, "orbit": orbit}).to_string(), "leg_stiffness"),
-        (vec!["residual"], serde_json::json!({"model": {"lb": 1.5}, "orbit": orbit}).to_string(), "(0, 1)"),
-        (vec!["correct"], serde_json::json!({"model": {"J": 0}, "orbit": orbit}).to_string(), "pitch_inertia"),
-        (vec!["correct"], serde_json::json!({"model": {"bogus": 1}, "orbit": orbit}).to_string(), "bogus"),
+        (
+            vec!["residual"],
+            serde_json::json!({"model": {"k": -1}, "orbit": orbit}).to_string(),
+            "leg_stiffness",
+        ),
+        (
+            vec!["residual"],
+            serde_json::json!({"model": {"lb": 1.5}, "orbit": orbit}).to_string(),
+            "(0, 1)",
+        ),
+        (
+            vec!["correct"],
+            serde_json::json!({"model": {"J": 0}, "orbit": orbit}).to_string(),
+            "pitch_inertia",
+        ),
+        (
+            vec!["correct"],
+            serde_json::json!({"model": {"bogus": 1}, "orbit": orbit}).to_string(),
+            "bogus",
+        ),
         (vec!["correct", "--speed", "1e9"], orbit_json(&orbit), "--speed"),
         (vec!["residual"], "not json".into(), "invalid input JSON"),
-        (vec!["atlas", "--model", "[10, 20, 2, 1, 0.5, 1]"], String::new(), "JSON object"),
+        (
+            vec!["atlas", "--model", "[10, 20, 2, 1, 0.5, 1]"],
+            String::new(),
+            "JSON object",
+        ),
         (vec!["solve", "--gait", "XX", "--speed", "5"], String::new(), "--gait"),
-        (vec!["solve", "--gait", "BG", "--speed", "5", "--model", r#"{"lb": 2}"#], String::new(), "com_from_hind_hip"),
+        (
+            vec!["solve", "--gait", "BG", "--speed", "5", "--model", r#"{"lb": 2}"#],
+            String::new(),
+            "com_from_hind_hip",
+        ),
         (vec!["atlas", "--max-speed", "-1"], String::new(), "--max-speed"),
     ];
     for (args, input, needle) in cases {
@@ -102,7 +126,18 @@ fn a_robot_in_si_units_gets_its_period_and_speed_scaled() {
     let velocity = (9.81_f64 * 0.3).sqrt();
     let speed_si = 5.0 * velocity;
     let robot_json = serde_json::to_string(&robot).unwrap();
-    let (code, out, err) = run(&["solve", "--gait", "BG", "--speed", &speed_si.to_string(), "--robot", &robot_json], "");
+    let (code, out, err) = run(
+        &[
+            "solve",
+            "--gait",
+            "BG",
+            "--speed",
+            &speed_si.to_string(),
+            "--robot",
+            &robot_json,
+        ],
+        "",
+    );
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let period = v["period"].as_f64().unwrap();
@@ -110,7 +145,10 @@ fn a_robot_in_si_units_gets_its_period_and_speed_scaled() {
     assert!((v["si"]["period_s"].as_f64().unwrap() - period * (0.3_f64 / 9.81).sqrt()).abs() < 1e-12);
     assert!((v["si"]["speed_m_per_s"].as_f64().unwrap() - speed_si).abs() < 1e-9);
     assert!((v["parameters_used"]["leg_stiffness"].as_f64().unwrap() - 10.0).abs() < 1e-9);
-    let (code, _, err) = run(&["solve", "--gait", "BG", "--speed", "1", "--robot", r#"{"mass_kg": 12}"#], "");
+    let (code, _, err) = run(
+        &["solve", "--gait", "BG", "--speed", "1", "--robot", r#"{"mass_kg": 12}"#],
+        "",
+    );
     assert_ne!(code, 0);
     assert!(err.contains("--robot"), "{err}");
 }
@@ -129,8 +167,14 @@ fn a_robot_without_the_gait_at_its_speed_is_told_the_speeds_in_m_per_s() {
     let (code, _, err) = run(&["solve", "--gait", "HG", "--speed", &speed, "--robot", &robot], "");
     assert_ne!(code, 0);
     assert_eq!(err.trim().lines().count(), 1, "{err}");
-    assert!(err.contains(&format!("does not exist at {:.4} m/s (apex speed 8)", 8.0 * unit)), "{err}");
-    assert!(err.contains("] m/s (apex speed ["), "the intervals in m/s and in the model's units: {err}");
+    assert!(
+        err.contains(&format!("does not exist at {:.4} m/s (apex speed 8)", 8.0 * unit)),
+        "{err}"
+    );
+    assert!(
+        err.contains("] m/s (apex speed ["),
+        "the intervals in m/s and in the model's units: {err}"
+    );
 }
 
 #[test]
@@ -139,18 +183,45 @@ fn a_robot_speed_or_field_out_of_range_is_named_in_si_units() {
     let (code, _, err) = run(&["solve", "--gait", "BG", "--speed", "40", "--robot", &robot], "");
     assert_ne!(code, 0);
     let top = 20.0 * (9.81_f64 * 0.3).sqrt();
-    assert!(err.contains(&format!("--speed 40 m/s is out of range for this robot: must be finite and in [{:.4}, {top:.4}] m/s", -top)), "{err}");
+    assert!(
+        err.contains(&format!(
+            "--speed 40 m/s is out of range for this robot: must be finite and in [{:.4}, {top:.4}] m/s",
+            -top
+        )),
+        "{err}"
+    );
     let mut bad = twelve_kg_robot();
     bad["mass_kg"] = serde_json::json!("NaN");
-    let (code, _, err) = run(&["solve", "--gait", "BG", "--speed", "5", "--robot", &bad.to_string()], "");
+    let (code, _, err) = run(
+        &["solve", "--gait", "BG", "--speed", "5", "--robot", &bad.to_string()],
+        "",
+    );
     assert_ne!(code, 0);
-    assert!(err.contains("--robot: robot field `mass_kg` is a string, not a number"), "{err}");
+    assert!(
+        err.contains("--robot: robot field `mass_kg` is a string, not a number"),
+        "{err}"
+    );
     assert!(err.contains("[1e-5, 1e5] kg"), "{err}");
 }
 
 #[test]
 fn locus_of_a_prints_its_curves_and_bad_requests_name_the_field() {
-    let (code, out, err) = run(&["locus", "--point", "A", "--parameter", "lb", "--from", "0.495", "--to", "0.505", "--step", "0.005"], "");
+    let (code, out, err) = run(
+        &[
+            "locus",
+            "--point",
+            "A",
+            "--parameter",
+            "lb",
+            "--from",
+            "0.495",
+            "--to",
+            "0.505",
+            "--step",
+            "0.005",
+        ],
+        "",
+    );
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["parameters_used"]["com_from_hind_hip"], 0.5);
@@ -163,12 +234,44 @@ fn locus_of_a_prints_its_curves_and_bad_requests_name_the_field() {
         assert!((a["speed"].as_f64().unwrap() - 4.434).abs() < 5e-3);
         assert!(points.iter().all(|p| p["max_abs_residual"].as_f64().unwrap() <= 1e-9));
     }
-    let (code, _, err) = run(&["locus", "--point", "A", "--parameter", "mass", "--from", "0.4", "--to", "0.6"], "");
+    let (code, _, err) = run(
+        &[
+            "locus",
+            "--point",
+            "A",
+            "--parameter",
+            "mass",
+            "--from",
+            "0.4",
+            "--to",
+            "0.6",
+        ],
+        "",
+    );
     assert_ne!(code, 0);
-    assert!(err.contains("--parameter") && err.contains("com_from_hind_hip (lb)"), "{err}");
-    let (code, _, err) = run(&["locus", "--point", "A", "--parameter", "lb", "--from", "0.6", "--to", "0.7"], "");
+    assert!(
+        err.contains("--parameter") && err.contains("com_from_hind_hip (lb)"),
+        "{err}"
+    );
+    let (code, _, err) = run(
+        &[
+            "locus",
+            "--point",
+            "A",
+            "--parameter",
+            "lb",
+            "--from",
+            "0.6",
+            "--to",
+            "0.7",
+        ],
+        "",
+    );
     assert_ne!(code, 0);
-    assert!(err.contains("must contain the model's com_from_hind_hip = 0.5"), "{err}");
+    assert!(
+        err.contains("must contain the model's com_from_hind_hip = 0.5"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -179,7 +282,9 @@ fn atlas_of_an_off_centre_model_reports_its_homotopy_and_folds() {
     assert_eq!(v["seeding"]["homotopy_from"]["com_from_hind_hip"], 0.5);
     let samples = v["seeding"]["samples"].as_array().unwrap();
     assert!(samples.iter().any(|s| s["outcome"] == "arrived"));
-    assert!(samples.iter().all(|s| ["arrived", "on_branch", "vanished", "not_followed"].contains(&s["outcome"].as_str().unwrap())));
+    assert!(samples
+        .iter()
+        .all(|s| ["arrived", "on_branch", "vanished", "not_followed"].contains(&s["outcome"].as_str().unwrap())));
     let branches = v["branches"].as_array().unwrap();
     assert!(branches.iter().all(|b| b["speed_folds"].is_array()));
 }

@@ -3,9 +3,9 @@
 
 mod common;
 
+use gaitd::gait::Subspace;
 use gaitd::integrate::Dop853;
 use gaitd::model::Model;
-use gaitd::gait::Subspace;
 use gaitd::orbit::jacobian::{finite_difference_jacobian, linearize, linearize_in, linearize_through_stride};
 use gaitd::orbit::stride::{max_abs, residual};
 use gaitd::orbit::{Constraint, Corrector, OrbitVector};
@@ -15,7 +15,9 @@ fn perturb(orbit: &OrbitVector, size: f64, seed: u64) -> OrbitVector {
     let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
     let mut out = *orbit;
     for v in out.0.iter_mut() {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         let unit = ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
         *v += size * unit;
     }
@@ -35,7 +37,10 @@ fn jacobian_matches_central_differences() {
             let fd = finite_difference_jacobian(&model, &solver, &u, 1e-6).unwrap();
             let scale = exact.abs().max();
             let diff = (&exact - &fd).abs().max();
-            assert!(diff < 1e-6 * scale, "{name}[{i}]: max |J - J_fd| = {diff:e} (scale {scale:e})");
+            assert!(
+                diff < 1e-6 * scale,
+                "{name}[{i}]: max |J - J_fd| = {diff:e} (scale {scale:e})"
+            );
         }
     }
 }
@@ -55,7 +60,10 @@ fn per_piece_composition_matches_duals_through_the_stride() {
                 let through = linearize_through_stride(&model, &solver, &u, &basis).unwrap();
                 let scale = through.jacobian.abs().max();
                 let diff = (&composed.jacobian - &through.jacobian).abs().max();
-                assert!(diff <= 1e-9 * scale, "{name}[{i}] {subspace:?}: max difference {diff:e} (scale {scale:e})");
+                assert!(
+                    diff <= 1e-9 * scale,
+                    "{name}[{i}] {subspace:?}: max difference {diff:e} (scale {scale:e})"
+                );
                 assert!((&composed.residual - &through.residual).abs().max() <= 1e-13);
                 assert!((composed.final_x - through.final_x).abs() <= 1e-13);
             }
@@ -83,7 +91,13 @@ fn corrector_brings_perturbed_orbits_back_to_their_branch() {
             // Back on the branch: the corrected orbit is within the
             // perturbation of the reference one (the family direction may
             // slide it along the branch by about as much).
-            let dist = out.orbit.0.iter().zip(reference.0.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let dist = out
+                .orbit
+                .0
+                .iter()
+                .zip(reference.0.iter())
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
             assert!(dist < 2e-2, "{name}[{i}] moved {dist:e} away");
 
             // With a speed constraint: land on the requested speed.
@@ -94,7 +108,13 @@ fn corrector_brings_perturbed_orbits_back_to_their_branch() {
             assert!(out.iterations <= 10);
             assert!((out.orbit.speed() - speed).abs() <= 1e-9);
             assert!(out.max_abs_residual <= 1e-10);
-            let dist = out.orbit.0.iter().zip(reference.0.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let dist = out
+                .orbit
+                .0
+                .iter()
+                .zip(reference.0.iter())
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
             assert!(dist < 2e-2, "{name}[{i}] at speed moved {dist:e} away");
         }
     }

@@ -66,7 +66,9 @@ fn ten_random_models_get_an_orbit_or_a_clear_absence() {
                 (atlas, solved)
             }));
         });
-        let outcome = rx.recv_timeout(DEADLINE).unwrap_or_else(|_| panic!("case {case}: no answer within {DEADLINE:?} for {params:?}"));
+        let outcome = rx
+            .recv_timeout(DEADLINE)
+            .unwrap_or_else(|_| panic!("case {case}: no answer within {DEADLINE:?} for {params:?}"));
         let (atlas, solved) = outcome.unwrap_or_else(|e| panic!("case {case}: atlas failed for {params:?}: {e}"));
         let orbits: usize = atlas.branches.iter().map(|b| b.orbits.len()).sum();
         assert!(orbits > 0, "case {case}: empty atlas for {params:?}");
@@ -76,7 +78,11 @@ fn ten_random_models_get_an_orbit_or_a_clear_absence() {
                 let o = &solution.orbit;
                 assert_eq!(o.gait, gait);
                 assert_eq!(classify(&o.orbit), gait);
-                assert!((o.speed - speed).abs() <= 1e-9, "case {case}: speed {} for {speed}", o.speed);
+                assert!(
+                    (o.speed - speed).abs() <= 1e-9,
+                    "case {case}: speed {} for {speed}",
+                    o.speed
+                );
                 assert!(max_abs(&residual(&model, &o.orbit.0).unwrap()) <= 1e-9);
                 answered += 1;
             }

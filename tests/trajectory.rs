@@ -60,7 +60,10 @@ fn sample_count_and_grid_follow_the_convention() {
     ];
     for (rate, strides, scaling, t_out) in cases {
         let product = strides as f64 * t_out * rate;
-        assert!((product - product.round()).abs() > 1e-6, "pick a rate off the integer grid");
+        assert!(
+            (product - product.round()).abs() > 1e-6,
+            "pick a rate off the integer grid"
+        );
         let expected = product.floor() as usize + 1;
         let traj = sample(&model, &orbit, rate, strides, scaling.as_ref()).unwrap();
         assert_eq!(traj.samples.len(), expected, "rate {rate}, strides {strides}");
@@ -99,10 +102,20 @@ fn end_sample_equals_start_sample_shifted() {
         let last = traj.samples.last().unwrap().values();
         for (i, c) in traj.columns.iter().enumerate() {
             if is_periodic(&c.name) {
-                assert!((last[i] - first[i]).abs() < 1e-8, "{}: start {} end {}", c.name, first[i], last[i]);
+                assert!(
+                    (last[i] - first[i]).abs() < 1e-8,
+                    "{}: start {} end {}",
+                    c.name,
+                    first[i],
+                    last[i]
+                );
             } else if is_shifted(&c.name) {
                 let shift = strides as f64 * displacement;
-                assert!((last[i] - first[i] - shift).abs() < 1e-8, "{} not shifted by {shift}", c.name);
+                assert!(
+                    (last[i] - first[i] - shift).abs() < 1e-8,
+                    "{} not shifted by {shift}",
+                    c.name
+                );
             }
         }
         // The start state is the orbit's apex state.
@@ -141,7 +154,13 @@ fn later_strides_repeat_the_first_shifted() {
                 } else if is_shifted(&c.name) {
                     assert!((b[i] - a[i] - k as f64 * d).abs() < 1e-10, "{} at sample {j}", c.name);
                 } else {
-                    assert!((b[i] - a[i]).abs() < 1e-9, "{} at sample {j}: {} vs {}", c.name, a[i], b[i]);
+                    assert!(
+                        (b[i] - a[i]).abs() < 1e-9,
+                        "{} at sample {j}: {} vs {}",
+                        c.name,
+                        a[i],
+                        b[i]
+                    );
                 }
             }
         }
@@ -178,7 +197,13 @@ fn si_scaling_of_a_12_kg_robot() {
                 "rad" | "1" => 1.0,
                 other => panic!("unexpected SI unit {other} of {}", c.name),
             };
-            assert!(close(sv[i], pv[i] * factor), "{}: {} vs {} * {factor}", c.name, sv[i], pv[i]);
+            assert!(
+                close(sv[i], pv[i] * factor),
+                "{}: {} vs {} * {factor}",
+                c.name,
+                sv[i],
+                pv[i]
+            );
         }
     }
     // Spot checks through the typed fields.
@@ -204,10 +229,17 @@ fn contacts_match_stance_intervals() {
             let tau = s.time - (s.time / period).floor() * period;
             for leg in 0..4 {
                 let (td, lo) = orbit.stance_times(leg);
-                if [td, lo, td + period, lo + period, td - period, lo - period].iter().any(|e| (tau - e).abs() < 1e-9) {
+                if [td, lo, td + period, lo + period, td - period, lo - period]
+                    .iter()
+                    .any(|e| (tau - e).abs() < 1e-9)
+                {
                     continue;
                 }
-                let expected = if td <= lo { td <= tau && tau < lo } else { tau >= td || tau < lo };
+                let expected = if td <= lo {
+                    td <= tau && tau < lo
+                } else {
+                    tau >= td || tau < lo
+                };
                 let ls = &s.legs[leg];
                 assert_eq!(ls.contact, expected, "leg {} at t = {}", LEGS[leg], s.time);
                 if ls.contact {
@@ -235,9 +267,16 @@ fn stance_feet_stay_put() {
     let Some(orbit) = bg_orbit() else { return };
     let traj = sample(&Model::default(), &orbit, 1000.0, 1, None).unwrap();
     for (leg, name) in LEGS.iter().enumerate() {
-        let feet: Vec<f64> = traj.samples.iter().filter(|s| s.legs[leg].contact).map(|s| s.legs[leg].foot_x).collect();
+        let feet: Vec<f64> = traj
+            .samples
+            .iter()
+            .filter(|s| s.legs[leg].contact)
+            .map(|s| s.legs[leg].foot_x)
+            .collect();
         assert!(feet.len() > 50);
-        let (lo, hi) = feet.iter().fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        let (lo, hi) = feet
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
         assert!(hi - lo < 1e-8, "leg {name} foot slides by {}", hi - lo);
     }
 }
@@ -275,7 +314,18 @@ fn dense_samples_agree_with_direct_integration() {
     let n = traj.samples.len();
     let mut checked = 0;
     let mut worst = 0.0_f64;
-    for j in [1, n / 7, n / 4, n / 3, (n - 1) / 4, n / 2 - 1, n / 2 + 3, 2 * n / 3, 3 * n / 4, n - 2] {
+    for j in [
+        1,
+        n / 7,
+        n / 4,
+        n / 3,
+        (n - 1) / 4,
+        n / 2 - 1,
+        n / 2 + 3,
+        2 * n / 3,
+        3 * n / 4,
+        n - 2,
+    ] {
         let s = &traj.samples[j];
         let k = (s.time / period).floor();
         let tau = s.time - k * period;
@@ -291,7 +341,10 @@ fn dense_samples_agree_with_direct_integration() {
             (s.torso.dphi, state::DPHI),
         ];
         for (value, index) in got {
-            assert!((value - dense[index]).abs() < 1e-12, "sample {j} state {index} vs state_at");
+            assert!(
+                (value - dense[index]).abs() < 1e-12,
+                "sample {j} state {index} vs state_at"
+            );
             worst = worst.max((value - direct[index]).abs());
         }
         for leg in 0..4 {
@@ -320,7 +373,18 @@ fn csv_has_a_header_with_units_and_one_line_per_sample() {
     assert_eq!(lines.len(), si.samples.len() + 1);
     let header: Vec<&str> = lines[0].split(',').collect();
     assert_eq!(header.len(), COLUMN_COUNT);
-    assert_eq!(&header[..7], ["t [s]", "x [m]", "y [m]", "phi [rad]", "dx [m/s]", "dy [m/s]", "dphi [rad/s]"]);
+    assert_eq!(
+        &header[..7],
+        [
+            "t [s]",
+            "x [m]",
+            "y [m]",
+            "phi [rad]",
+            "dx [m/s]",
+            "dy [m/s]",
+            "dphi [rad/s]"
+        ]
+    );
     for needed in [
         "alpha_BL [rad]",
         "dalpha_FL [rad/s]",
@@ -339,13 +403,20 @@ fn csv_has_a_header_with_units_and_one_line_per_sample() {
         assert_eq!(values, s.values().to_vec());
     }
     let contact = col(&si, "contact_BL");
-    assert!(lines[1..].iter().all(|l| matches!(l.split(',').nth(contact), Some("0" | "1"))));
+    assert!(lines[1..]
+        .iter()
+        .all(|l| matches!(l.split(',').nth(contact), Some("0" | "1"))));
 
     let plain = sample(&model, &orbit, 50.0, 1, None).unwrap().to_csv();
     let header = plain.lines().next().unwrap();
-    for needed in
-        ["t [sqrt(l0/g)]", "x [l0]", "dx [sqrt(g*l0)]", "dphi [rad/sqrt(l0/g)]", "grf_y_BL [M*g]", "phi [rad]"]
-    {
+    for needed in [
+        "t [sqrt(l0/g)]",
+        "x [l0]",
+        "dx [sqrt(g*l0)]",
+        "dphi [rad/sqrt(l0/g)]",
+        "grf_y_BL [M*g]",
+        "phi [rad]",
+    ] {
         assert!(header.contains(needed), "missing {needed} in {header}");
     }
 }
@@ -390,17 +461,62 @@ fn invalid_requests_are_rejected_with_the_field_named() {
     assert!(sample(&model, &orbit, 10_000.0, 1, None).is_ok());
     assert_eq!(sample(&model, &orbit, 1.0, 100, None).unwrap().strides, 100);
     // 100 strides at 10 kHz: about 1.3 million samples.
-    expect_error(sample(&model, &orbit, 10_000.0, 100, None), &["rate_hz", "strides", "1000000"]);
+    expect_error(
+        sample(&model, &orbit, 10_000.0, 100, None),
+        &["rate_hz", "strides", "1000000"],
+    );
     // Less than one interval over the trajectory.
     expect_error(sample(&model, &orbit, 0.5, 1, None), &["rate_hz", "at least"]);
     // Bad scalings.
     for (s, field) in [
-        (Scaling { mass_kg: 0.0, leg_length_m: 0.3, gravity: 9.81 }, "mass_kg"),
-        (Scaling { mass_kg: f64::NAN, leg_length_m: 0.3, gravity: 9.81 }, "mass_kg"),
-        (Scaling { mass_kg: 12.0, leg_length_m: -0.3, gravity: 9.81 }, "leg_length_m"),
-        (Scaling { mass_kg: 12.0, leg_length_m: 1e3, gravity: 9.81 }, "leg_length_m"),
-        (Scaling { mass_kg: 12.0, leg_length_m: 0.3, gravity: 0.0 }, "gravity"),
-        (Scaling { mass_kg: 12.0, leg_length_m: 0.3, gravity: 1e3 }, "gravity"),
+        (
+            Scaling {
+                mass_kg: 0.0,
+                leg_length_m: 0.3,
+                gravity: 9.81,
+            },
+            "mass_kg",
+        ),
+        (
+            Scaling {
+                mass_kg: f64::NAN,
+                leg_length_m: 0.3,
+                gravity: 9.81,
+            },
+            "mass_kg",
+        ),
+        (
+            Scaling {
+                mass_kg: 12.0,
+                leg_length_m: -0.3,
+                gravity: 9.81,
+            },
+            "leg_length_m",
+        ),
+        (
+            Scaling {
+                mass_kg: 12.0,
+                leg_length_m: 1e3,
+                gravity: 9.81,
+            },
+            "leg_length_m",
+        ),
+        (
+            Scaling {
+                mass_kg: 12.0,
+                leg_length_m: 0.3,
+                gravity: 0.0,
+            },
+            "gravity",
+        ),
+        (
+            Scaling {
+                mass_kg: 12.0,
+                leg_length_m: 0.3,
+                gravity: 1e3,
+            },
+            "gravity",
+        ),
     ] {
         expect_error(sample(&model, &orbit, 100.0, 1, Some(&s)), &[field, "must be"]);
         let err = timing_summary(&model, &orbit, Some(&s)).unwrap_err();

@@ -16,7 +16,11 @@ pub fn routes() -> Routes {
 }
 
 async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> Result<Json<Value>, ApiError> {
-    let branch = state.store.branch(id).await?.ok_or_else(|| ApiError::not_found("branch", id))?;
+    let branch = state
+        .store
+        .branch(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("branch", id))?;
     let ids = branch_ids(&state.store.branches(&branch.model_id).await?);
     let orbits: Vec<Value> = state
         .store

@@ -81,12 +81,21 @@ pub enum ApiError {
     MalformedQuery(String),
     /// A well-formed value outside what is accepted.
     #[error("`{field}` {detail}")]
-    InvalidInput { field: String, detail: String, allowed: Option<String> },
+    InvalidInput {
+        field: String,
+        detail: String,
+        allowed: Option<String>,
+    },
     /// A value that is wrong given the others (an interval that does not
     /// contain the model's value): `field` is the one to change, if one
     /// is, `fields` every field involved.
     #[error("{}{detail}", field.map(|f| format!("`{f}` ")).unwrap_or_default())]
-    InvalidTogether { field: Option<&'static str>, fields: Vec<&'static str>, detail: String, allowed: String },
+    InvalidTogether {
+        field: Option<&'static str>,
+        fields: Vec<&'static str>,
+        detail: String,
+        allowed: String,
+    },
     /// A model parameter outside its range.
     #[error(transparent)]
     Parameter(#[from] ParameterError),
@@ -123,18 +132,31 @@ pub enum ApiError {
 
 impl ApiError {
     pub fn invalid(field: impl Into<String>, detail: impl Into<String>, allowed: impl Into<String>) -> Self {
-        ApiError::InvalidInput { field: field.into(), detail: detail.into(), allowed: Some(allowed.into()) }
+        ApiError::InvalidInput {
+            field: field.into(),
+            detail: detail.into(),
+            allowed: Some(allowed.into()),
+        }
     }
 
     /// An absent gait, for a request in the model's units.
     pub fn gait_absent(detail: String, intervals: Vec<(f64, f64)>) -> Self {
-        ApiError::GaitAbsent { detail, field: "speed", intervals, intervals_m_per_s: None }
+        ApiError::GaitAbsent {
+            detail,
+            field: "speed",
+            intervals,
+            intervals_m_per_s: None,
+        }
     }
 
     /// No point `point` among the bifurcation points `labels` of the
     /// atlas of model `model_id`.
     pub fn unknown_point(model_id: &str, point: &str, labels: Vec<String>) -> Self {
-        let has = if labels.is_empty() { "it has none".to_string() } else { format!("it has {}", labels.join(", ")) };
+        let has = if labels.is_empty() {
+            "it has none".to_string()
+        } else {
+            format!("it has {}", labels.join(", "))
+        };
         ApiError::UnknownPoint {
             detail: format!("the atlas of model {model_id} has no bifurcation point labelled `{point}`; {has}"),
             labels,
@@ -142,7 +164,10 @@ impl ApiError {
     }
 
     pub fn not_found(what: &'static str, id: impl ToString) -> Self {
-        ApiError::NotFound { what, id: id.to_string() }
+        ApiError::NotFound {
+            what,
+            id: id.to_string(),
+        }
     }
 
     pub fn status(&self) -> StatusCode {
@@ -184,7 +209,9 @@ impl ApiError {
                 p.allowed = allowed.clone();
                 p
             }
-            ApiError::InvalidTogether { field, fields, allowed, .. } => {
+            ApiError::InvalidTogether {
+                field, fields, allowed, ..
+            } => {
                 let mut p = base("invalid-input", "Invalid input", self.to_string());
                 p.field = field.map(str::to_string);
                 p.fields = Some(fields.iter().map(|f| f.to_string()).collect());
@@ -202,7 +229,12 @@ impl ApiError {
                 p.fields = Some(fields.iter().map(|f| f.to_string()).collect());
                 p
             }
-            ApiError::GaitAbsent { detail, field, intervals, intervals_m_per_s } => {
+            ApiError::GaitAbsent {
+                detail,
+                field,
+                intervals,
+                intervals_m_per_s,
+            } => {
                 let mut p = base("gait-absent", "Gait does not exist at this speed", detail.clone());
                 p.field = Some(field.to_string());
                 p.intervals = Some(pairs(intervals));
@@ -237,7 +269,9 @@ pub fn problem_response(problem: &Problem) -> Response {
     let status = StatusCode::from_u16(problem.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
     let body = serde_json::to_vec(problem).unwrap_or_else(|_| b"{}".to_vec());
     let mut response = (status, body).into_response();
-    response.headers_mut().insert(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
+    response
+        .headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
     response
 }
 
@@ -261,7 +295,10 @@ impl From<JsonRejection> for ApiError {
         };
         // The rejection text names serde's error (field, line, column); it
         // is about the client's input, so it is safe to show.
-        ApiError::MalformedBody { status, detail: rejection.body_text() }
+        ApiError::MalformedBody {
+            status,
+            detail: rejection.body_text(),
+        }
     }
 }
 
@@ -297,16 +334,22 @@ pub async fn problem_for_plain_errors(request: axum::extract::Request, next: axu
     };
     let (kind, title, detail) = match status {
         StatusCode::NOT_FOUND => ("not-found", "Not found", "no resource at this path".to_string()),
-        StatusCode::METHOD_NOT_ALLOWED => {
-            ("method-not-allowed", "Method not allowed", "this path does not accept this method".to_string())
-        }
-        StatusCode::PAYLOAD_TOO_LARGE => {
-            ("body-too-large", "Request body too large", "the request body exceeds the server's limit".to_string())
-        }
+        StatusCode::METHOD_NOT_ALLOWED => (
+            "method-not-allowed",
+            "Method not allowed",
+            "this path does not accept this method".to_string(),
+        ),
+        StatusCode::PAYLOAD_TOO_LARGE => (
+            "body-too-large",
+            "Request body too large",
+            "the request body exceeds the server's limit".to_string(),
+        ),
         // The timeout layer answers 503; nothing else does.
-        StatusCode::REQUEST_TIMEOUT | StatusCode::SERVICE_UNAVAILABLE => {
-            ("timeout", "Request timed out", "the request took longer than the server's time limit".to_string())
-        }
+        StatusCode::REQUEST_TIMEOUT | StatusCode::SERVICE_UNAVAILABLE => (
+            "timeout",
+            "Request timed out",
+            "the request took longer than the server's time limit".to_string(),
+        ),
         s if s.is_server_error() => (
             "internal",
             "Internal server error",
@@ -319,7 +362,10 @@ pub async fn problem_for_plain_errors(request: axum::extract::Request, next: axu
         ),
     };
     if status.is_server_error() && status != StatusCode::SERVICE_UNAVAILABLE {
-        tracing::error!(status = status.as_u16(), "plain server error response replaced by a problem");
+        tracing::error!(
+            status = status.as_u16(),
+            "plain server error response replaced by a problem"
+        );
     }
     let problem = Problem::new(kind, title, status, detail);
     let mut response = problem_response(&problem);

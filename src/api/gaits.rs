@@ -90,7 +90,11 @@ pub fn parse_gait(field: &str, text: &str) -> Result<Gait, ApiError> {
 pub fn check_speed(speed: f64) -> Result<f64, ApiError> {
     let (lo, hi) = SPEED_RANGE;
     if !speed.is_finite() || !(lo..=hi).contains(&speed) {
-        return Err(ApiError::invalid("speed", format!("= {speed} is out of range"), format!("finite and in [{lo}, {hi}]")));
+        return Err(ApiError::invalid(
+            "speed",
+            format!("= {speed} is out of range"),
+            format!("finite and in [{lo}, {hi}]"),
+        ));
     }
     Ok(if speed == 0.0 { 0.0 } else { speed })
 }
@@ -122,7 +126,11 @@ fn check_speed_m_per_s(speed_m_per_s: f64, units: &Units) -> Result<f64, ApiErro
 fn parse_robot(value: &Value) -> Result<Robot, ApiError> {
     let names: Vec<&str> = robot::FIELDS.iter().map(|f| f.name).collect();
     let object = value.as_object().ok_or_else(|| {
-        ApiError::invalid("robot", "is not a JSON object", format!("an object of SI fields: {}", names.join(", ")))
+        ApiError::invalid(
+            "robot",
+            "is not a JSON object",
+            format!("an object of SI fields: {}", names.join(", ")),
+        )
     })?;
     Robot::from_json(object).map_err(robot_error)
 }
@@ -134,8 +142,17 @@ fn robot_error(e: robot::RobotError) -> ApiError {
 /// Checks which fields were given together, then every value; the
 /// request in the model's units.
 fn resolve(request: GaitRequest) -> Result<Resolved, ApiError> {
-    let conflict = |fields: Vec<&'static str>, detail: &str| ApiError::ConflictingFields { fields, detail: detail.into() };
-    let GaitRequest { model, robot, gait, speed, speed_m_per_s } = request;
+    let conflict = |fields: Vec<&'static str>, detail: &str| ApiError::ConflictingFields {
+        fields,
+        detail: detail.into(),
+    };
+    let GaitRequest {
+        model,
+        robot,
+        gait,
+        speed,
+        speed_m_per_s,
+    } = request;
     if model.is_some() && robot.is_some() {
         return Err(conflict(
             vec!["model", "robot"],
@@ -164,12 +181,21 @@ fn resolve(request: GaitRequest) -> Result<Resolved, ApiError> {
     let Some(robot) = robot else {
         let speed = speed.ok_or_else(|| {
             let (lo, hi) = SPEED_RANGE;
-            ApiError::invalid("speed", "is missing", format!("the apex speed in the model's units, finite and in [{lo}, {hi}]"))
+            ApiError::invalid(
+                "speed",
+                "is missing",
+                format!("the apex speed in the model's units, finite and in [{lo}, {hi}]"),
+            )
         })?;
         let speed = check_speed(speed)?;
         let params = model.unwrap_or_default();
         params.validate()?;
-        return Ok(Resolved { gait, params, speed, robot: None });
+        return Ok(Resolved {
+            gait,
+            params,
+            speed,
+            robot: None,
+        });
     };
     let speed_m_per_s = speed_m_per_s
         .ok_or_else(|| ApiError::invalid("speed_m_per_s", "is missing", "the apex speed in m/s (with `robot`)"))?;
@@ -177,7 +203,16 @@ fn resolve(request: GaitRequest) -> Result<Resolved, ApiError> {
     let params = robot.to_params().map_err(robot_error)?;
     let units = robot.units(&params);
     let speed = check_speed_m_per_s(speed_m_per_s, &units)?;
-    Ok(Resolved { gait, params, speed, robot: Some(RobotRequest { robot, units, speed_m_per_s }) })
+    Ok(Resolved {
+        gait,
+        params,
+        speed,
+        robot: Some(RobotRequest {
+            robot,
+            units,
+            speed_m_per_s,
+        }),
+    })
 }
 
 /// What a robot's answer adds to a body: the robot, the parameters it
@@ -189,7 +224,12 @@ fn add_robot(body: &mut Value, params: &ModelParams, request: &RobotRequest) {
 }
 
 async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitRequest>) -> Result<Response, ApiError> {
-    let Resolved { gait, params, speed, robot } = resolve(request)?;
+    let Resolved {
+        gait,
+        params,
+        speed,
+        robot,
+    } = resolve(request)?;
     let model_id = state.store.upsert_model(&params).await?;
     if let Some(orbit) = state.store.solved_orbit(&model_id, gait, speed).await? {
         let body = match &robot {
@@ -208,7 +248,12 @@ async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitReq
         if !inside {
             return Err(match &robot {
                 None => {
-                    let detail = SolveError::GaitAbsent { gait, speed, intervals: intervals.clone() }.to_string();
+                    let detail = SolveError::GaitAbsent {
+                        gait,
+                        speed,
+                        intervals: intervals.clone(),
+                    }
+                    .to_string();
                     ApiError::gait_absent(detail, intervals)
                 }
                 Some(r) => ApiError::GaitAbsent {

@@ -25,7 +25,9 @@ use crate::model::ModelParams;
 use crate::trajectory::Scaling;
 
 pub fn routes() -> Routes {
-    Routes::default().route(Method::GET, "/v1/jobs/{id}", show).route(Method::DELETE, "/v1/jobs/{id}", cancel)
+    Routes::default()
+        .route(Method::GET, "/v1/jobs/{id}", show)
+        .route(Method::DELETE, "/v1/jobs/{id}", cancel)
 }
 
 /// The JSON of a job, with its links. The result is `result_orbit` for a
@@ -66,8 +68,12 @@ pub fn scaled_job_body(job: &JobView, params: &ModelParams, scaling: &Scaling) -
         let intervals: Vec<(f64, f64)> = problem.intervals.iter().flatten().map(|&[a, b]| (a, b)).collect();
         problem.detail = crate::robot::absent_message(gait, speed, &intervals, &units);
         problem.field = Some("speed_m_per_s".into());
-        problem.intervals_m_per_s =
-            Some(crate::robot::intervals_m_per_s(&intervals, &units).iter().map(|&(a, b)| [a, b]).collect());
+        problem.intervals_m_per_s = Some(
+            crate::robot::intervals_m_per_s(&intervals, &units)
+                .iter()
+                .map(|&(a, b)| [a, b])
+                .collect(),
+        );
     }
     let mut body = job_body(&job);
     body["links"]["self"] = json!(links::scaled(&links::job(&job.id), scaling));
@@ -84,7 +90,11 @@ async fn show(
     ApiQuery(query): ApiQuery<ScalingQuery>,
 ) -> Result<Json<Value>, ApiError> {
     let scaling = query.scaling()?;
-    let job = state.jobs.get(&id).await?.ok_or_else(|| ApiError::not_found("job", &id))?;
+    let job = state
+        .jobs
+        .get(&id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("job", &id))?;
     match scaling {
         None => Ok(Json(job_body(&job))),
         Some(scaling) => {
@@ -101,10 +111,16 @@ async fn cancel(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> 
     match state.jobs.cancel(&id).await? {
         Cancel::NotFound => Err(ApiError::not_found("job", &id)),
         Cancel::Done(job) => {
-            let status = if job.status == JobStatus::Cancelled { StatusCode::OK } else { StatusCode::ACCEPTED };
+            let status = if job.status == JobStatus::Cancelled {
+                StatusCode::OK
+            } else {
+                StatusCode::ACCEPTED
+            };
             Ok((status, Json(job_body(&job))).into_response())
         }
-        Cancel::Finished(job) if job.status == JobStatus::Cancelled => Ok((StatusCode::OK, Json(job_body(&job))).into_response()),
+        Cancel::Finished(job) if job.status == JobStatus::Cancelled => {
+            Ok((StatusCode::OK, Json(job_body(&job))).into_response())
+        }
         Cancel::Finished(job) => Err(ApiError::Conflict(format!(
             "job {} has already finished ({}); only a queued or running job can be cancelled",
             job.id,

@@ -66,7 +66,10 @@ struct LocusBody {
 
 /// What `parameter` accepts.
 fn parameter_names() -> String {
-    let names: Vec<String> = Parameter::ALL.iter().map(|p| format!("{} ({})", p.name(), p.symbol())).collect();
+    let names: Vec<String> = Parameter::ALL
+        .iter()
+        .map(|p| format!("{} ({})", p.name(), p.symbol()))
+        .collect();
     format!("one of {}", names.join(", "))
 }
 
@@ -74,7 +77,12 @@ fn parameter_names() -> String {
 fn range_of(parameter: Parameter, params: &ModelParams) -> &'static str {
     // No parameter accepts NaN, and the other parameters are the stored
     // model's (valid), so the error is about this one.
-    parameter.set(params, f64::NAN).validate().err().map(|e| e.allowed).unwrap_or("finite")
+    parameter
+        .set(params, f64::NAN)
+        .validate()
+        .err()
+        .map(|e| e.allowed)
+        .unwrap_or("finite")
 }
 
 fn plus_zero(v: f64) -> f64 {
@@ -88,7 +96,13 @@ fn plus_zero(v: f64) -> f64 {
 /// Checks a request against the model `params`, field by field, and
 /// normalises it.
 fn resolve(body: LocusBody, params: &ModelParams) -> Result<LocusSpec, ApiError> {
-    let LocusBody { point, parameter, from, to, step } = body;
+    let LocusBody {
+        point,
+        parameter,
+        from,
+        to,
+        step,
+    } = body;
     let point = point.trim().to_ascii_uppercase();
     if point.is_empty() || point.len() > MAX_LABEL_LEN || !point.chars().all(|c| c.is_ascii_alphanumeric()) {
         return Err(ApiError::invalid(
@@ -97,13 +111,22 @@ fn resolve(body: LocusBody, params: &ModelParams) -> Result<LocusSpec, ApiError>
             format!("a label of the model's atlas (its bifurcations list): letters and digits, such as A or D2, at most {MAX_LABEL_LEN}"),
         ));
     }
-    let parameter = Parameter::from_str(parameter.trim())
-        .map_err(|_| ApiError::invalid("parameter", format!("= `{parameter}` is not a model parameter"), parameter_names()))?;
+    let parameter = Parameter::from_str(parameter.trim()).map_err(|_| {
+        ApiError::invalid(
+            "parameter",
+            format!("= `{parameter}` is not a model parameter"),
+            parameter_names(),
+        )
+    })?;
     let name = parameter.name();
     let range = range_of(parameter, params);
     for (field, end) in [("from", from), ("to", to)] {
         if let Err(e) = parameter.set(params, end).validate() {
-            return Err(ApiError::invalid(field, format!("= {end} is not a valid {name}"), format!("{} ({name})", e.allowed)));
+            return Err(ApiError::invalid(
+                field,
+                format!("= {end} is not a valid {name}"),
+                format!("{} ({name})", e.allowed),
+            ));
         }
     }
     let value = parameter.get(params);
@@ -114,7 +137,11 @@ fn resolve(body: LocusBody, params: &ModelParams) -> Result<LocusSpec, ApiError>
         allowed,
     };
     if from >= to {
-        return Err(interval("to", format!("= {to} is not above `from` = {from}"), format!("> `from` = {from}")));
+        return Err(interval(
+            "to",
+            format!("= {to} is not above `from` = {from}"),
+            format!("> `from` = {from}"),
+        ));
     }
     if from > value {
         return Err(interval(
@@ -126,7 +153,9 @@ fn resolve(body: LocusBody, params: &ModelParams) -> Result<LocusSpec, ApiError>
     if to < value {
         return Err(interval(
             "to",
-            format!("= {to} is below the model's {name} = {value}: the interval must contain it, where the point is known"),
+            format!(
+                "= {to} is below the model's {name} = {value}: the interval must contain it, where the point is known"
+            ),
             format!(">= {value} (the model's {name}) and {range}"),
         ));
     }
@@ -137,7 +166,11 @@ fn resolve(body: LocusBody, params: &ModelParams) -> Result<LocusSpec, ApiError>
             let smallest = width / MAX_POINTS;
             let allowed = format!("> 0 and >= {smallest} (at most {MAX_POINTS} points over [{from}, {to}])");
             if !step.is_finite() || step <= 0.0 {
-                return Err(ApiError::invalid("step", format!("= {step} is not a positive spacing"), allowed));
+                return Err(ApiError::invalid(
+                    "step",
+                    format!("= {step} is not a positive spacing"),
+                    allowed,
+                ));
             }
             if width / step > MAX_POINTS {
                 return Err(ApiError::InvalidTogether {
@@ -150,14 +183,22 @@ fn resolve(body: LocusBody, params: &ModelParams) -> Result<LocusSpec, ApiError>
             step
         }
     };
-    let spec = LocusSpec { point, parameter, from: plus_zero(from), to: plus_zero(to), step };
+    let spec = LocusSpec {
+        point,
+        parameter,
+        from: plus_zero(from),
+        to: plus_zero(to),
+        step,
+    };
     // The core's own check, for anything the checks above do not cover.
     let model = params.build()?;
     crate::locus::check_request(&model, &spec.request()).map_err(|e| ApiError::InvalidTogether {
         field: None,
         fields: vec!["from", "to", "step"],
         detail: e.to_string(),
-        allowed: format!("an interval of valid {name} values that contains the model's {value}, with at most {MAX_POINTS} points"),
+        allowed: format!(
+            "an interval of valid {name} values that contains the model's {value}, with at most {MAX_POINTS} points"
+        ),
     })?;
     Ok(spec)
 }
@@ -207,8 +248,16 @@ async fn create(
             return Err(ApiError::unknown_point(&model_id, &spec.point, labels));
         }
     }
-    let job = state.jobs.submit(&model_id, model.params, Work::Locus { locus: spec }).await?;
-    Ok((StatusCode::ACCEPTED, [(header::LOCATION, links::job(&job.id))], Json(jobs::job_body(&job))).into_response())
+    let job = state
+        .jobs
+        .submit(&model_id, model.params, Work::Locus { locus: spec })
+        .await?;
+    Ok((
+        StatusCode::ACCEPTED,
+        [(header::LOCATION, links::job(&job.id))],
+        Json(jobs::job_body(&job)),
+    )
+        .into_response())
 }
 
 async fn list(State(state): State<AppState>, ApiPath(model_id): ApiPath<String>) -> Result<Json<Value>, ApiError> {
@@ -230,8 +279,15 @@ async fn list(State(state): State<AppState>, ApiPath(model_id): ApiPath<String>)
     Ok(Json(json!({ "model_id": model_id, "loci": list })))
 }
 
-async fn show(State(state): State<AppState>, ApiPath((model_id, id)): ApiPath<(String, i64)>) -> Result<Json<Value>, ApiError> {
+async fn show(
+    State(state): State<AppState>,
+    ApiPath((model_id, id)): ApiPath<(String, i64)>,
+) -> Result<Json<Value>, ApiError> {
     let model = find_model(&state, &model_id).await?;
-    let row = state.store.locus_by_id(&model_id, id).await?.ok_or_else(|| ApiError::not_found("locus", id))?;
+    let row = state
+        .store
+        .locus_by_id(&model_id, id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("locus", id))?;
     Ok(Json(locus_body(&row, &model.params)))
 }

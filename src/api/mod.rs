@@ -105,8 +105,13 @@ impl ServeConfig {
 
     /// The atlas settings of the numerical core for this service.
     pub fn atlas_options(&self) -> anyhow::Result<AtlasOptions> {
-        let options = AtlasOptions { max_speed: self.atlas_max_speed, ..AtlasOptions::default() };
-        options.validate().map_err(|e| anyhow::anyhow!("--atlas-max-speed: {e}"))?;
+        let options = AtlasOptions {
+            max_speed: self.atlas_max_speed,
+            ..AtlasOptions::default()
+        };
+        options
+            .validate()
+            .map_err(|e| anyhow::anyhow!("--atlas-max-speed: {e}"))?;
         Ok(options)
     }
 }
@@ -124,13 +129,28 @@ pub struct AppState {
 
 impl AppState {
     pub fn new(store: Store, jobs: Jobs) -> Self {
-        AppState { store, jobs, metrics: metrics_handle(), evaluations: Arc::new(Semaphore::new(4)) }
+        AppState {
+            store,
+            jobs,
+            metrics: metrics_handle(),
+            evaluations: Arc::new(Semaphore::new(4)),
+        }
     }
 
     /// Runs a CPU-bound evaluation on the blocking pool, a few at a time.
-    pub async fn evaluate<T: Send + 'static>(&self, f: impl FnOnce() -> T + Send + 'static) -> Result<T, error::ApiError> {
-        let _permit = self.evaluations.clone().acquire_owned().await.map_err(|e| anyhow::anyhow!(e))?;
-        tokio::task::spawn_blocking(f).await.map_err(|e| error::ApiError::Internal(anyhow::anyhow!("evaluation failed: {e}")))
+    pub async fn evaluate<T: Send + 'static>(
+        &self,
+        f: impl FnOnce() -> T + Send + 'static,
+    ) -> Result<T, error::ApiError> {
+        let _permit = self
+            .evaluations
+            .clone()
+            .acquire_owned()
+            .await
+            .map_err(|e| anyhow::anyhow!(e))?;
+        tokio::task::spawn_blocking(f)
+            .await
+            .map_err(|e| error::ApiError::Internal(anyhow::anyhow!("evaluation failed: {e}")))
     }
 }
 
@@ -150,7 +170,10 @@ pub struct Routes {
 
 impl Default for Routes {
     fn default() -> Self {
-        Routes { router: Router::new(), table: Vec::new() }
+        Routes {
+            router: Router::new(),
+            table: Vec::new(),
+        }
     }
 }
 
@@ -207,7 +230,10 @@ pub struct Limits {
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits { request_timeout: Duration::from_secs(30), body_limit: 64 * 1024 }
+        Limits {
+            request_timeout: Duration::from_secs(30),
+            body_limit: 64 * 1024,
+        }
     }
 }
 
@@ -224,7 +250,10 @@ pub fn router_with(state: AppState, limits: Limits) -> Router {
         .router
         .layer(axum::extract::DefaultBodyLimit::max(limits.body_limit))
         .layer(RequestBodyLimitLayer::new(limits.body_limit))
-        .layer(TimeoutLayer::with_status_code(StatusCode::SERVICE_UNAVAILABLE, limits.request_timeout))
+        .layer(TimeoutLayer::with_status_code(
+            StatusCode::SERVICE_UNAVAILABLE,
+            limits.request_timeout,
+        ))
         .layer(middleware::from_fn(track_request))
         .layer(CatchPanicLayer::custom(panic_response))
         .layer(middleware::from_fn(error::problem_for_plain_errors))
@@ -272,7 +301,9 @@ fn metrics_handle() -> PrometheusHandle {
                 .set_buckets_for_metric(Matcher::Full(metric::SOLVE_SECONDS.into()), &seconds)
                 .and_then(|b| b.set_buckets_for_metric(Matcher::Full(metric::ATLAS_SECONDS.into()), &seconds))
                 .and_then(|b| b.set_buckets_for_metric(Matcher::Full(metric::LOCUS_SECONDS.into()), &seconds))
-                .and_then(|b| b.set_buckets_for_metric(Matcher::Full("gaitd_http_request_duration_seconds".into()), &seconds))
+                .and_then(|b| {
+                    b.set_buckets_for_metric(Matcher::Full("gaitd_http_request_duration_seconds".into()), &seconds)
+                })
                 .expect("bucket lists are not empty");
             let recorder = builder.build_recorder();
             let handle = recorder.handle();
@@ -296,9 +327,21 @@ fn describe_metrics() {
     metrics::describe_gauge!(metric::JOBS_RUNNING, "jobs computing now");
     metrics::describe_counter!(metric::JOBS_TOTAL, "jobs run, by outcome");
     metrics::describe_gauge!(metric::ORBITS_CACHED, "orbits in the store (atlas and solved)");
-    metrics::describe_histogram!(metric::SOLVE_SECONDS, metrics::Unit::Seconds, "time to solve a gait on an atlas");
-    metrics::describe_histogram!(metric::ATLAS_SECONDS, metrics::Unit::Seconds, "time to compute an atlas");
-    metrics::describe_histogram!(metric::LOCUS_SECONDS, metrics::Unit::Seconds, "time to follow a locus on an atlas");
+    metrics::describe_histogram!(
+        metric::SOLVE_SECONDS,
+        metrics::Unit::Seconds,
+        "time to solve a gait on an atlas"
+    );
+    metrics::describe_histogram!(
+        metric::ATLAS_SECONDS,
+        metrics::Unit::Seconds,
+        "time to compute an atlas"
+    );
+    metrics::describe_histogram!(
+        metric::LOCUS_SECONDS,
+        metrics::Unit::Seconds,
+        "time to follow a locus on an atlas"
+    );
 }
 
 /// Logs to stderr, filtered by `RUST_LOG` (default: info for gaitd and
@@ -307,14 +350,22 @@ pub fn init_tracing() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("gaitd=info,tower_http=info"));
     let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_ansi(ansi).try_init();
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(ansi)
+        .try_init();
 }
 
 /// `gaitd serve`: listens on `config.addr` until SIGINT or SIGTERM.
 pub async fn serve(config: ServeConfig) -> anyhow::Result<()> {
     init_tracing();
-    let engine = Arc::new(CoreEngine { options: config.atlas_options()? });
-    let listener = TcpListener::bind(config.addr).await.with_context(|| format!("cannot listen on {}", config.addr))?;
+    let engine = Arc::new(CoreEngine {
+        options: config.atlas_options()?,
+    });
+    let listener = TcpListener::bind(config.addr)
+        .await
+        .with_context(|| format!("cannot listen on {}", config.addr))?;
     run(listener, &config, engine, shutdown_signal()).await
 }
 
@@ -327,7 +378,9 @@ pub async fn run(
     engine: Arc<dyn Engine>,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> anyhow::Result<()> {
-    let store = Store::open(&config.db).await.with_context(|| format!("cannot open the database {}", config.db.display()))?;
+    let store = Store::open(&config.db)
+        .await
+        .with_context(|| format!("cannot open the database {}", config.db.display()))?;
     let jobs_config = JobsConfig {
         concurrency: usize::from(config.jobs),
         time_limit: Duration::from_secs(config.job_timeout_secs),
@@ -352,8 +405,10 @@ pub async fn run(
         })
     };
     let resumed = jobs.resume().await?;
-    let limits =
-        Limits { request_timeout: Duration::from_secs(config.request_timeout_secs), body_limit: config.body_limit };
+    let limits = Limits {
+        request_timeout: Duration::from_secs(config.request_timeout_secs),
+        body_limit: config.body_limit,
+    };
     let app = router_with(state, limits);
     tracing::info!(addr = %listener.local_addr()?, db = %config.db.display(), resumed, "gaitd listening");
     let served = axum::serve(listener, app).with_graceful_shutdown(shutdown).await;
@@ -427,7 +482,10 @@ pub mod links {
     /// link gets SI units (f64 `Display` is the shortest text that reads
     /// back to the same number).
     pub fn scaled(path: &str, scaling: &crate::trajectory::Scaling) -> String {
-        format!("{path}?mass_kg={}&leg_length_m={}&gravity={}", scaling.mass_kg, scaling.leg_length_m, scaling.gravity)
+        format!(
+            "{path}?mass_kg={}&leg_length_m={}&gravity={}",
+            scaling.mass_kg, scaling.leg_length_m, scaling.gravity
+        )
     }
 }
 
@@ -461,7 +519,10 @@ mod tests {
         let mut dedup = table.clone();
         dedup.dedup();
         assert_eq!(table, dedup);
-        assert!(table.iter().all(|r| r.path == "/healthz" || r.path == "/metrics" || r.path == "/openapi.yaml" || r.path.starts_with("/v1/")));
+        assert!(table.iter().all(|r| r.path == "/healthz"
+            || r.path == "/metrics"
+            || r.path == "/openapi.yaml"
+            || r.path.starts_with("/v1/")));
     }
 
     #[tokio::test]
@@ -473,7 +534,11 @@ mod tests {
             ("PUT", "/v1/gaits", StatusCode::METHOD_NOT_ALLOWED),
             ("GET", "/v1/jobs/x", StatusCode::NOT_FOUND),
         ] {
-            let request = HttpRequest::builder().method(method).uri(path).body(Body::empty()).unwrap();
+            let request = HttpRequest::builder()
+                .method(method)
+                .uri(path)
+                .body(Body::empty())
+                .unwrap();
             let response = app.clone().oneshot(request).await.unwrap();
             assert_eq!(response.status(), status, "{method} {path}");
             assert_eq!(response.headers()["content-type"], error::PROBLEM_JSON);

@@ -26,7 +26,11 @@ pub fn routes() -> Routes {
 }
 
 pub(super) async fn find_model(state: &AppState, id: &str) -> Result<ModelRow, ApiError> {
-    state.store.model(id).await?.ok_or_else(|| ApiError::not_found("model", id))
+    state
+        .store
+        .model(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("model", id))
 }
 
 async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Result<Json<Value>, ApiError> {

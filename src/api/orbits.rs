@@ -31,9 +31,11 @@ pub const MAX_SERVED_SAMPLES: f64 = 50_000.0;
 pub const DEFAULT_GRAVITY: f64 = 9.81;
 
 pub fn routes() -> Routes {
-    Routes::default()
-        .route(Method::GET, "/v1/orbits/{id}", show)
-        .route(Method::GET, "/v1/orbits/{id}/trajectory", trajectory)
+    Routes::default().route(Method::GET, "/v1/orbits/{id}", show).route(
+        Method::GET,
+        "/v1/orbits/{id}/trajectory",
+        trajectory,
+    )
 }
 
 /// The JSON of an orbit: its numbers and what it is, with links.
@@ -113,11 +115,23 @@ impl ScalingQuery {
                 }
                 Ok(None)
             }
-            (Some(_), None) => Err(ApiError::invalid("leg_length_m", "is missing", "given together with mass_kg")),
-            (None, Some(_)) => Err(ApiError::invalid("mass_kg", "is missing", "given together with leg_length_m")),
+            (Some(_), None) => Err(ApiError::invalid(
+                "leg_length_m",
+                "is missing",
+                "given together with mass_kg",
+            )),
+            (None, Some(_)) => Err(ApiError::invalid(
+                "mass_kg",
+                "is missing",
+                "given together with leg_length_m",
+            )),
             (Some(mass_kg), Some(leg_length_m)) => {
                 let gravity = self.gravity.unwrap_or(DEFAULT_GRAVITY);
-                let scaling = Scaling { mass_kg, leg_length_m, gravity };
+                let scaling = Scaling {
+                    mass_kg,
+                    leg_length_m,
+                    gravity,
+                };
                 scaling
                     .validate()
                     .map_err(|e| ApiError::invalid(e.field, format!("= {} is out of range", e.value), e.allowed))?;
@@ -128,20 +142,35 @@ impl ScalingQuery {
 }
 
 async fn load(state: &AppState, id: i64) -> Result<(OrbitRow, Model), ApiError> {
-    let row = state.store.orbit(id).await?.ok_or_else(|| ApiError::not_found("orbit", id))?;
-    let model = state.store.model(&row.model_id).await?.ok_or_else(|| anyhow::anyhow!("orbit {id} has no model row"))?;
-    let model = model.params.build().map_err(|e| anyhow::anyhow!("stored model is invalid: {e}"))?;
+    let row = state
+        .store
+        .orbit(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("orbit", id))?;
+    let model = state
+        .store
+        .model(&row.model_id)
+        .await?
+        .ok_or_else(|| anyhow::anyhow!("orbit {id} has no model row"))?;
+    let model = model
+        .params
+        .build()
+        .map_err(|e| anyhow::anyhow!("stored model is invalid: {e}"))?;
     Ok((row, model))
 }
 
 fn trajectory_error(e: TrajectoryError) -> ApiError {
     match e {
-        TrajectoryError::OutOfRange { parameter, value, allowed } => {
-            ApiError::invalid(parameter, format!("= {value} is out of range"), allowed)
-        }
-        e @ TrajectoryError::TooManySamples { .. } => {
-            ApiError::invalid("rate_hz", e.to_string(), "rate_hz * strides * period within the sample limit")
-        }
+        TrajectoryError::OutOfRange {
+            parameter,
+            value,
+            allowed,
+        } => ApiError::invalid(parameter, format!("= {value} is out of range"), allowed),
+        e @ TrajectoryError::TooManySamples { .. } => ApiError::invalid(
+            "rate_hz",
+            e.to_string(),
+            "rate_hz * strides * period within the sample limit",
+        ),
         e @ TrajectoryError::TooFewSamples { .. } => {
             ApiError::invalid("rate_hz", e.to_string(), "at least one sample interval per trajectory")
         }
@@ -197,7 +226,13 @@ async fn trajectory(
     let csv = match query.format.as_deref() {
         None | Some("json") => false,
         Some("csv") => true,
-        Some(other) => return Err(ApiError::invalid("format", format!("`{other}` is not a format"), "json or csv")),
+        Some(other) => {
+            return Err(ApiError::invalid(
+                "format",
+                format!("`{other}` is not a format"),
+                "json or csv",
+            ))
+        }
     };
     let rate_hz = query.rate_hz.unwrap_or(500.0);
     if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= trajectory::MAX_RATE_HZ) {
@@ -216,8 +251,12 @@ async fn trajectory(
         ));
     }
     let strides = strides as usize;
-    let scaling = ScalingQuery { mass_kg: query.mass_kg, leg_length_m: query.leg_length_m, gravity: query.gravity }
-        .scaling()?;
+    let scaling = ScalingQuery {
+        mass_kg: query.mass_kg,
+        leg_length_m: query.leg_length_m,
+        gravity: query.gravity,
+    }
+    .scaling()?;
     let (row, model) = load(&state, id).await?;
     let time_unit = scaling.map(|s| s.units(&model).time).unwrap_or(1.0);
     let samples = (row.orbit.period * time_unit * strides as f64 * rate_hz).floor() + 1.0;
@@ -243,6 +282,10 @@ async fn trajectory(
         })
         .await?
         .map_err(trajectory_error)?;
-    let content_type = if csv { "text/csv; charset=utf-8" } else { "application/json" };
+    let content_type = if csv {
+        "text/csv; charset=utf-8"
+    } else {
+        "application/json"
+    };
     Ok(([(header::CONTENT_TYPE, content_type)], sampled).into_response())
 }

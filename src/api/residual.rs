@@ -27,10 +27,18 @@ struct ResidualRequest {
     orbit: Vec<f64>,
 }
 
-async fn evaluate(State(state): State<AppState>, ApiJson(request): ApiJson<ResidualRequest>) -> Result<Json<Value>, ApiError> {
+async fn evaluate(
+    State(state): State<AppState>,
+    ApiJson(request): ApiJson<ResidualRequest>,
+) -> Result<Json<Value>, ApiError> {
     let model = request.model.build()?;
-    let orbit = OrbitVector::from_slice(&request.orbit)
-        .map_err(|e| ApiError::invalid("orbit", e, format!("{ORBIT_DIM} finite numbers in the reference layout")))?;
+    let orbit = OrbitVector::from_slice(&request.orbit).map_err(|e| {
+        ApiError::invalid(
+            "orbit",
+            e,
+            format!("{ORBIT_DIM} finite numbers in the reference layout"),
+        )
+    })?;
     let result = state.evaluate(move || residual(&model, &orbit.0)).await?;
     match result {
         Ok(r) => Ok(Json(json!({
@@ -39,8 +47,14 @@ async fn evaluate(State(state): State<AppState>, ApiJson(request): ApiJson<Resid
             "layout": NAMES.to_vec(),
         }))),
         Err(e @ (StrideError::BadPeriod(_) | StrideError::EventOutOfRange { .. } | StrideError::NonFinite { .. })) => {
-            Err(ApiError::invalid("orbit", e.to_string(), "a period > 0 and event times within (-T, 2T)"))
+            Err(ApiError::invalid(
+                "orbit",
+                e.to_string(),
+                "a period > 0 and event times within (-T, 2T)",
+            ))
         }
-        Err(e) => Err(ApiError::Unprocessable(format!("the stride of this orbit cannot be evaluated: {e}"))),
+        Err(e) => Err(ApiError::Unprocessable(format!(
+            "the stride of this orbit cannot be evaluated: {e}"
+        ))),
     }
 }

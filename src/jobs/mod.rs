@@ -57,7 +57,13 @@ pub trait Engine: Send + Sync + 'static {
     /// The locus of a bifurcation point of `atlas` (the atlas of `model`);
     /// must return [`LocusError::Cancelled`] soon after
     /// `observer.cancelled()` turns true.
-    fn locus(&self, model: &Model, atlas: &Atlas, request: &LocusRequest, observer: &dyn Observer) -> Result<Vec<Locus>, LocusError> {
+    fn locus(
+        &self,
+        model: &Model,
+        atlas: &Atlas,
+        request: &LocusRequest,
+        observer: &dyn Observer,
+    ) -> Result<Vec<Locus>, LocusError> {
         crate::locus::follow(model, atlas, request, observer)
     }
 }
@@ -76,7 +82,11 @@ pub struct JobsConfig {
 
 impl Default for JobsConfig {
     fn default() -> Self {
-        JobsConfig { concurrency: 1, time_limit: Duration::from_secs(1800), max_attempts: 3 }
+        JobsConfig {
+            concurrency: 1,
+            time_limit: Duration::from_secs(1800),
+            max_attempts: 3,
+        }
     }
 }
 
@@ -173,7 +183,11 @@ pub struct JobObserver {
 impl JobObserver {
     /// Progress of the whole job.
     fn whole(job: &Arc<JobState>) -> Self {
-        JobObserver { job: job.clone(), span: (0.0, 1.0), prefix: "" }
+        JobObserver {
+            job: job.clone(),
+            span: (0.0, 1.0),
+            prefix: "",
+        }
     }
 }
 
@@ -204,7 +218,9 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 fn now() -> String {
     // Seconds since the epoch are enough for the in-memory view; the
     // table keeps SQLite's timestamps.
-    let t = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
     format_timestamp(t.as_secs(), t.subsec_millis())
 }
 
@@ -223,7 +239,12 @@ fn format_timestamp(secs: u64, millis: u32) -> String {
     let d = doy - (153 * mp + 2) / 5 + 1;
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = if m <= 2 { y + 1 } else { y };
-    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{millis:03}Z", rem / 3600, rem % 3600 / 60, rem % 60)
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{millis:03}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
 }
 
 /// What a job ended with.
@@ -243,15 +264,28 @@ fn failed(problem: Problem) -> Outcome {
 /// their bits (requests are normalised before, `-0` to `0`).
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 enum Key {
-    Gait { model_id: String, gait: Gait, speed: u64 },
-    Locus { model_id: String, point: String, parameter: &'static str, interval: [u64; 3] },
+    Gait {
+        model_id: String,
+        gait: Gait,
+        speed: u64,
+    },
+    Locus {
+        model_id: String,
+        point: String,
+        parameter: &'static str,
+        interval: [u64; 3],
+    },
 }
 
 impl Key {
     fn of(model_id: &str, work: &Work) -> Key {
         let model_id = model_id.to_string();
         match work {
-            Work::Gait { gait, speed } => Key::Gait { model_id, gait: *gait, speed: speed.to_bits() },
+            Work::Gait { gait, speed } => Key::Gait {
+                model_id,
+                gait: *gait,
+                speed: speed.to_bits(),
+            },
             Work::Locus { locus } => Key::Locus {
                 model_id,
                 point: locus.point.clone(),
@@ -337,26 +371,49 @@ impl Jobs {
                     row.attempts
                 ))
                 .problem();
-                self.inner.store.update_job(&row.id, JobStatus::Failed, row.progress.as_ref(), None, Some(&problem)).await?;
+                self.inner
+                    .store
+                    .update_job(&row.id, JobStatus::Failed, row.progress.as_ref(), None, Some(&problem))
+                    .await?;
                 continue;
             }
             tracing::info!(job = %row.id, model = %row.model_id, work = %row.work, "resuming job");
-            self.inner.store.update_job(&row.id, JobStatus::Queued, None, None, None).await?;
-            let job = self.state(row.id.clone(), row.model_id.clone(), model.params, row.work, row.created_at);
+            self.inner
+                .store
+                .update_job(&row.id, JobStatus::Queued, None, None, None)
+                .await?;
+            let job = self.state(
+                row.id.clone(),
+                row.model_id.clone(),
+                model.params,
+                row.work,
+                row.created_at,
+            );
             self.launch(job);
             n += 1;
         }
         Ok(n)
     }
 
-    fn state(&self, id: String, model_id: String, params: ModelParams, work: Work, created_at: String) -> Arc<JobState> {
+    fn state(
+        &self,
+        id: String,
+        model_id: String,
+        params: ModelParams,
+        work: Work,
+        created_at: String,
+    ) -> Arc<JobState> {
         Arc::new(JobState {
             id,
             model_id,
             params,
             work,
             status: Mutex::new(JobStatus::Queued),
-            progress: Mutex::new(Progress { fraction: 0.0, current: "queued".into(), orbits: 0 }),
+            progress: Mutex::new(Progress {
+                fraction: 0.0,
+                current: "queued".into(),
+                orbits: 0,
+            }),
             cancel: CancellationToken::new(),
             shutdown: self.inner.shutdown.clone(),
             deadline: CancellationToken::new(),
@@ -389,7 +446,13 @@ impl Jobs {
         }
         let id = uuid::Uuid::new_v4().simple().to_string();
         self.inner.store.insert_job(&id, model_id, &work).await?;
-        let created_at = self.inner.store.job(&id).await?.map(|j| j.created_at).unwrap_or_else(now);
+        let created_at = self
+            .inner
+            .store
+            .job(&id)
+            .await?
+            .map(|j| j.created_at)
+            .unwrap_or_else(now);
         let job = self.state(id, model_id.to_string(), params, work, created_at);
         let view = job.view();
         self.launch(job);
@@ -522,7 +585,10 @@ impl Jobs {
             let started = *lock(&job.status) == JobStatus::Running;
             self.inner.store.requeue_job(&job.id, started).await
         } else {
-            self.inner.store.update_job(&job.id, status, Some(&progress), result, error.as_ref()).await
+            self.inner
+                .store
+                .update_job(&job.id, status, Some(&progress), result, error.as_ref())
+                .await
         };
         if let Err(e) = saved {
             tracing::error!(job = %job.id, error = %e, "could not record the end of a job");
@@ -569,7 +635,14 @@ impl Jobs {
     }
 
     /// The orbit of `gait` at `speed` on the atlas, stored.
-    async fn solve(&self, job: &Arc<JobState>, model: Model, atlas: Arc<Atlas>, gait: Gait, speed: f64) -> Result<Outcome, StoreError> {
+    async fn solve(
+        &self,
+        job: &Arc<JobState>,
+        model: Model,
+        atlas: Arc<Atlas>,
+        gait: Gait,
+        speed: f64,
+    ) -> Result<Outcome, StoreError> {
         job.set_current(format!("solving {gait} at speed {speed}"));
         let engine = self.inner.engine.clone();
         let start = Instant::now();
@@ -577,7 +650,11 @@ impl Jobs {
         metrics::histogram!(metric::SOLVE_SECONDS).record(start.elapsed().as_secs_f64());
         match solved {
             Ok(Ok(solution)) => {
-                let id = self.inner.store.insert_solved(&job.model_id, solution.branch, speed, &solution.orbit).await?;
+                let id = self
+                    .inner
+                    .store
+                    .insert_solved(&job.model_id, solution.branch, speed, &solution.orbit)
+                    .await?;
                 metrics::gauge!(metric::ORBITS_CACHED).set(self.inner.store.count_orbits().await? as f64);
                 Ok(Outcome::Succeeded(id))
             }
@@ -591,10 +668,20 @@ impl Jobs {
 
     /// The locus of a point of the atlas, stored; its progress fills what
     /// the atlas left of the job's.
-    async fn follow(&self, job: &Arc<JobState>, model: Model, atlas: Arc<Atlas>, spec: &LocusSpec) -> Result<Outcome, StoreError> {
+    async fn follow(
+        &self,
+        job: &Arc<JobState>,
+        model: Model,
+        atlas: Arc<Atlas>,
+        spec: &LocusSpec,
+    ) -> Result<Outcome, StoreError> {
         job.set_current(format!("following {} over {}", spec.point, spec.parameter.name()));
         let done = lock(&job.progress).fraction;
-        let observer = JobObserver { job: job.clone(), span: (done, 1.0), prefix: "" };
+        let observer = JobObserver {
+            job: job.clone(),
+            span: (done, 1.0),
+            prefix: "",
+        };
         let engine = self.inner.engine.clone();
         let request = spec.request();
         let labels = point_labels(&atlas);
@@ -618,9 +705,9 @@ impl Jobs {
             Ok(Err(LocusError::UnknownLabel { label, .. })) => {
                 Ok(failed(ApiError::unknown_point(&job.model_id, &label, labels).problem()))
             }
-            Ok(Err(e @ LocusError::Interval(_))) => {
-                Ok(failed(ApiError::Unprocessable(format!("the locus cannot be followed: {e}")).problem()))
-            }
+            Ok(Err(e @ LocusError::Interval(_))) => Ok(failed(
+                ApiError::Unprocessable(format!("the locus cannot be followed: {e}")).problem(),
+            )),
             Err(join) => {
                 tracing::error!(job = %job.id, error = %join, "locus panicked");
                 Ok(failed(ApiError::Internal(anyhow::anyhow!("locus panicked")).problem()))
@@ -643,8 +730,11 @@ impl Jobs {
     fn timed_out(&self) -> Outcome {
         let limit = self.inner.config.time_limit;
         failed(
-            ApiError::Unprocessable(format!("the computation took longer than the job time limit of {} s", limit.as_secs()))
-                .problem(),
+            ApiError::Unprocessable(format!(
+                "the computation took longer than the job time limit of {} s",
+                limit.as_secs()
+            ))
+            .problem(),
         )
     }
 
@@ -652,7 +742,10 @@ impl Jobs {
     /// at a time; a job that waited for another's computation uses its
     /// result).
     async fn atlas_for(&self, job: &Arc<JobState>, model: Model) -> Result<Result<Arc<Atlas>, Outcome>, StoreError> {
-        let lock_for_model = lock(&self.inner.atlas_locks).entry(job.model_id.clone()).or_default().clone();
+        let lock_for_model = lock(&self.inner.atlas_locks)
+            .entry(job.model_id.clone())
+            .or_default()
+            .clone();
         let result = self.atlas_under(job, model, &lock_for_model).await;
         // Forget the model's lock when no other job holds or waits for it.
         let mut locks = lock(&self.inner.atlas_locks);
@@ -682,7 +775,11 @@ impl Jobs {
         let engine = self.inner.engine.clone();
         let observer = match job.work {
             Work::Gait { .. } => JobObserver::whole(job),
-            Work::Locus { .. } => JobObserver { job: job.clone(), span: (0.0, ATLAS_SHARE_OF_LOCUS), prefix: "atlas: " },
+            Work::Locus { .. } => JobObserver {
+                job: job.clone(),
+                span: (0.0, ATLAS_SHARE_OF_LOCUS),
+                prefix: "atlas: ",
+            },
         };
         let start = Instant::now();
         let computed = tokio::task::spawn_blocking(move || engine.atlas(&model, &observer)).await;
@@ -701,15 +798,20 @@ impl Jobs {
                 tracing::warn!(job = %job.id, model = %job.model_id, error = %e, "atlas failed");
                 let problem = match &e {
                     AtlasError::Options(_) => ApiError::Internal(anyhow::anyhow!(e.clone())).problem(),
-                    _ => ApiError::Unprocessable(format!("the atlas of model {} could not be computed: {e}", job.model_id))
-                        .problem(),
+                    _ => ApiError::Unprocessable(format!(
+                        "the atlas of model {} could not be computed: {e}",
+                        job.model_id
+                    ))
+                    .problem(),
                 };
                 self.inner.store.set_atlas_failed(&job.model_id, &e.to_string()).await?;
                 Ok(Err(failed(problem)))
             }
             Err(join) => {
                 tracing::error!(job = %job.id, error = %join, "atlas computation panicked");
-                Ok(Err(failed(ApiError::Internal(anyhow::anyhow!("atlas panicked")).problem())))
+                Ok(Err(failed(
+                    ApiError::Internal(anyhow::anyhow!("atlas panicked")).problem(),
+                )))
             }
         }
     }

@@ -32,7 +32,11 @@ pub enum Constraint {
     /// Apex forward speed equal to the value.
     Speed(f64),
     /// Pseudo-arclength: `tangent . (u - origin) = step`.
-    Arclength { tangent: DVector<f64>, origin: [f64; ORBIT_DIM], step: f64 },
+    Arclength {
+        tangent: DVector<f64>,
+        origin: [f64; ORBIT_DIM],
+        step: f64,
+    },
 }
 
 impl Constraint {
@@ -108,7 +112,13 @@ pub struct Corrector {
 
 impl Default for Corrector {
     fn default() -> Self {
-        Corrector { solver: Dop853::default(), tolerance: 1e-10, max_iterations: 12, basis: None, check_physical: true }
+        Corrector {
+            solver: Dop853::default(),
+            tolerance: 1e-10,
+            max_iterations: 12,
+            basis: None,
+            check_physical: true,
+        }
     }
 }
 
@@ -135,7 +145,9 @@ impl Corrector {
     }
 
     fn basis(&self) -> DMatrix<f64> {
-        self.basis.clone().unwrap_or_else(|| DMatrix::identity(ORBIT_DIM, ORBIT_DIM))
+        self.basis
+            .clone()
+            .unwrap_or_else(|| DMatrix::identity(ORBIT_DIM, ORBIT_DIM))
     }
 
     /// Residual and `J E` at `u`.
@@ -144,7 +156,12 @@ impl Corrector {
     }
 
     /// Corrects `guess` under `constraint`.
-    pub fn correct(&self, model: &Model, guess: &OrbitVector, constraint: &Constraint) -> Result<Corrected, CorrectError> {
+    pub fn correct(
+        &self,
+        model: &Model,
+        guess: &OrbitVector,
+        constraint: &Constraint,
+    ) -> Result<Corrected, CorrectError> {
         let basis = self.basis();
         // Project the guess onto the subspace.
         let mut u = guess.0;
@@ -185,8 +202,10 @@ impl Corrector {
             if iteration == 0 {
                 merit = max_abs(residual.as_slice());
             }
-            let dv = least_squares_step(&a, &residual, !has_constraint)
-                .map_err(|ratio| CorrectError::Singular { iterations: iteration, ratio })?;
+            let dv = least_squares_step(&a, &residual, !has_constraint).map_err(|ratio| CorrectError::Singular {
+                iterations: iteration,
+                ratio,
+            })?;
             let du = &basis * dv;
 
             // Damped step: halve until the merit (max |residual, constraint|) drops.
@@ -224,7 +243,10 @@ impl Corrector {
                 lambda *= 0.5;
             }
             let Some((trial, rt, trial_merit, rmax, lambda)) = accepted else {
-                return Err(CorrectError::Diverged { iterations: iteration + 1, residual: merit });
+                return Err(CorrectError::Diverged {
+                    iterations: iteration + 1,
+                    residual: merit,
+                });
             };
             // Keep the matrix for a chord step only after a full step that
             // cut the merit by 20x or more: Newton's quadratic phase.
@@ -241,13 +263,20 @@ impl Corrector {
                     let record = simulate(model, &self.solver, &u)?;
                     check_physical(model, &record).map_err(CorrectError::NonPhysical)?;
                 }
-                return Ok(Corrected { orbit, max_abs_residual: rmax, iterations: iteration + 1 });
+                return Ok(Corrected {
+                    orbit,
+                    max_abs_residual: rmax,
+                    iterations: iteration + 1,
+                });
             }
             if lambda == 1.0 && contraction < 0.05 {
                 system = Some(a);
             }
         }
-        Err(CorrectError::NotConverged { iterations: self.max_iterations, residual: merit })
+        Err(CorrectError::NotConverged {
+            iterations: self.max_iterations,
+            residual: merit,
+        })
     }
 }
 
@@ -285,12 +314,7 @@ impl Corrector {
     /// Moves along the branch of `start` (already an orbit) to apex speed
     /// `target`: speed-constrained corrections with a secant predictor and
     /// a step that halves on failure and grows on success.
-    pub fn correct_to_speed(
-        &self,
-        model: &Model,
-        start: &OrbitVector,
-        target: f64,
-    ) -> Result<Corrected, CorrectError> {
+    pub fn correct_to_speed(&self, model: &Model, start: &OrbitVector, target: f64) -> Result<Corrected, CorrectError> {
         let mut current = *start;
         let mut previous: Option<OrbitVector> = None;
         let mut step = (target - start.speed()).abs().min(0.25);
@@ -300,10 +324,17 @@ impl Corrector {
             let remaining = target - current.speed();
             if remaining.abs() <= 1e-12 {
                 let r = max_abs(&super::stride::residual(model, &current.0)?);
-                return Ok(Corrected { orbit: current, max_abs_residual: r, iterations: total_iterations });
+                return Ok(Corrected {
+                    orbit: current,
+                    max_abs_residual: r,
+                    iterations: total_iterations,
+                });
             }
             if step < 1e-6 {
-                return Err(last_error.unwrap_or(CorrectError::NotConverged { iterations: total_iterations, residual: f64::NAN }));
+                return Err(last_error.unwrap_or(CorrectError::NotConverged {
+                    iterations: total_iterations,
+                    residual: f64::NAN,
+                }));
             }
             let ds = remaining.signum() * step.min(remaining.abs());
             let speed = current.speed() + ds;

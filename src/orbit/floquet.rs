@@ -16,7 +16,7 @@
 //! trivial multiplier 1 of a conservative system (the family direction);
 //! the stability verdict ignores it.
 
-use nalgebra::{DMatrix, Complex};
+use nalgebra::{Complex, DMatrix};
 use serde::Serialize;
 
 use super::layout::{DY, ORBIT_DIM, PERIODIC_DIM};
@@ -89,7 +89,6 @@ pub fn multipliers(jacobian: &DMatrix<f64>) -> Option<Floquet> {
         stable: spectral_radius <= 1.0 + 1e-6,
     })
 }
-
 
 #[cfg(test)]
 mod tests {

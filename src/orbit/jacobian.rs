@@ -20,7 +20,7 @@
 
 use nalgebra::{DMatrix, DVector, SMatrix};
 
-use crate::integrate::{Dop853, StepMemory, Stats};
+use crate::integrate::{Dop853, Stats, StepMemory};
 use crate::model::{state, Model, STATE_DIM};
 use crate::scalar::Dual;
 
@@ -57,7 +57,12 @@ fn evaluate<const N: usize>(
     let (r, y) = residual_with(model, solver, &seeded, &mut stats)?;
     let residual = DVector::from_iterator(ORBIT_DIM, r.iter().map(|v| v.re));
     let jacobian = DMatrix::from_fn(ORBIT_DIM, m, |i, j| r[i].eps[j]);
-    Ok(Linearization { residual, jacobian, final_x: y[0].re, stats })
+    Ok(Linearization {
+        residual,
+        jacobian,
+        final_x: y[0].re,
+        stats,
+    })
 }
 
 /// Sensitivities of the state along the stride: d y / d u (14 x 22).
@@ -78,7 +83,10 @@ fn event_time_derivative(u: &[f64; ORBIT_DIM], index: usize) -> SMatrix<f64, 1, 
 }
 
 /// Gradient (1 x 14) of a scalar function of the state.
-fn state_gradient(y: &[f64; STATE_DIM], f: impl Fn(&[Dual<STATE_DIM>; STATE_DIM]) -> Dual<STATE_DIM>) -> SMatrix<f64, 1, STATE_DIM> {
+fn state_gradient(
+    y: &[f64; STATE_DIM],
+    f: impl Fn(&[Dual<STATE_DIM>; STATE_DIM]) -> Dual<STATE_DIM>,
+) -> SMatrix<f64, 1, STATE_DIM> {
     let seeded: [Dual<STATE_DIM>; STATE_DIM] = std::array::from_fn(|i| Dual::variable(y[i], i));
     SMatrix::<f64, 1, STATE_DIM>::from_row_slice(&f(&seeded).eps)
 }
@@ -101,9 +109,20 @@ fn evaluate_composed(model: &Model, solver: &Dop853, u: &[f64; ORBIT_DIM]) -> Re
     let mut dt_prev = SMatrix::<f64, 1, ORBIT_DIM>::zeros();
     // One piece: y and dy carried over `duration` (with derivative
     // `d_duration`) in the current contact set.
-    let mut piece = |contact, y: &mut [f64; STATE_DIM], dy: &mut StateSensitivity, duration: f64, d_duration: SMatrix<f64, 1, ORBIT_DIM>| -> Result<(), StrideError> {
+    let mut piece = |contact,
+                     y: &mut [f64; STATE_DIM],
+                     dy: &mut StateSensitivity,
+                     duration: f64,
+                     d_duration: SMatrix<f64, 1, ORBIT_DIM>|
+     -> Result<(), StrideError> {
         let y0: [Dual<PIECE>; STATE_DIM] = std::array::from_fn(|i| Dual::variable(y[i], i));
-        let end = solver.integrate(&model.phase(contact), y0, Dual::variable(duration, STATE_DIM), &mut memory, &mut stats)?;
+        let end = solver.integrate(
+            &model.phase(contact),
+            y0,
+            Dual::variable(duration, STATE_DIM),
+            &mut memory,
+            &mut stats,
+        )?;
         let mut phi = SMatrix::<f64, STATE_DIM, STATE_DIM>::zeros();
         let mut by_duration = SMatrix::<f64, STATE_DIM, 1>::zeros();
         for i in 0..STATE_DIM {
@@ -149,7 +168,12 @@ fn evaluate_composed(model: &Model, solver: &Dop853, u: &[f64; ORBIT_DIM]) -> Re
     }
     residual[layout::PERIOD] = y[state::DY];
     jacobian.row_mut(layout::PERIOD).copy_from(&dy.row(state::DY));
-    Ok(Linearization { residual, jacobian, final_x: y[state::X], stats })
+    Ok(Linearization {
+        residual,
+        jacobian,
+        final_x: y[state::X],
+        stats,
+    })
 }
 
 /// Residual and `J E` for the basis `E` (22 x m, m <= 22).
@@ -166,7 +190,11 @@ pub fn linearize_in(
     }
     assert_eq!(basis.nrows(), ORBIT_DIM, "basis must have 22 rows");
     let full = evaluate_composed(model, solver, u)?;
-    let jacobian = if basis.ncols() == ORBIT_DIM && basis.is_identity(0.0) { full.jacobian } else { &full.jacobian * basis };
+    let jacobian = if basis.ncols() == ORBIT_DIM && basis.is_identity(0.0) {
+        full.jacobian
+    } else {
+        &full.jacobian * basis
+    };
     Ok(Linearization { jacobian, ..full })
 }
 

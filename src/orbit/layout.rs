@@ -42,9 +42,28 @@ pub const fn liftoff(leg: usize) -> usize {
 
 /// The names of the 22 numbers, in order.
 pub const NAMES: [&str; ORBIT_DIM] = [
-    "dx", "y", "dy", "phi", "dphi", "alpha_BL", "dalpha_BL", "alpha_FL", "dalpha_FL", "alpha_BR",
-    "dalpha_BR", "alpha_FR", "dalpha_FR", "t_BL_TD", "t_BL_LO", "t_FL_TD", "t_FL_LO", "t_BR_TD",
-    "t_BR_LO", "t_FR_TD", "t_FR_LO", "T",
+    "dx",
+    "y",
+    "dy",
+    "phi",
+    "dphi",
+    "alpha_BL",
+    "dalpha_BL",
+    "alpha_FL",
+    "dalpha_FL",
+    "alpha_BR",
+    "dalpha_BR",
+    "alpha_FR",
+    "dalpha_FR",
+    "t_BL_TD",
+    "t_BL_LO",
+    "t_FL_TD",
+    "t_FL_LO",
+    "t_BR_TD",
+    "t_BR_LO",
+    "t_FR_TD",
+    "t_FR_LO",
+    "T",
 ];
 
 /// An orbit's 22 numbers in the reference layout.

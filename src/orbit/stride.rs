@@ -7,7 +7,7 @@
 //! leaves the contact set. A leg whose touchdown comes after its liftoff is
 //! in stance across t = 0.
 
-use crate::integrate::{DenseStep, Dop853, IntegrateError, StepMemory, Stats};
+use crate::integrate::{DenseStep, Dop853, IntegrateError, Stats, StepMemory};
 use crate::model::{state, Contact, Model, STATE_DIM};
 use crate::scalar::Scalar;
 
@@ -22,8 +22,14 @@ pub enum StrideError {
     EventOutOfRange { name: &'static str, value: f64 },
     #[error("orbit value {name} = {value} is not finite")]
     NonFinite { name: &'static str, value: f64 },
-    #[error("leg {leg} became non-physical in stance (hip height {hip_height:.3e}, leg angle {theta:.3} rad from vertical)")]
-    NonPhysicalStance { leg: &'static str, hip_height: f64, theta: f64 },
+    #[error(
+        "leg {leg} became non-physical in stance (hip height {hip_height:.3e}, leg angle {theta:.3} rad from vertical)"
+    )]
+    NonPhysicalStance {
+        leg: &'static str,
+        hip_height: f64,
+        theta: f64,
+    },
     #[error("integration failed: {0}")]
     Integration(#[from] IntegrateError),
 }
@@ -49,14 +55,21 @@ pub struct Event<S> {
 pub fn event_schedule<S: Scalar>(u: &[S; ORBIT_DIM]) -> Result<(Contact, [Event<S>; 8]), StrideError> {
     for (i, v) in u.iter().enumerate() {
         if !v.re().is_finite() {
-            return Err(StrideError::NonFinite { name: layout::NAMES[i], value: v.re() });
+            return Err(StrideError::NonFinite {
+                name: layout::NAMES[i],
+                value: v.re(),
+            });
         }
     }
     let period = u[layout::PERIOD];
     if !(period.re() > 0.0) {
         return Err(StrideError::BadPeriod(period.re()));
     }
-    let mut events = [Event { leg: 0, kind: EventKind::Touchdown, time: S::cst(0.0) }; 8];
+    let mut events = [Event {
+        leg: 0,
+        kind: EventKind::Touchdown,
+        time: S::cst(0.0),
+    }; 8];
     let mut initial = Contact::default();
     for leg in 0..4 {
         let mut times = [S::cst(0.0); 2];
@@ -70,15 +83,26 @@ pub fn event_schedule<S: Scalar>(u: &[S; ORBIT_DIM]) -> Result<(Contact, [Event<
                 raw
             };
             if t.re() < 0.0 || t.re() > period.re() {
-                return Err(StrideError::EventOutOfRange { name: layout::NAMES[index], value: raw.re() });
+                return Err(StrideError::EventOutOfRange {
+                    name: layout::NAMES[index],
+                    value: raw.re(),
+                });
             }
             times[k] = t;
         }
         if times[0].re() > times[1].re() {
             initial.toggle(leg);
         }
-        events[2 * leg] = Event { leg, kind: EventKind::Touchdown, time: times[0] };
-        events[2 * leg + 1] = Event { leg, kind: EventKind::Liftoff, time: times[1] };
+        events[2 * leg] = Event {
+            leg,
+            kind: EventKind::Touchdown,
+            time: times[0],
+        };
+        events[2 * leg + 1] = Event {
+            leg,
+            kind: EventKind::Liftoff,
+            time: times[1],
+        };
     }
     // Stable: simultaneous events keep layout order. The map is C^1 across
     // such ties because a leg's force vanishes at its own events.
@@ -228,10 +252,19 @@ pub fn simulate(model: &Model, solver: &Dop853, u: &[f64; ORBIT_DIM]) -> Result<
             &mut stats,
             &mut |s| steps.push(s),
         )?;
-        pieces.push(Piece { contact, t0, t1: t0 + duration, steps });
+        pieces.push(Piece {
+            contact,
+            t0,
+            t1: t0 + duration,
+            steps,
+        });
         Ok(y1)
     })?;
-    Ok(StrideRecord { residual, final_state, pieces })
+    Ok(StrideRecord {
+        residual,
+        final_state,
+        pieces,
+    })
 }
 
 /// Checks that a simulated stride is physical: every stance leg is

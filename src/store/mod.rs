@@ -48,7 +48,10 @@ impl From<StoreError> for crate::api::error::ApiError {
 }
 
 fn corrupt(table: &'static str, detail: impl ToString) -> StoreError {
-    StoreError::Corrupt { table, detail: detail.to_string() }
+    StoreError::Corrupt {
+        table,
+        detail: detail.to_string(),
+    }
 }
 
 /// The canonical JSON of a parameter set: fixed field order, each number
@@ -87,15 +90,22 @@ fn f64s_to_blob(values: impl IntoIterator<Item = f64>) -> Vec<u8> {
 
 fn blob_to_f64s(table: &'static str, blob: &[u8]) -> Result<Vec<f64>, StoreError> {
     if blob.len() % 8 != 0 {
-        return Err(corrupt(table, format!("blob of {} bytes is not a list of f64", blob.len())));
+        return Err(corrupt(
+            table,
+            format!("blob of {} bytes is not a list of f64", blob.len()),
+        ));
     }
-    Ok(blob.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect())
+    Ok(blob
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect())
 }
 
 fn blob_to_orbit(table: &'static str, blob: &[u8]) -> Result<OrbitVector, StoreError> {
     let values = blob_to_f64s(table, blob)?;
-    let array: [f64; ORBIT_DIM] =
-        values.try_into().map_err(|v: Vec<f64>| corrupt(table, format!("orbit has {} numbers", v.len())))?;
+    let array: [f64; ORBIT_DIM] = values
+        .try_into()
+        .map_err(|v: Vec<f64>| corrupt(table, format!("orbit has {} numbers", v.len())))?;
     Ok(OrbitVector(array))
 }
 
@@ -250,7 +260,13 @@ pub struct LocusSpec {
 impl LocusSpec {
     /// The request of the numerical core.
     pub fn request(&self) -> LocusRequest {
-        LocusRequest { label: self.point.clone(), parameter: self.parameter, from: self.from, to: self.to, step: Some(self.step) }
+        LocusRequest {
+            label: self.point.clone(),
+            parameter: self.parameter,
+            from: self.from,
+            to: self.to,
+            step: Some(self.step),
+        }
     }
 }
 
@@ -347,7 +363,10 @@ impl Store {
             .synchronous(SqliteSynchronous::Normal)
             .foreign_keys(true)
             .busy_timeout(Duration::from_secs(10));
-        let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
+        let pool = SqlitePoolOptions::new()
+            .max_connections(4)
+            .connect_with(options)
+            .await?;
         sqlx::migrate!().run(&pool).await?;
         Ok(Store { pool })
     }
@@ -400,11 +419,13 @@ impl Store {
 
     /// Records that the atlas of a model could not be computed.
     pub async fn set_atlas_failed(&self, model_id: &str, error: &str) -> Result<(), StoreError> {
-        sqlx::query(&format!("UPDATE models SET atlas_status = 'failed', atlas_error = ?, atlas_at = {NOW} WHERE id = ?"))
-            .bind(error)
-            .bind(model_id)
-            .execute(&self.pool)
-            .await?;
+        sqlx::query(&format!(
+            "UPDATE models SET atlas_status = 'failed', atlas_error = ?, atlas_at = {NOW} WHERE id = ?"
+        ))
+        .bind(error)
+        .bind(model_id)
+        .execute(&self.pool)
+        .await?;
         Ok(())
     }
 
@@ -412,9 +433,18 @@ impl Store {
     /// any earlier one) and marks the model ready, in one transaction.
     pub async fn write_atlas(&self, model_id: &str, atlas: &Atlas) -> Result<(), StoreError> {
         let mut tx = self.pool.begin().await?;
-        sqlx::query("DELETE FROM orbits WHERE model_id = ? AND solved = 0").bind(model_id).execute(&mut *tx).await?;
-        sqlx::query("DELETE FROM bifurcations WHERE model_id = ?").bind(model_id).execute(&mut *tx).await?;
-        sqlx::query("DELETE FROM branches WHERE model_id = ?").bind(model_id).execute(&mut *tx).await?;
+        sqlx::query("DELETE FROM orbits WHERE model_id = ? AND solved = 0")
+            .bind(model_id)
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query("DELETE FROM bifurcations WHERE model_id = ?")
+            .bind(model_id)
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query("DELETE FROM branches WHERE model_id = ?")
+            .bind(model_id)
+            .execute(&mut *tx)
+            .await?;
         for branch in &atlas.branches {
             let branch_id: i64 = sqlx::query(
                 "INSERT INTO branches (model_id, idx, gait, gaits, subspace, parent_idx, from_bifurcation, mirror_of_idx, \
@@ -489,8 +519,17 @@ impl Store {
                 orbits,
             });
         }
-        let bifurcations = self.bifurcations(model_id).await?.into_iter().map(|b| b.bifurcation).collect();
-        Ok(Some(Atlas { branches, bifurcations, seeding }))
+        let bifurcations = self
+            .bifurcations(model_id)
+            .await?
+            .into_iter()
+            .map(|b| b.bifurcation)
+            .collect();
+        Ok(Some(Atlas {
+            branches,
+            bifurcations,
+            seeding,
+        }))
     }
 
     /// The branches of a model, in atlas order.
@@ -503,7 +542,10 @@ impl Store {
     }
 
     pub async fn branch(&self, id: i64) -> Result<Option<BranchRow>, StoreError> {
-        let row = sqlx::query(&format!("{BRANCH_SELECT} WHERE b.id = ?")).bind(id).fetch_optional(&self.pool).await?;
+        let row = sqlx::query(&format!("{BRANCH_SELECT} WHERE b.id = ?"))
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?;
         row.as_ref().map(branch_from_row).transpose()
     }
 
@@ -519,10 +561,12 @@ impl Store {
 
     /// The atlas orbits of a branch, in continuation order.
     pub async fn branch_orbits(&self, branch_id: i64) -> Result<Vec<OrbitRow>, StoreError> {
-        let rows = sqlx::query(&format!("{ORBIT_SELECT} WHERE branch_id = ? AND solved = 0 ORDER BY seq"))
-            .bind(branch_id)
-            .fetch_all(&self.pool)
-            .await?;
+        let rows = sqlx::query(&format!(
+            "{ORBIT_SELECT} WHERE branch_id = ? AND solved = 0 ORDER BY seq"
+        ))
+        .bind(branch_id)
+        .fetch_all(&self.pool)
+        .await?;
         rows.iter().map(orbit_from_row).collect()
     }
 
@@ -556,12 +600,14 @@ impl Store {
 
     /// The cached answer to "gait at speed" on a model.
     pub async fn solved_orbit(&self, model_id: &str, gait: Gait, speed: f64) -> Result<Option<OrbitRow>, StoreError> {
-        let row = sqlx::query(&format!("{ORBIT_SELECT} WHERE model_id = ? AND solved = 1 AND gait = ? AND request_speed = ?"))
-            .bind(model_id)
-            .bind(gait.name())
-            .bind(speed)
-            .fetch_optional(&self.pool)
-            .await?;
+        let row = sqlx::query(&format!(
+            "{ORBIT_SELECT} WHERE model_id = ? AND solved = 1 AND gait = ? AND request_speed = ?"
+        ))
+        .bind(model_id)
+        .bind(gait.name())
+        .bind(speed)
+        .fetch_optional(&self.pool)
+        .await?;
         row.as_ref().map(orbit_from_row).transpose()
     }
 
@@ -576,12 +622,13 @@ impl Store {
     ) -> Result<i64, StoreError> {
         let branch_id = self.branch_id(model_id, branch_index).await?;
         let mut tx = self.pool.begin().await?;
-        if let Some(row) = sqlx::query("SELECT id FROM orbits WHERE model_id = ? AND solved = 1 AND gait = ? AND request_speed = ?")
-            .bind(model_id)
-            .bind(orbit.gait.name())
-            .bind(request_speed)
-            .fetch_optional(&mut *tx)
-            .await?
+        if let Some(row) =
+            sqlx::query("SELECT id FROM orbits WHERE model_id = ? AND solved = 1 AND gait = ? AND request_speed = ?")
+                .bind(model_id)
+                .bind(orbit.gait.name())
+                .bind(request_speed)
+                .fetch_optional(&mut *tx)
+                .await?
         {
             return Ok(row.try_get("id")?);
         }
@@ -591,12 +638,18 @@ impl Store {
     }
 
     pub async fn orbit(&self, id: i64) -> Result<Option<OrbitRow>, StoreError> {
-        let row = sqlx::query(&format!("{ORBIT_SELECT} WHERE id = ?")).bind(id).fetch_optional(&self.pool).await?;
+        let row = sqlx::query(&format!("{ORBIT_SELECT} WHERE id = ?"))
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?;
         row.as_ref().map(orbit_from_row).transpose()
     }
 
     pub async fn count_orbits(&self) -> Result<i64, StoreError> {
-        Ok(sqlx::query("SELECT COUNT(*) AS n FROM orbits").fetch_one(&self.pool).await?.try_get("n")?)
+        Ok(sqlx::query("SELECT COUNT(*) AS n FROM orbits")
+            .fetch_one(&self.pool)
+            .await?
+            .try_get("n")?)
     }
 
     pub async fn insert_job(&self, id: &str, model_id: &str, work: &Work) -> Result<(), StoreError> {
@@ -604,15 +657,17 @@ impl Store {
             Work::Gait { gait, speed } => (Some(gait.name()), Some(*speed), None),
             Work::Locus { locus } => (None, None, Some(to_json(locus))),
         };
-        sqlx::query("INSERT INTO jobs (id, model_id, kind, gait, speed, locus, status) VALUES (?, ?, ?, ?, ?, ?, 'queued')")
-            .bind(id)
-            .bind(model_id)
-            .bind(work.kind())
-            .bind(gait)
-            .bind(speed)
-            .bind(locus)
-            .execute(&self.pool)
-            .await?;
+        sqlx::query(
+            "INSERT INTO jobs (id, model_id, kind, gait, speed, locus, status) VALUES (?, ?, ?, ?, ?, ?, 'queued')",
+        )
+        .bind(id)
+        .bind(model_id)
+        .bind(work.kind())
+        .bind(gait)
+        .bind(speed)
+        .bind(locus)
+        .execute(&self.pool)
+        .await?;
         Ok(())
     }
 
@@ -668,15 +723,20 @@ impl Store {
     }
 
     pub async fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
-        let row = sqlx::query(&format!("{JOB_SELECT} WHERE id = ?")).bind(id).fetch_optional(&self.pool).await?;
+        let row = sqlx::query(&format!("{JOB_SELECT} WHERE id = ?"))
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?;
         row.as_ref().map(job_from_row).transpose()
     }
 
     /// Jobs left queued or running (by a crash or a restart), oldest first.
     pub async fn unfinished_jobs(&self) -> Result<Vec<JobRow>, StoreError> {
-        let rows = sqlx::query(&format!("{JOB_SELECT} WHERE status IN ('queued', 'running') ORDER BY created_at, rowid"))
-            .fetch_all(&self.pool)
-            .await?;
+        let rows = sqlx::query(&format!(
+            "{JOB_SELECT} WHERE status IN ('queued', 'running') ORDER BY created_at, rowid"
+        ))
+        .fetch_all(&self.pool)
+        .await?;
         rows.iter().map(job_from_row).collect()
     }
 
@@ -730,7 +790,12 @@ impl Store {
     /// Caches a locus (keeping an earlier one for the same request: a
     /// cached locus is never replaced) and returns the id of the cached
     /// row.
-    pub async fn insert_locus(&self, model_id: &str, spec: &LocusSpec, loci: &serde_json::Value) -> Result<i64, StoreError> {
+    pub async fn insert_locus(
+        &self,
+        model_id: &str,
+        spec: &LocusSpec,
+        loci: &serde_json::Value,
+    ) -> Result<i64, StoreError> {
         sqlx::query(
             "INSERT INTO loci (model_id, label, parameter, from_value, to_value, step, loci) VALUES (?, ?, ?, ?, ?, ?, ?) \
              ON CONFLICT (model_id, label, parameter, from_value, to_value, step) DO NOTHING",
@@ -754,14 +819,17 @@ impl Store {
 const LOCUS_SELECT: &str =
     "SELECT id, model_id, label, parameter, from_value, to_value, step, loci, created_at FROM loci";
 
-const BRANCH_SELECT: &str = "SELECT b.id, b.model_id, b.idx, b.gait, b.gaits, b.subspace, b.parent_idx, b.from_bifurcation, \
+const BRANCH_SELECT: &str =
+    "SELECT b.id, b.model_id, b.idx, b.gait, b.gaits, b.subspace, b.parent_idx, b.from_bifurcation, \
      b.mirror_of_idx, b.speed_min, b.speed_max, b.stop_reason, \
      (SELECT COUNT(*) FROM orbits o WHERE o.branch_id = b.id AND o.solved = 0) AS orbit_count FROM branches b";
 
-const ORBIT_SELECT: &str = "SELECT id, model_id, branch_id, seq, request_speed, gait, speed, dphi, period, mean_speed, \
+const ORBIT_SELECT: &str =
+    "SELECT id, model_id, branch_id, seq, request_speed, gait, speed, dphi, period, mean_speed, \
      stable, max_abs_residual, orbit, multipliers FROM orbits";
 
-const JOB_SELECT: &str = "SELECT id, model_id, kind, gait, speed, locus, status, progress, result_orbit, result_locus, error, \
+const JOB_SELECT: &str =
+    "SELECT id, model_id, kind, gait, speed, locus, status, progress, result_orbit, result_locus, error, \
      attempts, created_at, updated_at FROM jobs";
 
 async fn insert_orbit(
@@ -845,13 +913,30 @@ fn job_from_row(row: &SqliteRow) -> Result<JobRow, StoreError> {
     let kind: String = row.try_get("kind")?;
     let (work, result) = match kind.as_str() {
         "gait" => {
-            let gait = row.try_get::<Option<String>, _>("gait")?.ok_or_else(|| corrupt(t, "a gait job without a gait"))?;
-            let speed = row.try_get::<Option<f64>, _>("speed")?.ok_or_else(|| corrupt(t, "a gait job without a speed"))?;
-            (Work::Gait { gait: parse_gait(t, &gait)?, speed }, row.try_get("result_orbit")?)
+            let gait = row
+                .try_get::<Option<String>, _>("gait")?
+                .ok_or_else(|| corrupt(t, "a gait job without a gait"))?;
+            let speed = row
+                .try_get::<Option<f64>, _>("speed")?
+                .ok_or_else(|| corrupt(t, "a gait job without a speed"))?;
+            (
+                Work::Gait {
+                    gait: parse_gait(t, &gait)?,
+                    speed,
+                },
+                row.try_get("result_orbit")?,
+            )
         }
         "locus" => {
-            let locus = row.try_get::<Option<String>, _>("locus")?.ok_or_else(|| corrupt(t, "a locus job without its request"))?;
-            (Work::Locus { locus: parse_json(t, &locus)? }, row.try_get("result_locus")?)
+            let locus = row
+                .try_get::<Option<String>, _>("locus")?
+                .ok_or_else(|| corrupt(t, "a locus job without its request"))?;
+            (
+                Work::Locus {
+                    locus: parse_json(t, &locus)?,
+                },
+                row.try_get("result_locus")?,
+            )
         }
         other => return Err(corrupt(t, format!("kind `{other}`"))),
     };
@@ -860,9 +945,15 @@ fn job_from_row(row: &SqliteRow) -> Result<JobRow, StoreError> {
         model_id: row.try_get("model_id")?,
         work,
         status: JobStatus::parse(&row.try_get::<String, _>("status")?)?,
-        progress: row.try_get::<Option<String>, _>("progress")?.map(|p| parse_json(t, &p)).transpose()?,
+        progress: row
+            .try_get::<Option<String>, _>("progress")?
+            .map(|p| parse_json(t, &p))
+            .transpose()?,
         result,
-        error: row.try_get::<Option<String>, _>("error")?.map(|p| parse_json(t, &p)).transpose()?,
+        error: row
+            .try_get::<Option<String>, _>("error")?
+            .map(|p| parse_json(t, &p))
+            .transpose()?,
         attempts: row.try_get("attempts")?,
         created_at: row.try_get("created_at")?,
         updated_at: row.try_get("updated_at")?,
@@ -900,11 +991,20 @@ mod tests {
         let a = ModelParams::default();
         let b: ModelParams = serde_json::from_str(r#"{"ks": 20.000000000000000, "k": 1e1}"#).unwrap();
         assert_eq!(model_id(&a), model_id(&b));
-        let zero = ModelParams { swing_stiffness: 0.0, ..ModelParams::default() };
-        let negative_zero = ModelParams { swing_stiffness: -0.0, ..ModelParams::default() };
+        let zero = ModelParams {
+            swing_stiffness: 0.0,
+            ..ModelParams::default()
+        };
+        let negative_zero = ModelParams {
+            swing_stiffness: -0.0,
+            ..ModelParams::default()
+        };
         assert_eq!(model_id(&zero), model_id(&negative_zero));
         assert_eq!(model_id(&a).len(), 16);
-        let next = ModelParams { leg_stiffness: 10.000000000000002, ..ModelParams::default() };
+        let next = ModelParams {
+            leg_stiffness: 10.000000000000002,
+            ..ModelParams::default()
+        };
         assert_ne!(model_id(&a), model_id(&next));
     }
 
@@ -917,7 +1017,13 @@ mod tests {
     }
 
     fn spec(step: f64) -> LocusSpec {
-        LocusSpec { point: "A".into(), parameter: Parameter::ComFromHindHip, from: 0.49, to: 0.51, step }
+        LocusSpec {
+            point: "A".into(),
+            parameter: Parameter::ComFromHindHip,
+            from: 0.49,
+            to: 0.51,
+            step,
+        }
     }
 
     /// A database made by the first schema, with a finished and an
@@ -930,11 +1036,27 @@ mod tests {
         let first = dir.path().join("first");
         std::fs::create_dir(&first).unwrap();
         let init = "20261212000000_init.sql";
-        std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join("migrations").join(init), first.join(init)).unwrap();
+        std::fs::copy(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("migrations").join(init),
+            first.join(init),
+        )
+        .unwrap();
         {
-            let options = SqliteConnectOptions::new().filename(&path).create_if_missing(true).foreign_keys(true);
-            let pool = SqlitePoolOptions::new().max_connections(1).connect_with(options).await.unwrap();
-            sqlx::migrate::Migrator::new(first.as_path()).await.unwrap().run(&pool).await.unwrap();
+            let options = SqliteConnectOptions::new()
+                .filename(&path)
+                .create_if_missing(true)
+                .foreign_keys(true);
+            let pool = SqlitePoolOptions::new()
+                .max_connections(1)
+                .connect_with(options)
+                .await
+                .unwrap();
+            sqlx::migrate::Migrator::new(first.as_path())
+                .await
+                .unwrap()
+                .run(&pool)
+                .await
+                .unwrap();
             let params = ModelParams::default();
             sqlx::query("INSERT INTO models (id, params) VALUES (?, ?)")
                 .bind(model_id(&params))
@@ -943,28 +1065,48 @@ mod tests {
                 .await
                 .unwrap();
             for (id, status) in [("done", "succeeded"), ("waiting", "queued")] {
-                sqlx::query("INSERT INTO jobs (id, model_id, gait, speed, status, attempts) VALUES (?, ?, 'BG', 5.0, ?, 1)")
-                    .bind(id)
-                    .bind(model_id(&params))
-                    .bind(status)
-                    .execute(&pool)
-                    .await
-                    .unwrap();
+                sqlx::query(
+                    "INSERT INTO jobs (id, model_id, gait, speed, status, attempts) VALUES (?, ?, 'BG', 5.0, ?, 1)",
+                )
+                .bind(id)
+                .bind(model_id(&params))
+                .bind(status)
+                .execute(&pool)
+                .await
+                .unwrap();
             }
             pool.close().await;
         }
         let store = Store::open(&path).await.unwrap();
         let done = store.job("done").await.unwrap().unwrap();
-        assert_eq!(done.work, Work::Gait { gait: Gait::BG, speed: 5.0 });
-        assert_eq!((done.status, done.attempts, done.result), (JobStatus::Succeeded, 1, None));
+        assert_eq!(
+            done.work,
+            Work::Gait {
+                gait: Gait::BG,
+                speed: 5.0
+            }
+        );
+        assert_eq!(
+            (done.status, done.attempts, done.result),
+            (JobStatus::Succeeded, 1, None)
+        );
         let unfinished = store.unfinished_jobs().await.unwrap();
-        assert_eq!(unfinished.iter().map(|j| j.id.as_str()).collect::<Vec<_>>(), ["waiting"]);
+        assert_eq!(
+            unfinished.iter().map(|j| j.id.as_str()).collect::<Vec<_>>(),
+            ["waiting"]
+        );
 
         let model = model_id(&ModelParams::default());
         let work = Work::Locus { locus: spec(0.005) };
         store.insert_job("locus", &model, &work).await.unwrap();
-        let id = store.insert_locus(&model, &spec(0.005), &serde_json::json!([{"label": "A"}])).await.unwrap();
-        store.update_job("locus", JobStatus::Succeeded, None, Some(id), None).await.unwrap();
+        let id = store
+            .insert_locus(&model, &spec(0.005), &serde_json::json!([{"label": "A"}]))
+            .await
+            .unwrap();
+        store
+            .update_job("locus", JobStatus::Succeeded, None, Some(id), None)
+            .await
+            .unwrap();
         let job = store.job("locus").await.unwrap().unwrap();
         assert_eq!((job.work, job.result), (work, Some(id)));
         store.close().await;
@@ -977,13 +1119,22 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let store = Store::open(&dir.path().join("t.db")).await.unwrap();
         let model = store.upsert_model(&ModelParams::default()).await.unwrap();
-        let first = store.insert_locus(&model, &spec(0.005), &serde_json::json!(["first"])).await.unwrap();
-        let again = store.insert_locus(&model, &spec(0.005), &serde_json::json!(["second"])).await.unwrap();
+        let first = store
+            .insert_locus(&model, &spec(0.005), &serde_json::json!(["first"]))
+            .await
+            .unwrap();
+        let again = store
+            .insert_locus(&model, &spec(0.005), &serde_json::json!(["second"]))
+            .await
+            .unwrap();
         assert_eq!(first, again);
         let row = store.locus(&model, &spec(0.005)).await.unwrap().unwrap();
         assert_eq!(row.loci, serde_json::json!(["first"]));
         assert_eq!(row.spec, spec(0.005));
-        let other = store.insert_locus(&model, &spec(0.01), &serde_json::json!(["other"])).await.unwrap();
+        let other = store
+            .insert_locus(&model, &spec(0.01), &serde_json::json!(["other"]))
+            .await
+            .unwrap();
         assert_ne!(other, first);
         let listed: Vec<i64> = store.loci(&model).await.unwrap().iter().map(|l| l.id).collect();
         assert_eq!(listed, [first, other]);

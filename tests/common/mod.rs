@@ -40,7 +40,10 @@ pub fn load(dir: &std::path::Path, name: &str) -> ReferenceBranch {
             OrbitVector::from_slice(&v).unwrap()
         })
         .collect();
-    ReferenceBranch { gait: name.to_string(), orbits }
+    ReferenceBranch {
+        gait: name.to_string(),
+        orbits,
+    }
 }
 
 pub const BRANCHES: [&str; 4] = ["PF", "BG", "BE", "HG"];
