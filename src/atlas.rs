@@ -383,11 +383,14 @@ struct Task {
     group: usize,
 }
 
+/// The first orbit of a daughter branch and the direction to walk it.
+type DaughterStart = (OrbitVector, DVector<f64>);
+
 /// What a task produced: the branch and the bifurcation points on it,
-/// each with the first orbit and direction of its daughter (if found).
+/// each with the start of its daughter (if found).
 struct TaskResult {
     trace: Trace,
-    points: Vec<(Located, Option<(OrbitVector, DVector<f64>)>)>,
+    points: Vec<(Located, Option<DaughterStart>)>,
 }
 
 fn run_task(model: &Model, task: &Task, settings: &Settings, observer: &dyn Observer) -> TaskResult {

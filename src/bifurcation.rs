@@ -215,7 +215,7 @@ pub fn scan_for(
             }
         }
     }
-    found.sort_by(|a, b| a.after_point.cmp(&b.after_point));
+    found.sort_by_key(|located| located.after_point);
     found
 }
 
@@ -251,7 +251,7 @@ fn locate(
             break;
         }
         let mut s = s_hi - f_hi * (s_hi - s_lo) / (f_hi - f_lo);
-        if !(s > s_lo && s < s_hi) || !s.is_finite() {
+        if !(s > s_lo && s < s_hi && s.is_finite()) {
             s = 0.5 * (s_lo + s_hi);
         }
         let mut guess = a.orbit;

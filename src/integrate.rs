@@ -153,6 +153,9 @@ impl Dop853 {
     /// Like [`integrate`](Self::integrate) on `f64`, also handing every
     /// accepted step's dense output to `sink` (times relative to the start
     /// of the piece plus `t_start`).
+    // The arguments are those of `integrate` plus the time origin and the
+    // sink; bundling them in a struct would only rename them.
+    #[allow(clippy::too_many_arguments)]
     pub fn integrate_dense<F: VectorField<D>, const D: usize>(
         &self,
         field: &F,

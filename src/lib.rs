@@ -17,6 +17,10 @@
 //!
 //! The command line is [`cli`].
 
+// Tolerance tests are written `!(error <= tolerance)` on purpose: a NaN
+// must fail them, which `error > tolerance` would let through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod api;
 pub mod atlas;
 pub mod bifurcation;

@@ -129,10 +129,13 @@ impl Default for ModelParams {
     }
 }
 
+/// A parameter's name, value, allowed range in words and test.
+type RangeCheck = (&'static str, f64, &'static str, fn(f64) -> bool);
+
 impl ModelParams {
     /// Checks every parameter against its allowed range.
     pub fn validate(&self) -> Result<(), ParameterError> {
-        let checks: [(&'static str, f64, &'static str, fn(f64) -> bool); 6] = [
+        let checks: [RangeCheck; 6] = [
             ("leg_stiffness", self.leg_stiffness, "finite and > 0", |v| v > 0.0),
             ("swing_stiffness", self.swing_stiffness, "finite and >= 0", |v| v >= 0.0),
             ("pitch_inertia", self.pitch_inertia, "finite and > 0", |v| v > 0.0),

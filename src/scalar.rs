@@ -137,14 +137,13 @@ impl<const N: usize> Sub for Dual<N> {
     }
 }
 
+// The product rule adds: (a + a'e)(b + b'e) = ab + (a'b + ab')e.
+#[allow(clippy::suspicious_arithmetic_impl)]
 impl<const N: usize> Mul for Dual<N> {
     type Output = Self;
     #[inline(always)]
     fn mul(self, rhs: Self) -> Self {
-        let mut eps = [0.0; N];
-        for k in 0..N {
-            eps[k] = self.eps[k] * rhs.re + self.re * rhs.eps[k];
-        }
+        let eps = std::array::from_fn(|k| self.eps[k] * rhs.re + self.re * rhs.eps[k]);
         Dual {
             re: self.re * rhs.re,
             eps,
@@ -158,10 +157,7 @@ impl<const N: usize> Div for Dual<N> {
     fn div(self, rhs: Self) -> Self {
         let inv = 1.0 / rhs.re;
         let re = self.re * inv;
-        let mut eps = [0.0; N];
-        for k in 0..N {
-            eps[k] = (self.eps[k] - re * rhs.eps[k]) * inv;
-        }
+        let eps = std::array::from_fn(|k| (self.eps[k] - re * rhs.eps[k]) * inv);
         Dual { re, eps }
     }
 }

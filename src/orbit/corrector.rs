@@ -25,6 +25,9 @@ use super::layout::{self, OrbitVector, ORBIT_DIM};
 use super::stride::{check_physical, max_abs, residual_with, simulate, StrideError};
 
 /// An extra scalar equation for the corrector.
+// One constraint lives per correction and none is stored in bulk, so the
+// size of the arclength variant costs nothing worth a box.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum Constraint {
     /// None: land on the nearest orbit of the family.
