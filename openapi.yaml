@@ -743,8 +743,16 @@ components:
       description: |
         Overrides of the reference model (dimensionless: torso mass 1,
         gravity 1, torso length 1). The paper's symbols are accepted as
-        aliases.
+        aliases; a parameter and its alias are never given together.
       additionalProperties: false
+      not:
+        anyOf:
+          - required: [leg_stiffness, k]
+          - required: [swing_stiffness, ks]
+          - required: [pitch_inertia, J]
+          - required: [leg_length, l]
+          - required: [com_from_hind_hip, lb]
+          - required: [stiffness_ratio, kr]
       properties:
         leg_stiffness: { type: number, exclusiveMinimum: 0, default: 10, description: "k; alias `k`" }
         k: { type: number, exclusiveMinimum: 0 }
@@ -1128,6 +1136,7 @@ components:
       properties:
         point:
           type: string
+          pattern: "^[A-Za-z0-9]{1,16}$"
           description: |
             Label of a bifurcation point of the model's atlas (A-G, or a
             label such as D2; see its bifurcations). Letters and digits, at
