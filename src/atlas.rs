@@ -229,7 +229,7 @@ pub enum AtlasError {
 /// Why a solve failed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SolveError {
-    #[error("gait {gait} does not exist at apex speed {speed} for this model; it exists for speeds {}", format_intervals(.intervals))]
+    #[error("gait {gait} does not exist at apex speed {speed} for this model; {}", where_it_exists(.intervals))]
     GaitAbsent {
         gait: Gait,
         speed: f64,
@@ -239,16 +239,21 @@ pub enum SolveError {
     Failed { gait: Gait, speed: f64, reason: String },
 }
 
-fn format_intervals(intervals: &[(f64, f64)]) -> String {
+/// The clause of an absent-gait message that says where the gait is.
+fn where_it_exists(intervals: &[(f64, f64)]) -> String {
     if intervals.is_empty() {
-        return "nowhere in the computed speed window".into();
+        return NOWHERE.into();
     }
-    intervals
+    let intervals = intervals
         .iter()
         .map(|(a, b)| format!("[{a:.4}, {b:.4}]"))
         .collect::<Vec<_>>()
-        .join(", ")
+        .join(", ");
+    format!("it exists for speeds {intervals}")
 }
+
+/// Said of a gait that no branch of the atlas has, at any speed.
+pub const NOWHERE: &str = "the atlas has it at no speed in its speed window";
 
 /// A solved orbit of a requested gait and speed.
 #[derive(Clone, Debug, Serialize, Deserialize)]

@@ -385,17 +385,18 @@ pub fn intervals_m_per_s(intervals: &[(f64, f64)], units: &Units) -> Vec<(f64, f
 /// the speeds in m/s, with the model's in brackets.
 pub fn absent_message(gait: Gait, speed: f64, intervals: &[(f64, f64)], units: &Units) -> String {
     let exists = if intervals.is_empty() {
-        "nowhere in the computed speed window".to_string()
+        crate::atlas::NOWHERE.to_string()
     } else {
-        intervals_m_per_s(intervals, units)
+        let intervals = intervals_m_per_s(intervals, units)
             .iter()
             .zip(intervals)
             .map(|((a, b), (p, q))| format!("[{a:.4}, {b:.4}] m/s (apex speed [{p:.4}, {q:.4}])"))
             .collect::<Vec<_>>()
-            .join(", ")
+            .join(", ");
+        format!("it exists for {intervals}")
     };
     format!(
-        "gait {gait} does not exist at {:.4} m/s (apex speed {speed}) for this robot; it exists for {exists}",
+        "gait {gait} does not exist at {:.4} m/s (apex speed {speed}) for this robot; {exists}",
         speed * units.speed
     )
 }
@@ -515,7 +516,7 @@ mod tests {
             )),
             "{message}"
         );
-        assert!(absent_message(Gait::HG, 8.0, &[], &units).ends_with("nowhere in the computed speed window"));
+        assert!(absent_message(Gait::HG, 8.0, &[], &units).ends_with("; the atlas has it at no speed in its speed window"));
     }
 
     #[test]
