@@ -239,6 +239,10 @@ pub enum SolveError {
     Failed { gait: Gait, speed: f64, reason: String },
 }
 
+/// Apex speeds a gait may be asked for (`gaitd solve`, `POST /v1/gaits`):
+/// the atlas holds forward gaits only.
+pub const SOLVE_SPEED_RANGE: (f64, f64) = (0.0, 20.0);
+
 /// The clause of an absent-gait message that says where the gait is.
 fn where_it_exists(intervals: &[(f64, f64)]) -> String {
     if intervals.is_empty() {

@@ -213,28 +213,36 @@ fn compute_with_progress(model: &Model, options: &AtlasOptions) -> Result<crate:
     atlas
 }
 
-fn check_speed(speed: f64) -> Result<f64, CliError> {
-    if !speed.is_finite() || !(-20.0..=20.0).contains(&speed) {
+use crate::atlas::SOLVE_SPEED_RANGE;
+
+/// Apex speeds `correct` may move an orbit to: any direction, as a
+/// backward orbit (psi of a forward one) is as good a guess as any.
+const CORRECT_SPEED_RANGE: (f64, f64) = (-20.0, 20.0);
+
+fn check_speed(speed: f64, (lo, hi): (f64, f64)) -> Result<f64, CliError> {
+    if !speed.is_finite() || !(lo..=hi).contains(&speed) {
         return Err(CliError::Input(format!(
-            "--speed {speed} is out of range: must be finite and in [-20, 20]"
+            "--speed {speed} is out of range: must be finite and in [{lo}, {hi}]"
         )));
     }
-    Ok(speed)
+    Ok(if speed == 0.0 { 0.0 } else { speed })
 }
 
 /// Converts `--speed` in m/s into the model's apex speed for a robot
 /// whose units are `units`, and checks it.
 fn check_speed_m_per_s(speed: f64, units: &crate::trajectory::Units) -> Result<f64, CliError> {
     let model_speed = crate::robot::model_speed(speed, units);
-    if !model_speed.is_finite() || !(-20.0..=20.0).contains(&model_speed) {
-        let top = 20.0 * units.speed;
+    let (lo, hi) = SOLVE_SPEED_RANGE;
+    if !model_speed.is_finite() || !(lo..=hi).contains(&model_speed) {
         return Err(CliError::Input(format!(
-            "--speed {speed} m/s is out of range for this robot: must be finite and in [{:.4}, {top:.4}] m/s \
-             (apex speed [-20, 20] in units of sqrt(g L) = {:.4} m/s)",
-            -top, units.speed
+            "--speed {speed} m/s is out of range for this robot: must be finite and in [{:.4}, {:.4}] m/s \
+             (apex speed [{lo}, {hi}] in units of sqrt(g L) = {:.4} m/s)",
+            lo * units.speed,
+            hi * units.speed,
+            units.speed
         )));
     }
-    Ok(model_speed)
+    Ok(if model_speed == 0.0 { 0.0 } else { model_speed })
 }
 
 /// Runs a parsed command.
@@ -299,7 +307,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             let units = robot.map(|r| r.units(&model.params));
             let speed = match &units {
                 Some(units) => check_speed_m_per_s(speed, units)?,
-                None => check_speed(speed)?,
+                None => check_speed(speed, SOLVE_SPEED_RANGE)?,
             };
             let options = AtlasOptions {
                 max_speed: (speed + 1.0).clamp(10.0, 20.0),
@@ -381,7 +389,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             served.map_err(|e| CliError::Compute(format!("{e:#}")))
         }
         Command::Correct { speed } => {
-            let speed = speed.map(check_speed).transpose()?;
+            let speed = speed.map(|v| check_speed(v, CORRECT_SPEED_RANGE)).transpose()?;
             let (model, guess) = read_input()?;
             let corrector = Corrector::default();
             let corrected = corrector

@@ -516,7 +516,9 @@ mod tests {
             )),
             "{message}"
         );
-        assert!(absent_message(Gait::HG, 8.0, &[], &units).ends_with("; the atlas has it at no speed in its speed window"));
+        assert!(
+            absent_message(Gait::HG, 8.0, &[], &units).ends_with("; the atlas has it at no speed in its speed window")
+        );
     }
 
     #[test]

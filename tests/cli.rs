@@ -97,6 +97,9 @@ fn bad_input_is_one_line_naming_the_problem() {
             "com_from_hind_hip",
         ),
         (vec!["atlas", "--max-speed", "-1"], String::new(), "--max-speed"),
+        // The atlas holds forward gaits only: a backward speed is refused
+        // up front, with the range, as by the API.
+        (vec!["solve", "--gait", "BG", "--speed", "-5"], String::new(), "in [0, 20]"),
     ];
     for (args, input, needle) in cases {
         let (code, _, err) = run(&args, &input);
@@ -185,8 +188,7 @@ fn a_robot_speed_or_field_out_of_range_is_named_in_si_units() {
     let top = 20.0 * (9.81_f64 * 0.3).sqrt();
     assert!(
         err.contains(&format!(
-            "--speed 40 m/s is out of range for this robot: must be finite and in [{:.4}, {top:.4}] m/s",
-            -top
+            "--speed 40 m/s is out of range for this robot: must be finite and in [0.0000, {top:.4}] m/s"
         )),
         "{err}"
     );

@@ -34,8 +34,7 @@ use crate::model::ModelParams;
 use crate::robot::{self, Robot};
 use crate::trajectory::Units;
 
-/// Apex speeds a request may ask for.
-pub const SPEED_RANGE: (f64, f64) = (0.0, 20.0);
+use crate::atlas::SOLVE_SPEED_RANGE as SPEED_RANGE;
 
 pub fn routes() -> Routes {
     Routes::default().route(Method::POST, "/v1/gaits", create)
