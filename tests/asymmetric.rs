@@ -3,10 +3,15 @@
 //! bounding gaits match the paper's Fig. 4 (MODEL.md §4).
 
 use gaitd::atlas::{compute, Atlas, AtlasOptions, Branch, BranchOrbit, CarryOutcome};
+use gaitd::bifurcation::{first_daughter_orbit, Breaking, DAUGHTER_STEPS};
 use gaitd::continuation::Silent;
-use gaitd::gait::{Gait, Subspace};
-use gaitd::model::{Model, ModelParams};
+use gaitd::gait::{time_reversed, Gait, Permutation, Subspace};
+use gaitd::homotopy::carry;
+use gaitd::model::{Leg, Model, ModelParams};
+use gaitd::orbit::layout;
 use gaitd::orbit::stride::{max_abs, residual};
+use gaitd::orbit::{CorrectError, Corrector, OrbitVector};
+use gaitd::seed::find_seeds;
 
 fn atlas_with_com_at(lb: f64) -> (Model, Atlas) {
     let params = ModelParams {
@@ -142,4 +147,112 @@ fn com_towards_the_front_legs_bounds_extended_above_2_5() {
         max_speed(orbits.iter().copied(), Gait::BG),
         max_speed(orbits.iter().copied(), Gait::BE)
     );
+}
+
+/// The fore-aft mirror x -> -x: hind and front legs swapped; dx, phi, dphi
+/// and every leg angle and rate negated; event times unchanged.
+fn mirrored(orbit: &OrbitVector) -> OrbitVector {
+    let mut out = Permutation::SwapHindFront.apply(orbit);
+    for i in [layout::DX, layout::PHI, layout::DPHI] {
+        out.0[i] = -out.0[i];
+    }
+    for leg in 0..4 {
+        out.0[layout::alpha(leg)] = -out.0[layout::alpha(leg)];
+        out.0[layout::dalpha(leg)] = -out.0[layout::dalpha(leg)];
+    }
+    out
+}
+
+/// The mirror is an exact symmetry between models: an orbit of (lb, kr) is
+/// a backward orbit of (1 - lb, 1 / kr). Its composition with the time
+/// reversal psi is not (the touchdown and liftoff resets of the swinging
+/// legs are not reversible), which is why an off-centre model's atlas is
+/// not used to seed its mirror image's forward gaits.
+/// The slowest forward pronk of the centred model, carried at its speed to
+/// `params` in the bounding subspace.
+fn slow_bound(params: &ModelParams) -> OrbitVector {
+    let centred = ModelParams::default();
+    let model = centred.build().unwrap();
+    let seed = find_seeds(&model).unwrap().remove(0);
+    let breaking = Breaking {
+        from: Subspace::Vertical,
+        into: Subspace::Pronking,
+    };
+    let pronk = first_daughter_orbit(&model, breaking, &seed.hop, &seed.direction, &DAUGHTER_STEPS).unwrap();
+    carry(&centred, params, &pronk, Subspace::Bounding).unwrap()
+}
+
+#[test]
+fn the_fore_aft_mirror_maps_an_orbit_to_a_backward_orbit_of_the_mirrored_model() {
+    let (lb, kr) = (0.4, 1.25);
+    let params = ModelParams {
+        com_from_hind_hip: lb,
+        stiffness_ratio: kr,
+        ..ModelParams::default()
+    };
+    let mirror = ModelParams {
+        com_from_hind_hip: 1.0 - lb,
+        stiffness_ratio: 1.0 / kr,
+        ..ModelParams::default()
+    }
+    .build()
+    .unwrap();
+    let forward = slow_bound(&params);
+    let m = params.build().unwrap();
+    assert!(max_abs(&residual(&m, &forward.0).unwrap()) <= 1e-10);
+    assert!(forward.speed() > 0.0);
+
+    let backward = mirrored(&forward);
+    assert_eq!(backward.speed(), -forward.speed());
+    let r = max_abs(&residual(&mirror, &backward.0).unwrap());
+    assert!(r <= 1e-10, "the mirror image has residual {r:e} on the mirrored model");
+    // Under the original model it is no orbit (the model is off centre).
+    assert!(max_abs(&residual(&m, &backward.0).unwrap()) > 1e-6);
+
+    let reversed = time_reversed(&backward);
+    let r = max_abs(&residual(&mirror, &reversed.0).unwrap());
+    assert!(
+        r > 1e-6,
+        "mirror and time reversal gave a forward orbit (residual {r:e})"
+    );
+}
+
+/// Why the lb = 0.6 atlas has no bounding below about 0.55: the slow
+/// bounding family of lb = 0.4, mirrored, is a backward family of
+/// lb = 0.6; followed forward it reaches speed 0 with the front legs in
+/// stance all stride but within 1e-4 T of the apex, and just beyond it the
+/// apex lies inside the front stance, so no orbit of it has the four-legs-off apex that
+/// the section needs (MODEL.md §2).
+#[test]
+fn the_slow_bounding_family_of_a_front_heavy_body_loses_its_flight_apex_at_speed_zero() {
+    let hind_heavy = ModelParams {
+        com_from_hind_hip: 0.4,
+        ..ModelParams::default()
+    };
+    let front_heavy = ModelParams {
+        com_from_hind_hip: 0.6,
+        ..ModelParams::default()
+    }
+    .build()
+    .unwrap();
+    let backward = mirrored(&slow_bound(&hind_heavy));
+    assert!(backward.speed() < 0.0);
+    let corrector = Corrector::default().with_basis(Some(Subspace::Bounding.basis()));
+    let standing = corrector.correct_to_speed(&front_heavy, &backward, 0.0).unwrap().orbit;
+    assert!(max_abs(&residual(&front_heavy, &standing.0).unwrap()) <= 1e-9);
+    let period = standing.period();
+    for leg in [Leg::FL, Leg::FR] {
+        let (touchdown, liftoff) = standing.stance_times(leg.index());
+        let at_apex = touchdown.min(period - touchdown).min(liftoff).min(period - liftoff);
+        assert!(
+            at_apex <= 1e-4 * period,
+            "{leg:?} stance ({touchdown}, {liftoff}) of T = {period}"
+        );
+    }
+    for speed in [0.01, 0.05] {
+        match corrector.correct_to_speed(&front_heavy, &standing, speed) {
+            Err(CorrectError::EventOrder(_)) => {}
+            other => panic!("speed {speed}: expected the stance to cross the apex, got {other:?}"),
+        }
+    }
 }

@@ -99,7 +99,11 @@ fn bad_input_is_one_line_naming_the_problem() {
         (vec!["atlas", "--max-speed", "-1"], String::new(), "--max-speed"),
         // The atlas holds forward gaits only: a backward speed is refused
         // up front, with the range, as by the API.
-        (vec!["solve", "--gait", "BG", "--speed", "-5"], String::new(), "in [0, 20]"),
+        (
+            vec!["solve", "--gait", "BG", "--speed", "-5"],
+            String::new(),
+            "in [0, 20]",
+        ),
     ];
     for (args, input, needle) in cases {
         let (code, _, err) = run(&args, &input);
