@@ -244,13 +244,23 @@ paths:
     get:
       tags: [models]
       operationId: getModel
-      summary: A model's parameters and the status of its atlas.
+      summary: A model's parameters, the status of its atlas and which gait exists at which speeds.
+      description: |
+        Once the atlas is ready, `atlas.gaits` gives, for every gait it has,
+        the apex speed intervals where the gait exists (over all branches,
+        merged). With a scaling (`mass_kg` and `leg_length_m`) `si` gives
+        the same intervals in m/s, and the `self` link keeps the scaling.
+      parameters:
+        - $ref: "#/components/parameters/MassKg"
+        - $ref: "#/components/parameters/LegLengthM"
+        - $ref: "#/components/parameters/Gravity"
       responses:
         "200":
           description: The model.
           content:
             application/json:
               schema: { $ref: "#/components/schemas/Model" }
+        "400": { $ref: "#/components/responses/BadRequest" }
         "404": { $ref: "#/components/responses/NotFound" }
         "500": { $ref: "#/components/responses/Internal" }
   /v1/models/{model_id}/branches:
@@ -1052,6 +1062,27 @@ components:
                   branch: { type: integer }
                   reached: { type: number }
                   reason: { type: string }
+            gaits:
+              description: >-
+                Which gait at which speeds: for every gait the atlas has (a key
+                per gait, PF to GE), its apex speed intervals [from, to] in the
+                model's units, merged and ascending. Null until the atlas is
+                ready.
+              oneOf:
+                - { $ref: "#/components/schemas/GaitIntervals" }
+                - { type: "null" }
+        si:
+          type: object
+          description: Only with a scaling.
+          required: [gaits_m_per_s, units, scaling]
+          properties:
+            gaits_m_per_s:
+              description: "`atlas.gaits` in m/s; null until the atlas is ready."
+              oneOf:
+                - { $ref: "#/components/schemas/GaitIntervals" }
+                - { type: "null" }
+            units: { $ref: "#/components/schemas/SiUnits" }
+            scaling: { $ref: "#/components/schemas/Scaling" }
         links:
           type: object
           properties:
@@ -1059,6 +1090,17 @@ components:
             branches: { type: string }
             bifurcations: { type: string }
             loci: { type: string }
+    GaitIntervals:
+      type: object
+      additionalProperties: false
+      patternProperties:
+        "^(PF|BG|BE|HG|HE|FG|FE|GG|GE)$":
+          type: array
+          items:
+            type: array
+            items: { type: number }
+            minItems: 2
+            maxItems: 2
     StopReason:
       type: object
       description: Why a branch ended.

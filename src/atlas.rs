@@ -268,6 +268,17 @@ pub struct Solution {
 }
 
 impl Atlas {
+    /// Every gait the atlas has (in the order of [`Gait::ALL`]) with the
+    /// apex speed intervals where it exists: the atlas's answer to "which
+    /// gait at which speed" (MODEL.md §4).
+    pub fn gait_intervals(&self) -> std::collections::BTreeMap<Gait, Vec<(f64, f64)>> {
+        Gait::ALL
+            .into_iter()
+            .map(|gait| (gait, self.intervals(gait)))
+            .filter(|(_, intervals)| !intervals.is_empty())
+            .collect()
+    }
+
     /// The speed intervals (merged, ascending) where `gait` exists.
     pub fn intervals(&self, gait: Gait) -> Vec<(f64, f64)> {
         let mut raw = Vec::new();

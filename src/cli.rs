@@ -271,6 +271,8 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             // Every orbit with the symmetries it has (leg permutations, and
             // whether its time-reversed image is an orbit of the model).
             let mut value = serde_json::to_value(&atlas).map_err(|e| CliError::Compute(e.to_string()))?;
+            // Which gait at which speeds, over all branches.
+            value["gaits"] = serde_json::json!(atlas.gait_intervals());
             for (branch, json) in atlas
                 .branches
                 .iter()

@@ -638,6 +638,8 @@ async fn a_new_request_is_a_job_with_location() {
         .unwrap();
     assert_eq!(model["atlas"]["status"], "computing");
     assert_eq!(model["parameters"]["leg_stiffness"], 10.0);
+    // No gait intervals before the atlas is ready.
+    assert!(model["atlas"]["gaits"].is_null(), "{model}");
 
     // Released, the engine fails as if no seed was found: a 422 problem
     // on the job, and the model's atlas is marked failed.
@@ -1233,6 +1235,56 @@ async fn real_atlas_bounding_at_speed_5_is_solved_cached_and_kept_across_restart
         .await
         .unwrap();
     assert_eq!(model["atlas"]["status"], "ready");
+    // Which gait at which speeds: BG where it was just solved, and every
+    // gait of the reference atlas.
+    let gait_intervals = model["atlas"]["gaits"].clone();
+    let intervals_of = |gaits: &Value, gait: &str| -> Vec<(f64, f64)> {
+        gaits[gait]
+            .as_array()
+            .unwrap_or_else(|| panic!("no {gait} in {gaits}"))
+            .iter()
+            .map(|i| (f(&i[0]), f(&i[1])))
+            .collect()
+    };
+    assert!(
+        intervals_of(&gait_intervals, "BG")
+            .iter()
+            .any(|&(a, b)| a <= 5.0 && 5.0 <= b),
+        "{gait_intervals}"
+    );
+    for gait in ["PF", "BG", "BE", "HG", "HE", "FG", "FE", "GG", "GE"] {
+        assert!(
+            intervals_of(&gait_intervals, gait).iter().all(|&(a, b)| a < b),
+            "{gait}: {gait_intervals}"
+        );
+    }
+    // With a scaling, the same intervals in m/s.
+    let scaled: Value = server
+        .get(&format!("/v1/models/{model_id}?mass_kg=12&leg_length_m=0.3"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let unit = (9.81_f64 * 0.3).sqrt();
+    let (bg, bg_si) = (
+        intervals_of(&gait_intervals, "BG"),
+        intervals_of(&scaled["si"]["gaits_m_per_s"], "BG"),
+    );
+    assert_eq!(bg.len(), bg_si.len());
+    for ((a, b), (a_si, b_si)) in bg.iter().zip(&bg_si) {
+        assert_relative(a * unit, *a_si, "BG interval start in m/s");
+        assert_relative(b * unit, *b_si, "BG interval end in m/s");
+    }
+    assert!(
+        scaled["links"]["self"].as_str().unwrap().contains("mass_kg=12"),
+        "{scaled}"
+    );
+    let bad = problem(
+        server.get(&format!("/v1/models/{model_id}?leg_length_m=0.3")).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
+    assert_eq!(bad["field"], "mass_kg");
     let branches: Value = server
         .get(&format!("/v1/models/{model_id}/branches"))
         .await
@@ -1264,6 +1316,14 @@ async fn real_atlas_bounding_at_speed_5_is_solved_cached_and_kept_across_restart
     let again: Value = r.json().await.unwrap();
     assert_eq!(again["id"], orbit["id"]);
     assert_eq!(orbit_vector(&again), v);
+    // The gait intervals come back from the store unchanged.
+    let model: Value = server
+        .get(&format!("/v1/models/{model_id}"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(model["atlas"]["gaits"], gait_intervals);
     // Another speed on the same model needs no new atlas: a quick job.
     let other = solve(&server, &json!({"gait": "BG", "speed": 5.2})).await;
     assert!((other["speed"].as_f64().unwrap() - 5.2).abs() <= 1e-9);
@@ -1301,6 +1361,20 @@ async fn real_atlas_an_off_centre_model_never_seen_is_answered_by_homotopy() {
     assert_eq!(model["atlas"]["homotopy_from"]["com_from_hind_hip"], 0.5, "{model}");
     let samples = model["atlas"]["homotopy_samples"].as_array().unwrap();
     assert!(samples.iter().any(|s| s["outcome"] == "arrived"), "{samples:?}");
+    // The model's gaits: BG at the solved speed, and no pronking at any
+    // forward speed (MODEL.md §4).
+    let gaits = &model["atlas"]["gaits"];
+    assert!(
+        gaits["BG"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|i| f(&i[0]) <= 4.0 && 4.0 <= f(&i[1])),
+        "{gaits}"
+    );
+    if let Some(pf) = gaits["PF"].as_array() {
+        assert!(pf.iter().all(|i| f(&i[1]) <= 0.1), "{gaits}");
+    }
     // Pronking at a forward speed is absent here: 422 naming intervals.
     let r = server
         .post("/v1/gaits", &json!({"model": {"lb": 0.45}, "gait": "PF", "speed": 2.0}))

@@ -6,7 +6,7 @@
 //! A model is created by the first gait request that names it; its id is
 //! the content address of its parameters ([`crate::store::model_id`]).
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use axum::extract::State;
 use axum::http::Method;
@@ -14,8 +14,10 @@ use axum::Json;
 use serde_json::{json, Value};
 
 use super::error::ApiError;
-use super::extract::ApiPath;
+use super::extract::{ApiPath, ApiQuery};
+use super::orbits::ScalingQuery;
 use super::{links, AppState, Routes};
+use crate::robot;
 use crate::store::{AtlasStatus, BranchRow, ModelRow};
 
 pub fn routes() -> Routes {
@@ -33,7 +35,12 @@ pub(super) async fn find_model(state: &AppState, id: &str) -> Result<ModelRow, A
         .ok_or_else(|| ApiError::not_found("model", id))
 }
 
-async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Result<Json<Value>, ApiError> {
+async fn show(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<String>,
+    ApiQuery(query): ApiQuery<ScalingQuery>,
+) -> Result<Json<Value>, ApiError> {
+    let scaling = query.scaling()?;
     let model = find_model(&state, &id).await?;
     let status = match model.atlas_status {
         AtlasStatus::Ready => "ready",
@@ -42,7 +49,13 @@ async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Re
         AtlasStatus::None => "none",
     };
     let branch_count = state.store.branches(&id).await?.len();
-    Ok(Json(json!({
+    // Which gait at which apex speeds (null until the atlas is ready); with
+    // a scaling, the same in m/s under `si`.
+    let gaits = match model.atlas_status {
+        AtlasStatus::Ready => state.jobs.ready_atlas(&id).await?.map(|atlas| atlas.gait_intervals()),
+        _ => None,
+    };
+    let mut body = json!({
         "id": model.id,
         "parameters": model.params,
         "created_at": model.created_at,
@@ -55,6 +68,7 @@ async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Re
             // centred model and each carried sample's outcome.
             "homotopy_from": model.atlas_seeding.as_ref().and_then(|s| s.homotopy_from),
             "homotopy_samples": model.atlas_seeding.as_ref().map(|s| &s.samples),
+            "gaits": gaits,
         },
         "links": {
             "self": links::model(&model.id),
@@ -62,7 +76,23 @@ async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Re
             "bifurcations": links::bifurcations(&model.id),
             "loci": links::loci(&model.id),
         },
-    })))
+    });
+    if let Some(scaling) = scaling {
+        let units = scaling.units_of(&model.params);
+        let gaits_m_per_s: Option<BTreeMap<_, _>> = gaits.as_ref().map(|gaits| {
+            gaits
+                .iter()
+                .map(|(gait, intervals)| (*gait, robot::intervals_m_per_s(intervals, &units)))
+                .collect()
+        });
+        body["si"] = json!({
+            "gaits_m_per_s": gaits_m_per_s,
+            "units": units,
+            "scaling": scaling,
+        });
+        body["links"]["self"] = json!(links::scaled(&links::model(&model.id), &scaling));
+    }
+    Ok(Json(body))
 }
 
 /// Public branch ids by atlas index.
