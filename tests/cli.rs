@@ -293,6 +293,41 @@ fn atlas_of_an_off_centre_model_reports_its_homotopy_and_folds() {
         .all(|s| ["arrived", "on_branch", "vanished", "not_followed"].contains(&s["outcome"].as_str().unwrap())));
     let branches = v["branches"].as_array().unwrap();
     assert!(branches.iter().all(|b| b["speed_folds"].is_array()));
+    // `gaits` summarises the orbits: every orbit's speed lies in an
+    // interval of its gait, and every interval ends on orbits of it.
+    let gaits = v["gaits"].as_object().unwrap();
+    assert!(gaits.contains_key("BG"), "{gaits:?}");
+    // No pronking at a forward speed off centre (MODEL.md §4).
+    if let Some(pf) = gaits.get("PF") {
+        assert!(
+            pf.as_array().unwrap().iter().all(|i| i[1].as_f64().unwrap() <= 0.1),
+            "{pf}"
+        );
+    }
+    let orbits: Vec<(&str, f64)> = branches
+        .iter()
+        .flat_map(|b| b["orbits"].as_array().unwrap())
+        .map(|o| (o["gait"].as_str().unwrap(), o["speed"].as_f64().unwrap()))
+        .collect();
+    for (gait, intervals) in gaits {
+        let intervals: Vec<(f64, f64)> = intervals
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|i| (i[0].as_f64().unwrap(), i[1].as_f64().unwrap()))
+            .collect();
+        assert!(intervals.windows(2).all(|w| w[0].1 < w[1].0), "{gait}: {intervals:?}");
+        let speeds: Vec<f64> = orbits.iter().filter(|(g, _)| g == gait).map(|&(_, v)| v).collect();
+        for &v in &speeds {
+            assert!(
+                intervals.iter().any(|&(a, b)| a <= v && v <= b),
+                "{gait} at {v} outside {intervals:?}"
+            );
+        }
+        for &(a, b) in &intervals {
+            assert!(speeds.contains(&a) && speeds.contains(&b), "{gait}: [{a}, {b}]");
+        }
+    }
 }
 
 #[test]
