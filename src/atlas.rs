@@ -243,6 +243,15 @@ pub enum SolveError {
 /// the atlas holds forward gaits only.
 pub const SOLVE_SPEED_RANGE: (f64, f64) = (0.0, 20.0);
 
+/// `speed` if it is finite and inside `(lo, hi)` (`-0` as `0`), else
+/// `None`: the one speed check behind the CLI's and the API's messages.
+pub fn speed_within(speed: f64, (lo, hi): (f64, f64)) -> Option<f64> {
+    if !speed.is_finite() || !(lo..=hi).contains(&speed) {
+        return None;
+    }
+    Some(if speed == 0.0 { 0.0 } else { speed })
+}
+
 /// The clause of an absent-gait message that says where the gait is.
 fn where_it_exists(intervals: &[(f64, f64)]) -> String {
     if intervals.is_empty() {

@@ -213,19 +213,19 @@ fn compute_with_progress(model: &Model, options: &AtlasOptions) -> Result<crate:
     atlas
 }
 
-use crate::atlas::SOLVE_SPEED_RANGE;
+use crate::atlas::{speed_within, SOLVE_SPEED_RANGE};
 
 /// Apex speeds `correct` may move an orbit to: any direction, as a
 /// backward orbit (psi of a forward one) is as good a guess as any.
 const CORRECT_SPEED_RANGE: (f64, f64) = (-20.0, 20.0);
 
-fn check_speed(speed: f64, (lo, hi): (f64, f64)) -> Result<f64, CliError> {
-    if !speed.is_finite() || !(lo..=hi).contains(&speed) {
-        return Err(CliError::Input(format!(
+fn check_speed(speed: f64, range: (f64, f64)) -> Result<f64, CliError> {
+    let (lo, hi) = range;
+    speed_within(speed, range).ok_or_else(|| {
+        CliError::Input(format!(
             "--speed {speed} is out of range: must be finite and in [{lo}, {hi}]"
-        )));
-    }
-    Ok(if speed == 0.0 { 0.0 } else { speed })
+        ))
+    })
 }
 
 /// Converts `--speed` in m/s into the model's apex speed for a robot
@@ -233,16 +233,15 @@ fn check_speed(speed: f64, (lo, hi): (f64, f64)) -> Result<f64, CliError> {
 fn check_speed_m_per_s(speed: f64, units: &crate::trajectory::Units) -> Result<f64, CliError> {
     let model_speed = crate::robot::model_speed(speed, units);
     let (lo, hi) = SOLVE_SPEED_RANGE;
-    if !model_speed.is_finite() || !(lo..=hi).contains(&model_speed) {
-        return Err(CliError::Input(format!(
+    speed_within(model_speed, SOLVE_SPEED_RANGE).ok_or_else(|| {
+        CliError::Input(format!(
             "--speed {speed} m/s is out of range for this robot: must be finite and in [{:.4}, {:.4}] m/s \
              (apex speed [{lo}, {hi}] in units of sqrt(g L) = {:.4} m/s)",
             lo * units.speed,
             hi * units.speed,
             units.speed
-        )));
-    }
-    Ok(if model_speed == 0.0 { 0.0 } else { model_speed })
+        ))
+    })
 }
 
 /// Runs a parsed command.

@@ -88,14 +88,13 @@ pub fn parse_gait(field: &str, text: &str) -> Result<Gait, ApiError> {
 /// Checks an apex speed: finite and in [0, 20]; `-0` is `0`.
 pub fn check_speed(speed: f64) -> Result<f64, ApiError> {
     let (lo, hi) = SPEED_RANGE;
-    if !speed.is_finite() || !(lo..=hi).contains(&speed) {
-        return Err(ApiError::invalid(
+    crate::atlas::speed_within(speed, SPEED_RANGE).ok_or_else(|| {
+        ApiError::invalid(
             "speed",
             format!("= {speed} is out of range"),
             format!("finite and in [{lo}, {hi}]"),
-        ));
-    }
-    Ok(if speed == 0.0 { 0.0 } else { speed })
+        )
+    })
 }
 
 /// Converts a speed in m/s to the model's apex speed for a robot whose
