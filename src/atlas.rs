@@ -17,8 +17,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::bifurcation::{self, Breaking, Located};
 use crate::continuation::{continue_branch, describe_with, Observer, Progress, Settings, StopReason, Trace};
-use crate::gait::{Gait, Permutation, Subspace};
-use crate::model::{Model, ModelParams};
+use crate::gait::{Gait, Permutation, Subspace, Suspension};
+use crate::model::{Leg, Model, ModelParams};
 use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::{Constraint, Corrector, OrbitVector};
 
@@ -75,7 +75,41 @@ pub struct BranchOrbit {
     /// Floquet multipliers (re, im) of the apex return map.
     pub multipliers: Vec<[f64; 2]>,
     pub stable: bool,
+    /// Largest modulus of the non-trivial multipliers (`None` where they
+    /// could not be computed); smaller is more stable.
+    pub spectral_radius: Option<f64>,
     pub max_abs_residual: f64,
+    /// The legs in touchdown order from the apex ([`crate::gait::footfalls`]).
+    pub footfalls: [Leg; 4],
+    /// The suspension read off the apex geometry
+    /// ([`crate::gait::suspension`]); the gait label follows dphi.
+    pub suspension: Suspension,
+}
+
+impl BranchOrbit {
+    /// An orbit with everything derived from its 22 numbers filled in.
+    pub fn new(
+        orbit: OrbitVector,
+        mean_speed: f64,
+        multipliers: Vec<[f64; 2]>,
+        stable: bool,
+        max_abs_residual: f64,
+    ) -> Self {
+        BranchOrbit {
+            orbit,
+            speed: orbit.speed(),
+            dphi: orbit.pitch_rate(),
+            period: orbit.period(),
+            mean_speed,
+            gait: crate::gait::classify(&orbit),
+            spectral_radius: crate::orbit::floquet::spectral_radius_of(&multipliers),
+            multipliers,
+            stable,
+            max_abs_residual,
+            footfalls: crate::gait::footfalls(&orbit),
+            suspension: crate::gait::suspension(&orbit),
+        }
+    }
 }
 
 /// A branch: a 1-parameter family of orbits in one symmetry subspace.
@@ -558,12 +592,7 @@ fn mirror_branch(model: &Model, id: usize, of: &Branch, swap: Permutation, from_
             let image = swap.apply(&o.orbit);
             let r = crate::orbit::stride::residual(model, &image.0).ok()?;
             let max = crate::orbit::stride::max_abs(&r);
-            (max <= 1e-9).then(|| BranchOrbit {
-                orbit: image,
-                gait: crate::gait::classify(&image),
-                max_abs_residual: max,
-                ..o.clone()
-            })
+            (max <= 1e-9).then(|| BranchOrbit::new(image, o.mean_speed, o.multipliers.clone(), o.stable, max))
         })
         .collect();
     finish_branch(

@@ -104,6 +104,10 @@ pub struct OrbitInput {
 struct ResidualOutput {
     max_abs_residual: f64,
     residual: Vec<f64>,
+    /// Whether it is a gait of the model (MODEL.md §2), and if not why.
+    admissible: bool,
+    violation: Option<String>,
+    admissibility: crate::orbit::Admissibility,
 }
 
 #[derive(Debug, Serialize)]
@@ -249,12 +253,14 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Residual => {
             let (model, orbit) = read_input()?;
-            let corrector = Corrector::default();
-            let (r, _) = residual_with(&model, &corrector.solver, &orbit.0, &mut Default::default())
+            let (record, admissibility) = crate::orbit::admissible::evaluate(&model, &orbit.0)
                 .map_err(|e| CliError::Compute(e.to_string()))?;
             print_json(&ResidualOutput {
-                max_abs_residual: max_abs(&r),
-                residual: r.to_vec(),
+                max_abs_residual: max_abs(&record.residual),
+                residual: record.residual.to_vec(),
+                admissible: admissibility.is_admissible(),
+                violation: admissibility.violation().map(|c| c.to_string()),
+                admissibility,
             })
         }
         Command::Atlas { model, max_speed } => {

@@ -15,7 +15,9 @@ use crate::gait::Subspace;
 use crate::orbit::jacobian::{linearize, Linearization};
 use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::stride::{max_abs, StrideError};
-use crate::orbit::{Constraint, CorrectError, Corrector, OrbitVector};
+use crate::orbit::admissible::assess;
+use crate::orbit::stride::simulate;
+use crate::orbit::{Check, Constraint, CorrectError, Corrected, Corrector, OrbitVector};
 
 /// Progress of a long computation.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
@@ -53,6 +55,10 @@ pub enum StopReason {
     EventOrderChanged(String),
     /// A stance leg became longer than its rest length.
     NonPhysical(String),
+    /// The branch leaves the admissible set (MODEL.md §2): its last orbit
+    /// is the boundary point, located to the condition's tolerance, where
+    /// this condition's margin reaches zero.
+    Inadmissible(Check),
     /// The step size fell below the minimum.
     StepBelowMinimum(String),
     /// The branch returned into a more symmetric subspace (joined its
@@ -72,17 +78,13 @@ pub fn describe(model: &Model, orbit: &OrbitVector) -> Result<BranchOrbit, Strid
 /// Like [`describe`], from a full linearization already at hand.
 pub fn describe_with(orbit: &OrbitVector, lin: &Linearization) -> BranchOrbit {
     let floquet = crate::orbit::floquet::multipliers(&lin.jacobian);
-    BranchOrbit {
-        orbit: *orbit,
-        speed: orbit.speed(),
-        dphi: orbit.pitch_rate(),
-        period: orbit.period(),
-        mean_speed: lin.final_x / orbit.period(),
-        gait: crate::gait::classify(orbit),
-        multipliers: floquet.as_ref().map(|f| f.multipliers.clone()).unwrap_or_default(),
-        stable: floquet.as_ref().map(|f| f.stable).unwrap_or(false),
-        max_abs_residual: max_abs(lin.residual.as_slice()),
-    }
+    BranchOrbit::new(
+        *orbit,
+        lin.final_x / orbit.period(),
+        floquet.as_ref().map(|f| f.multipliers.clone()).unwrap_or_default(),
+        floquet.as_ref().map(|f| f.stable).unwrap_or(false),
+        max_abs(lin.residual.as_slice()),
+    )
 }
 
 /// Settings of a branch continuation.
@@ -303,6 +305,23 @@ pub fn continue_branch(
                     break StopReason::StepBelowMinimum("the branch turned too sharply".into());
                 }
             }
+            Err(CorrectError::Inadmissible { check, orbit }) => {
+                // The step converged outside the admissible set: the branch
+                // leaves it within this step, unless the corrector jumped.
+                match locate_exit(model, subspace, &corrector, last, ds, (*orbit, check)) {
+                    Exit::Located(p, check) => {
+                        points.push(*p);
+                        break StopReason::Inadmissible(check);
+                    }
+                    Exit::AtLast(check) => break StopReason::Inadmissible(check),
+                    Exit::NotFound => {
+                        ds *= 0.5;
+                        if ds < settings.min_step {
+                            break StopReason::Inadmissible(check);
+                        }
+                    }
+                }
+            }
             Err(e) => {
                 ds *= 0.5;
                 if ds < settings.min_step {
@@ -316,4 +335,129 @@ pub fn continue_branch(
         }
     };
     Trace { subspace, points, stop }
+}
+
+/// Where a branch leaves the admissible set within one step.
+enum Exit {
+    /// The boundary point (admissible, its margin of the failing condition
+    /// at zero within tolerance) and the condition that fails past it.
+    Located(Box<Point>, Check),
+    /// The last point already is the boundary.
+    AtLast(Check),
+    /// No boundary within the step: the inadmissible orbit was a jump of
+    /// the corrector, not the continuation of the branch.
+    NotFound,
+}
+
+/// Most corrections spent locating a boundary point.
+const MAX_EXIT_ITERATIONS: usize = 60;
+
+/// Locates, by regula falsi (Illinois) on the arclength `s` in `(0, ds)`,
+/// the orbit where the branch through `last` (tangent `last.tangent`)
+/// stops being admissible: where the margin of `failing.condition`
+/// reaches zero. Each trial is a pseudo-arclength correction that reports
+/// admissibility instead of refusing; the bracket keeps an admissible
+/// orbit at its lower end, so no orbit past the boundary is returned.
+fn locate_exit(
+    model: &Model,
+    subspace: Subspace,
+    corrector: &Corrector,
+    last: &Point,
+    ds: f64,
+    (failed, failing): (OrbitVector, Check),
+) -> Exit {
+    let relaxed = Corrector {
+        require_admissible: false,
+        ..corrector.clone()
+    };
+    let condition = failing.condition;
+    let at = |s: f64| -> Option<Corrected> {
+        let mut guess = last.orbit;
+        for i in 0..ORBIT_DIM {
+            guess.0[i] += s * last.tangent[i];
+        }
+        let constraint = Constraint::Arclength {
+            tangent: last.tangent.clone(),
+            origin: last.orbit.0,
+            step: s,
+        };
+        relaxed.correct(model, &guess, &constraint).ok()
+    };
+    let Ok(record) = simulate(model, &corrector.solver, &last.orbit.0) else {
+        return Exit::NotFound;
+    };
+    let start = assess(model, &last.orbit.0, &record);
+    if !start.is_admissible() {
+        return Exit::NotFound;
+    }
+    let threshold = 1e-3 * condition.tolerance().max(1e-12);
+    let (mut lo, mut g_lo) = (0.0, start.check(condition).margin);
+    if g_lo <= threshold {
+        return Exit::AtLast(failing);
+    }
+    let (mut hi, mut g_hi) = (ds, failing.margin);
+    let mut hi_orbit = Some(failed);
+    let mut best: Option<Corrected> = None;
+    let mut stale = 0i32;
+    for _ in 0..MAX_EXIT_ITERATIONS {
+        let width = hi - lo;
+        if g_lo <= threshold || width <= 1e-12 * ds {
+            break;
+        }
+        // Regula falsi inside the middle 90 % of the bracket (Illinois
+        // halving of a stale end keeps it superlinear), else bisection.
+        let s = if g_lo > 0.0 && g_hi < 0.0 {
+            (lo - g_lo * width / (g_hi - g_lo)).clamp(lo + 0.05 * width, hi - 0.05 * width)
+        } else {
+            lo + 0.5 * width
+        };
+        match at(s) {
+            Some(c) if c.admissibility.is_admissible() => {
+                lo = s;
+                g_lo = c.admissibility.check(condition).margin;
+                best = Some(c);
+                if stale < 0 {
+                    g_hi *= 0.5;
+                }
+                stale = -1;
+            }
+            Some(c) => {
+                hi = s;
+                hi_orbit = Some(c.orbit);
+                let g = c.admissibility.check(condition).margin;
+                g_hi = if g < 0.0 { g } else { g_hi };
+                if stale > 0 {
+                    g_lo *= 0.5;
+                }
+                stale = 1;
+            }
+            None => {
+                hi = s;
+                hi_orbit = None;
+            }
+        }
+    }
+    let past = at(hi).and_then(|c| c.admissibility.violation()).unwrap_or(failing);
+    let Some(best) = best else {
+        // Nothing admissible past the last point: it is the boundary if the
+        // bracket closed on it.
+        return if hi <= 1e-9 * ds {
+            Exit::AtLast(past)
+        } else {
+            Exit::NotFound
+        };
+    };
+    // A boundary, not a jump: the orbits on both sides of the closed
+    // bracket lie next to each other (|du| is about ds along the branch).
+    let continuous = hi_orbit.is_some_and(|h| {
+        let gap: f64 = (0..ORBIT_DIM).map(|i| (h.0[i] - best.orbit.0[i]).powi(2)).sum::<f64>().sqrt();
+        gap <= 4.0 * (hi - lo) + 1e-7
+    });
+    if !continuous {
+        return Exit::NotFound;
+    }
+    match point(model, subspace, best.orbit, &last.tangent) {
+        Ok(p) => Exit::Located(Box::new(p), past),
+        Err(_) => Exit::NotFound,
+    }
 }

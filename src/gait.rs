@@ -150,6 +150,66 @@ fn pick(gathered: bool, g: Gait, e: Gait) -> Gait {
     }
 }
 
+/// The legs in the order they touch down in the stride from the apex
+/// (wrapped touchdown times; legs that land together in layout order,
+/// BL, FL, BR, FR). A transverse gallop is e.g. `[BL, BR, FL, FR]`, a
+/// rotary one `[BL, BR, FR, FL]`.
+pub fn footfalls(orbit: &OrbitVector) -> [Leg; 4] {
+    let mut legs = Leg::ALL;
+    let t = orbit.period();
+    let time = |leg: &Leg| orbit.stance_times(leg.index()).0;
+    legs.sort_by(|a, b| {
+        // Within the sync tolerance two touchdowns count as simultaneous.
+        let (ta, tb) = (time(a), time(b));
+        if (ta - tb).abs() <= SYNC_TOLERANCE * t {
+            a.index().cmp(&b.index())
+        } else {
+            ta.total_cmp(&tb)
+        }
+    });
+    legs
+}
+
+/// The suspension of an orbit read off its geometry at the apex: gathered
+/// where the feet are closer together than the hips (hind feet ahead of
+/// their hips relative to the front feet), extended where they are
+/// farther apart. With hips at `d_i` along the torso the foot spread minus
+/// the hip spread is `l (mean sin theta_front - mean sin theta_hind)`, so
+/// the reading needs only the leg angles `theta_i = alpha_i + phi`.
+///
+/// The gait label ([`classify`]) follows the sign of dphi at the apex, as
+/// the authors' code and the published data do; on the reference model
+/// the readings agree, on an asymmetric one they can differ, so both are
+/// reported.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Suspension {
+    Gathered,
+    Extended,
+}
+
+impl Suspension {
+    pub fn name(self) -> &'static str {
+        match self {
+            Suspension::Gathered => "gathered",
+            Suspension::Extended => "extended",
+        }
+    }
+}
+
+/// The apex geometry's reading of the suspension (see [`Suspension`]).
+pub fn suspension(orbit: &OrbitVector) -> Suspension {
+    let phi = orbit.0[layout::PHI];
+    let sin_theta = |leg: Leg| (orbit.0[layout::alpha(leg.index())] + phi).sin();
+    let hind = 0.5 * (sin_theta(Leg::BL) + sin_theta(Leg::BR));
+    let front = 0.5 * (sin_theta(Leg::FL) + sin_theta(Leg::FR));
+    if front - hind < 0.0 {
+        Suspension::Gathered
+    } else {
+        Suspension::Extended
+    }
+}
+
 /// A leg permutation sigma acting on the layout.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum Permutation {

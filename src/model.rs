@@ -253,6 +253,33 @@ impl Model {
         y[state::dalpha(leg)] = self.fixed_foot_rate(leg, y);
     }
 
+    /// Rate of the ground event function, `d/dt (y_h - l cos theta_i) =
+    /// dy_h + l sin theta_i dtheta_i` with `dy_h = dy + d_i cos phi dphi`
+    /// and `dtheta_i = dalpha_i + dphi`, at the state's own leg rate (the
+    /// swing rate just before a touchdown). Negative: the foot comes down
+    /// (MODEL.md §2, admissible touchdown).
+    pub fn ground_clearance_rate(&self, leg: usize, y: &[f64; STATE_DIM]) -> f64 {
+        let cos_phi = y[state::PHI].cos();
+        let d = self.hip_offset[leg];
+        let theta = y[state::alpha(leg)] + y[state::PHI];
+        let hip_dy = y[state::DY] + cos_phi * y[state::DPHI] * d;
+        hip_dy + self.params.leg_length * theta.sin() * (y[state::dalpha(leg)] + y[state::DPHI])
+    }
+
+    /// Rate of a stance leg's length, `d/dt (y_h / cos theta_i) =
+    /// (dy_h cos theta_i + y_h sin theta_i dtheta_i) / cos^2 theta_i`.
+    /// Positive at liftoff: the leg lengthens off the ground (MODEL.md §2,
+    /// admissible liftoff).
+    pub fn stance_leg_length_rate(&self, leg: usize, y: &[f64; STATE_DIM]) -> f64 {
+        let (sin_phi, cos_phi) = y[state::PHI].sin_cos();
+        let d = self.hip_offset[leg];
+        let (sin_theta, cos_theta) = (y[state::alpha(leg)] + y[state::PHI]).sin_cos();
+        let hip_y = y[state::Y] + sin_phi * d;
+        let hip_dy = y[state::DY] + cos_phi * y[state::DPHI] * d;
+        let dtheta = y[state::dalpha(leg)] + y[state::DPHI];
+        (hip_dy * cos_theta + hip_y * sin_theta * dtheta) / (cos_theta * cos_theta)
+    }
+
     /// Compressed leg length of a stance leg: `L_i = y_h / cos theta_i`.
     pub fn stance_leg_length(&self, leg: usize, y: &[f64; STATE_DIM]) -> f64 {
         let theta = y[state::alpha(leg)] + y[state::PHI];

@@ -22,7 +22,8 @@ use crate::model::Model;
 
 use super::jacobian::{linearize_in, Linearization};
 use super::layout::{self, OrbitVector, ORBIT_DIM};
-use super::stride::{check_physical, max_abs, residual_with, simulate, StrideError};
+use super::admissible::{assess, Admissibility, Check};
+use super::stride::{max_abs, residual_with, simulate, StrideError};
 
 /// An extra scalar equation for the corrector.
 // One constraint lives per correction and none is stored in bulk, so the
@@ -75,6 +76,10 @@ pub enum CorrectError {
     EventOrder(String),
     #[error("leg length non-physical: {0}")]
     NonPhysical(String),
+    /// The corrector converged on a periodic orbit that is not a gait
+    /// (MODEL.md §2); the orbit and the worst failing condition.
+    #[error("the periodic orbit it converged on is not an admissible gait: {check}")]
+    Inadmissible { orbit: Box<OrbitVector>, check: Check },
     #[error("stride failed: {0}")]
     Stride(StrideError),
 }
@@ -96,6 +101,9 @@ pub struct Corrected {
     pub max_abs_residual: f64,
     /// Newton steps taken.
     pub iterations: usize,
+    /// Its admissibility (MODEL.md §2), from the stride simulated at the
+    /// end of the correction.
+    pub admissibility: Admissibility,
 }
 
 /// Settings of the corrector.
@@ -109,8 +117,10 @@ pub struct Corrector {
     /// Orthonormal basis of the subspace to search in (22 x m), or `None`
     /// for the full space.
     pub basis: Option<DMatrix<f64>>,
-    /// Check leg lengths and foot clearance of the result (default true).
-    pub check_physical: bool,
+    /// Refuse a result that is not an admissible gait (MODEL.md §2;
+    /// default true). Either way the result's admissibility is assessed;
+    /// `false` is for locating where a branch leaves the admissible set.
+    pub require_admissible: bool,
 }
 
 impl Default for Corrector {
@@ -120,7 +130,7 @@ impl Default for Corrector {
             tolerance: 1e-10,
             max_iterations: 12,
             basis: None,
-            check_physical: true,
+            require_admissible: true,
         }
     }
 }
@@ -262,14 +272,21 @@ impl Corrector {
                 .map_or(true, |(c, _)| c.abs() <= 1e-12_f64.max(self.tolerance * 1e-2));
             if rmax <= self.tolerance && constraint_ok {
                 let orbit = OrbitVector(u);
-                if self.check_physical {
-                    let record = simulate(model, &self.solver, &u)?;
-                    check_physical(model, &record).map_err(CorrectError::NonPhysical)?;
+                let record = simulate(model, &self.solver, &u)?;
+                let admissibility = assess(model, &u, &record);
+                if self.require_admissible {
+                    if let Some(check) = admissibility.violation() {
+                        return Err(CorrectError::Inadmissible {
+                            orbit: Box::new(orbit),
+                            check,
+                        });
+                    }
                 }
                 return Ok(Corrected {
                     orbit,
                     max_abs_residual: rmax,
                     iterations: iteration + 1,
+                    admissibility,
                 });
             }
             if lambda == 1.0 && contraction < 0.05 {
@@ -326,11 +343,21 @@ impl Corrector {
         loop {
             let remaining = target - current.speed();
             if remaining.abs() <= 1e-12 {
-                let r = max_abs(&super::stride::residual(model, &current.0)?);
+                let record = simulate(model, &self.solver, &current.0)?;
+                let admissibility = assess(model, &current.0, &record);
+                if self.require_admissible {
+                    if let Some(check) = admissibility.violation() {
+                        return Err(CorrectError::Inadmissible {
+                            orbit: Box::new(current),
+                            check,
+                        });
+                    }
+                }
                 return Ok(Corrected {
                     orbit: current,
-                    max_abs_residual: r,
+                    max_abs_residual: max_abs(&record.residual),
                     iterations: total_iterations,
+                    admissibility,
                 });
             }
             if step < 1e-6 {

@@ -90,6 +90,26 @@ pub fn multipliers(jacobian: &DMatrix<f64>) -> Option<Floquet> {
     })
 }
 
+/// The spectral radius of a list of multipliers (re, im) of a
+/// conservative return map: the largest modulus but the trivial
+/// multiplier's (the one nearest 1). `None` for an empty list.
+pub fn spectral_radius_of(multipliers: &[[f64; 2]]) -> Option<f64> {
+    let distance_to_one = |m: &[f64; 2]| (m[0] - 1.0).hypot(m[1]);
+    let trivial = multipliers
+        .iter()
+        .enumerate()
+        .min_by(|a, b| distance_to_one(a.1).total_cmp(&distance_to_one(b.1)))?
+        .0;
+    Some(
+        multipliers
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != trivial)
+            .map(|(_, m)| m[0].hypot(m[1]))
+            .fold(0.0, f64::max),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -112,5 +132,7 @@ mod tests {
         assert_eq!(f.multipliers.len(), 12);
         assert!(f.stable);
         assert!((f.spectral_radius - 1.0).abs() < 1e-12);
+        assert_eq!(spectral_radius_of(&f.multipliers), Some(f.spectral_radius));
+        assert_eq!(spectral_radius_of(&[]), None);
     }
 }

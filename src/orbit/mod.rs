@@ -2,12 +2,14 @@
 //! layout itself, the stride map and its residual, the exact Jacobian, the
 //! Newton corrector and the Floquet multipliers of the apex return map.
 
+pub mod admissible;
 pub mod corrector;
 pub mod floquet;
 pub mod jacobian;
 pub mod layout;
 pub mod stride;
 
+pub use admissible::{Admissibility, Check, Condition, Inadmissible};
 pub use corrector::{Constraint, CorrectError, Corrected, Corrector};
 pub use floquet::Floquet;
 pub use layout::{OrbitVector, ORBIT_DIM};

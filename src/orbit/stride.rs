@@ -206,6 +206,9 @@ pub struct Piece {
     pub t0: f64,
     pub t1: f64,
     pub steps: Vec<DenseStep<STATE_DIM>>,
+    /// The state at `t1`, before the resets of the event there (the
+    /// pieces of a stride end at its events, in time order, then at T).
+    pub end_state: [f64; STATE_DIM],
 }
 
 /// A stride simulated on `f64` with dense output of every piece.
@@ -257,6 +260,7 @@ pub fn simulate(model: &Model, solver: &Dop853, u: &[f64; ORBIT_DIM]) -> Result<
             t0,
             t1: t0 + duration,
             steps,
+            end_state: y1,
         });
         Ok(y1)
     })?;
@@ -265,39 +269,4 @@ pub fn simulate(model: &Model, solver: &Dop853, u: &[f64; ORBIT_DIM]) -> Result<
         final_state,
         pieces,
     })
-}
-
-/// Checks that a simulated stride is physical: every stance leg is
-/// compressed, never longer than its rest length (the ground can only push),
-/// at every integration step's start, middle and end. The description names
-/// the leg, time and length.
-///
-/// Swing-foot clearance is deliberately not checked: in the paper's model a
-/// massless swing foot touches down only at its scheduled event, and the
-/// published gaits let swing feet pass below ground level at mid-swing
-/// (e.g. every published BG orbit does).
-pub fn check_physical(model: &Model, record: &StrideRecord) -> Result<(), String> {
-    const TOLERANCE: f64 = 1e-7;
-    let l = model.params.leg_length;
-    for piece in &record.pieces {
-        for step in &piece.steps {
-            for frac in [0.0, 0.5, 1.0] {
-                let t = step.t0 + frac * step.h;
-                let y = step.eval(t);
-                for leg in 0..4 {
-                    if !piece.contact.contains(leg) {
-                        continue;
-                    }
-                    let length = model.stance_leg_length(leg, &y);
-                    if !(length > 0.0) || length > l * (1.0 + TOLERANCE) {
-                        let name = crate::model::Leg::ALL[leg].name();
-                        return Err(format!(
-                            "stance leg {name} has length {length:.6} (rest length {l}) at t = {t:.6}"
-                        ));
-                    }
-                }
-            }
-        }
-    }
-    Ok(())
 }

@@ -894,17 +894,15 @@ fn orbit_from_row(row: &SqliteRow) -> Result<OrbitRow, StoreError> {
         branch_id: row.try_get("branch_id")?,
         seq: row.try_get("seq")?,
         request_speed: row.try_get("request_speed")?,
-        orbit: BranchOrbit {
-            orbit: blob_to_orbit(t, &row.try_get::<Vec<u8>, _>("orbit")?)?,
-            speed: row.try_get("speed")?,
-            dphi: row.try_get("dphi")?,
-            period: row.try_get("period")?,
-            mean_speed: row.try_get("mean_speed")?,
-            gait: parse_gait(t, &row.try_get::<String, _>("gait")?)?,
-            multipliers: multipliers.chunks_exact(2).map(|c| [c[0], c[1]]).collect(),
-            stable: row.try_get::<i64, _>("stable")? != 0,
-            max_abs_residual: row.try_get("max_abs_residual")?,
-        },
+        // Speed, pitch rate, period, gait, footfalls and suspension are
+        // functions of the 22 numbers; the stored columns are for queries.
+        orbit: BranchOrbit::new(
+            blob_to_orbit(t, &row.try_get::<Vec<u8>, _>("orbit")?)?,
+            row.try_get("mean_speed")?,
+            multipliers.chunks_exact(2).map(|c| [c[0], c[1]]).collect(),
+            row.try_get::<i64, _>("stable")? != 0,
+            row.try_get("max_abs_residual")?,
+        ),
     })
 }
 

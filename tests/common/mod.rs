@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod referee;
+
 use std::path::PathBuf;
 
 use gaitd::orbit::OrbitVector;

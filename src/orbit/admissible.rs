@@ -1,0 +1,302 @@
+//! Admissibility: whether a periodic orbit is a gait of its model
+//! (MODEL.md §2, "admissible"; the paper's C^TD, C^LO and section P).
+//!
+//! The 22 residuals cannot see any of this: an orbit can zero them all and
+//! still be recorded from inside a stance, or touch down with the foot
+//! coming up through the ground. The conditions, each with a signed
+//! margin (positive: holds; a condition fails where its margin is below
+//! minus its tolerance):
+//!
+//! - [`Condition::FlightApex`]: no leg is in stance at t = 0, so the section
+//!   is a flight apex (dy = 0 is a residual; in flight ddy = -1 < 0). For a
+//!   leg with wrapped times `td < lo` the margin is `min(td, T - lo) / T`,
+//!   the time to the nearer end of the stride; for a leg in stance across
+//!   t = 0 it is `-min(T - td, lo) / T`. The margin is continuous where a
+//!   stance interval crosses t = 0, so a continuation can locate that point.
+//! - [`Condition::DownwardTouchdown`]: at each touchdown the swing foot
+//!   moves down, `d/dt (y_h - l cos theta) < 0`; margin `-rate`.
+//! - [`Condition::UpwardLiftoff`]: at each liftoff the stance leg
+//!   lengthens, `dl/dt > 0`; margin `rate`.
+//! - [`Condition::CompressedStance`]: every stance leg at most its rest
+//!   length, `l_i <= l`; margin `(l - max l_i) / l` over the stride.
+//! - [`Condition::TorsoAboveGround`]: both hips (the torso's ends) above
+//!   the ground; margin the lowest hip height over the stride.
+//!
+//! Everything comes from the stride the corrector already simulates (the
+//! event rates from the states at the events, before their resets; lengths
+//! and heights at every integration step's start, middle and end).
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::{Leg, Model};
+
+use super::layout::{OrbitVector, ORBIT_DIM};
+use super::stride::{event_schedule, EventKind, StrideError, StrideRecord};
+
+/// One condition of MODEL.md §2.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Condition {
+    FlightApex,
+    DownwardTouchdown,
+    UpwardLiftoff,
+    CompressedStance,
+    TorsoAboveGround,
+}
+
+impl Condition {
+    pub const ALL: [Condition; 5] = [
+        Condition::FlightApex,
+        Condition::DownwardTouchdown,
+        Condition::UpwardLiftoff,
+        Condition::CompressedStance,
+        Condition::TorsoAboveGround,
+    ];
+
+    /// How far below zero the margin may be and the condition still hold
+    /// (numerical noise at a boundary point, where the margin is zero).
+    pub fn tolerance(self) -> f64 {
+        match self {
+            // Fraction of the period.
+            Condition::FlightApex => 1e-9,
+            // Rates in units of sqrt(g l0).
+            Condition::DownwardTouchdown | Condition::UpwardLiftoff => 1e-7,
+            // Fraction of the rest length.
+            Condition::CompressedStance => 1e-7,
+            // Hip height.
+            Condition::TorsoAboveGround => 0.0,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Condition::FlightApex => "flight_apex",
+            Condition::DownwardTouchdown => "downward_touchdown",
+            Condition::UpwardLiftoff => "upward_liftoff",
+            Condition::CompressedStance => "compressed_stance",
+            Condition::TorsoAboveGround => "torso_above_ground",
+        }
+    }
+
+    /// What the condition asks, in words.
+    pub fn requirement(self) -> &'static str {
+        match self {
+            Condition::FlightApex => "the section is a flight apex (no leg in stance at t = 0)",
+            Condition::DownwardTouchdown => "every touchdown with the foot moving down",
+            Condition::UpwardLiftoff => "every liftoff with the leg lengthening",
+            Condition::CompressedStance => "every stance leg at most its rest length",
+            Condition::TorsoAboveGround => "the torso above the ground",
+        }
+    }
+}
+
+/// The worst case of one condition over the stride.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Check {
+    pub condition: Condition,
+    /// The leg where the margin is smallest (none for a stride without
+    /// legs involved, which cannot happen for a 4-leg stride).
+    pub leg: Option<Leg>,
+    /// Time in the stride where it is smallest.
+    pub time: f64,
+    /// Signed margin (see the module doc); the condition holds where
+    /// `margin >= -tolerance`.
+    pub margin: f64,
+}
+
+impl Check {
+    pub fn holds(&self) -> bool {
+        self.margin >= -self.condition.tolerance()
+    }
+}
+
+impl std::fmt::Display for Check {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let leg = self.leg.map(Leg::name).unwrap_or("-");
+        let (t, m) = (self.time, self.margin);
+        match self.condition {
+            Condition::FlightApex => write!(
+                f,
+                "leg {leg} is in stance at the section t = 0 (the apex is not a flight apex; margin {m:.3e} T)"
+            ),
+            Condition::DownwardTouchdown => write!(
+                f,
+                "leg {leg} touches down with its foot moving up (d/dt (y_h - l cos theta) = {:+.3e} at t = {t:.6})",
+                -m
+            ),
+            Condition::UpwardLiftoff => write!(
+                f,
+                "leg {leg} lifts off while shortening (dl/dt = {m:+.3e} at t = {t:.6})"
+            ),
+            Condition::CompressedStance => write!(
+                f,
+                "stance leg {leg} is longer than its rest length (by {:.3e} of it at t = {t:.6})",
+                -m
+            ),
+            Condition::TorsoAboveGround => {
+                write!(f, "hip of leg {leg} is below the ground (height {m:.3e} at t = {t:.6})")
+            }
+        }
+    }
+}
+
+/// An orbit that is not a gait: the condition that fails worst.
+#[derive(Clone, Debug, PartialEq, thiserror::Error, Serialize, Deserialize)]
+#[error("not an admissible gait: {0}")]
+pub struct Inadmissible(pub Check);
+
+/// The margins of every condition for one orbit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Admissibility {
+    /// One check per condition, in the order of [`Condition::ALL`].
+    pub checks: Vec<Check>,
+}
+
+impl Admissibility {
+    pub fn is_admissible(&self) -> bool {
+        self.checks.iter().all(Check::holds)
+    }
+
+    /// The failing condition with the largest violation relative to its
+    /// tolerance scale, if any.
+    pub fn violation(&self) -> Option<Check> {
+        self.checks
+            .iter()
+            .filter(|c| !c.holds())
+            .min_by(|a, b| a.margin.total_cmp(&b.margin))
+            .copied()
+    }
+
+    /// The check of one condition.
+    pub fn check(&self, condition: Condition) -> Check {
+        *self
+            .checks
+            .iter()
+            .find(|c| c.condition == condition)
+            .expect("every condition is checked")
+    }
+
+    /// `Ok` if admissible, else the worst failure.
+    pub fn require(&self) -> Result<(), Inadmissible> {
+        self.violation().map_or(Ok(()), |c| Err(Inadmissible(c)))
+    }
+}
+
+/// Keeps the smallest margin seen.
+fn worst(slot: &mut Check, leg: usize, time: f64, margin: f64) {
+    if margin < slot.margin || slot.leg.is_none() {
+        *slot = Check {
+            leg: Some(Leg::ALL[leg]),
+            time,
+            margin,
+            ..*slot
+        };
+    }
+}
+
+/// The signed section margin of one leg (module doc), as a fraction of T.
+fn section_margin(td: f64, lo: f64, period: f64) -> f64 {
+    if td <= lo {
+        td.min(period - lo) / period
+    } else {
+        -(period - td).min(lo) / period
+    }
+}
+
+/// Decides whether `orbit`, whose stride is `record`, is an admissible
+/// gait of `model`. `record` must be the simulation of `orbit`
+/// ([`super::stride::simulate`]).
+pub fn assess(model: &Model, orbit: &[f64; ORBIT_DIM], record: &StrideRecord) -> Admissibility {
+    let mut checks: Vec<Check> = Condition::ALL
+        .iter()
+        .map(|&condition| Check {
+            condition,
+            leg: None,
+            time: 0.0,
+            margin: f64::INFINITY,
+        })
+        .collect();
+    let [apex, touchdown, liftoff, compressed, above] = &mut checks[..] else {
+        unreachable!("five conditions")
+    };
+    let o = OrbitVector(*orbit);
+    let period = o.period();
+    for leg in 0..4 {
+        let (td, lo) = o.stance_times(leg);
+        worst(apex, leg, 0.0, section_margin(td, lo, period));
+    }
+    // The pieces end at the events in time order (then at T).
+    if let Ok((_, events)) = event_schedule(orbit) {
+        for (event, piece) in events.iter().zip(&record.pieces) {
+            let y = &piece.end_state;
+            match event.kind {
+                EventKind::Touchdown => worst(
+                    touchdown,
+                    event.leg,
+                    event.time,
+                    -model.ground_clearance_rate(event.leg, y),
+                ),
+                EventKind::Liftoff => worst(
+                    liftoff,
+                    event.leg,
+                    event.time,
+                    model.stance_leg_length_rate(event.leg, y),
+                ),
+            }
+        }
+    }
+    let l = model.params.leg_length;
+    for piece in &record.pieces {
+        for step in &piece.steps {
+            for frac in [0.0, 0.5, 1.0] {
+                let t = step.t0 + frac * step.h;
+                let y = step.eval(t);
+                for leg in 0..4 {
+                    // Both hips of a side are the torso's ends.
+                    worst(above, leg, t, model.hip_height(leg, &y));
+                    if piece.contact.contains(leg) {
+                        let length = model.stance_leg_length(leg, &y);
+                        let margin = if length > 0.0 { (l - length) / l } else { -1.0 };
+                        worst(compressed, leg, t, margin);
+                    }
+                }
+            }
+        }
+    }
+    // A condition with nothing to check (no stance samples) holds.
+    for c in checks.iter_mut() {
+        if c.margin == f64::INFINITY {
+            c.margin = 1.0;
+        }
+    }
+    Admissibility { checks }
+}
+
+/// Simulates `orbit` at the default tolerances and assesses it: its
+/// residuals (the record's) and its admissibility.
+pub fn evaluate(model: &Model, orbit: &[f64; ORBIT_DIM]) -> Result<(StrideRecord, Admissibility), StrideError> {
+    let record = super::stride::simulate(model, &crate::integrate::Dop853::default(), orbit)?;
+    let admissibility = assess(model, orbit, &record);
+    Ok((record, admissibility))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn section_margin_is_continuous_across_t0() {
+        let t = 2.0;
+        // Touchdown moving back across the apex: from just after 0 to
+        // just before T (stance across t = 0).
+        let inside = section_margin(1e-6, 1.0, t);
+        let across = section_margin(t - 1e-6, 1.0, t);
+        assert!(inside > 0.0 && across < 0.0);
+        assert!((inside + across).abs() < 1e-15);
+        // Liftoff moving forward across T: from just before T to just after 0.
+        let inside = section_margin(0.5, t - 1e-6, t);
+        let across = section_margin(0.5, 1e-6, t);
+        assert!(inside > 0.0 && across < 0.0);
+        assert!((inside + across).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,130 @@
+//! An independent referee for orbits: re-simulates a stride with a
+//! classical fixed-step RK4 (not the project's DOP853), applies the resets
+//! at the orbit's own event times, and judges the admissibility conditions
+//! of MODEL.md §2 from finite differences of the simulated motion (not the
+//! project's analytic event rates):
+//! - no leg in stance at t = 0 (wrapped touchdown before liftoff);
+//! - each touchdown with the swing foot coming down: y_foot(t_TD - h) > 0
+//!   and a negative one-sided difference quotient;
+//! - each liftoff with the stance leg lengthening;
+//! - every stance leg at most its rest length, both hips above ground;
+//! - periodicity of the RK4 stride to 1e-7 (RK4's own accuracy).
+
+#![allow(dead_code)]
+
+use gaitd::integrate::VectorField;
+use gaitd::model::{state, Contact, Model, STATE_DIM};
+use gaitd::orbit::layout::{OrbitVector, PERIODIC_DIM};
+
+/// RK4 steps per unit of time.
+const STEPS_PER_TIME: f64 = 4000.0;
+
+fn rk4(model: &Model, contact: Contact, y: &mut [f64; STATE_DIM], duration: f64, mut visit: impl FnMut(&[f64; STATE_DIM])) {
+    if duration <= 0.0 {
+        return;
+    }
+    let n = (duration * STEPS_PER_TIME).ceil().max(1.0) as usize;
+    let h = duration / n as f64;
+    let f = model.phase(contact);
+    let add = |a: &[f64; STATE_DIM], k: &[f64; STATE_DIM], s: f64| {
+        let mut out = *a;
+        for i in 0..STATE_DIM {
+            out[i] += s * k[i];
+        }
+        out
+    };
+    for _ in 0..n {
+        let (mut k1, mut k2, mut k3, mut k4) = ([0.0; STATE_DIM], [0.0; STATE_DIM], [0.0; STATE_DIM], [0.0; STATE_DIM]);
+        f.eval(y, &mut k1);
+        f.eval(&add(y, &k1, 0.5 * h), &mut k2);
+        f.eval(&add(y, &k2, 0.5 * h), &mut k3);
+        f.eval(&add(y, &k3, h), &mut k4);
+        for i in 0..STATE_DIM {
+            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        visit(y);
+    }
+}
+
+fn clearance(model: &Model, leg: usize, y: &[f64; STATE_DIM]) -> f64 {
+    let theta = y[state::alpha(leg)] + y[state::PHI];
+    y[state::Y] + model.hip_offset[leg] * y[state::PHI].sin() - model.params.leg_length * theta.cos()
+}
+
+fn hip(model: &Model, leg: usize, y: &[f64; STATE_DIM]) -> f64 {
+    y[state::Y] + model.hip_offset[leg] * y[state::PHI].sin()
+}
+
+fn stance_length(model: &Model, leg: usize, y: &[f64; STATE_DIM]) -> f64 {
+    hip(model, leg, y) / (y[state::alpha(leg)] + y[state::PHI]).cos()
+}
+
+/// Judges `orbit`; `Err` names the first failure.
+pub fn referee(model: &Model, orbit: &OrbitVector) -> Result<(), String> {
+    let u = &orbit.0;
+    let period = orbit.period();
+    let mut events: Vec<(f64, usize, bool)> = Vec::new();
+    let mut contact = Contact::default();
+    for leg in 0..4 {
+        let (td, lo) = orbit.stance_times(leg);
+        if td > lo {
+            return Err(format!("leg {leg} is in stance at t = 0 (td {td}, lo {lo})"));
+        }
+        events.push((td, leg, true));
+        events.push((lo, leg, false));
+    }
+    events.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut y = [0.0; STATE_DIM];
+    y[1..STATE_DIM].copy_from_slice(&u[..PERIODIC_DIM]);
+    let l = model.params.leg_length;
+    let mut t = 0.0;
+    let mut failure: Option<String> = None;
+    for &(time, leg, touchdown) in events.iter().chain(std::iter::once(&(period, usize::MAX, false))) {
+        // Stop one small step short of the event to take a difference quotient.
+        let h = 1e-5 * period;
+        let before_end = (time - t - h).max(0.0);
+        let c = contact;
+        rk4(model, c, &mut y, before_end, |s| {
+            for k in 0..4 {
+                if hip(model, k, s) <= 0.0 && failure.is_none() {
+                    failure = Some(format!("hip {k} below ground"));
+                }
+                if c.contains(k) && stance_length(model, k, s) > l * (1.0 + 1e-6) && failure.is_none() {
+                    failure = Some(format!("stance leg {k} longer than rest length: {}", stance_length(model, k, s)));
+                }
+            }
+        });
+        let early = y;
+        rk4(model, c, &mut y, time - t - before_end, |_| {});
+        t = time;
+        if let Some(f) = failure.take() {
+            return Err(f);
+        }
+        if leg == usize::MAX {
+            break;
+        }
+        if touchdown {
+            let rate = (clearance(model, leg, &y) - clearance(model, leg, &early)) / h;
+            if !(rate < 1e-6) {
+                return Err(format!("leg {leg} touches down moving up (rate {rate:+.4e}) at t = {time:.6}"));
+            }
+        } else {
+            let rate = (stance_length(model, leg, &y) - stance_length(model, leg, &early)) / h;
+            if !(rate > -1e-6) {
+                return Err(format!("leg {leg} lifts off shortening (rate {rate:+.4e}) at t = {time:.6}"));
+            }
+        }
+        // The reset at the event: the fixed-foot leg rate.
+        y[state::dalpha(leg)] = model.fixed_foot_rate(leg, &y);
+        contact.toggle(leg);
+    }
+    let mut worst: f64 = 0.0;
+    for i in 0..PERIODIC_DIM {
+        worst = worst.max((y[i + 1] - u[i]).abs());
+    }
+    worst = worst.max(y[state::DY].abs());
+    if !(worst <= 1e-7) {
+        return Err(format!("RK4 stride is not periodic: max |difference| {worst:.3e}"));
+    }
+    Ok(())
+}
