@@ -127,8 +127,12 @@ pub struct Branch {
     /// The branch it bifurcates from, and the bifurcation point.
     pub parent: Option<usize>,
     pub from_bifurcation: Option<usize>,
-    /// When the branch is the mirror image (a leg permutation) of another.
+    /// When the branch is the image of another under a leg permutation
+    /// (`permutation`, an involution: it maps either branch to the other).
     pub mirror_of: Option<usize>,
+    /// The leg swap that maps this branch to `mirror_of`.
+    #[serde(default)]
+    pub permutation: Option<Permutation>,
     pub speed_min: f64,
     pub speed_max: f64,
     pub stop_reason: StopReason,
@@ -352,18 +356,29 @@ impl Atlas {
         merged
     }
 
-    /// The orbit of `gait` at apex speed `speed` exactly: the nearest
-    /// atlas orbits of that gait bracketing the speed, interpolated and
-    /// corrected under the speed constraint in the branch's subspace.
+    /// The orbit of `gait` at apex speed `speed` exactly: the first of
+    /// [`Atlas::solve_all`] (the most stable).
     pub fn solve(&self, model: &Model, gait: Gait, speed: f64) -> Result<Solution, SolveError> {
+        let mut all = self.solve_all(model, gait, speed)?;
+        Ok(all.swap_remove(0))
+    }
+
+    /// Every orbit of `gait` at apex speed `speed` exactly: for each pair
+    /// of consecutive atlas orbits of that gait whose speeds bracket it (on
+    /// different branches, on the symmetry images of a branch, or on one
+    /// branch past its folds), the interpolated guess corrected under the
+    /// speed constraint in the branch's subspace; kept if it is of the
+    /// gait, periodic to 1e-9 and admissible (the corrector refuses
+    /// anything else). Orbits found twice are kept once. Sorted most
+    /// stable first: smallest spectral radius (unknown last), then branch.
+    /// Never empty when `Ok`.
+    pub fn solve_all(&self, model: &Model, gait: Gait, speed: f64) -> Result<Vec<Solution>, SolveError> {
         let absent = || SolveError::GaitAbsent {
             gait,
             speed,
             intervals: self.intervals(gait),
         };
-        // Candidate segments: consecutive orbits of the gait whose speeds
-        // bracket the request (a fold gives two; take both, nearest first).
-        let mut candidates: Vec<(f64, usize, OrbitVector)> = Vec::new();
+        let mut candidates: Vec<(usize, OrbitVector)> = Vec::new();
         for branch in &self.branches {
             for pair in branch.orbits.windows(2) {
                 let (a, b) = (&pair[0], &pair[1]);
@@ -380,43 +395,66 @@ impl Atlas {
                 for i in 0..guess.0.len() {
                     guess.0[i] = (1.0 - w) * lo.orbit.0[i] + w * hi.orbit.0[i];
                 }
-                candidates.push((span, branch.id, guess));
+                candidates.push((branch.id, guess));
             }
         }
         if candidates.is_empty() {
             return Err(absent());
         }
-        candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut found: Vec<Solution> = Vec::new();
         let mut last_reason = String::new();
-        for (_, branch_id, guess) in candidates {
+        for (branch_id, guess) in candidates {
             let subspace = self.branches[branch_id].subspace;
             let corrector = Corrector::default().with_basis(Some(subspace.basis()));
             match corrector.correct(model, &guess, &Constraint::Speed(speed)) {
                 Ok(out) if crate::gait::classify(&out.orbit) == gait => {
-                    let orbit = crate::continuation::describe(model, &out.orbit).map_err(|e| SolveError::Failed {
-                        gait,
-                        speed,
-                        reason: e.to_string(),
-                    })?;
+                    let orbit = match crate::continuation::describe(model, &out.orbit) {
+                        Ok(o) => o,
+                        Err(e) => {
+                            last_reason = e.to_string();
+                            continue;
+                        }
+                    };
                     // Only an orbit that is periodic to 1e-9 is an answer.
-                    if orbit.max_abs_residual <= 1e-9 {
-                        return Ok(Solution {
+                    if !(orbit.max_abs_residual <= 1e-9) {
+                        last_reason = format!("the corrected orbit has residual {:e}", orbit.max_abs_residual);
+                        continue;
+                    }
+                    let seen = found.iter().any(|f| same_orbit(&f.orbit.orbit, &orbit.orbit));
+                    if !seen {
+                        found.push(Solution {
                             orbit,
                             branch: branch_id,
                         });
                     }
-                    last_reason = format!("the corrected orbit has residual {:e}", orbit.max_abs_residual);
                 }
                 Ok(out) => last_reason = format!("the corrected orbit is {}", crate::gait::classify(&out.orbit)),
                 Err(e) => last_reason = e.to_string(),
             }
         }
-        Err(SolveError::Failed {
-            gait,
-            speed,
-            reason: last_reason,
-        })
+        if found.is_empty() {
+            return Err(SolveError::Failed {
+                gait,
+                speed,
+                reason: last_reason,
+            });
+        }
+        let radius = |s: &Solution| s.orbit.spectral_radius.unwrap_or(f64::INFINITY);
+        found.sort_by(|a, b| radius(a).total_cmp(&radius(b)).then(a.branch.cmp(&b.branch)));
+        Ok(found)
     }
+}
+
+/// Whether two orbits are one (the 22 numbers within 1e-7, event times
+/// compared modulo the period).
+fn same_orbit(a: &OrbitVector, b: &OrbitVector) -> bool {
+    use crate::orbit::layout::{wrap_time, PERIOD, PERIODIC_DIM};
+    let states = (0..PERIODIC_DIM).all(|i| (a.0[i] - b.0[i]).abs() <= 1e-7);
+    let period = (a.0[PERIOD] - b.0[PERIOD]).abs() <= 1e-7;
+    let times = (PERIODIC_DIM..PERIOD).all(|i| {
+        (wrap_time(a.0[i], a.period()) - wrap_time(b.0[i], b.period())).abs() <= 1e-7
+    });
+    states && period && times
 }
 
 /// Computes the atlas of `model`.
@@ -575,6 +613,7 @@ fn finish_branch(
         parent,
         from_bifurcation,
         mirror_of,
+        permutation: None,
         speed_min,
         speed_max,
         stop_reason,
@@ -582,29 +621,97 @@ fn finish_branch(
     }
 }
 
-/// The mirror image of a branch under a leg swap: every orbit permuted
-/// and checked to be periodic.
-fn mirror_branch(model: &Model, id: usize, of: &Branch, swap: Permutation, from_bifurcation: Option<usize>) -> Branch {
-    let orbits = of
+/// The image of a branch under a leg swap: every orbit permuted and kept
+/// only if it is periodic (1e-9) and admissible. A leg permutation keeps
+/// the gait label (which pairs are synchronised, the sign of dphi).
+fn mirror_branch(
+    model: &Model,
+    id: usize,
+    of: &Branch,
+    swap: Permutation,
+    parent: Option<usize>,
+    from_bifurcation: Option<usize>,
+) -> Branch {
+    let orbits: Vec<BranchOrbit> = of
         .orbits
         .iter()
         .filter_map(|o| {
             let image = swap.apply(&o.orbit);
-            let r = crate::orbit::stride::residual(model, &image.0).ok()?;
-            let max = crate::orbit::stride::max_abs(&r);
-            (max <= 1e-9).then(|| BranchOrbit::new(image, o.mean_speed, o.multipliers.clone(), o.stable, max))
+            let (record, admissibility) = crate::orbit::admissible::evaluate(model, &image.0).ok()?;
+            let max = crate::orbit::stride::max_abs(&record.residual);
+            (max <= 1e-9 && admissibility.is_admissible())
+                .then(|| BranchOrbit::new(image, o.mean_speed, o.multipliers.clone(), o.stable, max))
         })
         .collect();
-    finish_branch(
+    Branch {
         id,
-        of.subspace,
-        of.parent,
+        gait: of.gait,
+        gaits: of.gaits.clone(),
+        subspace: of.subspace,
+        parent,
         from_bifurcation,
-        Some(of.id),
-        of.stop_reason.clone(),
+        mirror_of: Some(of.id),
+        permutation: Some(swap),
+        speed_min: orbits.iter().map(|o| o.speed).fold(f64::INFINITY, f64::min),
+        speed_max: orbits.iter().map(|o| o.speed).fold(f64::NEG_INFINITY, f64::max),
+        stop_reason: match &of.stop_reason {
+            // The condition fails on the image of the leg.
+            StopReason::Inadmissible(check) => StopReason::Inadmissible(crate::orbit::Check {
+                leg: check.leg.map(|leg| Leg::ALL[swap.map(leg.index())]),
+                ..*check
+            }),
+            other => other.clone(),
+        },
         orbits,
-    )
+    }
 }
+
+/// Adds every image of every branch under the leg swaps that give a
+/// distinct gait of the same model ([`Subspace::distinct_images`]) that
+/// the tree has not found itself: the second hind-leg lead of a
+/// half-bound seeded by homotopy, the other footfall orders of a gallop.
+/// An image whose curve is already a branch is not added again.
+fn add_images(model: &Model, branches: &mut Vec<Branch>, threads: usize) {
+    let originals: Vec<(usize, Permutation)> = branches
+        .iter()
+        .filter(|b| b.mirror_of.is_none())
+        .flat_map(|b| b.subspace.distinct_images().iter().map(move |&p| (b.id, p)))
+        .filter(|&(id, p)| {
+            // Already present: recorded as this branch's image, or the
+            // curve of another branch passes through the image's middle.
+            let recorded = branches
+                .iter()
+                .any(|c| c.mirror_of == Some(id) && c.permutation == Some(p));
+            let b = &branches[id];
+            let probe = b.orbits.get(b.orbits.len() / 2).map(|o| p.apply(&o.orbit));
+            let walked = probe.is_some_and(|probe| {
+                // (On the branch itself: the swap maps it to itself, as on a
+                // stub that runs next to a more symmetric subspace.)
+                branches.iter().any(|c| {
+                    c.subspace == b.subspace && {
+                        let curve: Vec<OrbitVector> = c.orbits.iter().map(|o| o.orbit).collect();
+                        lies_on(&probe, &curve)
+                    }
+                })
+            });
+            !recorded && !walked
+        })
+        .collect();
+    let images = parallel_map(&originals, threads, |&(id, p)| {
+        let of = &branches[id];
+        mirror_branch(model, 0, of, p, of.parent, None)
+    });
+    for mut image in images {
+        if image.orbits.is_empty() || branches.len() >= MAX_BRANCHES + MAX_IMAGES {
+            continue;
+        }
+        image.id = branches.len();
+        branches.push(image);
+    }
+}
+
+/// Most image branches added to an atlas beyond [`MAX_BRANCHES`].
+const MAX_IMAGES: usize = 48;
 
 fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
     let settings = Settings {
@@ -890,16 +997,7 @@ fn walked_before(curves: &[Curve], task: &Task) -> Option<usize> {
     // The start and its mirror images under the leg swaps that keep the
     // subspace (a homotopy sample can land on the mirror image of a
     // branch; a pitchfork daughter's mirror is a branch of its own).
-    let swaps: &[Permutation] = match task.subspace {
-        Subspace::FrontSync => &[Permutation::SwapHind],
-        Subspace::HindSync => &[Permutation::SwapFront],
-        Subspace::Full => &[
-            Permutation::SwapHind,
-            Permutation::SwapFront,
-            Permutation::SwapLeftRight,
-        ],
-        _ => &[],
-    };
+    let swaps = task.subspace.distinct_images();
     let starts: Vec<OrbitVector> = std::iter::once(task.start)
         .chain(swaps.iter().map(|p| p.apply(&task.start)))
         .collect();
@@ -1011,7 +1109,7 @@ fn grow_tree(
                 .mirror()
                 {
                     let mirror_id = branches.len();
-                    let mirror = mirror_branch(model, mirror_id, &branches[id], swap, Some(bif));
+                    let mirror = mirror_branch(model, mirror_id, &branches[id], swap, branches[id].parent, Some(bif));
                     orbit_count += mirror.orbits.len();
                     curves.push(Curve::of(&mirror, 0));
                     branches.push(mirror);
@@ -1076,6 +1174,7 @@ fn grow_tree(
         }
         tasks = next;
     }
+    add_images(model, &mut branches, options.threads);
     for b in &mut bifurcations {
         b.daughters.sort_unstable();
     }

@@ -321,37 +321,48 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 ..AtlasOptions::default()
             };
             let atlas = compute_with_progress(&model, &options)?;
-            let solution = atlas.solve(&model, gait, speed).map_err(|e| match (&e, &units) {
+            let solutions = atlas.solve_all(&model, gait, speed).map_err(|e| match (&e, &units) {
                 (SolveError::GaitAbsent { gait, speed, intervals }, Some(units)) => {
                     CliError::Compute(crate::robot::absent_message(*gait, *speed, intervals, units))
                 }
                 _ => CliError::Compute(e.to_string()),
             })?;
-            let symmetries = crate::gait::symmetries(&model, &solution.orbit.orbit);
-            let si = units.map(|units| {
+            // Every orbit of the gait at the speed, most stable first; the
+            // first one's fields also at the top level.
+            let one = |solution: &crate::atlas::Solution| {
+                let o = &solution.orbit;
+                let si = units.map(|units| {
+                    serde_json::json!({
+                        "period_s": o.period * units.time,
+                        "speed_m_per_s": o.speed * units.speed,
+                        "mean_speed_m_per_s": o.mean_speed * units.speed,
+                        "units": units,
+                    })
+                });
                 serde_json::json!({
-                    "period_s": solution.orbit.period * units.time,
-                    "speed_m_per_s": solution.orbit.speed * units.speed,
-                    "mean_speed_m_per_s": solution.orbit.mean_speed * units.speed,
-                    "units": units,
+                    "si": si,
+                    "gait": gait,
+                    "orbit": o.orbit,
+                    "speed": o.speed,
+                    "mean_speed": o.mean_speed,
+                    "period": o.period,
+                    "dphi": o.dphi,
+                    "max_abs_residual": o.max_abs_residual,
+                    "multipliers": o.multipliers,
+                    "stable": o.stable,
+                    "spectral_radius": o.spectral_radius,
+                    "footfalls": o.footfalls,
+                    "suspension": o.suspension,
+                    "symmetries": crate::gait::symmetries(&model, &o.orbit),
+                    "branch": solution.branch,
                 })
-            });
-            print_json(&serde_json::json!({
-                "robot": robot,
-                "parameters_used": model.params,
-                "si": si,
-                "gait": gait,
-                "orbit": solution.orbit.orbit,
-                "speed": solution.orbit.speed,
-                "mean_speed": solution.orbit.mean_speed,
-                "period": solution.orbit.period,
-                "dphi": solution.orbit.dphi,
-                "max_abs_residual": solution.orbit.max_abs_residual,
-                "multipliers": solution.orbit.multipliers,
-                "stable": solution.orbit.stable,
-                "symmetries": symmetries,
-                "branch": solution.branch,
-            }))
+            };
+            let all: Vec<serde_json::Value> = solutions.iter().map(one).collect();
+            let mut output = all[0].clone();
+            output["robot"] = serde_json::json!(robot);
+            output["parameters_used"] = serde_json::json!(model.params);
+            output["orbits"] = serde_json::Value::Array(all);
+            print_json(&output)
         }
         Command::Locus {
             point,

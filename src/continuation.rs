@@ -322,6 +322,29 @@ pub fn continue_branch(
                     }
                 }
             }
+            Err(CorrectError::EventOrder(message)) => {
+                // Newton was stopped from moving a stance across t = 0: the
+                // branch may leave the admissible set within this step.
+                // Let the iterates cross to see where it goes.
+                let crossed = relaxed_step(model, &corrector, last, ds).and_then(|c| {
+                    let check = c.admissibility.violation()?;
+                    Some((c.orbit, check))
+                });
+                let exit = crossed.map(|failed| locate_exit(model, subspace, &corrector, last, ds, failed));
+                match exit {
+                    Some(Exit::Located(p, check)) => {
+                        points.push(*p);
+                        break StopReason::Inadmissible(check);
+                    }
+                    Some(Exit::AtLast(check)) => break StopReason::Inadmissible(check),
+                    _ => {
+                        ds *= 0.5;
+                        if ds < settings.min_step {
+                            break StopReason::EventOrderChanged(message);
+                        }
+                    }
+                }
+            }
             Err(e) => {
                 ds *= 0.5;
                 if ds < settings.min_step {
@@ -337,6 +360,32 @@ pub fn continue_branch(
     Trace { subspace, points, stop }
 }
 
+/// The corrector that reports admissibility instead of refusing and lets
+/// Newton's iterates carry a stance across t = 0: for finding and
+/// locating where a branch leaves the admissible set.
+fn relaxed(corrector: &Corrector) -> Corrector {
+    Corrector {
+        require_admissible: false,
+        hold_pattern: false,
+        ..corrector.clone()
+    }
+}
+
+/// The pseudo-arclength correction at arclength `s` from `last`, by the
+/// [`relaxed`] corrector.
+fn relaxed_step(model: &Model, corrector: &Corrector, last: &Point, s: f64) -> Option<Corrected> {
+    let mut guess = last.orbit;
+    for i in 0..ORBIT_DIM {
+        guess.0[i] += s * last.tangent[i];
+    }
+    let constraint = Constraint::Arclength {
+        tangent: last.tangent.clone(),
+        origin: last.orbit.0,
+        step: s,
+    };
+    relaxed(corrector).correct(model, &guess, &constraint).ok()
+}
+
 /// Where a branch leaves the admissible set within one step.
 enum Exit {
     /// The boundary point (admissible, its margin of the failing condition
@@ -350,14 +399,21 @@ enum Exit {
 }
 
 /// Most corrections spent locating a boundary point.
-const MAX_EXIT_ITERATIONS: usize = 60;
+const MAX_EXIT_ITERATIONS: usize = 40;
 
-/// Locates, by regula falsi (Illinois) on the arclength `s` in `(0, ds)`,
-/// the orbit where the branch through `last` (tangent `last.tangent`)
-/// stops being admissible: where the margin of `failing.condition`
-/// reaches zero. Each trial is a pseudo-arclength correction that reports
-/// admissibility instead of refusing; the bracket keeps an admissible
-/// orbit at its lower end, so no orbit past the boundary is returned.
+/// Locates the orbit where the branch through `last` (tangent
+/// `last.tangent`) stops being admissible within the arclength step `ds`:
+/// where the margin of `failing.condition` reaches zero. Each trial is a
+/// pseudo-arclength correction at arclength `s` that reports admissibility
+/// instead of refusing. The bracket `[lo, hi]` keeps an admissible orbit
+/// with a non-negative margin at `lo`, so no orbit past the boundary is
+/// returned.
+///
+/// The margin is smooth on the admissible side but not across the
+/// boundary (past it the orbit is recorded in another event pattern, or
+/// the correction fails), so the next trial is a secant step through the
+/// two latest admissible trials (superlinear), kept inside the bracket,
+/// and a bisection where that is not possible or the last trial failed.
 fn locate_exit(
     model: &Model,
     subspace: Subspace,
@@ -366,23 +422,8 @@ fn locate_exit(
     ds: f64,
     (failed, failing): (OrbitVector, Check),
 ) -> Exit {
-    let relaxed = Corrector {
-        require_admissible: false,
-        ..corrector.clone()
-    };
     let condition = failing.condition;
-    let at = |s: f64| -> Option<Corrected> {
-        let mut guess = last.orbit;
-        for i in 0..ORBIT_DIM {
-            guess.0[i] += s * last.tangent[i];
-        }
-        let constraint = Constraint::Arclength {
-            tangent: last.tangent.clone(),
-            origin: last.orbit.0,
-            step: s,
-        };
-        relaxed.correct(model, &guess, &constraint).ok()
-    };
+    let at = |s: f64| relaxed_step(model, corrector, last, s);
     let Ok(record) = simulate(model, &corrector.solver, &last.orbit.0) else {
         return Exit::NotFound;
     };
@@ -390,68 +431,67 @@ fn locate_exit(
     if !start.is_admissible() {
         return Exit::NotFound;
     }
-    let threshold = 1e-3 * condition.tolerance().max(1e-12);
-    let (mut lo, mut g_lo) = (0.0, start.check(condition).margin);
-    if g_lo <= threshold {
+    // Close enough to zero: a tenth of the condition's tolerance.
+    let target = (0.1 * condition.tolerance()).max(1e-12);
+    let mut lo = (0.0, start.check(condition).margin);
+    if lo.1 <= target {
         return Exit::AtLast(failing);
     }
-    let (mut hi, mut g_hi) = (ds, failing.margin);
-    let mut hi_orbit = Some(failed);
+    let mut previous: Option<(f64, f64)> = None;
+    let mut hi = ds;
+    // The nearest converged trial past the boundary, for the jump test.
+    let mut beyond: Option<(f64, OrbitVector)> = Some((ds, failed));
     let mut best: Option<Corrected> = None;
-    let mut stale = 0i32;
+    let mut bisect = false;
     for _ in 0..MAX_EXIT_ITERATIONS {
-        let width = hi - lo;
-        if g_lo <= threshold || width <= 1e-12 * ds {
+        let width = hi - lo.0;
+        if lo.1 <= target || width <= 1e-13 * ds {
             break;
         }
-        // Regula falsi inside the middle 90 % of the bracket (Illinois
-        // halving of a stale end keeps it superlinear), else bisection.
-        let s = if g_lo > 0.0 && g_hi < 0.0 {
-            (lo - g_lo * width / (g_hi - g_lo)).clamp(lo + 0.05 * width, hi - 0.05 * width)
-        } else {
-            lo + 0.5 * width
+        let secant = previous.and_then(|(s0, g0)| {
+            let s = lo.0 - lo.1 * (lo.0 - s0) / (lo.1 - g0);
+            (s.is_finite() && s > lo.0 && s < hi).then_some(s)
+        });
+        let s = match secant {
+            // Aim a hair past the root so the bracket closes from above too.
+            Some(s) if !bisect => (s + 1e-3 * (s - lo.0)).min(lo.0 + 0.99 * width),
+            _ => lo.0 + 0.5 * width,
         };
-        match at(s) {
-            Some(c) if c.admissibility.is_admissible() => {
-                lo = s;
-                g_lo = c.admissibility.check(condition).margin;
+        let trial = at(s);
+        match trial {
+            Some(c) if c.admissibility.is_admissible() && c.admissibility.check(condition).margin >= 0.0 => {
+                previous = Some(lo);
+                lo = (s, c.admissibility.check(condition).margin);
                 best = Some(c);
-                if stale < 0 {
-                    g_hi *= 0.5;
-                }
-                stale = -1;
+                bisect = false;
             }
             Some(c) => {
                 hi = s;
-                hi_orbit = Some(c.orbit);
-                let g = c.admissibility.check(condition).margin;
-                g_hi = if g < 0.0 { g } else { g_hi };
-                if stale > 0 {
-                    g_lo *= 0.5;
-                }
-                stale = 1;
+                beyond = Some((s, c.orbit));
+                bisect = false;
             }
             None => {
                 hi = s;
-                hi_orbit = None;
+                bisect = true;
             }
         }
     }
-    let past = at(hi).and_then(|c| c.admissibility.violation()).unwrap_or(failing);
+    let past = beyond
+        .as_ref()
+        .and_then(|(s, _)| at(*s))
+        .and_then(|c| c.admissibility.violation())
+        .unwrap_or(failing);
     let Some(best) = best else {
-        // Nothing admissible past the last point: it is the boundary if the
-        // bracket closed on it.
-        return if hi <= 1e-9 * ds {
-            Exit::AtLast(past)
-        } else {
-            Exit::NotFound
-        };
+        return Exit::NotFound;
     };
-    // A boundary, not a jump: the orbits on both sides of the closed
-    // bracket lie next to each other (|du| is about ds along the branch).
-    let continuous = hi_orbit.is_some_and(|h| {
+    if !(lo.1 <= target || hi - lo.0 <= 1e-9 * ds) {
+        return Exit::NotFound;
+    }
+    // A boundary, not a jump: the nearest orbit past it lies next to the
+    // boundary orbit (|du| is about the arclength along the branch).
+    let continuous = beyond.is_some_and(|(s, h)| {
         let gap: f64 = (0..ORBIT_DIM).map(|i| (h.0[i] - best.orbit.0[i]).powi(2)).sum::<f64>().sqrt();
-        gap <= 4.0 * (hi - lo) + 1e-7
+        gap <= 4.0 * (s - lo.0) + 1e-6
     });
     if !continuous {
         return Exit::NotFound;

@@ -211,7 +211,8 @@ pub fn suspension(orbit: &OrbitVector) -> Suspension {
 }
 
 /// A leg permutation sigma acting on the layout.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Permutation {
     /// (BL BR): swap the hind pair.
     SwapHind,
@@ -361,6 +362,25 @@ impl Subspace {
             Subspace::FrontSync => "front_sync",
             Subspace::HindSync => "hind_sync",
             Subspace::Full => "full",
+        }
+    }
+
+    /// The leg swaps that map an orbit of this subspace to a different
+    /// orbit of the same model: the left/right swaps (exact symmetries of
+    /// every model, left and right legs being identical) that do not fix
+    /// the subspace pointwise. Each image of a gallop has its own footfall
+    /// order (e.g. transverse and rotary); the hind/front swap is not a
+    /// symmetry of the model and is not among them.
+    pub fn distinct_images(self) -> &'static [Permutation] {
+        match self {
+            Subspace::FrontSync => &[Permutation::SwapHind],
+            Subspace::HindSync => &[Permutation::SwapFront],
+            Subspace::Full => &[
+                Permutation::SwapHind,
+                Permutation::SwapFront,
+                Permutation::SwapLeftRight,
+            ],
+            Subspace::Vertical | Subspace::Pronking | Subspace::Bounding => &[],
         }
     }
 

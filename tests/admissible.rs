@@ -2,46 +2,23 @@
 //! over all orbits with the core's own test ([`gaitd::orbit::admissible`])
 //! and, on a sample, by an independent referee (RK4 and finite
 //! differences, `common::referee`). The old failures (orbits recorded from
-//! inside a stance, upward touchdowns) are rejected with the right reason.
+//! inside a stance, upward touchdowns) are rejected with the right reason;
+//! every symmetry image of a branch is the stated permutation of it; every
+//! footfall order of a gallop is reachable.
 
 mod common;
 
-use gaitd::atlas::{compute, Atlas, AtlasOptions};
-use gaitd::continuation::Silent;
-use gaitd::model::{Model, ModelParams};
-use gaitd::orbit::admissible::assess;
-use gaitd::orbit::stride::{max_abs, simulate};
-use gaitd::integrate::Dop853;
+use std::collections::BTreeSet;
 
-/// Asserts every orbit of `atlas` is periodic and admissible; referees
-/// every `stride`-th orbit independently. Returns the orbit count.
-pub fn assert_admissible(model: &Model, atlas: &Atlas, stride: usize) -> usize {
-    let mut count = 0;
-    let mut refereed = 0;
-    for branch in &atlas.branches {
-        for (i, o) in branch.orbits.iter().enumerate() {
-            let record = simulate(model, &Dop853::default(), &o.orbit.0).unwrap();
-            assert!(max_abs(&record.residual) <= 1e-9, "branch {} orbit {i}: residual", branch.id);
-            let a = assess(model, &o.orbit.0, &record);
-            assert!(
-                a.is_admissible(),
-                "branch {} ({}) orbit {i} at speed {}: {}",
-                branch.id,
-                branch.gait,
-                o.speed,
-                a.violation().unwrap()
-            );
-            if count % stride == 0 {
-                common::referee::referee(model, &o.orbit)
-                    .unwrap_or_else(|e| panic!("branch {} orbit {i} at speed {}: referee: {e}", branch.id, o.speed));
-                refereed += 1;
-            }
-            count += 1;
-        }
-    }
-    eprintln!("{count} orbits admissible, {refereed} refereed independently");
-    count
-}
+use gaitd::atlas::{compute, Atlas, AtlasOptions, SolveError};
+use gaitd::continuation::{Silent, StopReason};
+use gaitd::gait::{footfalls, Gait, Subspace};
+use gaitd::model::{Leg, Model, ModelParams};
+use gaitd::orbit::admissible::{evaluate, Condition};
+use gaitd::orbit::stride::max_abs;
+use gaitd::orbit::{Constraint, CorrectError, Corrector, OrbitVector};
+
+use common::referee::assert_admissible;
 
 fn atlas_of(params: ModelParams) -> (Model, Atlas) {
     let model = params.build().unwrap();
@@ -49,14 +26,193 @@ fn atlas_of(params: ModelParams) -> (Model, Atlas) {
     (model, atlas)
 }
 
-#[test]
-fn lb_06_atlas_is_admissible() {
-    let (model, atlas) = atlas_of(ModelParams {
-        com_from_hind_hip: 0.6,
+fn com_at(lb: f64) -> ModelParams {
+    ModelParams {
+        com_from_hind_hip: lb,
         ..ModelParams::default()
-    });
-    for b in &atlas.branches {
-        eprintln!("branch {} {} {:?} {} orbits {:.3}..{:.3} stop {:?}", b.id, b.gait, b.subspace, b.orbits.len(), b.speed_min, b.speed_max, b.stop_reason);
     }
+}
+
+/// The orbits the code before the admissibility check recorded in the
+/// lb = 0.6 atlas and returned for BG at speed 5 (tests/data).
+fn old_failures() -> serde_json::Value {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/inadmissible_lb06.json");
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn orbit_of(value: &serde_json::Value) -> OrbitVector {
+    let v: Vec<f64> = value["orbit"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    OrbitVector::from_slice(&v).unwrap()
+}
+
+#[test]
+fn old_failures_are_rejected_with_the_right_reason() {
+    let model = com_at(0.6).build().unwrap();
+    let data = old_failures();
+    for (key, condition) in [
+        ("stance_at_section", Condition::FlightApex),
+        ("upward_touchdown", Condition::DownwardTouchdown),
+        ("old_bg_at_5", Condition::FlightApex),
+    ] {
+        let orbit = orbit_of(&data[key]);
+        let (record, admissibility) = evaluate(&model, &orbit.0).unwrap();
+        // Periodic: the residuals cannot tell.
+        assert!(max_abs(&record.residual) <= 1e-9, "{key}");
+        let violation = admissibility.violation().unwrap_or_else(|| panic!("{key} passed"));
+        assert_eq!(violation.condition, condition, "{key}: {violation}");
+        // The independent referee agrees.
+        assert!(common::referee::referee(&model, &orbit).is_err(), "{key}");
+        // The corrector refuses to return it, naming the condition.
+        match Corrector::default().correct(&model, &orbit, &Constraint::None) {
+            Err(CorrectError::Inadmissible { check, .. }) => assert_eq!(check.condition, condition, "{key}"),
+            other => panic!("{key}: the corrector answered {other:?}"),
+        }
+    }
+    // The upward touchdown is the one the issue describes: a foot coming up
+    // through the ground at about +2 (sqrt(g l0)).
+    let (_, a) = evaluate(&model, &orbit_of(&data["upward_touchdown"]).0).unwrap();
+    let td = a.check(Condition::DownwardTouchdown);
+    assert!(-td.margin > 1.0, "{td}");
+}
+
+#[test]
+fn lb_06_every_orbit_is_a_gait_and_bg_at_5_is_absent() {
+    let (model, atlas) = atlas_of(com_at(0.6));
     assert_admissible(&model, &atlas, 10);
+    // Branches end where they leave the admissible set, at a located
+    // boundary point whose margin is zero to the condition's tolerance.
+    let ends: Vec<_> = atlas
+        .branches
+        .iter()
+        .filter_map(|b| match &b.stop_reason {
+            StopReason::Inadmissible(check) => Some((b, check)),
+            _ => None,
+        })
+        .collect();
+    assert!(!ends.is_empty());
+    for (b, check) in &ends {
+        let last = b.orbits.last().unwrap();
+        let (_, a) = evaluate(&model, &last.orbit.0).unwrap();
+        let margin = a.check(check.condition).margin;
+        assert!(margin.abs() <= 1e-6, "branch {}: {} margin {margin:e} at its end", b.id, check.condition.name());
+    }
+    match atlas.solve(&model, Gait::BG, 5.0) {
+        Err(SolveError::GaitAbsent { intervals, .. }) => {
+            assert!(!intervals.is_empty());
+            assert!(intervals.iter().all(|&(a, b)| !(a <= 5.0 && 5.0 <= b)));
+            assert_eq!(intervals, atlas.intervals(Gait::BG));
+        }
+        Ok(s) => {
+            // If it exists it is an admissible BG orbit at exactly 5.
+            assert_eq!(s.orbit.gait, Gait::BG);
+            assert!((s.orbit.speed - 5.0).abs() <= 1e-9);
+            assert!(evaluate(&model, &s.orbit.orbit.0).unwrap().1.is_admissible());
+        }
+        Err(e) => panic!("{e}"),
+    }
+}
+
+#[test]
+fn lb_04_every_orbit_is_a_gait() {
+    let (model, atlas) = atlas_of(com_at(0.4));
+    assert_admissible(&model, &atlas, 10);
+}
+
+/// Every image branch is its original under the recorded permutation,
+/// orbit by orbit (and each image orbit is periodic and admissible).
+fn assert_images_are_permutations(model: &Model, atlas: &Atlas) -> usize {
+    let mut images = 0;
+    for b in atlas.branches.iter().filter(|b| b.mirror_of.is_some()) {
+        let of = &atlas.branches[b.mirror_of.unwrap()];
+        let p = b.permutation.expect("an image records its permutation");
+        assert_eq!(of.subspace, b.subspace);
+        let originals: Vec<OrbitVector> = of.orbits.iter().map(|o| p.apply(&o.orbit)).collect();
+        for o in &b.orbits {
+            let (record, a) = evaluate(model, &o.orbit.0).unwrap();
+            assert!(max_abs(&record.residual) <= 1e-9);
+            assert!(a.is_admissible());
+            assert!(
+                originals.iter().any(|x| x.0 == o.orbit.0),
+                "branch {} is not {:?} of branch {}",
+                b.id,
+                p,
+                of.id
+            );
+            // The permutation is an involution: it maps the image back.
+            assert!(of.orbits.iter().any(|x| x.orbit.0 == p.apply(&o.orbit).0));
+        }
+        images += 1;
+    }
+    images
+}
+
+#[test]
+fn reference_images_and_every_gallop_footfall_order() {
+    let (model, atlas) = atlas_of(ModelParams::default());
+    assert_admissible(&model, &atlas, 10);
+    let images = assert_images_are_permutations(&model, &atlas);
+    // Half-bounds: one image each; gallops: three each.
+    let gallops: Vec<_> = atlas
+        .branches
+        .iter()
+        .filter(|b| b.subspace == Subspace::Full && b.mirror_of.is_none())
+        .collect();
+    assert!(!gallops.is_empty());
+    for g in &gallops {
+        let n = atlas.branches.iter().filter(|b| b.mirror_of == Some(g.id)).count();
+        assert_eq!(n, 3, "gallop branch {} has {n} images", g.id);
+    }
+    assert!(images >= 3 * gallops.len());
+    // At a speed inside GG's interval every footfall order of the gallop
+    // is an answer: the four images of one orbit.
+    let (lo, hi) = atlas.intervals(Gait::GG)[0];
+    let speed = 0.5 * (lo + hi);
+    let solutions = atlas.solve_all(&model, Gait::GG, speed).unwrap();
+    let orders: BTreeSet<[Leg; 4]> = solutions.iter().map(|s| s.orbit.footfalls).collect();
+    let first = &solutions[0].orbit.orbit;
+    let expected: BTreeSet<[Leg; 4]> = std::iter::once(footfalls(first))
+        .chain(Subspace::Full.distinct_images().iter().map(|p| footfalls(&p.apply(first))))
+        .collect();
+    assert_eq!(expected.len(), 4, "{expected:?}");
+    assert!(orders.is_superset(&expected), "reached {orders:?}, expected {expected:?}");
+    for s in &solutions {
+        assert_eq!(s.orbit.gait, Gait::GG);
+        assert!((s.orbit.speed - speed).abs() <= 1e-9);
+        assert!(evaluate(&model, &s.orbit.orbit.0).unwrap().1.is_admissible());
+    }
+    // Most stable first.
+    let radii: Vec<f64> = solutions.iter().map(|s| s.orbit.spectral_radius.unwrap_or(f64::INFINITY)).collect();
+    assert!(radii.windows(2).all(|w| w[0] <= w[1]), "{radii:?}");
+}
+
+#[test]
+fn lb_04_bg_and_be_coexist_and_all_orbits_are_answered() {
+    let (model, atlas) = atlas_of(com_at(0.4));
+    let bg = atlas.intervals(Gait::BG);
+    let be = atlas.intervals(Gait::BE);
+    // A speed where both bounding gaits exist, if the atlas has one.
+    let both = bg.iter().flat_map(|&(a, b)| be.iter().map(move |&(c, d)| (a.max(c), b.min(d)))).find(|(a, b)| b - a > 0.05);
+    eprintln!("lb = 0.4: BG {bg:?}, BE {be:?}, both {both:?}");
+    for gait in [Gait::BG, Gait::BE] {
+        // (An interval of one orbit, where the gait holds at a single
+        // atlas orbit between others, has no bracketing segment.)
+        for &(a, b) in atlas.intervals(gait).iter().filter(|(a, b)| b - a > 1e-6) {
+            let speed = 0.5 * (a + b);
+            let solutions = atlas.solve_all(&model, gait, speed).unwrap();
+            let on_branches: BTreeSet<usize> = solutions.iter().map(|s| s.branch).collect();
+            eprintln!("{gait} at {speed:.3}: {} orbits on branches {on_branches:?}", solutions.len());
+            for s in &solutions {
+                assert_eq!(s.orbit.gait, gait);
+                assert!((s.orbit.speed - speed).abs() <= 1e-9);
+                assert!(evaluate(&model, &s.orbit.orbit.0).unwrap().1.is_admissible());
+            }
+            // Distinct orbits.
+            for (i, x) in solutions.iter().enumerate() {
+                for y in &solutions[i + 1..] {
+                    let d: f64 = (0..13).map(|k| (x.orbit.orbit.0[k] - y.orbit.orbit.0[k]).abs()).fold(0.0, f64::max);
+                    assert!(d > 1e-7);
+                }
+            }
+        }
+    }
 }

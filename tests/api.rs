@@ -905,6 +905,7 @@ impl Engine for ReferenceEngine {
             parent: None,
             from_bifurcation: None,
             mirror_of: None,
+            permutation: None,
             speed_min: orbit.speed,
             speed_max: orbit.speed,
             stop_reason: gaitd::continuation::StopReason::SpeedLimit,
@@ -932,13 +933,13 @@ impl Engine for ReferenceEngine {
         model: &Model,
         gait: gaitd::gait::Gait,
         speed: f64,
-    ) -> Result<gaitd::atlas::Solution, gaitd::atlas::SolveError> {
+    ) -> Result<Vec<gaitd::atlas::Solution>, gaitd::atlas::SolveError> {
         self.solves.fetch_add(1, Ordering::SeqCst);
         if gait == gaitd::gait::Gait::PF && speed == PF_ORBIT[0] {
-            return Ok(gaitd::atlas::Solution {
+            return Ok(vec![gaitd::atlas::Solution {
                 orbit: reference_orbit(model),
                 branch: 0,
-            });
+            }]);
         }
         Err(gaitd::atlas::SolveError::GaitAbsent {
             gait,

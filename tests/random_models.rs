@@ -2,7 +2,8 @@
 //! "Supported models"): each gets an atlas and, for a gait and speed drawn
 //! at random, either an orbit of exactly that gait and speed with residual
 //! at most 1e-9, or a "gait does not exist here" answer naming the speed
-//! intervals where it does. Never a hang, never another failure.
+//! intervals where it does. Never a hang, never another failure. Every
+//! orbit of every atlas is admissible (MODEL.md §2).
 
 use std::sync::mpsc;
 use std::time::Duration;
@@ -10,33 +11,10 @@ use std::time::Duration;
 use gaitd::atlas::{compute, AtlasOptions, SolveError};
 use gaitd::continuation::Silent;
 use gaitd::gait::{classify, Gait};
-use gaitd::model::ModelParams;
 use gaitd::orbit::stride::{max_abs, residual};
 
-/// SplitMix64: ten reproducible draws need no random-number crate.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn within(&mut self, (lo, hi): (f64, f64)) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
-
-/// The supported ranges (also in the README).
-const LEG_STIFFNESS: (f64, f64) = (8.0, 14.0);
-const SWING_STIFFNESS: (f64, f64) = (15.0, 25.0);
-const PITCH_INERTIA: (f64, f64) = (1.5, 2.5);
-const LEG_LENGTH: (f64, f64) = (0.9, 1.1);
-const COM_FROM_HIND_HIP: (f64, f64) = (0.45, 0.55);
-const STIFFNESS_RATIO: (f64, f64) = (0.8, 1.25);
+mod common;
+use common::random::{model_params, SplitMix};
 
 /// Longest an atlas of one model may take before it counts as a hang
 /// (they take 1-15 s; this is a guard, not a benchmark).
@@ -47,14 +25,7 @@ fn ten_random_models_get_an_orbit_or_a_clear_absence() {
     let mut rng = SplitMix(20261213);
     let mut answered = 0;
     for case in 0..10 {
-        let params = ModelParams {
-            leg_stiffness: rng.within(LEG_STIFFNESS),
-            swing_stiffness: rng.within(SWING_STIFFNESS),
-            pitch_inertia: rng.within(PITCH_INERTIA),
-            leg_length: rng.within(LEG_LENGTH),
-            com_from_hind_hip: rng.within(COM_FROM_HIND_HIP),
-            stiffness_ratio: rng.within(STIFFNESS_RATIO),
-        };
+        let params = model_params(&mut rng);
         let gait = Gait::ALL[(rng.next() * 9.0) as usize % 9];
         let speed = rng.within((0.5, 6.0));
         let model = params.build().expect("inside the supported ranges");
@@ -72,6 +43,9 @@ fn ten_random_models_get_an_orbit_or_a_clear_absence() {
         let (atlas, solved) = outcome.unwrap_or_else(|e| panic!("case {case}: atlas failed for {params:?}: {e}"));
         let orbits: usize = atlas.branches.iter().map(|b| b.orbits.len()).sum();
         assert!(orbits > 0, "case {case}: empty atlas for {params:?}");
+        // Every orbit of the atlas is a gait (MODEL.md §2), a sample of
+        // them refereed by an independent integrator.
+        common::referee::assert_admissible(&model, &atlas, 25);
         let found = solved.is_ok();
         match solved {
             Ok(solution) => {

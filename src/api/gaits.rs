@@ -229,15 +229,20 @@ async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitReq
         robot,
     } = resolve(request)?;
     let model_id = state.store.upsert_model(&params).await?;
-    if let Some(orbit) = state.store.solved_orbit(&model_id, gait, speed).await? {
-        let body = match &robot {
-            None => orbits::orbit_body(&orbit),
-            Some(r) => {
-                let mut body = orbits::scaled_orbit_body(&orbit, &params, &r.robot.scaling());
-                add_robot(&mut body, &params, r);
-                body
-            }
+    let solved = state.store.solved_orbits(&model_id, gait, speed).await?;
+    if !solved.is_empty() {
+        // Every orbit of the gait at the speed under `orbits`, most stable
+        // first; the first one's fields also at the top level.
+        let one = |orbit| match &robot {
+            None => orbits::orbit_body(orbit),
+            Some(r) => orbits::scaled_orbit_body(orbit, &params, &r.robot.scaling()),
         };
+        let all: Vec<Value> = solved.iter().map(one).collect();
+        let mut body = all[0].clone();
+        body["orbits"] = Value::Array(all);
+        if let Some(r) = &robot {
+            add_robot(&mut body, &params, r);
+        }
         return Ok((StatusCode::OK, Json(body)).into_response());
     }
     if let Some(atlas) = state.jobs.ready_atlas(&model_id).await? {

@@ -50,9 +50,10 @@ pub trait Engine: Send + Sync + 'static {
     /// The atlas of a model; must return [`AtlasError::Cancelled`] soon
     /// after `observer.cancelled()` turns true.
     fn atlas(&self, model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError>;
-    /// The orbit of `gait` at apex speed `speed`.
-    fn solve(&self, atlas: &Atlas, model: &Model, gait: Gait, speed: f64) -> Result<Solution, SolveError> {
-        atlas.solve(model, gait, speed)
+    /// Every orbit of `gait` at apex speed `speed`, the first to lead
+    /// the answer first ([`Atlas::solve_all`]).
+    fn solve(&self, atlas: &Atlas, model: &Model, gait: Gait, speed: f64) -> Result<Vec<Solution>, SolveError> {
+        atlas.solve_all(model, gait, speed)
     }
     /// The locus of a bifurcation point of `atlas` (the atlas of `model`);
     /// must return [`LocusError::Cancelled`] soon after
@@ -649,14 +650,16 @@ impl Jobs {
         let solved = tokio::task::spawn_blocking(move || engine.solve(&atlas, &model, gait, speed)).await;
         metrics::histogram!(metric::SOLVE_SECONDS).record(start.elapsed().as_secs_f64());
         match solved {
-            Ok(Ok(solution)) => {
-                let id = self
-                    .inner
-                    .store
-                    .insert_solved(&job.model_id, solution.branch, speed, &solution.orbit)
-                    .await?;
+            Ok(Ok(solutions)) => {
+                let orbits: Vec<(usize, _)> = solutions.into_iter().map(|s| (s.branch, s.orbit)).collect();
+                let ids = self.inner.store.insert_solved(&job.model_id, speed, &orbits).await?;
                 metrics::gauge!(metric::ORBITS_CACHED).set(self.inner.store.count_orbits().await? as f64);
-                Ok(Outcome::Succeeded(id))
+                match ids.first() {
+                    Some(&id) => Ok(Outcome::Succeeded(id)),
+                    None => Ok(failed(
+                        ApiError::Internal(anyhow::anyhow!("a solve returned no orbit")).problem(),
+                    )),
+                }
             }
             Ok(Err(e)) => Ok(failed(solve_problem(e))),
             Err(join) => {

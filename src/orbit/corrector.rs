@@ -121,6 +121,11 @@ pub struct Corrector {
     /// default true). Either way the result's admissibility is assessed;
     /// `false` is for locating where a branch leaves the admissible set.
     pub require_admissible: bool,
+    /// Refuse a Newton step that moves a leg's stance across the section
+    /// t = 0 (default true: the guess's event pattern is kept). `false`
+    /// lets the iterates cross, for locating the orbit where a stance
+    /// interval reaches t = 0.
+    pub hold_pattern: bool,
 }
 
 impl Default for Corrector {
@@ -131,6 +136,7 @@ impl Default for Corrector {
             max_iterations: 12,
             basis: None,
             require_admissible: true,
+            hold_pattern: true,
         }
     }
 }
@@ -230,7 +236,7 @@ impl Corrector {
                     trial[i] += lambda * du[i];
                 }
                 match stance_across_zero(&trial) {
-                    Some(p) if p == pattern => {}
+                    Some(p) if p == pattern || !self.hold_pattern => {}
                     Some(_) => {
                         return Err(CorrectError::EventOrder(
                             "a leg's stance moved across the apex section (t = 0)".into(),

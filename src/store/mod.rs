@@ -21,11 +21,18 @@ use sqlx::{Row, SqlitePool};
 
 use crate::atlas::{Atlas, Bifurcation, Branch, BranchOrbit};
 use crate::continuation::{Progress, StopReason};
-use crate::gait::{Gait, Subspace};
+use crate::gait::{Gait, Permutation, Subspace};
 use crate::locus::{LocusRequest, Parameter};
 use crate::model::ModelParams;
 use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::OrbitVector;
+
+/// The version of the atlas algorithm whose atlases and solved orbits the
+/// store serves. Bump it when a change makes stored atlases wrong or
+/// incomplete: a model whose atlas has another version counts as having
+/// none, and is recomputed on the next request. Version 1: admissible
+/// gaits only (MODEL.md §2), every symmetry image, every orbit at a speed.
+pub const ATLAS_VERSION: i64 = 1;
 
 /// Why a store operation failed.
 #[derive(Debug, thiserror::Error)]
@@ -180,6 +187,8 @@ pub struct BranchRow {
     pub parent: Option<usize>,
     pub from_bifurcation: Option<usize>,
     pub mirror_of: Option<usize>,
+    /// The leg swap that maps the branch to `mirror_of`.
+    pub permutation: Option<Permutation>,
     pub speed_min: f64,
     pub speed_max: f64,
     pub stop_reason: StopReason,
@@ -395,16 +404,21 @@ impl Store {
 
     pub async fn model(&self, id: &str) -> Result<Option<ModelRow>, StoreError> {
         let row = sqlx::query(
-            "SELECT id, params, atlas_status, atlas_error, created_at, atlas_at, atlas_seeding FROM models WHERE id = ?",
+            "SELECT id, params, atlas_status, atlas_error, created_at, atlas_at, atlas_seeding, atlas_version \
+             FROM models WHERE id = ?",
         )
             .bind(id)
             .fetch_optional(&self.pool)
             .await?;
         row.map(|row| {
+            // An atlas (or a failure) of another algorithm version is no
+            // answer of this one: the model has no atlas yet.
+            let current = row.try_get::<i64, _>("atlas_version")? == ATLAS_VERSION;
+            let status = AtlasStatus::parse(&row.try_get::<String, _>("atlas_status")?)?;
             Ok(ModelRow {
                 id: row.try_get("id")?,
                 params: parse_json("models", &row.try_get::<String, _>("params")?)?,
-                atlas_status: AtlasStatus::parse(&row.try_get::<String, _>("atlas_status")?)?,
+                atlas_status: if current { status } else { AtlasStatus::None },
                 atlas_error: row.try_get("atlas_error")?,
                 created_at: row.try_get("created_at")?,
                 atlas_at: row.try_get("atlas_at")?,
@@ -420,9 +434,10 @@ impl Store {
     /// Records that the atlas of a model could not be computed.
     pub async fn set_atlas_failed(&self, model_id: &str, error: &str) -> Result<(), StoreError> {
         sqlx::query(&format!(
-            "UPDATE models SET atlas_status = 'failed', atlas_error = ?, atlas_at = {NOW} WHERE id = ?"
+            "UPDATE models SET atlas_status = 'failed', atlas_error = ?, atlas_at = {NOW}, atlas_version = ? WHERE id = ?"
         ))
         .bind(error)
+        .bind(ATLAS_VERSION)
         .bind(model_id)
         .execute(&self.pool)
         .await?;
@@ -448,7 +463,7 @@ impl Store {
         for branch in &atlas.branches {
             let branch_id: i64 = sqlx::query(
                 "INSERT INTO branches (model_id, idx, gait, gaits, subspace, parent_idx, from_bifurcation, mirror_of_idx, \
-                 speed_min, speed_max, stop_reason) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+                 permutation, speed_min, speed_max, stop_reason) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
             )
             .bind(model_id)
             .bind(branch.id as i64)
@@ -458,6 +473,7 @@ impl Store {
             .bind(branch.parent.map(|v| v as i64))
             .bind(branch.from_bifurcation.map(|v| v as i64))
             .bind(branch.mirror_of.map(|v| v as i64))
+            .bind(branch.permutation.map(|p| to_json(&p)))
             .bind(branch.speed_min)
             .bind(branch.speed_max)
             .bind(to_json(&branch.stop_reason))
@@ -485,9 +501,11 @@ impl Store {
             .await?;
         }
         sqlx::query(&format!(
-            "UPDATE models SET atlas_status = 'ready', atlas_error = NULL, atlas_at = {NOW}, atlas_seeding = ? WHERE id = ?"
+            "UPDATE models SET atlas_status = 'ready', atlas_error = NULL, atlas_at = {NOW}, atlas_seeding = ?, \
+             atlas_version = ? WHERE id = ?"
         ))
         .bind(to_json(&atlas.seeding))
+        .bind(ATLAS_VERSION)
         .bind(model_id)
         .execute(&mut *tx)
         .await?;
@@ -513,6 +531,7 @@ impl Store {
                 parent: row.parent,
                 from_bifurcation: row.from_bifurcation,
                 mirror_of: row.mirror_of,
+                permutation: row.permutation,
                 speed_min: row.speed_min,
                 speed_max: row.speed_max,
                 stop_reason: row.stop_reason,
@@ -598,43 +617,56 @@ impl Store {
             .collect()
     }
 
-    /// The cached answer to "gait at speed" on a model.
+    /// The cached answer to "gait at speed" on a model: its first orbit
+    /// (the most stable), of the current [`ATLAS_VERSION`].
     pub async fn solved_orbit(&self, model_id: &str, gait: Gait, speed: f64) -> Result<Option<OrbitRow>, StoreError> {
-        let row = sqlx::query(&format!(
-            "{ORBIT_SELECT} WHERE model_id = ? AND solved = 1 AND gait = ? AND request_speed = ?"
+        Ok(self.solved_orbits(model_id, gait, speed).await?.into_iter().next())
+    }
+
+    /// Every cached orbit of the answer to "gait at speed", in rank order
+    /// (empty when the request was not answered by this atlas version).
+    pub async fn solved_orbits(&self, model_id: &str, gait: Gait, speed: f64) -> Result<Vec<OrbitRow>, StoreError> {
+        let rows = sqlx::query(&format!(
+            "{ORBIT_SELECT} WHERE model_id = ? AND solved = 1 AND gait = ? AND request_speed = ? \
+             AND atlas_version = ? ORDER BY rank"
         ))
         .bind(model_id)
         .bind(gait.name())
         .bind(speed)
-        .fetch_optional(&self.pool)
+        .bind(ATLAS_VERSION)
+        .fetch_all(&self.pool)
         .await?;
-        row.as_ref().map(orbit_from_row).transpose()
+        rows.iter().map(orbit_from_row).collect()
     }
 
-    /// Caches a solved orbit (keeping an earlier one for the same request)
-    /// and returns the id of the cached row.
+    /// Caches the answer to a request (every orbit of the gait at the
+    /// speed, each with the index of the atlas branch it was corrected
+    /// from, first the one to lead with), keeping an earlier answer to the
+    /// same request, and returns the ids of the cached rows in rank order.
     pub async fn insert_solved(
         &self,
         model_id: &str,
-        branch_index: usize,
         request_speed: f64,
-        orbit: &BranchOrbit,
-    ) -> Result<i64, StoreError> {
-        let branch_id = self.branch_id(model_id, branch_index).await?;
-        let mut tx = self.pool.begin().await?;
-        if let Some(row) =
-            sqlx::query("SELECT id FROM orbits WHERE model_id = ? AND solved = 1 AND gait = ? AND request_speed = ?")
-                .bind(model_id)
-                .bind(orbit.gait.name())
-                .bind(request_speed)
-                .fetch_optional(&mut *tx)
-                .await?
-        {
-            return Ok(row.try_get("id")?);
+        orbits: &[(usize, BranchOrbit)],
+    ) -> Result<Vec<i64>, StoreError> {
+        let Some((_, first)) = orbits.first() else {
+            return Ok(Vec::new());
+        };
+        let existing = self.solved_orbits(model_id, first.gait, request_speed).await?;
+        if !existing.is_empty() {
+            return Ok(existing.into_iter().map(|row| row.id).collect());
         }
-        let id = insert_orbit(&mut tx, model_id, branch_id, None, Some(request_speed), orbit).await?;
+        let mut branch_ids = Vec::with_capacity(orbits.len());
+        for (index, _) in orbits {
+            branch_ids.push(self.branch_id(model_id, *index).await?);
+        }
+        let mut tx = self.pool.begin().await?;
+        let mut ids = Vec::with_capacity(orbits.len());
+        for (rank, ((_, orbit), branch_id)) in orbits.iter().zip(branch_ids).enumerate() {
+            ids.push(insert_solved_orbit(&mut tx, model_id, branch_id, request_speed, rank as i64, orbit).await?);
+        }
         tx.commit().await?;
-        Ok(id)
+        Ok(ids)
     }
 
     pub async fn orbit(&self, id: i64) -> Result<Option<OrbitRow>, StoreError> {
@@ -821,7 +853,7 @@ const LOCUS_SELECT: &str =
 
 const BRANCH_SELECT: &str =
     "SELECT b.id, b.model_id, b.idx, b.gait, b.gaits, b.subspace, b.parent_idx, b.from_bifurcation, \
-     b.mirror_of_idx, b.speed_min, b.speed_max, b.stop_reason, \
+     b.mirror_of_idx, b.permutation, b.speed_min, b.speed_max, b.stop_reason, \
      (SELECT COUNT(*) FROM orbits o WHERE o.branch_id = b.id AND o.solved = 0) AS orbit_count FROM branches b";
 
 const ORBIT_SELECT: &str =
@@ -863,6 +895,25 @@ async fn insert_orbit(
     Ok(row.try_get("id")?)
 }
 
+/// Inserts one orbit of a cached answer, of the current atlas version.
+async fn insert_solved_orbit(
+    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
+    model_id: &str,
+    branch_id: Option<i64>,
+    request_speed: f64,
+    rank: i64,
+    o: &BranchOrbit,
+) -> Result<i64, StoreError> {
+    let id = insert_orbit(tx, model_id, branch_id, None, Some(request_speed), o).await?;
+    sqlx::query("UPDATE orbits SET rank = ?, atlas_version = ? WHERE id = ?")
+        .bind(rank)
+        .bind(ATLAS_VERSION)
+        .bind(id)
+        .execute(&mut **tx)
+        .await?;
+    Ok(id)
+}
+
 fn branch_from_row(row: &SqliteRow) -> Result<BranchRow, StoreError> {
     let t = "branches";
     Ok(BranchRow {
@@ -875,6 +926,10 @@ fn branch_from_row(row: &SqliteRow) -> Result<BranchRow, StoreError> {
         parent: opt_usize(row.try_get("parent_idx")?),
         from_bifurcation: opt_usize(row.try_get("from_bifurcation")?),
         mirror_of: opt_usize(row.try_get("mirror_of_idx")?),
+        permutation: row
+            .try_get::<Option<String>, _>("permutation")?
+            .map(|text| parse_json(t, &text))
+            .transpose()?,
         speed_min: row.try_get("speed_min")?,
         speed_max: row.try_get("speed_max")?,
         stop_reason: parse_json(t, &row.try_get::<String, _>("stop_reason")?)?,

@@ -4,15 +4,18 @@
 //! of MODEL.md §2 from finite differences of the simulated motion (not the
 //! project's analytic event rates):
 //! - no leg in stance at t = 0 (wrapped touchdown before liftoff);
-//! - each touchdown with the swing foot coming down: y_foot(t_TD - h) > 0
-//!   and a negative one-sided difference quotient;
+//! - each touchdown with the swing foot coming down:
+//!   a negative second-order one-sided difference quotient;
 //! - each liftoff with the stance leg lengthening;
 //! - every stance leg at most its rest length, both hips above ground;
 //! - periodicity of the RK4 stride to 1e-7 (RK4's own accuracy).
 
 #![allow(dead_code)]
 
-use gaitd::integrate::VectorField;
+use gaitd::atlas::Atlas;
+use gaitd::integrate::{Dop853, VectorField};
+use gaitd::orbit::admissible::assess;
+use gaitd::orbit::stride::{max_abs, simulate};
 use gaitd::model::{state, Contact, Model, STATE_DIM};
 use gaitd::orbit::layout::{OrbitVector, PERIODIC_DIM};
 
@@ -79,10 +82,12 @@ pub fn referee(model: &Model, orbit: &OrbitVector) -> Result<(), String> {
     let l = model.params.leg_length;
     let mut t = 0.0;
     let mut failure: Option<String> = None;
+    let mut approach = ([0.0; STATE_DIM], [0.0; STATE_DIM], 1.0);
     for &(time, leg, touchdown) in events.iter().chain(std::iter::once(&(period, usize::MAX, false))) {
-        // Stop one small step short of the event to take a difference quotient.
-        let h = 1e-5 * period;
-        let before_end = (time - t - h).max(0.0);
+        // Stop two small steps short of the event for a second-order
+        // one-sided difference quotient (error O(h^2)).
+        let h = 1e-4 * period;
+        let before_end = (time - t - 2.0 * h).max(0.0);
         let c = contact;
         rk4(model, c, &mut y, before_end, |s| {
             for k in 0..4 {
@@ -94,8 +99,17 @@ pub fn referee(model: &Model, orbit: &OrbitVector) -> Result<(), String> {
                 }
             }
         });
-        let early = y;
-        rk4(model, c, &mut y, time - t - before_end, |_| {});
+        let gap = 0.5 * (time - t - before_end);
+        if gap > 1e-9 * period {
+            approach = (y, [0.0; STATE_DIM], gap);
+            rk4(model, c, &mut y, gap, |_| {});
+            approach.1 = y;
+            rk4(model, c, &mut y, gap, |_| {});
+        }
+        // Events at the same instant (a synchronised pair) share the
+        // approach to it: the other leg's reset does not move this leg.
+        let (earlier, early, h) = approach;
+        let quotient = |f: &dyn Fn(&[f64; STATE_DIM]) -> f64| (3.0 * f(&y) - 4.0 * f(&early) + f(&earlier)) / (2.0 * h);
         t = time;
         if let Some(f) = failure.take() {
             return Err(f);
@@ -104,12 +118,12 @@ pub fn referee(model: &Model, orbit: &OrbitVector) -> Result<(), String> {
             break;
         }
         if touchdown {
-            let rate = (clearance(model, leg, &y) - clearance(model, leg, &early)) / h;
+            let rate = quotient(&|s| clearance(model, leg, s));
             if !(rate < 1e-6) {
                 return Err(format!("leg {leg} touches down moving up (rate {rate:+.4e}) at t = {time:.6}"));
             }
         } else {
-            let rate = (stance_length(model, leg, &y) - stance_length(model, leg, &early)) / h;
+            let rate = quotient(&|s| stance_length(model, leg, s));
             if !(rate > -1e-6) {
                 return Err(format!("leg {leg} lifts off shortening (rate {rate:+.4e}) at t = {time:.6}"));
             }
@@ -128,3 +142,34 @@ pub fn referee(model: &Model, orbit: &OrbitVector) -> Result<(), String> {
     }
     Ok(())
 }
+
+/// Asserts every orbit of `atlas` is periodic and admissible; referees
+/// every `stride`-th orbit independently. Returns the orbit count.
+pub fn assert_admissible(model: &Model, atlas: &Atlas, stride: usize) -> usize {
+    let mut count = 0;
+    let mut refereed = 0;
+    for branch in &atlas.branches {
+        for (i, o) in branch.orbits.iter().enumerate() {
+            let record = simulate(model, &Dop853::default(), &o.orbit.0).unwrap();
+            assert!(max_abs(&record.residual) <= 1e-9, "branch {} orbit {i}: residual", branch.id);
+            let a = assess(model, &o.orbit.0, &record);
+            assert!(
+                a.is_admissible(),
+                "branch {} ({}) orbit {i} at speed {}: {}",
+                branch.id,
+                branch.gait,
+                o.speed,
+                a.violation().unwrap()
+            );
+            if count % stride == 0 {
+                referee(model, &o.orbit)
+                    .unwrap_or_else(|e| panic!("branch {} orbit {i} at speed {}: referee: {e}", branch.id, o.speed));
+                refereed += 1;
+            }
+            count += 1;
+        }
+    }
+    eprintln!("{count} orbits admissible, {refereed} refereed independently");
+    count
+}
+
