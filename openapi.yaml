@@ -137,10 +137,23 @@ paths:
                   speed_m_per_s: 8.6
       responses:
         "200":
-          description: The orbit, from the store.
+          description: |
+            The answer, from the store: every admissible orbit of the gait
+            at the speed (on different branches, on the symmetry images of
+            a branch, or past a fold), most stable first, under `orbits`;
+            the first one's fields also at the top level.
           content:
             application/json:
-              schema: { $ref: "#/components/schemas/Orbit" }
+              schema:
+                allOf:
+                  - { $ref: "#/components/schemas/Orbit" }
+                  - type: object
+                    required: [orbits]
+                    properties:
+                      orbits:
+                        type: array
+                        minItems: 1
+                        items: { $ref: "#/components/schemas/Orbit" }
         "202":
           description: A job computes the orbit; poll the `Location`.
           headers:
@@ -556,9 +569,20 @@ paths:
             application/json:
               schema:
                 type: object
-                required: [max_abs_residual, residual, layout]
+                required: [max_abs_residual, residual, layout, admissible, admissibility]
                 properties:
                   max_abs_residual: { type: number }
+                  admissible:
+                    type: boolean
+                    description: Whether the orbit is a gait of the model (MODEL.md §2); a residual near zero alone does not say so.
+                  violation: { type: [string, "null"], description: The worst failing condition, in words. }
+                  admissibility:
+                    type: object
+                    required: [checks]
+                    properties:
+                      checks:
+                        type: array
+                        items: { $ref: "#/components/schemas/AdmissibilityCheck" }
                   residual:
                     type: array
                     items: { type: [number, "null"] }
@@ -951,6 +975,21 @@ components:
         dphi: { type: number, description: Apex pitch rate. }
         period: { type: number }
         stable: { type: boolean }
+        spectral_radius: { type: [number, "null"], description: "Largest modulus of the non-trivial Floquet multipliers (smaller is more stable)." }
+        footfalls:
+          type: array
+          description: "The legs in touchdown order from the apex, e.g. [BL, BR, FL, FR] (transverse gallop) or [BL, BR, FR, FL] (rotary); legs landing together in layout order."
+          items: { type: string, enum: [BL, FL, BR, FR] }
+          minItems: 4
+          maxItems: 4
+        suspension:
+          type: string
+          enum: [gathered, extended]
+          description: |
+            The suspension read off the apex geometry (feet closer together
+            than the hips: gathered). The gait label follows the sign of
+            dphi at the apex, as the paper's data does; off centre the two
+            readings can differ.
         max_abs_residual: { type: number }
         orbit: { $ref: "#/components/schemas/OrbitVector" }
         layout: { $ref: "#/components/schemas/Layout" }
@@ -1108,8 +1147,32 @@ components:
       properties:
         kind:
           type: string
-          enum: [speed_limit, fold_back_to_start, event_order_changed, non_physical, step_below_minimum, joined_parent, max_points, cancelled]
-        detail: { type: string }
+          enum: [speed_limit, fold_back_to_start, event_order_changed, non_physical, inadmissible, step_below_minimum, joined_parent, max_points, cancelled]
+        detail:
+          description: |
+            A sentence; for `inadmissible` (the branch leaves the set of
+            admissible gaits, MODEL.md §2, and its last orbit is the
+            boundary point) the condition that fails past it.
+          oneOf:
+            - { type: string }
+            - { $ref: "#/components/schemas/AdmissibilityCheck" }
+    AdmissibilityCheck:
+      type: object
+      required: [condition, leg, time, margin]
+      properties:
+        condition:
+          type: string
+          enum: [flight_apex, downward_touchdown, upward_liftoff, compressed_stance, torso_above_ground]
+          description: |
+            flight_apex: no leg in stance at the section t = 0 (margin: time
+            to the nearer stride end over T, negative across t = 0);
+            downward_touchdown: minus d/dt (y_h - l cos theta) at each
+            touchdown; upward_liftoff: dl/dt at each liftoff;
+            compressed_stance: (l - max stance length) / l;
+            torso_above_ground: the lowest hip height.
+        leg: { type: [string, "null"], enum: [BL, FL, BR, FR, null] }
+        time: { type: number, description: Where in the stride the margin is smallest. }
+        margin: { type: number, description: "Signed margin; the condition holds while margin >= -tolerance (1e-9 T, 1e-7, 1e-7, 0)." }
     BranchSummary:
       type: object
       required: [id, model_id, index, gait, subspace, speed_min, speed_max, stop_reason, orbit_count, links]
@@ -1125,7 +1188,14 @@ components:
         subspace: { type: string, enum: [vertical, pronking, bounding, front_sync, hind_sync, full] }
         parent: { type: [integer, "null"], description: Branch id of the parent. }
         from_bifurcation_index: { type: [integer, "null"] }
-        mirror_of: { type: [integer, "null"] }
+        mirror_of: { type: [integer, "null"], description: "Branch id of the branch this one is the image of, under `permutation`." }
+        permutation:
+          type: [string, "null"]
+          enum: [swap_hind, swap_front, swap_left_right, null]
+          description: |
+            The leg swap that maps this branch to `mirror_of` (and back):
+            swap_hind (BL BR), swap_front (FL FR), swap_left_right (BL BR)(FL FR).
+            Each image of a gallop has its own footfall order.
         speed_min: { type: number }
         speed_max: { type: number }
         stop_reason: { $ref: "#/components/schemas/StopReason" }
@@ -1154,6 +1224,9 @@ components:
                   dphi: { type: number }
                   period: { type: number }
                   stable: { type: boolean }
+                  spectral_radius: { type: [number, "null"] }
+                  footfalls: { type: array, items: { type: string, enum: [BL, FL, BR, FR] }, minItems: 4, maxItems: 4 }
+                  suspension: { type: string, enum: [gathered, extended] }
                   max_abs_residual: { type: number }
                   links:
                     type: object

@@ -563,10 +563,31 @@ async fn residual_of_a_published_orbit_vanishes() {
     assert!(max <= 1e-9, "max |residual| = {max}");
     assert_eq!(out["max_abs_residual"].as_f64().unwrap(), max);
     assert_eq!(out["layout"][21], "T");
+    assert_eq!(out["admissible"], true, "{out}");
 
     // The model defaults to the reference one.
     let r = server.post("/v1/residual", &json!({"orbit": PF_ORBIT})).await;
     assert_eq!(r.status(), StatusCode::OK);
+
+    // An orbit that zeroes every residual but is recorded from inside a
+    // stance (the lb = 0.6 atlas of the code before admissibility checks,
+    // tests/data) is reported as no gait, naming the condition.
+    let data: Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/inadmissible_lb06.json")).unwrap(),
+    )
+    .unwrap();
+    let out: Value = server
+        .post(
+            "/v1/residual",
+            &json!({"model": {"lb": 0.6}, "orbit": data["stance_at_section"]["orbit"]}),
+        )
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert!(f(&out["max_abs_residual"]) <= 1e-9, "{out}");
+    assert_eq!(out["admissible"], false, "{out}");
+    assert!(out["violation"].as_str().unwrap().contains("in stance at the section"), "{out}");
 
     // A perturbed orbit has a residual.
     let mut off = PF_ORBIT;
@@ -1197,13 +1218,30 @@ async fn real_atlas_bounding_at_speed_5_is_solved_cached_and_kept_across_restart
         .await
         .unwrap();
     assert!(check["max_abs_residual"].as_f64().unwrap() <= 1e-9, "{check}");
+    // ... and it is a gait, not only periodic (MODEL.md §2).
+    assert_eq!(check["admissible"], true, "{check}");
+    assert!(check["violation"].is_null());
+    assert_eq!(check["admissibility"]["checks"].as_array().unwrap().len(), 5);
+    // Bounding lands a pair at a time; the suspension read off the apex
+    // geometry agrees with dphi > 0 on the centred model.
+    assert_eq!(orbit["suspension"], "gathered");
+    assert_eq!(orbit["footfalls"].as_array().unwrap().len(), 4);
+    assert!(orbit["spectral_radius"].as_f64().unwrap() > 0.0);
 
-    // The second request is answered from the cache.
+    // The second request is answered from the cache, with every orbit of
+    // BG at 5 under `orbits` (most stable first; the first is the top level).
     let r = server.post("/v1/gaits", &body).await;
     assert_eq!(r.status(), StatusCode::OK);
     let cached: Value = r.json().await.unwrap();
     assert_eq!(cached["id"], orbit["id"]);
     assert_eq!(orbit_vector(&cached), v);
+    let all = cached["orbits"].as_array().unwrap();
+    assert!(!all.is_empty());
+    assert_eq!(all[0]["id"], cached["id"]);
+    for o in all {
+        assert_eq!(o["gait"], "BG");
+        assert!((f(&o["speed"]) - 5.0).abs() <= 1e-9);
+    }
 
     // The orbit's details and its branch.
     let details: Value = server

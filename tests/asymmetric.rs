@@ -10,7 +10,10 @@ use gaitd::homotopy::carry;
 use gaitd::model::{Leg, Model, ModelParams};
 use gaitd::orbit::layout;
 use gaitd::orbit::stride::{max_abs, residual};
+use gaitd::orbit::admissible::evaluate;
 use gaitd::orbit::{CorrectError, Corrector, OrbitVector};
+
+mod common;
 use gaitd::seed::find_seeds;
 
 fn atlas_with_com_at(lb: f64) -> (Model, Atlas) {
@@ -67,7 +70,10 @@ fn check_periodic_and_no_pronking(model: &Model, atlas: &Atlas) {
             CarryOutcome::NotFollowed => {}
         }
     }
-    assert_eq!(started, atlas.branches.iter().filter(|b| b.parent.is_none()).count());
+    assert_eq!(
+        started,
+        atlas.branches.iter().filter(|b| b.parent.is_none() && b.mirror_of.is_none()).count()
+    );
     let vanished = seeding
         .samples
         .iter()
@@ -106,7 +112,32 @@ fn com_towards_the_hind_legs_bounds_extended_when_slow_and_gathered_when_fast() 
     assert!(bg_max > be_max + 1.0, "BG exists up to {bg_max}");
     // Both bounding gaits end near speed 5 (reported, loosely checked).
     assert!(bg_max < 6.0, "BG exists up to {bg_max}");
-    eprintln!("lb = 0.4: BE up to {be_max:.3}, BG up to {bg_max:.3}");
+    // Past its fold near 5.2 the bounding branch comes back down as BG to
+    // below 1, so BG and BE coexist between about 0.92 and 3.03, a part the
+    // paper does not show. Every orbit of it is admissible (asserted over
+    // the whole atlas in tests/admissible.rs); here: BG at speed 2 has an
+    // admissible orbit past the fold, and no BG orbit lies below 0.9 (the
+    // BG from 0.64 of the code before admissibility checks had no flight
+    // apex).
+    let bg: Vec<(f64, f64)> = atlas.intervals(Gait::BG).into_iter().filter(|(a, b)| b - a > 1e-6).collect();
+    assert!(bg.iter().all(|&(a, _)| a > 0.9), "BG intervals {bg:?}");
+    assert!(bg.iter().any(|&(a, b)| a < 1.0 && b > 5.0), "BG intervals {bg:?}");
+    let at_2 = atlas.solve_all(&model, Gait::BG, 2.0).expect("BG at speed 2");
+    for s in &at_2 {
+        let (_, admissibility) = evaluate(&model, &s.orbit.orbit.0).unwrap();
+        assert!(admissibility.is_admissible());
+        common::referee::referee(&model, &s.orbit.orbit).unwrap();
+        let branch = &atlas.branches[s.branch];
+        let fold = branch.speed_folds().first().copied().expect("a fold in speed");
+        assert!(fold.maximum && (5.0..5.5).contains(&fold.speed), "{fold:?}");
+    }
+    let be_at_2 = atlas.solve_all(&model, Gait::BE, 2.0).expect("BE at speed 2");
+    assert!(!be_at_2.is_empty());
+    eprintln!(
+        "lb = 0.4: BE up to {be_max:.3}, BG up to {bg_max:.3}, BG intervals {bg:?}; at speed 2 {} BG and {} BE orbits",
+        at_2.len(),
+        be_at_2.len()
+    );
 }
 
 #[test]
@@ -140,13 +171,35 @@ fn com_towards_the_front_legs_bounds_extended_above_2_5() {
     eprintln!(
         "lb = 0.6: next to the carried orbits BG up to {bg_max:.3}, BE up to {be_max:.3}; segments end at {ends:.3?}"
     );
-    // The whole bounding family, past further folds.
+    // The whole atlas: BG only below 2.3 (the "BG at 4.41-6.16" of the
+    // code before admissibility checks was BE recorded from inside the hind
+    // stance); BE up to a fold at 6.2, not the paper's "about 5": the
+    // orbit at the fold is admissible and refereed independently.
     let orbits = all_orbits(&atlas);
-    eprintln!(
-        "lb = 0.6, whole atlas: BG up to {:.3}, BE up to {:.3}",
-        max_speed(orbits.iter().copied(), Gait::BG),
-        max_speed(orbits.iter().copied(), Gait::BE)
-    );
+    let bg_all = max_speed(orbits.iter().copied(), Gait::BG);
+    assert!(bg_all < 2.3, "BG exists up to {bg_all}");
+    let top = orbits
+        .iter()
+        .filter(|o| o.gait == Gait::BE)
+        .max_by(|a, b| a.speed.total_cmp(&b.speed))
+        .unwrap();
+    assert!((6.1..6.3).contains(&top.speed), "BE exists up to {}", top.speed);
+    let (_, admissibility) = evaluate(&model, &top.orbit.0).unwrap();
+    assert!(admissibility.is_admissible());
+    common::referee::referee(&model, &top.orbit).unwrap();
+    let fold_branch = atlas
+        .branches
+        .iter()
+        .find(|b| b.orbits.iter().any(|o| o.orbit.0 == top.orbit.0))
+        .unwrap();
+    assert!(fold_branch
+        .speed_folds()
+        .iter()
+        .any(|f| f.maximum && (f.speed - top.speed).abs() < 1e-9));
+    // Two BE orbits at 5.5, one on each side of that fold.
+    let at = atlas.solve_all(&model, Gait::BE, 5.5).unwrap();
+    assert!(at.len() >= 2, "{} BE orbits at 5.5", at.len());
+    eprintln!("lb = 0.6, whole atlas: BG up to {bg_all:.3}, BE up to {:.3} (a fold)", top.speed);
 }
 
 /// The fore-aft mirror x -> -x: hind and front legs swapped; dx, phi, dphi

@@ -37,6 +37,9 @@ async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> Resul
                 "dphi": o.dphi,
                 "period": o.period,
                 "stable": o.stable,
+                "spectral_radius": o.spectral_radius,
+                "footfalls": o.footfalls,
+                "suspension": o.suspension,
                 "max_abs_residual": o.max_abs_residual,
                 "links": { "self": links::orbit(row.id) },
             })

@@ -113,6 +113,7 @@ pub(super) fn branch_summary(b: &BranchRow, ids: &HashMap<usize, i64>) -> Value 
         "parent": id_of(b.parent),
         "from_bifurcation_index": b.from_bifurcation,
         "mirror_of": id_of(b.mirror_of),
+        "permutation": b.permutation,
         "speed_min": b.speed_min,
         "speed_max": b.speed_max,
         "stop_reason": b.stop_reason,

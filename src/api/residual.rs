@@ -12,7 +12,7 @@ use super::extract::ApiJson;
 use super::{AppState, Routes};
 use crate::model::ModelParams;
 use crate::orbit::layout::{NAMES, ORBIT_DIM};
-use crate::orbit::stride::{max_abs, residual, StrideError};
+use crate::orbit::stride::{max_abs, StrideError};
 use crate::orbit::OrbitVector;
 
 pub fn routes() -> Routes {
@@ -39,12 +39,17 @@ async fn evaluate(
             format!("{ORBIT_DIM} finite numbers in the reference layout"),
         )
     })?;
-    let result = state.evaluate(move || residual(&model, &orbit.0)).await?;
+    let result = state
+        .evaluate(move || crate::orbit::admissible::evaluate(&model, &orbit.0))
+        .await?;
     match result {
-        Ok(r) => Ok(Json(json!({
-            "max_abs_residual": max_abs(&r),
-            "residual": r.to_vec(),
+        Ok((record, admissibility)) => Ok(Json(json!({
+            "max_abs_residual": max_abs(&record.residual),
+            "residual": record.residual.to_vec(),
             "layout": NAMES.to_vec(),
+            "admissible": admissibility.is_admissible(),
+            "violation": admissibility.violation().map(|c| c.to_string()),
+            "admissibility": admissibility,
         }))),
         Err(e @ (StrideError::BadPeriod(_) | StrideError::EventOutOfRange { .. } | StrideError::NonFinite { .. })) => {
             Err(ApiError::invalid(

@@ -263,10 +263,13 @@ pub fn assess(model: &Model, orbit: &[f64; ORBIT_DIM], record: &StrideRecord) ->
             }
         }
     }
-    // A condition with nothing to check (no stance samples) holds.
     for c in checks.iter_mut() {
         if c.margin == f64::INFINITY {
+            // Nothing to check (no stance samples): it holds.
             c.margin = 1.0;
+        } else if !c.margin.is_finite() {
+            // A NaN or -inf margin fails, and stays a JSON number.
+            c.margin = f64::MIN;
         }
     }
     Admissibility { checks }
