@@ -49,7 +49,12 @@ fn main() {
             b.speed_min,
             b.speed_max,
             serde_json::to_string(&b.stop_reason).unwrap(),
-            b.mirror_of.map(|m| format!(" (mirror of {m})")).unwrap_or_default()
+            b.mirror_of
+                .map(|m| format!(
+                    " (image of {m} under {})",
+                    b.permutation.map(|p| p.name()).unwrap_or("?")
+                ))
+                .unwrap_or_default()
         );
     }
     println!("{total} orbits in {} branches", atlas.branches.len());
@@ -94,7 +99,11 @@ fn main() {
                 }
             );
         }
-        for b in atlas.branches.iter().filter(|b| b.parent.is_none()) {
+        for b in atlas
+            .branches
+            .iter()
+            .filter(|b| b.parent.is_none() && b.mirror_of.is_none())
+        {
             let folds: Vec<String> = b.speed_folds().iter().map(|f| format!("{:.3}", f.speed)).collect();
             println!(
                 "  root branch {} ({}): speeds {:.3}..{:.3}, folds at [{}]",

@@ -451,9 +451,8 @@ fn same_orbit(a: &OrbitVector, b: &OrbitVector) -> bool {
     use crate::orbit::layout::{wrap_time, PERIOD, PERIODIC_DIM};
     let states = (0..PERIODIC_DIM).all(|i| (a.0[i] - b.0[i]).abs() <= 1e-7);
     let period = (a.0[PERIOD] - b.0[PERIOD]).abs() <= 1e-7;
-    let times = (PERIODIC_DIM..PERIOD).all(|i| {
-        (wrap_time(a.0[i], a.period()) - wrap_time(b.0[i], b.period())).abs() <= 1e-7
-    });
+    let times =
+        (PERIODIC_DIM..PERIOD).all(|i| (wrap_time(a.0[i], a.period()) - wrap_time(b.0[i], b.period())).abs() <= 1e-7);
     states && period && times
 }
 

@@ -253,8 +253,8 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Residual => {
             let (model, orbit) = read_input()?;
-            let (record, admissibility) = crate::orbit::admissible::evaluate(&model, &orbit.0)
-                .map_err(|e| CliError::Compute(e.to_string()))?;
+            let (record, admissibility) =
+                crate::orbit::admissible::evaluate(&model, &orbit.0).map_err(|e| CliError::Compute(e.to_string()))?;
             print_json(&ResidualOutput {
                 max_abs_residual: max_abs(&record.residual),
                 residual: record.residual.to_vec(),

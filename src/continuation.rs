@@ -12,11 +12,11 @@ use crate::model::Model;
 use nalgebra::{DMatrix, DVector};
 
 use crate::gait::Subspace;
+use crate::orbit::admissible::assess;
 use crate::orbit::jacobian::{linearize, Linearization};
 use crate::orbit::layout::ORBIT_DIM;
-use crate::orbit::stride::{max_abs, StrideError};
-use crate::orbit::admissible::assess;
 use crate::orbit::stride::simulate;
+use crate::orbit::stride::{max_abs, StrideError};
 use crate::orbit::{Check, Constraint, CorrectError, Corrected, Corrector, OrbitVector};
 
 /// Progress of a long computation.
@@ -490,7 +490,10 @@ fn locate_exit(
     // A boundary, not a jump: the nearest orbit past it lies next to the
     // boundary orbit (|du| is about the arclength along the branch).
     let continuous = beyond.is_some_and(|(s, h)| {
-        let gap: f64 = (0..ORBIT_DIM).map(|i| (h.0[i] - best.orbit.0[i]).powi(2)).sum::<f64>().sqrt();
+        let gap: f64 = (0..ORBIT_DIM)
+            .map(|i| (h.0[i] - best.orbit.0[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
         gap <= 4.0 * (s - lo.0) + 1e-6
     });
     if !continuous {

@@ -6,7 +6,8 @@
 //! - [`scalar`]: `f64` and dual numbers for exact derivatives;
 //! - [`integrate`]: the DOP853 integrator with dense output;
 //! - [`orbit`]: the 22-number layout, stride map, residual, Jacobian,
-//!   corrector, Floquet multipliers;
+//!   corrector, Floquet multipliers, and admissibility (whether a periodic
+//!   orbit is a gait, MODEL.md §2);
 //! - [`continuation`], [`bifurcation`], [`atlas`]: branches, branch points
 //!   and the tree of gaits;
 //! - [`gait`]: classification and symmetries;

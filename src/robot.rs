@@ -48,23 +48,23 @@ pub fn round_significant(value: f64) -> f64 {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Robot {
-    /// Total mass (feet massless) [kg].
+    /// Total mass (feet massless) \[kg\].
     pub mass_kg: f64,
-    /// Resting leg length [m].
+    /// Resting leg length \[m\].
     pub leg_length_m: f64,
-    /// Hip-to-shoulder distance [m]; defaults to the leg length.
+    /// Hip-to-shoulder distance \[m\]; defaults to the leg length.
     #[serde(default)]
     pub torso_length_m: Option<f64>,
     /// Gravity [m/s^2]; default 9.81.
     #[serde(default = "default_gravity")]
     pub gravity: f64,
-    /// Linear stiffness of one leg [N/m] (the mean of hind and front).
+    /// Linear stiffness of one leg \[N/m\] (the mean of hind and front).
     pub leg_stiffness_n_per_m: f64,
-    /// Torso pitch inertia about the COM [kg m^2].
+    /// Torso pitch inertia about the COM \[kg m^2\].
     pub pitch_inertia_kg_m2: f64,
-    /// Distance from the hind hip to the COM along the torso [m].
+    /// Distance from the hind hip to the COM along the torso \[m\].
     pub com_from_hind_hip_m: f64,
-    /// Natural frequency of a swinging leg [Hz].
+    /// Natural frequency of a swinging leg \[Hz\].
     pub swing_frequency_hz: f64,
     /// Hind/front stiffness ratio; default 1.
     #[serde(default = "default_ratio")]
@@ -256,7 +256,7 @@ impl Robot {
     }
 
     /// The length unit `L` of the model: the torso length, by default the
-    /// leg length [m].
+    /// leg length \[m\].
     pub fn torso_length(&self) -> f64 {
         self.torso_length_m.unwrap_or(self.leg_length_m)
     }

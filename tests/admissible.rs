@@ -41,7 +41,12 @@ fn old_failures() -> serde_json::Value {
 }
 
 fn orbit_of(value: &serde_json::Value) -> OrbitVector {
-    let v: Vec<f64> = value["orbit"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let v: Vec<f64> = value["orbit"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     OrbitVector::from_slice(&v).unwrap()
 }
 
@@ -94,7 +99,12 @@ fn lb_06_every_orbit_is_a_gait_and_bg_at_5_is_absent() {
         let last = b.orbits.last().unwrap();
         let (_, a) = evaluate(&model, &last.orbit.0).unwrap();
         let margin = a.check(check.condition).margin;
-        assert!(margin.abs() <= 1e-6, "branch {}: {} margin {margin:e} at its end", b.id, check.condition.name());
+        assert!(
+            margin.abs() <= 1e-6,
+            "branch {}: {} margin {margin:e} at its end",
+            b.id,
+            check.condition.name()
+        );
     }
     match atlas.solve(&model, Gait::BG, 5.0) {
         Err(SolveError::GaitAbsent { intervals, .. }) => {
@@ -171,17 +181,28 @@ fn reference_images_and_every_gallop_footfall_order() {
     let orders: BTreeSet<[Leg; 4]> = solutions.iter().map(|s| s.orbit.footfalls).collect();
     let first = &solutions[0].orbit.orbit;
     let expected: BTreeSet<[Leg; 4]> = std::iter::once(footfalls(first))
-        .chain(Subspace::Full.distinct_images().iter().map(|p| footfalls(&p.apply(first))))
+        .chain(
+            Subspace::Full
+                .distinct_images()
+                .iter()
+                .map(|p| footfalls(&p.apply(first))),
+        )
         .collect();
     assert_eq!(expected.len(), 4, "{expected:?}");
-    assert!(orders.is_superset(&expected), "reached {orders:?}, expected {expected:?}");
+    assert!(
+        orders.is_superset(&expected),
+        "reached {orders:?}, expected {expected:?}"
+    );
     for s in &solutions {
         assert_eq!(s.orbit.gait, Gait::GG);
         assert!((s.orbit.speed - speed).abs() <= 1e-9);
         assert!(evaluate(&model, &s.orbit.orbit.0).unwrap().1.is_admissible());
     }
     // Most stable first.
-    let radii: Vec<f64> = solutions.iter().map(|s| s.orbit.spectral_radius.unwrap_or(f64::INFINITY)).collect();
+    let radii: Vec<f64> = solutions
+        .iter()
+        .map(|s| s.orbit.spectral_radius.unwrap_or(f64::INFINITY))
+        .collect();
     assert!(radii.windows(2).all(|w| w[0] <= w[1]), "{radii:?}");
 }
 
@@ -191,7 +212,10 @@ fn lb_04_bg_and_be_coexist_and_all_orbits_are_answered() {
     let bg = atlas.intervals(Gait::BG);
     let be = atlas.intervals(Gait::BE);
     // A speed where both bounding gaits exist, if the atlas has one.
-    let both = bg.iter().flat_map(|&(a, b)| be.iter().map(move |&(c, d)| (a.max(c), b.min(d)))).find(|(a, b)| b - a > 0.05);
+    let both = bg
+        .iter()
+        .flat_map(|&(a, b)| be.iter().map(move |&(c, d)| (a.max(c), b.min(d))))
+        .find(|(a, b)| b - a > 0.05);
     eprintln!("lb = 0.4: BG {bg:?}, BE {be:?}, both {both:?}");
     for gait in [Gait::BG, Gait::BE] {
         // (An interval of one orbit, where the gait holds at a single
@@ -200,7 +224,10 @@ fn lb_04_bg_and_be_coexist_and_all_orbits_are_answered() {
             let speed = 0.5 * (a + b);
             let solutions = atlas.solve_all(&model, gait, speed).unwrap();
             let on_branches: BTreeSet<usize> = solutions.iter().map(|s| s.branch).collect();
-            eprintln!("{gait} at {speed:.3}: {} orbits on branches {on_branches:?}", solutions.len());
+            eprintln!(
+                "{gait} at {speed:.3}: {} orbits on branches {on_branches:?}",
+                solutions.len()
+            );
             for s in &solutions {
                 assert_eq!(s.orbit.gait, gait);
                 assert!((s.orbit.speed - speed).abs() <= 1e-9);
@@ -209,7 +236,9 @@ fn lb_04_bg_and_be_coexist_and_all_orbits_are_answered() {
             // Distinct orbits.
             for (i, x) in solutions.iter().enumerate() {
                 for y in &solutions[i + 1..] {
-                    let d: f64 = (0..13).map(|k| (x.orbit.orbit.0[k] - y.orbit.orbit.0[k]).abs()).fold(0.0, f64::max);
+                    let d: f64 = (0..13)
+                        .map(|k| (x.orbit.orbit.0[k] - y.orbit.orbit.0[k]).abs())
+                        .fold(0.0, f64::max);
                     assert!(d > 1e-7);
                 }
             }

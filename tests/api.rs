@@ -573,7 +573,11 @@ async fn residual_of_a_published_orbit_vanishes() {
     // stance (the lb = 0.6 atlas of the code before admissibility checks,
     // tests/data) is reported as no gait, naming the condition.
     let data: Value = serde_json::from_str(
-        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/inadmissible_lb06.json")).unwrap(),
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/inadmissible_lb06.json"
+        ))
+        .unwrap(),
     )
     .unwrap();
     let out: Value = server
@@ -587,7 +591,10 @@ async fn residual_of_a_published_orbit_vanishes() {
         .unwrap();
     assert!(f(&out["max_abs_residual"]) <= 1e-9, "{out}");
     assert_eq!(out["admissible"], false, "{out}");
-    assert!(out["violation"].as_str().unwrap().contains("in stance at the section"), "{out}");
+    assert!(
+        out["violation"].as_str().unwrap().contains("in stance at the section"),
+        "{out}"
+    );
 
     // A perturbed orbit has a residual.
     let mut off = PF_ORBIT;

@@ -8,9 +8,9 @@ use gaitd::continuation::Silent;
 use gaitd::gait::{time_reversed, Gait, Permutation, Subspace};
 use gaitd::homotopy::carry;
 use gaitd::model::{Leg, Model, ModelParams};
+use gaitd::orbit::admissible::evaluate;
 use gaitd::orbit::layout;
 use gaitd::orbit::stride::{max_abs, residual};
-use gaitd::orbit::admissible::evaluate;
 use gaitd::orbit::{CorrectError, Corrector, OrbitVector};
 
 mod common;
@@ -72,7 +72,11 @@ fn check_periodic_and_no_pronking(model: &Model, atlas: &Atlas) {
     }
     assert_eq!(
         started,
-        atlas.branches.iter().filter(|b| b.parent.is_none() && b.mirror_of.is_none()).count()
+        atlas
+            .branches
+            .iter()
+            .filter(|b| b.parent.is_none() && b.mirror_of.is_none())
+            .count()
     );
     let vanished = seeding
         .samples
@@ -119,7 +123,11 @@ fn com_towards_the_hind_legs_bounds_extended_when_slow_and_gathered_when_fast() 
     // admissible orbit past the fold, and no BG orbit lies below 0.9 (the
     // BG from 0.64 of the code before admissibility checks had no flight
     // apex).
-    let bg: Vec<(f64, f64)> = atlas.intervals(Gait::BG).into_iter().filter(|(a, b)| b - a > 1e-6).collect();
+    let bg: Vec<(f64, f64)> = atlas
+        .intervals(Gait::BG)
+        .into_iter()
+        .filter(|(a, b)| b - a > 1e-6)
+        .collect();
     assert!(bg.iter().all(|&(a, _)| a > 0.9), "BG intervals {bg:?}");
     assert!(bg.iter().any(|&(a, b)| a < 1.0 && b > 5.0), "BG intervals {bg:?}");
     let at_2 = atlas.solve_all(&model, Gait::BG, 2.0).expect("BG at speed 2");
@@ -199,7 +207,10 @@ fn com_towards_the_front_legs_bounds_extended_above_2_5() {
     // Two BE orbits at 5.5, one on each side of that fold.
     let at = atlas.solve_all(&model, Gait::BE, 5.5).unwrap();
     assert!(at.len() >= 2, "{} BE orbits at 5.5", at.len());
-    eprintln!("lb = 0.6, whole atlas: BG up to {bg_all:.3}, BE up to {:.3} (a fold)", top.speed);
+    eprintln!(
+        "lb = 0.6, whole atlas: BG up to {bg_all:.3}, BE up to {:.3} (a fold)",
+        top.speed
+    );
 }
 
 /// The fore-aft mirror x -> -x: hind and front legs swapped; dx, phi, dphi

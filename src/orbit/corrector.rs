@@ -20,9 +20,9 @@ use nalgebra::{DMatrix, DVector};
 use crate::integrate::Dop853;
 use crate::model::Model;
 
+use super::admissible::{assess, Admissibility, Check};
 use super::jacobian::{linearize_in, Linearization};
 use super::layout::{self, OrbitVector, ORBIT_DIM};
-use super::admissible::{assess, Admissibility, Check};
 use super::stride::{max_abs, residual_with, simulate, StrideError};
 
 /// An extra scalar equation for the corrector.

@@ -1,6 +1,7 @@
 //! Periodic orbits in the 22-number reference layout (MODEL.md §2): the
 //! layout itself, the stride map and its residual, the exact Jacobian, the
-//! Newton corrector and the Floquet multipliers of the apex return map.
+//! Newton corrector, the Floquet multipliers of the apex return map, and
+//! admissibility: whether a periodic orbit is a gait at all.
 
 pub mod admissible;
 pub mod corrector;

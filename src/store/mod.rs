@@ -407,9 +407,9 @@ impl Store {
             "SELECT id, params, atlas_status, atlas_error, created_at, atlas_at, atlas_seeding, atlas_version \
              FROM models WHERE id = ?",
         )
-            .bind(id)
-            .fetch_optional(&self.pool)
-            .await?;
+        .bind(id)
+        .fetch_optional(&self.pool)
+        .await?;
         row.map(|row| {
             // An atlas (or a failure) of another algorithm version is no
             // answer of this one: the model has no atlas yet.
@@ -481,7 +481,7 @@ impl Store {
             .await?
             .try_get("id")?;
             for (seq, orbit) in branch.orbits.iter().enumerate() {
-                insert_orbit(&mut tx, model_id, Some(branch_id), Some(seq as i64), None, orbit).await?;
+                insert_orbit(&mut tx, model_id, Some(branch_id), Some(seq as i64), None, 0, orbit).await?;
             }
         }
         for b in &atlas.bifurcations {
@@ -663,7 +663,18 @@ impl Store {
         let mut tx = self.pool.begin().await?;
         let mut ids = Vec::with_capacity(orbits.len());
         for (rank, ((_, orbit), branch_id)) in orbits.iter().zip(branch_ids).enumerate() {
-            ids.push(insert_solved_orbit(&mut tx, model_id, branch_id, request_speed, rank as i64, orbit).await?);
+            ids.push(
+                insert_orbit(
+                    &mut tx,
+                    model_id,
+                    branch_id,
+                    None,
+                    Some(request_speed),
+                    rank as i64,
+                    orbit,
+                )
+                .await?,
+            );
         }
         tx.commit().await?;
         Ok(ids)
@@ -870,11 +881,13 @@ async fn insert_orbit(
     branch_id: Option<i64>,
     seq: Option<i64>,
     request_speed: Option<f64>,
+    rank: i64,
     o: &BranchOrbit,
 ) -> Result<i64, StoreError> {
     let row = sqlx::query(
         "INSERT INTO orbits (model_id, branch_id, seq, solved, request_speed, gait, speed, dphi, period, mean_speed, \
-         stable, max_abs_residual, orbit, multipliers) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+         stable, max_abs_residual, orbit, multipliers, rank, atlas_version) \
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
     )
     .bind(model_id)
     .bind(branch_id)
@@ -890,28 +903,11 @@ async fn insert_orbit(
     .bind(o.max_abs_residual)
     .bind(f64s_to_blob(o.orbit.0))
     .bind(f64s_to_blob(o.multipliers.iter().flat_map(|m| *m)))
+    .bind(rank)
+    .bind(ATLAS_VERSION)
     .fetch_one(&mut **tx)
     .await?;
     Ok(row.try_get("id")?)
-}
-
-/// Inserts one orbit of a cached answer, of the current atlas version.
-async fn insert_solved_orbit(
-    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
-    model_id: &str,
-    branch_id: Option<i64>,
-    request_speed: f64,
-    rank: i64,
-    o: &BranchOrbit,
-) -> Result<i64, StoreError> {
-    let id = insert_orbit(tx, model_id, branch_id, None, Some(request_speed), o).await?;
-    sqlx::query("UPDATE orbits SET rank = ?, atlas_version = ? WHERE id = ?")
-        .bind(rank)
-        .bind(ATLAS_VERSION)
-        .bind(id)
-        .execute(&mut **tx)
-        .await?;
-    Ok(id)
 }
 
 fn branch_from_row(row: &SqliteRow) -> Result<BranchRow, StoreError> {

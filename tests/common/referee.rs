@@ -11,18 +11,26 @@
 //! - periodicity of the RK4 stride to 1e-7 (RK4's own accuracy).
 
 #![allow(dead_code)]
+// NaN must fail a tolerance test: `!(error <= tolerance)` on purpose.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use gaitd::atlas::Atlas;
 use gaitd::integrate::{Dop853, VectorField};
-use gaitd::orbit::admissible::assess;
-use gaitd::orbit::stride::{max_abs, simulate};
 use gaitd::model::{state, Contact, Model, STATE_DIM};
+use gaitd::orbit::admissible::assess;
 use gaitd::orbit::layout::{OrbitVector, PERIODIC_DIM};
+use gaitd::orbit::stride::{max_abs, simulate};
 
 /// RK4 steps per unit of time.
 const STEPS_PER_TIME: f64 = 4000.0;
 
-fn rk4(model: &Model, contact: Contact, y: &mut [f64; STATE_DIM], duration: f64, mut visit: impl FnMut(&[f64; STATE_DIM])) {
+fn rk4(
+    model: &Model,
+    contact: Contact,
+    y: &mut [f64; STATE_DIM],
+    duration: f64,
+    mut visit: impl FnMut(&[f64; STATE_DIM]),
+) {
     if duration <= 0.0 {
         return;
     }
@@ -95,7 +103,10 @@ pub fn referee(model: &Model, orbit: &OrbitVector) -> Result<(), String> {
                     failure = Some(format!("hip {k} below ground"));
                 }
                 if c.contains(k) && stance_length(model, k, s) > l * (1.0 + 1e-6) && failure.is_none() {
-                    failure = Some(format!("stance leg {k} longer than rest length: {}", stance_length(model, k, s)));
+                    failure = Some(format!(
+                        "stance leg {k} longer than rest length: {}",
+                        stance_length(model, k, s)
+                    ));
                 }
             }
         });
@@ -120,12 +131,16 @@ pub fn referee(model: &Model, orbit: &OrbitVector) -> Result<(), String> {
         if touchdown {
             let rate = quotient(&|s| clearance(model, leg, s));
             if !(rate < 1e-6) {
-                return Err(format!("leg {leg} touches down moving up (rate {rate:+.4e}) at t = {time:.6}"));
+                return Err(format!(
+                    "leg {leg} touches down moving up (rate {rate:+.4e}) at t = {time:.6}"
+                ));
             }
         } else {
             let rate = quotient(&|s| stance_length(model, leg, s));
             if !(rate > -1e-6) {
-                return Err(format!("leg {leg} lifts off shortening (rate {rate:+.4e}) at t = {time:.6}"));
+                return Err(format!(
+                    "leg {leg} lifts off shortening (rate {rate:+.4e}) at t = {time:.6}"
+                ));
             }
         }
         // The reset at the event: the fixed-foot leg rate.
@@ -151,7 +166,11 @@ pub fn assert_admissible(model: &Model, atlas: &Atlas, stride: usize) -> usize {
     for branch in &atlas.branches {
         for (i, o) in branch.orbits.iter().enumerate() {
             let record = simulate(model, &Dop853::default(), &o.orbit.0).unwrap();
-            assert!(max_abs(&record.residual) <= 1e-9, "branch {} orbit {i}: residual", branch.id);
+            assert!(
+                max_abs(&record.residual) <= 1e-9,
+                "branch {} orbit {i}: residual",
+                branch.id
+            );
             let a = assess(model, &o.orbit.0, &record);
             assert!(
                 a.is_admissible(),
@@ -172,4 +191,3 @@ pub fn assert_admissible(model: &Model, atlas: &Atlas, stride: usize) -> usize {
     eprintln!("{count} orbits admissible, {refereed} refereed independently");
     count
 }
-
