@@ -61,6 +61,38 @@ paths:
                   status: { type: string, const: ok }
                   version: { type: string }
         "500": { $ref: "#/components/responses/Internal" }
+  /readyz:
+    get:
+      tags: [operations]
+      operationId: readyz
+      summary: Readiness: the database takes writes, the job runner takes jobs, the queue has room.
+      description: |
+        200 when ready, 503 (with `Retry-After`) when not; the body says
+        which part fails. Liveness (`/healthz`) can hold while readiness
+        fails, e.g. on a database that refuses writes: cached answers are
+        still served, new work is not.
+      responses:
+        "200":
+          description: Ready.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Readiness" }
+        "503":
+          description: Not ready, as a problem document (`/problems/not-ready`) with the readiness fields as extension members.
+          headers:
+            Retry-After: { schema: { type: integer } }
+          content:
+            application/problem+json:
+              schema:
+                allOf:
+                  - { $ref: "#/components/schemas/Readiness" }
+                  - type: object
+                    required: [type, title, status, detail]
+                    properties:
+                      type: { type: string }
+                      title: { type: string }
+                      status: { type: integer, const: 503 }
+                      detail: { type: string }
   /metrics:
     get:
       tags: [operations]
@@ -707,7 +739,15 @@ components:
         application/problem+json:
           schema: { $ref: "#/components/schemas/Problem" }
     Timeout:
-      description: The request took longer than the server's limit (30 s by default).
+      description: |
+        Service unavailable, with `Retry-After`: the request took longer
+        than the server's limit (30 s by default; `/problems/timeout`), or
+        the job queue is full (`--max-pending-jobs`, default 32;
+        `/problems/overloaded`) and the request needed a new job.
+      headers:
+        Retry-After:
+          description: Seconds to wait before retrying.
+          schema: { type: integer }
       content:
         application/problem+json:
           schema: { $ref: "#/components/schemas/Problem" }
@@ -1156,6 +1196,16 @@ components:
           oneOf:
             - { type: string }
             - { $ref: "#/components/schemas/AdmissibilityCheck" }
+    Readiness:
+      type: object
+      required: [ready, database_writable, jobs_accepting, jobs_pending, jobs_limit]
+      properties:
+        ready: { type: boolean }
+        database_writable: { type: boolean }
+        database_error: { type: [string, "null"] }
+        jobs_accepting: { type: boolean }
+        jobs_pending: { type: integer, description: Jobs queued or running. }
+        jobs_limit: { type: integer, description: "The queue bound (`--max-pending-jobs`)." }
     AdmissibilityCheck:
       type: object
       required: [condition, leg, time, margin]

@@ -19,3 +19,10 @@ ALTER TABLE branches ADD COLUMN permutation TEXT;
 ALTER TABLE orbits ADD COLUMN rank INTEGER NOT NULL DEFAULT 0;
 DROP INDEX orbits_solved;
 CREATE UNIQUE INDEX orbits_solved ON orbits (model_id, gait, request_speed, atlas_version, rank) WHERE solved = 1;
+
+-- The row readiness (GET /readyz) rewrites to see that the database takes
+-- writes.
+CREATE TABLE health (
+    id          INTEGER PRIMARY KEY CHECK (id = 1),
+    checked_at  TEXT NOT NULL
+);

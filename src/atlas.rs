@@ -459,7 +459,7 @@ fn same_orbit(a: &OrbitVector, b: &OrbitVector) -> bool {
 /// Computes the atlas of `model`.
 pub fn compute(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
     options.validate().map_err(AtlasError::Options)?;
-    build(model, options, observer)
+    build(model, options, observer, Seeds::HopOrHomotopy)
 }
 
 /// Most generations of the tree (PF, bounding, half-bounding, galloping).
@@ -712,7 +712,17 @@ fn add_images(model: &Model, branches: &mut Vec<Branch>, threads: usize) {
 /// Most image branches added to an atlas beyond [`MAX_BRANCHES`].
 const MAX_IMAGES: usize = 48;
 
-fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+/// How an atlas may be seeded.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Seeds {
+    /// The in-place hop, or else by homotopy from the centred model.
+    HopOrHomotopy,
+    /// The in-place hop only: the centred model a homotopy starts from,
+    /// which must not itself start a homotopy (no recursion).
+    HopOnly,
+}
+
+fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer, seeds: Seeds) -> Result<Atlas, AtlasError> {
     let settings = Settings {
         min_speed: options.min_speed,
         max_speed: options.max_speed,
@@ -720,6 +730,11 @@ fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Resu
     };
     let (tasks, seeding) = if crate::seed::has_vertical_hop(model) {
         (vertical_hop_tasks(model, &settings, observer)?, Seeding::default())
+    } else if seeds == Seeds::HopOnly {
+        return Err(AtlasError::NoSeed(format!(
+            "the centred model {:?} has no in-place hop to start from",
+            model.params
+        )));
     } else {
         homotopy_tasks(model, options, &settings, observer)?
     };
@@ -766,7 +781,10 @@ fn vertical_hop_tasks(model: &Model, settings: &Settings, observer: &dyn Observe
     // daughter is time-reversal symmetric (the paper's PF, legs vertical
     // at the apex). Other pronking families (legs swung at the apex) also
     // branch off the hops; they are not followed.
-    let seeds = crate::seed::find_seeds(model).map_err(AtlasError::NoSeed)?;
+    let seeds = crate::seed::find_seeds_with(model, observer).map_err(|e| match e {
+        crate::seed::SeedError::Cancelled => AtlasError::Cancelled,
+        crate::seed::SeedError::NotFound(m) => AtlasError::NoSeed(m),
+    })?;
     let vertical = Breaking {
         from: Subspace::Vertical,
         into: Subspace::Pronking,
@@ -834,8 +852,14 @@ fn homotopy_tasks(
         stiffness_ratio: 1.0,
         ..model.params
     };
+    if anchor_params == model.params {
+        // A homotopy from the model to itself would seed nothing.
+        return Err(AtlasError::NoSeed(
+            "the model has no in-place hop, and it is its own centred model".into(),
+        ));
+    }
     let anchor = anchor_params.build().map_err(|e| AtlasError::NoSeed(e.to_string()))?;
-    let anchor_atlas = build(&anchor, options, observer)?;
+    let anchor_atlas = build(&anchor, options, observer, Seeds::HopOnly)?;
     observer.progress(&Progress {
         fraction: 0.5,
         current: "parameter homotopy from the symmetric model".into(),
@@ -866,9 +890,14 @@ fn homotopy_tasks(
     // it drift along its family instead (any orbit of the family seeds it).
     let carried = parallel_map(&samples, options.threads, |(_, subspace, orbit)| {
         use crate::homotopy::{carry_holding, Hold};
-        carry_holding(&anchor_params, &model.params, orbit, *subspace, Hold::Speed)
-            .or_else(|_| carry_holding(&anchor_params, &model.params, orbit, *subspace, Hold::Nothing))
+        carry_holding(&anchor_params, &model.params, orbit, *subspace, Hold::Speed, observer).or_else(|e| match e {
+            crate::homotopy::HomotopyError::Cancelled => Err(e),
+            _ => carry_holding(&anchor_params, &model.params, orbit, *subspace, Hold::Nothing, observer),
+        })
     });
+    if observer.cancelled() {
+        return Err(AtlasError::Cancelled);
+    }
     let mut tasks = Vec::new();
     let mut report = Vec::new();
     for (index, ((gait, subspace, orbit), result)) in samples.iter().zip(carried).enumerate() {

@@ -102,7 +102,12 @@ impl FromStr for Gait {
             .iter()
             .copied()
             .find(|g| g.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| format!("unknown gait `{s}`: must be one of PF, BG, BE, HG, HE, FG, FE, GG, GE"))
+            .ok_or_else(|| {
+                // Quote a short prefix only: the name may be anything.
+                let shown: String = s.chars().take(16).collect();
+                let more = if s.chars().count() > 16 { "..." } else { "" };
+                format!("unknown gait `{shown}{more}`: must be one of PF, BG, BE, HG, HE, FG, FE, GG, GE")
+            })
     }
 }
 

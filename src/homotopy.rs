@@ -22,6 +22,8 @@ pub enum HomotopyError {
     Vanished { reached: f64, reason: String },
     #[error(transparent)]
     Parameter(#[from] ParameterError),
+    #[error("cancelled")]
+    Cancelled,
 }
 
 /// The parameters a fraction `s` of the way from `from` to `to`.
@@ -57,16 +59,19 @@ pub fn carry(
     orbit: &OrbitVector,
     subspace: Subspace,
 ) -> Result<OrbitVector, HomotopyError> {
-    carry_holding(from, to, orbit, subspace, Hold::Speed)
+    carry_holding(from, to, orbit, subspace, Hold::Speed, &crate::continuation::Silent)
 }
 
-/// Carries `orbit` from `from` to `to` inside `subspace`, holding `hold`.
+/// Carries `orbit` from `from` to `to` inside `subspace`, holding `hold`;
+/// stops with [`HomotopyError::Cancelled`] within one correction once
+/// `observer.cancelled()`.
 pub fn carry_holding(
     from: &ModelParams,
     to: &ModelParams,
     orbit: &OrbitVector,
     subspace: Subspace,
     hold: Hold,
+    observer: &dyn crate::continuation::Observer,
 ) -> Result<OrbitVector, HomotopyError> {
     to.validate()?;
     let constraint = match hold {
@@ -78,6 +83,9 @@ pub fn carry_holding(
     let mut current = *orbit;
     let mut previous: Option<(f64, OrbitVector)> = None;
     while s < 1.0 {
+        if observer.cancelled() {
+            return Err(HomotopyError::Cancelled);
+        }
         let step = ds.min(1.0 - s);
         let target = s + step;
         let model: Model = interpolate(from, to, target).build()?;
@@ -159,7 +167,15 @@ mod tests {
             ..from
         };
         let pronk = slow_pronk(&from);
-        let out = carry_holding(&from, &to, &pronk, Subspace::Bounding, Hold::Nothing).unwrap();
+        let out = carry_holding(
+            &from,
+            &to,
+            &pronk,
+            Subspace::Bounding,
+            Hold::Nothing,
+            &crate::continuation::Silent,
+        )
+        .unwrap();
         let r = residual(&to.build().unwrap(), &out.0).unwrap();
         assert!(max_abs(&r) <= 1e-10);
     }

@@ -99,6 +99,9 @@ impl<const D: usize> DenseStep<D> {
     }
 }
 
+/// Most steps one piece of a stride may take by default.
+pub const MAX_STEPS_PER_PIECE: usize = 5_000;
+
 /// The DOP853 integrator with its settings.
 #[derive(Clone, Copy, Debug)]
 pub struct Dop853 {
@@ -111,7 +114,11 @@ impl Default for Dop853 {
     fn default() -> Self {
         Dop853 {
             tolerances: Tolerances::default(),
-            max_steps: 100_000,
+            // A stride of the reference model takes 10-20 steps a piece;
+            // the bound keeps one stride Jacobian of a model far too stiff
+            // to integrate under half a second, so that cancellation and
+            // deadlines (checked between evaluations) act promptly.
+            max_steps: MAX_STEPS_PER_PIECE,
         }
     }
 }

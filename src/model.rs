@@ -80,7 +80,7 @@ impl Contact {
 
 /// A rejected model parameter: which field, its value, the allowed range.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("model parameter `{field}` = {value} is out of range: must be {allowed}")]
+#[error("model parameter `{field}` = {value:?} is out of range: must be {allowed}")]
 pub struct ParameterError {
     pub field: &'static str,
     pub value: f64,
@@ -133,7 +133,8 @@ impl Default for ModelParams {
 type RangeCheck = (&'static str, f64, &'static str, fn(f64) -> bool);
 
 impl ModelParams {
-    /// Checks every parameter against its allowed range.
+    /// Checks every parameter against its allowed range, then the
+    /// quantities derived from them ([`Self::validate_derived`]).
     pub fn validate(&self) -> Result<(), ParameterError> {
         let checks: [RangeCheck; 6] = [
             ("leg_stiffness", self.leg_stiffness, "finite and > 0", |v| v > 0.0),
@@ -153,13 +154,63 @@ impl ModelParams {
                 return Err(ParameterError { field, value, allowed });
             }
         }
-        Ok(())
+        self.validate_derived()
     }
 
     /// Validates and builds the model.
     pub fn build(self) -> Result<Model, ParameterError> {
         self.validate()?;
         Ok(Model::new_unchecked(self))
+    }
+
+    /// The quantities derived from the parameters that the equations use
+    /// (each leg's stiffness, the swing stiffness over l^2, 1/J, the apex
+    /// heights the seed scans) must be finite, and nonzero where they
+    /// divide, so that an extreme but valid input (1e308, 1e-300) is
+    /// refused here, naming the parameter, rather than turning into inf or
+    /// NaN inside a stride.
+    fn validate_derived(&self) -> Result<(), ParameterError> {
+        let normal = |v: f64| v.is_finite() && v >= f64::MIN_POSITIVE;
+        let (k, kr, l) = (self.leg_stiffness, self.stiffness_ratio, self.leg_length);
+        let stiffnesses = [2.0 * k / (1.0 + 1.0 / kr), 2.0 * k / (1.0 + kr)];
+        let checks: [(bool, &'static str, f64, &'static str); 5] = [
+            (
+                (2.0 * k).is_finite(),
+                "leg_stiffness",
+                k,
+                "finite and > 0, with twice it (a pair of legs) finite",
+            ),
+            (
+                stiffnesses.iter().all(|&k| normal(k)),
+                "stiffness_ratio",
+                kr,
+                "finite and > 0, with the hind and front leg stiffnesses 2k/(1 + 1/kr) and 2k/(1 + kr) finite and > 0",
+            ),
+            (
+                (self.swing_stiffness / (l * l)).is_finite() && (2.0 * l).is_finite() && normal(l * l),
+                "leg_length",
+                l,
+                "finite and > 0, with l^2 > 0 and 2 l and the swing stiffness over l^2 finite",
+            ),
+            (
+                normal(self.pitch_inertia) && (1.0 / self.pitch_inertia).is_finite(),
+                "pitch_inertia",
+                self.pitch_inertia,
+                "finite and > 0, with 1/J finite",
+            ),
+            (
+                self.swing_stiffness == 0.0 || normal(self.swing_stiffness),
+                "swing_stiffness",
+                self.swing_stiffness,
+                "finite and >= 0, not subnormal",
+            ),
+        ];
+        for (ok, field, value, allowed) in checks {
+            if !ok {
+                return Err(ParameterError { field, value, allowed });
+            }
+        }
+        Ok(())
     }
 
     /// The reference model (lb = 0.5, kr = 1) is symmetric front to back.

@@ -68,14 +68,30 @@ pub struct Seed {
     pub direction: nalgebra::DVector<f64>,
 }
 
+/// Why no seed was found.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SeedError {
+    #[error("{0}")]
+    NotFound(String),
+    #[error("cancelled")]
+    Cancelled,
+}
+
 /// Finds the branch points above the rest height, scanning apex heights up
 /// to `2 l` and refining each by bisection to 1e-12, lowest first.
 pub fn find_seeds(model: &Model) -> Result<Vec<Seed>, String> {
+    find_seeds_with(model, &crate::continuation::Silent).map_err(|e| e.to_string())
+}
+
+/// [`find_seeds`], stopping with [`SeedError::Cancelled`] within one
+/// evaluation of the test function once `observer.cancelled()` (each is
+/// one stride Jacobian, bounded by the integrator's step limit).
+pub fn find_seeds_with(model: &Model, observer: &dyn crate::continuation::Observer) -> Result<Vec<Seed>, SeedError> {
     if !has_vertical_hop(model) {
-        return Err(format!(
+        return Err(SeedError::NotFound(format!(
             "the vertical hop needs a torque-free stance (lb k_hind = (1 - lb) k_front), but lb = {} and k_hind, k_front = {:.4}, {:.4}",
             model.params.com_from_hind_hip, model.stiffness[0], model.stiffness[1]
-        ));
+        )));
     }
     let solver = Dop853::default();
     let w = Subspace::Vertical.breaking_directions(Subspace::Pronking);
@@ -84,18 +100,28 @@ pub fn find_seeds(model: &Model) -> Result<Vec<Seed>, String> {
     let mut prev: Option<(f64, f64)> = None;
     let mut seeds = Vec::new();
     for i in 1..=steps {
+        if observer.cancelled() {
+            return Err(SeedError::Cancelled);
+        }
         let h = l * (1.0 + 1.0 * i as f64 / steps as f64);
         let Some(tau) = mirror_test(model, &solver, &w, h) else {
             continue;
         };
         if let Some((h0, tau0)) = prev {
             if tau0.signum() != tau.signum() {
-                let apex_height = bisect(|h| mirror_test(model, &solver, &w, h), h0, h, tau0)?;
+                let test = |h| {
+                    if observer.cancelled() {
+                        return Err(SeedError::Cancelled);
+                    }
+                    mirror_test(model, &solver, &w, h)
+                        .ok_or_else(|| SeedError::NotFound("stride failed while refining the seed".into()))
+                };
+                let apex_height = bisect(test, h0, h, tau0)?;
                 let hop = vertical_hop(model, apex_height);
-                let lin = linearize_in(model, &solver, &hop.0, &w).map_err(|e| e.to_string())?;
+                let lin = linearize_in(model, &solver, &hop.0, &w).map_err(|e| SeedError::NotFound(e.to_string()))?;
                 let block = w.transpose() * &lin.jacobian;
                 let svd = block.svd(false, true);
-                let v_t = svd.v_t.ok_or("SVD failed")?;
+                let v_t = svd.v_t.ok_or_else(|| SeedError::NotFound("SVD failed".into()))?;
                 let k = crate::continuation::smallest(&svd.singular_values);
                 let mut direction = &w * v_t.row(k).transpose();
                 direction /= direction.norm();
@@ -112,15 +138,18 @@ pub fn find_seeds(model: &Model) -> Result<Vec<Seed>, String> {
         prev = Some((h, tau));
     }
     if seeds.is_empty() {
-        return Err("no branch point of the vertical hop family for apex heights up to 2 l".into());
+        return Err(SeedError::NotFound(
+            "no branch point of the vertical hop family for apex heights up to 2 l".into(),
+        ));
     }
     Ok(seeds)
 }
 
-fn bisect<F: Fn(f64) -> Option<f64>>(f: F, mut a: f64, mut b: f64, mut fa: f64) -> Result<f64, String> {
+/// Bisection on a sign change of `f` in `[a, b]` (60 halvings at most).
+fn bisect<F: Fn(f64) -> Result<f64, SeedError>>(f: F, mut a: f64, mut b: f64, mut fa: f64) -> Result<f64, SeedError> {
     for _ in 0..60 {
         let m = 0.5 * (a + b);
-        let fm = f(m).ok_or("stride failed while refining the seed")?;
+        let fm = f(m)?;
         if fm.signum() == fa.signum() {
             a = m;
             fa = fm;

@@ -895,6 +895,8 @@ async fn a_job_that_keeps_crashing_the_server_is_not_resumed_forever() {
         job["error"]["detail"].as_str().unwrap().contains("interrupted 3 times"),
         "{job}"
     );
+    // A server-side cause: a 5xx problem, not a client error.
+    assert_eq!(job["error"]["status"], 500, "{job}");
     assert_eq!(engine.calls.load(Ordering::SeqCst), 0);
     server.stop().await;
 }
@@ -2432,4 +2434,231 @@ fn fresh_connections() -> Client {
         .pool_max_idle_per_host(0)
         .build()
         .expect("a plain HTTP client")
+}
+
+// ---------------------------------------------------------------------
+// Hardening (issue #10): extreme inputs, cancellation and deadlines of
+// every phase, a bounded queue, persisted cancellation, readiness.
+
+/// An engine that ignores cancellation for up to `seconds` (a computation
+/// that does not check its observer), then fails.
+struct StubbornEngine {
+    seconds: u64,
+}
+
+impl Engine for StubbornEngine {
+    fn atlas(&self, _model: &Model, _observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+        std::thread::sleep(Duration::from_secs(self.seconds));
+        Err(AtlasError::NoSeed("the stubborn engine gave up".into()))
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn extreme_models_get_a_4xx_naming_the_field_and_the_server_keeps_serving() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    for (model, field) in [
+        (json!({"k": 1e308}), "leg_stiffness"),
+        (json!({"k": 9e307}), "leg_stiffness"),
+        (json!({"kr": 1e-320}), "stiffness_ratio"),
+        (json!({"J": 1e-310}), "pitch_inertia"),
+        (json!({"l": 1e-200}), "leg_length"),
+        (json!({"l": 1e308}), "leg_length"),
+    ] {
+        let r = server
+            .post("/v1/gaits", &json!({"model": model, "gait": "BG", "speed": 5.0}))
+            .await;
+        let p = problem(r, StatusCode::BAD_REQUEST).await;
+        let detail = p["detail"].as_str().unwrap();
+        assert!(detail.contains(field), "{model}: {p}");
+        // The number is printed short (1e308, not 309 digits).
+        assert!(detail.len() < 300, "{model}: {p}");
+    }
+    // A long gait name is quoted as a short prefix only.
+    let long = "X".repeat(60_000);
+    let r = server.post("/v1/gaits", &json!({"gait": long, "speed": 5.0})).await;
+    let p = problem(r, StatusCode::BAD_REQUEST).await;
+    assert!(
+        p["detail"].as_str().unwrap().len() < 600,
+        "{}",
+        p["detail"].as_str().unwrap().len()
+    );
+    assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
+    server.stop().await;
+}
+
+/// Polls a job until it has the status, and how long that took.
+async fn time_until(server: &Server, location: &str, status: &str, limit: Duration) -> Duration {
+    let start = Instant::now();
+    server.wait_job(location, limit, |j| status_of(j) == status).await;
+    start.elapsed()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_stiff_model_in_its_seed_phase_is_stopped_by_delete_and_by_the_time_limit() {
+    let (_dir, db) = temp_db();
+    // k = 1e20: valid, but a stride of it is far too stiff to integrate;
+    // the seed scan runs into the integrator's step bound each time.
+    let body = json!({"model": {"k": 1e20}, "gait": "BG", "speed": 5.0});
+    let server = Server::start(&db, real_engine()).await;
+    let r = server.post("/v1/gaits", &body).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    server
+        .wait_job(&location, Duration::from_secs(30), |j| {
+            status_of(j) == "running" && j["progress"]["current"].as_str().is_some_and(|c| c.contains("seed"))
+        })
+        .await;
+    assert_eq!(server.delete(&location).await.status(), StatusCode::ACCEPTED);
+    let took = time_until(&server, &location, "cancelled", Duration::from_secs(30)).await;
+    assert!(
+        took < Duration::from_secs(1),
+        "DELETE took {took:?} to stop the seed phase"
+    );
+    server.stop().await;
+
+    let (_dir, db) = temp_db();
+    let server = Server::start_with(&db, real_engine(), |c| c.job_timeout_secs = 1).await;
+    let r = server.post("/v1/gaits", &body).await;
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let took = time_until(&server, &location, "failed", Duration::from_secs(30)).await;
+    // The 1 s limit, then within 1 s of it.
+    assert!(
+        took < Duration::from_secs(2),
+        "the 1 s time limit took {took:?} to stop the job"
+    );
+    let job: Value = server.get(&location).await.json().await.unwrap();
+    assert!(job["error"]["detail"].as_str().unwrap().contains("time limit"), "{job}");
+    server.stop().await;
+}
+
+/// A store with a solved PF orbit of the reference model cached.
+async fn store_with_a_cached_orbit(db: &Path) -> Value {
+    let store = gaitd::store::Store::open(db).await.unwrap();
+    let params = gaitd::model::ModelParams::default();
+    let id = store.upsert_model(&params).await.unwrap();
+    let orbit = reference_orbit(&params.build().unwrap());
+    store.insert_solved(&id, PF_ORBIT[0], &[(0, orbit)]).await.unwrap();
+    store.close().await;
+    json!({"gait": "PF", "speed": PF_ORBIT[0]})
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_flood_of_new_models_is_refused_past_the_queue_bound_while_cached_answers_flow() {
+    let (_dir, db) = temp_db();
+    let cached = store_with_a_cached_orbit(&db).await;
+    let server = Server::start_with(&db, Arc::new(GateEngine::default()), |c| c.max_pending_jobs = 8).await;
+    let (mut accepted, mut refused) = (0, 0);
+    for i in 0..200 {
+        let body = json!({"model": {"J": 1.0 + i as f64 / 1000.0}, "gait": "BG", "speed": 5.0});
+        let r = server.post("/v1/gaits", &body).await;
+        match r.status() {
+            StatusCode::ACCEPTED => accepted += 1,
+            StatusCode::SERVICE_UNAVAILABLE => {
+                let retry: u64 = r.headers()["retry-after"].to_str().unwrap().parse().unwrap();
+                assert!(retry > 0);
+                let p = problem(r, StatusCode::SERVICE_UNAVAILABLE).await;
+                assert_eq!(p["type"], "/problems/overloaded", "{p}");
+                refused += 1;
+            }
+            other => panic!("request {i}: {other}"),
+        }
+        if i % 50 == 0 {
+            // Cached answers keep coming.
+            assert_eq!(server.post("/v1/gaits", &cached).await.status(), StatusCode::OK);
+        }
+    }
+    assert_eq!((accepted, refused), (8, 192));
+    // Readiness says why.
+    let ready = problem(server.get("/readyz").await, StatusCode::SERVICE_UNAVAILABLE).await;
+    assert_eq!(ready["jobs_pending"], 8);
+    assert!(ready["detail"].as_str().unwrap().contains("queue is full"), "{ready}");
+    assert_eq!(server.post("/v1/gaits", &cached).await.status(), StatusCode::OK);
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_deleted_job_stays_cancelled_across_a_restart() {
+    let (_dir, db) = temp_db();
+    // The computation does not notice the cancel before the server stops.
+    let server = Server::start(&db, Arc::new(StubbornEngine { seconds: 8 })).await;
+    let r = server.post("/v1/gaits", &json!({"gait": "PF", "speed": 1.0})).await;
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "running")
+        .await;
+    assert_eq!(server.delete(&location).await.status(), StatusCode::ACCEPTED);
+    server.stop().await;
+    let engine = Arc::new(GateEngine::default());
+    let server = Server::start(&db, engine.clone()).await;
+    let job: Value = server.get(&location).await.json().await.unwrap();
+    assert_eq!(status_of(&job), "cancelled", "{job}");
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    assert_eq!(engine.calls.load(Ordering::SeqCst), 0, "a cancelled job ran again");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn readiness_fails_on_a_database_that_refuses_writes_while_liveness_and_cached_answers_hold() {
+    let (_dir, db) = temp_db();
+    let cached = store_with_a_cached_orbit(&db).await;
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+    let r = server.get("/readyz").await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let ready: Value = r.json().await.unwrap();
+    assert_eq!(ready["ready"], true);
+    assert_eq!(ready["database_writable"], true);
+    // The tests run as root, whom file modes do not stop, so the database
+    // is made to refuse writes from inside: every insert fails.
+    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", db.display()))
+        .await
+        .unwrap();
+    for table in ["health", "models", "jobs", "orbits"] {
+        sqlx::query(&format!(
+            "CREATE TRIGGER refuse_{table} BEFORE INSERT ON {table} BEGIN SELECT RAISE(ABORT, 'attempt to write a readonly database'); END"
+        ))
+        .execute(&pool)
+        .await
+        .unwrap();
+    }
+    pool.close().await;
+    let r = server.get("/readyz").await;
+    assert_eq!(r.status(), StatusCode::SERVICE_UNAVAILABLE);
+    assert!(r.headers().contains_key("retry-after"));
+    let ready = problem(r, StatusCode::SERVICE_UNAVAILABLE).await;
+    assert_eq!(ready["type"], "/problems/not-ready");
+    assert_eq!(ready["ready"], false);
+    assert_eq!(ready["database_writable"], false, "{ready}");
+    assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
+    // A cached answer needs no write.
+    assert_eq!(server.post("/v1/gaits", &cached).await.status(), StatusCode::OK);
+    // New work cannot be recorded: a 5xx problem, not a hang.
+    let r = server
+        .post("/v1/gaits", &json!({"model": {"J": 2.5}, "gait": "PF", "speed": 1.0}))
+        .await;
+    assert!(r.status().is_server_error(), "{}", r.status());
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_failed_atlas_is_answered_from_the_store_without_computing_again() {
+    let (_dir, db) = temp_db();
+    let engine = Arc::new(GateEngine::default());
+    engine.release.store(true, Ordering::SeqCst);
+    let server = Server::start(&db, engine.clone()).await;
+    let body = json!({"model": {"J": 2.5}, "gait": "PF", "speed": 1.0});
+    let r = server.post("/v1/gaits", &body).await;
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed")
+        .await;
+    assert_eq!(engine.calls.load(Ordering::SeqCst), 1);
+    // The same model again (another gait): the stored failure at once.
+    let r = server
+        .post("/v1/gaits", &json!({"model": {"J": 2.5}, "gait": "BG", "speed": 2.0}))
+        .await;
+    let p = problem(r, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert!(p["detail"].as_str().unwrap().contains("could not be computed"), "{p}");
+    assert_eq!(engine.calls.load(Ordering::SeqCst), 1);
+    server.stop().await;
 }

@@ -51,14 +51,27 @@ pub struct Problem {
     pub labels: Option<Vec<String>>,
 }
 
+/// Longest `detail` of a problem, in characters: a detail that quotes the
+/// request (a 60 KB gait name, say) is cut to a prefix.
+pub const MAX_DETAIL_CHARS: usize = 512;
+
+/// `text` cut to at most `max` characters, marked with an ellipsis.
+pub fn bounded(text: String, max: usize) -> String {
+    match text.char_indices().nth(max) {
+        None => text,
+        Some((end, _)) => format!("{}...", &text[..end]),
+    }
+}
+
 impl Problem {
-    /// A problem of kind `/problems/{kind}` with no extension members.
+    /// A problem of kind `/problems/{kind}` with no extension members; the
+    /// detail is cut to [`MAX_DETAIL_CHARS`].
     pub fn new(kind: &str, title: &str, status: StatusCode, detail: String) -> Problem {
         Problem {
             kind: format!("/problems/{kind}"),
             title: title.to_string(),
             status: status.as_u16(),
-            detail,
+            detail: bounded(detail, MAX_DETAIL_CHARS),
             field: None,
             fields: None,
             allowed: None,
@@ -124,6 +137,14 @@ pub enum ApiError {
     /// request, not the server (a correction that did not converge).
     #[error("{0}")]
     Unprocessable(String),
+    /// The server takes no more work now (its job queue is full); the
+    /// client may retry after `Retry-After` seconds.
+    #[error("{0}")]
+    Overloaded(String),
+    /// A failure of the server, not of the request, whose detail is safe
+    /// to show (a job interrupted by crashes too often).
+    #[error("{0}")]
+    ServerFailure(String),
     #[error("database error")]
     Database(#[from] sqlx::Error),
     #[error("internal error")]
@@ -183,7 +204,10 @@ impl ApiError {
             | ApiError::Unprocessable(_) => StatusCode::UNPROCESSABLE_ENTITY,
             ApiError::NotFound { .. } => StatusCode::NOT_FOUND,
             ApiError::Conflict(_) => StatusCode::CONFLICT,
-            ApiError::Database(_) | ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+            ApiError::Overloaded(_) => StatusCode::SERVICE_UNAVAILABLE,
+            ApiError::ServerFailure(_) | ApiError::Database(_) | ApiError::Internal(_) => {
+                StatusCode::INTERNAL_SERVER_ERROR
+            }
         }
     }
 
@@ -255,6 +279,8 @@ impl ApiError {
             ApiError::NotFound { .. } => base("not-found", "Not found", self.to_string()),
             ApiError::Conflict(detail) => base("conflict", "Conflict", detail.clone()),
             ApiError::Unprocessable(detail) => base("computation-failed", "Computation failed", detail.clone()),
+            ApiError::Overloaded(detail) => base("overloaded", "Server busy", detail.clone()),
+            ApiError::ServerFailure(detail) => base("server-failure", "Server failure", detail.clone()),
             ApiError::Database(_) | ApiError::Internal(_) => base(
                 "internal",
                 "Internal server error",
@@ -264,7 +290,12 @@ impl ApiError {
     }
 }
 
-/// Renders a problem with its status and media type.
+/// Seconds a client is asked to wait (`Retry-After`) after a 503: the
+/// job queue is full or a request ran over its time limit.
+pub const RETRY_AFTER_SECS: u64 = 5;
+
+/// Renders a problem with its status and media type; a 503 carries
+/// `Retry-After`.
 pub fn problem_response(problem: &Problem) -> Response {
     let status = StatusCode::from_u16(problem.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
     let body = serde_json::to_vec(problem).unwrap_or_else(|_| b"{}".to_vec());
@@ -272,6 +303,11 @@ pub fn problem_response(problem: &Problem) -> Response {
     response
         .headers_mut()
         .insert(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
+    if status == StatusCode::SERVICE_UNAVAILABLE {
+        response
+            .headers_mut()
+            .insert(header::RETRY_AFTER, HeaderValue::from(RETRY_AFTER_SECS));
+    }
     response
 }
 

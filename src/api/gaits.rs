@@ -228,7 +228,9 @@ async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitReq
         speed,
         robot,
     } = resolve(request)?;
-    let model_id = state.store.upsert_model(&params).await?;
+    // A cached answer needs no write (the model's id is a function of its
+    // parameters), so it is served from a database that refuses writes.
+    let model_id = crate::store::model_id(&params);
     let solved = state.store.solved_orbits(&model_id, gait, speed).await?;
     if !solved.is_empty() {
         // Every orbit of the gait at the speed under `orbits`, most stable
@@ -268,6 +270,12 @@ async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitReq
             });
         }
     }
+    // The model's atlas failed before (this atlas version): the same
+    // answer at once, not the same computation again.
+    if let Some(failure) = state.jobs.atlas_failure(&model_id).await? {
+        return Err(failure);
+    }
+    state.store.upsert_model(&params).await?;
     let job = state.jobs.submit(&model_id, params, Work::Gait { gait, speed }).await?;
     let (location, body) = match &robot {
         None => (links::job(&job.id), jobs::job_body(&job)),

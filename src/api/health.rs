@@ -1,13 +1,13 @@
-//! Operational routes: liveness (`/healthz`), Prometheus metrics
+//! Operational routes: liveness (`/healthz`), readiness (`/readyz`), Prometheus metrics
 //! (`/metrics`) and the API description (`/openapi.yaml`).
 
 use axum::extract::State;
-use axum::http::{header, Method};
-use axum::response::IntoResponse;
+use axum::http::{header, HeaderValue, Method, StatusCode};
+use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde_json::json;
 
-use super::error::ApiError;
+use super::error::{ApiError, PROBLEM_JSON, RETRY_AFTER_SECS};
 use super::{AppState, Routes};
 
 /// The OpenAPI 3.1 description of this service.
@@ -16,6 +16,7 @@ pub const OPENAPI_YAML: &str = include_str!("../../openapi.yaml");
 pub fn routes() -> Routes {
     Routes::default()
         .route(Method::GET, "/healthz", healthz)
+        .route(Method::GET, "/readyz", readyz)
         .route(Method::GET, "/metrics", metrics)
         .route(Method::GET, "/openapi.yaml", openapi)
 }
@@ -24,6 +25,50 @@ pub fn routes() -> Routes {
 async fn healthz(State(state): State<AppState>) -> Result<impl IntoResponse, ApiError> {
     state.store.ping().await?;
     Ok(Json(json!({ "status": "ok", "version": env!("CARGO_PKG_VERSION") })))
+}
+
+/// Ready for work: the database takes writes, the job runner takes jobs,
+/// and the queue has room. 503 (with what fails) otherwise; liveness
+/// (`/healthz`) can hold while readiness fails.
+async fn readyz(State(state): State<AppState>) -> Response {
+    let writable = state.store.check_writable().await;
+    let accepting = state.jobs.accepting();
+    let (pending, limit) = state.jobs.pending();
+    let room = pending < limit;
+    let ready = writable.is_ok() && accepting && room;
+    let mut body = json!({
+        "ready": ready,
+        "database_writable": writable.is_ok(),
+        "database_error": writable.err().map(|e| e.to_string()),
+        "jobs_accepting": accepting,
+        "jobs_pending": pending,
+        "jobs_limit": limit,
+    });
+    if ready {
+        return (StatusCode::OK, Json(body)).into_response();
+    }
+    // Not ready: a problem document (RFC 9457) whose extension members
+    // are the readiness fields.
+    let failing: Vec<&str> = [
+        (
+            !body["database_writable"].as_bool().unwrap_or(false),
+            "the database refuses writes",
+        ),
+        (!accepting, "the job runner is shutting down"),
+        (!room, "the job queue is full"),
+    ]
+    .into_iter()
+    .filter_map(|(fails, what)| fails.then_some(what))
+    .collect();
+    body["status"] = json!(StatusCode::SERVICE_UNAVAILABLE.as_u16());
+    body["type"] = json!("/problems/not-ready");
+    body["title"] = json!("Not ready");
+    body["detail"] = json!(failing.join("; "));
+    let mut response = (StatusCode::SERVICE_UNAVAILABLE, Json(body)).into_response();
+    let headers = response.headers_mut();
+    headers.insert(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
+    headers.insert(header::RETRY_AFTER, HeaderValue::from(RETRY_AFTER_SECS));
+    response
 }
 
 async fn metrics(State(state): State<AppState>) -> impl IntoResponse {

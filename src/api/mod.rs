@@ -9,7 +9,7 @@
 //! each route, its parameters, schemas and problems:
 //!
 //! ```text
-//! GET    /healthz, /metrics, /openapi.yaml
+//! GET    /healthz, /readyz, /metrics, /openapi.yaml
 //! POST   /v1/gaits                      200 cached orbit | 202 job | 422 absent
 //!                                       (model in its units, or a robot in SI)
 //! GET    /v1/jobs/{id}                  DELETE /v1/jobs/{id} (cancel)
@@ -87,6 +87,11 @@ pub struct ServeConfig {
     /// absent.
     #[arg(long, env = "GAITD_ATLAS_MAX_SPEED", default_value_t = 10.0)]
     pub atlas_max_speed: f64,
+    /// Most jobs queued or running at once; a request for new work past
+    /// it is refused with 503 and `Retry-After`.
+    #[arg(long, env = "GAITD_MAX_PENDING_JOBS", default_value_t = crate::jobs::DEFAULT_MAX_PENDING as u32,
+          value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub max_pending_jobs: u32,
 }
 
 impl ServeConfig {
@@ -100,6 +105,7 @@ impl ServeConfig {
             body_limit: 64 * 1024,
             job_timeout_secs: 1800,
             atlas_max_speed: 10.0,
+            max_pending_jobs: crate::jobs::DEFAULT_MAX_PENDING as u32,
         }
     }
 
@@ -384,6 +390,7 @@ pub async fn run(
     let jobs_config = JobsConfig {
         concurrency: usize::from(config.jobs),
         time_limit: Duration::from_secs(config.job_timeout_secs),
+        max_pending: config.max_pending_jobs as usize,
         ..JobsConfig::default()
     };
     let jobs = Jobs::new(store.clone(), engine, jobs_config);

@@ -76,6 +76,9 @@ pub struct JobsConfig {
     pub concurrency: usize,
     /// Longest a job may compute before it is stopped and failed.
     pub time_limit: Duration,
+    /// Most jobs queued or running at once; a new job past it is refused
+    /// ([`SubmitError::Full`]).
+    pub max_pending: usize,
     /// A job that a crash or restart interrupted this many times while it
     /// was running is failed instead of being run again.
     pub max_attempts: i64,
@@ -86,7 +89,30 @@ impl Default for JobsConfig {
         JobsConfig {
             concurrency: 1,
             time_limit: Duration::from_secs(1800),
+            max_pending: DEFAULT_MAX_PENDING,
             max_attempts: 3,
+        }
+    }
+}
+
+/// Default bound of the job queue (queued and running jobs).
+pub const DEFAULT_MAX_PENDING: usize = 32;
+
+/// Why a job could not be submitted.
+#[derive(Debug, thiserror::Error)]
+pub enum SubmitError {
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// The queue holds `limit` jobs already.
+    #[error("the job queue is full ({limit} jobs queued or running); try again later")]
+    Full { limit: usize },
+}
+
+impl From<SubmitError> for ApiError {
+    fn from(e: SubmitError) -> Self {
+        match e {
+            SubmitError::Store(e) => e.into(),
+            full @ SubmitError::Full { .. } => ApiError::Overloaded(full.to_string()),
         }
     }
 }
@@ -367,8 +393,8 @@ impl Jobs {
             };
             if row.attempts >= self.inner.config.max_attempts {
                 tracing::warn!(job = %row.id, attempts = row.attempts, "not resuming a job that was interrupted too often");
-                let problem = ApiError::Unprocessable(format!(
-                    "the job was interrupted {} times while running (a crash or a restart) and is not run again",
+                let problem = ApiError::ServerFailure(format!(
+                    "the job was interrupted {} times while running (the server crashed or was killed) and is not run again",
                     row.attempts
                 ))
                 .problem();
@@ -434,7 +460,9 @@ impl Jobs {
     /// The job for `work` on this model ("gait at speed", "locus of a
     /// point"): the one in flight for the same request, or a new one.
     /// `model_id` must be the stored id of `params`.
-    pub async fn submit(&self, model_id: &str, params: ModelParams, work: Work) -> Result<JobView, StoreError> {
+    /// Past [`JobsConfig::max_pending`] jobs in flight a new one is
+    /// refused; a request that joins a job in flight always is answered.
+    pub async fn submit(&self, model_id: &str, params: ModelParams, work: Work) -> Result<JobView, SubmitError> {
         let _guard = self.inner.submit.lock().await;
         let key = Key::of(model_id, &work);
         let existing = lock(&self.inner.by_key).get(&key).cloned();
@@ -444,6 +472,10 @@ impl Jobs {
                     return Ok(job.view());
                 }
             }
+        }
+        let limit = self.inner.config.max_pending.max(1);
+        if lock(&self.inner.active).len() >= limit {
+            return Err(SubmitError::Full { limit });
         }
         let id = uuid::Uuid::new_v4().simple().to_string();
         self.inner.store.insert_job(&id, model_id, &work).await?;
@@ -474,6 +506,12 @@ impl Jobs {
         let job = lock(&self.inner.active).get(id).cloned();
         if let Some(job) = job {
             job.cancel.cancel();
+            // Recorded at once, so that a restart before the computation
+            // notices does not run the job again.
+            self.inner
+                .store
+                .update_job(id, JobStatus::Cancelled, None, None, None)
+                .await?;
             let status = *lock(&job.status);
             if status == JobStatus::Queued {
                 // The task wakes from its wait for a permit and records
@@ -492,6 +530,29 @@ impl Jobs {
     /// Whether a job is computing this model's atlas or waiting to.
     pub fn model_busy(&self, model_id: &str) -> bool {
         lock(&self.inner.active).values().any(|j| j.model_id == model_id)
+    }
+
+    /// Why the model's atlas could not be computed, if it could not (by
+    /// this atlas version): the answer to every request that needs it.
+    pub async fn atlas_failure(&self, model_id: &str) -> Result<Option<ApiError>, StoreError> {
+        Ok(self.inner.store.model(model_id).await?.and_then(|m| {
+            (m.atlas_status == crate::store::AtlasStatus::Failed).then(|| {
+                ApiError::Unprocessable(format!(
+                    "the atlas of model {model_id} could not be computed: {}",
+                    m.atlas_error.unwrap_or_default()
+                ))
+            })
+        }))
+    }
+
+    /// Jobs queued or running now, and the bound.
+    pub fn pending(&self) -> (usize, usize) {
+        (lock(&self.inner.active).len(), self.inner.config.max_pending)
+    }
+
+    /// Whether the runner takes jobs (it stops at shutdown).
+    pub fn accepting(&self) -> bool {
+        !self.inner.shutdown.is_cancelled()
     }
 
     /// The atlas of a model if it is ready (memory, else the store).
@@ -773,6 +834,11 @@ impl Jobs {
         };
         if let Some(atlas) = self.ready_atlas(&job.model_id).await? {
             return Ok(Ok(atlas));
+        }
+        // A failure of this atlas version is remembered: answer it again
+        // rather than computing it again.
+        if let Some(failure) = self.atlas_failure(&job.model_id).await? {
+            return Ok(Err(failed(failure.problem())));
         }
         job.set_current("computing the atlas");
         let engine = self.inner.engine.clone();

@@ -392,6 +392,16 @@ impl Store {
     }
 
     /// Records a model (once; later calls keep the row). Returns its id.
+    /// Whether the database takes writes: one row of `health` rewritten.
+    pub async fn check_writable(&self) -> Result<(), StoreError> {
+        sqlx::query(&format!(
+            "INSERT OR REPLACE INTO health (id, checked_at) VALUES (1, {NOW})"
+        ))
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
     pub async fn upsert_model(&self, params: &ModelParams) -> Result<String, StoreError> {
         let id = model_id(params);
         sqlx::query("INSERT OR IGNORE INTO models (id, params) VALUES (?, ?)")
