@@ -65,7 +65,7 @@ paths:
     get:
       tags: [operations]
       operationId: readyz
-      summary: Readiness: the database takes writes, the job runner takes jobs, the queue has room.
+      summary: "Readiness: the database takes writes, the job runner takes jobs, the queue has room."
       description: |
         200 when ready, 503 (with `Retry-After`) when not; the body says
         which part fails. Liveness (`/healthz`) can hold while readiness
@@ -127,6 +127,7 @@ paths:
     post:
       tags: [gaits]
       operationId: requestGait
+      security: [{}, {bearer: []}]
       summary: The orbit of a gait at an apex speed on a model.
       description: |
         Either `model` with `speed` (the model's units), or `robot` with
@@ -225,6 +226,7 @@ paths:
                     status: 422
                     detail: "give either `model` (dimensionless parameters) or `robot` (SI units), not both"
                     fields: [model, robot]
+        "401": { $ref: "#/components/responses/Unauthorized" }
         "500": { $ref: "#/components/responses/Internal" }
         "503": { $ref: "#/components/responses/Timeout" }
   /v1/jobs/{id}:
@@ -263,6 +265,7 @@ paths:
     delete:
       tags: [jobs]
       operationId: cancelJob
+      security: [{}, {bearer: []}]
       summary: Cancels a job.
       description: |
         A queued job is cancelled at once (200). A running one is asked to
@@ -282,6 +285,7 @@ paths:
               schema: { $ref: "#/components/schemas/Job" }
         "404": { $ref: "#/components/responses/NotFound" }
         "409": { $ref: "#/components/responses/Conflict" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
         "500": { $ref: "#/components/responses/Internal" }
   /v1/models/{model_id}:
     parameters:
@@ -358,6 +362,7 @@ paths:
     post:
       tags: [loci]
       operationId: requestLocus
+      security: [{}, {bearer: []}]
       summary: A bifurcation point of the model's atlas followed over a model parameter.
       description: |
         The two-parameter view: the point `point` of the model's atlas is
@@ -443,6 +448,7 @@ paths:
         "413": { $ref: "#/components/responses/TooLarge" }
         "415": { $ref: "#/components/responses/UnsupportedMediaType" }
         "422": { $ref: "#/components/responses/UnknownPoint" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
         "500": { $ref: "#/components/responses/Internal" }
         "503": { $ref: "#/components/responses/Timeout" }
     get:
@@ -582,6 +588,7 @@ paths:
     post:
       tags: [orbits]
       operationId: residual
+      security: [{}, {bearer: []}]
       summary: The 22 residuals of an orbit on a model.
       requestBody:
         required: true
@@ -625,6 +632,7 @@ paths:
         "413": { $ref: "#/components/responses/TooLarge" }
         "415": { $ref: "#/components/responses/UnsupportedMediaType" }
         "422": { $ref: "#/components/responses/ComputationFailed" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
         "500": { $ref: "#/components/responses/Internal" }
 components:
   parameters:
@@ -738,6 +746,13 @@ components:
       content:
         application/problem+json:
           schema: { $ref: "#/components/schemas/Problem" }
+    Unauthorized:
+      description: "The server has an API token and the request did not carry it (`Authorization: Bearer TOKEN`)."
+      headers:
+        WWW-Authenticate: { schema: { type: string } }
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
     Timeout:
       description: |
         Service unavailable, with `Retry-After`: the request took longer
@@ -751,6 +766,14 @@ components:
       content:
         application/problem+json:
           schema: { $ref: "#/components/schemas/Problem" }
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      description: |
+        Only when the server was started with an API token
+        (`--api-token` / `GAITD_API_TOKEN`): POST and DELETE requests must
+        carry `Authorization: Bearer TOKEN` (401 otherwise); reads are open.
   schemas:
     Problem:
       description: An RFC 9457 problem document.

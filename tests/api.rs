@@ -2662,3 +2662,52 @@ async fn a_failed_atlas_is_answered_from_the_store_without_computing_again() {
     assert_eq!(engine.calls.load(Ordering::SeqCst), 1);
     server.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn with_an_api_token_post_and_delete_need_it_and_reads_stay_open() {
+    let (_dir, db) = temp_db();
+    let server = Server::start_with(&db, Arc::new(GateEngine::default()), |c| {
+        c.api_token = Some("s3cret-token".into())
+    })
+    .await;
+    let body = json!({"gait": "PF", "speed": 1.0});
+    // Without the token, and with a wrong one: 401 problem+json.
+    let r = server.post("/v1/gaits", &body).await;
+    assert_eq!(r.headers()["www-authenticate"], "Bearer");
+    let p = problem(r, StatusCode::UNAUTHORIZED).await;
+    assert_eq!(p["type"], "/problems/unauthorized");
+    let r = server
+        .client
+        .post(server.url("/v1/gaits"))
+        .bearer_auth("s3cret-tokeX")
+        .json(&body)
+        .send()
+        .await
+        .unwrap();
+    problem(r, StatusCode::UNAUTHORIZED).await;
+    // With it: the job.
+    let r = server
+        .client
+        .post(server.url("/v1/gaits"))
+        .bearer_auth("s3cret-token")
+        .json(&body)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    // Reads need no token.
+    assert_eq!(server.get(&location).await.status(), StatusCode::OK);
+    assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
+    // DELETE needs it.
+    problem(server.delete(&location).await, StatusCode::UNAUTHORIZED).await;
+    let r = server
+        .client
+        .delete(server.url(&location))
+        .bearer_auth("s3cret-token")
+        .send()
+        .await
+        .unwrap();
+    assert!(r.status().is_success(), "{}", r.status());
+    server.stop().await;
+}

@@ -92,6 +92,11 @@ pub struct ServeConfig {
     #[arg(long, env = "GAITD_MAX_PENDING_JOBS", default_value_t = crate::jobs::DEFAULT_MAX_PENDING as u32,
           value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub max_pending_jobs: u32,
+    /// Bearer token that POST and DELETE requests must carry
+    /// (`Authorization: Bearer TOKEN`); reads stay open. Unset: no
+    /// authentication (then listen on loopback only).
+    #[arg(long, env = "GAITD_API_TOKEN", hide_env_values = true)]
+    pub api_token: Option<String>,
 }
 
 impl ServeConfig {
@@ -106,6 +111,7 @@ impl ServeConfig {
             job_timeout_secs: 1800,
             atlas_max_speed: 10.0,
             max_pending_jobs: crate::jobs::DEFAULT_MAX_PENDING as u32,
+            api_token: None,
         }
     }
 
@@ -227,11 +233,14 @@ pub fn route_table() -> Vec<Route> {
     table
 }
 
-/// Limits applied by [`router_with`].
-#[derive(Clone, Copy, Debug)]
+/// Limits and policy applied by [`router_with`].
+#[derive(Clone, Debug)]
 pub struct Limits {
     pub request_timeout: Duration,
     pub body_limit: usize,
+    /// The bearer token that requests which change state (POST, DELETE)
+    /// must carry; `None`: no authentication.
+    pub api_token: Option<Arc<str>>,
 }
 
 impl Default for Limits {
@@ -239,8 +248,48 @@ impl Default for Limits {
         Limits {
             request_timeout: Duration::from_secs(30),
             body_limit: 64 * 1024,
+            api_token: None,
         }
     }
+}
+
+/// Requires `Authorization: Bearer TOKEN` on POST and DELETE when a token
+/// is set (401 problem+json otherwise, with `WWW-Authenticate`). The
+/// comparison takes the same time wherever the tokens differ.
+async fn require_token(
+    axum::extract::State(token): axum::extract::State<Option<Arc<str>>>,
+    request: Request,
+    next: Next,
+) -> Response {
+    let Some(token) = token else {
+        return next.run(request).await;
+    };
+    if !matches!(*request.method(), Method::POST | Method::DELETE) {
+        return next.run(request).await;
+    }
+    let given = request
+        .headers()
+        .get(axum::http::header::AUTHORIZATION)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.strip_prefix("Bearer "));
+    let matches = given.is_some_and(|given| {
+        let (a, b) = (given.as_bytes(), token.as_bytes());
+        a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+    });
+    if matches {
+        return next.run(request).await;
+    }
+    let mut response = error::problem_response(&error::Problem::new(
+        "unauthorized",
+        "Unauthorized",
+        StatusCode::UNAUTHORIZED,
+        "POST and DELETE need `Authorization: Bearer TOKEN` with the server's API token".into(),
+    ));
+    response.headers_mut().insert(
+        axum::http::header::WWW_AUTHENTICATE,
+        axum::http::HeaderValue::from_static("Bearer"),
+    );
+    response
 }
 
 /// The application with default limits.
@@ -260,6 +309,7 @@ pub fn router_with(state: AppState, limits: Limits) -> Router {
             StatusCode::SERVICE_UNAVAILABLE,
             limits.request_timeout,
         ))
+        .layer(middleware::from_fn_with_state(limits.api_token.clone(), require_token))
         .layer(middleware::from_fn(track_request))
         .layer(CatchPanicLayer::custom(panic_response))
         .layer(middleware::from_fn(error::problem_for_plain_errors))
@@ -415,7 +465,15 @@ pub async fn run(
     let limits = Limits {
         request_timeout: Duration::from_secs(config.request_timeout_secs),
         body_limit: config.body_limit,
+        api_token: config.api_token.as_deref().filter(|t| !t.is_empty()).map(Arc::from),
     };
+    let addr = listener.local_addr()?;
+    if limits.api_token.is_none() && !addr.ip().is_loopback() {
+        tracing::warn!(
+            %addr,
+            "listening on a non-loopback address without an API token: anyone who can reach it may start and cancel jobs; set --api-token or GAITD_API_TOKEN"
+        );
+    }
     let app = router_with(state, limits);
     tracing::info!(addr = %listener.local_addr()?, db = %config.db.display(), resumed, "gaitd listening");
     let served = axum::serve(listener, app).with_graceful_shutdown(shutdown).await;
@@ -527,6 +585,7 @@ mod tests {
         dedup.dedup();
         assert_eq!(table, dedup);
         assert!(table.iter().all(|r| r.path == "/healthz"
+            || r.path == "/readyz"
             || r.path == "/metrics"
             || r.path == "/openapi.yaml"
             || r.path.starts_with("/v1/")));
