@@ -2711,3 +2711,28 @@ async fn with_an_api_token_post_and_delete_need_it_and_reads_stay_open() {
     assert!(r.status().is_success(), "{}", r.status());
     server.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_slow_header_connection_is_closed_after_the_header_timeout() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let (_dir, db) = temp_db();
+    let server = Server::start_with(&db, Arc::new(GateEngine::default()), |c| c.header_read_timeout_secs = 1).await;
+    let addr = server.base.trim_start_matches("http://").to_string();
+    for partial in ["GET /healthz HTTP/1.1\r\nHost: x\r\n", ""] {
+        let mut stream = tokio::net::TcpStream::connect(&addr).await.unwrap();
+        stream.write_all(partial.as_bytes()).await.unwrap();
+        let start = Instant::now();
+        // The server answers (408) or closes; either way the read ends.
+        let mut buf = Vec::new();
+        let read = tokio::time::timeout(Duration::from_secs(10), stream.read_to_end(&mut buf)).await;
+        assert!(read.is_ok(), "{partial:?}: the connection was still open after 10 s");
+        let took = start.elapsed();
+        assert!(
+            took >= Duration::from_millis(900),
+            "{partial:?}: closed after {took:?}, before the timeout"
+        );
+    }
+    // Meanwhile a normal request is served.
+    assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
+    server.stop().await;
+}

@@ -32,6 +32,7 @@ mod loci;
 mod models;
 mod orbits;
 mod residual;
+mod serve;
 
 use std::future::Future;
 use std::net::SocketAddr;
@@ -97,6 +98,13 @@ pub struct ServeConfig {
     /// authentication (then listen on loopback only).
     #[arg(long, env = "GAITD_API_TOKEN", hide_env_values = true)]
     pub api_token: Option<String>,
+    /// Longest a client may take to send a request's head, in seconds;
+    /// then the connection is closed.
+    #[arg(long, env = "GAITD_HEADER_TIMEOUT", default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=600))]
+    pub header_read_timeout_secs: u64,
+    /// Most connections open at once; more wait in the listen backlog.
+    #[arg(long, env = "GAITD_MAX_CONNECTIONS", default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=65_536))]
+    pub max_connections: u32,
 }
 
 impl ServeConfig {
@@ -112,6 +120,8 @@ impl ServeConfig {
             atlas_max_speed: 10.0,
             max_pending_jobs: crate::jobs::DEFAULT_MAX_PENDING as u32,
             api_token: None,
+            header_read_timeout_secs: 10,
+            max_connections: 512,
         }
     }
 
@@ -150,19 +160,25 @@ impl AppState {
     }
 
     /// Runs a CPU-bound evaluation on the blocking pool, a few at a time.
+    /// The slot is held by the evaluation itself, not by the request: a
+    /// request that times out stops waiting, but its evaluation keeps its
+    /// slot until it ends, so timed-out requests cannot pile up threads.
     pub async fn evaluate<T: Send + 'static>(
         &self,
         f: impl FnOnce() -> T + Send + 'static,
     ) -> Result<T, error::ApiError> {
-        let _permit = self
+        let permit = self
             .evaluations
             .clone()
             .acquire_owned()
             .await
             .map_err(|e| anyhow::anyhow!(e))?;
-        tokio::task::spawn_blocking(f)
-            .await
-            .map_err(|e| error::ApiError::Internal(anyhow::anyhow!("evaluation failed: {e}")))
+        tokio::task::spawn_blocking(move || {
+            let _permit = permit;
+            f()
+        })
+        .await
+        .map_err(|e| error::ApiError::Internal(anyhow::anyhow!("evaluation failed: {e}")))
     }
 }
 
@@ -476,7 +492,12 @@ pub async fn run(
     }
     let app = router_with(state, limits);
     tracing::info!(addr = %listener.local_addr()?, db = %config.db.display(), resumed, "gaitd listening");
-    let served = axum::serve(listener, app).with_graceful_shutdown(shutdown).await;
+    let connections = serve::ConnectionLimits {
+        header_read_timeout: Duration::from_secs(config.header_read_timeout_secs),
+        max_connections: config.max_connections as usize,
+        shutdown_grace: Duration::from_secs(5),
+    };
+    let served = serve::serve(listener, app, connections, shutdown).await;
     tracing::info!("shutting down: stopping jobs");
     jobs.shutdown(Duration::from_secs(5)).await;
     upkeep.abort();
