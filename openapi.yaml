@@ -122,7 +122,7 @@ paths:
           description: The OpenAPI description of the service.
           content:
             application/yaml:
-              schema: { type: string }
+              schema: { type: object, description: This document (YAML text; an OpenAPI object once parsed). }
   /v1/gaits:
     post:
       tags: [gaits]
@@ -614,7 +614,7 @@ paths:
                   admissible:
                     type: boolean
                     description: Whether the orbit is a gait of the model (MODEL.md §2); a residual near zero alone does not say so.
-                  violation: { type: [string, "null"], description: The worst failing condition, in words. }
+                  violation: { type: [string, "null"], description: "The worst failing condition, in words." }
                   admissibility:
                     type: object
                     required: [checks]
@@ -657,18 +657,18 @@ components:
     MassKg:
       name: mass_kg
       in: query
-      description: Robot mass in kg, in (0, 1e5]; with leg_length_m, output is in SI units.
-      schema: { type: number, exclusiveMinimum: 0, maximum: 100000 }
+      description: Robot mass in kg, in [1e-5, 1e5]; with leg_length_m, output is in SI units.
+      schema: { type: number, minimum: 0.00001, maximum: 100000 }
     LegLengthM:
       name: leg_length_m
       in: query
-      description: Resting leg length in m, in (0, 100]; with mass_kg.
-      schema: { type: number, exclusiveMinimum: 0, maximum: 100 }
+      description: Resting leg length in m, in [1e-4, 100]; with mass_kg.
+      schema: { type: number, minimum: 0.0001, maximum: 100 }
     Gravity:
       name: gravity
       in: query
-      description: Gravity in m/s^2, in (0, 100]; only with mass_kg and leg_length_m.
-      schema: { type: number, exclusiveMinimum: 0, maximum: 100, default: 9.81 }
+      description: Gravity in m/s^2, in [0.1, 100]; only with mass_kg and leg_length_m.
+      schema: { type: number, minimum: 0.1, maximum: 100, default: 9.81 }
   responses:
     BadRequest:
       description: |
@@ -916,18 +916,18 @@ components:
       required: [mass_kg, leg_length_m, leg_stiffness_n_per_m, pitch_inertia_kg_m2, com_from_hind_hip_m, swing_frequency_hz]
       additionalProperties: false
       properties:
-        mass_kg: { type: number, minimum: 0.00001, maximum: 100000, description: Total mass (feet massless), kg. }
-        leg_length_m: { type: number, minimum: 0.0001, maximum: 100, description: Resting leg length, m. }
+        mass_kg: { type: number, minimum: 0.00001, maximum: 100000, description: "Total mass (feet massless), kg." }
+        leg_length_m: { type: number, minimum: 0.0001, maximum: 100, description: "Resting leg length, m." }
         torso_length_m:
           type: [number, "null"]
           minimum: 0.0001
           maximum: 100
           description: Hip-to-shoulder distance, m; default the leg length.
         gravity: { type: number, minimum: 0.1, maximum: 100, default: 9.81, description: "m/s^2" }
-        leg_stiffness_n_per_m: { type: number, minimum: 0.001, maximum: 1000000000, description: Linear stiffness of one leg (mean of hind and front), N/m. }
-        pitch_inertia_kg_m2: { type: number, minimum: 1.0e-15, maximum: 1000000000, description: Torso pitch inertia about the COM, kg m^2. }
-        com_from_hind_hip_m: { type: number, exclusiveMinimum: 0, description: Hind hip to COM along the torso, m; less than the torso length. }
-        swing_frequency_hz: { type: number, minimum: 0, maximum: 1000, description: Natural frequency of a swinging leg, Hz. }
+        leg_stiffness_n_per_m: { type: number, minimum: 0.001, maximum: 1000000000, description: "Linear stiffness of one leg (mean of hind and front), N/m." }
+        pitch_inertia_kg_m2: { type: number, minimum: 1.0e-15, maximum: 1000000000, description: "Torso pitch inertia about the COM, kg m^2." }
+        com_from_hind_hip_m: { type: number, exclusiveMinimum: 0, description: "Hind hip to COM along the torso, m; less than the torso length." }
+        swing_frequency_hz: { type: number, minimum: 0, maximum: 1000, description: "Natural frequency of a swinging leg, Hz." }
         stiffness_ratio: { type: number, minimum: 0.001, maximum: 1000, default: 1, description: Hind/front leg stiffness ratio. }
     Scaling:
       type: object
@@ -958,7 +958,7 @@ components:
         period_s: { type: number, description: "period x sqrt(L/g)" }
         speed_m_per_s: { type: number, description: "Apex speed x sqrt(g L)." }
         mean_speed_m_per_s: { type: number, description: "Mean speed x sqrt(g L)." }
-        requested_speed_m_per_s: { type: [number, "null"], description: The speed asked for, in m/s. }
+        requested_speed_m_per_s: { type: [number, "null"], description: "The speed asked for, in m/s." }
         units: { $ref: "#/components/schemas/SiUnits" }
         scaling: { $ref: "#/components/schemas/Scaling" }
     OrbitVector:
@@ -1022,7 +1022,7 @@ components:
           type: object
           required: [self, model]
           properties:
-            self: { type: string, description: The job (with the scaling, if any). }
+            self: { type: string, description: "The job (with the scaling, if any)." }
             model: { type: string }
             result: { type: string, description: "The orbit (with the scaling, if any) or the locus, once the job succeeded." }
     Orbit:
@@ -1066,7 +1066,7 @@ components:
           type: object
           required: [self, trajectory, model]
           properties:
-            self: { type: string, description: The orbit (with the scaling, if any). }
+            self: { type: string, description: "The orbit (with the scaling, if any)." }
             trajectory: { type: string, description: "Its trajectory (with the scaling, if any: then in SI units)." }
             branch: { type: string }
             model: { type: string }

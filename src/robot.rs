@@ -100,6 +100,17 @@ pub struct Field {
     bounds: Bounds,
 }
 
+impl Field {
+    /// Whether `value` is in a closed range of the field (a field bounded
+    /// by the torso length is checked with the robot, [`Robot::check`]).
+    pub fn admits(&self, value: f64) -> bool {
+        match self.bounds {
+            Bounds::Closed(min, max) => value.is_finite() && (min..=max).contains(&value),
+            Bounds::InsideTorso => value.is_finite() && value > 0.0,
+        }
+    }
+}
+
 /// Every field of [`Robot`], in order, with its physical range: from a
 /// 10 mg insect-sized robot with 0.1 mm legs to a 100 t machine with
 /// 100 m legs, on anything from a small asteroid to ten times Earth's

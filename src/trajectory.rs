@@ -85,18 +85,27 @@ impl Scaling {
         Ok(scaling)
     }
 
-    /// Checks every field: finite, `mass_kg` in (0, 1e5], `leg_length_m` in
-    /// (0, 100], `gravity` in (0, 100]. The error names the field and its
-    /// allowed range.
+    /// Checks every field against the range of the robot field of the same
+    /// name ([`crate::robot::FIELDS`]: `mass_kg` in [1e-5, 1e5],
+    /// `leg_length_m` in [1e-4, 100], `gravity` in [0.1, 100]), so that
+    /// every scaled number is finite (a gravity of 5e-324 would make times
+    /// infinite). The error names the field and its allowed range.
     pub fn validate(&self) -> Result<(), ScalingError> {
-        let checks: [(&'static str, f64, f64, &'static str); 3] = [
-            ("mass_kg", self.mass_kg, 1e5, "finite and in (0, 1e5] kg"),
-            ("leg_length_m", self.leg_length_m, 100.0, "finite and in (0, 100] m"),
-            ("gravity", self.gravity, 100.0, "finite and in (0, 100] m/s^2"),
-        ];
-        for (field, value, upper, allowed) in checks {
-            if !value.is_finite() || value <= 0.0 || value > upper {
-                return Err(ScalingError { field, value, allowed });
+        for (field, value) in [
+            ("mass_kg", self.mass_kg),
+            ("leg_length_m", self.leg_length_m),
+            ("gravity", self.gravity),
+        ] {
+            let spec = crate::robot::FIELDS
+                .iter()
+                .find(|f| f.name == field)
+                .expect("a robot field of each scaling field");
+            if !spec.admits(value) {
+                return Err(ScalingError {
+                    field,
+                    value,
+                    allowed: spec.allowed,
+                });
             }
         }
         Ok(())

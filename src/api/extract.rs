@@ -76,3 +76,13 @@ where
     use serde::Deserialize;
     serde_json::Value::deserialize(deserializer).map(Some)
 }
+
+/// An optional number that may be left out but not given as `null` (the
+/// spec types these fields as numbers; with `#[serde(default)]`).
+pub fn number_not_null<'de, D>(deserializer: D) -> Result<Option<f64>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    use serde::Deserialize;
+    f64::deserialize(deserializer).map(Some)
+}

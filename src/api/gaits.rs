@@ -52,10 +52,10 @@ struct GaitRequest {
     robot: Option<Value>,
     gait: String,
     /// Apex speed in the model's units, sqrt(g L); not with `robot`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::extract::number_not_null")]
     speed: Option<f64>,
     /// Apex speed in m/s; only with `robot`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::extract::number_not_null")]
     speed_m_per_s: Option<f64>,
 }
 
