@@ -254,15 +254,7 @@ fn locate(
         if !(s > s_lo && s < s_hi && s.is_finite()) {
             s = 0.5 * (s_lo + s_hi);
         }
-        let mut guess = a.orbit;
-        for i in 0..ORBIT_DIM {
-            guess.0[i] += s * a.tangent[i];
-        }
-        let constraint = Constraint::Arclength {
-            tangent: a.tangent.clone(),
-            origin: a.orbit.0,
-            step: s,
-        };
+        let (guess, constraint) = a.arclength_step(s);
         let out = corrector.correct(model, &guess, &constraint).ok()?;
         let lin = linearize_in(model, &solver, &out.orbit.0, &d).ok()?;
         let full_tangent = crate::continuation::point(model, subspace, out.orbit, &a.tangent)

@@ -128,6 +128,23 @@ pub struct Point {
     pub tangent: DVector<f64>,
 }
 
+impl Point {
+    /// The pseudo-arclength step of length `s` from this point: the
+    /// tangent predictor and the constraint `tangent . (u - orbit) = s`.
+    pub fn arclength_step(&self, s: f64) -> (OrbitVector, Constraint) {
+        let mut guess = self.orbit;
+        for i in 0..ORBIT_DIM {
+            guess.0[i] += s * self.tangent[i];
+        }
+        let constraint = Constraint::Arclength {
+            tangent: self.tangent.clone(),
+            origin: self.orbit.0,
+            step: s,
+        };
+        (guess, constraint)
+    }
+}
+
 /// A continued branch.
 #[derive(Clone, Debug)]
 pub struct Trace {
@@ -232,15 +249,7 @@ pub fn continue_branch(
             break StopReason::MaxPoints;
         }
         let last = points.last().expect("non-empty");
-        let mut guess = last.orbit;
-        for i in 0..ORBIT_DIM {
-            guess.0[i] += ds * last.tangent[i];
-        }
-        let constraint = Constraint::Arclength {
-            tangent: last.tangent.clone(),
-            origin: last.orbit.0,
-            step: ds,
-        };
+        let (guess, constraint) = last.arclength_step(ds);
         let outcome = corrector.correct(model, &guess, &constraint).and_then(|c| {
             point(model, subspace, c.orbit, &last.tangent)
                 .map(|p| (p, c.iterations))
@@ -374,15 +383,7 @@ fn relaxed(corrector: &Corrector) -> Corrector {
 /// The pseudo-arclength correction at arclength `s` from `last`, by the
 /// [`relaxed`] corrector.
 fn relaxed_step(model: &Model, corrector: &Corrector, last: &Point, s: f64) -> Option<Corrected> {
-    let mut guess = last.orbit;
-    for i in 0..ORBIT_DIM {
-        guess.0[i] += s * last.tangent[i];
-    }
-    let constraint = Constraint::Arclength {
-        tangent: last.tangent.clone(),
-        origin: last.orbit.0,
-        step: s,
-    };
+    let (guess, constraint) = last.arclength_step(s);
     relaxed(corrector).correct(model, &guess, &constraint).ok()
 }
 

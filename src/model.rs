@@ -134,7 +134,7 @@ type RangeCheck = (&'static str, f64, &'static str, fn(f64) -> bool);
 
 impl ModelParams {
     /// Checks every parameter against its allowed range, then the
-    /// quantities derived from them ([`Self::validate_derived`]).
+    /// quantities derived from them (finite, and nonzero where they divide).
     pub fn validate(&self) -> Result<(), ParameterError> {
         let checks: [RangeCheck; 6] = [
             ("leg_stiffness", self.leg_stiffness, "finite and > 0", |v| v > 0.0),

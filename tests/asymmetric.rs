@@ -4,11 +4,11 @@
 
 use gaitd::atlas::{compute, Atlas, AtlasOptions, Branch, BranchOrbit, CarryOutcome};
 use gaitd::bifurcation::{first_daughter_orbit, Breaking, DAUGHTER_STEPS};
-use gaitd::continuation::Silent;
+use gaitd::continuation::{Silent, StopReason};
 use gaitd::gait::{time_reversed, Gait, Permutation, Subspace};
 use gaitd::homotopy::carry;
 use gaitd::model::{Leg, Model, ModelParams};
-use gaitd::orbit::admissible::evaluate;
+use gaitd::orbit::admissible::{evaluate, Condition};
 use gaitd::orbit::layout;
 use gaitd::orbit::stride::{max_abs, residual};
 use gaitd::orbit::{CorrectError, Corrector, OrbitVector};
@@ -207,6 +207,29 @@ fn com_towards_the_front_legs_bounds_extended_above_2_5() {
     // Two BE orbits at 5.5, one on each side of that fold.
     let at = atlas.solve_all(&model, Gait::BE, 5.5).unwrap();
     assert!(at.len() >= 2, "{} BE orbits at 5.5", at.len());
+    // Past the fold the branch comes back down as BE to below 2, where a
+    // hind stance reaches the apex; the other direction from the carried
+    // orbit ends where a front touchdown turns upward.
+    let last = fold_branch.orbits.last().unwrap();
+    assert!(
+        last.gait == Gait::BE && last.speed < 2.0,
+        "{:?} at {}",
+        last.gait,
+        last.speed
+    );
+    assert!(
+        matches!(&fold_branch.stop_reason, StopReason::Inadmissible(c)
+            if c.condition == Condition::FlightApex && c.leg.is_some_and(|l| l.is_hind())),
+        "{:?}",
+        fold_branch.stop_reason
+    );
+    assert!(
+        atlas.branches.iter().any(|b| b.parent.is_none()
+            && b.subspace == Subspace::Bounding
+            && matches!(&b.stop_reason, StopReason::Inadmissible(c)
+                if c.condition == Condition::DownwardTouchdown && c.leg.is_some_and(|l| !l.is_hind()))),
+        "no bounding root branch ends at an upward front touchdown"
+    );
     eprintln!(
         "lb = 0.6, whole atlas: BG up to {bg_all:.3}, BE up to {:.3} (a fold)",
         top.speed
