@@ -2736,3 +2736,37 @@ async fn a_slow_header_connection_is_closed_after_the_header_timeout() {
     assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
     server.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_chunked_body_over_the_limit_is_the_same_problem_as_an_announced_one() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+    // Announced: Content-Length over the limit.
+    let big = format!("{{\"gait\": \"{}\", \"speed\": 1.0}}", "x".repeat(200_000));
+    let announced = problem(server.post_raw("/v1/gaits", &big).await, StatusCode::PAYLOAD_TOO_LARGE).await;
+    // Chunked: the length is found while reading.
+    let addr = server.base.trim_start_matches("http://").to_string();
+    let mut stream = tokio::net::TcpStream::connect(&addr).await.unwrap();
+    let head = "POST /v1/gaits HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\nConnection: close\r\n\r\n";
+    stream.write_all(head.as_bytes()).await.unwrap();
+    let chunk = "x".repeat(16 * 1024);
+    for _ in 0..13 {
+        // The server may answer and close before it has read it all.
+        if stream
+            .write_all(format!("{:x}\r\n{chunk}\r\n", chunk.len()).as_bytes())
+            .await
+            .is_err()
+        {
+            break;
+        }
+    }
+    let _ = stream.write_all(b"0\r\n\r\n").await;
+    let mut response = Vec::new();
+    let _ = tokio::time::timeout(Duration::from_secs(10), stream.read_to_end(&mut response)).await;
+    let text = String::from_utf8_lossy(&response);
+    assert!(text.starts_with("HTTP/1.1 413"), "{text}");
+    assert!(text.contains(announced["type"].as_str().unwrap()), "{text}");
+    assert_eq!(announced["type"], "/problems/body-too-large");
+    server.stop().await;
+}

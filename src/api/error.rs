@@ -217,6 +217,14 @@ impl ApiError {
         let base = |kind: &str, title: &str, detail: String| Problem::new(kind, title, status, detail);
         let pairs = |intervals: &[(f64, f64)]| intervals.iter().map(|&(a, b)| [a, b]).collect::<Vec<_>>();
         match self {
+            // A body over the limit is the same problem however it was
+            // sent: announced by Content-Length (the limit layer's 413) or
+            // found while reading a chunked one (this rejection's 413).
+            ApiError::MalformedBody { status, .. } if *status == StatusCode::PAYLOAD_TOO_LARGE => base(
+                "body-too-large",
+                "Request body too large",
+                "the request body exceeds the server's limit".into(),
+            ),
             ApiError::MalformedBody { detail, .. } => {
                 let mut p = base("malformed-body", "Malformed request body", detail.clone());
                 p.field = Some("body".into());
