@@ -458,19 +458,40 @@ impl Trajectory {
     /// Streams the CSV text of [`to_csv`](Self::to_csv) to `out` (wrap files
     /// and sockets in a `BufWriter`).
     pub fn write_csv<W: std::io::Write>(&self, mut out: W) -> std::io::Result<()> {
+        self.write_csv_header(&mut out)?;
+        for sample in &self.samples {
+            write_csv_row(sample, &mut out)?;
+        }
+        Ok(())
+    }
+
+    /// The CSV header line: `name [unit]` per column.
+    pub fn write_csv_header<W: std::io::Write>(&self, mut out: W) -> std::io::Result<()> {
         for (i, c) in self.columns.iter().enumerate() {
             let sep = if i > 0 { "," } else { "" };
             write!(out, "{sep}{} [{}]", c.name, c.unit)?;
         }
-        out.write_all(b"\n")?;
-        for sample in &self.samples {
-            for (i, v) in sample.values().iter().enumerate() {
-                let sep = if i > 0 { "," } else { "" };
-                write!(out, "{sep}{v}")?;
-            }
-            out.write_all(b"\n")?;
-        }
-        Ok(())
+        out.write_all(b"\n")
+    }
+
+    /// The JSON text of this trajectory up to its rows: every member but
+    /// `rows`, then `"rows":[`. The rows ([`write_json_row`], comma
+    /// separated) and `]}` complete it: the same document as serializing
+    /// the trajectory, with `rows` last.
+    pub fn json_head(&self) -> Vec<u8> {
+        let head = serde_json::json!({
+            "columns": self.columns,
+            "rate_hz": self.rate_hz,
+            "sample_interval": self.sample_interval,
+            "strides": self.strides,
+            "period": self.period,
+            "stride_displacement": self.stride_displacement,
+            "scaled": self.scaled,
+        });
+        let mut out = serde_json::to_vec(&head).unwrap_or_else(|_| b"{}".to_vec());
+        out.pop(); // the closing brace
+        out.extend_from_slice(b",\"rows\":[");
+        out
     }
 
     /// The index of the column called `name`.
@@ -483,6 +504,22 @@ impl Trajectory {
         let index = self.column_index(name)?;
         Some(self.samples.iter().map(|s| s.values()[index]).collect())
     }
+}
+
+/// One sample as a CSV line (numbers in shortest round-trip form, contact
+/// flags as 0/1).
+pub fn write_csv_row<W: std::io::Write>(sample: &Sample, mut out: W) -> std::io::Result<()> {
+    for (i, v) in sample.values().iter().enumerate() {
+        let sep = if i > 0 { "," } else { "" };
+        write!(out, "{sep}{v}")?;
+    }
+    out.write_all(b"\n")
+}
+
+/// One sample as a JSON row (its values in column order), as in the
+/// trajectory's `rows`.
+pub fn write_json_row<W: std::io::Write>(sample: &Sample, out: W) -> std::io::Result<()> {
+    serde_json::to_writer(out, &Row(sample)).map_err(std::io::Error::other)
 }
 
 fn check_rate(rate_hz: f64) -> Result<(), TrajectoryError> {
@@ -641,51 +678,114 @@ pub fn sample(
     strides: usize,
     scaling: Option<&Scaling>,
 ) -> Result<Trajectory, TrajectoryError> {
-    check_rate(rate_hz)?;
-    check_strides(strides)?;
-    let units = Units::resolve(model, scaling)?;
-    let period = orbit.period();
-    if !(period.is_finite() && period > 0.0) {
-        return Err(StrideError::BadPeriod(period).into());
+    let sampler = Sampler::new(model, orbit, rate_hz, strides, scaling)?;
+    let mut trajectory = sampler.metadata();
+    trajectory.samples = sampler.samples(0..sampler.len());
+    Ok(trajectory)
+}
+
+/// The samples of a trajectory computed on demand, a range at a time, from
+/// one simulated stride: for rendering a large trajectory in chunks
+/// without holding all of it (the HTTP service streams its bodies so).
+/// [`sample`] collects them all.
+#[derive(Clone, Debug)]
+pub struct Sampler {
+    model: Model,
+    record: crate::orbit::StrideRecord,
+    units: Units,
+    scaled: bool,
+    rate_hz: f64,
+    strides: usize,
+    period: f64,
+    count: usize,
+    displacement: f64,
+    duration: f64,
+}
+
+impl Sampler {
+    /// Checks the request (as [`sample`]) and simulates the stride.
+    pub fn new(
+        model: &Model,
+        orbit: &OrbitVector,
+        rate_hz: f64,
+        strides: usize,
+        scaling: Option<&Scaling>,
+    ) -> Result<Self, TrajectoryError> {
+        check_rate(rate_hz)?;
+        check_strides(strides)?;
+        let units = Units::resolve(model, scaling)?;
+        let period = orbit.period();
+        if !(period.is_finite() && period > 0.0) {
+            return Err(StrideError::BadPeriod(period).into());
+        }
+        let duration = strides as f64 * period * units.time;
+        let count = sample_count(rate_hz, strides, duration)?;
+        let record = simulate(model, &Dop853::default(), &orbit.0)?;
+        DenseLookup::new(&record).ok_or(StrideError::BadPeriod(period))?;
+        Ok(Sampler {
+            model: *model,
+            displacement: record.final_state[state::X],
+            record,
+            units,
+            scaled: scaling.is_some(),
+            rate_hz,
+            strides,
+            period,
+            count,
+            duration,
+        })
     }
-    let duration = strides as f64 * period * units.time;
-    let count = sample_count(rate_hz, strides, duration)?;
 
-    let record = simulate(model, &Dop853::default(), &orbit.0)?;
-    let lookup = DenseLookup::new(&record).ok_or(StrideError::BadPeriod(period))?;
-    let displacement = record.final_state[state::X];
-    let intervals = (count - 1) as f64;
-    let end = strides as f64 * period;
-
-    let mut samples = Vec::with_capacity(count);
-    for j in 0..count {
-        // Dimensionless time; exactly `end` at the last sample.
-        let t = end * (j as f64 / intervals);
-        // Stride index k in 0..strides, so that the very end is the end of
-        // the last stride (tau = T), not the start of one more.
-        let k = ((t / period).floor().max(0.0) as usize).min(strides - 1);
-        let tau = (t - k as f64 * period).clamp(0.0, period);
-        let (y, contact) = lookup.eval(tau);
-        samples.push(make_sample(
-            model,
-            &units,
-            t * units.time,
-            &y,
-            contact,
-            k as f64 * displacement,
-        ));
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.count
     }
 
-    Ok(Trajectory {
-        columns: columns(scaling.is_some()),
-        samples,
-        rate_hz,
-        sample_interval: duration / intervals,
-        strides,
-        period: period * units.time,
-        stride_displacement: displacement * units.length,
-        scaled: scaling.is_some(),
-    })
+    /// Whether there are none (never: a trajectory has at least two).
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+
+    /// The trajectory without its samples: columns and metadata.
+    pub fn metadata(&self) -> Trajectory {
+        Trajectory {
+            columns: columns(self.scaled),
+            samples: Vec::new(),
+            rate_hz: self.rate_hz,
+            sample_interval: self.duration / (self.count - 1) as f64,
+            strides: self.strides,
+            period: self.period * self.units.time,
+            stride_displacement: self.displacement * self.units.length,
+            scaled: self.scaled,
+        }
+    }
+
+    /// The samples with indices in `range` (clipped to the trajectory).
+    pub fn samples(&self, range: std::ops::Range<usize>) -> Vec<Sample> {
+        let lookup = DenseLookup::new(&self.record).expect("checked in new");
+        let intervals = (self.count - 1) as f64;
+        let (period, strides) = (self.period, self.strides);
+        let end = strides as f64 * period;
+        (range.start.min(self.count)..range.end.min(self.count))
+            .map(|j| {
+                // Dimensionless time; exactly `end` at the last sample.
+                let t = end * (j as f64 / intervals);
+                // Stride index k in 0..strides, so that the very end is the
+                // end of the last stride (tau = T), not the start of one more.
+                let k = ((t / period).floor().max(0.0) as usize).min(strides - 1);
+                let tau = (t - k as f64 * period).clamp(0.0, period);
+                let (y, contact) = lookup.eval(tau);
+                make_sample(
+                    &self.model,
+                    &self.units,
+                    t * self.units.time,
+                    &y,
+                    contact,
+                    k as f64 * self.displacement,
+                )
+            })
+            .collect()
+    }
 }
 
 /// The timing of one leg within a stride.

@@ -2770,3 +2770,60 @@ async fn a_chunked_body_over_the_limit_is_the_same_problem_as_an_announced_one()
     assert_eq!(announced["type"], "/problems/body-too-large");
     server.stop().await;
 }
+
+/// Resident set size of this process, in bytes (Linux).
+fn rss_bytes() -> u64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        .map_or(0, |kb| kb * 1024)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn clients_that_never_read_a_large_trajectory_do_not_grow_memory() {
+    use tokio::io::AsyncWriteExt;
+    let (_dir, db) = temp_db();
+    let cached = store_with_a_cached_orbit(&db).await;
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+    let orbit: Value = server.post("/v1/gaits", &cached).await.json().await.unwrap();
+    let path = format!("/v1/orbits/{}/trajectory?rate_hz=10000&strides=3", orbit["id"]);
+    // One client that reads: the streamed document is whole and parses.
+    let r = server.get(&path).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let text = r.text().await.unwrap();
+    let size = text.len();
+    let body: Value = serde_json::from_str(&text).unwrap();
+    let rows = body["rows"].as_array().unwrap();
+    assert!(rows.len() > 40_000, "{} rows", rows.len());
+    assert_eq!(
+        rows[0].as_array().unwrap().len(),
+        body["columns"].as_array().unwrap().len()
+    );
+    let csv = server.get(&format!("{path}&format=csv")).await.text().await.unwrap();
+    assert_eq!(csv.lines().count(), rows.len() + 1);
+    drop((text, body, csv));
+    // Fifty that ask for it and never read.
+    let before = rss_bytes();
+    let addr = server.base.trim_start_matches("http://").to_string();
+    let mut idle = Vec::new();
+    for _ in 0..50 {
+        let mut stream = tokio::net::TcpStream::connect(&addr).await.unwrap();
+        let request = format!("GET {path} HTTP/1.1\r\nHost: x\r\n\r\n");
+        stream.write_all(request.as_bytes()).await.unwrap();
+        idle.push(stream);
+    }
+    tokio::time::sleep(Duration::from_secs(3)).await;
+    let grown = rss_bytes().saturating_sub(before);
+    eprintln!(
+        "a {} MB trajectory, 50 clients that do not read: RSS grew by {} MB",
+        size >> 20,
+        grown >> 20
+    );
+    assert!(grown < 200 << 20, "RSS grew by {} MB", grown >> 20);
+    // The server still answers.
+    assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
+    drop(idle);
+    server.stop().await;
+}

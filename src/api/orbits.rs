@@ -9,6 +9,8 @@
 //! request (`POST /v1/gaits` with `robot`) stays in SI units all the way to
 //! its trajectory.
 
+use std::sync::Arc;
+
 use axum::extract::State;
 use axum::http::{header, Method};
 use axum::response::{IntoResponse, Response};
@@ -273,16 +275,12 @@ async fn trajectory(
         ));
     }
     let orbit = row.orbit.orbit;
-    let sampled = state
-        .evaluate(move || {
-            trajectory::sample(&model, &orbit, rate_hz, strides, scaling.as_ref()).map(|t| {
-                if csv {
-                    t.to_csv()
-                } else {
-                    serde_json::to_string(&t).unwrap_or_default()
-                }
-            })
-        })
+    // The stride is simulated on the blocking pool (one evaluation slot);
+    // the samples are computed and formatted a chunk at a time as the
+    // client reads, so a connection holds one stride and one chunk,
+    // however large the trajectory and however slow the client.
+    let sampler = state
+        .evaluate(move || trajectory::Sampler::new(&model, &orbit, rate_hz, strides, scaling.as_ref()))
         .await?
         .map_err(trajectory_error)?;
     let content_type = if csv {
@@ -290,5 +288,58 @@ async fn trajectory(
     } else {
         "application/json"
     };
-    Ok(([(header::CONTENT_TYPE, content_type)], sampled).into_response())
+    let body = axum::body::Body::from_stream(trajectory_chunks(Arc::new(sampler), csv));
+    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
+}
+
+/// Samples formatted per chunk of a streamed trajectory body.
+const SAMPLES_PER_CHUNK: usize = 256;
+
+/// The body of a trajectory as a stream of chunks: the head (CSV header
+/// line, or the JSON members before `rows`), the rows a chunk at a time,
+/// and the JSON tail.
+fn trajectory_chunks(
+    sampler: Arc<trajectory::Sampler>,
+    csv: bool,
+) -> impl futures_util::Stream<Item = Result<axum::body::Bytes, std::io::Error>> + Send + 'static {
+    let meta = sampler.metadata();
+    let head = if csv {
+        let mut out = Vec::new();
+        let _ = meta.write_csv_header(&mut out);
+        out
+    } else {
+        meta.json_head()
+    };
+    let total = sampler.len();
+    futures_util::stream::unfold(Some(0usize), move |next| {
+        let sampler = sampler.clone();
+        let head = head.clone();
+        async move {
+            let start = next?;
+            let mut out = if start == 0 { head } else { Vec::new() };
+            let end = (start + SAMPLES_PER_CHUNK).min(total);
+            for (i, sample) in sampler.samples(start..end).iter().enumerate() {
+                let written = if csv {
+                    trajectory::write_csv_row(sample, &mut out)
+                } else {
+                    if start + i > 0 {
+                        out.push(b',');
+                    }
+                    trajectory::write_json_row(sample, &mut out)
+                };
+                if let Err(e) = written {
+                    return Some((Err(e), None));
+                }
+            }
+            let more = if end < total {
+                Some(end)
+            } else {
+                if !csv {
+                    out.extend_from_slice(b"]}");
+                }
+                None
+            };
+            Some((Ok(axum::body::Bytes::from(out)), more))
+        }
+    })
 }
