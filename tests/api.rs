@@ -125,6 +125,11 @@ impl Server {
         server
     }
 
+    /// The `host:port` it listens on, for raw connections.
+    fn addr(&self) -> String {
+        self.base.trim_start_matches("http://").to_string()
+    }
+
     fn url(&self, path: &str) -> String {
         format!("{}{path}", self.base)
     }
@@ -471,7 +476,7 @@ async fn a_request_over_the_time_limit_is_a_503_problem() {
     let (_dir, db) = temp_db();
     let server = Server::start_with(&db, Arc::new(GateEngine::default()), |c| c.request_timeout_secs = 1).await;
     // A body that never arrives keeps the handler waiting.
-    let addr = server.base.trim_start_matches("http://").to_string();
+    let addr = server.addr();
     let response = tokio::task::spawn_blocking(move || {
         use std::io::{Read, Write};
         let mut stream = std::net::TcpStream::connect(addr).unwrap();
@@ -2717,7 +2722,7 @@ async fn a_slow_header_connection_is_closed_after_the_header_timeout() {
     use tokio::io::{AsyncReadExt, AsyncWriteExt};
     let (_dir, db) = temp_db();
     let server = Server::start_with(&db, Arc::new(GateEngine::default()), |c| c.header_read_timeout_secs = 1).await;
-    let addr = server.base.trim_start_matches("http://").to_string();
+    let addr = server.addr();
     for partial in ["GET /healthz HTTP/1.1\r\nHost: x\r\n", ""] {
         let mut stream = tokio::net::TcpStream::connect(&addr).await.unwrap();
         stream.write_all(partial.as_bytes()).await.unwrap();
@@ -2746,7 +2751,7 @@ async fn a_chunked_body_over_the_limit_is_the_same_problem_as_an_announced_one()
     let big = format!("{{\"gait\": \"{}\", \"speed\": 1.0}}", "x".repeat(200_000));
     let announced = problem(server.post_raw("/v1/gaits", &big).await, StatusCode::PAYLOAD_TOO_LARGE).await;
     // Chunked: the length is found while reading.
-    let addr = server.base.trim_start_matches("http://").to_string();
+    let addr = server.addr();
     let mut stream = tokio::net::TcpStream::connect(&addr).await.unwrap();
     let head = "POST /v1/gaits HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\nConnection: close\r\n\r\n";
     stream.write_all(head.as_bytes()).await.unwrap();
@@ -2806,7 +2811,7 @@ async fn clients_that_never_read_a_large_trajectory_do_not_grow_memory() {
     drop((text, body, csv));
     // Fifty that ask for it and never read.
     let before = rss_bytes();
-    let addr = server.base.trim_start_matches("http://").to_string();
+    let addr = server.addr();
     let mut idle = Vec::new();
     for _ in 0..50 {
         let mut stream = tokio::net::TcpStream::connect(&addr).await.unwrap();

@@ -277,23 +277,7 @@ impl Corrector {
                 .value_and_gradient(&u)
                 .map_or(true, |(c, _)| c.abs() <= 1e-12_f64.max(self.tolerance * 1e-2));
             if rmax <= self.tolerance && constraint_ok {
-                let orbit = OrbitVector(u);
-                let record = simulate(model, &self.solver, &u)?;
-                let admissibility = assess(model, &u, &record);
-                if self.require_admissible {
-                    if let Some(check) = admissibility.violation() {
-                        return Err(CorrectError::Inadmissible {
-                            orbit: Box::new(orbit),
-                            check,
-                        });
-                    }
-                }
-                return Ok(Corrected {
-                    orbit,
-                    max_abs_residual: rmax,
-                    iterations: iteration + 1,
-                    admissibility,
-                });
+                return self.conclude(model, OrbitVector(u), Some(rmax), iteration + 1);
             }
             if lambda == 1.0 && contraction < 0.05 {
                 system = Some(a);
@@ -302,6 +286,36 @@ impl Corrector {
         Err(CorrectError::NotConverged {
             iterations: self.max_iterations,
             residual: merit,
+        })
+    }
+}
+
+impl Corrector {
+    /// The end of a correction: `orbit` assessed from its simulated stride
+    /// (MODEL.md §2) and refused if it is not a gait and one is required.
+    /// `max_abs_residual` is the one the correction measured, if it did.
+    fn conclude(
+        &self,
+        model: &Model,
+        orbit: OrbitVector,
+        max_abs_residual: Option<f64>,
+        iterations: usize,
+    ) -> Result<Corrected, CorrectError> {
+        let record = simulate(model, &self.solver, &orbit.0)?;
+        let admissibility = assess(model, &orbit.0, &record);
+        if self.require_admissible {
+            if let Some(check) = admissibility.violation() {
+                return Err(CorrectError::Inadmissible {
+                    orbit: Box::new(orbit),
+                    check,
+                });
+            }
+        }
+        Ok(Corrected {
+            orbit,
+            max_abs_residual: max_abs_residual.unwrap_or_else(|| max_abs(&record.residual)),
+            iterations,
+            admissibility,
         })
     }
 }
@@ -346,25 +360,19 @@ impl Corrector {
         let mut step = (target - start.speed()).abs().min(0.25);
         let mut total_iterations = 0;
         let mut last_error = None;
+        // The last correction: already assessed, so it is the answer once
+        // it sits at the target speed.
+        let mut last: Option<Corrected> = None;
         loop {
             let remaining = target - current.speed();
             if remaining.abs() <= 1e-12 {
-                let record = simulate(model, &self.solver, &current.0)?;
-                let admissibility = assess(model, &current.0, &record);
-                if self.require_admissible {
-                    if let Some(check) = admissibility.violation() {
-                        return Err(CorrectError::Inadmissible {
-                            orbit: Box::new(current),
-                            check,
-                        });
-                    }
-                }
-                return Ok(Corrected {
-                    orbit: current,
-                    max_abs_residual: max_abs(&record.residual),
-                    iterations: total_iterations,
-                    admissibility,
-                });
+                return match last {
+                    Some(out) => Ok(Corrected {
+                        iterations: total_iterations,
+                        ..out
+                    }),
+                    None => self.conclude(model, current, None, total_iterations),
+                };
             }
             if step < 1e-6 {
                 return Err(last_error.unwrap_or(CorrectError::NotConverged {
@@ -393,6 +401,7 @@ impl Corrector {
                     if out.iterations <= 4 {
                         step *= 1.5;
                     }
+                    last = Some(out);
                 }
                 Err(e) => {
                     last_error = Some(e);
