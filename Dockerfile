@@ -41,11 +41,13 @@ VOLUME ["/data"]
 EXPOSE 8080
 ENV RUST_LOG=gaitd=info,tower_http=info
 # The container listens on every interface: give it an API token so that
-# only its holders may POST and DELETE (reads stay open), e.g.
+# only its holders may POST (start and cancel jobs; reads stay open), e.g.
 #   docker run -e GAITD_API_TOKEN=$(openssl rand -hex 32) -p 8080:8080 gaitd
 # Without one, gaitd prints a warning at start. Other settings:
 # GAITD_JOBS, GAITD_MAX_PENDING_JOBS, GAITD_JOB_TIMEOUT,
-# GAITD_REQUEST_TIMEOUT, GAITD_BODY_LIMIT (see `gaitd serve --help`).
+# GAITD_REQUEST_TIMEOUT, GAITD_BODY_LIMIT, GAITD_HEADER_TIMEOUT,
+# GAITD_MAX_CONNECTIONS, GAITD_JOB_RETENTION_HOURS, GAITD_POSTS_PER_MINUTE
+# (see `gaitd serve --help`).
 # tini forwards SIGTERM to gaitd, which shuts down gracefully.
 ENTRYPOINT ["/usr/bin/tini", "--", "gaitd"]
 CMD ["serve", "--addr", "0.0.0.0:8080", "--db", "/data/gaitd.db"]

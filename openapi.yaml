@@ -204,8 +204,12 @@ paths:
         "422":
           description: |
             The gait does not exist at this speed (`/problems/gait-absent`,
-            see the GaitAbsent response), or fields were given that do not
-            go together (`/problems/conflicting-fields`).
+            see the GaitAbsent response), fields were given that do not
+            go together (`/problems/conflicting-fields`), or a value is
+            wrong given the others (`/problems/inconsistent-input`: a
+            model parameter whose derived quantities are not finite, such
+            as k = 1e308 with 2k = inf; a robot whose fields give no valid
+            model; a speed in m/s outside [0, 20] sqrt(g L) for the robot).
           content:
             application/problem+json:
               schema: { $ref: "#/components/schemas/Problem" }
@@ -227,6 +231,7 @@ paths:
                     detail: "give either `model` (dimensionless parameters) or `robot` (SI units), not both"
                     fields: [model, robot]
         "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/RateLimited" }
         "500": { $ref: "#/components/responses/Internal" }
         "503": { $ref: "#/components/responses/Timeout" }
   /v1/jobs/{id}:
@@ -261,8 +266,12 @@ paths:
               schema: { $ref: "#/components/schemas/Job" }
         "400": { $ref: "#/components/responses/BadRequest" }
         "404": { $ref: "#/components/responses/NotFound" }
+        "422": { $ref: "#/components/responses/Inconsistent" }
         "500": { $ref: "#/components/responses/Internal" }
-    delete:
+  /v1/jobs/{id}/cancel:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    post:
       tags: [jobs]
       operationId: cancelJob
       security: [{}, {bearer: []}]
@@ -271,7 +280,10 @@ paths:
         A queued job is cancelled at once (200). A running one is asked to
         stop (202, `cancel_requested: true`) and becomes `cancelled` at the
         computation's next check. A job cancelled before answers 200; one
-        that succeeded or failed answers 409.
+        that succeeded or failed answers 409. The job is not deleted: it
+        stays readable, as `cancelled`, for every request that shares it
+        (a job on a model that never got an atlas is deleted with the
+        model row after the retention, `--job-retention-hours`).
       responses:
         "200":
           description: The job, cancelled.
@@ -286,6 +298,7 @@ paths:
         "404": { $ref: "#/components/responses/NotFound" }
         "409": { $ref: "#/components/responses/Conflict" }
         "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/RateLimited" }
         "500": { $ref: "#/components/responses/Internal" }
   /v1/models/{model_id}:
     parameters:
@@ -311,6 +324,7 @@ paths:
               schema: { $ref: "#/components/schemas/Model" }
         "400": { $ref: "#/components/responses/BadRequest" }
         "404": { $ref: "#/components/responses/NotFound" }
+        "422": { $ref: "#/components/responses/Inconsistent" }
         "500": { $ref: "#/components/responses/Internal" }
   /v1/models/{model_id}/branches:
     parameters:
@@ -380,7 +394,7 @@ paths:
         the model's atlas is there (the stored one, or computed and stored
         as for a gait: the first half of the job's progress) and follows
         the point; identical requests in flight share one job, which
-        `DELETE /v1/jobs/{id}` cancels. 422 when the model's atlas is known
+        `POST /v1/jobs/{id}/cancel` cancels. 422 when the model's atlas is known
         and has no such point (`/problems/unknown-point`, `labels` lists
         its points); before the atlas is known the job fails with that
         problem.
@@ -449,6 +463,7 @@ paths:
         "415": { $ref: "#/components/responses/UnsupportedMediaType" }
         "422": { $ref: "#/components/responses/UnknownPoint" }
         "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/RateLimited" }
         "500": { $ref: "#/components/responses/Internal" }
         "503": { $ref: "#/components/responses/Timeout" }
     get:
@@ -633,6 +648,7 @@ paths:
         "415": { $ref: "#/components/responses/UnsupportedMediaType" }
         "422": { $ref: "#/components/responses/ComputationFailed" }
         "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/RateLimited" }
         "500": { $ref: "#/components/responses/Internal" }
 components:
   parameters:
@@ -672,9 +688,11 @@ components:
   responses:
     BadRequest:
       description: |
-        The request is malformed (JSON syntax, types, unknown fields, path or
-        query syntax) or a value is out of range; `field` and `allowed` name
-        which and what is accepted.
+        The request breaks what this document states: it is malformed
+        (JSON syntax, types, unknown fields, path or query syntax) or a
+        value is outside its stated range; `field` and `allowed` name which
+        and what is accepted. A request that is well formed but wrong in
+        how its values go together is a 422 instead.
       content:
         application/problem+json:
           schema: { $ref: "#/components/schemas/Problem" }
@@ -685,6 +703,23 @@ components:
             detail: "`speed` = 25 is out of range"
             field: speed
             allowed: "finite and in [0, 20]"
+    Inconsistent:
+      description: |
+        Well formed, but a value is wrong given the others
+        (`/problems/inconsistent-input`; `field` names the one to change,
+        `fields` every one involved): here, `mass_kg` and `leg_length_m`
+        are given together or not at all, and `gravity` only with them.
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
+          example:
+            type: /problems/inconsistent-input
+            title: Inconsistent input
+            status: 422
+            detail: "`mass_kg` is missing"
+            field: mass_kg
+            fields: [mass_kg]
+            allowed: given together with leg_length_m
     NotFound:
       description: No such resource (or no such route).
       content:
@@ -722,9 +757,12 @@ components:
             intervals: [[4.6, 6.2]]
     UnknownPoint:
       description: |
-        The model's atlas has no bifurcation point with this label;
-        `labels` lists the labels it has (as in
-        `GET /v1/models/{model_id}/bifurcations`).
+        The model's atlas has no bifurcation point with this label
+        (`/problems/unknown-point`); `labels` lists the labels it has (as
+        in `GET /v1/models/{model_id}/bifurcations`). Or a value is wrong
+        given the others (`/problems/inconsistent-input`: `from` or `to`
+        not a valid value of the parameter, an interval that does not
+        contain the model's value, too many points).
       content:
         application/problem+json:
           schema: { $ref: "#/components/schemas/Problem" }
@@ -737,7 +775,12 @@ components:
             allowed: "one of A, B, C, D, E, F, G"
             labels: [A, B, C, D, E, F, G]
     ComputationFailed:
-      description: The orbit could not be evaluated or simulated.
+      description: |
+        The orbit could not be evaluated or simulated
+        (`/problems/computation-failed`), or a value is wrong given the
+        others (`/problems/inconsistent-input`: `mass_kg` without
+        `leg_length_m`, more samples than the server returns, an orbit
+        whose event times are not within (-T, 2T) of its period).
       content:
         application/problem+json:
           schema: { $ref: "#/components/schemas/Problem" }
@@ -766,13 +809,25 @@ components:
       content:
         application/problem+json:
           schema: { $ref: "#/components/schemas/Problem" }
+    RateLimited:
+      description: |
+        This client (by IP address) has made more POSTs in the last minute
+        than the server allows (`--posts-per-minute`, off by default;
+        `/problems/rate-limited`); retry after `Retry-After` seconds.
+      headers:
+        Retry-After:
+          description: Seconds to wait before retrying.
+          schema: { type: integer }
+      content:
+        application/problem+json:
+          schema: { $ref: "#/components/schemas/Problem" }
   securitySchemes:
     bearer:
       type: http
       scheme: bearer
       description: |
         Only when the server was started with an API token
-        (`--api-token` / `GAITD_API_TOKEN`): POST and DELETE requests must
+        (`--api-token` / `GAITD_API_TOKEN`): POST requests must
         carry `Authorization: Bearer TOKEN` (401 otherwise); reads are open.
   schemas:
     Problem:

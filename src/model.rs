@@ -85,6 +85,10 @@ pub struct ParameterError {
     pub field: &'static str,
     pub value: f64,
     pub allowed: &'static str,
+    /// The value is within its own range, but a quantity derived from it
+    /// and the other parameters (a leg pair's stiffness, 1/J) is not: a
+    /// rule about the parameters together, not about this one alone.
+    pub derived: bool,
 }
 
 /// The model's parameters. Serde names are readable; the paper's symbols
@@ -151,7 +155,12 @@ impl ModelParams {
         ];
         for (field, value, allowed, ok) in checks {
             if !value.is_finite() || !ok(value) {
-                return Err(ParameterError { field, value, allowed });
+                return Err(ParameterError {
+                    field,
+                    value,
+                    allowed,
+                    derived: false,
+                });
             }
         }
         self.validate_derived()
@@ -207,7 +216,12 @@ impl ModelParams {
         ];
         for (ok, field, value, allowed) in checks {
             if !ok {
-                return Err(ParameterError { field, value, allowed });
+                return Err(ParameterError {
+                    field,
+                    value,
+                    allowed,
+                    derived: true,
+                });
             }
         }
         Ok(())

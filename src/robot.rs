@@ -189,6 +189,10 @@ pub struct RobotError {
     pub problem: String,
     /// What the field accepts.
     pub allowed: String,
+    /// The value is in its own range but wrong given another field (a COM
+    /// outside the given torso length), or the fields together give no
+    /// valid model: a rule a per-field schema cannot state.
+    pub relational: bool,
 }
 
 impl RobotError {
@@ -197,6 +201,14 @@ impl RobotError {
             field: field.to_string(),
             problem: problem.into(),
             allowed: allowed.into(),
+            relational: false,
+        }
+    }
+
+    fn relational(self) -> Self {
+        RobotError {
+            relational: true,
+            ..self
         }
     }
 }
@@ -300,7 +312,11 @@ impl Robot {
                     }
                     _ => f.allowed.to_string(),
                 };
-                return Err(RobotError::new(f.name, format!("= {value} is out of range"), allowed));
+                let error = RobotError::new(f.name, format!("= {value:?} is out of range"), allowed);
+                // A COM that is a positive length but not inside this
+                // torso is wrong given the torso length.
+                let relational = matches!(f.bounds, Bounds::InsideTorso) && value.is_finite() && value > 0.0;
+                return Err(if relational { error.relational() } else { error });
             }
         }
         Ok(())
@@ -323,18 +339,21 @@ impl Robot {
         };
         // The ranges keep every parameter finite and positive; only a COM
         // within rounding of the shoulder can still fail.
-        params.validate().map_err(|e| match e.field {
-            "com_from_hind_hip" => RobotError::new(
-                "com_from_hind_hip_m",
-                format!("= {} is out of range", self.com_from_hind_hip_m),
-                "strictly between 0 and the torso length",
-            ),
-            _ => RobotError::new(
-                "robot",
-                format!("gives the model parameter {e}"),
-                "a robot inside the ranges of every field",
-            ),
-        })?;
+        params
+            .validate()
+            .map_err(|e| match e.field {
+                "com_from_hind_hip" => RobotError::new(
+                    "com_from_hind_hip_m",
+                    format!("= {:?} is out of range", self.com_from_hind_hip_m),
+                    "strictly between 0 and the torso length",
+                ),
+                _ => RobotError::new(
+                    "robot",
+                    format!("gives the model parameter {e}"),
+                    "a robot inside the ranges of every field",
+                ),
+            })
+            .map_err(RobotError::relational)?;
         Ok(params)
     }
 
@@ -450,7 +469,7 @@ mod tests {
         let e = with("mass_kg", serde_json::json!(-1.0));
         assert_eq!(
             e.to_string(),
-            "robot field `mass_kg` = -1 is out of range: must be finite and in [1e-5, 1e5] kg"
+            "robot field `mass_kg` = -1.0 is out of range: must be finite and in [1e-5, 1e5] kg"
         );
         assert_eq!(with("colour", serde_json::json!(1)).field, "colour");
         assert_eq!(

@@ -156,6 +156,17 @@ impl Server {
         self.client.delete(self.url(path)).send().await.unwrap()
     }
 
+    /// Cancels the job at `location` (a job's URL, with or without a
+    /// scaling query): `POST {path}/cancel`.
+    async fn cancel(&self, location: &str) -> Response {
+        let path = location.split('?').next().unwrap();
+        self.client
+            .post(self.url(&format!("{path}/cancel")))
+            .send()
+            .await
+            .unwrap()
+    }
+
     /// Graceful shutdown, as at SIGTERM.
     async fn stop(mut self) {
         let _ = self.shutdown.take().unwrap().send(());
@@ -427,7 +438,7 @@ async fn bad_requests_are_problem_json() {
     assert_eq!(p["field"], "format");
     let p = problem(
         server.get("/v1/orbits/1/trajectory?mass_kg=20").await,
-        StatusCode::BAD_REQUEST,
+        StatusCode::UNPROCESSABLE_ENTITY,
     )
     .await;
     assert_eq!(p["field"], "leg_length_m");
@@ -623,7 +634,7 @@ async fn residual_of_a_published_orbit_vanishes() {
     bad[21] = -1.0;
     let p = problem(
         server.post("/v1/residual", &json!({"orbit": bad})).await,
-        StatusCode::BAD_REQUEST,
+        StatusCode::UNPROCESSABLE_ENTITY,
     )
     .await;
     assert_eq!(p["field"], "orbit");
@@ -760,7 +771,7 @@ async fn identical_concurrent_requests_share_one_job() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn delete_cancels_a_running_and_a_queued_job() {
+async fn cancel_stops_a_running_and_a_queued_job() {
     let (_dir, db) = temp_db();
     let server = Server::start(&db, Arc::new(GateEngine::default())).await;
     let r = server.post("/v1/gaits", &json!({"gait": "HG", "speed": 4.0})).await;
@@ -772,13 +783,13 @@ async fn delete_cancels_a_running_and_a_queued_job() {
     let queued = r.headers()["location"].to_str().unwrap().to_string();
 
     // The queued one is cancelled at once.
-    let r = server.delete(&queued).await;
+    let r = server.cancel(&queued).await;
     assert_eq!(r.status(), StatusCode::OK);
     let job: Value = r.json().await.unwrap();
     assert_eq!(status_of(&job), "cancelled");
 
     // The running one stops at its observer's next check.
-    let r = server.delete(&running).await;
+    let r = server.cancel(&running).await;
     assert!(
         r.status() == StatusCode::ACCEPTED || r.status() == StatusCode::OK,
         "{}",
@@ -795,8 +806,15 @@ async fn delete_cancels_a_running_and_a_queued_job() {
         .await;
 
     // Cancelling again is harmless; a new identical request is a new job.
-    assert_eq!(server.delete(&running).await.status(), StatusCode::OK);
-    problem(server.delete("/v1/jobs/unknown").await, StatusCode::NOT_FOUND).await;
+    assert_eq!(server.cancel(&running).await.status(), StatusCode::OK);
+    problem(server.cancel("/v1/jobs/unknown").await, StatusCode::NOT_FOUND).await;
+    // Cancelling is not deleting: DELETE is not a method of a job, and the
+    // cancelled job stays readable.
+    problem(server.delete(&running).await, StatusCode::METHOD_NOT_ALLOWED).await;
+    assert_eq!(
+        status_of(&server.get(&running).await.json().await.unwrap()),
+        "cancelled"
+    );
     let r = server.post("/v1/gaits", &json!({"gait": "HG", "speed": 4.0})).await;
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     assert_ne!(r.headers()["location"].to_str().unwrap(), running);
@@ -838,7 +856,7 @@ async fn a_restart_keeps_models_and_resumes_interrupted_jobs() {
         .post("/v1/gaits", &json!({"model": {"J": 2.5}, "gait": "BE", "speed": 3.0}))
         .await;
     assert_eq!(r.headers()["location"].to_str().unwrap(), location);
-    assert_eq!(server.delete(&location).await.status(), StatusCode::ACCEPTED);
+    assert_eq!(server.cancel(&location).await.status(), StatusCode::ACCEPTED);
     server
         .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "cancelled")
         .await;
@@ -1122,7 +1140,7 @@ async fn a_solved_orbit_is_cached_stored_and_served() {
     );
     let p = problem(
         server.get(&format!("{link}?rate_hz=10000&strides=100")).await,
-        StatusCode::BAD_REQUEST,
+        StatusCode::UNPROCESSABLE_ENTITY,
     )
     .await;
     assert_eq!(p["field"], "rate_hz");
@@ -1166,7 +1184,7 @@ async fn a_failed_solve_is_a_failed_job_with_a_problem() {
     assert!(job["error"]["detail"].as_str().unwrap().contains("GE"));
     assert!(job["links"]["result"].is_null());
     // A finished job cannot be cancelled.
-    problem(server.delete(&location).await, StatusCode::CONFLICT).await;
+    problem(server.cancel(&location).await, StatusCode::CONFLICT).await;
     problem(
         server.post("/v1/gaits", &json!({"gait": "GE", "speed": 7.0})).await,
         StatusCode::UNPROCESSABLE_ENTITY,
@@ -1334,7 +1352,7 @@ async fn real_atlas_bounding_at_speed_5_is_solved_cached_and_kept_across_restart
     );
     let bad = problem(
         server.get(&format!("/v1/models/{model_id}?leg_length_m=0.3")).await,
-        StatusCode::BAD_REQUEST,
+        StatusCode::UNPROCESSABLE_ENTITY,
     )
     .await;
     assert_eq!(bad["field"], "mass_kg");
@@ -1545,7 +1563,7 @@ async fn real_atlas_trajectory_in_si_units_as_json_and_csv() {
     );
     let p = problem(
         server.get(&format!("{link}?rate_hz=10000&strides=100")).await,
-        StatusCode::BAD_REQUEST,
+        StatusCode::UNPROCESSABLE_ENTITY,
     )
     .await;
     assert_eq!(p["field"], "rate_hz");
@@ -1825,12 +1843,15 @@ async fn robot_and_model_together_bad_robot_fields_and_out_of_range_speeds_are_p
         ),
         (json!([12, 0.3]), "robot", "mass_kg"),
     ] {
-        let p = problem(
-            server.post("/v1/gaits", &request(robot.clone(), 1.0)).await,
-            StatusCode::BAD_REQUEST,
-        )
-        .await;
-        assert_eq!(p["type"], "/problems/invalid-input", "{robot}");
+        // A COM outside the torso is wrong given the torso length (422);
+        // every other case breaks a field's own rule (400).
+        let (status, kind) = if field == "robot.com_from_hind_hip_m" {
+            (StatusCode::UNPROCESSABLE_ENTITY, "/problems/inconsistent-input")
+        } else {
+            (StatusCode::BAD_REQUEST, "/problems/invalid-input")
+        };
+        let p = problem(server.post("/v1/gaits", &request(robot.clone(), 1.0)).await, status).await;
+        assert_eq!(p["type"], kind, "{robot}");
         assert_eq!(p["field"], field, "{robot}");
         assert!(p["allowed"].as_str().unwrap().contains(allowed), "{robot}: {p}");
         assert!(p["detail"].as_str().unwrap().contains(&format!("`{field}`")), "{p}");
@@ -1852,7 +1873,7 @@ async fn robot_and_model_together_bad_robot_fields_and_out_of_range_speeds_are_p
             server
                 .post("/v1/gaits", &request(twelve_kg_robot(), speed_m_per_s))
                 .await,
-            StatusCode::BAD_REQUEST,
+            StatusCode::UNPROCESSABLE_ENTITY,
         )
         .await;
         assert_eq!(p["field"], "speed_m_per_s");
@@ -1862,7 +1883,7 @@ async fn robot_and_model_together_bad_robot_fields_and_out_of_range_speeds_are_p
             p["detail"]
                 .as_str()
                 .unwrap()
-                .contains(&format!("= {speed_m_per_s} m/s")),
+                .contains(&format!("= {speed_m_per_s:?} m/s")),
             "{p}"
         );
     }
@@ -2094,40 +2115,42 @@ async fn bad_locus_requests_are_problems_naming_the_field() {
     // move, both fields, and the range.
     for (from, to, field, allowed) in [(0.51, 0.6, "from", "<= 0.5"), (0.4, 0.49, "to", ">= 0.5")] {
         let body = json!({"point": "A", "parameter": "lb", "from": from, "to": to});
-        let p = problem(server.post(&path, &body).await, StatusCode::BAD_REQUEST).await;
-        assert_eq!(p["type"], "/problems/invalid-input");
+        let p = problem(server.post(&path, &body).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+        assert_eq!(p["type"], "/problems/inconsistent-input");
         assert_eq!(p["field"], field, "{p}");
         assert_eq!(p["fields"], json!(["from", "to"]));
         let text = p["allowed"].as_str().unwrap();
         assert!(text.contains(allowed) && text.contains("(0, 1)"), "{text}");
         assert!(p["detail"].as_str().unwrap().contains("com_from_hind_hip = 0.5"), "{p}");
     }
-    // Reversed, or an end that is not a valid model.
+    // Reversed, or an end that is not a valid model: rules about the
+    // parameter named in another field, so 422.
     let p = problem(
         server.post(&path, &with("from", json!(0.6))).await,
-        StatusCode::BAD_REQUEST,
+        StatusCode::UNPROCESSABLE_ENTITY,
     )
     .await;
     assert_eq!(p["field"], "to");
     let p = problem(
         server.post(&path, &with("to", json!(1.2))).await,
-        StatusCode::BAD_REQUEST,
+        StatusCode::UNPROCESSABLE_ENTITY,
     )
     .await;
     assert_eq!(p["field"], "to");
     assert!(p["allowed"].as_str().unwrap().contains("(0, 1)"), "{p}");
     let body = json!({"point": "A", "parameter": "k", "from": -1.0, "to": 11.0});
-    let p = problem(server.post(&path, &body).await, StatusCode::BAD_REQUEST).await;
+    let p = problem(server.post(&path, &body).await, StatusCode::UNPROCESSABLE_ENTITY).await;
     assert_eq!(p["field"], "from");
     assert!(p["allowed"].as_str().unwrap().contains("> 0"), "{p}");
 
-    // Steps: positive, and at most 400 points.
-    for step in [json!(0.0), json!(-0.005), json!(1e-5)] {
-        let p = problem(
-            server.post(&path, &with("step", step.clone())).await,
-            StatusCode::BAD_REQUEST,
-        )
-        .await;
+    // Steps: positive (the spec says so: 400), and at most 400 points
+    // over the interval (422).
+    for (step, status) in [
+        (json!(0.0), StatusCode::BAD_REQUEST),
+        (json!(-0.005), StatusCode::BAD_REQUEST),
+        (json!(1e-5), StatusCode::UNPROCESSABLE_ENTITY),
+    ] {
+        let p = problem(server.post(&path, &with("step", step.clone())).await, status).await;
         assert_eq!(p["field"], "step", "{step}");
         assert!(p["allowed"].as_str().unwrap().contains("400 points"), "{p}");
     }
@@ -2246,7 +2269,7 @@ async fn a_locus_is_a_job_shared_by_identical_requests_with_progress_and_cancel(
 
     // With the gait job cancelled, the locus job computes the model's
     // atlas, which is the first half of its progress.
-    assert_eq!(server.delete(&gait_job).await.status(), StatusCode::ACCEPTED);
+    assert_eq!(server.cancel(&gait_job).await.status(), StatusCode::ACCEPTED);
     let computing = |j: &Value| status_of(j) == "running" && j["progress"]["orbits"].as_u64() > Some(0);
     let running = server.wait_job(&location, Duration::from_secs(30), computing).await;
     assert_eq!(running["progress"]["current"], "atlas: branch 0 (PF)");
@@ -2261,8 +2284,8 @@ async fn a_locus_is_a_job_shared_by_identical_requests_with_progress_and_cancel(
     assert_eq!(model["links"]["loci"], loci_path(&model_id));
 
     // Cancelled with the jobs' route, queued and running alike.
-    assert_eq!(server.delete(&other_location).await.status(), StatusCode::OK);
-    let r = server.delete(&location).await;
+    assert_eq!(server.cancel(&other_location).await.status(), StatusCode::OK);
+    let r = server.cancel(&location).await;
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let job = server
         .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "cancelled")
@@ -2473,7 +2496,11 @@ async fn extreme_models_get_a_4xx_naming_the_field_and_the_server_keeps_serving(
         let r = server
             .post("/v1/gaits", &json!({"model": model, "gait": "BG", "speed": 5.0}))
             .await;
-        let p = problem(r, StatusCode::BAD_REQUEST).await;
+        // Each value is in its own range; a quantity derived from it is
+        // not: well formed, inconsistent.
+        let p = problem(r, StatusCode::UNPROCESSABLE_ENTITY).await;
+        assert_eq!(p["type"], "/problems/inconsistent-input", "{model}: {p}");
+        assert_eq!(p["field"], format!("model.{field}"), "{model}: {p}");
         let detail = p["detail"].as_str().unwrap();
         assert!(detail.contains(field), "{model}: {p}");
         // The number is printed short (1e308, not 309 digits).
@@ -2500,7 +2527,7 @@ async fn time_until(server: &Server, location: &str, status: &str, limit: Durati
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_stiff_model_in_its_seed_phase_is_stopped_by_delete_and_by_the_time_limit() {
+async fn a_stiff_model_in_its_seed_phase_is_stopped_by_cancel_and_by_the_time_limit() {
     let (_dir, db) = temp_db();
     // k = 1e20: valid, but a stride of it is far too stiff to integrate;
     // the seed scan runs into the integrator's step bound each time.
@@ -2514,11 +2541,11 @@ async fn a_stiff_model_in_its_seed_phase_is_stopped_by_delete_and_by_the_time_li
             status_of(j) == "running" && j["progress"]["current"].as_str().is_some_and(|c| c.contains("seed"))
         })
         .await;
-    assert_eq!(server.delete(&location).await.status(), StatusCode::ACCEPTED);
+    assert_eq!(server.cancel(&location).await.status(), StatusCode::ACCEPTED);
     let took = time_until(&server, &location, "cancelled", Duration::from_secs(30)).await;
     assert!(
         took < Duration::from_secs(1),
-        "DELETE took {took:?} to stop the seed phase"
+        "cancel took {took:?} to stop the seed phase"
     );
     server.stop().await;
 
@@ -2583,7 +2610,7 @@ async fn a_flood_of_new_models_is_refused_past_the_queue_bound_while_cached_answ
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_deleted_job_stays_cancelled_across_a_restart() {
+async fn a_cancelled_job_stays_cancelled_across_a_restart() {
     let (_dir, db) = temp_db();
     // The computation does not notice the cancel before the server stops.
     let server = Server::start(&db, Arc::new(StubbornEngine { seconds: 8 })).await;
@@ -2592,7 +2619,7 @@ async fn a_deleted_job_stays_cancelled_across_a_restart() {
     server
         .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "running")
         .await;
-    assert_eq!(server.delete(&location).await.status(), StatusCode::ACCEPTED);
+    assert_eq!(server.cancel(&location).await.status(), StatusCode::ACCEPTED);
     server.stop().await;
     let engine = Arc::new(GateEngine::default());
     let server = Server::start(&db, engine.clone()).await;
@@ -2600,6 +2627,97 @@ async fn a_deleted_job_stays_cancelled_across_a_restart() {
     assert_eq!(status_of(&job), "cancelled", "{job}");
     tokio::time::sleep(Duration::from_millis(200)).await;
     assert_eq!(engine.calls.load(Ordering::SeqCst), 0, "a cancelled job ran again");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn models_abandoned_before_their_atlas_are_deleted_with_their_jobs_after_the_retention() {
+    let (_dir, db) = temp_db();
+    let cached = store_with_a_cached_orbit(&db).await;
+    let server = Server::start_with(&db, Arc::new(GateEngine::default()), |c| c.job_retention_hours = 0).await;
+    let mut abandoned = Vec::new();
+    for j in [1.5, 1.6, 1.7] {
+        let r = server
+            .post("/v1/gaits", &json!({"model": {"J": j}, "gait": "BG", "speed": 5.0}))
+            .await;
+        assert_eq!(r.status(), StatusCode::ACCEPTED);
+        let location = r.headers()["location"].to_str().unwrap().to_string();
+        let job: Value = r.json().await.unwrap();
+        let model = format!("/v1/models/{}", job["model_id"].as_str().unwrap());
+        assert_eq!(server.get(&model).await.status(), StatusCode::OK);
+        server
+            .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "running")
+            .await;
+        assert!(server.cancel(&location).await.status().is_success());
+        // Cancelled, or already pruned: with a retention of 0 h the job's
+        // own end may delete it.
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            let r = server.get(&location).await;
+            if r.status() == StatusCode::NOT_FOUND {
+                break;
+            }
+            let job: Value = r.json().await.unwrap();
+            if status_of(&job) == "cancelled" {
+                break;
+            }
+            assert!(Instant::now() < deadline, "job not cancelled: {job}");
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        abandoned.push((location, model));
+        // Past the retention (0 h) by a clear margin of the clock's
+        // millisecond resolution.
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    // The last job's end pruned the first two models and their jobs.
+    for (location, model) in &abandoned[..2] {
+        problem(server.get(model).await, StatusCode::NOT_FOUND).await;
+        problem(server.get(location).await, StatusCode::NOT_FOUND).await;
+    }
+    // A model with cached orbits is kept, and answers from its cache.
+    assert_eq!(server.post("/v1/gaits", &cached).await.status(), StatusCode::OK);
+    server.stop().await;
+    // With the default retention a cancelled job and its model stay.
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+    let r = server
+        .post("/v1/gaits", &json!({"model": {"J": 1.8}, "gait": "BG", "speed": 5.0}))
+        .await;
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    assert!(server.cancel(&location).await.status().is_success());
+    server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "cancelled")
+        .await;
+    tokio::time::sleep(Duration::from_millis(50)).await;
+    server.stop().await;
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+    let job: Value = server.get(&location).await.json().await.unwrap();
+    assert_eq!(status_of(&job), "cancelled", "{job}");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn past_its_posts_per_minute_a_client_gets_429_with_retry_after_and_reads_stay_open() {
+    let (_dir, db) = temp_db();
+    let cached = store_with_a_cached_orbit(&db).await;
+    let server = Server::start_with(&db, Arc::new(GateEngine::default()), |c| c.posts_per_minute = 3).await;
+    for _ in 0..3 {
+        assert_eq!(server.post("/v1/gaits", &cached).await.status(), StatusCode::OK);
+    }
+    let r = server.post("/v1/gaits", &cached).await;
+    let retry: u64 = r.headers()["retry-after"].to_str().unwrap().parse().unwrap();
+    assert!((1..=20).contains(&retry), "Retry-After {retry}");
+    let p = problem(r, StatusCode::TOO_MANY_REQUESTS).await;
+    assert_eq!(p["type"], "/problems/rate-limited", "{p}");
+    // Reads are not limited.
+    for _ in 0..10 {
+        assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
+    }
+    server.stop().await;
+    // Without the setting there is no limit.
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+    for _ in 0..20 {
+        assert_eq!(server.post("/v1/gaits", &cached).await.status(), StatusCode::OK);
+    }
     server.stop().await;
 }
 
@@ -2669,7 +2787,7 @@ async fn a_failed_atlas_is_answered_from_the_store_without_computing_again() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn with_an_api_token_post_and_delete_need_it_and_reads_stay_open() {
+async fn with_an_api_token_posts_need_it_and_reads_stay_open() {
     let (_dir, db) = temp_db();
     let server = Server::start_with(&db, Arc::new(GateEngine::default()), |c| {
         c.api_token = Some("s3cret-token".into())
@@ -2704,11 +2822,11 @@ async fn with_an_api_token_post_and_delete_need_it_and_reads_stay_open() {
     // Reads need no token.
     assert_eq!(server.get(&location).await.status(), StatusCode::OK);
     assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
-    // DELETE needs it.
-    problem(server.delete(&location).await, StatusCode::UNAUTHORIZED).await;
+    // Cancelling needs it.
+    problem(server.cancel(&location).await, StatusCode::UNAUTHORIZED).await;
     let r = server
         .client
-        .delete(server.url(&location))
+        .post(server.url(&format!("{location}/cancel")))
         .bearer_auth("s3cret-token")
         .send()
         .await

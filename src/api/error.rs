@@ -100,12 +100,14 @@ pub enum ApiError {
         allowed: Option<String>,
     },
     /// A value that is wrong given the others (an interval that does not
-    /// contain the model's value): `field` is the one to change, if one
-    /// is, `fields` every field involved.
-    #[error("{}{detail}", field.map(|f| format!("`{f}` ")).unwrap_or_default())]
+    /// contain the model's value, a speed in m/s outside what the robot's
+    /// units allow): `field` is the one to change, if one is, `fields`
+    /// every field involved. Such a rule cannot be stated in the schema,
+    /// so the request is well formed (422), not malformed (400).
+    #[error("{}{detail}", field.as_ref().map(|f| format!("`{f}` ")).unwrap_or_default())]
     InvalidTogether {
-        field: Option<&'static str>,
-        fields: Vec<&'static str>,
+        field: Option<String>,
+        fields: Vec<String>,
         detail: String,
         allowed: String,
     },
@@ -160,6 +162,18 @@ impl ApiError {
         }
     }
 
+    /// A value wrong given the others ([`ApiError::InvalidTogether`]), with
+    /// `field` the one to change and the only one named.
+    pub fn inconsistent(field: impl Into<String>, detail: impl Into<String>, allowed: impl Into<String>) -> Self {
+        let field = field.into();
+        ApiError::InvalidTogether {
+            fields: vec![field.clone()],
+            field: Some(field),
+            detail: detail.into(),
+            allowed: allowed.into(),
+        }
+    }
+
     /// An absent gait, for a request in the model's units.
     pub fn gait_absent(detail: String, intervals: Vec<(f64, f64)>) -> Self {
         ApiError::GaitAbsent {
@@ -194,11 +208,11 @@ impl ApiError {
     pub fn status(&self) -> StatusCode {
         match self {
             ApiError::MalformedBody { status, .. } => *status,
-            ApiError::MalformedQuery(_)
-            | ApiError::InvalidInput { .. }
+            ApiError::MalformedQuery(_) | ApiError::InvalidInput { .. } => StatusCode::BAD_REQUEST,
+            ApiError::Parameter(e) if !e.derived => StatusCode::BAD_REQUEST,
+            ApiError::Parameter(_)
             | ApiError::InvalidTogether { .. }
-            | ApiError::Parameter(_) => StatusCode::BAD_REQUEST,
-            ApiError::ConflictingFields { .. }
+            | ApiError::ConflictingFields { .. }
             | ApiError::GaitAbsent { .. }
             | ApiError::UnknownPoint { .. }
             | ApiError::Unprocessable(_) => StatusCode::UNPROCESSABLE_ENTITY,
@@ -244,10 +258,18 @@ impl ApiError {
             ApiError::InvalidTogether {
                 field, fields, allowed, ..
             } => {
-                let mut p = base("invalid-input", "Invalid input", self.to_string());
-                p.field = field.map(str::to_string);
-                p.fields = Some(fields.iter().map(|f| f.to_string()).collect());
+                let mut p = base("inconsistent-input", "Inconsistent input", self.to_string());
+                p.field = field.clone();
+                p.fields = Some(fields.clone());
                 p.allowed = Some(allowed.clone());
+                p
+            }
+            ApiError::Parameter(e) if e.derived => {
+                let field = format!("model.{}", e.field);
+                let mut p = base("inconsistent-input", "Inconsistent input", e.to_string());
+                p.fields = Some(vec![field.clone()]);
+                p.field = Some(field);
+                p.allowed = Some(e.allowed.to_string());
                 p
             }
             ApiError::Parameter(e) => {

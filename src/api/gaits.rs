@@ -91,7 +91,7 @@ pub fn check_speed(speed: f64) -> Result<f64, ApiError> {
     crate::atlas::speed_within(speed, SPEED_RANGE).ok_or_else(|| {
         ApiError::invalid(
             "speed",
-            format!("= {speed} is out of range"),
+            format!("= {speed:?} is out of range"),
             format!("finite and in [{lo}, {hi}]"),
         )
     })
@@ -104,10 +104,10 @@ fn check_speed_m_per_s(speed_m_per_s: f64, units: &Units) -> Result<f64, ApiErro
     let speed = robot::model_speed(speed_m_per_s, units);
     check_speed(speed).map_err(|_| {
         let (lo, hi) = SPEED_RANGE;
-        ApiError::invalid(
+        ApiError::inconsistent(
             "speed_m_per_s",
             format!(
-                "= {speed_m_per_s} m/s is out of range for this robot (it is apex speed {speed} in units of sqrt(g L) = {:.4} m/s)",
+                "= {speed_m_per_s:?} m/s is out of range for this robot (it is apex speed {speed:?} in units of sqrt(g L) = {:.4} m/s)",
                 units.speed
             ),
             format!(
@@ -133,8 +133,18 @@ fn parse_robot(value: &Value) -> Result<Robot, ApiError> {
     Robot::from_json(object).map_err(robot_error)
 }
 
+/// A robot's field out of its range is a 400; a value wrong given the
+/// other fields (or fields that give no valid model) a 422.
 fn robot_error(e: robot::RobotError) -> ApiError {
-    ApiError::invalid(format!("robot.{}", e.field), e.problem, e.allowed)
+    let field = match e.field.as_str() {
+        "robot" => "robot".to_string(),
+        field => format!("robot.{field}"),
+    };
+    if e.relational {
+        ApiError::inconsistent(field, e.problem, e.allowed)
+    } else {
+        ApiError::invalid(field, e.problem, e.allowed)
+    }
 }
 
 /// Checks which fields were given together, then every value; the
@@ -198,6 +208,8 @@ fn resolve(request: GaitRequest) -> Result<Resolved, ApiError> {
     let speed_m_per_s = speed_m_per_s
         .ok_or_else(|| ApiError::invalid("speed_m_per_s", "is missing", "the apex speed in m/s (with `robot`)"))?;
     let robot = parse_robot(&robot)?;
+    // Every field was in its range; a model parameter derived from them
+    // together is not.
     let params = robot.to_params().map_err(robot_error)?;
     let units = robot.units(&params);
     let speed = check_speed_m_per_s(speed_m_per_s, &units)?;

@@ -1,6 +1,11 @@
 //! Jobs: `GET /v1/jobs/{id}` (status, progress, result link) and
-//! `DELETE /v1/jobs/{id}` (cancel), for both kinds of job: a gait's orbit
+//! `POST /v1/jobs/{id}/cancel`, for both kinds of job: a gait's orbit
 //! (`POST /v1/gaits`) and a locus (`POST /v1/models/{model_id}/loci`).
+//!
+//! Cancelling is a POST to a `cancel` action, not a DELETE of the job:
+//! the job stays, readable as `cancelled`, for every client that shares
+//! it, where a DELETE would promise that the resource is gone (the
+//! contract schemathesis's `use_after_free` check holds an API to).
 //!
 //! A job is shared by every request for the same gait, speed and
 //! dimensionless model, so it does not know any one robot; a robot's
@@ -27,7 +32,7 @@ use crate::trajectory::Scaling;
 pub fn routes() -> Routes {
     Routes::default()
         .route(Method::GET, "/v1/jobs/{id}", show)
-        .route(Method::DELETE, "/v1/jobs/{id}", cancel)
+        .route(Method::POST, "/v1/jobs/{id}/cancel", cancel)
 }
 
 /// The JSON of a job, with its links. The result is `result_orbit` for a

@@ -122,17 +122,17 @@ fn resolve(body: LocusBody, params: &ModelParams) -> Result<LocusSpec, ApiError>
     let range = range_of(parameter, params);
     for (field, end) in [("from", from), ("to", to)] {
         if let Err(e) = parameter.set(params, end).validate() {
-            return Err(ApiError::invalid(
+            return Err(ApiError::inconsistent(
                 field,
-                format!("= {end} is not a valid {name}"),
+                format!("= {end:?} is not a valid {name}"),
                 format!("{} ({name})", e.allowed),
             ));
         }
     }
     let value = parameter.get(params);
-    let interval = |field: &'static str, detail: String, allowed: String| ApiError::InvalidTogether {
-        field: Some(field),
-        fields: vec!["from", "to"],
+    let interval = |field: &str, detail: String, allowed: String| ApiError::InvalidTogether {
+        field: Some(field.into()),
+        fields: vec!["from".into(), "to".into()],
         detail,
         allowed,
     };
@@ -174,8 +174,8 @@ fn resolve(body: LocusBody, params: &ModelParams) -> Result<LocusSpec, ApiError>
             }
             if width / step > MAX_POINTS {
                 return Err(ApiError::InvalidTogether {
-                    field: Some("step"),
-                    fields: vec!["from", "to", "step"],
+                    field: Some("step".into()),
+                    fields: vec!["from".into(), "to".into(), "step".into()],
                     detail: format!("= {step} gives {:.0} points over [{from}, {to}]", (width / step).ceil()),
                     allowed,
                 });
@@ -194,7 +194,7 @@ fn resolve(body: LocusBody, params: &ModelParams) -> Result<LocusSpec, ApiError>
     let model = params.build()?;
     crate::locus::check_request(&model, &spec.request()).map_err(|e| ApiError::InvalidTogether {
         field: None,
-        fields: vec!["from", "to", "step"],
+        fields: vec!["from".into(), "to".into(), "step".into()],
         detail: e.to_string(),
         allowed: format!(
             "an interval of valid {name} values that contains the model's {value}, with at most {MAX_POINTS} points"

@@ -12,7 +12,7 @@
 //! GET    /healthz, /readyz, /metrics, /openapi.yaml
 //! POST   /v1/gaits                      200 cached orbit | 202 job | 422 absent
 //!                                       (model in its units, or a robot in SI)
-//! GET    /v1/jobs/{id}                  DELETE /v1/jobs/{id} (cancel)
+//! GET    /v1/jobs/{id}                  POST /v1/jobs/{id}/cancel
 //! GET    /v1/models/{model_id}          .../branches, .../bifurcations
 //! POST   /v1/models/{model_id}/loci     200 cached locus | 202 job | 422 unknown point
 //! GET    /v1/models/{model_id}/loci     .../loci/{locus_id}
@@ -37,6 +37,7 @@ mod serve;
 use std::future::Future;
 use std::net::SocketAddr;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
@@ -93,7 +94,7 @@ pub struct ServeConfig {
     #[arg(long, env = "GAITD_MAX_PENDING_JOBS", default_value_t = crate::jobs::DEFAULT_MAX_PENDING as u32,
           value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub max_pending_jobs: u32,
-    /// Bearer token that POST and DELETE requests must carry
+    /// Bearer token that requests which change state (POST) must carry
     /// (`Authorization: Bearer TOKEN`); reads stay open. Unset: no
     /// authentication (then listen on loopback only).
     #[arg(long, env = "GAITD_API_TOKEN", hide_env_values = true)]
@@ -105,6 +106,17 @@ pub struct ServeConfig {
     /// Most connections open at once; more wait in the listen backlog.
     #[arg(long, env = "GAITD_MAX_CONNECTIONS", default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=65_536))]
     pub max_connections: u32,
+    /// Hours an ended job stays readable when its model never got an
+    /// atlas (a job cancelled early); then the job and the model row are
+    /// deleted. 0: at the next job that ends without a result.
+    #[arg(long, env = "GAITD_JOB_RETENTION_HOURS", default_value_t = (crate::jobs::DEFAULT_RETENTION.as_secs() / 3600) as u32,
+          value_parser = clap::value_parser!(u32).range(0..=87_600))]
+    pub job_retention_hours: u32,
+    /// POSTs one client (by IP address) may make per minute; past it, 429
+    /// with `Retry-After`. 0: no limit. Behind a reverse proxy every
+    /// client has the proxy's address: limit there instead.
+    #[arg(long, env = "GAITD_POSTS_PER_MINUTE", default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
+    pub posts_per_minute: u32,
 }
 
 impl ServeConfig {
@@ -122,6 +134,8 @@ impl ServeConfig {
             api_token: None,
             header_read_timeout_secs: 10,
             max_connections: 512,
+            job_retention_hours: (crate::jobs::DEFAULT_RETENTION.as_secs() / 3600) as u32,
+            posts_per_minute: 0,
         }
     }
 
@@ -160,25 +174,39 @@ impl AppState {
     }
 
     /// Runs a CPU-bound evaluation on the blocking pool, a few at a time.
-    /// The slot is held by the evaluation itself, not by the request: a
-    /// request that times out stops waiting, but its evaluation keeps its
+    /// An evaluation is one stride (bounded by the integrator's step
+    /// limit per piece, milliseconds at worst). A request that times out
+    /// while it waits for a slot never starts its evaluation; one that
+    /// times out after its evaluation was handed to the pool but before
+    /// it began is skipped there. Once begun, the evaluation keeps its
     /// slot until it ends, so timed-out requests cannot pile up threads.
     pub async fn evaluate<T: Send + 'static>(
         &self,
         f: impl FnOnce() -> T + Send + 'static,
     ) -> Result<T, error::ApiError> {
+        /// Marks the request abandoned when its future is dropped (the
+        /// request timeout, or the client went away).
+        struct Abandon(Arc<AtomicBool>);
+        impl Drop for Abandon {
+            fn drop(&mut self) {
+                self.0.store(true, Ordering::Relaxed);
+            }
+        }
         let permit = self
             .evaluations
             .clone()
             .acquire_owned()
             .await
             .map_err(|e| anyhow::anyhow!(e))?;
+        let abandoned = Arc::new(AtomicBool::new(false));
+        let _guard = Abandon(abandoned.clone());
         tokio::task::spawn_blocking(move || {
             let _permit = permit;
-            f()
+            (!abandoned.load(Ordering::Relaxed)).then(f)
         })
         .await
-        .map_err(|e| error::ApiError::Internal(anyhow::anyhow!("evaluation failed: {e}")))
+        .map_err(|e| error::ApiError::Internal(anyhow::anyhow!("evaluation failed: {e}")))?
+        .ok_or_else(|| error::ApiError::Internal(anyhow::anyhow!("evaluation abandoned")))
     }
 }
 
@@ -254,9 +282,12 @@ pub fn route_table() -> Vec<Route> {
 pub struct Limits {
     pub request_timeout: Duration,
     pub body_limit: usize,
-    /// The bearer token that requests which change state (POST, DELETE)
-    /// must carry; `None`: no authentication.
+    /// The bearer token that requests which change state (every method
+    /// but GET, HEAD and OPTIONS) must carry; `None`: no authentication.
     pub api_token: Option<Arc<str>>,
+    /// POSTs a client (by peer IP address) may make per minute, in a
+    /// burst or spread out; past it, 429 with `Retry-After`. 0: no limit.
+    pub posts_per_minute: u32,
 }
 
 impl Default for Limits {
@@ -265,11 +296,65 @@ impl Default for Limits {
             request_timeout: Duration::from_secs(30),
             body_limit: 64 * 1024,
             api_token: None,
+            posts_per_minute: 0,
         }
     }
 }
 
-/// Requires `Authorization: Bearer TOKEN` on POST and DELETE when a token
+/// The per-client limit on POSTs ([`Limits::posts_per_minute`]), by the
+/// peer's IP address (the accept loop gives every request its
+/// `ConnectInfo`): tower_governor's token bucket, a burst of `n` that
+/// refills one request every 60/n s. Refused requests get a 429 problem
+/// with `Retry-After`. Its table of clients is trimmed every minute.
+fn post_rate_limit(
+    posts_per_minute: u32,
+) -> Option<
+    tower_governor::GovernorLayer<
+        tower_governor::key_extractor::PeerIpKeyExtractor,
+        governor::middleware::NoOpMiddleware<governor::clock::QuantaInstant>,
+        axum::body::Body,
+    >,
+> {
+    if posts_per_minute == 0 {
+        return None;
+    }
+    let config = tower_governor::governor::GovernorConfigBuilder::default()
+        .period(Duration::from_secs(60) / posts_per_minute)
+        .burst_size(posts_per_minute)
+        .methods(vec![Method::POST])
+        .finish()?;
+    let config = Arc::new(config);
+    if let Ok(runtime) = tokio::runtime::Handle::try_current() {
+        let limiter = Arc::downgrade(config.limiter());
+        runtime.spawn(async move {
+            let mut every = tokio::time::interval(Duration::from_secs(60));
+            loop {
+                every.tick().await;
+                let Some(limiter) = limiter.upgrade() else { break };
+                limiter.retain_recent();
+            }
+        });
+    }
+    Some(tower_governor::GovernorLayer::new(config).error_handler(|e| {
+        let wait = match e {
+            tower_governor::GovernorError::TooManyRequests { wait_time, .. } => wait_time.max(1),
+            _ => 1,
+        };
+        let mut response = error::problem_response(&error::Problem::new(
+            "rate-limited",
+            "Too many requests",
+            StatusCode::TOO_MANY_REQUESTS,
+            format!("this client has used its POSTs per minute; retry in {wait} s"),
+        ));
+        response
+            .headers_mut()
+            .insert(axum::http::header::RETRY_AFTER, axum::http::HeaderValue::from(wait));
+        response
+    }))
+}
+
+/// Requires `Authorization: Bearer TOKEN` on every request that is not
+/// safe (anything but GET, HEAD, OPTIONS: today the POSTs) when a token
 /// is set (401 problem+json otherwise, with `WWW-Authenticate`). The
 /// comparison takes the same time wherever the tokens differ.
 async fn require_token(
@@ -280,7 +365,7 @@ async fn require_token(
     let Some(token) = token else {
         return next.run(request).await;
     };
-    if !matches!(*request.method(), Method::POST | Method::DELETE) {
+    if request.method().is_safe() {
         return next.run(request).await;
     }
     let given = request
@@ -299,7 +384,7 @@ async fn require_token(
         "unauthorized",
         "Unauthorized",
         StatusCode::UNAUTHORIZED,
-        "POST and DELETE need `Authorization: Bearer TOKEN` with the server's API token".into(),
+        "POST requests need `Authorization: Bearer TOKEN` with the server's API token".into(),
     ));
     response.headers_mut().insert(
         axum::http::header::WWW_AUTHENTICATE,
@@ -326,6 +411,7 @@ pub fn router_with(state: AppState, limits: Limits) -> Router {
             limits.request_timeout,
         ))
         .layer(middleware::from_fn_with_state(limits.api_token.clone(), require_token))
+        .layer(tower::util::option_layer(post_rate_limit(limits.posts_per_minute)))
         .layer(middleware::from_fn(track_request))
         .layer(CatchPanicLayer::custom(panic_response))
         .layer(middleware::from_fn(error::problem_for_plain_errors))
@@ -457,6 +543,7 @@ pub async fn run(
         concurrency: usize::from(config.jobs),
         time_limit: Duration::from_secs(config.job_timeout_secs),
         max_pending: config.max_pending_jobs as usize,
+        retention: Duration::from_secs(u64::from(config.job_retention_hours) * 3600),
         ..JobsConfig::default()
     };
     let jobs = Jobs::new(store.clone(), engine, jobs_config);
@@ -482,6 +569,7 @@ pub async fn run(
         request_timeout: Duration::from_secs(config.request_timeout_secs),
         body_limit: config.body_limit,
         api_token: config.api_token.as_deref().filter(|t| !t.is_empty()).map(Arc::from),
+        posts_per_minute: config.posts_per_minute,
     };
     let addr = listener.local_addr()?;
     if limits.api_token.is_none() && !addr.ip().is_loopback() {

@@ -112,7 +112,7 @@ impl ScalingQuery {
         match (self.mass_kg, self.leg_length_m) {
             (None, None) => {
                 if self.gravity.is_some() {
-                    return Err(ApiError::invalid(
+                    return Err(ApiError::inconsistent(
                         "gravity",
                         "is only used with mass_kg and leg_length_m",
                         "give mass_kg and leg_length_m too, or leave gravity out",
@@ -120,12 +120,12 @@ impl ScalingQuery {
                 }
                 Ok(None)
             }
-            (Some(_), None) => Err(ApiError::invalid(
+            (Some(_), None) => Err(ApiError::inconsistent(
                 "leg_length_m",
                 "is missing",
                 "given together with mass_kg",
             )),
-            (None, Some(_)) => Err(ApiError::invalid(
+            (None, Some(_)) => Err(ApiError::inconsistent(
                 "mass_kg",
                 "is missing",
                 "given together with leg_length_m",
@@ -139,7 +139,7 @@ impl ScalingQuery {
                 };
                 scaling
                     .validate()
-                    .map_err(|e| ApiError::invalid(e.field, format!("= {} is out of range", e.value), e.allowed))?;
+                    .map_err(|e| ApiError::invalid(e.field, format!("= {:?} is out of range", e.value), e.allowed))?;
                 Ok(Some(scaling))
             }
         }
@@ -170,16 +170,18 @@ fn trajectory_error(e: TrajectoryError) -> ApiError {
             parameter,
             value,
             allowed,
-        } => ApiError::invalid(parameter, format!("= {value} is out of range"), allowed),
-        e @ TrajectoryError::TooManySamples { .. } => ApiError::invalid(
+        } => ApiError::invalid(parameter, format!("= {value:?} is out of range"), allowed),
+        e @ TrajectoryError::TooManySamples { .. } => ApiError::inconsistent(
             "rate_hz",
             e.to_string(),
             "rate_hz * strides * period within the sample limit",
         ),
         e @ TrajectoryError::TooFewSamples { .. } => {
-            ApiError::invalid("rate_hz", e.to_string(), "at least one sample interval per trajectory")
+            ApiError::inconsistent("rate_hz", e.to_string(), "at least one sample interval per trajectory")
         }
-        TrajectoryError::Scaling(e) => ApiError::invalid(e.field, format!("= {} is out of range", e.value), e.allowed),
+        TrajectoryError::Scaling(e) => {
+            ApiError::invalid(e.field, format!("= {:?} is out of range", e.value), e.allowed)
+        }
         TrajectoryError::Stride(e) => ApiError::Unprocessable(format!("cannot simulate the orbit: {e}")),
     }
 }
@@ -243,7 +245,7 @@ async fn trajectory(
     if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= trajectory::MAX_RATE_HZ) {
         return Err(ApiError::invalid(
             "rate_hz",
-            format!("= {rate_hz} is out of range"),
+            format!("= {rate_hz:?} is out of range"),
             format!("finite and in (0, {}]", trajectory::MAX_RATE_HZ),
         ));
     }
@@ -266,7 +268,7 @@ async fn trajectory(
     let time_unit = scaling.map(|s| s.units(&model).time).unwrap_or(1.0);
     let samples = (row.orbit.period * time_unit * strides as f64 * rate_hz).floor() + 1.0;
     if !samples.is_finite() || samples > MAX_SERVED_SAMPLES {
-        return Err(ApiError::invalid(
+        return Err(ApiError::inconsistent(
             "rate_hz",
             format!(
                 "* strides * period gives {samples} samples; this server returns at most {MAX_SERVED_SAMPLES} (lower rate_hz or strides)"

@@ -52,7 +52,7 @@ async fn evaluate(
             "admissibility": admissibility,
         }))),
         Err(e @ (StrideError::BadPeriod(_) | StrideError::EventOutOfRange { .. } | StrideError::NonFinite { .. })) => {
-            Err(ApiError::invalid(
+            Err(ApiError::inconsistent(
                 "orbit",
                 e.to_string(),
                 "a period > 0 and event times within (-T, 2T)",

@@ -82,6 +82,10 @@ pub struct JobsConfig {
     /// A job that a crash or restart interrupted this many times while it
     /// was running is failed instead of being run again.
     pub max_attempts: i64,
+    /// How long an ended job on a model that never got an atlas (one
+    /// cancelled early, mostly) stays readable before it and its model
+    /// row are deleted ([`Store::prune_abandoned_models`]).
+    pub retention: Duration,
 }
 
 impl Default for JobsConfig {
@@ -91,9 +95,13 @@ impl Default for JobsConfig {
             time_limit: Duration::from_secs(1800),
             max_pending: DEFAULT_MAX_PENDING,
             max_attempts: 3,
+            retention: DEFAULT_RETENTION,
         }
     }
 }
+
+/// Default of [`JobsConfig::retention`]: a day.
+pub const DEFAULT_RETENTION: Duration = Duration::from_secs(24 * 3600);
 
 /// Default bound of the job queue (queued and running jobs).
 pub const DEFAULT_MAX_PENDING: usize = 32;
@@ -385,6 +393,7 @@ impl Jobs {
     /// Re-runs the jobs a crash or a shutdown left queued or running.
     /// Returns how many.
     pub async fn resume(&self) -> Result<usize, StoreError> {
+        self.prune().await;
         let rows = self.inner.store.unfinished_jobs().await?;
         let mut n = 0;
         for row in rows {
@@ -478,7 +487,8 @@ impl Jobs {
             return Err(SubmitError::Full { limit });
         }
         let id = uuid::Uuid::new_v4().simple().to_string();
-        self.inner.store.insert_job(&id, model_id, &work).await?;
+        debug_assert_eq!(crate::store::model_id(&params), model_id);
+        self.inner.store.insert_job(&id, &params, &work).await?;
         let created_at = self
             .inner
             .store
@@ -668,6 +678,24 @@ impl Jobs {
         lock(&self.inner.active).remove(&job.id);
         job.set_status(status);
         *lock(&job.progress) = progress;
+        if status != JobStatus::Succeeded {
+            self.prune().await;
+        }
+    }
+
+    /// Deletes abandoned models past the retention (at start and whenever
+    /// a job ends without a result); a failure is logged, not fatal.
+    async fn prune(&self) {
+        match self
+            .inner
+            .store
+            .prune_abandoned_models(self.inner.config.retention)
+            .await
+        {
+            Ok(0) => {}
+            Ok(n) => tracing::info!(models = n, "deleted models abandoned before their atlas"),
+            Err(e) => tracing::warn!(error = %e, "could not delete abandoned models"),
+        }
     }
 
     /// Atlas, then solve or follow.

@@ -402,6 +402,29 @@ impl Store {
         Ok(())
     }
 
+    /// Deletes the models that never got an atlas and that nothing needs
+    /// any more: no queued or running job, no job that ended within
+    /// `retention`, no orbit, no locus, created more than `retention` ago.
+    /// Their ended jobs (cancelled ones, mostly) go with them. A model
+    /// whose atlas failed keeps its row: it is the remembered failure.
+    /// Returns how many models were deleted.
+    pub async fn prune_abandoned_models(&self, retention: std::time::Duration) -> Result<u64, StoreError> {
+        let cutoff = format!("-{} seconds", retention.as_secs());
+        let done = sqlx::query(
+            "DELETE FROM models WHERE atlas_status = 'none' \
+             AND created_at < strftime('%Y-%m-%dT%H:%M:%fZ', 'now', ?1) \
+             AND NOT EXISTS (SELECT 1 FROM jobs j WHERE j.model_id = models.id \
+                 AND (j.status IN ('queued', 'running') \
+                      OR j.updated_at >= strftime('%Y-%m-%dT%H:%M:%fZ', 'now', ?1))) \
+             AND NOT EXISTS (SELECT 1 FROM orbits o WHERE o.model_id = models.id) \
+             AND NOT EXISTS (SELECT 1 FROM loci l WHERE l.model_id = models.id)",
+        )
+        .bind(cutoff)
+        .execute(&self.pool)
+        .await?;
+        Ok(done.rows_affected())
+    }
+
     pub async fn upsert_model(&self, params: &ModelParams) -> Result<String, StoreError> {
         let id = model_id(params);
         sqlx::query("INSERT OR IGNORE INTO models (id, params) VALUES (?, ?)")
@@ -705,22 +728,34 @@ impl Store {
             .try_get("n")?)
     }
 
-    pub async fn insert_job(&self, id: &str, model_id: &str, work: &Work) -> Result<(), StoreError> {
+    /// Records a new queued job on the model of `params`, and the model's
+    /// row if it has none, in one transaction (so that
+    /// [`Store::prune_abandoned_models`] cannot delete the model in
+    /// between).
+    pub async fn insert_job(&self, id: &str, params: &ModelParams, work: &Work) -> Result<(), StoreError> {
         let (gait, speed, locus) = match work {
             Work::Gait { gait, speed } => (Some(gait.name()), Some(*speed), None),
             Work::Locus { locus } => (None, None, Some(to_json(locus))),
         };
+        let model_id = model_id(params);
+        let mut tx = self.pool.begin().await?;
+        sqlx::query("INSERT OR IGNORE INTO models (id, params) VALUES (?, ?)")
+            .bind(&model_id)
+            .bind(canonical_params(params))
+            .execute(&mut *tx)
+            .await?;
         sqlx::query(
             "INSERT INTO jobs (id, model_id, kind, gait, speed, locus, status) VALUES (?, ?, ?, ?, ?, ?, 'queued')",
         )
         .bind(id)
-        .bind(model_id)
+        .bind(&model_id)
         .bind(work.kind())
         .bind(gait)
         .bind(speed)
         .bind(locus)
-        .execute(&self.pool)
+        .execute(&mut *tx)
         .await?;
+        tx.commit().await?;
         Ok(())
     }
 
@@ -1157,7 +1192,7 @@ mod tests {
 
         let model = model_id(&ModelParams::default());
         let work = Work::Locus { locus: spec(0.005) };
-        store.insert_job("locus", &model, &work).await.unwrap();
+        store.insert_job("locus", &ModelParams::default(), &work).await.unwrap();
         let id = store
             .insert_locus(&model, &spec(0.005), &serde_json::json!([{"label": "A"}]))
             .await
