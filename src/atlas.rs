@@ -506,7 +506,9 @@ fn run_task(model: &Model, task: &Task, settings: &Settings, observer: &dyn Obse
     let mut points = Vec::new();
     if trace.stop != StopReason::Cancelled {
         let joined = matches!(trace.stop, StopReason::JoinedParent(_));
-        for located in bifurcation::scan(model, task.subspace, &trace.points, joined, 1e-5) {
+        for located in bifurcation::scan(model, task.subspace, &trace.points, joined, 1e-5, &|| {
+            observer.cancelled()
+        }) {
             let speed = located.orbit.speed();
             if speed < settings.min_speed || speed > settings.max_speed {
                 continue;

@@ -146,12 +146,16 @@ pub struct Located {
 ///
 /// With `joined_at_end` (the branch ended by running into a more symmetric
 /// subspace) the last pair is skipped too, for the same reason.
+///
+/// `stop` is asked before each test function and each location; once it
+/// says yes the scan returns what it has found (a cancelled job).
 pub fn scan(
     model: &Model,
     subspace: Subspace,
     points: &[Point],
     joined_at_end: bool,
     speed_tolerance: f64,
+    stop: &dyn Fn() -> bool,
 ) -> Vec<Located> {
     let end = points.len().saturating_sub(if joined_at_end { 2 } else { 1 });
     scan_for(
@@ -161,6 +165,7 @@ pub fn scan(
         &Breaking::candidates(subspace),
         1..end,
         speed_tolerance,
+        stop,
     )
 }
 
@@ -173,6 +178,7 @@ pub fn scan_for(
     breakings: &[Breaking],
     pairs: std::ops::Range<usize>,
     speed_tolerance: f64,
+    stop: &dyn Fn() -> bool,
 ) -> Vec<Located> {
     let values_of = |breaking: Breaking| -> Vec<f64> {
         let mut left: Option<DVector<f64>> = None;
@@ -196,10 +202,16 @@ pub fn scan_for(
     });
     let mut found = Vec::new();
     for &breaking in breakings {
+        if stop() {
+            break;
+        }
         let values = values_of(breaking);
         for k in pairs.start..pairs.end.min(points.len().saturating_sub(1)) {
             if !flips(&values, k) || (breaking.mirror().is_none() && flips(&own, k)) {
                 continue;
+            }
+            if stop() {
+                break;
             }
             if let Some(located) = locate(
                 model,

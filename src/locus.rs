@@ -761,5 +761,7 @@ fn relocate(model: &Model, breaking: Breaking, guess: &OrbitVector) -> Vec<Locat
     if points.len() < 2 {
         return Vec::new();
     }
-    scan_for(model, subspace, &points, &[breaking], 0..points.len(), 1e-6)
+    // A short family (LOCAL_POINTS each side): not worth a stop check;
+    // the locus checks its observer between parameter steps.
+    scan_for(model, subspace, &points, &[breaking], 0..points.len(), 1e-6, &|| false)
 }
