@@ -10,13 +10,13 @@ use std::io::Read;
 use clap::{Parser, Subcommand};
 use serde::{Deserialize, Serialize};
 
-use crate::atlas::{AtlasOptions, SolveError};
-use crate::continuation::{Observer, Progress};
-use crate::gait::Gait;
-use crate::model::{Model, ModelParams};
-use crate::orbit::stride::{max_abs, residual_with};
-use crate::orbit::{Constraint, Corrector, OrbitVector};
-use crate::robot::Robot;
+use gaitd_core::atlas::{AtlasOptions, SolveError};
+use gaitd_core::gait::Gait;
+use gaitd_core::model::{Model, ModelParams};
+use gaitd_core::observe::{Observer, Progress};
+use gaitd_core::orbit::stride::{max_abs, residual_with};
+use gaitd_core::orbit::{Constraint, Corrector, OrbitVector};
+use gaitd_core::robot::Robot;
 
 /// gaitd: natural gaits of a spring-mass quadruped.
 #[derive(Debug, Parser)]
@@ -107,7 +107,7 @@ struct ResidualOutput {
     /// Whether it is a gait of the model (MODEL.md §2), and if not why.
     admissible: bool,
     violation: Option<String>,
-    admissibility: crate::orbit::Admissibility,
+    admissibility: gaitd_core::orbit::Admissibility,
 }
 
 #[derive(Debug, Serialize)]
@@ -210,14 +210,14 @@ fn progress_bar() -> indicatif::ProgressBar {
     bar
 }
 
-fn compute_with_progress(model: &Model, options: &AtlasOptions) -> Result<crate::atlas::Atlas, CliError> {
+fn compute_with_progress(model: &Model, options: &AtlasOptions) -> Result<gaitd_core::atlas::Atlas, CliError> {
     let observer = Bar(progress_bar());
-    let atlas = crate::atlas::compute(model, options, &observer).map_err(|e| CliError::Compute(e.to_string()));
+    let atlas = gaitd_core::atlas::compute(model, options, &observer).map_err(|e| CliError::Compute(e.to_string()));
     observer.0.finish_and_clear();
     atlas
 }
 
-use crate::atlas::{speed_within, SOLVE_SPEED_RANGE};
+use gaitd_core::atlas::{speed_within, SOLVE_SPEED_RANGE};
 
 /// Apex speeds `correct` may move an orbit to: any direction, as a
 /// backward orbit (psi of a forward one) is as good a guess as any.
@@ -234,8 +234,8 @@ fn check_speed(speed: f64, range: (f64, f64)) -> Result<f64, CliError> {
 
 /// Converts `--speed` in m/s into the model's apex speed for a robot
 /// whose units are `units`, and checks it.
-fn check_speed_m_per_s(speed: f64, units: &crate::trajectory::Units) -> Result<f64, CliError> {
-    let model_speed = crate::robot::model_speed(speed, units);
+fn check_speed_m_per_s(speed: f64, units: &gaitd_core::robot::Units) -> Result<f64, CliError> {
+    let model_speed = gaitd_core::robot::model_speed(speed, units);
     let (lo, hi) = SOLVE_SPEED_RANGE;
     speed_within(model_speed, SOLVE_SPEED_RANGE).ok_or_else(|| {
         CliError::Input(format!(
@@ -253,8 +253,8 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Residual => {
             let (model, orbit) = read_input()?;
-            let (record, admissibility) =
-                crate::orbit::admissible::evaluate(&model, &orbit.0).map_err(|e| CliError::Compute(e.to_string()))?;
+            let (record, admissibility) = gaitd_core::orbit::admissible::evaluate(&model, &orbit.0)
+                .map_err(|e| CliError::Compute(e.to_string()))?;
             print_json(&ResidualOutput {
                 max_abs_residual: max_abs(&record.residual),
                 residual: record.residual.to_vec(),
@@ -290,7 +290,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                     .iter()
                     .zip(json["orbits"].as_array_mut().into_iter().flatten())
                 {
-                    json["symmetries"] = serde_json::json!(crate::gait::symmetries(&model, &orbit.orbit));
+                    json["symmetries"] = serde_json::json!(gaitd_core::gait::symmetries(&model, &orbit.orbit));
                 }
             }
             print_json(&value)
@@ -323,13 +323,13 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             let atlas = compute_with_progress(&model, &options)?;
             let solutions = atlas.solve_all(&model, gait, speed).map_err(|e| match (&e, &units) {
                 (SolveError::GaitAbsent { gait, speed, intervals }, Some(units)) => {
-                    CliError::Compute(crate::robot::absent_message(*gait, *speed, intervals, units))
+                    CliError::Compute(gaitd_core::robot::absent_message(*gait, *speed, intervals, units))
                 }
                 _ => CliError::Compute(e.to_string()),
             })?;
             // Every orbit of the gait at the speed, most stable first; the
             // first one's fields also at the top level.
-            let one = |solution: &crate::atlas::Solution| {
+            let one = |solution: &gaitd_core::atlas::Solution| {
                 let o = &solution.orbit;
                 let si = units.map(|units| {
                     serde_json::json!({
@@ -353,7 +353,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                     "spectral_radius": o.spectral_radius,
                     "footfalls": o.footfalls,
                     "suspension": o.suspension,
-                    "symmetries": crate::gait::symmetries(&model, &o.orbit),
+                    "symmetries": gaitd_core::gait::symmetries(&model, &o.orbit),
                     "branch": solution.branch,
                 })
             };
@@ -372,24 +372,24 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             step,
             model,
         } => {
-            let parameter: crate::locus::Parameter = parameter
+            let parameter: gaitd_core::locus::Parameter = parameter
                 .parse()
                 .map_err(|e| CliError::Input(format!("--parameter: {e}")))?;
             let model = parse_model(model.as_deref())?;
-            let request = crate::locus::LocusRequest {
+            let request = gaitd_core::locus::LocusRequest {
                 label: point,
                 parameter,
                 from,
                 to,
                 step,
             };
-            crate::locus::check_request(&model, &request).map_err(|e| CliError::Input(e.to_string()))?;
+            gaitd_core::locus::check_request(&model, &request).map_err(|e| CliError::Input(e.to_string()))?;
             let atlas = compute_with_progress(&model, &AtlasOptions::default())?;
             let observer = Bar(progress_bar());
-            let loci = crate::locus::follow(&model, &atlas, &request, &observer);
+            let loci = gaitd_core::locus::follow(&model, &atlas, &request, &observer);
             observer.0.finish_and_clear();
             let loci = loci.map_err(|e| match e {
-                crate::locus::LocusError::Cancelled => CliError::Compute(e.to_string()),
+                gaitd_core::locus::LocusError::Cancelled => CliError::Compute(e.to_string()),
                 other => CliError::Input(other.to_string()),
             })?;
             print_json(&serde_json::json!({ "parameters_used": model.params, "loci": loci }))

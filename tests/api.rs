@@ -6,7 +6,7 @@
 //! until it is cancelled, so that queueing, sharing, cancelling and
 //! resuming can be observed without the numerical core, and
 //! [`ReferenceEngine`], whose one-branch atlas holds a published orbit.
-//! The `real_atlas_*` tests run the real atlas (`gaitd::atlas::compute`,
+//! The `real_atlas_*` tests run the real atlas (`gaitd_core::atlas::compute`,
 //! seconds per model).
 
 use std::net::SocketAddr;
@@ -16,10 +16,10 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use gaitd::api::{self, ServeConfig};
-use gaitd::atlas::{Atlas, AtlasError};
-use gaitd::continuation::{Observer, Progress};
 use gaitd::jobs::{CoreEngine, Engine};
-use gaitd::model::Model;
+use gaitd_core::atlas::{Atlas, AtlasError};
+use gaitd_core::model::Model;
+use gaitd_core::observe::{Observer, Progress};
 use reqwest::{Client, Response, StatusCode};
 use serde_json::{json, Value};
 use tokio::sync::oneshot;
@@ -587,11 +587,11 @@ async fn residual_of_a_published_orbit_vanishes() {
 
     // An orbit that zeroes every residual but is recorded from inside a
     // stance (the lb = 0.6 atlas of the code before admissibility checks,
-    // tests/data) is reported as no gait, naming the condition.
+    // crates/gaitd-core/tests/data) is reported as no gait, naming the condition.
     let data: Value = serde_json::from_str(
         &std::fs::read_to_string(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/inadmissible_lb06.json"
+            "/crates/gaitd-core/tests/data/inadmissible_lb06.json"
         ))
         .unwrap(),
     )
@@ -937,8 +937,8 @@ struct ReferenceEngine {
     solves: AtomicUsize,
 }
 
-fn reference_orbit(model: &Model) -> gaitd::atlas::BranchOrbit {
-    gaitd::continuation::describe(model, &gaitd::orbit::OrbitVector(PF_ORBIT)).unwrap()
+fn reference_orbit(model: &Model) -> gaitd_core::atlas::BranchOrbit {
+    gaitd_core::atlas::describe(model, &gaitd_core::orbit::OrbitVector(PF_ORBIT)).unwrap()
 }
 
 impl Engine for ReferenceEngine {
@@ -950,26 +950,26 @@ impl Engine for ReferenceEngine {
             orbits: 1,
         });
         let orbit = reference_orbit(model);
-        let branch = gaitd::atlas::Branch {
+        let branch = gaitd_core::atlas::Branch {
             id: 0,
-            gait: gaitd::gait::Gait::PF,
-            gaits: vec![gaitd::gait::Gait::PF],
-            subspace: gaitd::gait::Subspace::Pronking,
+            gait: gaitd_core::gait::Gait::PF,
+            gaits: vec![gaitd_core::gait::Gait::PF],
+            subspace: gaitd_core::gait::Subspace::Pronking,
             parent: None,
             from_bifurcation: None,
             mirror_of: None,
             permutation: None,
             speed_min: orbit.speed,
             speed_max: orbit.speed,
-            stop_reason: gaitd::continuation::StopReason::SpeedLimit,
+            stop_reason: gaitd_core::continuation::StopReason::SpeedLimit,
             orbits: vec![orbit.clone(), orbit.clone()],
         };
-        let bifurcation = gaitd::atlas::Bifurcation {
+        let bifurcation = gaitd_core::atlas::Bifurcation {
             id: 0,
             label: "A".into(),
             speed: orbit.speed,
             on_branch: 0,
-            into: gaitd::gait::Subspace::Bounding,
+            into: gaitd_core::gait::Subspace::Bounding,
             daughters: vec![],
             orbit: orbit.orbit,
         };
@@ -984,17 +984,17 @@ impl Engine for ReferenceEngine {
         &self,
         atlas: &Atlas,
         model: &Model,
-        gait: gaitd::gait::Gait,
+        gait: gaitd_core::gait::Gait,
         speed: f64,
-    ) -> Result<Vec<gaitd::atlas::Solution>, gaitd::atlas::SolveError> {
+    ) -> Result<Vec<gaitd_core::atlas::Solution>, gaitd_core::atlas::SolveError> {
         self.solves.fetch_add(1, Ordering::SeqCst);
-        if gait == gaitd::gait::Gait::PF && speed == PF_ORBIT[0] {
-            return Ok(vec![gaitd::atlas::Solution {
+        if gait == gaitd_core::gait::Gait::PF && speed == PF_ORBIT[0] {
+            return Ok(vec![gaitd_core::atlas::Solution {
                 orbit: reference_orbit(model),
                 branch: 0,
             }]);
         }
-        Err(gaitd::atlas::SolveError::GaitAbsent {
+        Err(gaitd_core::atlas::SolveError::GaitAbsent {
             gait,
             speed,
             intervals: atlas.intervals(gait),
@@ -1194,7 +1194,7 @@ async fn a_failed_solve_is_a_failed_job_with_a_problem() {
 }
 
 // ---------------------------------------------------------------------
-// With the real atlas (`gaitd::atlas::compute`, seconds per model); run
+// With the real atlas (`gaitd_core::atlas::compute`, seconds per model); run
 // these alone with `cargo test --test api real_atlas`.
 
 fn real_engine() -> Arc<dyn Engine> {
@@ -1585,7 +1585,7 @@ const LEG: f64 = 0.3;
 /// reference model's (k = 10, ks = 20, J = 2, lb = 0.5): 3924 N/m legs
 /// swinging at 4.07 Hz, 2.16 kg m^2 of pitch inertia.
 fn twelve_kg_robot() -> Value {
-    let robot = gaitd::robot::Robot::from_params(&gaitd::model::ModelParams::default(), 12.0, LEG, GRAVITY);
+    let robot = gaitd_core::robot::Robot::from_params(&gaitd_core::model::ModelParams::default(), 12.0, LEG, GRAVITY);
     json!(robot)
 }
 
@@ -1657,7 +1657,7 @@ async fn real_atlas_a_robot_gets_its_orbit_and_trajectory_in_si_units() {
     assert_eq!(job["robot"], twelve_kg_robot());
     // The conversion is rounded to 12 digits: exactly the reference model,
     // at exactly apex speed 5.
-    assert_eq!(job["parameters_used"], json!(gaitd::model::ModelParams::default()));
+    assert_eq!(job["parameters_used"], json!(gaitd_core::model::ModelParams::default()));
     assert_eq!(job["speed"], 5.0);
     assert_eq!(f(&job["si"]["requested_speed_m_per_s"]), speed_m_per_s);
     let job = server
@@ -1677,7 +1677,10 @@ async fn real_atlas_a_robot_gets_its_orbit_and_trajectory_in_si_units() {
     assert_eq!(details["gait"], "BG");
     assert_si_figures(&details);
     assert_relative(f(&details["si"]["speed_m_per_s"]), speed_m_per_s, "apex speed");
-    assert_eq!(details["parameters_used"], json!(gaitd::model::ModelParams::default()));
+    assert_eq!(
+        details["parameters_used"],
+        json!(gaitd_core::model::ModelParams::default())
+    );
     assert_eq!(details["timing"]["scaled"], true);
     assert_relative(
         f(&details["timing"]["period"]),
@@ -1692,7 +1695,10 @@ async fn real_atlas_a_robot_gets_its_orbit_and_trajectory_in_si_units() {
     assert_eq!(orbit["id"], details["id"]);
     assert_si_figures(&orbit);
     assert_eq!(orbit["robot"], twelve_kg_robot());
-    assert_eq!(orbit["parameters_used"], json!(gaitd::model::ModelParams::default()));
+    assert_eq!(
+        orbit["parameters_used"],
+        json!(gaitd_core::model::ModelParams::default())
+    );
     assert_eq!(f(&orbit["si"]["requested_speed_m_per_s"]), speed_m_per_s);
     assert_eq!(orbit["links"]["self"], result);
 
@@ -2405,7 +2411,10 @@ async fn real_atlas_the_locus_of_a_over_lb_is_computed_cached_and_listed_while_h
         locus["request"],
         json!({"point": "A", "parameter": "com_from_hind_hip", "from": 0.49, "to": 0.51, "step": 0.005})
     );
-    assert_eq!(locus["parameters_used"], json!(gaitd::model::ModelParams::default()));
+    assert_eq!(
+        locus["parameters_used"],
+        json!(gaitd_core::model::ModelParams::default())
+    );
     assert_eq!(locus["links"]["self"], result.as_str());
     let loci = locus["loci"].as_array().unwrap();
     assert!(loci.len() >= 2, "A is followed as two pitchforks: {locus}");
@@ -2567,7 +2576,7 @@ async fn a_stiff_model_in_its_seed_phase_is_stopped_by_cancel_and_by_the_time_li
 /// A store with a solved PF orbit of the reference model cached.
 async fn store_with_a_cached_orbit(db: &Path) -> Value {
     let store = gaitd::store::Store::open(db).await.unwrap();
-    let params = gaitd::model::ModelParams::default();
+    let params = gaitd_core::model::ModelParams::default();
     let id = store.upsert_model(&params).await.unwrap();
     let orbit = reference_orbit(&params.build().unwrap());
     store.insert_solved(&id, PF_ORBIT[0], &[(0, orbit)]).await.unwrap();

@@ -1,5 +1,6 @@
 //! The `gaitd` command line, driven as a user would: JSON on stdin.
 
+#[path = "../crates/gaitd-core/tests/common/mod.rs"]
 mod common;
 
 use std::io::Write;
@@ -128,8 +129,8 @@ fn a_guess_far_from_any_orbit_fails_cleanly() {
 #[test]
 fn a_robot_in_si_units_gets_its_period_and_speed_scaled() {
     // The reference model as a 12 kg robot with 0.3 m legs.
-    let params = gaitd::model::ModelParams::default();
-    let robot = gaitd::robot::Robot::from_params(&params, 12.0, 0.3, 9.81);
+    let params = gaitd_core::model::ModelParams::default();
+    let robot = gaitd_core::robot::Robot::from_params(&params, 12.0, 0.3, 9.81);
     let velocity = (9.81_f64 * 0.3).sqrt();
     let speed_si = 5.0 * velocity;
     let robot_json = serde_json::to_string(&robot).unwrap();
@@ -161,7 +162,7 @@ fn a_robot_in_si_units_gets_its_period_and_speed_scaled() {
 }
 
 fn twelve_kg_robot() -> serde_json::Value {
-    let robot = gaitd::robot::Robot::from_params(&gaitd::model::ModelParams::default(), 12.0, 0.3, 9.81);
+    let robot = gaitd_core::robot::Robot::from_params(&gaitd_core::model::ModelParams::default(), 12.0, 0.3, 9.81);
     serde_json::json!(robot)
 }
 

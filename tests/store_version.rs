@@ -2,11 +2,11 @@
 //! served (`gaitd::store::ATLAS_VERSION`): the model counts as having none,
 //! so its atlas is recomputed; its rows stay readable by id.
 
-use gaitd::atlas::{compute, AtlasOptions};
-use gaitd::continuation::Silent;
-use gaitd::gait::Gait;
-use gaitd::model::ModelParams;
 use gaitd::store::{AtlasStatus, Store, ATLAS_VERSION};
+use gaitd_core::atlas::{compute, AtlasOptions};
+use gaitd_core::gait::Gait;
+use gaitd_core::model::ModelParams;
+use gaitd_core::observe::Silent;
 
 #[tokio::test]
 async fn an_atlas_of_an_older_version_is_not_served() {

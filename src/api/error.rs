@@ -13,7 +13,11 @@ use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 
-use crate::model::ParameterError;
+use gaitd_core::model::ParameterError;
+
+use crate::job::JobFailure;
+use crate::jobs::SubmitError;
+use crate::store::StoreError;
 
 /// The media type of a problem document.
 pub const PROBLEM_JSON: &str = "application/problem+json";
@@ -316,6 +320,53 @@ impl ApiError {
                 "Internal server error",
                 "the server failed to handle this request; the failure has been logged".into(),
             ),
+        }
+    }
+}
+
+impl From<StoreError> for ApiError {
+    fn from(e: StoreError) -> Self {
+        match e {
+            StoreError::Database(e) => ApiError::Database(e),
+            other => ApiError::Internal(other.into()),
+        }
+    }
+}
+
+impl From<SubmitError> for ApiError {
+    fn from(e: SubmitError) -> Self {
+        match e {
+            SubmitError::Store(e) => e.into(),
+            full @ SubmitError::Full { .. } => ApiError::Overloaded(full.to_string()),
+        }
+    }
+}
+
+impl ApiError {
+    /// How a job's failure is answered; `model_id` is the job's model.
+    pub fn from_failure(failure: &JobFailure, model_id: &str) -> ApiError {
+        match failure {
+            JobFailure::GaitAbsent { detail, intervals } => ApiError::gait_absent(detail.clone(), intervals.clone()),
+            JobFailure::UnknownPoint { label, labels } => ApiError::unknown_point(model_id, label, labels.clone()),
+            JobFailure::InvalidModel {
+                field,
+                value,
+                allowed,
+                derived,
+            } => {
+                let detail = format!("= {value:?} is out of range");
+                let field = format!("model.{field}");
+                if *derived {
+                    ApiError::inconsistent(field, detail, allowed.clone())
+                } else {
+                    ApiError::invalid(field, detail, allowed.clone())
+                }
+            }
+            JobFailure::Failed { detail } => ApiError::Unprocessable(detail.clone()),
+            JobFailure::Interrupted { attempts } => ApiError::ServerFailure(format!(
+                "the job was interrupted {attempts} times while running (the server crashed or was killed) and is not run again"
+            )),
+            JobFailure::Internal => ApiError::Internal(anyhow::anyhow!("a job failed inside the server")),
         }
     }
 }

@@ -48,18 +48,18 @@ impl<S: Send + Sync, T: DeserializeOwned + Send> FromRequestParts<S> for ApiPath
 
 /// Deserializes a model's parameters from a JSON object only (serde would
 /// also take a positional array for a struct, which no client means).
-pub fn model_object<'de, D>(deserializer: D) -> Result<crate::model::ModelParams, D::Error>
+pub fn model_object<'de, D>(deserializer: D) -> Result<gaitd_core::model::ModelParams, D::Error>
 where
     D: serde::Deserializer<'de>,
 {
     use serde::Deserialize;
     let map = serde_json::Map::<String, serde_json::Value>::deserialize(deserializer)?;
-    crate::model::ModelParams::deserialize(serde_json::Value::Object(map)).map_err(serde::de::Error::custom)
+    gaitd_core::model::ModelParams::deserialize(serde_json::Value::Object(map)).map_err(serde::de::Error::custom)
 }
 
 /// [`model_object`] for an optional `model` (with `#[serde(default)]`):
 /// absent is `None`, given (even `{}`) is `Some`.
-pub fn some_model_object<'de, D>(deserializer: D) -> Result<Option<crate::model::ModelParams>, D::Error>
+pub fn some_model_object<'de, D>(deserializer: D) -> Result<Option<gaitd_core::model::ModelParams>, D::Error>
 where
     D: serde::Deserializer<'de>,
 {

@@ -5,7 +5,7 @@
 //!
 //! The model is given either as `model` (dimensionless overrides of the
 //! reference parameters) with `speed`, the apex speed in the model's
-//! units, or as `robot` (SI units, [`crate::robot::Robot`]) with
+//! units, or as `robot` (SI units, [`gaitd_core::robot::Robot`]) with
 //! `speed_m_per_s`, the apex speed in m/s. Each speed field has one unit,
 //! so that a speed cannot be read in the wrong one; the pairs do not mix.
 //! A robot is converted to its dimensionless model first, and everything
@@ -27,14 +27,14 @@ use serde_json::{json, Value};
 use super::error::ApiError;
 use super::extract::ApiJson;
 use super::{jobs, links, orbits, AppState, Routes};
-use crate::atlas::SolveError;
-use crate::gait::Gait;
-use crate::jobs::Work;
-use crate::model::ModelParams;
-use crate::robot::{self, Robot};
-use crate::trajectory::Units;
+use crate::job::Work;
+use gaitd_core::atlas::SolveError;
+use gaitd_core::gait::Gait;
+use gaitd_core::model::ModelParams;
+use gaitd_core::robot::Units;
+use gaitd_core::robot::{self, Robot};
 
-use crate::atlas::SOLVE_SPEED_RANGE as SPEED_RANGE;
+use gaitd_core::atlas::SOLVE_SPEED_RANGE as SPEED_RANGE;
 
 pub fn routes() -> Routes {
     Routes::default().route(Method::POST, "/v1/gaits", create)
@@ -88,7 +88,7 @@ pub fn parse_gait(field: &str, text: &str) -> Result<Gait, ApiError> {
 /// Checks an apex speed: finite and in [0, 20]; `-0` is `0`.
 pub fn check_speed(speed: f64) -> Result<f64, ApiError> {
     let (lo, hi) = SPEED_RANGE;
-    crate::atlas::speed_within(speed, SPEED_RANGE).ok_or_else(|| {
+    gaitd_core::atlas::speed_within(speed, SPEED_RANGE).ok_or_else(|| {
         ApiError::invalid(
             "speed",
             format!("= {speed:?} is out of range"),
@@ -285,7 +285,7 @@ async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitReq
     // The model's atlas failed before (this atlas version): the same
     // answer at once, not the same computation again.
     if let Some(failure) = state.jobs.atlas_failure(&model_id).await? {
-        return Err(failure);
+        return Err(ApiError::from_failure(&failure, &model_id));
     }
     state.store.upsert_model(&params).await?;
     let job = state.jobs.submit(&model_id, params, Work::Gait { gait, speed }).await?;

@@ -21,13 +21,15 @@ use axum::Json;
 use serde_json::{json, Value};
 
 use super::error::ApiError;
+use super::error::Problem;
 use super::extract::{ApiPath, ApiQuery};
 use super::models::find_model;
 use super::orbits::ScalingQuery;
 use super::{links, AppState, Routes};
-use crate::jobs::{Cancel, JobStatus, JobView, Work};
-use crate::model::ModelParams;
-use crate::trajectory::Scaling;
+use crate::job::{JobFailure, JobStatus, Work};
+use crate::jobs::{Cancel, JobView};
+use gaitd_core::model::ModelParams;
+use gaitd_core::robot::Scaling;
 
 pub fn routes() -> Routes {
     Routes::default()
@@ -39,8 +41,18 @@ pub fn routes() -> Routes {
 /// gait job and `result_locus` for a locus job (null until it succeeded),
 /// and `links.result` leads to it.
 pub fn job_body(job: &JobView) -> Value {
+    let problem = job
+        .error
+        .as_ref()
+        .map(|f| ApiError::from_failure(f, &job.model_id).problem());
+    body_with(job, problem)
+}
+
+/// [`job_body`] with the job's failure rendered as `problem`.
+fn body_with(job: &JobView, problem: Option<Problem>) -> Value {
     let mut links = json!({ "self": links::job(&job.id), "model": links::model(&job.model_id) });
     let mut body = serde_json::to_value(job).unwrap_or_else(|_| json!({}));
+    body["error"] = json!(problem);
     match job.work {
         Work::Gait { .. } => {
             body["result_orbit"] = json!(job.result);
@@ -68,19 +80,17 @@ pub fn scaled_job_body(job: &JobView, params: &ModelParams, scaling: &Scaling) -
         return job_body(job);
     };
     let units = scaling.units_of(params);
-    let mut job = job.clone();
-    if let Some(problem) = job.error.as_mut().filter(|p| p.kind == "/problems/gait-absent") {
-        let intervals: Vec<(f64, f64)> = problem.intervals.iter().flatten().map(|&[a, b]| (a, b)).collect();
-        problem.detail = crate::robot::absent_message(gait, speed, &intervals, &units);
-        problem.field = Some("speed_m_per_s".into());
-        problem.intervals_m_per_s = Some(
-            crate::robot::intervals_m_per_s(&intervals, &units)
-                .iter()
-                .map(|&(a, b)| [a, b])
-                .collect(),
-        );
-    }
-    let mut body = job_body(&job);
+    let problem = job.error.as_ref().map(|failure| match failure {
+        JobFailure::GaitAbsent { intervals, .. } => ApiError::GaitAbsent {
+            detail: gaitd_core::robot::absent_message(gait, speed, intervals, &units),
+            field: "speed_m_per_s",
+            intervals: intervals.clone(),
+            intervals_m_per_s: Some(gaitd_core::robot::intervals_m_per_s(intervals, &units)),
+        }
+        .problem(),
+        other => ApiError::from_failure(other, &job.model_id).problem(),
+    });
+    let mut body = body_with(job, problem);
     body["links"]["self"] = json!(links::scaled(&links::job(&job.id), scaling));
     if let Some(orbit) = job.result {
         body["links"]["result"] = json!(links::scaled(&links::orbit(orbit), scaling));

@@ -11,7 +11,7 @@
 //! ([`LocusSpec`]: upper-case label, the parameter's field name, the
 //! default step made explicit) and answered from the cache (200), or by a
 //! job (202 + `Location`) that makes sure the model's atlas is there and
-//! runs [`crate::locus::follow`] on the blocking pool. An unknown point
+//! runs [`gaitd_core::locus::follow`] on the blocking pool. An unknown point
 //! is a 422 at once when the atlas is known; otherwise the job fails with
 //! the same problem. The curves are the library's `Vec<Locus>`, stored and
 //! served as they are.
@@ -29,13 +29,14 @@ use super::error::ApiError;
 use super::extract::{ApiJson, ApiPath};
 use super::models::find_model;
 use super::{jobs, links, AppState, Routes};
-use crate::jobs::{point_labels, LocusSpec, Work};
-use crate::locus::Parameter;
-use crate::model::ModelParams;
+use crate::job::{LocusSpec, Work};
+use crate::jobs::point_labels;
 use crate::store::LocusRow;
+use gaitd_core::locus::Parameter;
+use gaitd_core::model::ModelParams;
 
 /// Most points a locus may ask for over its interval (the numerical
-/// core's limit, [`crate::locus::check_request`]).
+/// core's limit, [`gaitd_core::locus::check_request`]).
 pub const MAX_POINTS: f64 = 400.0;
 /// Points over the interval when no `step` is given (the core's default).
 pub const DEFAULT_POINTS: f64 = 20.0;
@@ -192,7 +193,7 @@ fn resolve(body: LocusBody, params: &ModelParams) -> Result<LocusSpec, ApiError>
     };
     // The core's own check, for anything the checks above do not cover.
     let model = params.build()?;
-    crate::locus::check_request(&model, &spec.request()).map_err(|e| ApiError::InvalidTogether {
+    gaitd_core::locus::check_request(&model, &spec.request()).map_err(|e| ApiError::InvalidTogether {
         field: None,
         fields: vec!["from".into(), "to".into(), "step".into()],
         detail: e.to_string(),

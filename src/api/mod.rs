@@ -58,9 +58,9 @@ use tower_http::timeout::TimeoutLayer;
 use tower_http::trace::{DefaultMakeSpan, DefaultOnResponse, TraceLayer};
 use tracing::Level;
 
-use crate::atlas::AtlasOptions;
 use crate::jobs::{metric, CoreEngine, Engine, Jobs, JobsConfig};
 use crate::store::Store;
+use gaitd_core::atlas::AtlasOptions;
 
 /// Settings of `gaitd serve`; each can also be set from the environment.
 #[derive(Clone, Debug, clap::Args)]
@@ -655,7 +655,7 @@ pub mod links {
     /// `path` with a scaling as its query, so that whoever follows the
     /// link gets SI units (f64 `Display` is the shortest text that reads
     /// back to the same number).
-    pub fn scaled(path: &str, scaling: &crate::trajectory::Scaling) -> String {
+    pub fn scaled(path: &str, scaling: &gaitd_core::robot::Scaling) -> String {
         format!(
             "{path}?mass_kg={}&leg_length_m={}&gravity={}",
             scaling.mass_kg, scaling.leg_length_m, scaling.gravity
@@ -674,10 +674,10 @@ mod tests {
     impl Engine for Idle {
         fn atlas(
             &self,
-            _: &crate::model::Model,
-            _: &dyn crate::continuation::Observer,
-        ) -> Result<crate::atlas::Atlas, crate::atlas::AtlasError> {
-            Err(crate::atlas::AtlasError::NoSeed("idle".into()))
+            _: &gaitd_core::model::Model,
+            _: &dyn gaitd_core::observe::Observer,
+        ) -> Result<gaitd_core::atlas::Atlas, gaitd_core::atlas::AtlasError> {
+            Err(gaitd_core::atlas::AtlasError::NoSeed("idle".into()))
         }
     }
 

@@ -17,8 +17,8 @@ use super::error::ApiError;
 use super::extract::{ApiPath, ApiQuery};
 use super::orbits::ScalingQuery;
 use super::{links, AppState, Routes};
-use crate::robot;
 use crate::store::{AtlasStatus, BranchRow, ModelRow};
+use gaitd_core::robot;
 
 pub fn routes() -> Routes {
     Routes::default()

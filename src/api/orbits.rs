@@ -21,10 +21,11 @@ use serde_json::{json, Value};
 use super::error::ApiError;
 use super::extract::{ApiPath, ApiQuery};
 use super::{links, AppState, Routes};
-use crate::model::{Model, ModelParams};
-use crate::orbit::layout::NAMES;
 use crate::store::OrbitRow;
-use crate::trajectory::{self, Scaling, TrajectoryError, Units};
+use gaitd_core::model::{Model, ModelParams};
+use gaitd_core::orbit::layout::NAMES;
+use gaitd_core::robot::{Scaling, Units};
+use gaitd_core::trajectory::{self, TrajectoryError};
 
 /// Most samples one trajectory response may hold (the core allows more;
 /// a response this size is already tens of megabytes of CSV).
@@ -197,7 +198,7 @@ async fn show(
     let params = model.params;
     let (symmetries, timing) = state
         .evaluate(move || {
-            let symmetries = crate::gait::symmetries(&model, &orbit);
+            let symmetries = gaitd_core::gait::symmetries(&model, &orbit);
             let timing = trajectory::timing_summary(&model, &orbit, scaling.as_ref());
             (symmetries, timing)
         })

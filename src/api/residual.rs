@@ -10,10 +10,10 @@ use serde_json::{json, Value};
 use super::error::ApiError;
 use super::extract::ApiJson;
 use super::{AppState, Routes};
-use crate::model::ModelParams;
-use crate::orbit::layout::{NAMES, ORBIT_DIM};
-use crate::orbit::stride::{max_abs, StrideError};
-use crate::orbit::OrbitVector;
+use gaitd_core::model::ModelParams;
+use gaitd_core::orbit::layout::{NAMES, ORBIT_DIM};
+use gaitd_core::orbit::stride::{max_abs, StrideError};
+use gaitd_core::orbit::OrbitVector;
 
 pub fn routes() -> Routes {
     Routes::default().route(Method::POST, "/v1/residual", evaluate)
@@ -40,7 +40,7 @@ async fn evaluate(
         )
     })?;
     let result = state
-        .evaluate(move || crate::orbit::admissible::evaluate(&model, &orbit.0))
+        .evaluate(move || gaitd_core::orbit::admissible::evaluate(&model, &orbit.0))
         .await?;
     match result {
         Ok((record, admissibility)) => Ok(Json(json!({

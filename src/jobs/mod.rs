@@ -2,7 +2,7 @@
 //! locus of bifurcation point P of model M over parameter X in [a, b]".
 //! Both need the model's atlas (computed once, stored, shared by all
 //! requests on the model); then a gait job solves on it and a locus job
-//! follows the point ([`crate::locus::follow`]). What a job computes is
+//! follows the point ([`gaitd_core::locus::follow`]). What a job computes is
 //! its [`Work`].
 //!
 //! The numerical work runs on `tokio::task::spawn_blocking`, never on the
@@ -22,15 +22,14 @@ use tokio::sync::Semaphore;
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 
-use crate::api::error::{ApiError, Problem};
-use crate::atlas::{Atlas, AtlasError, AtlasOptions, Solution, SolveError};
-use crate::continuation::{Observer, Progress};
-use crate::gait::Gait;
-use crate::locus::{Locus, LocusError, LocusRequest};
-use crate::model::{Model, ModelParams};
 use crate::store::{JobRow, Store, StoreError};
+use gaitd_core::atlas::{Atlas, AtlasError, AtlasOptions, Solution, SolveError};
+use gaitd_core::gait::Gait;
+use gaitd_core::locus::{Locus, LocusError, LocusRequest};
+use gaitd_core::model::{Model, ModelParams};
+use gaitd_core::observe::{Observer, Progress};
 
-pub use crate::store::{JobStatus, LocusSpec, Work};
+use crate::job::{JobFailure, JobStatus, LocusSpec, Work};
 
 /// Metric names, kept in one place for the exporter's bucket settings and
 /// the tests.
@@ -65,7 +64,7 @@ pub trait Engine: Send + Sync + 'static {
         request: &LocusRequest,
         observer: &dyn Observer,
     ) -> Result<Vec<Locus>, LocusError> {
-        crate::locus::follow(model, atlas, request, observer)
+        gaitd_core::locus::follow(model, atlas, request, observer)
     }
 }
 
@@ -116,16 +115,7 @@ pub enum SubmitError {
     Full { limit: usize },
 }
 
-impl From<SubmitError> for ApiError {
-    fn from(e: SubmitError) -> Self {
-        match e {
-            SubmitError::Store(e) => e.into(),
-            full @ SubmitError::Full { .. } => ApiError::Overloaded(full.to_string()),
-        }
-    }
-}
-
-/// The numerical core: [`crate::atlas::compute`] and [`Atlas::solve`].
+/// The numerical core: [`gaitd_core::atlas::compute`] and [`Atlas::solve`].
 #[derive(Clone, Debug, Default)]
 pub struct CoreEngine {
     pub options: AtlasOptions,
@@ -133,7 +123,7 @@ pub struct CoreEngine {
 
 impl Engine for CoreEngine {
     fn atlas(&self, model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
-        crate::atlas::compute(model, &self.options, observer)
+        gaitd_core::atlas::compute(model, &self.options, observer)
     }
 }
 
@@ -154,8 +144,8 @@ pub struct JobView {
     /// (`result_orbit`, `result_locus`) and links it.
     #[serde(skip)]
     pub result: Option<i64>,
-    /// Why the job failed (a problem document), when it failed.
-    pub error: Option<Problem>,
+    /// Why the job failed, when it failed.
+    pub error: Option<JobFailure>,
     pub created_at: String,
     pub updated_at: String,
 }
@@ -251,48 +241,22 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 }
 
 fn now() -> String {
-    // Seconds since the epoch are enough for the in-memory view; the
-    // table keeps SQLite's timestamps.
-    let t = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap_or_default();
-    format_timestamp(t.as_secs(), t.subsec_millis())
-}
-
-/// `YYYY-MM-DDTHH:MM:SS.mmmZ` (UTC), the same format as the table's.
-fn format_timestamp(secs: u64, millis: u32) -> String {
-    let days = secs / 86_400;
-    let rem = secs % 86_400;
-    // Civil from days (Howard Hinnant's algorithm).
-    let z = days as i64 + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let y = yoe + era * 400;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = if m <= 2 { y + 1 } else { y };
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{millis:03}Z",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
-    )
+    // The in-memory view; the table keeps SQLite's timestamps, in the same
+    // format (`YYYY-MM-DDTHH:MM:SS.mmmZ`, UTC).
+    humantime::format_rfc3339_millis(std::time::SystemTime::now()).to_string()
 }
 
 /// What a job ended with.
 enum Outcome {
     Succeeded(i64),
-    Failed(Box<Problem>),
+    Failed(Box<JobFailure>),
     Cancelled,
     /// Stopped by a shutdown: left queued for the next start.
     Interrupted,
 }
 
-fn failed(problem: Problem) -> Outcome {
-    Outcome::Failed(Box::new(problem))
+fn failed(failure: JobFailure) -> Outcome {
+    Outcome::Failed(Box::new(failure))
 }
 
 /// What makes two jobs the same: the model and the request, numbers by
@@ -402,14 +366,10 @@ impl Jobs {
             };
             if row.attempts >= self.inner.config.max_attempts {
                 tracing::warn!(job = %row.id, attempts = row.attempts, "not resuming a job that was interrupted too often");
-                let problem = ApiError::ServerFailure(format!(
-                    "the job was interrupted {} times while running (the server crashed or was killed) and is not run again",
-                    row.attempts
-                ))
-                .problem();
+                let failure = JobFailure::Interrupted { attempts: row.attempts };
                 self.inner
                     .store
-                    .update_job(&row.id, JobStatus::Failed, row.progress.as_ref(), None, Some(&problem))
+                    .update_job(&row.id, JobStatus::Failed, row.progress.as_ref(), None, Some(&failure))
                     .await?;
                 continue;
             }
@@ -544,13 +504,13 @@ impl Jobs {
 
     /// Why the model's atlas could not be computed, if it could not (by
     /// this atlas version): the answer to every request that needs it.
-    pub async fn atlas_failure(&self, model_id: &str) -> Result<Option<ApiError>, StoreError> {
+    pub async fn atlas_failure(&self, model_id: &str) -> Result<Option<JobFailure>, StoreError> {
         Ok(self.inner.store.model(model_id).await?.and_then(|m| {
-            (m.atlas_status == crate::store::AtlasStatus::Failed).then(|| {
-                ApiError::Unprocessable(format!(
+            (m.atlas_status == crate::store::AtlasStatus::Failed).then(|| JobFailure::Failed {
+                detail: format!(
                     "the atlas of model {model_id} could not be computed: {}",
                     m.atlas_error.unwrap_or_default()
-                ))
+                ),
             })
         }))
     }
@@ -631,7 +591,7 @@ impl Jobs {
                     Ok(o) => o,
                     Err(e) => {
                         tracing::error!(job = %job.id, error = %e, "job failed on the store");
-                        failed(ApiError::Internal(anyhow::anyhow!("store")).problem())
+                        failed(JobFailure::Internal)
                     }
                 }
             }
@@ -647,7 +607,7 @@ impl Jobs {
                 progress.current = "done".into();
                 (JobStatus::Succeeded, Some(id), None, "succeeded")
             }
-            Outcome::Failed(problem) => (JobStatus::Failed, None, Some(*problem), "failed"),
+            Outcome::Failed(failure) => (JobStatus::Failed, None, Some(*failure), "failed"),
             Outcome::Cancelled => (JobStatus::Cancelled, None, None, "cancelled"),
             Outcome::Interrupted => (JobStatus::Queued, None, None, "interrupted"),
         };
@@ -702,7 +662,14 @@ impl Jobs {
     async fn execute(&self, job: &Arc<JobState>) -> Result<Outcome, StoreError> {
         let model = match job.params.build() {
             Ok(m) => m,
-            Err(e) => return Ok(failed(ApiError::Parameter(e).problem())),
+            Err(e) => {
+                return Ok(failed(JobFailure::InvalidModel {
+                    field: e.field.to_string(),
+                    value: e.value,
+                    allowed: e.allowed.to_string(),
+                    derived: e.derived,
+                }))
+            }
         };
         if let Work::Locus { locus } = &job.work {
             // Cached meanwhile (by a job that finished after this one was
@@ -745,15 +712,13 @@ impl Jobs {
                 metrics::gauge!(metric::ORBITS_CACHED).set(self.inner.store.count_orbits().await? as f64);
                 match ids.first() {
                     Some(&id) => Ok(Outcome::Succeeded(id)),
-                    None => Ok(failed(
-                        ApiError::Internal(anyhow::anyhow!("a solve returned no orbit")).problem(),
-                    )),
+                    None => Ok(failed(JobFailure::Internal)),
                 }
             }
-            Ok(Err(e)) => Ok(failed(solve_problem(e))),
+            Ok(Err(e)) => Ok(failed(solve_failure(e))),
             Err(join) => {
                 tracing::error!(job = %job.id, error = %join, "solve panicked");
-                Ok(failed(ApiError::Internal(anyhow::anyhow!("solve panicked")).problem()))
+                Ok(failed(JobFailure::Internal))
             }
         }
     }
@@ -786,7 +751,7 @@ impl Jobs {
                     Ok(v) => v,
                     Err(e) => {
                         tracing::error!(job = %job.id, error = %e, "a locus could not be written as JSON");
-                        return Ok(failed(ApiError::Internal(anyhow::anyhow!("locus JSON")).problem()));
+                        return Ok(failed(JobFailure::Internal));
                     }
                 };
                 job.set_current("storing the locus");
@@ -794,15 +759,13 @@ impl Jobs {
                 Ok(Outcome::Succeeded(id))
             }
             Ok(Err(LocusError::Cancelled)) => Ok(self.stopped(job)),
-            Ok(Err(LocusError::UnknownLabel { label, .. })) => {
-                Ok(failed(ApiError::unknown_point(&job.model_id, &label, labels).problem()))
-            }
-            Ok(Err(e @ LocusError::Interval(_))) => Ok(failed(
-                ApiError::Unprocessable(format!("the locus cannot be followed: {e}")).problem(),
-            )),
+            Ok(Err(LocusError::UnknownLabel { label, .. })) => Ok(failed(JobFailure::UnknownPoint { label, labels })),
+            Ok(Err(e @ LocusError::Interval(_))) => Ok(failed(JobFailure::Failed {
+                detail: format!("the locus cannot be followed: {e}"),
+            })),
             Err(join) => {
                 tracing::error!(job = %job.id, error = %join, "locus panicked");
-                Ok(failed(ApiError::Internal(anyhow::anyhow!("locus panicked")).problem()))
+                Ok(failed(JobFailure::Internal))
             }
         }
     }
@@ -821,13 +784,12 @@ impl Jobs {
 
     fn timed_out(&self) -> Outcome {
         let limit = self.inner.config.time_limit;
-        failed(
-            ApiError::Unprocessable(format!(
+        failed(JobFailure::Failed {
+            detail: format!(
                 "the computation took longer than the job time limit of {} s",
                 limit.as_secs()
-            ))
-            .problem(),
-        )
+            ),
+        })
     }
 
     /// The model's atlas: cached, stored, or computed now (once per model
@@ -866,7 +828,7 @@ impl Jobs {
         // A failure of this atlas version is remembered: answer it again
         // rather than computing it again.
         if let Some(failure) = self.atlas_failure(&job.model_id).await? {
-            return Ok(Err(failed(failure.problem())));
+            return Ok(Err(failed(failure)));
         }
         job.set_current("computing the atlas");
         let engine = self.inner.engine.clone();
@@ -893,22 +855,18 @@ impl Jobs {
             Ok(Err(AtlasError::Cancelled)) => Ok(Err(self.stopped(job))),
             Ok(Err(e)) => {
                 tracing::warn!(job = %job.id, model = %job.model_id, error = %e, "atlas failed");
-                let problem = match &e {
-                    AtlasError::Options(_) => ApiError::Internal(anyhow::anyhow!(e.clone())).problem(),
-                    _ => ApiError::Unprocessable(format!(
-                        "the atlas of model {} could not be computed: {e}",
-                        job.model_id
-                    ))
-                    .problem(),
+                let failure = match &e {
+                    AtlasError::Options(_) => JobFailure::Internal,
+                    _ => JobFailure::Failed {
+                        detail: format!("the atlas of model {} could not be computed: {e}", job.model_id),
+                    },
                 };
                 self.inner.store.set_atlas_failed(&job.model_id, &e.to_string()).await?;
-                Ok(Err(failed(problem)))
+                Ok(Err(failed(failure)))
             }
             Err(join) => {
                 tracing::error!(job = %job.id, error = %join, "atlas computation panicked");
-                Ok(Err(failed(
-                    ApiError::Internal(anyhow::anyhow!("atlas panicked")).problem(),
-                )))
+                Ok(Err(failed(JobFailure::Internal)))
             }
         }
     }
@@ -925,13 +883,14 @@ pub fn point_labels(atlas: &Atlas) -> Vec<String> {
     labels
 }
 
-/// The problem a failed solve is reported as.
-pub fn solve_problem(e: SolveError) -> Problem {
+/// The failure a failed solve is recorded as.
+pub fn solve_failure(e: SolveError) -> JobFailure {
     match e {
-        SolveError::GaitAbsent { ref intervals, .. } => {
-            ApiError::gait_absent(e.to_string(), intervals.clone()).problem()
-        }
-        SolveError::Failed { .. } => ApiError::Unprocessable(e.to_string()).problem(),
+        SolveError::GaitAbsent { ref intervals, .. } => JobFailure::GaitAbsent {
+            detail: e.to_string(),
+            intervals: intervals.clone(),
+        },
+        SolveError::Failed { .. } => JobFailure::Failed { detail: e.to_string() },
     }
 }
 
@@ -952,11 +911,11 @@ fn view_of_row(row: JobRow) -> JobView {
 
 #[cfg(test)]
 mod tests {
-    use super::format_timestamp;
-
     #[test]
-    fn timestamps_are_civil_utc() {
-        assert_eq!(format_timestamp(0, 0), "1970-01-01T00:00:00.000Z");
-        assert_eq!(format_timestamp(951_782_400 + 3_661, 5), "2000-02-29T01:01:01.005Z");
+    fn timestamps_have_the_tables_format() {
+        let t = super::now();
+        // 2026-12-16T21:29:11.123Z
+        assert_eq!(t.len(), 24, "{t}");
+        assert!(t.ends_with('Z') && &t[10..11] == "T" && &t[19..20] == ".", "{t}");
     }
 }

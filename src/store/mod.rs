@@ -19,13 +19,16 @@ use sha2::{Digest, Sha256};
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteRow, SqliteSynchronous};
 use sqlx::{Row, SqlitePool};
 
-use crate::atlas::{Atlas, Bifurcation, Branch, BranchOrbit};
-use crate::continuation::{Progress, StopReason};
-use crate::gait::{Gait, Permutation, Subspace};
-use crate::locus::{LocusRequest, Parameter};
-use crate::model::ModelParams;
-use crate::orbit::layout::ORBIT_DIM;
-use crate::orbit::OrbitVector;
+use gaitd_core::atlas::{Atlas, Bifurcation, Branch, BranchOrbit};
+use gaitd_core::continuation::StopReason;
+use gaitd_core::gait::{Gait, Permutation, Subspace};
+use gaitd_core::locus::Parameter;
+use gaitd_core::model::ModelParams;
+use gaitd_core::observe::Progress;
+
+use crate::job::{JobFailure, JobStatus, LocusSpec, Work};
+use gaitd_core::orbit::layout::ORBIT_DIM;
+use gaitd_core::orbit::OrbitVector;
 
 /// The version of the atlas algorithm whose atlases and solved orbits the
 /// store serves. Bump it when a change makes stored atlases wrong or
@@ -43,15 +46,6 @@ pub enum StoreError {
     Migrate(#[from] sqlx::migrate::MigrateError),
     #[error("corrupt row in table {table}: {detail}")]
     Corrupt { table: &'static str, detail: String },
-}
-
-impl From<StoreError> for crate::api::error::ApiError {
-    fn from(e: StoreError) -> Self {
-        match e {
-            StoreError::Database(e) => crate::api::error::ApiError::Database(e),
-            other => crate::api::error::ApiError::Internal(other.into()),
-        }
-    }
 }
 
 fn corrupt(table: &'static str, detail: impl ToString) -> StoreError {
@@ -171,7 +165,7 @@ pub struct ModelRow {
     pub atlas_at: Option<String>,
     /// How the atlas was started (`None` before it is computed, or for an
     /// atlas stored before this was recorded).
-    pub atlas_seeding: Option<crate::atlas::Seeding>,
+    pub atlas_seeding: Option<gaitd_core::atlas::Seeding>,
 }
 
 /// A row of `branches`, with the number of its orbits.
@@ -217,105 +211,6 @@ pub struct BifurcationRow {
     pub bifurcation: Bifurcation,
 }
 
-/// The life of a job.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum JobStatus {
-    Queued,
-    Running,
-    Succeeded,
-    Failed,
-    Cancelled,
-}
-
-impl JobStatus {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            JobStatus::Queued => "queued",
-            JobStatus::Running => "running",
-            JobStatus::Succeeded => "succeeded",
-            JobStatus::Failed => "failed",
-            JobStatus::Cancelled => "cancelled",
-        }
-    }
-    fn parse(text: &str) -> Result<Self, StoreError> {
-        match text {
-            "queued" => Ok(JobStatus::Queued),
-            "running" => Ok(JobStatus::Running),
-            "succeeded" => Ok(JobStatus::Succeeded),
-            "failed" => Ok(JobStatus::Failed),
-            "cancelled" => Ok(JobStatus::Cancelled),
-            other => Err(corrupt("jobs", format!("status `{other}`"))),
-        }
-    }
-    pub fn is_finished(self) -> bool {
-        matches!(self, JobStatus::Succeeded | JobStatus::Failed | JobStatus::Cancelled)
-    }
-}
-
-/// A locus request as it is cached and run: the point's label in upper
-/// case, the parameter, the interval and the spacing of the points (the
-/// default made explicit), each `-0` written as `0`. Equal requests give
-/// equal specs, whatever the parameter's spelling or an omitted step.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LocusSpec {
-    pub point: String,
-    pub parameter: Parameter,
-    pub from: f64,
-    pub to: f64,
-    pub step: f64,
-}
-
-impl LocusSpec {
-    /// The request of the numerical core.
-    pub fn request(&self) -> LocusRequest {
-        LocusRequest {
-            label: self.point.clone(),
-            parameter: self.parameter,
-            from: self.from,
-            to: self.to,
-            step: Some(self.step),
-        }
-    }
-}
-
-/// What a job computes. As JSON (in a job's view) the kind is the `kind`
-/// member, next to the request's own members.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum Work {
-    /// The orbit of a gait at an apex speed.
-    Gait { gait: Gait, speed: f64 },
-    /// The locus of a bifurcation point over a model parameter.
-    Locus { locus: LocusSpec },
-}
-
-impl Work {
-    pub fn kind(&self) -> &'static str {
-        match self {
-            Work::Gait { .. } => "gait",
-            Work::Locus { .. } => "locus",
-        }
-    }
-}
-
-impl std::fmt::Display for Work {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Work::Gait { gait, speed } => write!(f, "{gait} at speed {speed}"),
-            Work::Locus { locus } => write!(
-                f,
-                "locus of {} over {} in [{}, {}] step {}",
-                locus.point,
-                locus.parameter.name(),
-                locus.from,
-                locus.to,
-                locus.step
-            ),
-        }
-    }
-}
-
 /// A row of `jobs`.
 #[derive(Clone, Debug)]
 pub struct JobRow {
@@ -326,7 +221,7 @@ pub struct JobRow {
     pub progress: Option<Progress>,
     /// The result: an orbit for a gait job, a locus for a locus job.
     pub result: Option<i64>,
-    pub error: Option<crate::api::error::Problem>,
+    pub error: Option<JobFailure>,
     /// How many times the job started running.
     pub attempts: i64,
     pub created_at: String,
@@ -767,7 +662,7 @@ impl Store {
         status: JobStatus,
         progress: Option<&Progress>,
         result: Option<i64>,
-        error: Option<&crate::api::error::Problem>,
+        error: Option<&JobFailure>,
     ) -> Result<(), StoreError> {
         sqlx::query(&format!(
             "UPDATE jobs SET status = ?, progress = ?, \
@@ -1038,7 +933,10 @@ fn job_from_row(row: &SqliteRow) -> Result<JobRow, StoreError> {
         id: row.try_get("id")?,
         model_id: row.try_get("model_id")?,
         work,
-        status: JobStatus::parse(&row.try_get::<String, _>("status")?)?,
+        status: {
+            let status: String = row.try_get("status")?;
+            JobStatus::parse(&status).ok_or_else(|| corrupt(t, format!("status `{status}`")))?
+        },
         progress: row
             .try_get::<Option<String>, _>("progress")?
             .map(|p| parse_json(t, &p))
@@ -1046,11 +944,45 @@ fn job_from_row(row: &SqliteRow) -> Result<JobRow, StoreError> {
         result,
         error: row
             .try_get::<Option<String>, _>("error")?
-            .map(|p| parse_json(t, &p))
+            .map(|text| failure_from_json(&text))
             .transpose()?,
         attempts: row.try_get("attempts")?,
         created_at: row.try_get("created_at")?,
         updated_at: row.try_get("updated_at")?,
+    })
+}
+
+/// A job's failure from its `error` column: a [`JobFailure`], or, in rows
+/// written before failures were stored as such, the problem document
+/// the service rendered then (read by its `type`).
+fn failure_from_json(text: &str) -> Result<JobFailure, StoreError> {
+    if let Ok(failure) = serde_json::from_str::<JobFailure>(text) {
+        return Ok(failure);
+    }
+    #[derive(Deserialize)]
+    struct RenderedProblem {
+        #[serde(rename = "type")]
+        kind: String,
+        #[serde(default)]
+        detail: String,
+        #[serde(default)]
+        intervals: Option<Vec<(f64, f64)>>,
+        #[serde(default)]
+        labels: Option<Vec<String>>,
+    }
+    let p: RenderedProblem = parse_json("jobs", text)?;
+    Ok(match p.kind.as_str() {
+        "/problems/gait-absent" => JobFailure::GaitAbsent {
+            detail: p.detail,
+            intervals: p.intervals.unwrap_or_default(),
+        },
+        "/problems/unknown-point" => JobFailure::UnknownPoint {
+            // The label is quoted in the detail: "... labelled `X`; ...".
+            label: p.detail.split('`').nth(1).unwrap_or_default().to_string(),
+            labels: p.labels.unwrap_or_default(),
+        },
+        "/problems/server-failure" | "/problems/internal" => JobFailure::Internal,
+        _ => JobFailure::Failed { detail: p.detail },
     })
 }
 
@@ -1078,6 +1010,36 @@ fn locus_from_row(row: &SqliteRow) -> Result<LocusRow, StoreError> {
 
 #[cfg(test)]
 mod tests {
+
+    /// A job's failure reads back as it was written, and so does the
+    /// problem document rows written before failures were stored as such.
+    #[test]
+    fn job_failures_read_back_also_from_rendered_problems() {
+        let absent = JobFailure::GaitAbsent {
+            detail: "gait HG does not exist".into(),
+            intervals: vec![(4.6, 6.2)],
+        };
+        assert_eq!(failure_from_json(&to_json(&absent)).unwrap(), absent);
+        let old = r#"{"type":"/problems/gait-absent","title":"Gait does not exist at this speed","status":422,"detail":"gait HG does not exist","field":"speed","intervals":[[4.6,6.2]]}"#;
+        assert_eq!(failure_from_json(old).unwrap(), absent);
+        let old = r#"{"type":"/problems/unknown-point","title":"t","status":422,"detail":"the atlas of model m has no bifurcation point labelled `Q`; it has A, B","labels":["A","B"]}"#;
+        assert_eq!(
+            failure_from_json(old).unwrap(),
+            JobFailure::UnknownPoint {
+                label: "Q".into(),
+                labels: vec!["A".into(), "B".into()]
+            }
+        );
+        let old = r#"{"type":"/problems/computation-failed","title":"t","status":422,"detail":"took too long"}"#;
+        assert_eq!(
+            failure_from_json(old).unwrap(),
+            JobFailure::Failed {
+                detail: "took too long".into()
+            }
+        );
+        assert!(failure_from_json("{}").is_err());
+    }
+
     use super::*;
 
     #[test]

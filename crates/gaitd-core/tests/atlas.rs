@@ -6,13 +6,13 @@ mod common;
 
 use std::sync::OnceLock;
 
-use gaitd::atlas::{compute, Atlas, AtlasOptions, SolveError};
-use gaitd::continuation::Silent;
-use gaitd::gait::{symmetries, Gait};
-use gaitd::model::Model;
-use gaitd::orbit::layout::PERIODIC_DIM;
-use gaitd::orbit::stride::{max_abs, residual};
-use gaitd::orbit::{Constraint, Corrector};
+use gaitd_core::atlas::{compute, Atlas, AtlasOptions, SolveError};
+use gaitd_core::gait::{symmetries, Gait};
+use gaitd_core::model::Model;
+use gaitd_core::observe::Silent;
+use gaitd_core::orbit::layout::PERIODIC_DIM;
+use gaitd_core::orbit::stride::{max_abs, residual};
+use gaitd_core::orbit::{Constraint, Corrector};
 
 fn atlas() -> &'static Atlas {
     static ATLAS: OnceLock<Atlas> = OnceLock::new();
@@ -242,7 +242,7 @@ fn atlas_does_not_depend_on_thread_count() {
 /// swing stiffness); the multipliers now come from a bounded iteration.
 #[test]
 fn regression_schur_hang_on_a_one_ulp_perturbed_model() {
-    let params = gaitd::model::ModelParams {
+    let params = gaitd_core::model::ModelParams {
         swing_stiffness: 20.000000000000004,
         ..Default::default()
     };

@@ -5,11 +5,11 @@
 
 use std::time::{Duration, Instant};
 
-use gaitd::integrate::{Dop853, Stats};
-use gaitd::model::Model;
-use gaitd::orbit::jacobian::linearize;
-use gaitd::orbit::stride::residual_with;
-use gaitd::orbit::{Constraint, Corrector, OrbitVector};
+use gaitd_core::integrate::{Dop853, Stats};
+use gaitd_core::model::Model;
+use gaitd_core::orbit::jacobian::linearize;
+use gaitd_core::orbit::stride::residual_with;
+use gaitd_core::orbit::{Constraint, Corrector, OrbitVector};
 
 fn load(name: &str) -> Vec<OrbitVector> {
     let path = format!("{}/../shared/reference/{name}.json", env!("CARGO_MANIFEST_DIR"));

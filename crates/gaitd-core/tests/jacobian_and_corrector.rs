@@ -3,12 +3,12 @@
 
 mod common;
 
-use gaitd::gait::Subspace;
-use gaitd::integrate::Dop853;
-use gaitd::model::Model;
-use gaitd::orbit::jacobian::{finite_difference_jacobian, linearize, linearize_in, linearize_through_stride};
-use gaitd::orbit::stride::{max_abs, residual};
-use gaitd::orbit::{Constraint, Corrector, OrbitVector};
+use gaitd_core::gait::Subspace;
+use gaitd_core::integrate::Dop853;
+use gaitd_core::model::Model;
+use gaitd_core::orbit::jacobian::{finite_difference_jacobian, linearize, linearize_in, linearize_through_stride};
+use gaitd_core::orbit::stride::{max_abs, residual};
+use gaitd_core::orbit::{Constraint, Corrector, OrbitVector};
 
 /// A deterministic perturbation of size `size` in every component.
 fn perturb(orbit: &OrbitVector, size: f64, seed: u64) -> OrbitVector {

@@ -4,11 +4,12 @@
 
 mod common;
 
-use gaitd::integrate::{Dop853, Stats, StepMemory};
-use gaitd::model::{state, Model, STATE_DIM};
-use gaitd::orbit::layout::{self, OrbitVector};
-use gaitd::orbit::stride::{run_stride, simulate, StrideError};
-use gaitd::trajectory::{sample, timing_summary, Scaling, Trajectory, TrajectoryError, COLUMN_COUNT};
+use gaitd_core::integrate::{Dop853, Stats, StepMemory};
+use gaitd_core::model::{state, Model, STATE_DIM};
+use gaitd_core::orbit::layout::{self, OrbitVector};
+use gaitd_core::orbit::stride::{run_stride, simulate, StrideError};
+use gaitd_core::robot::Scaling;
+use gaitd_core::trajectory::{sample, timing_summary, Trajectory, TrajectoryError, COLUMN_COUNT};
 
 const LEGS: [&str; 4] = ["BL", "FL", "BR", "FR"];
 

@@ -59,7 +59,7 @@ pub fn carry(
     orbit: &OrbitVector,
     subspace: Subspace,
 ) -> Result<OrbitVector, HomotopyError> {
-    carry_holding(from, to, orbit, subspace, Hold::Speed, &crate::continuation::Silent)
+    carry_holding(from, to, orbit, subspace, Hold::Speed, &crate::observe::Silent)
 }
 
 /// Carries `orbit` from `from` to `to` inside `subspace`, holding `hold`;
@@ -71,7 +71,7 @@ pub fn carry_holding(
     orbit: &OrbitVector,
     subspace: Subspace,
     hold: Hold,
-    observer: &dyn crate::continuation::Observer,
+    observer: &dyn crate::observe::Observer,
 ) -> Result<OrbitVector, HomotopyError> {
     to.validate()?;
     let constraint = match hold {
@@ -173,7 +173,7 @@ mod tests {
             &pronk,
             Subspace::Bounding,
             Hold::Nothing,
-            &crate::continuation::Silent,
+            &crate::observe::Silent,
         )
         .unwrap();
         let r = residual(&to.build().unwrap(), &out.0).unwrap();

@@ -8,7 +8,7 @@ pub mod referee;
 
 use std::path::PathBuf;
 
-use gaitd::orbit::OrbitVector;
+use gaitd_core::orbit::OrbitVector;
 
 /// One published branch.
 pub struct ReferenceBranch {
@@ -19,8 +19,13 @@ pub struct ReferenceBranch {
 /// The reference folder, or `None` (with a skip notice) when it is absent.
 /// Under CI its absence is a failure.
 pub fn reference_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference");
-    if dir.join("PF.json").exists() {
+    // `shared/` sits beside the repository: one level above the top
+    // package, three above this crate.
+    let found = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .ancestors()
+        .map(|dir| dir.join("../shared/reference"))
+        .find(|dir| dir.join("PF.json").exists());
+    if let Some(dir) = found {
         return Some(dir);
     }
     if std::env::var_os("CI").is_some() {

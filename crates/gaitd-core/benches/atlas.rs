@@ -7,11 +7,11 @@
 
 use std::time::Instant;
 
-use gaitd::atlas::{compute, AtlasOptions};
-use gaitd::continuation::Silent;
-use gaitd::gait::Gait;
-use gaitd::locus::{follow, LocusRequest, Parameter};
-use gaitd::model::{Model, ModelParams};
+use gaitd_core::atlas::{compute, AtlasOptions};
+use gaitd_core::gait::Gait;
+use gaitd_core::locus::{follow, LocusRequest, Parameter};
+use gaitd_core::model::{Model, ModelParams};
+use gaitd_core::observe::Silent;
 
 fn main() {
     let model = Model::default();

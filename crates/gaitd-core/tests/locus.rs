@@ -1,10 +1,10 @@
 //! Two-parameter view: point A followed over the COM position lb.
 
-use gaitd::atlas::{compute, AtlasOptions};
-use gaitd::continuation::Silent;
-use gaitd::locus::{follow, LocusError, LocusRequest, Parameter};
-use gaitd::model::{Model, ModelParams};
-use gaitd::orbit::stride::{max_abs, residual};
+use gaitd_core::atlas::{compute, AtlasOptions};
+use gaitd_core::locus::{follow, LocusError, LocusRequest, Parameter};
+use gaitd_core::model::{Model, ModelParams};
+use gaitd_core::observe::Silent;
+use gaitd_core::orbit::stride::{max_abs, residual};
 
 #[test]
 fn a_over_lb_is_a_continuous_curve_through_4_43_at_lb_0_5() {
@@ -150,7 +150,7 @@ fn a_over_a_parameter_that_keeps_pronking_is_one_branch_point_of_pronking() {
     let loci = follow(&model, &atlas, &request, &Silent).unwrap();
     assert_eq!(loci.len(), 1);
     let locus = &loci[0];
-    assert_eq!(locus.breaking.from, gaitd::gait::Subspace::Pronking);
+    assert_eq!(locus.breaking.from, gaitd_core::gait::Subspace::Pronking);
     let values: Vec<f64> = locus.points.iter().map(|p| p.value).collect();
     assert_eq!(
         (values.first().copied(), values.last().copied()),
@@ -169,7 +169,7 @@ fn a_over_a_parameter_that_keeps_pronking_is_one_branch_point_of_pronking() {
         .unwrap();
         assert!(max_abs(&residual(&m, &p.orbit.0).unwrap()) <= 1e-9);
         // Still pronking: no pitch, all legs together.
-        assert_eq!(gaitd::gait::classify(&p.orbit), gaitd::gait::Gait::PF);
+        assert_eq!(gaitd_core::gait::classify(&p.orbit), gaitd_core::gait::Gait::PF);
     }
     // Stiffer swing springs move A to higher speed.
     assert!(locus.points.last().unwrap().speed > locus.points[0].speed);

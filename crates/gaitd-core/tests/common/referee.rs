@@ -14,12 +14,12 @@
 // NaN must fail a tolerance test: `!(error <= tolerance)` on purpose.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use gaitd::atlas::Atlas;
-use gaitd::integrate::{Dop853, VectorField};
-use gaitd::model::{state, Contact, Model, STATE_DIM};
-use gaitd::orbit::admissible::assess;
-use gaitd::orbit::layout::{OrbitVector, PERIODIC_DIM};
-use gaitd::orbit::stride::{max_abs, simulate};
+use gaitd_core::atlas::Atlas;
+use gaitd_core::integrate::{Dop853, VectorField};
+use gaitd_core::model::{state, Contact, Model, STATE_DIM};
+use gaitd_core::orbit::admissible::assess;
+use gaitd_core::orbit::layout::{OrbitVector, PERIODIC_DIM};
+use gaitd_core::orbit::stride::{max_abs, simulate};
 
 /// RK4 steps per unit of time.
 const STEPS_PER_TIME: f64 = 4000.0;

@@ -21,12 +21,13 @@
 //! in rad either way. See [`Units`] for the factors.
 
 use serde::ser::{SerializeSeq, SerializeStruct};
-use serde::{Deserialize, Serialize, Serializer};
+use serde::{Serialize, Serializer};
 
 use crate::integrate::Dop853;
-use crate::model::{state, Leg, Model, ModelParams, STATE_DIM};
+use crate::model::{state, Leg, Model, STATE_DIM};
 use crate::orbit::layout::OrbitVector;
 use crate::orbit::stride::{simulate, Piece, StrideError, StrideRecord};
+use crate::robot::{Scaling, ScalingError, Units};
 
 /// Largest accepted sampling rate (samples per output time unit).
 pub const MAX_RATE_HZ: f64 = 10_000.0;
@@ -34,139 +35,6 @@ pub const MAX_RATE_HZ: f64 = 10_000.0;
 pub const MAX_STRIDES: usize = 100;
 /// Largest accepted number of samples in one trajectory.
 pub const MAX_SAMPLES: usize = 1_000_000;
-
-/// A rejected [`Scaling`] field: which one, its value and the allowed range.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("scaling field `{field}` = {value} is out of range: must be {allowed}")]
-pub struct ScalingError {
-    /// The field's serde name (`mass_kg`, `leg_length_m` or `gravity`).
-    pub field: &'static str,
-    /// The rejected value.
-    pub value: f64,
-    /// The allowed range, in words.
-    pub allowed: &'static str,
-}
-
-/// The physical size of a robot, used to convert the dimensionless model to
-/// SI units.
-///
-/// The model is dimensionless with torso mass `M = 1`, gravity `g = 1` and
-/// the model's unit length `l0` (MODEL.md §1). A robot of mass `m`
-/// (`mass_kg`), resting leg length `l` (`leg_length_m`) and gravity `g`
-/// (`gravity`, m/s²) has `l0 = l / l_model` metres, where `l_model` is the
-/// model's `leg_length` parameter (1 on the reference model, so `l0 = l`).
-/// Then (see [`Units`]):
-/// - time scales by `sqrt(l0/g)` (s),
-/// - length by `l0` (m),
-/// - speed by `sqrt(g l0)` (m/s),
-/// - angular rate by `sqrt(g/l0)` (rad/s),
-/// - force by `m g` (N),
-/// - angles are unchanged (rad).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Scaling {
-    /// Robot mass in kg: finite, in (0, 1e5].
-    pub mass_kg: f64,
-    /// Resting leg length in m: finite, in (0, 100].
-    pub leg_length_m: f64,
-    /// Gravitational acceleration in m/s²: finite, in (0, 100].
-    pub gravity: f64,
-}
-
-impl Scaling {
-    /// A validated scaling.
-    pub fn new(mass_kg: f64, leg_length_m: f64, gravity: f64) -> Result<Self, ScalingError> {
-        let scaling = Scaling {
-            mass_kg,
-            leg_length_m,
-            gravity,
-        };
-        scaling.validate()?;
-        Ok(scaling)
-    }
-
-    /// Checks every field against the range of the robot field of the same
-    /// name ([`crate::robot::FIELDS`]: `mass_kg` in [1e-5, 1e5],
-    /// `leg_length_m` in [1e-4, 100], `gravity` in [0.1, 100]), so that
-    /// every scaled number is finite (a gravity of 5e-324 would make times
-    /// infinite). The error names the field and its allowed range.
-    pub fn validate(&self) -> Result<(), ScalingError> {
-        for (field, value) in [
-            ("mass_kg", self.mass_kg),
-            ("leg_length_m", self.leg_length_m),
-            ("gravity", self.gravity),
-        ] {
-            let spec = crate::robot::FIELDS
-                .iter()
-                .find(|f| f.name == field)
-                .expect("a robot field of each scaling field");
-            if !spec.admits(value) {
-                return Err(ScalingError {
-                    field,
-                    value,
-                    allowed: spec.allowed,
-                });
-            }
-        }
-        Ok(())
-    }
-
-    /// The conversion factors from `model`'s dimensionless units to SI.
-    pub fn units(&self, model: &Model) -> Units {
-        self.units_of(&model.params)
-    }
-
-    /// The conversion factors from the dimensionless units of a model with
-    /// parameters `params` to SI.
-    pub fn units_of(&self, params: &ModelParams) -> Units {
-        let length = self.leg_length_m / params.leg_length;
-        let time = (length / self.gravity).sqrt();
-        Units {
-            time,
-            length,
-            speed: (self.gravity * length).sqrt(),
-            angular_rate: 1.0 / time,
-            force: self.mass_kg * self.gravity,
-        }
-    }
-}
-
-/// Multiplicative factors from dimensionless model units to output units
-/// (all 1 when unscaled). Angles are never scaled.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct Units {
-    /// Seconds per `sqrt(l0/g)`.
-    pub time: f64,
-    /// Metres per `l0`.
-    pub length: f64,
-    /// m/s per `sqrt(g*l0)`.
-    pub speed: f64,
-    /// rad/s per `rad/sqrt(l0/g)`, i.e. `sqrt(g/l0)`.
-    pub angular_rate: f64,
-    /// Newtons per `M*g`.
-    pub force: f64,
-}
-
-impl Units {
-    /// The identity conversion (dimensionless output).
-    pub const DIMENSIONLESS: Units = Units {
-        time: 1.0,
-        length: 1.0,
-        speed: 1.0,
-        angular_rate: 1.0,
-        force: 1.0,
-    };
-
-    fn resolve(model: &Model, scaling: Option<&Scaling>) -> Result<Units, ScalingError> {
-        match scaling {
-            Some(s) => {
-                s.validate()?;
-                Ok(s.units(model))
-            }
-            None => Ok(Units::DIMENSIONLESS),
-        }
-    }
-}
 
 /// The kind of a column's quantity, which fixes its unit label.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -80,13 +80,13 @@ pub enum SeedError {
 /// Finds the branch points above the rest height, scanning apex heights up
 /// to `2 l` and refining each by bisection to 1e-12, lowest first.
 pub fn find_seeds(model: &Model) -> Result<Vec<Seed>, String> {
-    find_seeds_with(model, &crate::continuation::Silent).map_err(|e| e.to_string())
+    find_seeds_with(model, &crate::observe::Silent).map_err(|e| e.to_string())
 }
 
 /// [`find_seeds`], stopping with [`SeedError::Cancelled`] within one
 /// evaluation of the test function once `observer.cancelled()` (each is
 /// one stride Jacobian, bounded by the integrator's step limit).
-pub fn find_seeds_with(model: &Model, observer: &dyn crate::continuation::Observer) -> Result<Vec<Seed>, SeedError> {
+pub fn find_seeds_with(model: &Model, observer: &dyn crate::observe::Observer) -> Result<Vec<Seed>, SeedError> {
     if !has_vertical_hop(model) {
         return Err(SeedError::NotFound(format!(
             "the vertical hop needs a torque-free stance (lb k_hind = (1 - lb) k_front), but lb = {} and k_hind, k_front = {:.4}, {:.4}",

@@ -33,9 +33,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::atlas::Atlas;
 use crate::bifurcation::{scan_for, test_at, Breaking, Located};
-use crate::continuation::{continue_branch, point, Observer, Progress, Settings};
+use crate::continuation::{continue_branch, point, Settings};
 use crate::gait::Subspace;
 use crate::model::{Model, ModelParams};
+use crate::observe::{Observer, Progress};
 use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::stride::{max_abs, residual};
 use crate::orbit::{Constraint, Corrector, OrbitVector};
@@ -749,7 +750,7 @@ fn relocate(model: &Model, breaking: Breaking, guess: &OrbitVector) -> Vec<Locat
     let Ok(first) = point(model, subspace, landed, &DVector::from_element(ORBIT_DIM, 0.0)) else {
         return Vec::new();
     };
-    let silent = crate::continuation::Silent;
+    let silent = crate::observe::Silent;
     let forward = continue_branch(model, subspace, landed, &first.tangent, None, &settings, &silent);
     let backward = continue_branch(model, subspace, landed, &(-&first.tangent), None, &settings, &silent);
     // One polyline through the landed orbit, backward part reversed.

@@ -27,8 +27,8 @@ pub const COM_FROM_HIND_HIP: (f64, f64) = (0.45, 0.55);
 pub const STIFFNESS_RATIO: (f64, f64) = (0.8, 1.25);
 
 /// A model drawn inside the supported ranges.
-pub fn model_params(rng: &mut SplitMix) -> gaitd::model::ModelParams {
-    gaitd::model::ModelParams {
+pub fn model_params(rng: &mut SplitMix) -> gaitd_core::model::ModelParams {
+    gaitd_core::model::ModelParams {
         leg_stiffness: rng.within(LEG_STIFFNESS),
         swing_stiffness: rng.within(SWING_STIFFNESS),
         pitch_inertia: rng.within(PITCH_INERTIA),

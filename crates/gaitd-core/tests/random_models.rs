@@ -8,10 +8,10 @@
 use std::sync::mpsc;
 use std::time::Duration;
 
-use gaitd::atlas::{compute, AtlasOptions, SolveError};
-use gaitd::continuation::Silent;
-use gaitd::gait::{classify, Gait};
-use gaitd::orbit::stride::{max_abs, residual};
+use gaitd_core::atlas::{compute, AtlasOptions, SolveError};
+use gaitd_core::gait::{classify, Gait};
+use gaitd_core::observe::Silent;
+use gaitd_core::orbit::stride::{max_abs, residual};
 
 mod common;
 use common::random::{model_params, SplitMix};

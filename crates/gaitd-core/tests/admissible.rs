@@ -1,5 +1,5 @@
 //! Every orbit of an atlas is an admissible gait (MODEL.md §2): checked
-//! over all orbits with the core's own test ([`gaitd::orbit::admissible`])
+//! over all orbits with the core's own test ([`gaitd_core::orbit::admissible`])
 //! and, on a sample, by an independent referee (RK4 and finite
 //! differences, `common::referee`). The old failures (orbits recorded from
 //! inside a stance, upward touchdowns) are rejected with the right reason;
@@ -10,13 +10,14 @@ mod common;
 
 use std::collections::BTreeSet;
 
-use gaitd::atlas::{compute, Atlas, AtlasOptions, SolveError};
-use gaitd::continuation::{Silent, StopReason};
-use gaitd::gait::{footfalls, Gait, Subspace};
-use gaitd::model::{Leg, Model, ModelParams};
-use gaitd::orbit::admissible::{evaluate, Condition};
-use gaitd::orbit::stride::max_abs;
-use gaitd::orbit::{Constraint, CorrectError, Corrector, OrbitVector};
+use gaitd_core::atlas::{compute, Atlas, AtlasOptions, SolveError};
+use gaitd_core::continuation::StopReason;
+use gaitd_core::gait::{footfalls, Gait, Subspace};
+use gaitd_core::model::{Leg, Model, ModelParams};
+use gaitd_core::observe::Silent;
+use gaitd_core::orbit::admissible::{evaluate, Condition};
+use gaitd_core::orbit::stride::max_abs;
+use gaitd_core::orbit::{Constraint, CorrectError, Corrector, OrbitVector};
 
 use common::referee::assert_admissible;
 

@@ -1,14 +1,11 @@
 //! Pseudo-arclength continuation of a branch of orbits (Keller 1977;
-//! Allgower & Georg, *Numerical Continuation Methods*, ch. 2), and the
-//! observer trait through which progress, new orbits and bifurcations are
-//! reported to whoever drives the computation (the CLI's progress bar, the
-//! service's job progress).
+//! Allgower & Georg, *Numerical Continuation Methods*, ch. 2).
 
 use serde::{Deserialize, Serialize};
 
-use crate::atlas::BranchOrbit;
 use crate::integrate::Dop853;
 use crate::model::Model;
+use crate::observe::Observer;
 use nalgebra::{DMatrix, DVector};
 
 use crate::gait::Subspace;
@@ -16,32 +13,8 @@ use crate::orbit::admissible::assess;
 use crate::orbit::jacobian::{linearize, Linearization};
 use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::stride::simulate;
-use crate::orbit::stride::{max_abs, StrideError};
+use crate::orbit::stride::StrideError;
 use crate::orbit::{Check, Constraint, CorrectError, Corrected, Corrector, OrbitVector};
-
-/// Progress of a long computation.
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-pub struct Progress {
-    /// Estimated fraction done, 0..=1.
-    pub fraction: f64,
-    /// What is being computed now (e.g. "branch 3 (HG)").
-    pub current: String,
-    /// Orbits computed so far.
-    pub orbits: usize,
-}
-
-/// Receives progress from continuation and atlas building. All methods
-/// have defaults; `cancelled` returning true stops the work.
-pub trait Observer: Sync {
-    fn progress(&self, _progress: &Progress) {}
-    fn cancelled(&self) -> bool {
-        false
-    }
-}
-
-/// An observer that ignores everything.
-pub struct Silent;
-impl Observer for Silent {}
 
 /// Why a branch ended.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -67,24 +40,6 @@ pub enum StopReason {
     /// The point budget of a branch was used up.
     MaxPoints,
     Cancelled,
-}
-
-/// Describes a converged orbit: speeds, gait, multipliers.
-pub fn describe(model: &Model, orbit: &OrbitVector) -> Result<BranchOrbit, StrideError> {
-    let lin = linearize(model, &Dop853::default(), &orbit.0)?;
-    Ok(describe_with(orbit, &lin))
-}
-
-/// Like [`describe`], from a full linearization already at hand.
-pub fn describe_with(orbit: &OrbitVector, lin: &Linearization) -> BranchOrbit {
-    let floquet = crate::orbit::floquet::multipliers(&lin.jacobian);
-    BranchOrbit::new(
-        *orbit,
-        lin.final_x / orbit.period(),
-        floquet.as_ref().map(|f| f.multipliers.clone()).unwrap_or_default(),
-        floquet.as_ref().map(|f| f.stable).unwrap_or(false),
-        max_abs(lin.residual.as_slice()),
-    )
 }
 
 /// Settings of a branch continuation.

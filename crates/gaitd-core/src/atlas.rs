@@ -16,10 +16,14 @@ use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
 use crate::bifurcation::{self, Breaking, Located};
-use crate::continuation::{continue_branch, describe_with, Observer, Progress, Settings, StopReason, Trace};
+use crate::continuation::{continue_branch, Settings, StopReason, Trace};
 use crate::gait::{Gait, Permutation, Subspace, Suspension};
+use crate::integrate::Dop853;
 use crate::model::{Leg, Model, ModelParams};
+use crate::observe::{Observer, Progress};
+use crate::orbit::jacobian::{linearize, Linearization};
 use crate::orbit::layout::ORBIT_DIM;
+use crate::orbit::stride::{max_abs, StrideError};
 use crate::orbit::{Constraint, Corrector, OrbitVector};
 
 /// Settings of an atlas computation.
@@ -110,6 +114,24 @@ impl BranchOrbit {
             suspension: crate::gait::suspension(&orbit),
         }
     }
+}
+
+/// Describes a converged orbit: speeds, gait, multipliers.
+pub fn describe(model: &Model, orbit: &OrbitVector) -> Result<BranchOrbit, StrideError> {
+    let lin = linearize(model, &Dop853::default(), &orbit.0)?;
+    Ok(describe_with(orbit, &lin))
+}
+
+/// Like [`describe`], from a full linearization already at hand.
+pub fn describe_with(orbit: &OrbitVector, lin: &Linearization) -> BranchOrbit {
+    let floquet = crate::orbit::floquet::multipliers(&lin.jacobian);
+    BranchOrbit::new(
+        *orbit,
+        lin.final_x / orbit.period(),
+        floquet.as_ref().map(|f| f.multipliers.clone()).unwrap_or_default(),
+        floquet.as_ref().map(|f| f.stable).unwrap_or(false),
+        max_abs(lin.residual.as_slice()),
+    )
 }
 
 /// A branch: a 1-parameter family of orbits in one symmetry subspace.
@@ -408,7 +430,7 @@ impl Atlas {
             let corrector = Corrector::default().with_basis(Some(subspace.basis()));
             match corrector.correct(model, &guess, &Constraint::Speed(speed)) {
                 Ok(out) if crate::gait::classify(&out.orbit) == gait => {
-                    let orbit = match crate::continuation::describe(model, &out.orbit) {
+                    let orbit = match describe(model, &out.orbit) {
                         Ok(o) => o,
                         Err(e) => {
                             last_reason = e.to_string();
@@ -569,7 +591,7 @@ fn gaits_along(orbits: &[BranchOrbit]) -> Vec<Gait> {
 }
 
 fn branch_from(model: &Model, id: usize, task: &Task, trace: &Trace, mirror_of: Option<usize>) -> Branch {
-    let origin = task.origin.and_then(|o| crate::continuation::describe(model, &o).ok());
+    let origin = task.origin.and_then(|o| describe(model, &o).ok());
     let orbits: Vec<BranchOrbit> = origin
         .into_iter()
         .chain(trace.points.iter().map(|p| describe_with(&p.orbit, &p.linearization)))
@@ -1221,4 +1243,99 @@ fn grow_tree(
         },
         roots,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use approx::assert_abs_diff_eq;
+
+    use super::*;
+
+    /// An orbit of `gait` at apex speed `speed` (the other numbers are
+    /// not looked at by the helpers under test).
+    fn orbit_at(speed: f64, gait: Gait) -> BranchOrbit {
+        let mut u = [0.0; ORBIT_DIM];
+        u[0] = speed;
+        u[ORBIT_DIM - 1] = 1.0;
+        let mut o = BranchOrbit::new(OrbitVector(u), speed, Vec::new(), false, 0.0);
+        o.gait = gait;
+        o
+    }
+
+    fn branch(orbits: Vec<BranchOrbit>) -> Branch {
+        Branch {
+            id: 0,
+            gait: orbits[0].gait,
+            gaits: vec![orbits[0].gait],
+            subspace: Subspace::Bounding,
+            parent: None,
+            from_bifurcation: None,
+            mirror_of: None,
+            permutation: None,
+            speed_min: orbits.iter().map(|o| o.speed).fold(f64::INFINITY, f64::min),
+            speed_max: orbits.iter().map(|o| o.speed).fold(f64::NEG_INFINITY, f64::max),
+            stop_reason: StopReason::MaxPoints,
+            orbits,
+        }
+    }
+
+    #[test]
+    fn speed_folds_are_the_turning_points_and_ignore_wiggles() {
+        let speeds = [1.0, 2.0, 3.0, 3.0 + 5e-7, 2.5, 2.0, 2.2, 4.0];
+        let b = branch(speeds.iter().map(|&v| orbit_at(v, Gait::BG)).collect());
+        let folds = b.speed_folds();
+        assert_eq!(folds.len(), 2, "{folds:?}");
+        assert_eq!((folds[0].index, folds[0].maximum), (3, true));
+        assert_abs_diff_eq!(folds[0].speed, 3.0, epsilon = 1e-6);
+        assert_eq!((folds[1].index, folds[1].maximum), (5, false));
+        assert_abs_diff_eq!(folds[1].speed, 2.0);
+        assert!(branch(vec![orbit_at(1.0, Gait::BG), orbit_at(1.0 + 1e-7, Gait::BG)])
+            .speed_folds()
+            .is_empty());
+    }
+
+    #[test]
+    fn gait_intervals_merge_runs_over_branches() {
+        let run = |gaits: &[(f64, Gait)]| branch(gaits.iter().map(|&(v, g)| orbit_at(v, g)).collect());
+        let atlas = Atlas {
+            branches: vec![
+                run(&[(1.0, Gait::BG), (2.0, Gait::BG), (3.0, Gait::BE), (4.0, Gait::BG)]),
+                run(&[(1.5, Gait::BG), (2.5, Gait::BG)]),
+                run(&[(6.0, Gait::BG), (5.0, Gait::BG)]),
+            ],
+            bifurcations: Vec::new(),
+            seeding: Seeding::default(),
+        };
+        assert_eq!(atlas.intervals(Gait::BG), vec![(1.0, 2.5), (4.0, 4.0), (5.0, 6.0)]);
+        assert_eq!(atlas.intervals(Gait::BE), vec![(3.0, 3.0)]);
+        assert!(atlas.intervals(Gait::GG).is_empty());
+    }
+
+    #[test]
+    fn parallel_map_keeps_the_order_on_any_number_of_threads() {
+        let items: Vec<usize> = (0..37).collect();
+        for threads in [0, 1, 3, 64] {
+            assert_eq!(
+                parallel_map(&items, threads, |&i| i * i),
+                items.iter().map(|i| i * i).collect::<Vec<_>>()
+            );
+        }
+        assert!(parallel_map(&[] as &[usize], 4, |&i| i).is_empty());
+    }
+
+    #[test]
+    fn lies_on_is_within_a_hundredth_of_the_polyline() {
+        let at = |x: f64, y: f64| {
+            let mut u = [0.0; ORBIT_DIM];
+            u[0] = x;
+            u[1] = y;
+            OrbitVector(u)
+        };
+        let curve = [at(0.0, 0.0), at(1.0, 0.0), at(1.0, 1.0)];
+        assert!(lies_on(&at(0.5, 0.005), &curve));
+        assert!(lies_on(&at(1.005, 0.5), &curve));
+        assert!(!lies_on(&at(0.5, 0.02), &curve));
+        assert!(!lies_on(&at(-0.02, 0.0), &curve));
+        assert!(!lies_on(&at(0.5, 0.0), &curve[..1]));
+    }
 }

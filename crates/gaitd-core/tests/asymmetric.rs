@@ -2,19 +2,20 @@
 //! seeded by parameter homotopy from the fore-aft symmetric model, and its
 //! bounding gaits match the paper's Fig. 4 (MODEL.md §4).
 
-use gaitd::atlas::{compute, Atlas, AtlasOptions, Branch, BranchOrbit, CarryOutcome};
-use gaitd::bifurcation::{first_daughter_orbit, Breaking, DAUGHTER_STEPS};
-use gaitd::continuation::{Silent, StopReason};
-use gaitd::gait::{time_reversed, Gait, Permutation, Subspace};
-use gaitd::homotopy::carry;
-use gaitd::model::{Leg, Model, ModelParams};
-use gaitd::orbit::admissible::{evaluate, Condition};
-use gaitd::orbit::layout;
-use gaitd::orbit::stride::{max_abs, residual};
-use gaitd::orbit::{CorrectError, Corrector, OrbitVector};
+use gaitd_core::atlas::{compute, Atlas, AtlasOptions, Branch, BranchOrbit, CarryOutcome};
+use gaitd_core::bifurcation::{first_daughter_orbit, Breaking, DAUGHTER_STEPS};
+use gaitd_core::continuation::StopReason;
+use gaitd_core::gait::{time_reversed, Gait, Permutation, Subspace};
+use gaitd_core::homotopy::carry;
+use gaitd_core::model::{Leg, Model, ModelParams};
+use gaitd_core::observe::Silent;
+use gaitd_core::orbit::admissible::{evaluate, Condition};
+use gaitd_core::orbit::layout;
+use gaitd_core::orbit::stride::{max_abs, residual};
+use gaitd_core::orbit::{CorrectError, Corrector, OrbitVector};
 
 mod common;
-use gaitd::seed::find_seeds;
+use gaitd_core::seed::find_seeds;
 
 fn atlas_with_com_at(lb: f64) -> (Model, Atlas) {
     let params = ModelParams {

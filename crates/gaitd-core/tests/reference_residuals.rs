@@ -2,8 +2,8 @@
 
 mod common;
 
-use gaitd::model::Model;
-use gaitd::orbit::stride::{max_abs, residual};
+use gaitd_core::model::Model;
+use gaitd_core::orbit::stride::{max_abs, residual};
 
 #[test]
 fn every_reference_orbit_has_residual_below_1e_9() {

@@ -1,0 +1,33 @@
+//! gaitd-core: the natural gaits of a spring-mass quadruped (Ding & Gan, RA-L
+//! 2024) as periodic orbits of a hybrid system, found by continuation.
+//!
+//! The numerical core knows nothing of HTTP, SQL or async:
+//! - [`observe`]: progress and cancellation of long computations;
+//! - [`model`]: parameters, equations of motion, events, resets;
+//! - [`scalar`]: `f64` and dual numbers for exact derivatives;
+//! - [`integrate`]: the DOP853 integrator with dense output;
+//! - [`orbit`]: the 22-number layout, stride map, residual, Jacobian,
+//!   corrector, Floquet multipliers, and admissibility (whether a periodic
+//!   orbit is a gait, MODEL.md §2);
+//! - [`continuation`], [`bifurcation`], [`atlas`]: branches, branch points
+//!   and the tree of gaits;
+//! - [`gait`]: classification and symmetries;
+//! - [`seed`], [`homotopy`]: where an atlas starts (the in-place hop, or
+//!   orbits carried over from the fore-aft symmetric model);
+//! - [`locus`]: a bifurcation point followed over a model parameter;
+//! - [`robot`], [`trajectory`]: SI units and sampled reference trajectories.
+
+pub mod atlas;
+pub mod bifurcation;
+pub mod continuation;
+pub mod gait;
+pub mod homotopy;
+pub mod integrate;
+pub mod locus;
+pub mod model;
+pub mod observe;
+pub mod orbit;
+pub mod robot;
+pub mod scalar;
+pub mod seed;
+pub mod trajectory;
