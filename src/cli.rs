@@ -317,7 +317,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 None => check_speed(speed, SOLVE_SPEED_RANGE)?,
             };
             let options = AtlasOptions {
-                max_speed: (speed + 1.0).clamp(10.0, 20.0),
+                max_speed: gaitd_core::speed_window(speed),
                 ..AtlasOptions::default()
             };
             let atlas = compute_with_progress(&model, &options)?;

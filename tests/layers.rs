@@ -26,6 +26,7 @@ const CORE_LAYERS: &[&[&str]] = &[
     &["atlas"],
     &["locus", "robot"],
     &["trajectory"],
+    &["front"],
 ];
 
 /// The shell's modules from the bottom layer up.

@@ -1,6 +1,10 @@
 //! gaitd-core: the natural gaits of a spring-mass quadruped (Ding & Gan, RA-L
 //! 2024) as periodic orbits of a hybrid system, found by continuation.
 //!
+//! The front door is [`solve`]: gait G at apex speed V on a model, with
+//! one [`Error`]. The types most callers need are re-exported here; the
+//! modules below hold the rest.
+//!
 //! The numerical core knows nothing of HTTP, SQL or async:
 //! - [`observe`]: progress and cancellation of long computations;
 //! - [`model`]: parameters, equations of motion, events, resets;
@@ -20,6 +24,7 @@
 pub mod atlas;
 pub mod bifurcation;
 pub mod continuation;
+mod front;
 pub mod gait;
 pub mod homotopy;
 pub mod integrate;
@@ -31,3 +36,11 @@ pub mod robot;
 pub mod scalar;
 pub mod seed;
 pub mod trajectory;
+
+pub use atlas::{Atlas, AtlasError, AtlasOptions, BranchOrbit, Solution, SolveError};
+pub use front::{solve, speed_window, Error};
+pub use gait::Gait;
+pub use model::{Model, ModelParams, ParameterError};
+pub use observe::{Observer, Progress, Silent};
+pub use orbit::OrbitVector;
+pub use robot::{Robot, Scaling};
