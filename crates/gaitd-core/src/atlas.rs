@@ -20,7 +20,7 @@ use crate::continuation::{continue_branch, Settings, StopReason, Trace};
 use crate::gait::{Gait, Permutation, Subspace, Suspension};
 use crate::integrate::Dop853;
 use crate::model::{Leg, Model, ModelParams};
-use crate::observe::{Observer, Progress};
+use crate::observe::{Observer, Progress, Stage};
 use crate::orbit::jacobian::{linearize, Linearization};
 use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::stride::{max_abs, StrideError};
@@ -752,17 +752,29 @@ fn build(model: &Model, options: &AtlasOptions, observer: &dyn Observer, seeds: 
         max_speed: options.max_speed,
         ..Settings::default()
     };
-    let (tasks, seeding) = if crate::seed::has_vertical_hop(model) {
-        (vertical_hop_tasks(model, &settings, observer)?, Seeding::default())
+    // Seeded by homotopy, the first half of the progress is the centred
+    // model's atlas and the carrying, the second this model's tree.
+    let tree_stage = Stage {
+        whole: observer,
+        span: (0.5, 1.0),
+        prefix: "",
+    };
+    let (tasks, seeding, tree_observer): (_, _, &dyn Observer) = if crate::seed::has_vertical_hop(model) {
+        (
+            vertical_hop_tasks(model, &settings, observer)?,
+            Seeding::default(),
+            observer,
+        )
     } else if seeds == Seeds::HopOnly {
         return Err(AtlasError::NoSeed(format!(
             "the centred model {:?} has no in-place hop to start from",
             model.params
         )));
     } else {
-        homotopy_tasks(model, options, &settings, observer)?
+        let (tasks, seeding) = homotopy_tasks(model, options, &settings, observer)?;
+        (tasks, seeding, &tree_stage)
     };
-    let (mut atlas, roots) = grow_tree(model, options, &settings, observer, tasks)?;
+    let (mut atlas, roots) = grow_tree(model, options, &settings, tree_observer, tasks)?;
     atlas.seeding = seeding;
     // Root task groups are sample indices + 1.
     for (group, outcome) in roots {
@@ -883,9 +895,14 @@ fn homotopy_tasks(
         ));
     }
     let anchor = anchor_params.build().map_err(|e| AtlasError::NoSeed(e.to_string()))?;
-    let anchor_atlas = build(&anchor, options, observer, Seeds::HopOnly)?;
+    let anchor_stage = Stage {
+        whole: observer,
+        span: (0.0, 0.4),
+        prefix: "centred model: ",
+    };
+    let anchor_atlas = build(&anchor, options, &anchor_stage, Seeds::HopOnly)?;
     observer.progress(&Progress {
-        fraction: 0.5,
+        fraction: 0.4,
         current: "parameter homotopy from the symmetric model".into(),
         orbits: 0,
     });

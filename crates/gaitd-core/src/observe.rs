@@ -28,3 +28,67 @@ pub trait Observer: Sync {
 /// An observer that ignores everything.
 pub struct Silent;
 impl Observer for Silent {}
+
+/// One stage of a longer computation: the stage reports its own fraction
+/// (0 to 1) and the whole sees it mapped into `span`, with `prefix` before
+/// each message; cancellation is the whole's. Stages laid end to end keep
+/// the whole's progress from running backwards (an atlas seeded by
+/// homotopy computes another model's atlas first).
+pub struct Stage<'a> {
+    pub whole: &'a dyn Observer,
+    pub span: (f64, f64),
+    pub prefix: &'static str,
+}
+
+impl Observer for Stage<'_> {
+    fn progress(&self, progress: &Progress) {
+        let (lo, hi) = self.span;
+        let own = if progress.fraction.is_finite() {
+            progress.fraction.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        self.whole.progress(&Progress {
+            fraction: lo + (hi - lo) * own,
+            current: format!("{}{}", self.prefix, progress.current),
+            orbits: progress.orbits,
+        });
+    }
+    fn cancelled(&self) -> bool {
+        self.whole.cancelled()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Mutex;
+
+    #[derive(Default)]
+    struct Record(Mutex<Vec<(f64, String)>>);
+    impl Observer for Record {
+        fn progress(&self, p: &Progress) {
+            self.0.lock().unwrap().push((p.fraction, p.current.clone()));
+        }
+    }
+
+    #[test]
+    fn a_stage_maps_its_fraction_into_its_span() {
+        let whole = Record::default();
+        let stage = Stage {
+            whole: &whole,
+            span: (0.5, 1.0),
+            prefix: "target: ",
+        };
+        for fraction in [0.0, 0.5, 1.0, 7.0, f64::NAN] {
+            stage.progress(&Progress {
+                fraction,
+                current: "x".into(),
+                orbits: 0,
+            });
+        }
+        let seen: Vec<f64> = whole.0.lock().unwrap().iter().map(|r| r.0).collect();
+        assert_eq!(seen, [0.5, 0.75, 1.0, 1.0, 0.5]);
+        assert_eq!(whole.0.lock().unwrap()[0].1, "target: x");
+    }
+}

@@ -8,7 +8,6 @@ use gaitd_core::continuation::StopReason;
 use gaitd_core::gait::{time_reversed, Gait, Permutation, Subspace};
 use gaitd_core::homotopy::carry;
 use gaitd_core::model::{Leg, Model, ModelParams};
-use gaitd_core::observe::Silent;
 use gaitd_core::orbit::admissible::{evaluate, Condition};
 use gaitd_core::orbit::layout;
 use gaitd_core::orbit::stride::{max_abs, residual};
@@ -23,8 +22,27 @@ fn atlas_with_com_at(lb: f64) -> (Model, Atlas) {
         ..ModelParams::default()
     };
     let model = params.build().unwrap();
-    let atlas = compute(&model, &AtlasOptions::default(), &Silent).unwrap();
+    // The atlas is seeded by homotopy from the centred model; its progress
+    // never runs backwards and ends at 1.
+    let seen = Fractions::default();
+    let atlas = compute(&model, &AtlasOptions::default(), &seen).unwrap();
+    let seen = seen.0.into_inner().unwrap();
+    assert!(
+        seen.windows(2).all(|w| w[0] <= w[1]),
+        "progress ran backwards: {seen:?}"
+    );
+    assert_eq!(seen.last(), Some(&1.0));
     (model, atlas)
+}
+
+/// Every progress fraction reported.
+#[derive(Default)]
+struct Fractions(std::sync::Mutex<Vec<f64>>);
+
+impl gaitd_core::Observer for Fractions {
+    fn progress(&self, progress: &gaitd_core::Progress) {
+        self.0.lock().unwrap().push(progress.fraction);
+    }
 }
 
 fn all_orbits(atlas: &Atlas) -> Vec<&BranchOrbit> {
