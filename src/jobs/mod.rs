@@ -311,14 +311,14 @@ struct Inner {
     submit: tokio::sync::Mutex<()>,
     /// One atlas computation per model at a time.
     atlas_locks: Mutex<HashMap<String, Arc<tokio::sync::Mutex<()>>>>,
-    /// Recently used atlases.
-    atlases: Mutex<HashMap<String, Arc<Atlas>>>,
+    /// The most recently used atlases (least recently used evicted).
+    atlases: Mutex<lru::LruCache<String, Arc<Atlas>>>,
     shutdown: CancellationToken,
     tracker: TaskTracker,
 }
 
 /// How many atlases are kept in memory.
-const ATLAS_CACHE: usize = 8;
+const ATLAS_CACHE: std::num::NonZeroUsize = std::num::NonZeroUsize::new(8).expect("8 > 0");
 
 /// The job runner; cheap to clone.
 #[derive(Clone)]
@@ -347,7 +347,7 @@ impl Jobs {
             by_key: Mutex::new(HashMap::new()),
             submit: tokio::sync::Mutex::new(()),
             atlas_locks: Mutex::new(HashMap::new()),
-            atlases: Mutex::new(HashMap::new()),
+            atlases: Mutex::new(lru::LruCache::new(ATLAS_CACHE)),
             shutdown: CancellationToken::new(),
             tracker: TaskTracker::new(),
         };
@@ -539,13 +539,7 @@ impl Jobs {
     }
 
     fn remember_atlas(&self, model_id: &str, atlas: Arc<Atlas>) {
-        let mut cache = lock(&self.inner.atlases);
-        if cache.len() >= ATLAS_CACHE && !cache.contains_key(model_id) {
-            if let Some(k) = cache.keys().next().cloned() {
-                cache.remove(&k);
-            }
-        }
-        cache.insert(model_id.to_string(), atlas);
+        lock(&self.inner.atlases).put(model_id.to_string(), atlas);
     }
 
     /// Stops taking work: running computations see `cancelled()` and their

@@ -1,8 +1,9 @@
 //! The planar quadrupedal SLIP of MODEL.md §1: its parameters, state, legs,
 //! equations of motion, ground events and the leg-rate reset.
 //!
-//! Everything is dimensionless: torso mass 1, gravity 1, lengths in resting
-//! leg lengths (MODEL.md §1 gives the units).
+//! Everything is dimensionless: torso mass 1, gravity 1, lengths in torso
+//! lengths (the reference model's resting leg, `l = 1`, is as long as the
+//! torso; MODEL.md §1 gives the units).
 
 use serde::{Deserialize, Serialize};
 
