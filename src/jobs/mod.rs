@@ -318,7 +318,7 @@ struct Inner {
 }
 
 /// How many atlases are kept in memory.
-const ATLAS_CACHE: std::num::NonZeroUsize = std::num::NonZeroUsize::new(8).expect("8 > 0");
+const ATLAS_CACHE: usize = 8;
 
 /// The job runner; cheap to clone.
 #[derive(Clone)]
@@ -347,7 +347,9 @@ impl Jobs {
             by_key: Mutex::new(HashMap::new()),
             submit: tokio::sync::Mutex::new(()),
             atlas_locks: Mutex::new(HashMap::new()),
-            atlases: Mutex::new(lru::LruCache::new(ATLAS_CACHE)),
+            atlases: Mutex::new(lru::LruCache::new(
+                std::num::NonZeroUsize::new(ATLAS_CACHE).unwrap_or(std::num::NonZeroUsize::MIN),
+            )),
             shutdown: CancellationToken::new(),
             tracker: TaskTracker::new(),
         };
