@@ -1,0 +1,162 @@
+//! The `orbits` table: one row per orbit, of a branch or solved for a
+//! gait request (`solved = 1`, with the speed it was asked at).
+
+use super::codec::*;
+use super::*;
+
+/// A row of `orbits`.
+#[derive(Clone, Debug)]
+pub struct OrbitRow {
+    pub id: i64,
+    pub model_id: String,
+    /// The branch (public id) the orbit lies on or was corrected from.
+    pub branch_id: Option<i64>,
+    /// Position on the branch, for atlas orbits.
+    pub seq: Option<i64>,
+    /// The speed a solved orbit was requested at.
+    pub request_speed: Option<f64>,
+    pub orbit: BranchOrbit,
+}
+
+pub(super) const ORBIT_SELECT: &str =
+    "SELECT id, model_id, branch_id, seq, request_speed, gait, speed, dphi, period, mean_speed, \
+     stable, max_abs_residual, orbit, multipliers FROM orbits";
+
+pub(super) async fn insert_orbit(
+    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
+    model_id: &str,
+    branch_id: Option<i64>,
+    seq: Option<i64>,
+    request_speed: Option<f64>,
+    rank: i64,
+    o: &BranchOrbit,
+) -> Result<i64, StoreError> {
+    let row = sqlx::query(
+        "INSERT INTO orbits (model_id, branch_id, seq, solved, request_speed, gait, speed, dphi, period, mean_speed, \
+         stable, max_abs_residual, orbit, multipliers, rank, atlas_version) \
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+    )
+    .bind(model_id)
+    .bind(branch_id)
+    .bind(seq)
+    .bind(request_speed.is_some() as i64)
+    .bind(request_speed)
+    .bind(o.gait.name())
+    .bind(o.speed)
+    .bind(o.dphi)
+    .bind(o.period)
+    .bind(o.mean_speed)
+    .bind(o.stable as i64)
+    .bind(o.max_abs_residual)
+    .bind(f64s_to_blob(o.orbit.0))
+    .bind(f64s_to_blob(o.multipliers.iter().flat_map(|m| *m)))
+    .bind(rank)
+    .bind(ATLAS_VERSION)
+    .fetch_one(&mut **tx)
+    .await?;
+    Ok(row.try_get("id")?)
+}
+
+pub(super) fn orbit_from_row(row: &SqliteRow) -> Result<OrbitRow, StoreError> {
+    let t = "orbits";
+    let multipliers = blob_to_f64s(t, &row.try_get::<Vec<u8>, _>("multipliers")?)?;
+    if multipliers.len() % 2 != 0 {
+        return Err(corrupt(t, "odd number of multiplier parts"));
+    }
+    Ok(OrbitRow {
+        id: row.try_get("id")?,
+        model_id: row.try_get("model_id")?,
+        branch_id: row.try_get("branch_id")?,
+        seq: row.try_get("seq")?,
+        request_speed: row.try_get("request_speed")?,
+        // Speed, pitch rate, period, gait, footfalls and suspension are
+        // functions of the 22 numbers; the stored columns are for queries.
+        orbit: BranchOrbit::new(
+            blob_to_orbit(t, &row.try_get::<Vec<u8>, _>("orbit")?)?,
+            row.try_get("mean_speed")?,
+            multipliers.chunks_exact(2).map(|c| [c[0], c[1]]).collect(),
+            row.try_get::<i64, _>("stable")? != 0,
+            row.try_get("max_abs_residual")?,
+        ),
+    })
+}
+
+impl Store {
+    /// The cached answer to "gait at speed" on a model: its first orbit
+    /// (the most stable), of the current [`ATLAS_VERSION`].
+    pub async fn solved_orbit(&self, model_id: &str, gait: Gait, speed: f64) -> Result<Option<OrbitRow>, StoreError> {
+        Ok(self.solved_orbits(model_id, gait, speed).await?.into_iter().next())
+    }
+
+    /// Every cached orbit of the answer to "gait at speed", in rank order
+    /// (empty when the request was not answered by this atlas version).
+    pub async fn solved_orbits(&self, model_id: &str, gait: Gait, speed: f64) -> Result<Vec<OrbitRow>, StoreError> {
+        let rows = sqlx::query(&format!(
+            "{ORBIT_SELECT} WHERE model_id = ? AND solved = 1 AND gait = ? AND request_speed = ? \
+             AND atlas_version = ? ORDER BY rank"
+        ))
+        .bind(model_id)
+        .bind(gait.name())
+        .bind(speed)
+        .bind(ATLAS_VERSION)
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(orbit_from_row).collect()
+    }
+
+    /// Caches the answer to a request (every orbit of the gait at the
+    /// speed, each with the index of the atlas branch it was corrected
+    /// from, first the one to lead with), keeping an earlier answer to the
+    /// same request, and returns the ids of the cached rows in rank order.
+    pub async fn insert_solved(
+        &self,
+        model_id: &str,
+        request_speed: f64,
+        orbits: &[(usize, BranchOrbit)],
+    ) -> Result<Vec<i64>, StoreError> {
+        let Some((_, first)) = orbits.first() else {
+            return Ok(Vec::new());
+        };
+        let existing = self.solved_orbits(model_id, first.gait, request_speed).await?;
+        if !existing.is_empty() {
+            return Ok(existing.into_iter().map(|row| row.id).collect());
+        }
+        let mut branch_ids = Vec::with_capacity(orbits.len());
+        for (index, _) in orbits {
+            branch_ids.push(self.branch_id(model_id, *index).await?);
+        }
+        let mut tx = self.pool.begin().await?;
+        let mut ids = Vec::with_capacity(orbits.len());
+        for (rank, ((_, orbit), branch_id)) in orbits.iter().zip(branch_ids).enumerate() {
+            ids.push(
+                insert_orbit(
+                    &mut tx,
+                    model_id,
+                    branch_id,
+                    None,
+                    Some(request_speed),
+                    rank as i64,
+                    orbit,
+                )
+                .await?,
+            );
+        }
+        tx.commit().await?;
+        Ok(ids)
+    }
+
+    pub async fn orbit(&self, id: i64) -> Result<Option<OrbitRow>, StoreError> {
+        let row = sqlx::query(&format!("{ORBIT_SELECT} WHERE id = ?"))
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?;
+        row.as_ref().map(orbit_from_row).transpose()
+    }
+
+    pub async fn count_orbits(&self) -> Result<i64, StoreError> {
+        Ok(sqlx::query("SELECT COUNT(*) AS n FROM orbits")
+            .fetch_one(&self.pool)
+            .await?
+            .try_get("n")?)
+    }
+}
