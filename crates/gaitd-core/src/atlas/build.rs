@@ -1,0 +1,377 @@
+//! Growing the tree: branches continued generation by generation from
+//! their tasks (in parallel), the bifurcation points on each, the
+//! daughters they seed, up to the generation and branch limits.
+
+use super::dedup::*;
+use super::images::*;
+use super::seeding::*;
+use super::*;
+
+pub(super) fn run_task(model: &Model, task: &Task, settings: &Settings, observer: &dyn Observer) -> TaskResult {
+    let trace = continue_branch(
+        model,
+        task.subspace,
+        task.start,
+        &task.direction,
+        task.parent_subspace,
+        settings,
+        observer,
+    );
+    let mut points = Vec::new();
+    if trace.stop != StopReason::Cancelled {
+        let joined = matches!(trace.stop, StopReason::JoinedParent(_));
+        for located in bifurcation::scan(model, task.subspace, &trace.points, joined, 1e-5, &|| {
+            observer.cancelled()
+        }) {
+            let speed = located.orbit.speed();
+            if speed < settings.min_speed || speed > settings.max_speed {
+                continue;
+            }
+            let daughter = bifurcation::branching_direction(model, &located).and_then(|d| {
+                // Both signs for a transcritical point (two different
+                // gaits); one for a pitchfork (the other is its mirror).
+                let first = bifurcation::first_daughter_orbit(
+                    model,
+                    located.breaking,
+                    &located.orbit,
+                    &d,
+                    &bifurcation::DAUGHTER_STEPS,
+                )?;
+                Some((first, d))
+            });
+            points.push((located, daughter));
+        }
+    }
+    TaskResult { trace, points }
+}
+
+/// Runs tasks on `threads` workers; results come back in task order.
+pub(super) fn run_parallel(
+    model: &Model,
+    tasks: &[Task],
+    settings: &Settings,
+    threads: usize,
+    observer: &dyn Observer,
+) -> Vec<TaskResult> {
+    parallel_map(tasks, threads, |task| run_task(model, task, settings, observer))
+}
+
+/// The paper's letter for a bifurcation from a branch of gait `on` into
+/// subspace `into` (MODEL.md §4 table), used to label matching points.
+pub(super) fn paper_label(on: Gait, into: Subspace) -> Option<&'static str> {
+    match (on, into) {
+        (Gait::PF, Subspace::Bounding) => Some("A"),
+        (Gait::BG, Subspace::FrontSync) => Some("B"),
+        (Gait::BE, Subspace::FrontSync) => Some("C"),
+        (Gait::BG, Subspace::HindSync) => Some("D"),
+        (Gait::BE, Subspace::HindSync) => Some("E"),
+        (Gait::FG, Subspace::Full) => Some("F"),
+        (Gait::HE, Subspace::Full) => Some("G"),
+        _ => None,
+    }
+}
+
+/// The gaits along a branch, in the order they first appear.
+pub(super) fn gaits_along(orbits: &[BranchOrbit]) -> Vec<Gait> {
+    let mut out: Vec<Gait> = Vec::new();
+    for o in orbits {
+        if !out.contains(&o.gait) {
+            out.push(o.gait);
+        }
+    }
+    out
+}
+
+pub(super) fn branch_from(model: &Model, id: usize, task: &Task, trace: &Trace, mirror_of: Option<usize>) -> Branch {
+    let origin = task.origin.and_then(|o| describe(model, &o).ok());
+    let orbits: Vec<BranchOrbit> = origin
+        .into_iter()
+        .chain(trace.points.iter().map(|p| describe_with(&p.orbit, &p.linearization)))
+        .collect();
+    finish_branch(
+        id,
+        task.subspace,
+        task.parent_branch,
+        task.from_bifurcation,
+        mirror_of,
+        trace.stop.clone(),
+        orbits,
+    )
+}
+
+pub(super) fn finish_branch(
+    id: usize,
+    subspace: Subspace,
+    parent: Option<usize>,
+    from_bifurcation: Option<usize>,
+    mirror_of: Option<usize>,
+    stop_reason: StopReason,
+    orbits: Vec<BranchOrbit>,
+) -> Branch {
+    let speed_min = orbits.iter().map(|o| o.speed).fold(f64::INFINITY, f64::min);
+    let speed_max = orbits.iter().map(|o| o.speed).fold(f64::NEG_INFINITY, f64::max);
+    let gaits = gaits_along(&orbits);
+    // A daughter's first orbit is its bifurcation point, of the parent's
+    // gait; it is born as the gait of the next one.
+    let born = if from_bifurcation.is_some() { 1 } else { 0 };
+    let gait = orbits.get(born).or(orbits.first()).map(|o| o.gait).unwrap_or(Gait::PF);
+    let gaits = if from_bifurcation.is_some() && orbits.len() > 1 {
+        gaits_along(&orbits[1..])
+    } else {
+        gaits
+    };
+    Branch {
+        id,
+        gait,
+        gaits,
+        subspace,
+        parent,
+        from_bifurcation,
+        mirror_of,
+        permutation: None,
+        speed_min,
+        speed_max,
+        stop_reason,
+        orbits,
+    }
+}
+
+pub(super) fn build(
+    model: &Model,
+    options: &AtlasOptions,
+    observer: &dyn Observer,
+    seeds: Seeds,
+) -> Result<Atlas, AtlasError> {
+    let settings = Settings {
+        min_speed: options.min_speed,
+        max_speed: options.max_speed,
+        ..Settings::default()
+    };
+    // Seeded by homotopy, the first half of the progress is the centred
+    // model's atlas and the carrying, the second this model's tree.
+    let tree_stage = Stage {
+        whole: observer,
+        span: (0.5, 1.0),
+        prefix: "",
+    };
+    let (tasks, seeding, tree_observer): (_, _, &dyn Observer) = if crate::seed::has_vertical_hop(model) {
+        (
+            vertical_hop_tasks(model, &settings, observer)?,
+            Seeding::default(),
+            observer,
+        )
+    } else if seeds == Seeds::HopOnly {
+        return Err(AtlasError::NoSeed(format!(
+            "the centred model {:?} has no in-place hop to start from",
+            model.params
+        )));
+    } else {
+        let (tasks, seeding) = homotopy_tasks(model, options, &settings, observer)?;
+        (tasks, seeding, &tree_stage)
+    };
+    let (mut atlas, roots) = grow_tree(model, options, &settings, tree_observer, tasks)?;
+    atlas.seeding = seeding;
+    // Root task groups are sample indices + 1.
+    for (group, outcome) in roots {
+        let Some(sample) = atlas.seeding.samples.get_mut(group - 1) else {
+            continue;
+        };
+        match (&mut sample.outcome, outcome) {
+            (CarryOutcome::Arrived { branches, .. }, RootOutcome::Branch(id)) => branches.push(id),
+            (o @ CarryOutcome::Arrived { .. }, RootOutcome::Duplicate(id)) => {
+                if matches!(o, CarryOutcome::Arrived { branches, .. } if branches.is_empty()) {
+                    *o = CarryOutcome::OnBranch { branch: id };
+                }
+            }
+            _ => {}
+        }
+    }
+    for sample in &mut atlas.seeding.samples {
+        if matches!(&sample.outcome, CarryOutcome::Arrived { branches, .. } if branches.is_empty()) {
+            sample.outcome = CarryOutcome::NotFollowed;
+        }
+    }
+    Ok(atlas)
+}
+
+/// Maps `f` over `items` on `threads` workers, keeping the order.
+pub(super) fn parallel_map<T: Sync, R: Send, F: Fn(&T) -> R + Sync>(items: &[T], threads: usize, f: F) -> Vec<R> {
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<R>>> = Mutex::new((0..items.len()).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..threads.max(1).min(items.len().max(1)) {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                if i >= items.len() {
+                    break;
+                }
+                let r = f(&items[i]);
+                results.lock().expect("no panics while holding the lock")[i] = Some(r);
+            });
+        }
+    });
+    results
+        .into_inner()
+        .expect("threads joined")
+        .into_iter()
+        .map(|r| r.expect("every item ran"))
+        .collect()
+}
+
+/// Grows the tree from the root tasks: each generation's branches run in
+/// parallel, are scanned for bifurcation points, and spawn the next.
+pub(super) fn grow_tree(
+    model: &Model,
+    options: &AtlasOptions,
+    settings: &Settings,
+    observer: &dyn Observer,
+    mut tasks: Vec<Task>,
+) -> Result<(Atlas, Vec<(usize, RootOutcome)>), AtlasError> {
+    let settings = settings.clone();
+    let mut roots: Vec<(usize, RootOutcome)> = Vec::new();
+    let mut branches: Vec<Branch> = Vec::new();
+    let mut bifurcations: Vec<Bifurcation> = Vec::new();
+    let mut curves: Vec<Curve> = Vec::new();
+    let mut orbit_count = 0;
+    for generation in 0..MAX_GENERATIONS {
+        if tasks.is_empty() || observer.cancelled() {
+            break;
+        }
+        observer.progress(&Progress {
+            fraction: generation as f64 / MAX_GENERATIONS as f64,
+            current: format!("generation {} ({} branches)", generation + 1, tasks.len()),
+            orbits: orbit_count,
+        });
+        // Tasks that would walk a branch of an earlier generation again are
+        // dropped before running (their bifurcation point is linked to it).
+        tasks.retain(|task| match walked_before(&curves, task) {
+            Some(existing) => {
+                link_duplicate(&mut bifurcations, &branches, task, existing);
+                if task.group > 0 {
+                    roots.push((task.group, RootOutcome::Duplicate(existing)));
+                }
+                false
+            }
+            None => true,
+        });
+        let results = run_parallel(model, &tasks, &settings, options.threads, observer);
+        if observer.cancelled() {
+            return Err(AtlasError::Cancelled);
+        }
+        let mut next = Vec::new();
+        for (task, result) in tasks.iter().zip(results) {
+            if branches.len() >= MAX_BRANCHES {
+                break;
+            }
+            // Tasks of one generation can walk one branch: several homotopy
+            // samples land on it, or two bifurcation points are its two
+            // ends (the galloping branch from F reaches G). Keep the first.
+            if let Some(existing) = walked_before(&curves, task) {
+                link_duplicate(&mut bifurcations, &branches, task, existing);
+                if task.group > 0 {
+                    roots.push((task.group, RootOutcome::Duplicate(existing)));
+                }
+                continue;
+            }
+            let id = branches.len();
+            if task.group > 0 {
+                roots.push((task.group, RootOutcome::Branch(id)));
+            }
+            let branch = branch_from(model, id, task, &result.trace, None);
+            orbit_count += branch.orbits.len();
+            let gait = branch.gait;
+            curves.push(Curve::of(&branch, task.group));
+            branches.push(branch);
+            // A pitchfork's second daughter is the mirror image of the
+            // first: add it right after the branch it mirrors.
+            if let (Some(bif), Some(parent_subspace)) = (task.from_bifurcation, task.parent_subspace) {
+                if let Some(swap) = (Breaking {
+                    from: parent_subspace,
+                    into: task.subspace,
+                })
+                .mirror()
+                {
+                    let mirror_id = branches.len();
+                    let mirror = mirror_branch(model, mirror_id, &branches[id], swap, branches[id].parent, Some(bif));
+                    orbit_count += mirror.orbits.len();
+                    curves.push(Curve::of(&mirror, 0));
+                    branches.push(mirror);
+                    bifurcations[bif].daughters.push(mirror_id);
+                }
+                bifurcations[bif].daughters.push(id);
+            }
+            for (located, daughter) in result.points {
+                let bif_id = bifurcations.len();
+                let base = paper_label(gait, located.breaking.into)
+                    .map(str::to_string)
+                    .unwrap_or_else(|| format!("X{bif_id}"));
+                let repeats = bifurcations
+                    .iter()
+                    .filter(|b: &&Bifurcation| b.label.starts_with(&base))
+                    .count();
+                let label = if repeats == 0 {
+                    base
+                } else {
+                    format!("{base}{}", repeats + 1)
+                };
+                bifurcations.push(Bifurcation {
+                    id: bif_id,
+                    label,
+                    speed: located.orbit.speed(),
+                    on_branch: id,
+                    into: located.breaking.into,
+                    daughters: Vec::new(),
+                    orbit: located.orbit,
+                });
+                let Some((first, direction)) = daughter else { continue };
+                let mut signs = vec![1.0];
+                if located.breaking.mirror().is_none() {
+                    signs.push(-1.0);
+                }
+                for sign in signs {
+                    let start = if sign > 0.0 {
+                        Some(first)
+                    } else {
+                        bifurcation::first_daughter_orbit(
+                            model,
+                            located.breaking,
+                            &located.orbit,
+                            &(-&direction),
+                            &bifurcation::DAUGHTER_STEPS,
+                        )
+                    };
+                    if let Some(start) = start {
+                        next.push(Task {
+                            subspace: located.breaking.into,
+                            start,
+                            direction: &direction * sign,
+                            parent_subspace: Some(located.breaking.from),
+                            parent_branch: Some(id),
+                            from_bifurcation: Some(bif_id),
+                            origin: Some(located.orbit),
+                            group: 0,
+                        });
+                    }
+                }
+            }
+        }
+        tasks = next;
+    }
+    add_images(model, &mut branches, options.threads);
+    for b in &mut bifurcations {
+        b.daughters.sort_unstable();
+    }
+    observer.progress(&Progress {
+        fraction: 1.0,
+        current: "done".into(),
+        orbits: orbit_count,
+    });
+    Ok((
+        Atlas {
+            branches,
+            bifurcations,
+            seeding: Seeding::default(),
+        },
+        roots,
+    ))
+}

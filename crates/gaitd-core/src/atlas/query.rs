@@ -1,0 +1,146 @@
+//! Questions asked of a finished atlas: which gait at which speeds, and
+//! the orbits of a gait at an exact speed (corrected from the atlas's).
+
+use super::*;
+
+impl Atlas {
+    /// Every gait the atlas has (in the order of [`Gait::ALL`]) with the
+    /// apex speed intervals where it exists: the atlas's answer to "which
+    /// gait at which speed" (MODEL.md §4).
+    pub fn gait_intervals(&self) -> std::collections::BTreeMap<Gait, Vec<(f64, f64)>> {
+        Gait::ALL
+            .into_iter()
+            .map(|gait| (gait, self.intervals(gait)))
+            .filter(|(_, intervals)| !intervals.is_empty())
+            .collect()
+    }
+
+    /// The speed intervals (merged, ascending) where `gait` exists.
+    pub fn intervals(&self, gait: Gait) -> Vec<(f64, f64)> {
+        let mut raw = Vec::new();
+        for branch in &self.branches {
+            let mut run: Option<(f64, f64)> = None;
+            for o in &branch.orbits {
+                if o.gait == gait {
+                    run = Some(match run {
+                        None => (o.speed, o.speed),
+                        Some((a, b)) => (a.min(o.speed), b.max(o.speed)),
+                    });
+                } else if let Some(r) = run.take() {
+                    raw.push(r);
+                }
+            }
+            if let Some(r) = run {
+                raw.push(r);
+            }
+        }
+        raw.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut merged: Vec<(f64, f64)> = Vec::new();
+        for (a, b) in raw {
+            match merged.last_mut() {
+                Some(last) if a <= last.1 + 1e-9 => last.1 = last.1.max(b),
+                _ => merged.push((a, b)),
+            }
+        }
+        merged
+    }
+
+    /// The orbit of `gait` at apex speed `speed` exactly: the first of
+    /// [`Atlas::solve_all`] (the most stable).
+    pub fn solve(&self, model: &Model, gait: Gait, speed: f64) -> Result<Solution, SolveError> {
+        let mut all = self.solve_all(model, gait, speed)?;
+        Ok(all.swap_remove(0))
+    }
+
+    /// Every orbit of `gait` at apex speed `speed` exactly: for each pair
+    /// of consecutive atlas orbits of that gait whose speeds bracket it (on
+    /// different branches, on the symmetry images of a branch, or on one
+    /// branch past its folds), the interpolated guess corrected under the
+    /// speed constraint in the branch's subspace; kept if it is of the
+    /// gait, periodic to 1e-9 and admissible (the corrector refuses
+    /// anything else). Orbits found twice are kept once. Sorted most
+    /// stable first: smallest spectral radius (unknown last), then branch.
+    /// Never empty when `Ok`.
+    pub fn solve_all(&self, model: &Model, gait: Gait, speed: f64) -> Result<Vec<Solution>, SolveError> {
+        let absent = || SolveError::GaitAbsent {
+            gait,
+            speed,
+            intervals: self.intervals(gait),
+        };
+        let mut candidates: Vec<(usize, OrbitVector)> = Vec::new();
+        for branch in &self.branches {
+            for pair in branch.orbits.windows(2) {
+                let (a, b) = (&pair[0], &pair[1]);
+                if a.gait != gait || b.gait != gait {
+                    continue;
+                }
+                let (lo, hi) = if a.speed <= b.speed { (a, b) } else { (b, a) };
+                if speed < lo.speed - 1e-12 || speed > hi.speed + 1e-12 {
+                    continue;
+                }
+                let span = hi.speed - lo.speed;
+                let w = if span > 0.0 { (speed - lo.speed) / span } else { 0.0 };
+                let mut guess = lo.orbit;
+                for i in 0..guess.0.len() {
+                    guess.0[i] = (1.0 - w) * lo.orbit.0[i] + w * hi.orbit.0[i];
+                }
+                candidates.push((branch.id, guess));
+            }
+        }
+        if candidates.is_empty() {
+            return Err(absent());
+        }
+        let mut found: Vec<Solution> = Vec::new();
+        let mut last_reason = String::new();
+        for (branch_id, guess) in candidates {
+            let subspace = self.branches[branch_id].subspace;
+            let corrector = Corrector::default().with_basis(Some(subspace.basis()));
+            match corrector.correct(model, &guess, &Constraint::Speed(speed)) {
+                Ok(out) if crate::gait::classify(&out.orbit) == gait => {
+                    let orbit = match describe(model, &out.orbit) {
+                        Ok(o) => o,
+                        Err(e) => {
+                            last_reason = e.to_string();
+                            continue;
+                        }
+                    };
+                    // Only an orbit that is periodic to 1e-9 is an answer.
+                    if !(orbit.max_abs_residual <= 1e-9) {
+                        last_reason = format!("the corrected orbit has residual {:e}", orbit.max_abs_residual);
+                        continue;
+                    }
+                    let seen = found.iter().any(|f| same_orbit(&f.orbit.orbit, &orbit.orbit));
+                    if !seen {
+                        found.push(Solution {
+                            orbit,
+                            branch: branch_id,
+                        });
+                    }
+                }
+                Ok(out) => last_reason = format!("the corrected orbit is {}", crate::gait::classify(&out.orbit)),
+                Err(e) => last_reason = e.to_string(),
+            }
+        }
+        if found.is_empty() {
+            return Err(SolveError::Failed {
+                gait,
+                speed,
+                reason: last_reason,
+            });
+        }
+        let radius = |s: &Solution| s.orbit.spectral_radius.unwrap_or(f64::INFINITY);
+        found.sort_by(|a, b| radius(a).total_cmp(&radius(b)).then(a.branch.cmp(&b.branch)));
+        Ok(found)
+    }
+}
+
+/// Whether two orbits are one (the 22 numbers within 1e-7, event times
+/// compared modulo the period).
+pub(super) fn same_orbit(a: &OrbitVector, b: &OrbitVector) -> bool {
+    use crate::orbit::layout::{wrap_time, PERIOD, PERIODIC_DIM};
+    let states = (0..PERIODIC_DIM).all(|i| (a.0[i] - b.0[i]).abs() <= 1e-7);
+    let period = (a.0[PERIOD] - b.0[PERIOD]).abs() <= 1e-7;
+    let times =
+        (PERIODIC_DIM..PERIOD).all(|i| (wrap_time(a.0[i], a.period()) - wrap_time(b.0[i], b.period())).abs() <= 1e-7);
+    states && period && times
+}
