@@ -12,8 +12,14 @@ use gaitd_core::orbit::stride::residual_with;
 use gaitd_core::orbit::{Constraint, Corrector, OrbitVector};
 
 fn load(name: &str) -> Vec<OrbitVector> {
-    let path = format!("{}/../shared/reference/{name}.json", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    // `shared/` sits beside the repository, above the workspace root.
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .ancestors()
+        .map(|d| d.join("../shared/reference"))
+        .find(|d| d.join("PF.json").exists())
+        .unwrap_or_else(|| panic!("../shared/reference not found"));
+    let path = dir.join(format!("{name}.json"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     v["orbits"]
         .as_array()
