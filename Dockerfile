@@ -8,21 +8,25 @@
 
 FROM rust:1-bookworm AS builder
 WORKDIR /src
-# Dependencies first, so that a source change does not rebuild them. The
-# bench files are only read for the manifest's [[bench]] targets (a build
-# of the binary does not compile them).
+# Dependencies first, so that a source change does not rebuild them: the
+# workspace's manifests with stub sources (the core's bench files are only
+# read for its manifest's [[bench]] targets; a build of the binary does not
+# compile them).
 COPY Cargo.toml Cargo.lock ./
-COPY benches ./benches
-RUN mkdir -p src \
+COPY crates/gaitd-core/Cargo.toml ./crates/gaitd-core/
+COPY crates/gaitd-core/benches ./crates/gaitd-core/benches
+RUN mkdir -p src crates/gaitd-core/src \
     && echo 'fn main() {}' > src/main.rs \
     && echo '' > src/lib.rs \
+    && echo '' > crates/gaitd-core/src/lib.rs \
     && cargo build --release --locked --bin gaitd \
-    && rm -rf src
+    && rm -rf src crates/gaitd-core/src
 COPY src ./src
+COPY crates/gaitd-core/src ./crates/gaitd-core/src
 COPY migrations ./migrations
 COPY openapi.yaml ./
 # Make sure the real sources are newer than the stub build.
-RUN touch src/main.rs src/lib.rs \
+RUN touch src/main.rs src/lib.rs crates/gaitd-core/src/lib.rs \
     && cargo build --release --locked --bin gaitd \
     && strip target/release/gaitd
 
