@@ -12,6 +12,10 @@
 //! service's implementation of [`Observer`]. Every job is in the `jobs`
 //! table: one that a crash or a shutdown left queued or running is run
 //! again by [`Jobs::resume`] at the next start.
+//!
+//! This file holds the runner's state and its front (submit, cancel,
+//! resume, shutdown); `engine` the computation behind a job, `runner` how
+//! a job runs and ends, `cache` where its atlas comes from.
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -31,6 +35,13 @@ use gaitd_core::observe::{Observer, Progress};
 
 use crate::job::{JobFailure, JobStatus, LocusSpec, Work};
 
+mod cache;
+mod engine;
+mod runner;
+
+pub use engine::{CoreEngine, Engine};
+pub use runner::{point_labels, solve_failure};
+
 /// Metric names, kept in one place for the exporter's bucket settings and
 /// the tests.
 pub mod metric {
@@ -41,31 +52,6 @@ pub mod metric {
     pub const SOLVE_SECONDS: &str = "gaitd_solve_seconds";
     pub const ATLAS_SECONDS: &str = "gaitd_atlas_seconds";
     pub const LOCUS_SECONDS: &str = "gaitd_locus_seconds";
-}
-
-/// The computation behind a job. The service uses [`CoreEngine`]; tests
-/// can substitute an engine whose timing they control.
-pub trait Engine: Send + Sync + 'static {
-    /// The atlas of a model; must return [`AtlasError::Cancelled`] soon
-    /// after `observer.cancelled()` turns true.
-    fn atlas(&self, model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError>;
-    /// Every orbit of `gait` at apex speed `speed`, the first to lead
-    /// the answer first ([`Atlas::solve_all`]).
-    fn solve(&self, atlas: &Atlas, model: &Model, gait: Gait, speed: f64) -> Result<Vec<Solution>, SolveError> {
-        atlas.solve_all(model, gait, speed)
-    }
-    /// The locus of a bifurcation point of `atlas` (the atlas of `model`);
-    /// must return [`LocusError::Cancelled`] soon after
-    /// `observer.cancelled()` turns true.
-    fn locus(
-        &self,
-        model: &Model,
-        atlas: &Atlas,
-        request: &LocusRequest,
-        observer: &dyn Observer,
-    ) -> Result<Vec<Locus>, LocusError> {
-        gaitd_core::locus::follow(model, atlas, request, observer)
-    }
 }
 
 /// Settings of the job runner.
@@ -113,18 +99,6 @@ pub enum SubmitError {
     /// The queue holds `limit` jobs already.
     #[error("the job queue is full ({limit} jobs queued or running); try again later")]
     Full { limit: usize },
-}
-
-/// The numerical core: [`gaitd_core::atlas::compute`] and [`Atlas::solve`].
-#[derive(Clone, Debug, Default)]
-pub struct CoreEngine {
-    pub options: AtlasOptions,
-}
-
-impl Engine for CoreEngine {
-    fn atlas(&self, model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
-        gaitd_core::atlas::compute(model, &self.options, observer)
-    }
 }
 
 /// A job as the API shows it.
@@ -504,19 +478,6 @@ impl Jobs {
         lock(&self.inner.active).values().any(|j| j.model_id == model_id)
     }
 
-    /// Why the model's atlas could not be computed, if it could not (by
-    /// this atlas version): the answer to every request that needs it.
-    pub async fn atlas_failure(&self, model_id: &str) -> Result<Option<JobFailure>, StoreError> {
-        Ok(self.inner.store.model(model_id).await?.and_then(|m| {
-            (m.atlas_status == crate::store::AtlasStatus::Failed).then(|| JobFailure::Failed {
-                detail: format!(
-                    "the atlas of model {model_id} could not be computed: {}",
-                    m.atlas_error.unwrap_or_default()
-                ),
-            })
-        }))
-    }
-
     /// Jobs queued or running now, and the bound.
     pub fn pending(&self) -> (usize, usize) {
         (lock(&self.inner.active).len(), self.inner.config.max_pending)
@@ -525,23 +486,6 @@ impl Jobs {
     /// Whether the runner takes jobs (it stops at shutdown).
     pub fn accepting(&self) -> bool {
         !self.inner.shutdown.is_cancelled()
-    }
-
-    /// The atlas of a model if it is ready (memory, else the store).
-    pub async fn ready_atlas(&self, model_id: &str) -> Result<Option<Arc<Atlas>>, StoreError> {
-        if let Some(a) = lock(&self.inner.atlases).get(model_id).cloned() {
-            return Ok(Some(a));
-        }
-        let Some(atlas) = self.inner.store.load_atlas(model_id).await? else {
-            return Ok(None);
-        };
-        let atlas = Arc::new(atlas);
-        self.remember_atlas(model_id, atlas.clone());
-        Ok(Some(atlas))
-    }
-
-    fn remember_atlas(&self, model_id: &str, atlas: Arc<Atlas>) {
-        lock(&self.inner.atlases).put(model_id.to_string(), atlas);
     }
 
     /// Stops taking work: running computations see `cancelled()` and their
@@ -553,340 +497,6 @@ impl Jobs {
         if tokio::time::timeout(grace, self.inner.tracker.wait()).await.is_err() {
             tracing::warn!("jobs still running after {grace:?}; they will be re-run at the next start");
         }
-    }
-
-    async fn run(&self, job: Arc<JobState>) {
-        metrics::gauge!(metric::QUEUE_DEPTH).increment(1.0);
-        let permit = tokio::select! {
-            p = self.inner.permits.clone().acquire_owned() => p.ok(),
-            _ = job.cancel.cancelled() => None,
-            _ = job.shutdown.cancelled() => None,
-        };
-        metrics::gauge!(metric::QUEUE_DEPTH).decrement(1.0);
-        let outcome = match permit {
-            None if job.cancel.is_cancelled() => Outcome::Cancelled,
-            None => Outcome::Interrupted,
-            Some(_permit) => {
-                job.set_status(JobStatus::Running);
-                job.set_current("starting");
-                metrics::gauge!(metric::JOBS_RUNNING).increment(1.0);
-                let timer = {
-                    let (deadline, limit) = (job.deadline.clone(), self.inner.config.time_limit);
-                    tokio::spawn(async move {
-                        tokio::time::sleep(limit).await;
-                        deadline.cancel();
-                    })
-                };
-                let outcome = match self.inner.store.start_job(&job.id).await {
-                    Ok(_) => self.execute(&job).await,
-                    Err(e) => Err(e),
-                };
-                timer.abort();
-                metrics::gauge!(metric::JOBS_RUNNING).decrement(1.0);
-                match outcome {
-                    Ok(o) => o,
-                    Err(e) => {
-                        tracing::error!(job = %job.id, error = %e, "job failed on the store");
-                        failed(JobFailure::Internal)
-                    }
-                }
-            }
-        };
-        self.finish(&job, outcome).await;
-    }
-
-    async fn finish(&self, job: &Arc<JobState>, outcome: Outcome) {
-        let mut progress = lock(&job.progress).clone();
-        let (status, result, error, label) = match outcome {
-            Outcome::Succeeded(id) => {
-                progress.fraction = 1.0;
-                progress.current = "done".into();
-                (JobStatus::Succeeded, Some(id), None, "succeeded")
-            }
-            Outcome::Failed(failure) => (JobStatus::Failed, None, Some(*failure), "failed"),
-            Outcome::Cancelled => (JobStatus::Cancelled, None, None, "cancelled"),
-            Outcome::Interrupted => (JobStatus::Queued, None, None, "interrupted"),
-        };
-        metrics::counter!(metric::JOBS_TOTAL, "outcome" => label).increment(1);
-        tracing::info!(job = %job.id, outcome = label, "job finished");
-        let saved = if status == JobStatus::Queued {
-            let started = *lock(&job.status) == JobStatus::Running;
-            self.inner.store.requeue_job(&job.id, started).await
-        } else {
-            self.inner
-                .store
-                .update_job(&job.id, status, Some(&progress), result, error.as_ref())
-                .await
-        };
-        if let Err(e) = saved {
-            tracing::error!(job = %job.id, error = %e, "could not record the end of a job");
-        }
-        // Leave the in-memory maps before the state shows the end, so
-        // that whoever sees the final status in memory or in the table
-        // also sees the job gone from the maps.
-        let key = Key::of(&job.model_id, &job.work);
-        {
-            let mut by_key = lock(&self.inner.by_key);
-            if by_key.get(&key) == Some(&job.id) {
-                by_key.remove(&key);
-            }
-        }
-        lock(&self.inner.active).remove(&job.id);
-        job.set_status(status);
-        *lock(&job.progress) = progress;
-        if status != JobStatus::Succeeded {
-            self.prune().await;
-        }
-    }
-
-    /// Deletes abandoned models past the retention (at start and whenever
-    /// a job ends without a result); a failure is logged, not fatal.
-    async fn prune(&self) {
-        match self
-            .inner
-            .store
-            .prune_abandoned_models(self.inner.config.retention)
-            .await
-        {
-            Ok(0) => {}
-            Ok(n) => tracing::info!(models = n, "deleted models abandoned before their atlas"),
-            Err(e) => tracing::warn!(error = %e, "could not delete abandoned models"),
-        }
-    }
-
-    /// Atlas, then solve or follow.
-    async fn execute(&self, job: &Arc<JobState>) -> Result<Outcome, StoreError> {
-        let model = match job.params.build() {
-            Ok(m) => m,
-            Err(e) => {
-                return Ok(failed(JobFailure::InvalidModel {
-                    field: e.field.to_string(),
-                    value: e.value,
-                    allowed: e.allowed.to_string(),
-                    derived: e.derived,
-                }))
-            }
-        };
-        if let Work::Locus { locus } = &job.work {
-            // Cached meanwhile (by a job that finished after this one was
-            // submitted, or before a restart).
-            if let Some(row) = self.inner.store.locus(&job.model_id, locus).await? {
-                return Ok(Outcome::Succeeded(row.id));
-            }
-        }
-        let atlas = match self.atlas_for(job, model).await? {
-            Ok(a) => a,
-            Err(outcome) => return Ok(outcome),
-        };
-        if job.cancel.is_cancelled() {
-            return Ok(Outcome::Cancelled);
-        }
-        match &job.work {
-            Work::Gait { gait, speed } => self.solve(job, model, atlas, *gait, *speed).await,
-            Work::Locus { locus } => self.follow(job, model, atlas, locus).await,
-        }
-    }
-
-    /// The orbit of `gait` at `speed` on the atlas, stored.
-    async fn solve(
-        &self,
-        job: &Arc<JobState>,
-        model: Model,
-        atlas: Arc<Atlas>,
-        gait: Gait,
-        speed: f64,
-    ) -> Result<Outcome, StoreError> {
-        job.set_current(format!("solving {gait} at speed {speed}"));
-        let engine = self.inner.engine.clone();
-        let start = Instant::now();
-        let solved = tokio::task::spawn_blocking(move || engine.solve(&atlas, &model, gait, speed)).await;
-        metrics::histogram!(metric::SOLVE_SECONDS).record(start.elapsed().as_secs_f64());
-        match solved {
-            Ok(Ok(solutions)) => {
-                let orbits: Vec<(usize, _)> = solutions.into_iter().map(|s| (s.branch, s.orbit)).collect();
-                let ids = self.inner.store.insert_solved(&job.model_id, speed, &orbits).await?;
-                metrics::gauge!(metric::ORBITS_CACHED).set(self.inner.store.count_orbits().await? as f64);
-                match ids.first() {
-                    Some(&id) => Ok(Outcome::Succeeded(id)),
-                    None => Ok(failed(JobFailure::Internal)),
-                }
-            }
-            Ok(Err(e)) => Ok(failed(solve_failure(e))),
-            Err(join) => {
-                tracing::error!(job = %job.id, error = %join, "solve panicked");
-                Ok(failed(JobFailure::Internal))
-            }
-        }
-    }
-
-    /// The locus of a point of the atlas, stored; its progress fills what
-    /// the atlas left of the job's.
-    async fn follow(
-        &self,
-        job: &Arc<JobState>,
-        model: Model,
-        atlas: Arc<Atlas>,
-        spec: &LocusSpec,
-    ) -> Result<Outcome, StoreError> {
-        job.set_current(format!("following {} over {}", spec.point, spec.parameter.name()));
-        let done = lock(&job.progress).fraction;
-        let observer = JobObserver {
-            job: job.clone(),
-            span: (done, 1.0),
-            prefix: "",
-        };
-        let engine = self.inner.engine.clone();
-        let request = spec.request();
-        let labels = point_labels(&atlas);
-        let start = Instant::now();
-        let followed = tokio::task::spawn_blocking(move || engine.locus(&model, &atlas, &request, &observer)).await;
-        metrics::histogram!(metric::LOCUS_SECONDS).record(start.elapsed().as_secs_f64());
-        match followed {
-            Ok(Ok(loci)) => {
-                let loci = match serde_json::to_value(&loci) {
-                    Ok(v) => v,
-                    Err(e) => {
-                        tracing::error!(job = %job.id, error = %e, "a locus could not be written as JSON");
-                        return Ok(failed(JobFailure::Internal));
-                    }
-                };
-                job.set_current("storing the locus");
-                let id = self.inner.store.insert_locus(&job.model_id, spec, &loci).await?;
-                Ok(Outcome::Succeeded(id))
-            }
-            Ok(Err(LocusError::Cancelled)) => Ok(self.stopped(job)),
-            Ok(Err(LocusError::UnknownLabel { label, .. })) => Ok(failed(JobFailure::UnknownPoint { label, labels })),
-            Ok(Err(e @ LocusError::Interval(_))) => Ok(failed(JobFailure::Failed {
-                detail: format!("the locus cannot be followed: {e}"),
-            })),
-            Err(join) => {
-                tracing::error!(job = %job.id, error = %join, "locus panicked");
-                Ok(failed(JobFailure::Internal))
-            }
-        }
-    }
-
-    /// How a computation that saw `cancelled()` ended: cancelled, stopped
-    /// by a shutdown, or over the time limit.
-    fn stopped(&self, job: &JobState) -> Outcome {
-        if job.cancel.is_cancelled() {
-            Outcome::Cancelled
-        } else if job.shutdown.is_cancelled() {
-            Outcome::Interrupted
-        } else {
-            self.timed_out()
-        }
-    }
-
-    fn timed_out(&self) -> Outcome {
-        let limit = self.inner.config.time_limit;
-        failed(JobFailure::Failed {
-            detail: format!(
-                "the computation took longer than the job time limit of {} s",
-                limit.as_secs()
-            ),
-        })
-    }
-
-    /// The model's atlas: cached, stored, or computed now (once per model
-    /// at a time; a job that waited for another's computation uses its
-    /// result).
-    async fn atlas_for(&self, job: &Arc<JobState>, model: Model) -> Result<Result<Arc<Atlas>, Outcome>, StoreError> {
-        let lock_for_model = lock(&self.inner.atlas_locks)
-            .entry(job.model_id.clone())
-            .or_default()
-            .clone();
-        let result = self.atlas_under(job, model, &lock_for_model).await;
-        // Forget the model's lock when no other job holds or waits for it.
-        let mut locks = lock(&self.inner.atlas_locks);
-        if Arc::strong_count(&lock_for_model) == 2 {
-            locks.remove(&job.model_id);
-        }
-        result
-    }
-
-    async fn atlas_under(
-        &self,
-        job: &Arc<JobState>,
-        model: Model,
-        lock_for_model: &tokio::sync::Mutex<()>,
-    ) -> Result<Result<Arc<Atlas>, Outcome>, StoreError> {
-        job.set_current("waiting for the model's atlas");
-        let _guard = tokio::select! {
-            g = lock_for_model.lock() => g,
-            _ = job.cancel.cancelled() => return Ok(Err(Outcome::Cancelled)),
-            _ = job.shutdown.cancelled() => return Ok(Err(Outcome::Interrupted)),
-            _ = job.deadline.cancelled() => return Ok(Err(self.timed_out())),
-        };
-        if let Some(atlas) = self.ready_atlas(&job.model_id).await? {
-            return Ok(Ok(atlas));
-        }
-        // A failure of this atlas version is remembered: answer it again
-        // rather than computing it again.
-        if let Some(failure) = self.atlas_failure(&job.model_id).await? {
-            return Ok(Err(failed(failure)));
-        }
-        job.set_current("computing the atlas");
-        let engine = self.inner.engine.clone();
-        let observer = match job.work {
-            Work::Gait { .. } => JobObserver::whole(job),
-            Work::Locus { .. } => JobObserver {
-                job: job.clone(),
-                span: (0.0, ATLAS_SHARE_OF_LOCUS),
-                prefix: "atlas: ",
-            },
-        };
-        let start = Instant::now();
-        let computed = tokio::task::spawn_blocking(move || engine.atlas(&model, &observer)).await;
-        metrics::histogram!(metric::ATLAS_SECONDS).record(start.elapsed().as_secs_f64());
-        match computed {
-            Ok(Ok(atlas)) => {
-                job.set_current("storing the atlas");
-                self.inner.store.write_atlas(&job.model_id, &atlas).await?;
-                metrics::gauge!(metric::ORBITS_CACHED).set(self.inner.store.count_orbits().await? as f64);
-                let atlas = Arc::new(atlas);
-                self.remember_atlas(&job.model_id, atlas.clone());
-                Ok(Ok(atlas))
-            }
-            Ok(Err(AtlasError::Cancelled)) => Ok(Err(self.stopped(job))),
-            Ok(Err(e)) => {
-                tracing::warn!(job = %job.id, model = %job.model_id, error = %e, "atlas failed");
-                let failure = match &e {
-                    AtlasError::Options(_) => JobFailure::Internal,
-                    _ => JobFailure::Failed {
-                        detail: format!("the atlas of model {} could not be computed: {e}", job.model_id),
-                    },
-                };
-                self.inner.store.set_atlas_failed(&job.model_id, &e.to_string()).await?;
-                Ok(Err(failed(failure)))
-            }
-            Err(join) => {
-                tracing::error!(job = %job.id, error = %join, "atlas computation panicked");
-                Ok(Err(failed(JobFailure::Internal)))
-            }
-        }
-    }
-}
-
-/// The labels of the bifurcation points of an atlas, in atlas order.
-pub fn point_labels(atlas: &Atlas) -> Vec<String> {
-    let mut labels: Vec<String> = Vec::with_capacity(atlas.bifurcations.len());
-    for b in &atlas.bifurcations {
-        if !labels.contains(&b.label) {
-            labels.push(b.label.clone());
-        }
-    }
-    labels
-}
-
-/// The failure a failed solve is recorded as.
-pub fn solve_failure(e: SolveError) -> JobFailure {
-    match e {
-        SolveError::GaitAbsent { ref intervals, .. } => JobFailure::GaitAbsent {
-            detail: e.to_string(),
-            intervals: intervals.clone(),
-        },
-        SolveError::Failed { .. } => JobFailure::Failed { detail: e.to_string() },
     }
 }
 

@@ -1,0 +1,262 @@
+//! Running a job: waiting for a slot, the atlas, then the solve or the
+//! locus, and recording how it ended (succeeded, failed, cancelled, or
+//! interrupted by a shutdown).
+
+use super::*;
+
+/// The labels of the bifurcation points of an atlas, in atlas order.
+pub fn point_labels(atlas: &Atlas) -> Vec<String> {
+    let mut labels: Vec<String> = Vec::with_capacity(atlas.bifurcations.len());
+    for b in &atlas.bifurcations {
+        if !labels.contains(&b.label) {
+            labels.push(b.label.clone());
+        }
+    }
+    labels
+}
+
+/// The failure a failed solve is recorded as.
+pub fn solve_failure(e: SolveError) -> JobFailure {
+    match e {
+        SolveError::GaitAbsent { ref intervals, .. } => JobFailure::GaitAbsent {
+            detail: e.to_string(),
+            intervals: intervals.clone(),
+        },
+        SolveError::Failed { .. } => JobFailure::Failed { detail: e.to_string() },
+    }
+}
+
+impl Jobs {
+    pub(super) async fn run(&self, job: Arc<JobState>) {
+        metrics::gauge!(metric::QUEUE_DEPTH).increment(1.0);
+        let permit = tokio::select! {
+            p = self.inner.permits.clone().acquire_owned() => p.ok(),
+            _ = job.cancel.cancelled() => None,
+            _ = job.shutdown.cancelled() => None,
+        };
+        metrics::gauge!(metric::QUEUE_DEPTH).decrement(1.0);
+        let outcome = match permit {
+            None if job.cancel.is_cancelled() => Outcome::Cancelled,
+            None => Outcome::Interrupted,
+            Some(_permit) => {
+                job.set_status(JobStatus::Running);
+                job.set_current("starting");
+                metrics::gauge!(metric::JOBS_RUNNING).increment(1.0);
+                let timer = {
+                    let (deadline, limit) = (job.deadline.clone(), self.inner.config.time_limit);
+                    tokio::spawn(async move {
+                        tokio::time::sleep(limit).await;
+                        deadline.cancel();
+                    })
+                };
+                let outcome = match self.inner.store.start_job(&job.id).await {
+                    Ok(_) => self.execute(&job).await,
+                    Err(e) => Err(e),
+                };
+                timer.abort();
+                metrics::gauge!(metric::JOBS_RUNNING).decrement(1.0);
+                match outcome {
+                    Ok(o) => o,
+                    Err(e) => {
+                        tracing::error!(job = %job.id, error = %e, "job failed on the store");
+                        failed(JobFailure::Internal)
+                    }
+                }
+            }
+        };
+        self.finish(&job, outcome).await;
+    }
+
+    pub(super) async fn finish(&self, job: &Arc<JobState>, outcome: Outcome) {
+        let mut progress = lock(&job.progress).clone();
+        let (status, result, error, label) = match outcome {
+            Outcome::Succeeded(id) => {
+                progress.fraction = 1.0;
+                progress.current = "done".into();
+                (JobStatus::Succeeded, Some(id), None, "succeeded")
+            }
+            Outcome::Failed(failure) => (JobStatus::Failed, None, Some(*failure), "failed"),
+            Outcome::Cancelled => (JobStatus::Cancelled, None, None, "cancelled"),
+            Outcome::Interrupted => (JobStatus::Queued, None, None, "interrupted"),
+        };
+        metrics::counter!(metric::JOBS_TOTAL, "outcome" => label).increment(1);
+        tracing::info!(job = %job.id, outcome = label, "job finished");
+        let saved = if status == JobStatus::Queued {
+            let started = *lock(&job.status) == JobStatus::Running;
+            self.inner.store.requeue_job(&job.id, started).await
+        } else {
+            self.inner
+                .store
+                .update_job(&job.id, status, Some(&progress), result, error.as_ref())
+                .await
+        };
+        if let Err(e) = saved {
+            tracing::error!(job = %job.id, error = %e, "could not record the end of a job");
+        }
+        // Leave the in-memory maps before the state shows the end, so
+        // that whoever sees the final status in memory or in the table
+        // also sees the job gone from the maps.
+        let key = Key::of(&job.model_id, &job.work);
+        {
+            let mut by_key = lock(&self.inner.by_key);
+            if by_key.get(&key) == Some(&job.id) {
+                by_key.remove(&key);
+            }
+        }
+        lock(&self.inner.active).remove(&job.id);
+        job.set_status(status);
+        *lock(&job.progress) = progress;
+        if status != JobStatus::Succeeded {
+            self.prune().await;
+        }
+    }
+
+    /// Deletes abandoned models past the retention (at start and whenever
+    /// a job ends without a result); a failure is logged, not fatal.
+    pub(super) async fn prune(&self) {
+        match self
+            .inner
+            .store
+            .prune_abandoned_models(self.inner.config.retention)
+            .await
+        {
+            Ok(0) => {}
+            Ok(n) => tracing::info!(models = n, "deleted models abandoned before their atlas"),
+            Err(e) => tracing::warn!(error = %e, "could not delete abandoned models"),
+        }
+    }
+
+    /// Atlas, then solve or follow.
+    pub(super) async fn execute(&self, job: &Arc<JobState>) -> Result<Outcome, StoreError> {
+        let model = match job.params.build() {
+            Ok(m) => m,
+            Err(e) => {
+                return Ok(failed(JobFailure::InvalidModel {
+                    field: e.field.to_string(),
+                    value: e.value,
+                    allowed: e.allowed.to_string(),
+                    derived: e.derived,
+                }))
+            }
+        };
+        if let Work::Locus { locus } = &job.work {
+            // Cached meanwhile (by a job that finished after this one was
+            // submitted, or before a restart).
+            if let Some(row) = self.inner.store.locus(&job.model_id, locus).await? {
+                return Ok(Outcome::Succeeded(row.id));
+            }
+        }
+        let atlas = match self.atlas_for(job, model).await? {
+            Ok(a) => a,
+            Err(outcome) => return Ok(outcome),
+        };
+        if job.cancel.is_cancelled() {
+            return Ok(Outcome::Cancelled);
+        }
+        match &job.work {
+            Work::Gait { gait, speed } => self.solve(job, model, atlas, *gait, *speed).await,
+            Work::Locus { locus } => self.follow(job, model, atlas, locus).await,
+        }
+    }
+
+    /// The orbit of `gait` at `speed` on the atlas, stored.
+    pub(super) async fn solve(
+        &self,
+        job: &Arc<JobState>,
+        model: Model,
+        atlas: Arc<Atlas>,
+        gait: Gait,
+        speed: f64,
+    ) -> Result<Outcome, StoreError> {
+        job.set_current(format!("solving {gait} at speed {speed}"));
+        let engine = self.inner.engine.clone();
+        let start = Instant::now();
+        let solved = tokio::task::spawn_blocking(move || engine.solve(&atlas, &model, gait, speed)).await;
+        metrics::histogram!(metric::SOLVE_SECONDS).record(start.elapsed().as_secs_f64());
+        match solved {
+            Ok(Ok(solutions)) => {
+                let orbits: Vec<(usize, _)> = solutions.into_iter().map(|s| (s.branch, s.orbit)).collect();
+                let ids = self.inner.store.insert_solved(&job.model_id, speed, &orbits).await?;
+                metrics::gauge!(metric::ORBITS_CACHED).set(self.inner.store.count_orbits().await? as f64);
+                match ids.first() {
+                    Some(&id) => Ok(Outcome::Succeeded(id)),
+                    None => Ok(failed(JobFailure::Internal)),
+                }
+            }
+            Ok(Err(e)) => Ok(failed(solve_failure(e))),
+            Err(join) => {
+                tracing::error!(job = %job.id, error = %join, "solve panicked");
+                Ok(failed(JobFailure::Internal))
+            }
+        }
+    }
+
+    /// The locus of a point of the atlas, stored; its progress fills what
+    /// the atlas left of the job's.
+    pub(super) async fn follow(
+        &self,
+        job: &Arc<JobState>,
+        model: Model,
+        atlas: Arc<Atlas>,
+        spec: &LocusSpec,
+    ) -> Result<Outcome, StoreError> {
+        job.set_current(format!("following {} over {}", spec.point, spec.parameter.name()));
+        let done = lock(&job.progress).fraction;
+        let observer = JobObserver {
+            job: job.clone(),
+            span: (done, 1.0),
+            prefix: "",
+        };
+        let engine = self.inner.engine.clone();
+        let request = spec.request();
+        let labels = point_labels(&atlas);
+        let start = Instant::now();
+        let followed = tokio::task::spawn_blocking(move || engine.locus(&model, &atlas, &request, &observer)).await;
+        metrics::histogram!(metric::LOCUS_SECONDS).record(start.elapsed().as_secs_f64());
+        match followed {
+            Ok(Ok(loci)) => {
+                let loci = match serde_json::to_value(&loci) {
+                    Ok(v) => v,
+                    Err(e) => {
+                        tracing::error!(job = %job.id, error = %e, "a locus could not be written as JSON");
+                        return Ok(failed(JobFailure::Internal));
+                    }
+                };
+                job.set_current("storing the locus");
+                let id = self.inner.store.insert_locus(&job.model_id, spec, &loci).await?;
+                Ok(Outcome::Succeeded(id))
+            }
+            Ok(Err(LocusError::Cancelled)) => Ok(self.stopped(job)),
+            Ok(Err(LocusError::UnknownLabel { label, .. })) => Ok(failed(JobFailure::UnknownPoint { label, labels })),
+            Ok(Err(e @ LocusError::Interval(_))) => Ok(failed(JobFailure::Failed {
+                detail: format!("the locus cannot be followed: {e}"),
+            })),
+            Err(join) => {
+                tracing::error!(job = %job.id, error = %join, "locus panicked");
+                Ok(failed(JobFailure::Internal))
+            }
+        }
+    }
+
+    /// How a computation that saw `cancelled()` ended: cancelled, stopped
+    /// by a shutdown, or over the time limit.
+    pub(super) fn stopped(&self, job: &JobState) -> Outcome {
+        if job.cancel.is_cancelled() {
+            Outcome::Cancelled
+        } else if job.shutdown.is_cancelled() {
+            Outcome::Interrupted
+        } else {
+            self.timed_out()
+        }
+    }
+
+    pub(super) fn timed_out(&self) -> Outcome {
+        let limit = self.inner.config.time_limit;
+        failed(JobFailure::Failed {
+            detail: format!(
+                "the computation took longer than the job time limit of {} s",
+                limit.as_secs()
+            ),
+        })
+    }
+}
