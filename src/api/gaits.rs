@@ -287,7 +287,8 @@ async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitReq
     if let Some(failure) = state.jobs.atlas_failure(&model_id).await? {
         return Err(ApiError::from_failure(&failure, &model_id));
     }
-    state.store.upsert_model(&params).await?;
+    // The job's row and its model's are written together by the submit;
+    // a request refused (queue full) writes neither.
     let job = state.jobs.submit(&model_id, params, Work::Gait { gait, speed }).await?;
     let (location, body) = match &robot {
         None => (links::job(&job.id), jobs::job_body(&job)),
