@@ -192,16 +192,8 @@ impl JobObserver {
 
 impl Observer for JobObserver {
     fn progress(&self, progress: &Progress) {
-        let mut p = progress.clone();
-        if !p.fraction.is_finite() {
-            p.fraction = 0.0;
-        }
-        let (lo, hi) = self.span;
-        p.fraction = (lo + (hi - lo) * p.fraction.clamp(0.0, 1.0)).clamp(0.0, 1.0);
-        if !self.prefix.is_empty() {
-            p.current = format!("{}{}", self.prefix, p.current);
-        }
-        *lock(&self.job.progress) = p;
+        // Spans lie within 0..=1, so the job's fraction does too.
+        *lock(&self.job.progress) = progress.within(self.span, self.prefix);
     }
     fn cancelled(&self) -> bool {
         self.job.cancel.is_cancelled() || self.job.shutdown.is_cancelled() || self.job.deadline.is_cancelled()

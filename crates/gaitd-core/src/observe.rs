@@ -16,6 +16,25 @@ pub struct Progress {
     pub orbits: usize,
 }
 
+impl Progress {
+    /// This progress of one stage as the whole sees it: the stage's
+    /// fraction (clamped to 0..=1, 0 if not finite) mapped into `span`,
+    /// the message after `prefix`.
+    pub fn within(&self, span: (f64, f64), prefix: &str) -> Progress {
+        let (lo, hi) = span;
+        let own = if self.fraction.is_finite() {
+            self.fraction.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        Progress {
+            fraction: lo + (hi - lo) * own,
+            current: format!("{prefix}{}", self.current),
+            orbits: self.orbits,
+        }
+    }
+}
+
 /// Receives progress from continuation and atlas building. All methods
 /// have defaults; `cancelled` returning true stops the work.
 pub trait Observer: Sync {
@@ -42,17 +61,7 @@ pub struct Stage<'a> {
 
 impl Observer for Stage<'_> {
     fn progress(&self, progress: &Progress) {
-        let (lo, hi) = self.span;
-        let own = if progress.fraction.is_finite() {
-            progress.fraction.clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        self.whole.progress(&Progress {
-            fraction: lo + (hi - lo) * own,
-            current: format!("{}{}", self.prefix, progress.current),
-            orbits: progress.orbits,
-        });
+        self.whole.progress(&progress.within(self.span, self.prefix));
     }
     fn cancelled(&self) -> bool {
         self.whole.cancelled()
