@@ -11,25 +11,12 @@ use gaitd_core::orbit::jacobian::linearize;
 use gaitd_core::orbit::stride::residual_with;
 use gaitd_core::orbit::{Constraint, Corrector, OrbitVector};
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 fn load(name: &str) -> Vec<OrbitVector> {
-    // `shared/` sits beside the repository, above the workspace root.
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .ancestors()
-        .map(|d| d.join("../shared/reference"))
-        .find(|d| d.join("PF.json").exists())
-        .unwrap_or_else(|| panic!("../shared/reference not found"));
-    let path = dir.join(format!("{name}.json"));
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    v["orbits"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|o| {
-            let x: Vec<f64> = o.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
-            OrbitVector::from_slice(&x).unwrap()
-        })
-        .collect()
+    let dir = common::reference_dir().expect("the benchmarks need ../shared/reference");
+    common::load(&dir, name).orbits
 }
 
 /// Median wall time of `f` over enough runs to fill ~1 s.
