@@ -31,7 +31,9 @@ use crate::orbit::{Constraint, Corrector};
 /// A candidate symmetry breaking from a branch's subspace into a larger one.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Breaking {
+    /// The subspace of the branch the point lies on (the parent's).
     pub from: Subspace,
+    /// The larger subspace the daughters live in (MODEL.md §4).
     pub into: Subspace,
 }
 
@@ -75,7 +77,11 @@ impl Breaking {
 /// used (bordered kind) so the next evaluation can keep its orientation.
 #[derive(Clone, Debug)]
 pub struct TestValue {
+    /// The test function's value; a sign change between two points of a branch brackets a
+    /// bifurcation point.
     pub value: f64,
+    /// The left null vector the bordered test (pronking into bounding) used, to orient the
+    /// next evaluation's; `None` for a group-complement test.
     pub left: Option<DVector<f64>>,
 }
 
@@ -129,8 +135,12 @@ pub fn test_at(breaking: Breaking, p: &Point, previous_left: Option<&DVector<f64
 /// A located bifurcation point.
 #[derive(Clone, Debug)]
 pub struct Located {
+    /// The symmetry breaking whose test function changes sign at the point.
     pub breaking: Breaking,
+    /// The bifurcation orbit: on the branch, where the test function changes sign (to the
+    /// speed tolerance of the scan).
     pub orbit: OrbitVector,
+    /// Unit tangent of the branch at the point (22 numbers, in the branch's subspace).
     pub tangent: DVector<f64>,
     /// Index of the branch point just before it.
     pub after_point: usize,

@@ -39,6 +39,7 @@ pub enum StopReason {
     JoinedParent(String),
     /// The point budget of a branch was used up.
     MaxPoints,
+    /// The observer asked to stop ([`Observer::cancelled`]).
     Cancelled,
 }
 
@@ -47,10 +48,15 @@ pub enum StopReason {
 pub struct Settings {
     /// First step (Euclidean norm in the 22-number layout).
     pub initial_step: f64,
+    /// Smallest step: a step that would have to shrink below it ends the branch
+    /// ([`StopReason::StepBelowMinimum`]).
     pub min_step: f64,
+    /// Largest step; after a step corrected in at most 3 iterations the next grows by half,
+    /// up to this.
     pub max_step: f64,
     /// Speed window; the branch stops when its apex speed leaves it.
     pub min_speed: f64,
+    /// Upper end of the speed window, in sqrt(g l0) ([`StopReason::SpeedLimit`] above it).
     pub max_speed: f64,
     /// Most points on one branch.
     pub max_points: usize,
@@ -76,7 +82,10 @@ impl Default for Settings {
 /// A converged point of a branch with its full Jacobian and unit tangent.
 #[derive(Clone, Debug)]
 pub struct Point {
+    /// The branch's orbit at this point (22 numbers, reference layout).
     pub orbit: OrbitVector,
+    /// Its residual and full 22 x 22 residual Jacobian, from which the tangent and the
+    /// bifurcation test functions are computed.
     pub linearization: Linearization,
     /// Unit tangent of the branch (22 numbers, inside the subspace),
     /// oriented in the direction of continuation.
@@ -103,8 +112,11 @@ impl Point {
 /// A continued branch.
 #[derive(Clone, Debug)]
 pub struct Trace {
+    /// The subspace the branch was continued in.
     pub subspace: Subspace,
+    /// The branch's points in continuation order, from the start orbit.
     pub points: Vec<Point>,
+    /// Why the continuation stopped.
     pub stop: StopReason,
 }
 

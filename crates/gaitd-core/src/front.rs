@@ -26,6 +26,7 @@ pub enum Error {
     #[error(transparent)]
     Parameter(#[from] ParameterError),
     /// The requested apex speed is outside [`SOLVE_SPEED_RANGE`].
+    /// `value` is the speed given, `range` the accepted (lowest, highest) apex speed.
     #[error("`speed` = {value:?} is out of range: must be finite and in [{}, {}]", .range.0, .range.1)]
     Speed { value: f64, range: (f64, f64) },
     /// The atlas could not be computed (or the computation was cancelled).

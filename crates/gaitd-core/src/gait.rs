@@ -37,6 +37,8 @@ pub enum Gait {
 }
 
 impl Gait {
+    /// The nine gaits in the order of the paper's table (MODEL.md §3), the order
+    /// [`Atlas::gait_intervals`](crate::Atlas::gait_intervals) lists them in.
     pub const ALL: [Gait; 9] = [
         Gait::PF,
         Gait::BG,
@@ -49,6 +51,8 @@ impl Gait {
         Gait::GE,
     ];
 
+    /// The paper's two-letter label, e.g. `"BG"`: the serde name, and what [`FromStr`] accepts
+    /// (in any case).
     pub fn name(self) -> &'static str {
         match self {
             Gait::PF => "PF",
@@ -63,6 +67,7 @@ impl Gait {
         }
     }
 
+    /// The gait in words, e.g. `"bounding, gathered suspension"`.
     pub fn description(self) -> &'static str {
         match self {
             Gait::PF => "pronking",
@@ -189,11 +194,14 @@ pub fn footfalls(orbit: &OrbitVector) -> [Leg; 4] {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Suspension {
+    /// The feet closer together than the hips at the apex.
     Gathered,
+    /// The feet farther apart than the hips at the apex.
     Extended,
 }
 
 impl Suspension {
+    /// The serde name, `"gathered"` or `"extended"`.
     pub fn name(self) -> &'static str {
         match self {
             Suspension::Gathered => "gathered",
@@ -230,6 +238,7 @@ pub enum Permutation {
 }
 
 impl Permutation {
+    /// The four leg permutations, in declaration order.
     pub const ALL: [Permutation; 4] = [
         Permutation::SwapHind,
         Permutation::SwapFront,
@@ -237,6 +246,8 @@ impl Permutation {
         Permutation::SwapHindFront,
     ];
 
+    /// The permutation in cycle notation, e.g. `"(BL,BR)(FL,FR)"`, as listed in
+    /// [`Symmetries::permutations`].
     pub fn name(self) -> &'static str {
         match self {
             Permutation::SwapHind => "(BL,BR)",
@@ -359,6 +370,7 @@ pub enum Subspace {
 }
 
 impl Subspace {
+    /// The serde name, e.g. `"front_sync"`.
     pub fn name(self) -> &'static str {
         match self {
             Subspace::Vertical => "vertical",

@@ -18,10 +18,14 @@ use crate::orbit::{Constraint, Corrector, OrbitVector};
 /// Why a homotopy stopped short of the target model.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum HomotopyError {
+    /// The step in `s` fell below its minimum (1e-4) at `s = reached`: the orbit folds back
+    /// or vanishes there (a fold in the parameters); `reason` is the last correction's failure.
     #[error("the orbit folds back or vanishes at homotopy parameter s = {reached:.4} (0 = start model, 1 = target): {reason}")]
     Vanished { reached: f64, reason: String },
+    /// A model on the way, or the target, has invalid parameters.
     #[error(transparent)]
     Parameter(#[from] ParameterError),
+    /// The observer asked to stop ([`Observer::cancelled`](crate::Observer::cancelled)).
     #[error("cancelled")]
     Cancelled,
 }

@@ -49,12 +49,18 @@ impl Default for Tolerances {
 /// Why an integration did not finish.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum IntegrateError {
+    /// A piece needed more than the step limit ([`Dop853::max_steps`], the number carried):
+    /// the vector field is too stiff to integrate at the tolerances in time.
     #[error("integration needed more than {0} steps")]
     TooManySteps(usize),
+    /// The step size fell below 1e-15 at normalised time `s` in [0, 1] of the piece (the
+    /// number carried).
     #[error("step size underflow at s = {0}")]
     StepSizeUnderflow(f64),
+    /// The state became NaN or infinite, even with a step below 1e-12 (normalised time).
     #[error("state became non-finite")]
     NonFinite,
+    /// The piece's duration (the number carried) is negative or NaN.
     #[error("negative piece duration {0}")]
     NegativeDuration(f64),
 }
@@ -62,8 +68,11 @@ pub enum IntegrateError {
 /// Counters of the work an integration did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Stats {
+    /// Steps accepted by the error control.
     pub accepted_steps: usize,
+    /// Steps rejected (error estimate above 1, or a non-finite state) and retried smaller.
     pub rejected_steps: usize,
+    /// Evaluations of the vector field, the dense output's extra stages included.
     pub evaluations: usize,
 }
 
@@ -71,7 +80,9 @@ pub struct Stats {
 /// `t0 ..= t0 + h`.
 #[derive(Clone, Debug)]
 pub struct DenseStep<const D: usize> {
+    /// Physical time at the start of the step (in a stride, stride time in sqrt(l0/g)).
     pub t0: f64,
+    /// Length of the step in physical time; the interpolant covers `t0 ..= t0 + h`.
     pub h: f64,
     coefficients: [[f64; D]; 8],
 }
@@ -94,6 +105,7 @@ impl<const D: usize> DenseStep<D> {
         out
     }
 
+    /// Physical time at the end of the step, `t0 + h`.
     pub fn t1(&self) -> f64 {
         self.t0 + self.h
     }
@@ -105,6 +117,7 @@ pub const MAX_STEPS_PER_PIECE: usize = 5_000;
 /// The DOP853 integrator with its settings.
 #[derive(Clone, Copy, Debug)]
 pub struct Dop853 {
+    /// Error tolerances of the step-size control (default 1e-12 relative and absolute).
     pub tolerances: Tolerances,
     /// Most steps one piece may take.
     pub max_steps: usize,
@@ -127,6 +140,7 @@ impl Default for Dop853 {
 /// each piece starts with the step the last one ended with.
 #[derive(Clone, Copy, Debug)]
 pub struct StepMemory {
+    /// The next step size to try, in physical time (default 0.02).
     pub h: f64,
 }
 
@@ -137,6 +151,8 @@ impl Default for StepMemory {
 }
 
 impl Dop853 {
+    /// The integrator at these tolerances, with the default step limit
+    /// ([`MAX_STEPS_PER_PIECE`]).
     pub fn new(tolerances: Tolerances) -> Self {
         Dop853 {
             tolerances,

@@ -45,21 +45,30 @@ use crate::orbit::{Constraint, Corrector, OrbitVector};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Parameter {
+    /// `leg_stiffness` (`k`), [`ModelParams::leg_stiffness`].
     #[serde(alias = "k")]
     LegStiffness,
+    /// `swing_stiffness` (`ks`), [`ModelParams::swing_stiffness`].
     #[serde(alias = "ks")]
     SwingStiffness,
+    /// `pitch_inertia` (`J`), [`ModelParams::pitch_inertia`].
     #[serde(alias = "J")]
     PitchInertia,
+    /// `leg_length` (`l`), [`ModelParams::leg_length`].
     #[serde(alias = "l")]
     LegLength,
+    /// `com_from_hind_hip` (`lb`), [`ModelParams::com_from_hind_hip`]: moving it breaks the
+    /// fore-aft symmetry, so A is followed as the two bounding pitchforks (module doc).
     #[serde(alias = "lb")]
     ComFromHindHip,
+    /// `stiffness_ratio` (`kr`), [`ModelParams::stiffness_ratio`]: like `lb`, it breaks the
+    /// fore-aft symmetry.
     #[serde(alias = "kr")]
     StiffnessRatio,
 }
 
 impl Parameter {
+    /// The six parameters, in the order of the fields of [`ModelParams`].
     pub const ALL: [Parameter; 6] = [
         Parameter::LegStiffness,
         Parameter::SwingStiffness,
@@ -93,6 +102,7 @@ impl Parameter {
         }
     }
 
+    /// This parameter's value in `p`.
     pub fn get(self, p: &ModelParams) -> f64 {
         match self {
             Parameter::LegStiffness => p.leg_stiffness,
@@ -104,6 +114,7 @@ impl Parameter {
         }
     }
 
+    /// A copy of `p` with this parameter set to `value` (not validated).
     pub fn set(self, p: &ModelParams, value: f64) -> ModelParams {
         let mut out = *p;
         match self {
@@ -144,9 +155,11 @@ pub struct LocusRequest {
     /// Label of a bifurcation point of the model's atlas (A-G, or the
     /// atlas's own labels such as `D2`).
     pub label: String,
+    /// The model parameter to vary.
     pub parameter: Parameter,
     /// The interval of the parameter; it must contain the model's value.
     pub from: f64,
+    /// Upper end of the interval, above `from`.
     pub to: f64,
     /// Spacing of the returned points in the parameter (default: 1/20 of
     /// the interval).
@@ -160,17 +173,22 @@ pub struct LocusPoint {
     pub value: f64,
     /// Apex speed of the bifurcation point.
     pub speed: f64,
+    /// Stride period T of the bifurcation orbit, in sqrt(l0/g).
     pub period: f64,
+    /// The bifurcation orbit on the model with the parameter at `value`.
     pub orbit: OrbitVector,
+    /// Its largest |residual| on that model (infinite if its stride could not be simulated).
     pub max_abs_residual: f64,
 }
 
 /// The curve of one bifurcation point over the parameter.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Locus {
+    /// The label of the point followed, as requested.
     pub label: String,
     /// The symmetry breaking followed (for A, one of the two pitchforks).
     pub breaking: Breaking,
+    /// The parameter varied.
     pub parameter: Parameter,
     /// Points in order along the curve, through the starting model's
     /// point; the curve can turn back in the parameter (a fold of the
@@ -183,10 +201,14 @@ pub struct Locus {
 /// Why a locus could not be computed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum LocusError {
+    /// The atlas has no bifurcation point labelled `label`; `available` lists the labels it
+    /// has, comma separated.
     #[error("the atlas of this model has no bifurcation point labelled `{label}`; it has {available}")]
     UnknownLabel { label: String, available: String },
+    /// The request's interval or step is refused ([`check_request`]); the message says why.
     #[error("{0}")]
     Interval(String),
+    /// The observer asked to stop ([`Observer::cancelled`]).
     #[error("cancelled")]
     Cancelled,
 }

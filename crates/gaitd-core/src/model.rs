@@ -16,11 +16,21 @@ pub const STATE_DIM: usize = 14;
 
 /// Indices into the 14-state vector.
 pub mod state {
+    /// Forward position x of the torso COM, in torso lengths l0; 0 at the apex a stride starts
+    /// from (it is not an unknown of the orbit: x(T) is the distance a stride travels).
     pub const X: usize = 0;
+    /// Forward velocity dx of the COM, in sqrt(g l0); its value at the apex is the orbit's
+    /// speed.
     pub const DX: usize = 1;
+    /// Height y of the COM above the ground, in l0.
     pub const Y: usize = 2;
+    /// Vertical velocity dy of the COM, in sqrt(g l0), positive upward; 0 at the apex section.
     pub const DY: usize = 3;
+    /// Torso pitch angle phi in rad, positive nose up: a hip at signed offset `d_i` is at
+    /// height `y + d_i sin phi`, so phi > 0 raises the front hips (MODEL.md §1).
     pub const PHI: usize = 4;
+    /// Pitch rate dphi, in rad per sqrt(l0/g); its sign at the apex tells a gathered gait
+    /// (> 0) from an extended one (< 0) (MODEL.md §3).
     pub const DPHI: usize = 5;
     /// Leg angle relative to the torso of leg `leg`.
     pub const fn alpha(leg: usize) -> usize {
@@ -46,16 +56,23 @@ pub enum Leg {
 }
 
 impl Leg {
+    /// The four legs in layout order (BL, FL, BR, FR), the order of [`Leg::index`].
     pub const ALL: [Leg; 4] = [Leg::BL, Leg::FL, Leg::BR, Leg::FR];
 
+    /// The leg's number in the layout order, 0 to 3 (BL, FL, BR, FR): the `leg` argument of
+    /// [`state::alpha`], of the model's methods and of the orbit layout's indices.
     pub fn index(self) -> usize {
         self as usize
     }
 
+    /// Whether this is a hind leg (BL or BR), whose hip sits `lb` behind the COM; a front
+    /// leg's hip sits `1 - lb` ahead of it.
     pub fn is_hind(self) -> bool {
         matches!(self, Leg::BL | Leg::BR)
     }
 
+    /// The leg's two-letter name, "BL", "FL", "BR" or "FR", as in the orbit layout's names
+    /// (`alpha_BL`, `t_FR_TD`), in footfall lists and in messages.
     pub fn name(self) -> &'static str {
         match self {
             Leg::BL => "BL",
@@ -71,9 +88,12 @@ impl Leg {
 pub struct Contact(pub u8);
 
 impl Contact {
+    /// Whether leg number `leg` ([`Leg::index`]) is on the ground.
     pub fn contains(self, leg: usize) -> bool {
         self.0 & (1 << leg) != 0
     }
+    /// Flips leg `leg` between flight and stance: the contact set after that leg's touchdown
+    /// or liftoff.
     pub fn toggle(&mut self, leg: usize) {
         self.0 ^= 1 << leg;
     }
@@ -83,8 +103,13 @@ impl Contact {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("model parameter `{field}` = {value:?} is out of range: must be {allowed}")]
 pub struct ParameterError {
+    /// The rejected parameter's field name in [`ModelParams`], e.g. `"leg_stiffness"`; with
+    /// `derived`, the parameter the out-of-range derived quantity is charged to.
     pub field: &'static str,
+    /// The rejected parameter's value as given (it may be NaN or infinite).
     pub value: f64,
+    /// The accepted range in words, e.g. `"finite and > 0"`: what the message says the value
+    /// "must be".
     pub allowed: &'static str,
     /// The value is within its own range, but a quantity derived from it
     /// and the other parameters (a leg pair's stiffness, 1/J) is not: a
@@ -103,19 +128,64 @@ pub struct ParameterError {
 /// | `leg_length` | `l` | resting leg length / torso length | 1 |
 /// | `com_from_hind_hip` | `lb` | hind hip to COM distance / torso length | 0.5 |
 /// | `stiffness_ratio` | `kr` | hind/front leg stiffness ratio | 1 |
+///
+/// # Example
+///
+/// The reference model, and a model with the COM moved back and stiffer hind legs, given
+/// in the paper's symbols (every field left out keeps its reference value):
+///
+/// ```
+/// use gaitd_core::ModelParams;
+///
+/// let model = ModelParams::default().build()?;
+/// assert_eq!(model.stiffness, [10.0; 4]); // k_i of BL, FL, BR, FR
+/// assert_eq!(model.hip_offset, [-0.5, 0.5, -0.5, 0.5]); // d_i: -lb hind, 1 - lb front
+///
+/// let params: ModelParams = serde_json::from_str(r#"{"lb": 0.4, "kr": 1.5}"#)?;
+/// assert_eq!(params.leg_stiffness, 10.0);
+/// assert!(!params.is_fore_aft_symmetric());
+/// let model = params.build()?;
+/// assert_eq!(model.hip_offset, [-0.4, 0.6, -0.4, 0.6]);
+/// let (k_hind, k_front) = (model.stiffness[0], model.stiffness[1]);
+/// assert!((k_hind / k_front - 1.5).abs() < 1e-12); // kr = k_hind / k_front
+/// assert!((k_hind + k_front - 20.0).abs() < 1e-12); // = 2k
+///
+/// // A parameter out of its range is refused, naming it and the range.
+/// let bad = ModelParams { com_from_hind_hip: 1.0, ..ModelParams::default() };
+/// let err = bad.build().unwrap_err();
+/// assert_eq!((err.field, err.allowed), ("com_from_hind_hip", "finite and in (0, 1)"));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ModelParams {
+    /// `k`: linear stiffness of one leg, in M g / l0 (reference 10, must be > 0): the mean of
+    /// the hind and front leg stiffnesses, which `stiffness_ratio` splits as
+    /// `k_hind = 2k/(1 + 1/kr)`, `k_front = 2k/(1 + kr)` (MODEL.md §1).
     #[serde(alias = "k")]
     pub leg_stiffness: f64,
+    /// `ks`: stiffness of the torsional spring that swings a leg in flight about its hip
+    /// (reference 20, must be >= 0; 0 lets the legs swing freely): a swinging leg's natural
+    /// angular frequency is `sqrt(ks)/l` per sqrt(l0/g).
     #[serde(alias = "ks")]
     pub swing_stiffness: f64,
+    /// `J`: pitch moment of inertia of the torso about the COM, in M l0^2 (reference 2,
+    /// must be > 0).
     #[serde(alias = "J")]
     pub pitch_inertia: f64,
+    /// `l`: resting (uncompressed) leg length, in torso lengths (reference 1, must be > 0). A
+    /// stance leg compressed to `L_i` pushes with `k_i (l - L_i)`; a leg touches down where
+    /// its hip is `l cos theta_i` above the ground.
     #[serde(alias = "l")]
     pub leg_length: f64,
+    /// `lb`: distance from the hind hip to the COM along the torso, in torso lengths (reference
+    /// 0.5, the COM centred; must be in (0, 1)); the front hip is `1 - lb` ahead of the COM.
     #[serde(alias = "lb")]
     pub com_from_hind_hip: f64,
+    /// `kr`: ratio of hind to front leg stiffness, `k_hind / k_front` (reference 1, must
+    /// be > 0). With `lb = 0.5` and `kr = 1` the model is fore-aft symmetric
+    /// ([`ModelParams::is_fore_aft_symmetric`]); it has the in-place hop where a vertical
+    /// stance is torque-free, `lb kr = 1 - lb` (MODEL.md §4, [`crate::seed`]).
     #[serde(alias = "kr")]
     pub stiffness_ratio: f64,
 }
@@ -238,6 +308,7 @@ impl ModelParams {
 /// parameters. It is the vector field of the stride map.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Model {
+    /// The validated parameters the model was built from.
     pub params: ModelParams,
     /// Signed hip offset along the torso, `d_i`: `-lb` hind, `1 - lb` front.
     pub hip_offset: [f64; 4],
@@ -372,7 +443,10 @@ impl Model {
 /// The model's vector field with a fixed set of legs on the ground.
 #[derive(Clone, Copy, Debug)]
 pub struct Phase<'a> {
+    /// The model whose equations of motion this phase evaluates.
     pub model: &'a Model,
+    /// The legs on the ground throughout the phase: each pushes with its spring, feet fixed;
+    /// the others swing (MODEL.md §1, stance and flight).
     pub contact: Contact,
 }
 

@@ -38,7 +38,12 @@ impl Progress {
 /// Receives progress from continuation and atlas building. All methods
 /// have defaults; `cancelled` returning true stops the work.
 pub trait Observer: Sync {
+    /// Receives a progress report. Long computations call it from their worker threads,
+    /// possibly several at once. The default ignores it.
     fn progress(&self, _progress: &Progress) {}
+    /// Whether the computation should stop, asked between units of work (continuation
+    /// steps, test-function evaluations, corrections); once `true`, it ends soon with its
+    /// cancelled error. The default never cancels.
     fn cancelled(&self) -> bool {
         false
     }
@@ -54,8 +59,12 @@ impl Observer for Silent {}
 /// the whole's progress from running backwards (an atlas seeded by
 /// homotopy computes another model's atlas first).
 pub struct Stage<'a> {
+    /// The observer of the whole computation: it receives the mapped progress and answers
+    /// [`Observer::cancelled`] for the stage.
     pub whole: &'a dyn Observer,
+    /// The part `(start, end)` of the whole's fraction, in 0..=1, this stage covers.
     pub span: (f64, f64),
+    /// Put before each of the stage's messages, e.g. `"centred model: "`.
     pub prefix: &'static str,
 }
 

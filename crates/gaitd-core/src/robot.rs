@@ -44,6 +44,45 @@ pub fn round_significant(value: f64) -> f64 {
 }
 
 /// A robot in SI units.
+///
+/// Its model ([`Robot::to_params`]) takes the robot's mass, gravity and torso length as
+/// the units (module doc); results come back to SI with [`Robot::units`].
+///
+/// # Example
+///
+/// A 12 kg robot with 0.3 m legs, as long as its torso, sized like the paper's reference
+/// model:
+///
+/// ```
+/// use gaitd_core::{ModelParams, Robot};
+///
+/// let robot = Robot {
+///     mass_kg: 12.0,
+///     leg_length_m: 0.3,
+///     torso_length_m: None, // as long as a leg: L = 0.3 m
+///     gravity: 9.81,
+///     leg_stiffness_n_per_m: 3924.0, // k = 3924 * 0.3 / (12 * 9.81) = 10
+///     pitch_inertia_kg_m2: 2.16,     // J = 2.16 / (12 * 0.3^2) = 2
+///     com_from_hind_hip_m: 0.15,     // lb = 0.15 / 0.3 = 0.5
+///     swing_frequency_hz: 4.07,      // ks = (2 pi 4.07 sqrt(0.3 / 9.81))^2, about 20
+///     stiffness_ratio: 1.0,
+/// };
+/// let params = robot.to_params()?;
+/// assert_eq!((params.leg_stiffness, params.pitch_inertia), (10.0, 2.0));
+/// assert_eq!((params.leg_length, params.com_from_hind_hip), (1.0, 0.5));
+/// assert!((params.swing_stiffness - 20.0).abs() < 0.01);
+///
+/// // Model results in SI: a time unit is sqrt(L/g) s, a speed unit sqrt(g L) m/s.
+/// let units = robot.units(&params);
+/// assert!((units.time - (0.3_f64 / 9.81).sqrt()).abs() < 1e-12);
+/// let speed = gaitd_core::robot::model_speed(2.0, &units); // 2 m/s as an apex speed
+/// assert!((speed * units.speed - 2.0).abs() < 1e-9);
+///
+/// // The robot of exactly the reference model at this size, and back.
+/// let exact = Robot::from_params(&ModelParams::default(), 12.0, 0.3, 9.81);
+/// assert_eq!(exact.to_params()?, ModelParams::default());
+/// # Ok::<(), gaitd_core::robot::RobotError>(())
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Robot {
@@ -91,6 +130,7 @@ enum Bounds {
 /// range it accepts.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Field {
+    /// The field's name in JSON and in [`Robot`], e.g. `"mass_kg"`.
     pub name: &'static str,
     /// Whether the field must be given (the others have defaults).
     pub required: bool,

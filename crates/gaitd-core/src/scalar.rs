@@ -40,14 +40,19 @@ pub trait Scalar:
     fn cst(value: f64) -> Self;
     /// The real part.
     fn re(self) -> f64;
+    /// Sine and cosine at once (on a dual number, derivative parts by the chain rule).
     fn sin_cos(self) -> (Self, Self);
+    /// Square root (on a dual number, derivative parts by the chain rule).
     fn sqrt(self) -> Self;
+    /// Sine, from [`Scalar::sin_cos`].
     fn sin(self) -> Self {
         self.sin_cos().0
     }
+    /// Cosine, from [`Scalar::sin_cos`].
     fn cos(self) -> Self {
         self.sin_cos().1
     }
+    /// Reciprocal, `1 / self`.
     fn recip(self) -> Self;
     /// `self + a * b`, the integrator's inner operation.
     fn mul_add_f64(self, a: f64, b: Self) -> Self {
@@ -86,7 +91,9 @@ impl Scalar for f64 {
 /// arithmetic on it propagates `N` directional derivatives exactly.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Dual<const N: usize> {
+    /// The value, the real part: what every decision is taken on.
     pub re: f64,
+    /// The derivative parts: `eps[k]` is the derivative along direction `k`.
     pub eps: [f64; N],
 }
 

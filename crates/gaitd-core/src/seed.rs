@@ -63,16 +63,24 @@ fn mirror_test(model: &Model, solver: &Dop853, w: &DMatrix<f64>, h: f64) -> Opti
 /// the pronking branch.
 #[derive(Clone, Debug)]
 pub struct Seed {
+    /// Apex height `h` of the hop at the branch point, in l0 (1.117 on the reference model,
+    /// MODEL.md §4).
     pub apex_height: f64,
+    /// The vertical hop at that height ([`vertical_hop`]), where pronking leaves the family.
     pub hop: OrbitVector,
+    /// Unit direction of the pronking branch from the hop in the 22-number layout, with
+    /// `dx > 0`.
     pub direction: nalgebra::DVector<f64>,
 }
 
 /// Why no seed was found.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SeedError {
+    /// The model has no torque-free vertical hop, or the scan or the refinement of a branch
+    /// point failed; the message says which.
     #[error("{0}")]
     NotFound(String),
+    /// The observer asked to stop ([`Observer::cancelled`](crate::Observer::cancelled)).
     #[error("cancelled")]
     Cancelled,
 }

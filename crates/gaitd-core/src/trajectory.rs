@@ -19,6 +19,31 @@
 //! `rad/sqrt(l0/g)`, force in `M*g`. With a scaling, times are in s, lengths
 //! in m, speeds in m/s, angular rates in rad/s and forces in N; angles are
 //! in rad either way. See [`Units`] for the factors.
+//!
+//! # Example
+//!
+//! Two strides of an in-place hop of the reference model (an exact orbit, in closed
+//! form: [`crate::seed::vertical_hop`]), dimensionless, then one stride in SI units for a
+//! 12 kg robot with 0.3 m legs at 500 Hz:
+//!
+//! ```
+//! use gaitd_core::{seed, trajectory, ModelParams, Scaling};
+//!
+//! let model = ModelParams::default().build()?;
+//! let hop = seed::vertical_hop(&model, 1.2); // apex height 1.2 l0
+//! let t = trajectory::sample(&model, &hop, 100.0, 2, None)?;
+//! let count = (2.0 * hop.period() * 100.0).floor() as usize + 1;
+//! assert_eq!(t.samples.len(), count);
+//! let apex = &t.samples[0];
+//! assert!(apex.time == 0.0 && (apex.torso.y - 1.2).abs() < 1e-12);
+//! assert!(apex.legs.iter().all(|leg| !leg.contact && leg.grf_y == 0.0)); // in flight
+//! assert!(t.column("grf_y_BL").unwrap().iter().any(|&f| f > 1.0)); // stance, in M g
+//!
+//! let si = trajectory::sample(&model, &hop, 500.0, 1, Some(&Scaling::new(12.0, 0.3, 9.81)?))?;
+//! assert_eq!((si.columns[0].name.as_str(), si.columns[0].unit.as_str()), ("t", "s"));
+//! assert!((si.period - hop.period() * (0.3_f64 / 9.81).sqrt()).abs() < 1e-12);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use serde::ser::{SerializeSeq, SerializeStruct};
 use serde::{Serialize, Serializer};
@@ -220,9 +245,13 @@ pub enum TrajectoryError {
          at most {MAX_SAMPLES} are allowed (lower rate_hz or strides)"
     )]
     TooManySamples {
+        /// The requested rate, per output time unit.
         rate_hz: f64,
+        /// The requested number of strides.
         strides: usize,
+        /// `strides * period`, in the output time unit.
         duration: f64,
+        /// The number of samples that would give, `floor(duration * rate_hz) + 1`.
         count: f64,
     },
     /// The request would not give one sample interval over the trajectory.

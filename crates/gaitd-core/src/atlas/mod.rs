@@ -75,21 +75,29 @@ impl AtlasOptions {
 /// One orbit of a branch, with what a client needs to pick it.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct BranchOrbit {
+    /// The orbit's 22 numbers in the reference layout (MODEL.md §2).
     pub orbit: OrbitVector,
     /// Apex forward speed.
     pub speed: f64,
     /// Apex pitch rate.
     pub dphi: f64,
+    /// Stride period T, in sqrt(l0/g).
     pub period: f64,
     /// Mean forward speed x(T) / T.
     pub mean_speed: f64,
+    /// The gait of this orbit ([`crate::gait::classify`]: which legs are synchronised and the
+    /// sign of dphi at the apex, MODEL.md §3); it can change along a branch.
     pub gait: Gait,
     /// Floquet multipliers (re, im) of the apex return map.
     pub multipliers: Vec<[f64; 2]>,
+    /// Whether every non-trivial Floquet multiplier lies on or inside the unit circle (to
+    /// 1e-6); `false` where the multipliers could not be computed.
     pub stable: bool,
     /// Largest modulus of the non-trivial multipliers (`None` where they
     /// could not be computed); smaller is more stable.
     pub spectral_radius: Option<f64>,
+    /// Largest |residual| of the 22 (MODEL.md §2) under the integrator at its default
+    /// tolerance: how nearly periodic the orbit is.
     pub max_abs_residual: f64,
     /// The legs in touchdown order from the apex ([`crate::gait::footfalls`]).
     pub footfalls: [Leg; 4],
@@ -145,6 +153,8 @@ pub fn describe_with(orbit: &OrbitVector, lin: &Linearization) -> BranchOrbit {
 /// A branch: a 1-parameter family of orbits in one symmetry subspace.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Branch {
+    /// The branch's index in [`Atlas::branches`], the number `parent`, `mirror_of`,
+    /// [`Bifurcation::on_branch`] and [`Solution::branch`] refer to it by.
     pub id: usize,
     /// The gait the branch is born as (that of its first orbit past the
     /// bifurcation point it starts from).
@@ -153,9 +163,14 @@ pub struct Branch {
     /// change gait without a bifurcation where dphi at the apex changes
     /// sign.
     pub gaits: Vec<Gait>,
+    /// The symmetry subspace of the 22-number layout the branch was continued in (MODEL.md §4;
+    /// for an image branch, that of the branch it mirrors).
     pub subspace: Subspace,
     /// The branch it bifurcates from, and the bifurcation point.
     pub parent: Option<usize>,
+    /// Index in [`Atlas::bifurcations`] of the point on `parent` the branch grows from (its
+    /// first orbit); `None` for a root branch (from the in-place hop or a homotopy sample) and
+    /// for a leg-swap image added after the tree.
     pub from_bifurcation: Option<usize>,
     /// When the branch is the image of another under a leg permutation
     /// (`permutation`, an involution: it maps either branch to the other).
@@ -163,8 +178,12 @@ pub struct Branch {
     /// The leg swap that maps this branch to `mirror_of`.
     #[serde(default)]
     pub permutation: Option<Permutation>,
+    /// Lowest apex speed of the branch's orbits, in sqrt(g l0).
     pub speed_min: f64,
+    /// Highest apex speed of the branch's orbits, in sqrt(g l0).
     pub speed_max: f64,
+    /// Why the continuation ended the branch where it did (an image branch keeps the reason of
+    /// the branch it mirrors, with the leg mapped).
     pub stop_reason: StopReason,
     /// Orbits in continuation order.
     pub orbits: Vec<BranchOrbit>,
@@ -177,6 +196,7 @@ pub struct Branch {
 pub struct SpeedFold {
     /// Index of the orbit of the branch at the turning point.
     pub index: usize,
+    /// Apex speed of the branch at the turning point, in sqrt(g l0).
     pub speed: f64,
     /// `true` where speed is a local maximum along the branch.
     pub maximum: bool,
@@ -219,21 +239,32 @@ impl Branch {
 /// A bifurcation point on a branch.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Bifurcation {
+    /// The point's index in [`Atlas::bifurcations`] (a daughter's
+    /// [`Branch::from_bifurcation`]).
     pub id: usize,
     /// A letter (the paper's A-G where the point matches its table).
     pub label: String,
+    /// Apex speed of the bifurcation orbit, in sqrt(g l0).
     pub speed: f64,
+    /// Index in [`Atlas::branches`] of the branch the point lies on: its daughters' parent.
     pub on_branch: usize,
     /// Subspace of the daughters.
     pub into: Subspace,
+    /// Indices in [`Atlas::branches`] of the branches grown from the point (ascending; a
+    /// pitchfork's mirror-image daughter included), empty where none could be started.
     pub daughters: Vec<usize>,
+    /// The located bifurcation orbit, on `on_branch`, where the test function of the breaking
+    /// into `into` changes sign ([`crate::bifurcation`]).
     pub orbit: OrbitVector,
 }
 
 /// The atlas of one model.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Atlas {
+    /// Every branch, indexed by [`Branch::id`]: the tree's branches generation by generation
+    /// (a pitchfork's mirror daughter right after its sibling), then the leg-swap images.
     pub branches: Vec<Branch>,
+    /// Every bifurcation point located on the branches, indexed by [`Bifurcation::id`].
     pub bifurcations: Vec<Bifurcation>,
     /// Where the atlas started.
     #[serde(default)]
@@ -258,7 +289,11 @@ pub struct CarriedSample {
     /// Its gait on the symmetric model, its apex speed and the subspace it
     /// was carried in.
     pub gait: Gait,
+    /// Its apex speed on the symmetric model, in sqrt(g l0): the speed it is carried at (it
+    /// arrives at another only where it had to drift along its family).
     pub speed: f64,
+    /// The subspace it was carried and then continued in (a pronking sample goes in the
+    /// bounding subspace: off centre, hind = front is not invariant).
     pub subspace: Subspace,
     /// In JSON: `"outcome": "arrived" | "on_branch" | "vanished" |
     /// "not_followed"` with the variant's fields beside it.
@@ -286,10 +321,15 @@ pub enum CarryOutcome {
 /// Why an atlas or a solve failed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum AtlasError {
+    /// The tree could not be started: no branch point of pronking on the in-place hops, or
+    /// (a model without the hop) no orbit of the centred model carried to it by homotopy
+    /// (MODEL.md §4, "The seed"); the message says why.
     #[error("no in-place hop found for this model: {0}")]
     NoSeed(String),
+    /// The observer asked to stop ([`Observer::cancelled`]).
     #[error("cancelled")]
     Cancelled,
+    /// The [`AtlasOptions`] are refused ([`AtlasOptions::validate`]); the message says why.
     #[error("invalid options: {0}")]
     Options(String),
 }
@@ -297,12 +337,20 @@ pub enum AtlasError {
 /// Why a solve failed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SolveError {
+    /// No two consecutive atlas orbits of `gait` bracket `speed`: the gait does not exist at
+    /// that apex speed on this model.
     #[error("gait {gait} does not exist at apex speed {speed} for this model; {}", where_it_exists(.intervals))]
     GaitAbsent {
+        /// The gait asked for.
         gait: Gait,
+        /// The apex speed asked for, in sqrt(g l0).
         speed: f64,
+        /// The apex speed intervals where the atlas has the gait ([`Atlas::intervals`]), empty
+        /// if it has it nowhere.
         intervals: Vec<(f64, f64)>,
     },
+    /// Atlas orbits of `gait` bracket `speed`, but no correction onto it at exactly that speed
+    /// gave a periodic (1e-9), admissible orbit of the gait; `reason` is the last failure.
     #[error("the correction onto gait {gait} at speed {speed} failed: {reason}")]
     Failed { gait: Gait, speed: f64, reason: String },
 }
@@ -339,6 +387,8 @@ pub const NOWHERE: &str = "the atlas has it at no speed in its speed window";
 /// A solved orbit of a requested gait and speed.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Solution {
+    /// The orbit, corrected to the requested apex speed exactly, with its gait, period,
+    /// multipliers and residual.
     pub orbit: BranchOrbit,
     /// The atlas branch it was corrected from.
     pub branch: usize,

@@ -16,6 +16,30 @@ impl Atlas {
     }
 
     /// The speed intervals (merged, ascending) where `gait` exists.
+    ///
+    /// Each run of consecutive orbits of `gait` along a branch gives the interval from its
+    /// lowest to its highest apex speed; intervals of all branches that overlap (to 1e-9) are
+    /// merged. Speeds are apex `dx`, in sqrt(g l0); empty if the atlas has no orbit of the
+    /// gait.
+    ///
+    /// ```
+    /// use gaitd_core::{atlas, AtlasOptions, Gait, ModelParams, Silent};
+    ///
+    /// let model = ModelParams::default().build()?;
+    /// let options = AtlasOptions { max_speed: 6.0, ..AtlasOptions::default() };
+    /// let atlas = atlas::compute(&model, &options, &Silent)?;
+    /// // Bounding branches off pronking at point A, apex speed 4.43 (MODEL.md §4), and
+    /// // folds back below it before turning to higher speeds.
+    /// let a = atlas.bifurcations.iter().find(|b| b.label == "A").unwrap();
+    /// assert!((a.speed - 4.43).abs() < 0.01);
+    /// let bg = atlas.intervals(Gait::BG);
+    /// assert!(bg.iter().any(|&(lo, hi)| lo < a.speed - 0.1 && hi > 6.0), "{bg:?}");
+    /// assert!(bg.windows(2).all(|w| w[0].1 < w[1].0)); // ascending, disjoint
+    /// // Pronking runs from the in-place hop (speed 0) through A.
+    /// let pf = atlas.intervals(Gait::PF);
+    /// assert!(pf[0].0 < 0.1 && pf.iter().any(|&(lo, hi)| lo < a.speed && a.speed < hi));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     pub fn intervals(&self, gait: Gait) -> Vec<(f64, f64)> {
         let mut raw = Vec::new();
         for branch in &self.branches {

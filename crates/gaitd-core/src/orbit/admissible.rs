@@ -37,14 +37,23 @@ use super::stride::{event_schedule, EventKind, StrideError, StrideRecord};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Condition {
+    /// No leg is in stance at t = 0, so the section is a flight apex; margin a fraction of T.
     FlightApex,
+    /// Every touchdown with the foot moving down onto the ground,
+    /// `d/dt (y_h - l cos theta_i) < 0`; margin minus that rate, in sqrt(g l0).
     DownwardTouchdown,
+    /// Every liftoff with the leg lengthening, `dl_i/dt > 0`; margin that rate, in sqrt(g l0).
     UpwardLiftoff,
+    /// Every stance leg at most its rest length, `l_i <= l` (its spring pushes, never pulls);
+    /// margin `(l - max l_i) / l`.
     CompressedStance,
+    /// Both hips (the torso's ends) above the ground throughout the stride; margin the
+    /// lowest hip height, in l0.
     TorsoAboveGround,
 }
 
 impl Condition {
+    /// The five conditions, in the order of [`Admissibility::checks`].
     pub const ALL: [Condition; 5] = [
         Condition::FlightApex,
         Condition::DownwardTouchdown,
@@ -68,6 +77,7 @@ impl Condition {
         }
     }
 
+    /// The condition's serde name, e.g. `"flight_apex"`.
     pub fn name(self) -> &'static str {
         match self {
             Condition::FlightApex => "flight_apex",
@@ -93,6 +103,7 @@ impl Condition {
 /// The worst case of one condition over the stride.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Check {
+    /// The condition this is the worst case of.
     pub condition: Condition,
     /// The leg where the margin is smallest (none for a stride without
     /// legs involved, which cannot happen for a 4-leg stride).
@@ -105,6 +116,7 @@ pub struct Check {
 }
 
 impl Check {
+    /// Whether the condition holds here: `margin >= -tolerance` ([`Condition::tolerance`]).
     pub fn holds(&self) -> bool {
         self.margin >= -self.condition.tolerance()
     }
@@ -153,6 +165,7 @@ pub struct Admissibility {
 }
 
 impl Admissibility {
+    /// Whether every condition holds: the orbit is a gait (MODEL.md §2).
     pub fn is_admissible(&self) -> bool {
         self.checks.iter().all(Check::holds)
     }

@@ -37,8 +37,11 @@ pub enum Constraint {
     Speed(f64),
     /// Pseudo-arclength: `tangent . (u - origin) = step`.
     Arclength {
+        /// Unit tangent of the branch at `origin` (22 numbers).
         tangent: DVector<f64>,
+        /// The orbit the step is taken from.
         origin: [f64; ORBIT_DIM],
+        /// Step length along the tangent (Euclidean, in the 22-number layout).
         step: f64,
     },
 }
@@ -66,20 +69,32 @@ impl Constraint {
 /// Why a correction failed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum CorrectError {
+    /// No damped step (the Newton step halved up to 5 times) lowered the merit
+    /// max |residual, constraint| at step `iterations`; `residual` is the merit before it.
     #[error("diverged after {iterations} iterations (max |residual| {residual:.3e})")]
     Diverged { iterations: usize, residual: f64 },
+    /// [`Corrector::max_iterations`] steps (`iterations`) did not reach the tolerance;
+    /// `residual` is the merit after the last.
     #[error("did not converge in {iterations} iterations (max |residual| {residual:.3e})")]
     NotConverged { iterations: usize, residual: f64 },
+    /// The least-squares system was numerically singular at step `iterations` (0-based):
+    /// `ratio`, its smallest kept singular value relative to the largest, was below 1e-14.
     #[error("singular Jacobian after {iterations} iterations (smallest relative singular value {ratio:.3e})")]
     Singular { iterations: usize, ratio: f64 },
+    /// The event pattern broke: a step moved a leg's stance across the section t = 0 (with
+    /// [`Corrector::hold_pattern`]), the period became <= 0, or an event time left (-T, 2T).
     #[error("event order broken: {0}")]
     EventOrder(String),
+    /// The stride reached a stance state without meaning: a hip at or below the ground, or a
+    /// stance leg nearly horizontal.
     #[error("leg length non-physical: {0}")]
     NonPhysical(String),
     /// The corrector converged on a periodic orbit that is not a gait
     /// (MODEL.md §2); the orbit and the worst failing condition.
     #[error("the periodic orbit it converged on is not an admissible gait: {check}")]
     Inadmissible { orbit: Box<OrbitVector>, check: Check },
+    /// The stride could not be evaluated otherwise (the integration failed, a non-finite
+    /// number).
     #[error("stride failed: {0}")]
     Stride(StrideError),
 }
@@ -97,7 +112,10 @@ impl From<StrideError> for CorrectError {
 /// A corrected orbit.
 #[derive(Clone, Debug)]
 pub struct Corrected {
+    /// The periodic orbit the correction converged on; it meets the constraint.
     pub orbit: OrbitVector,
+    /// Its largest |residual| over the 22: at most [`Corrector::tolerance`] when the
+    /// correction converged on it.
     pub max_abs_residual: f64,
     /// Newton steps taken.
     pub iterations: usize,
@@ -109,6 +127,8 @@ pub struct Corrected {
 /// Settings of the corrector.
 #[derive(Clone, Debug)]
 pub struct Corrector {
+    /// The integrator the stride and its Jacobian are computed with (default: DOP853 at
+    /// 1e-12).
     pub solver: Dop853,
     /// Target max |residual| (default 1e-10).
     pub tolerance: f64,
@@ -158,6 +178,8 @@ fn stance_across_zero(u: &[f64; ORBIT_DIM]) -> Option<[bool; 4]> {
 }
 
 impl Corrector {
+    /// This corrector searching in the span of `basis` (orthonormal columns, 22 x m, e.g.
+    /// [`Subspace::basis`](crate::gait::Subspace::basis)), or in the full space with `None`.
     pub fn with_basis(mut self, basis: Option<DMatrix<f64>>) -> Self {
         self.basis = basis;
         self

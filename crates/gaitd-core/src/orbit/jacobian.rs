@@ -31,9 +31,15 @@ use super::stride::{check_stance, event_schedule, initial_state, residual_with, 
 /// (22 x m), the mean forward displacement `x(T)`, and integrator counts.
 #[derive(Clone, Debug)]
 pub struct Linearization {
+    /// The 22 residuals at the orbit, in the layout's order.
     pub residual: DVector<f64>,
+    /// `J E`: the exact Jacobian of the residuals along the basis columns (22 x m; the full
+    /// 22 x 22 with `E = I`).
     pub jacobian: DMatrix<f64>,
+    /// `x(T)`: the forward distance the stride travels, in l0 (`x(T) / T` is the mean forward
+    /// speed).
     pub final_x: f64,
+    /// The integrator's work for this evaluation.
     pub stats: Stats,
 }
 

@@ -12,15 +12,22 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Number of unknowns of an orbit, and of its residuals: 22.
 pub const ORBIT_DIM: usize = 22;
 /// Number of periodic states (everything but x).
 pub const PERIODIC_DIM: usize = 13;
 
+/// Index of `dx`, the apex forward speed: the orbit's speed.
 pub const DX: usize = 0;
+/// Index of `y`, the COM height at the apex.
 pub const Y: usize = 1;
+/// Index of `dy` at the apex (0 on an orbit: the section).
 pub const DY: usize = 2;
+/// Index of `phi`, the torso pitch at the apex.
 pub const PHI: usize = 3;
+/// Index of `dphi`, the pitch rate at the apex (its sign: gathered or extended).
 pub const DPHI: usize = 4;
+/// Index of the period `T`, the last number.
 pub const PERIOD: usize = 21;
 
 /// Index of leg `leg`'s angle.
@@ -76,9 +83,12 @@ impl OrbitVector {
     pub fn speed(&self) -> f64 {
         self.0[DX]
     }
+    /// The stride period T, in sqrt(l0/g).
     pub fn period(&self) -> f64 {
         self.0[PERIOD]
     }
+    /// The pitch rate dphi at the apex, in rad per sqrt(l0/g): > 0 labels the gait gathered,
+    /// < 0 extended ([`crate::gait::classify`]).
     pub fn pitch_rate(&self) -> f64 {
         self.0[DPHI]
     }

@@ -16,20 +16,30 @@ use super::layout::{self, ORBIT_DIM, PERIODIC_DIM};
 /// Why a stride could not be evaluated.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum StrideError {
+    /// The period T (the number carried) is not > 0.
     #[error("period T = {0} must be finite and > 0")]
     BadPeriod(f64),
+    /// An event time (`name`, e.g. `"t_BL_TD"`, = `value`) lies outside (-T, 2T): one shift
+    /// by T cannot wrap it into [0, T].
     #[error("event time {name} = {value} is outside (-T, 2T) and cannot be wrapped into the stride")]
     EventOutOfRange { name: &'static str, value: f64 },
+    /// The orbit number `name` (its layout name) is NaN or infinite (`value`).
     #[error("orbit value {name} = {value} is not finite")]
     NonFinite { name: &'static str, value: f64 },
+    /// A stance leg reached a state where its geometry has no meaning: its hip at or below
+    /// the ground, or the leg nearly horizontal (`cos theta <= 0.05`).
     #[error(
         "leg {leg} became non-physical in stance (hip height {hip_height:.3e}, leg angle {theta:.3} rad from vertical)"
     )]
     NonPhysicalStance {
+        /// The leg's name, e.g. `"BL"`.
         leg: &'static str,
+        /// Its hip height `y_h` there, in l0.
         hip_height: f64,
+        /// Its angle from the vertical `theta = alpha + phi` there, in rad.
         theta: f64,
     },
+    /// The integrator failed on a piece of the stride.
     #[error("integration failed: {0}")]
     Integration(#[from] IntegrateError),
 }
@@ -37,14 +47,18 @@ pub enum StrideError {
 /// Touchdown or liftoff.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub enum EventKind {
+    /// The foot reaches the ground: the leg enters stance.
     Touchdown,
+    /// The foot leaves the ground: the leg enters flight.
     Liftoff,
 }
 
 /// One event of a stride, in time order.
 #[derive(Clone, Copy, Debug)]
 pub struct Event<S> {
+    /// The leg's number ([`Leg::index`](crate::model::Leg::index)).
     pub leg: usize,
+    /// Whether the leg touches down or lifts off.
     pub kind: EventKind,
     /// Wrapped time in [0, T].
     pub time: S,
@@ -202,9 +216,14 @@ pub fn max_abs(values: &[f64]) -> f64 {
 /// One piece of a simulated stride with its dense output.
 #[derive(Clone, Debug)]
 pub struct Piece {
+    /// The legs on the ground throughout the piece.
     pub contact: Contact,
+    /// Stride time at the start of the piece, in sqrt(l0/g): 0 or an event's time.
     pub t0: f64,
+    /// Stride time at its end: the next event's time, or T.
     pub t1: f64,
+    /// Its accepted integration steps with their dense output, in time order (none for a
+    /// zero-length piece between simultaneous events).
     pub steps: Vec<DenseStep<STATE_DIM>>,
     /// The state at `t1`, before the resets of the event there (the
     /// pieces of a stride end at its events, in time order, then at T).
@@ -214,8 +233,11 @@ pub struct Piece {
 /// A stride simulated on `f64` with dense output of every piece.
 #[derive(Clone, Debug)]
 pub struct StrideRecord {
+    /// The 22 residuals of the orbit (MODEL.md §2).
     pub residual: [f64; ORBIT_DIM],
+    /// The 14 states at t = T, after the last piece (`x` is the distance the stride travels).
     pub final_state: [f64; STATE_DIM],
+    /// The pieces, in time order, from 0 to T.
     pub pieces: Vec<Piece>,
 }
 
