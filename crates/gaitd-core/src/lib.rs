@@ -21,6 +21,7 @@
 //! - [`locus`]: a bifurcation point followed over a model parameter;
 //! - [`robot`], [`trajectory`]: SI units and sampled reference trajectories.
 
+#![warn(missing_docs)]
 pub mod atlas;
 pub mod bifurcation;
 pub mod continuation;
