@@ -316,8 +316,11 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 Some(units) => check_speed_m_per_s(speed, units)?,
                 None => check_speed(speed, SOLVE_SPEED_RANGE)?,
             };
+            // The targeted atlas of the gait: the whole atlas's answer,
+            // without the branches that cannot hold the gait.
             let options = AtlasOptions {
                 max_speed: gaitd_core::speed_window(speed),
+                scope: gaitd_core::scope_of(gait),
                 ..AtlasOptions::default()
             };
             let atlas = compute_with_progress(&model, &options)?;

@@ -157,16 +157,33 @@ pub fn scan(
     speed_tolerance: f64,
     stop: &dyn Fn() -> bool,
 ) -> Vec<Located> {
-    let end = points.len().saturating_sub(if joined_at_end { 2 } else { 1 });
-    scan_for(
+    scan_among(
         model,
         subspace,
         points,
         &Breaking::candidates(subspace),
-        1..end,
+        joined_at_end,
         speed_tolerance,
         stop,
     )
+}
+
+/// [`scan`] for the given `breakings` only (a subset of the candidates
+/// of `subspace`; none: nothing is evaluated).
+pub fn scan_among(
+    model: &Model,
+    subspace: Subspace,
+    points: &[Point],
+    breakings: &[Breaking],
+    joined_at_end: bool,
+    speed_tolerance: f64,
+    stop: &dyn Fn() -> bool,
+) -> Vec<Located> {
+    if breakings.is_empty() {
+        return Vec::new();
+    }
+    let end = points.len().saturating_sub(if joined_at_end { 2 } else { 1 });
+    scan_for(model, subspace, points, breakings, 1..end, speed_tolerance, stop)
 }
 
 /// Scans the pairs `(k, k + 1)` for `k` in `pairs` of a branch for sign

@@ -44,9 +44,18 @@ pub fn speed_window(speed: f64) -> f64 {
     (speed + 1.0).clamp(AtlasOptions::default().max_speed, SOLVE_SPEED_RANGE.1)
 }
 
+/// The targeted atlas that answers for `gait` ([`AtlasOptions::scope`]):
+/// only the branches of the gait's subspace and of those it contains.
+/// The answer is the whole atlas's (same orbits, same intervals), at a
+/// fraction of its cost: a bound does not wait for the gallops.
+pub fn scope_of(gait: Gait) -> Option<crate::gait::Subspace> {
+    Some(gait.scope()).filter(|s| *s != crate::gait::Subspace::Full)
+}
+
 /// The orbit of `gait` at apex speed `speed` exactly on the model of
-/// `params`: the most stable of [`atlas::Atlas::solve_all`] on the atlas
-/// computed to [`speed_window`]`(speed)`. `observer` sees the atlas's
+/// `params`: the most stable of [`atlas::Atlas::solve_all`] on the
+/// targeted atlas of the gait ([`scope_of`]) computed to
+/// [`speed_window`]`(speed)`. `observer` sees the atlas's
 /// progress and can cancel it.
 pub fn solve(params: &ModelParams, gait: Gait, speed: f64, observer: &dyn Observer) -> Result<Solution, Error> {
     let model = params.build()?;
@@ -56,6 +65,7 @@ pub fn solve(params: &ModelParams, gait: Gait, speed: f64, observer: &dyn Observ
     })?;
     let options = AtlasOptions {
         max_speed: speed_window(speed),
+        scope: scope_of(gait),
         ..AtlasOptions::default()
     };
     let atlas = atlas::compute(&model, &options, observer)?;

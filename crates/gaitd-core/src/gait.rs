@@ -49,6 +49,21 @@ impl Gait {
         Gait::GE,
     ];
 
+    /// The smallest continuation subspace whose branches hold this gait:
+    /// a gait's orbits synchronise the pairs it names, so they lie on
+    /// branches of this subspace or of one it contains (a targeted atlas,
+    /// [`crate::atlas::AtlasOptions::scope`], follows only those). Pronking
+    /// is held by the bounding subspace: off the centred model the
+    /// pronking branch is continued there.
+    pub fn scope(self) -> Subspace {
+        match self {
+            Gait::PF | Gait::BG | Gait::BE => Subspace::Bounding,
+            Gait::HG | Gait::HE => Subspace::FrontSync,
+            Gait::FG | Gait::FE => Subspace::HindSync,
+            Gait::GG | Gait::GE => Subspace::Full,
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Gait::PF => "PF",
@@ -370,6 +385,21 @@ impl Subspace {
         }
     }
 
+    /// Whether `other` lies inside this subspace (every constraint of this
+    /// one holds on `other`): the subspace lattice, Vertical < Pronking <
+    /// Bounding < FrontSync, HindSync < Full.
+    pub fn contains(self, other: Subspace) -> bool {
+        use Subspace::*;
+        match self {
+            Full => true,
+            FrontSync => matches!(other, Vertical | Pronking | Bounding | FrontSync),
+            HindSync => matches!(other, Vertical | Pronking | Bounding | HindSync),
+            Bounding => matches!(other, Vertical | Pronking | Bounding),
+            Pronking => matches!(other, Vertical | Pronking),
+            Vertical => other == Vertical,
+        }
+    }
+
     /// The leg swaps that map an orbit of this subspace to a different
     /// orbit of the same model: the left/right swaps (exact symmetries of
     /// every model, left and right legs being identical) that do not fix
@@ -473,6 +503,42 @@ impl Subspace {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `contains` is the inclusion of the spans of the bases.
+    #[test]
+    fn containment_is_the_inclusion_of_the_bases() {
+        use Subspace::*;
+        let all = [Vertical, Pronking, Bounding, FrontSync, HindSync, Full];
+        for outer in all {
+            let b = outer.basis();
+            for inner in all {
+                let c = inner.basis();
+                let off = (&c - &b * (b.transpose() * &c)).abs().max();
+                assert_eq!(
+                    outer.contains(inner),
+                    off < 1e-12,
+                    "{outer:?} contains {inner:?}: {off}"
+                );
+            }
+        }
+    }
+
+    /// A gait's subspace synchronises exactly the pairs the gait does.
+    #[test]
+    fn each_gait_scope_synchronises_the_pairs_of_the_gait() {
+        for gait in Gait::ALL {
+            let s = gait.scope();
+            let (hind, front) = match gait {
+                Gait::PF | Gait::BG | Gait::BE => (true, true),
+                Gait::HG | Gait::HE => (false, true),
+                Gait::FG | Gait::FE => (true, false),
+                Gait::GG | Gait::GE => (false, false),
+            };
+            assert!(s.contains(Subspace::Bounding), "{gait}");
+            assert_eq!(Subspace::HindSync.contains(s), hind, "{gait}");
+            assert_eq!(Subspace::FrontSync.contains(s), front, "{gait}");
+        }
+    }
 
     #[test]
     fn bases_are_orthonormal_with_expected_sizes() {

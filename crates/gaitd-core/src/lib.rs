@@ -38,7 +38,7 @@ pub mod seed;
 pub mod trajectory;
 
 pub use atlas::{Atlas, AtlasError, AtlasOptions, BranchOrbit, Solution, SolveError};
-pub use front::{solve, speed_window, Error};
+pub use front::{scope_of, solve, speed_window, Error};
 pub use gait::Gait;
 pub use model::{Model, ModelParams, ParameterError};
 pub use observe::{Observer, Progress, Silent};

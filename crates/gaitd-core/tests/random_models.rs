@@ -46,6 +46,8 @@ fn ten_random_models_get_an_orbit_or_a_clear_absence() {
         // Every orbit of the atlas is a gait (MODEL.md §2), a sample of
         // them refereed by an independent integrator.
         common::referee::assert_admissible(&model, &atlas, 25);
+        // The targeted atlases answer as this one does.
+        common::targeted::assert_targeted_matches(&model, &atlas, &[speed], &format!("case {case}"));
         let found = solved.is_ok();
         match solved {
             Ok(solution) => {

@@ -7,7 +7,13 @@ use super::images::*;
 use super::seeding::*;
 use super::*;
 
-pub(super) fn run_task(model: &Model, task: &Task, settings: &Settings, observer: &dyn Observer) -> TaskResult {
+pub(super) fn run_task(
+    model: &Model,
+    task: &Task,
+    settings: &Settings,
+    options: &AtlasOptions,
+    observer: &dyn Observer,
+) -> TaskResult {
     let trace = continue_branch(
         model,
         task.subspace,
@@ -20,7 +26,12 @@ pub(super) fn run_task(model: &Model, task: &Task, settings: &Settings, observer
     let mut points = Vec::new();
     if trace.stop != StopReason::Cancelled {
         let joined = matches!(trace.stop, StopReason::JoinedParent(_));
-        for located in bifurcation::scan(model, task.subspace, &trace.points, joined, 1e-5, &|| {
+        // Only the breakings into followed subspaces are located.
+        let breakings: Vec<Breaking> = Breaking::candidates(task.subspace)
+            .into_iter()
+            .filter(|b| options.follows(b.into))
+            .collect();
+        for located in bifurcation::scan_among(model, task.subspace, &trace.points, &breakings, joined, 1e-5, &|| {
             observer.cancelled()
         }) {
             let speed = located.orbit.speed();
@@ -50,10 +61,12 @@ pub(super) fn run_parallel(
     model: &Model,
     tasks: &[Task],
     settings: &Settings,
-    threads: usize,
+    options: &AtlasOptions,
     observer: &dyn Observer,
 ) -> Vec<TaskResult> {
-    parallel_map(tasks, threads, |task| run_task(model, task, settings, observer))
+    parallel_map(tasks, options.threads, |task| {
+        run_task(model, task, settings, options, observer)
+    })
 }
 
 /// The paper's letter for a bifurcation from a branch of gait `on` into
@@ -242,115 +255,128 @@ pub(super) fn grow_tree(
             current: format!("generation {} ({} branches)", generation + 1, tasks.len()),
             orbits: orbit_count,
         });
-        // Tasks that would walk a branch of an earlier generation again are
-        // dropped before running (their bifurcation point is linked to it).
-        tasks.retain(|task| match walked_before(&curves, task) {
-            Some(existing) => {
-                link_duplicate(&mut bifurcations, &branches, task, existing);
-                if task.group > 0 {
-                    roots.push((task.group, RootOutcome::Duplicate(existing)));
-                }
-                false
-            }
-            None => true,
-        });
-        let results = run_parallel(model, &tasks, &settings, options.threads, observer);
-        if observer.cancelled() {
-            return Err(AtlasError::Cancelled);
-        }
+        // The generation runs in waves of `threads` tasks, in task order.
+        // Before a wave, tasks that would walk a branch found so far are
+        // dropped without running (their bifurcation point is linked to
+        // it); after it, each task is checked again, in order, against
+        // the branches kept before it in its own wave. Tasks of one
+        // generation often walk one branch (several homotopy samples land
+        // on it, or two bifurcation points are its two ends: the
+        // galloping branch from F reaches G); they are walked once. Every
+        // task before a wave is settled, so what is kept, and every link,
+        // is what checking all of them in order gives, whatever the wave
+        // size.
+        let mut queue: std::collections::VecDeque<Task> = std::mem::take(&mut tasks).into();
         let mut next = Vec::new();
-        for (task, result) in tasks.iter().zip(results) {
-            if branches.len() >= MAX_BRANCHES {
-                break;
+        while !queue.is_empty() && branches.len() < MAX_BRANCHES {
+            let mut wave = Vec::new();
+            while wave.len() < options.threads.max(1) {
+                let Some(task) = queue.pop_front() else { break };
+                match walked_before(&curves, &task) {
+                    Some(existing) => {
+                        link_duplicate(&mut bifurcations, &branches, &task, existing);
+                        if task.group > 0 {
+                            roots.push((task.group, RootOutcome::Duplicate(existing)));
+                        }
+                    }
+                    None => wave.push(task),
+                }
             }
-            // Tasks of one generation can walk one branch: several homotopy
-            // samples land on it, or two bifurcation points are its two
-            // ends (the galloping branch from F reaches G). Keep the first.
-            if let Some(existing) = walked_before(&curves, task) {
-                link_duplicate(&mut bifurcations, &branches, task, existing);
+            let results = run_parallel(model, &wave, &settings, options, observer);
+            if observer.cancelled() {
+                return Err(AtlasError::Cancelled);
+            }
+            for (task, result) in wave.iter().zip(results) {
+                if branches.len() >= MAX_BRANCHES {
+                    break;
+                }
+                if let Some(existing) = walked_before(&curves, task) {
+                    link_duplicate(&mut bifurcations, &branches, task, existing);
+                    if task.group > 0 {
+                        roots.push((task.group, RootOutcome::Duplicate(existing)));
+                    }
+                    continue;
+                }
+                let id = branches.len();
                 if task.group > 0 {
-                    roots.push((task.group, RootOutcome::Duplicate(existing)));
+                    roots.push((task.group, RootOutcome::Branch(id)));
                 }
-                continue;
-            }
-            let id = branches.len();
-            if task.group > 0 {
-                roots.push((task.group, RootOutcome::Branch(id)));
-            }
-            let branch = branch_from(model, id, task, &result.trace, None);
-            orbit_count += branch.orbits.len();
-            let gait = branch.gait;
-            curves.push(Curve::of(&branch, task.group));
-            branches.push(branch);
-            // A pitchfork's second daughter is the mirror image of the
-            // first: add it right after the branch it mirrors.
-            if let (Some(bif), Some(parent_subspace)) = (task.from_bifurcation, task.parent_subspace) {
-                if let Some(swap) = (Breaking {
-                    from: parent_subspace,
-                    into: task.subspace,
-                })
-                .mirror()
-                {
-                    let mirror_id = branches.len();
-                    let mirror = mirror_branch(model, mirror_id, &branches[id], swap, branches[id].parent, Some(bif));
-                    orbit_count += mirror.orbits.len();
-                    curves.push(Curve::of(&mirror, 0));
-                    branches.push(mirror);
-                    bifurcations[bif].daughters.push(mirror_id);
+                let branch = branch_from(model, id, task, &result.trace, None);
+                orbit_count += branch.orbits.len();
+                let gait = branch.gait;
+                curves.push(Curve::of(&branch, task.group));
+                branches.push(branch);
+                // A pitchfork's second daughter is the mirror image of the
+                // first: add it right after the branch it mirrors.
+                if let (Some(bif), Some(parent_subspace)) = (task.from_bifurcation, task.parent_subspace) {
+                    if let Some(swap) = (Breaking {
+                        from: parent_subspace,
+                        into: task.subspace,
+                    })
+                    .mirror()
+                    {
+                        let mirror_id = branches.len();
+                        let mirror =
+                            mirror_branch(model, mirror_id, &branches[id], swap, branches[id].parent, Some(bif));
+                        orbit_count += mirror.orbits.len();
+                        curves.push(Curve::of(&mirror, 0));
+                        branches.push(mirror);
+                        bifurcations[bif].daughters.push(mirror_id);
+                    }
+                    bifurcations[bif].daughters.push(id);
                 }
-                bifurcations[bif].daughters.push(id);
-            }
-            for (located, daughter) in result.points {
-                let bif_id = bifurcations.len();
-                let base = paper_label(gait, located.breaking.into)
-                    .map(str::to_string)
-                    .unwrap_or_else(|| format!("X{bif_id}"));
-                let repeats = bifurcations
-                    .iter()
-                    .filter(|b: &&Bifurcation| b.label.starts_with(&base))
-                    .count();
-                let label = if repeats == 0 {
-                    base
-                } else {
-                    format!("{base}{}", repeats + 1)
-                };
-                bifurcations.push(Bifurcation {
-                    id: bif_id,
-                    label,
-                    speed: located.orbit.speed(),
-                    on_branch: id,
-                    into: located.breaking.into,
-                    daughters: Vec::new(),
-                    orbit: located.orbit,
-                });
-                let Some((first, direction)) = daughter else { continue };
-                let mut signs = vec![1.0];
-                if located.breaking.mirror().is_none() {
-                    signs.push(-1.0);
-                }
-                for sign in signs {
-                    let start = if sign > 0.0 {
-                        Some(first)
+                for (located, daughter) in result.points {
+                    let bif_id = bifurcations.len();
+                    let base = paper_label(gait, located.breaking.into)
+                        .map(str::to_string)
+                        .unwrap_or_else(|| format!("X{bif_id}"));
+                    let repeats = bifurcations
+                        .iter()
+                        .filter(|b: &&Bifurcation| b.label.starts_with(&base))
+                        .count();
+                    let label = if repeats == 0 {
+                        base
                     } else {
-                        bifurcation::first_daughter_orbit(
-                            model,
-                            located.breaking,
-                            &located.orbit,
-                            &(-&direction),
-                            &bifurcation::DAUGHTER_STEPS,
-                        )
+                        format!("{base}{}", repeats + 1)
                     };
-                    if let Some(start) = start {
-                        next.push(Task {
-                            subspace: located.breaking.into,
-                            start,
-                            direction: &direction * sign,
-                            parent_subspace: Some(located.breaking.from),
-                            parent_branch: Some(id),
-                            from_bifurcation: Some(bif_id),
-                            origin: Some(located.orbit),
-                            group: 0,
-                        });
+                    bifurcations.push(Bifurcation {
+                        id: bif_id,
+                        label,
+                        speed: located.orbit.speed(),
+                        on_branch: id,
+                        into: located.breaking.into,
+                        daughters: Vec::new(),
+                        orbit: located.orbit,
+                    });
+                    let Some((first, direction)) = daughter else { continue };
+                    let mut signs = vec![1.0];
+                    if located.breaking.mirror().is_none() {
+                        signs.push(-1.0);
+                    }
+                    for sign in signs {
+                        let start = if sign > 0.0 {
+                            Some(first)
+                        } else {
+                            bifurcation::first_daughter_orbit(
+                                model,
+                                located.breaking,
+                                &located.orbit,
+                                &(-&direction),
+                                &bifurcation::DAUGHTER_STEPS,
+                            )
+                        };
+                        if let Some(start) = start {
+                            next.push(Task {
+                                subspace: located.breaking.into,
+                                start,
+                                direction: &direction * sign,
+                                parent_subspace: Some(located.breaking.from),
+                                parent_branch: Some(id),
+                                from_bifurcation: Some(bif_id),
+                                origin: Some(located.orbit),
+                                group: 0,
+                            });
+                        }
                     }
                 }
             }

@@ -44,6 +44,12 @@ pub struct AtlasOptions {
     pub max_speed: f64,
     /// Worker threads for branches of one generation (default: all cores).
     pub threads: usize,
+    /// A targeted atlas: only branches inside this subspace are followed,
+    /// and only the bifurcation points that lead into it are located (for
+    /// a gait, [`Gait::scope`]). Every gait that lives inside the
+    /// scope gets the same orbits and intervals as in the whole atlas, at
+    /// a fraction of the cost. `None` (default): every branch.
+    pub scope: Option<Subspace>,
 }
 
 impl Default for AtlasOptions {
@@ -52,11 +58,17 @@ impl Default for AtlasOptions {
             min_speed: 0.0,
             max_speed: 10.0,
             threads: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+            scope: None,
         }
     }
 }
 
 impl AtlasOptions {
+    /// Whether branches in `subspace` are followed under [`Self::scope`].
+    pub fn follows(&self, subspace: Subspace) -> bool {
+        self.scope.map_or(true, |scope| scope.contains(subspace))
+    }
+
     /// Checks the speed window.
     pub fn validate(&self) -> Result<(), String> {
         if !self.min_speed.is_finite() || !self.max_speed.is_finite() {

@@ -15,12 +15,17 @@ impl Atlas {
             .collect()
     }
 
-    /// The speed intervals (merged, ascending) where `gait` exists.
+    /// The speed intervals (merged, ascending) where `gait` exists: the
+    /// runs of consecutive orbits of the gait along each branch. A
+    /// daughter's first orbit is its bifurcation point, an orbit of the
+    /// parent branch (of the parent's gait): it counts there, not as a
+    /// run of one orbit on the daughter.
     pub fn intervals(&self, gait: Gait) -> Vec<(f64, f64)> {
         let mut raw = Vec::new();
         for branch in &self.branches {
             let mut run: Option<(f64, f64)> = None;
-            for o in &branch.orbits {
+            let own = usize::from(branch.from_bifurcation.is_some());
+            for o in &branch.orbits[own.min(branch.orbits.len())..] {
                 if o.gait == gait {
                     run = Some(match run {
                         None => (o.speed, o.speed),

@@ -120,6 +120,9 @@ pub(super) fn homotopy_tasks(
         } else {
             branch.subspace
         };
+        if !options.follows(subspace) {
+            continue;
+        }
         let n = branch.orbits.len();
         let picks = if branch.gait == Gait::PF { 8 } else { 3 };
         for k in 0..picks {
