@@ -15,10 +15,14 @@ impl Atlas {
             .collect()
     }
 
-    /// The speed intervals (merged, ascending) where `gait` exists.
+    /// The speed intervals (merged, ascending) where `gait` exists: the
+    /// runs of consecutive orbits of the gait along each branch. A
+    /// daughter's first orbit is its bifurcation point, an orbit of the
+    /// parent branch (of the parent's gait): it counts there, not as a
+    /// run of one orbit on the daughter.
     ///
-    /// Each run of consecutive orbits of `gait` along a branch gives the interval from its
-    /// lowest to its highest apex speed; intervals of all branches that overlap (to 1e-9) are
+    /// Each run gives the interval from its lowest to its highest apex
+    /// speed; intervals of all branches that overlap (to 1e-9) are
     /// merged. Speeds are apex `dx`, in sqrt(g l0); empty if the atlas has no orbit of the
     /// gait.
     ///
@@ -44,7 +48,8 @@ impl Atlas {
         let mut raw = Vec::new();
         for branch in &self.branches {
             let mut run: Option<(f64, f64)> = None;
-            for o in &branch.orbits {
+            let own = usize::from(branch.from_bifurcation.is_some());
+            for o in &branch.orbits[own.min(branch.orbits.len())..] {
                 if o.gait == gait {
                     run = Some(match run {
                         None => (o.speed, o.speed),
