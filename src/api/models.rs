@@ -97,7 +97,7 @@ async fn show(
 
 /// Public branch ids by atlas index.
 pub(super) fn branch_ids(rows: &[BranchRow]) -> HashMap<usize, i64> {
-    rows.iter().map(|b| (b.index, b.id)).collect()
+    rows.iter().map(|b| (b.branch.id, b.id)).collect()
 }
 
 /// The JSON of a branch without its orbits.
@@ -106,17 +106,17 @@ pub(super) fn branch_summary(b: &BranchRow, ids: &HashMap<usize, i64>) -> Value 
     json!({
         "id": b.id,
         "model_id": b.model_id,
-        "index": b.index,
-        "gait": b.gait,
-        "gaits": b.gaits,
-        "subspace": b.subspace,
-        "parent": id_of(b.parent),
-        "from_bifurcation_index": b.from_bifurcation,
-        "mirror_of": id_of(b.mirror_of),
-        "permutation": b.permutation,
-        "speed_min": b.speed_min,
-        "speed_max": b.speed_max,
-        "stop_reason": b.stop_reason,
+        "index": b.branch.id,
+        "gait": b.branch.gait,
+        "gaits": b.branch.gaits,
+        "subspace": b.branch.subspace,
+        "parent": id_of(b.branch.parent),
+        "from_bifurcation_index": b.branch.from_bifurcation,
+        "mirror_of": id_of(b.branch.mirror_of),
+        "permutation": b.branch.permutation,
+        "speed_min": b.branch.speed_min,
+        "speed_max": b.branch.speed_max,
+        "stop_reason": b.branch.stop_reason,
         "orbit_count": b.orbit_count,
         "links": { "self": links::branch(b.id), "model": links::model(&b.model_id) },
     })

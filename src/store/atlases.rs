@@ -2,27 +2,17 @@
 //! the branch orbits of `orbits`, written and read in one piece.
 
 use super::codec::*;
-use super::orbits::{insert_orbit, orbit_from_row, ORBIT_SELECT};
+use super::orbits::{fetch_orbits, insert_orbit, ORBIT_SELECT};
 use super::*;
 
-/// A row of `branches`, with the number of its orbits.
+/// A row of `branches`, with the number of its orbits: the atlas's
+/// [`Branch`] without its orbits (read them with [`Store::branch_orbits`]).
 #[derive(Clone, Debug)]
 pub struct BranchRow {
     pub id: i64,
     pub model_id: String,
-    pub index: usize,
-    pub gait: Gait,
-    /// Every gait along the branch, in order of appearance.
-    pub gaits: Vec<Gait>,
-    pub subspace: Subspace,
-    pub parent: Option<usize>,
-    pub from_bifurcation: Option<usize>,
-    pub mirror_of: Option<usize>,
-    /// The leg swap that maps the branch to `mirror_of`.
-    pub permutation: Option<Permutation>,
-    pub speed_min: f64,
-    pub speed_max: f64,
-    pub stop_reason: StopReason,
+    /// The branch; `orbits` is empty.
+    pub branch: Branch,
     pub orbit_count: i64,
 }
 
@@ -39,27 +29,86 @@ pub(super) const BRANCH_SELECT: &str =
      b.mirror_of_idx, b.permutation, b.speed_min, b.speed_max, b.stop_reason, \
      (SELECT COUNT(*) FROM orbits o WHERE o.branch_id = b.id AND o.solved = 0) AS orbit_count FROM branches b";
 
-pub(super) fn branch_from_row(row: &SqliteRow) -> Result<BranchRow, StoreError> {
-    let t = "branches";
-    Ok(BranchRow {
-        id: row.try_get("id")?,
-        model_id: row.try_get("model_id")?,
-        index: row.try_get::<i64, _>("idx")? as usize,
-        gait: parse_gait(t, &row.try_get::<String, _>("gait")?)?,
-        gaits: parse_json(t, &row.try_get::<String, _>("gaits")?)?,
-        subspace: parse_subspace(t, &row.try_get::<String, _>("subspace")?)?,
-        parent: opt_usize(row.try_get("parent_idx")?),
-        from_bifurcation: opt_usize(row.try_get("from_bifurcation")?),
-        mirror_of: opt_usize(row.try_get("mirror_of_idx")?),
-        permutation: row
-            .try_get::<Option<String>, _>("permutation")?
-            .map(|text| parse_json(t, &text))
-            .transpose()?,
-        speed_min: row.try_get("speed_min")?,
-        speed_max: row.try_get("speed_max")?,
-        stop_reason: parse_json(t, &row.try_get::<String, _>("stop_reason")?)?,
-        orbit_count: row.try_get("orbit_count")?,
-    })
+/// A row of [`BRANCH_SELECT`] as its columns decode.
+#[derive(sqlx::FromRow)]
+struct BranchRecord {
+    id: i64,
+    model_id: String,
+    idx: i64,
+    gait: String,
+    gaits: Json<Vec<Gait>>,
+    subspace: String,
+    parent_idx: Option<i64>,
+    from_bifurcation: Option<i64>,
+    mirror_of_idx: Option<i64>,
+    permutation: Option<Json<Permutation>>,
+    speed_min: f64,
+    speed_max: f64,
+    stop_reason: Json<StopReason>,
+    orbit_count: i64,
+}
+
+impl TryFrom<BranchRecord> for BranchRow {
+    type Error = StoreError;
+
+    fn try_from(r: BranchRecord) -> Result<Self, StoreError> {
+        let t = "branches";
+        Ok(BranchRow {
+            id: r.id,
+            model_id: r.model_id,
+            branch: Branch {
+                id: r.idx as usize,
+                gait: parse_gait(t, &r.gait)?,
+                gaits: r.gaits.0,
+                subspace: parse_subspace(t, &r.subspace)?,
+                parent: opt_usize(r.parent_idx),
+                from_bifurcation: opt_usize(r.from_bifurcation),
+                mirror_of: opt_usize(r.mirror_of_idx),
+                permutation: r.permutation.map(|p| p.0),
+                speed_min: r.speed_min,
+                speed_max: r.speed_max,
+                stop_reason: r.stop_reason.0,
+                orbits: Vec::new(),
+            },
+            orbit_count: r.orbit_count,
+        })
+    }
+}
+
+/// A row of `bifurcations` as its columns decode.
+#[derive(sqlx::FromRow)]
+struct BifurcationRecord {
+    id: i64,
+    model_id: String,
+    idx: i64,
+    label: String,
+    speed: f64,
+    on_branch_idx: i64,
+    into_subspace: String,
+    daughters: Json<Vec<usize>>,
+    /// 22 little-endian `f64`.
+    orbit: Vec<u8>,
+}
+
+impl TryFrom<BifurcationRecord> for BifurcationRow {
+    type Error = StoreError;
+
+    fn try_from(r: BifurcationRecord) -> Result<Self, StoreError> {
+        let t = "bifurcations";
+        Ok(BifurcationRow {
+            id: r.id,
+            model_id: r.model_id,
+            bifurcation: Bifurcation {
+                id: r.idx as usize,
+                label: r.label,
+                speed: r.speed,
+                on_branch: r.on_branch_idx as usize,
+                into: parse_subspace(t, &r.into_subspace)?,
+                daughters: r.daughters.0,
+                orbit: blob_to_orbit(t, &r.orbit)?,
+            },
+        })
+    }
 }
 
 impl Store {
@@ -80,7 +129,7 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         for branch in &atlas.branches {
-            let branch_id: i64 = sqlx::query(
+            let branch_id: i64 = sqlx::query_scalar(
                 "INSERT INTO branches (model_id, idx, gait, gaits, subspace, parent_idx, from_bifurcation, mirror_of_idx, \
                  permutation, speed_min, speed_max, stop_reason) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
             )
@@ -97,8 +146,7 @@ impl Store {
             .bind(branch.speed_max)
             .bind(to_json(&branch.stop_reason))
             .fetch_one(&mut *tx)
-            .await?
-            .try_get("id")?;
+            .await?;
             for (seq, orbit) in branch.orbits.iter().enumerate() {
                 insert_orbit(&mut tx, model_id, Some(branch_id), Some(seq as i64), None, 0, orbit).await?;
             }
@@ -142,20 +190,7 @@ impl Store {
         let mut branches = Vec::with_capacity(rows.len());
         for row in rows {
             let orbits = self.branch_orbits(row.id).await?.into_iter().map(|o| o.orbit).collect();
-            branches.push(Branch {
-                id: row.index,
-                gait: row.gait,
-                gaits: row.gaits,
-                subspace: row.subspace,
-                parent: row.parent,
-                from_bifurcation: row.from_bifurcation,
-                mirror_of: row.mirror_of,
-                permutation: row.permutation,
-                speed_min: row.speed_min,
-                speed_max: row.speed_max,
-                stop_reason: row.stop_reason,
-                orbits,
-            });
+            branches.push(Branch { orbits, ..row.branch });
         }
         let bifurcations = self
             .bifurcations(model_id)
@@ -172,67 +207,51 @@ impl Store {
 
     /// The branches of a model, in atlas order.
     pub async fn branches(&self, model_id: &str) -> Result<Vec<BranchRow>, StoreError> {
-        let rows = sqlx::query(&format!("{BRANCH_SELECT} WHERE b.model_id = ? ORDER BY b.idx"))
+        sqlx::query_as::<_, BranchRecord>(&format!("{BRANCH_SELECT} WHERE b.model_id = ? ORDER BY b.idx"))
             .bind(model_id)
             .fetch_all(&self.pool)
-            .await?;
-        rows.iter().map(branch_from_row).collect()
+            .await?
+            .into_iter()
+            .map(BranchRow::try_from)
+            .collect()
     }
 
     pub async fn branch(&self, id: i64) -> Result<Option<BranchRow>, StoreError> {
-        let row = sqlx::query(&format!("{BRANCH_SELECT} WHERE b.id = ?"))
+        sqlx::query_as::<_, BranchRecord>(&format!("{BRANCH_SELECT} WHERE b.id = ?"))
             .bind(id)
             .fetch_optional(&self.pool)
-            .await?;
-        row.as_ref().map(branch_from_row).transpose()
+            .await?
+            .map(BranchRow::try_from)
+            .transpose()
     }
 
     /// The public id of branch `index` of a model's atlas.
     pub async fn branch_id(&self, model_id: &str, index: usize) -> Result<Option<i64>, StoreError> {
-        let row = sqlx::query("SELECT id FROM branches WHERE model_id = ? AND idx = ?")
-            .bind(model_id)
-            .bind(index as i64)
-            .fetch_optional(&self.pool)
-            .await?;
-        Ok(row.map(|r| r.try_get("id")).transpose()?)
+        Ok(
+            sqlx::query_scalar("SELECT id FROM branches WHERE model_id = ? AND idx = ?")
+                .bind(model_id)
+                .bind(index as i64)
+                .fetch_optional(&self.pool)
+                .await?,
+        )
     }
 
     /// The atlas orbits of a branch, in continuation order.
     pub async fn branch_orbits(&self, branch_id: i64) -> Result<Vec<OrbitRow>, StoreError> {
-        let rows = sqlx::query(&format!(
-            "{ORBIT_SELECT} WHERE branch_id = ? AND solved = 0 ORDER BY seq"
-        ))
-        .bind(branch_id)
-        .fetch_all(&self.pool)
-        .await?;
-        rows.iter().map(orbit_from_row).collect()
+        let sql = format!("{ORBIT_SELECT} WHERE branch_id = ? AND solved = 0 ORDER BY seq");
+        fetch_orbits(sqlx::query_as(&sql).bind(branch_id), &self.pool).await
     }
 
     pub async fn bifurcations(&self, model_id: &str) -> Result<Vec<BifurcationRow>, StoreError> {
-        let rows = sqlx::query(
+        sqlx::query_as::<_, BifurcationRecord>(
             "SELECT id, model_id, idx, label, speed, on_branch_idx, into_subspace, daughters, orbit \
              FROM bifurcations WHERE model_id = ? ORDER BY idx",
         )
         .bind(model_id)
         .fetch_all(&self.pool)
-        .await?;
-        rows.iter()
-            .map(|row| {
-                let t = "bifurcations";
-                Ok(BifurcationRow {
-                    id: row.try_get("id")?,
-                    model_id: row.try_get("model_id")?,
-                    bifurcation: Bifurcation {
-                        id: row.try_get::<i64, _>("idx")? as usize,
-                        label: row.try_get("label")?,
-                        speed: row.try_get("speed")?,
-                        on_branch: row.try_get::<i64, _>("on_branch_idx")? as usize,
-                        into: parse_subspace(t, &row.try_get::<String, _>("into_subspace")?)?,
-                        daughters: parse_json(t, &row.try_get::<String, _>("daughters")?)?,
-                        orbit: blob_to_orbit(t, &row.try_get::<Vec<u8>, _>("orbit")?)?,
-                    },
-                })
-            })
-            .collect()
+        .await?
+        .into_iter()
+        .map(BifurcationRow::try_from)
+        .collect()
     }
 }

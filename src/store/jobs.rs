@@ -26,59 +26,63 @@ pub(super) const JOB_SELECT: &str =
     "SELECT id, model_id, kind, gait, speed, locus, status, progress, result_orbit, result_locus, error, \
      attempts, created_at, updated_at FROM jobs";
 
-pub(super) fn job_from_row(row: &SqliteRow) -> Result<JobRow, StoreError> {
-    let t = "jobs";
-    let kind: String = row.try_get("kind")?;
-    let (work, result) = match kind.as_str() {
-        "gait" => {
-            let gait = row
-                .try_get::<Option<String>, _>("gait")?
-                .ok_or_else(|| corrupt(t, "a gait job without a gait"))?;
-            let speed = row
-                .try_get::<Option<f64>, _>("speed")?
-                .ok_or_else(|| corrupt(t, "a gait job without a speed"))?;
-            (
-                Work::Gait {
-                    gait: parse_gait(t, &gait)?,
-                    speed,
-                },
-                row.try_get("result_orbit")?,
-            )
-        }
-        "locus" => {
-            let locus = row
-                .try_get::<Option<String>, _>("locus")?
-                .ok_or_else(|| corrupt(t, "a locus job without its request"))?;
-            (
-                Work::Locus {
-                    locus: parse_json(t, &locus)?,
-                },
-                row.try_get("result_locus")?,
-            )
-        }
-        other => return Err(corrupt(t, format!("kind `{other}`"))),
-    };
-    Ok(JobRow {
-        id: row.try_get("id")?,
-        model_id: row.try_get("model_id")?,
-        work,
-        status: {
-            let status: String = row.try_get("status")?;
-            JobStatus::parse(&status).ok_or_else(|| corrupt(t, format!("status `{status}`")))?
-        },
-        progress: row
-            .try_get::<Option<String>, _>("progress")?
-            .map(|p| parse_json(t, &p))
-            .transpose()?,
-        result,
-        error: row
-            .try_get::<Option<String>, _>("error")?
-            .map(|text| failure_from_json(&text))
-            .transpose()?,
-        attempts: row.try_get("attempts")?,
-        created_at: row.try_get("created_at")?,
-        updated_at: row.try_get("updated_at")?,
-    })
+/// A row of `jobs` as its columns decode; [`JobRow`] is what it means.
+#[derive(sqlx::FromRow)]
+pub(super) struct JobRecord {
+    id: String,
+    model_id: String,
+    kind: String,
+    gait: Option<String>,
+    speed: Option<f64>,
+    locus: Option<Json<LocusSpec>>,
+    status: String,
+    progress: Option<Json<Progress>>,
+    result_orbit: Option<i64>,
+    result_locus: Option<i64>,
+    /// A [`JobFailure`], or a problem document in older rows
+    /// ([`failure_from_json`]).
+    error: Option<String>,
+    attempts: i64,
+    created_at: String,
+    updated_at: String,
+}
+
+impl TryFrom<JobRecord> for JobRow {
+    type Error = StoreError;
+
+    fn try_from(r: JobRecord) -> Result<Self, StoreError> {
+        let t = "jobs";
+        let (work, result) = match r.kind.as_str() {
+            "gait" => {
+                let gait = r.gait.ok_or_else(|| corrupt(t, "a gait job without a gait"))?;
+                let speed = r.speed.ok_or_else(|| corrupt(t, "a gait job without a speed"))?;
+                (
+                    Work::Gait {
+                        gait: parse_gait(t, &gait)?,
+                        speed,
+                    },
+                    r.result_orbit,
+                )
+            }
+            "locus" => {
+                let Json(locus) = r.locus.ok_or_else(|| corrupt(t, "a locus job without its request"))?;
+                (Work::Locus { locus }, r.result_locus)
+            }
+            other => return Err(corrupt(t, format!("kind `{other}`"))),
+        };
+        Ok(JobRow {
+            id: r.id,
+            model_id: r.model_id,
+            work,
+            status: JobStatus::parse(&r.status).ok_or_else(|| corrupt(t, format!("status `{}`", r.status)))?,
+            progress: r.progress.map(|Json(p)| p),
+            result,
+            error: r.error.as_deref().map(failure_from_json).transpose()?,
+            attempts: r.attempts,
+            created_at: r.created_at,
+            updated_at: r.updated_at,
+        })
+    }
 }
 
 /// A job's failure from its `error` column: a [`JobFailure`], or, in rows
@@ -175,13 +179,12 @@ impl Store {
 
     /// Marks a job running and counts the attempt; returns the count.
     pub async fn start_job(&self, id: &str) -> Result<i64, StoreError> {
-        let row = sqlx::query(&format!(
+        Ok(sqlx::query_scalar(&format!(
             "UPDATE jobs SET status = 'running', attempts = attempts + 1, updated_at = {NOW} WHERE id = ? RETURNING attempts"
         ))
         .bind(id)
         .fetch_one(&self.pool)
-        .await?;
-        Ok(row.try_get("attempts")?)
+        .await?)
     }
 
     /// Puts a job that a shutdown stopped cleanly back in the queue; a
@@ -199,20 +202,23 @@ impl Store {
     }
 
     pub async fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
-        let row = sqlx::query(&format!("{JOB_SELECT} WHERE id = ?"))
+        sqlx::query_as::<_, JobRecord>(&format!("{JOB_SELECT} WHERE id = ?"))
             .bind(id)
             .fetch_optional(&self.pool)
-            .await?;
-        row.as_ref().map(job_from_row).transpose()
+            .await?
+            .map(JobRow::try_from)
+            .transpose()
     }
 
     /// Jobs left queued or running (by a crash or a restart), oldest first.
     pub async fn unfinished_jobs(&self) -> Result<Vec<JobRow>, StoreError> {
-        let rows = sqlx::query(&format!(
+        sqlx::query_as::<_, JobRecord>(&format!(
             "{JOB_SELECT} WHERE status IN ('queued', 'running') ORDER BY created_at, rowid"
         ))
         .fetch_all(&self.pool)
-        .await?;
-        rows.iter().map(job_from_row).collect()
+        .await?
+        .into_iter()
+        .map(JobRow::try_from)
+        .collect()
     }
 }

@@ -27,32 +27,85 @@ pub struct LocusSummary {
 pub(super) const LOCUS_SELECT: &str =
     "SELECT id, model_id, label, parameter, from_value, to_value, step, loci, created_at FROM loci";
 
-pub(super) fn locus_spec_from_row(row: &SqliteRow) -> Result<LocusSpec, StoreError> {
-    let t = "loci";
-    let parameter: String = row.try_get("parameter")?;
-    Ok(LocusSpec {
-        point: row.try_get("label")?,
-        parameter: Parameter::from_str(&parameter).map_err(|e| corrupt(t, e))?,
-        from: row.try_get("from_value")?,
-        to: row.try_get("to_value")?,
-        step: row.try_get("step")?,
-    })
+/// The request columns of a row of `loci`, as they decode.
+#[derive(sqlx::FromRow)]
+struct SpecRecord {
+    label: String,
+    parameter: String,
+    from_value: f64,
+    to_value: f64,
+    step: f64,
 }
 
-pub(super) fn locus_from_row(row: &SqliteRow) -> Result<LocusRow, StoreError> {
-    Ok(LocusRow {
-        id: row.try_get("id")?,
-        model_id: row.try_get("model_id")?,
-        spec: locus_spec_from_row(row)?,
-        loci: parse_json("loci", &row.try_get::<String, _>("loci")?)?,
-        created_at: row.try_get("created_at")?,
-    })
+impl TryFrom<SpecRecord> for LocusSpec {
+    type Error = StoreError;
+
+    fn try_from(r: SpecRecord) -> Result<Self, StoreError> {
+        Ok(LocusSpec {
+            point: r.label,
+            parameter: Parameter::from_str(&r.parameter).map_err(|e| corrupt("loci", e))?,
+            from: r.from_value,
+            to: r.to_value,
+            step: r.step,
+        })
+    }
+}
+
+/// A row of `loci` without its curves, as it decodes.
+#[derive(sqlx::FromRow)]
+struct SummaryRecord {
+    id: i64,
+    model_id: String,
+    #[sqlx(flatten)]
+    spec: SpecRecord,
+    created_at: String,
+}
+
+impl TryFrom<SummaryRecord> for LocusSummary {
+    type Error = StoreError;
+
+    fn try_from(r: SummaryRecord) -> Result<Self, StoreError> {
+        Ok(LocusSummary {
+            id: r.id,
+            model_id: r.model_id,
+            spec: r.spec.try_into()?,
+            created_at: r.created_at,
+        })
+    }
+}
+
+/// A row of `loci` ([`LOCUS_SELECT`]), as it decodes.
+#[derive(sqlx::FromRow)]
+struct LocusRecord {
+    #[sqlx(flatten)]
+    summary: SummaryRecord,
+    loci: Json<serde_json::Value>,
+}
+
+impl TryFrom<LocusRecord> for LocusRow {
+    type Error = StoreError;
+
+    fn try_from(r: LocusRecord) -> Result<Self, StoreError> {
+        let LocusSummary {
+            id,
+            model_id,
+            spec,
+            created_at,
+        } = r.summary.try_into()?;
+        Ok(LocusRow {
+            id,
+            model_id,
+            spec,
+            loci: r.loci.0,
+            created_at,
+        })
+    }
 }
 
 impl Store {
     /// The cached locus for a request on a model.
     pub async fn locus(&self, model_id: &str, spec: &LocusSpec) -> Result<Option<LocusRow>, StoreError> {
-        let row = sqlx::query(&format!(
+        sqlx::query_as::<_, LocusRecord>(&format!(
             "{LOCUS_SELECT} WHERE model_id = ? AND label = ? AND parameter = ? AND from_value = ? AND to_value = ? AND step = ?"
         ))
         .bind(model_id)
@@ -62,39 +115,34 @@ impl Store {
         .bind(spec.to)
         .bind(spec.step)
         .fetch_optional(&self.pool)
-        .await?;
-        row.as_ref().map(locus_from_row).transpose()
+        .await?
+        .map(LocusRow::try_from)
+        .transpose()
     }
 
     /// A cached locus of a model by its id.
     pub async fn locus_by_id(&self, model_id: &str, id: i64) -> Result<Option<LocusRow>, StoreError> {
-        let row = sqlx::query(&format!("{LOCUS_SELECT} WHERE model_id = ? AND id = ?"))
+        sqlx::query_as::<_, LocusRecord>(&format!("{LOCUS_SELECT} WHERE model_id = ? AND id = ?"))
             .bind(model_id)
             .bind(id)
             .fetch_optional(&self.pool)
-            .await?;
-        row.as_ref().map(locus_from_row).transpose()
+            .await?
+            .map(LocusRow::try_from)
+            .transpose()
     }
 
     /// The cached loci of a model, oldest first, without their curves.
     pub async fn loci(&self, model_id: &str) -> Result<Vec<LocusSummary>, StoreError> {
-        let rows = sqlx::query(
+        sqlx::query_as::<_, SummaryRecord>(
             "SELECT id, model_id, label, parameter, from_value, to_value, step, created_at FROM loci \
              WHERE model_id = ? ORDER BY id",
         )
         .bind(model_id)
         .fetch_all(&self.pool)
-        .await?;
-        rows.iter()
-            .map(|row| {
-                Ok(LocusSummary {
-                    id: row.try_get("id")?,
-                    model_id: row.try_get("model_id")?,
-                    spec: locus_spec_from_row(row)?,
-                    created_at: row.try_get("created_at")?,
-                })
-            })
-            .collect()
+        .await?
+        .into_iter()
+        .map(LocusSummary::try_from)
+        .collect()
     }
 
     /// Caches a locus (keeping an earlier one for the same request: a

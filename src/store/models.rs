@@ -38,6 +38,42 @@ pub struct ModelRow {
     pub atlas_seeding: Option<gaitd_core::atlas::Seeding>,
 }
 
+/// A row of `models` as its columns decode.
+#[derive(sqlx::FromRow)]
+struct ModelRecord {
+    id: String,
+    params: Json<ModelParams>,
+    atlas_status: String,
+    atlas_error: Option<String>,
+    created_at: String,
+    atlas_at: Option<String>,
+    atlas_seeding: Option<Json<gaitd_core::atlas::Seeding>>,
+    atlas_version: i64,
+}
+
+impl TryFrom<ModelRecord> for ModelRow {
+    type Error = StoreError;
+
+    fn try_from(r: ModelRecord) -> Result<Self, StoreError> {
+        let status = AtlasStatus::parse(&r.atlas_status)?;
+        Ok(ModelRow {
+            id: r.id,
+            params: r.params.0,
+            // An atlas (or a failure) of another algorithm version is no
+            // answer of this one: the model has no atlas yet.
+            atlas_status: if r.atlas_version == ATLAS_VERSION {
+                status
+            } else {
+                AtlasStatus::None
+            },
+            atlas_error: r.atlas_error,
+            created_at: r.created_at,
+            atlas_at: r.atlas_at,
+            atlas_seeding: r.atlas_seeding.map(|s| s.0),
+        })
+    }
+}
+
 impl Store {
     /// Deletes the models that never got an atlas and that nothing needs
     /// any more: no queued or running job, no job that ended within
@@ -73,31 +109,14 @@ impl Store {
     }
 
     pub async fn model(&self, id: &str) -> Result<Option<ModelRow>, StoreError> {
-        let row = sqlx::query(
+        sqlx::query_as::<_, ModelRecord>(
             "SELECT id, params, atlas_status, atlas_error, created_at, atlas_at, atlas_seeding, atlas_version \
              FROM models WHERE id = ?",
         )
         .bind(id)
         .fetch_optional(&self.pool)
-        .await?;
-        row.map(|row| {
-            // An atlas (or a failure) of another algorithm version is no
-            // answer of this one: the model has no atlas yet.
-            let current = row.try_get::<i64, _>("atlas_version")? == ATLAS_VERSION;
-            let status = AtlasStatus::parse(&row.try_get::<String, _>("atlas_status")?)?;
-            Ok(ModelRow {
-                id: row.try_get("id")?,
-                params: parse_json("models", &row.try_get::<String, _>("params")?)?,
-                atlas_status: if current { status } else { AtlasStatus::None },
-                atlas_error: row.try_get("atlas_error")?,
-                created_at: row.try_get("created_at")?,
-                atlas_at: row.try_get("atlas_at")?,
-                atlas_seeding: row
-                    .try_get::<Option<String>, _>("atlas_seeding")?
-                    .map(|text| parse_json("models", &text))
-                    .transpose()?,
-            })
-        })
+        .await?
+        .map(ModelRow::try_from)
         .transpose()
     }
 

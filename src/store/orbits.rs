@@ -31,7 +31,7 @@ pub(super) async fn insert_orbit(
     rank: i64,
     o: &BranchOrbit,
 ) -> Result<i64, StoreError> {
-    let row = sqlx::query(
+    let id = sqlx::query_scalar(
         "INSERT INTO orbits (model_id, branch_id, seq, solved, request_speed, gait, speed, dphi, period, mean_speed, \
          stable, max_abs_residual, orbit, multipliers, rank, atlas_version) \
          VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
@@ -54,31 +54,66 @@ pub(super) async fn insert_orbit(
     .bind(ATLAS_VERSION)
     .fetch_one(&mut **tx)
     .await?;
-    Ok(row.try_get("id")?)
+    Ok(id)
 }
 
-pub(super) fn orbit_from_row(row: &SqliteRow) -> Result<OrbitRow, StoreError> {
-    let t = "orbits";
-    let multipliers = blob_to_f64s(t, &row.try_get::<Vec<u8>, _>("multipliers")?)?;
-    if multipliers.len() % 2 != 0 {
-        return Err(corrupt(t, "odd number of multiplier parts"));
+/// A row of `orbits` as [`ORBIT_SELECT`]'s columns decode; [`OrbitRow`]
+/// is what it means. Speed, pitch rate, period, gait, footfalls and
+/// suspension are functions of the 22 numbers: those columns are for
+/// queries, and not read back.
+#[derive(sqlx::FromRow)]
+pub(super) struct OrbitRecord {
+    id: i64,
+    model_id: String,
+    branch_id: Option<i64>,
+    seq: Option<i64>,
+    request_speed: Option<f64>,
+    mean_speed: f64,
+    stable: bool,
+    max_abs_residual: f64,
+    /// 22 little-endian `f64`.
+    orbit: Vec<u8>,
+    /// (re, im) pairs of little-endian `f64`.
+    multipliers: Vec<u8>,
+}
+
+impl TryFrom<OrbitRecord> for OrbitRow {
+    type Error = StoreError;
+
+    fn try_from(r: OrbitRecord) -> Result<Self, StoreError> {
+        let t = "orbits";
+        let multipliers = blob_to_f64s(t, &r.multipliers)?;
+        if multipliers.len() % 2 != 0 {
+            return Err(corrupt(t, "odd number of multiplier parts"));
+        }
+        Ok(OrbitRow {
+            id: r.id,
+            model_id: r.model_id,
+            branch_id: r.branch_id,
+            seq: r.seq,
+            request_speed: r.request_speed,
+            orbit: BranchOrbit::new(
+                blob_to_orbit(t, &r.orbit)?,
+                r.mean_speed,
+                multipliers.chunks_exact(2).map(|c| [c[0], c[1]]).collect(),
+                r.stable,
+                r.max_abs_residual,
+            ),
+        })
     }
-    Ok(OrbitRow {
-        id: row.try_get("id")?,
-        model_id: row.try_get("model_id")?,
-        branch_id: row.try_get("branch_id")?,
-        seq: row.try_get("seq")?,
-        request_speed: row.try_get("request_speed")?,
-        // Speed, pitch rate, period, gait, footfalls and suspension are
-        // functions of the 22 numbers; the stored columns are for queries.
-        orbit: BranchOrbit::new(
-            blob_to_orbit(t, &row.try_get::<Vec<u8>, _>("orbit")?)?,
-            row.try_get("mean_speed")?,
-            multipliers.chunks_exact(2).map(|c| [c[0], c[1]]).collect(),
-            row.try_get::<i64, _>("stable")? != 0,
-            row.try_get("max_abs_residual")?,
-        ),
-    })
+}
+
+/// The orbits a query of [`ORBIT_SELECT`] finds, in its order.
+pub(super) async fn fetch_orbits<'q>(
+    query: sqlx::query::QueryAs<'q, sqlx::Sqlite, OrbitRecord, sqlx::sqlite::SqliteArguments<'q>>,
+    pool: &SqlitePool,
+) -> Result<Vec<OrbitRow>, StoreError> {
+    query
+        .fetch_all(pool)
+        .await?
+        .into_iter()
+        .map(OrbitRow::try_from)
+        .collect()
 }
 
 impl Store {
@@ -91,17 +126,16 @@ impl Store {
     /// Every cached orbit of the answer to "gait at speed", in rank order
     /// (empty when the request was not answered by this atlas version).
     pub async fn solved_orbits(&self, model_id: &str, gait: Gait, speed: f64) -> Result<Vec<OrbitRow>, StoreError> {
-        let rows = sqlx::query(&format!(
+        let sql = format!(
             "{ORBIT_SELECT} WHERE model_id = ? AND solved = 1 AND gait = ? AND request_speed = ? \
              AND atlas_version = ? ORDER BY rank"
-        ))
-        .bind(model_id)
-        .bind(gait.name())
-        .bind(speed)
-        .bind(ATLAS_VERSION)
-        .fetch_all(&self.pool)
-        .await?;
-        rows.iter().map(orbit_from_row).collect()
+        );
+        let query = sqlx::query_as(&sql)
+            .bind(model_id)
+            .bind(gait.name())
+            .bind(speed)
+            .bind(ATLAS_VERSION);
+        fetch_orbits(query, &self.pool).await
     }
 
     /// Caches the answer to a request (every orbit of the gait at the
@@ -146,17 +180,17 @@ impl Store {
     }
 
     pub async fn orbit(&self, id: i64) -> Result<Option<OrbitRow>, StoreError> {
-        let row = sqlx::query(&format!("{ORBIT_SELECT} WHERE id = ?"))
+        sqlx::query_as::<_, OrbitRecord>(&format!("{ORBIT_SELECT} WHERE id = ?"))
             .bind(id)
             .fetch_optional(&self.pool)
-            .await?;
-        row.as_ref().map(orbit_from_row).transpose()
+            .await?
+            .map(OrbitRow::try_from)
+            .transpose()
     }
 
     pub async fn count_orbits(&self) -> Result<i64, StoreError> {
-        Ok(sqlx::query("SELECT COUNT(*) AS n FROM orbits")
+        Ok(sqlx::query_scalar("SELECT COUNT(*) FROM orbits")
             .fetch_one(&self.pool)
-            .await?
-            .try_get("n")?)
+            .await?)
     }
 }
