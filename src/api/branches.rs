@@ -3,49 +3,87 @@
 
 use axum::extract::State;
 use axum::http::Method;
+use axum::response::{IntoResponse, Response};
 use axum::Json;
-use serde_json::{json, Value};
+use serde::Serialize;
 
 use super::error::ApiError;
 use super::extract::ApiPath;
-use super::models::{branch_ids, branch_summary};
+use super::models::{branch_ids, branch_summary, BranchSummary};
 use super::{links, AppState, Routes};
+use gaitd_core::gait::{Gait, Suspension};
+use gaitd_core::model::Leg;
 
 pub fn routes() -> Routes {
     Routes::default().route(Method::GET, "/v1/branches/{id}", show)
 }
 
-async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> Result<Json<Value>, ApiError> {
+/// `GET /v1/branches/{id}`: the branch's summary and its orbits.
+#[derive(Debug, Serialize)]
+struct BranchBody<'a> {
+    #[serde(flatten)]
+    summary: BranchSummary<'a>,
+    orbits: Vec<BranchOrbitBody>,
+}
+
+/// An orbit of a branch, in brief.
+#[derive(Debug, Serialize)]
+struct BranchOrbitBody {
+    id: i64,
+    gait: Gait,
+    speed: f64,
+    mean_speed: f64,
+    dphi: f64,
+    period: f64,
+    stable: bool,
+    spectral_radius: Option<f64>,
+    footfalls: [Leg; 4],
+    suspension: Suspension,
+    max_abs_residual: f64,
+    links: OrbitLink,
+}
+
+#[derive(Debug, Serialize)]
+struct OrbitLink {
+    #[serde(rename = "self")]
+    this: String,
+}
+
+async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> Result<Response, ApiError> {
     let branch = state
         .store
         .branch(id)
         .await?
         .ok_or_else(|| ApiError::not_found("branch", id))?;
     let ids = branch_ids(&state.store.branches(&branch.model_id).await?);
-    let orbits: Vec<Value> = state
+    let orbits = state
         .store
         .branch_orbits(id)
         .await?
         .iter()
         .map(|row| {
             let o = &row.orbit;
-            json!({
-                "id": row.id,
-                "gait": o.gait,
-                "speed": o.speed,
-                "mean_speed": o.mean_speed,
-                "dphi": o.dphi,
-                "period": o.period,
-                "stable": o.stable,
-                "spectral_radius": o.spectral_radius,
-                "footfalls": o.footfalls,
-                "suspension": o.suspension,
-                "max_abs_residual": o.max_abs_residual,
-                "links": { "self": links::orbit(row.id) },
-            })
+            BranchOrbitBody {
+                id: row.id,
+                gait: o.gait,
+                speed: o.speed,
+                mean_speed: o.mean_speed,
+                dphi: o.dphi,
+                period: o.period,
+                stable: o.stable,
+                spectral_radius: o.spectral_radius,
+                footfalls: o.footfalls,
+                suspension: o.suspension,
+                max_abs_residual: o.max_abs_residual,
+                links: OrbitLink {
+                    this: links::orbit(row.id),
+                },
+            }
         })
         .collect();
-    let mut body = branch_summary(&branch, &ids);
-    body["orbits"] = json!(orbits);
-    Ok(Json(body))
+    Ok(Json(BranchBody {
+        summary: branch_summary(&branch, &ids),
+        orbits,
+    })
+    .into_response())
 }

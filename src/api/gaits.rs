@@ -21,12 +21,14 @@ use axum::extract::State;
 use axum::http::{header, Method, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use serde::Deserialize;
-use serde_json::{json, Value};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
 
 use super::error::ApiError;
 use super::extract::ApiJson;
-use super::{jobs, links, orbits, AppState, Routes};
+use super::jobs::{self, JobBody};
+use super::orbits::{self, OrbitBody};
+use super::{links, AppState, Routes};
 use crate::job::Work;
 use gaitd_core::atlas::SolveError;
 use gaitd_core::gait::Gait;
@@ -225,12 +227,33 @@ fn resolve(request: GaitRequest) -> Result<Resolved, ApiError> {
     })
 }
 
-/// What a robot's answer adds to a body: the robot, the parameters it
-/// became, and the speed it asked for in m/s.
-fn add_robot(body: &mut Value, params: &ModelParams, request: &RobotRequest) {
-    body["robot"] = json!(request.robot);
-    body["parameters_used"] = json!(params);
-    body["si"]["requested_speed_m_per_s"] = json!(request.speed_m_per_s);
+/// What a robot's answer adds to a body: the robot and the parameters
+/// it became (and, in the body's `si`, the speed it asked for in m/s).
+#[derive(Debug, Serialize)]
+struct RobotPart<'a> {
+    robot: &'a Robot,
+    parameters_used: &'a ModelParams,
+}
+
+/// `200` to `POST /v1/gaits`: every orbit of the gait at the speed under
+/// `orbits`, most stable first, and the first one's fields also at the
+/// top level.
+#[derive(Debug, Serialize)]
+struct Solved<'a> {
+    #[serde(flatten)]
+    first: OrbitBody,
+    orbits: Vec<OrbitBody>,
+    #[serde(flatten)]
+    robot: Option<RobotPart<'a>>,
+}
+
+/// `202` to `POST /v1/gaits`: the job, and what a robot adds.
+#[derive(Debug, Serialize)]
+struct Accepted<'a> {
+    #[serde(flatten)]
+    job: JobBody,
+    #[serde(flatten)]
+    robot: Option<RobotPart<'a>>,
 }
 
 async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitRequest>) -> Result<Response, ApiError> {
@@ -251,12 +274,19 @@ async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitReq
             None => orbits::orbit_body(orbit),
             Some(r) => orbits::scaled_orbit_body(orbit, &params, &r.robot.scaling()),
         };
-        let all: Vec<Value> = solved.iter().map(one).collect();
-        let mut body = all[0].clone();
-        body["orbits"] = Value::Array(all);
-        if let Some(r) = &robot {
-            add_robot(&mut body, &params, r);
+        let all: Vec<OrbitBody> = solved.iter().map(one).collect();
+        let mut first = all[0].clone();
+        if let (Some(si), Some(r)) = (&mut first.si, &robot) {
+            si.requested_speed_m_per_s = Some(r.speed_m_per_s);
         }
+        let body = Solved {
+            first,
+            orbits: all,
+            robot: robot.as_ref().map(|r| RobotPart {
+                robot: &r.robot,
+                parameters_used: &params,
+            }),
+        };
         return Ok((StatusCode::OK, Json(body)).into_response());
     }
     if let Some(atlas) = state.jobs.ready_atlas(&model_id).await? {
@@ -291,11 +321,26 @@ async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitReq
     // a request refused (queue full) writes neither.
     let job = state.jobs.submit(&model_id, params, Work::Gait { gait, speed }).await?;
     let (location, body) = match &robot {
-        None => (links::job(&job.id), jobs::job_body(&job)),
+        None => (
+            links::job(&job.id),
+            Accepted {
+                job: jobs::job_body(&job),
+                robot: None,
+            },
+        ),
         Some(r) => {
             let scaling = r.robot.scaling();
-            let mut body = jobs::scaled_job_body(&job, &params, &scaling);
-            add_robot(&mut body, &params, r);
+            let mut job_body = jobs::scaled_job_body(&job, &params, &scaling);
+            if let Some(si) = &mut job_body.si {
+                si.requested_speed_m_per_s = Some(r.speed_m_per_s);
+            }
+            let body = Accepted {
+                job: job_body,
+                robot: Some(RobotPart {
+                    robot: &r.robot,
+                    parameters_used: &params,
+                }),
+            };
             (links::scaled(&links::job(&job.id), &scaling), body)
         }
     };

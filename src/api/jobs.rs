@@ -18,7 +18,7 @@ use axum::extract::State;
 use axum::http::{Method, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use serde_json::{json, Value};
+use serde::Serialize;
 
 use super::error::ApiError;
 use super::error::Problem;
@@ -29,7 +29,8 @@ use super::{links, AppState, Routes};
 use crate::job::{JobFailure, JobStatus, Work};
 use crate::jobs::{Cancel, JobView};
 use gaitd_core::model::ModelParams;
-use gaitd_core::robot::Scaling;
+use gaitd_core::observe::Progress;
+use gaitd_core::robot::{Scaling, Units};
 
 pub fn routes() -> Routes {
     Routes::default()
@@ -40,7 +41,62 @@ pub fn routes() -> Routes {
 /// The JSON of a job, with its links. The result is `result_orbit` for a
 /// gait job and `result_locus` for a locus job (null until it succeeded),
 /// and `links.result` leads to it.
-pub fn job_body(job: &JobView) -> Value {
+#[derive(Debug, Serialize)]
+pub struct JobBody {
+    id: String,
+    status: JobStatus,
+    model_id: String,
+    /// What it computes: `kind` and the request's members.
+    #[serde(flatten)]
+    work: Work,
+    progress: Progress,
+    cancel_requested: bool,
+    /// The job's failure as a problem document (null unless it failed).
+    error: Option<Problem>,
+    #[serde(flatten)]
+    result: JobResult,
+    created_at: String,
+    updated_at: String,
+    links: JobLinks,
+    /// Only with a scaling, for a gait job.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub si: Option<JobSi>,
+}
+
+/// A job's result, named by the job's kind.
+#[derive(Debug, Serialize)]
+enum JobResult {
+    #[serde(rename = "result_orbit")]
+    Orbit(Option<i64>),
+    #[serde(rename = "result_locus")]
+    Locus(Option<i64>),
+}
+
+/// The links of a job; with a scaling, `self` and `result` carry it.
+#[derive(Debug, Serialize)]
+struct JobLinks {
+    #[serde(rename = "self")]
+    this: String,
+    model: String,
+    /// Only once the job has a result.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    result: Option<String>,
+}
+
+/// A gait job in a scaling's SI units.
+#[derive(Debug, Serialize)]
+pub struct JobSi {
+    speed_m_per_s: f64,
+    /// The speed a robot's request asked for, in m/s: only in the answer
+    /// to that request.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub requested_speed_m_per_s: Option<f64>,
+    units: Units,
+    scaling: Scaling,
+}
+
+/// The JSON of a job ([`JobBody`]).
+pub fn job_body(job: &JobView) -> JobBody {
     let problem = job
         .error
         .as_ref()
@@ -49,33 +105,39 @@ pub fn job_body(job: &JobView) -> Value {
 }
 
 /// [`job_body`] with the job's failure rendered as `problem`.
-fn body_with(job: &JobView, problem: Option<Problem>) -> Value {
-    let mut links = json!({ "self": links::job(&job.id), "model": links::model(&job.model_id) });
-    let mut body = serde_json::to_value(job).unwrap_or_else(|_| json!({}));
-    body["error"] = json!(problem);
-    match job.work {
-        Work::Gait { .. } => {
-            body["result_orbit"] = json!(job.result);
-            if let Some(orbit) = job.result {
-                links["result"] = json!(links::orbit(orbit));
-            }
-        }
-        Work::Locus { .. } => {
-            body["result_locus"] = json!(job.result);
-            if let Some(locus) = job.result {
-                links["result"] = json!(links::locus(&job.model_id, locus));
-            }
-        }
+fn body_with(job: &JobView, problem: Option<Problem>) -> JobBody {
+    let (result, link) = match job.work {
+        Work::Gait { .. } => (JobResult::Orbit(job.result), job.result.map(links::orbit)),
+        Work::Locus { .. } => (
+            JobResult::Locus(job.result),
+            job.result.map(|locus| links::locus(&job.model_id, locus)),
+        ),
+    };
+    JobBody {
+        id: job.id.clone(),
+        status: job.status,
+        model_id: job.model_id.clone(),
+        work: job.work.clone(),
+        progress: job.progress.clone(),
+        cancel_requested: job.cancel_requested,
+        error: problem,
+        result,
+        created_at: job.created_at.clone(),
+        updated_at: job.updated_at.clone(),
+        links: JobLinks {
+            this: links::job(&job.id),
+            model: links::model(&job.model_id),
+            result: link,
+        },
+        si: None,
     }
-    body["links"] = links;
-    body
 }
 
 /// [`job_body`] in a scaling's SI units (`params` are the job's model's):
 /// `si` gives the requested speed in m/s, the `self` and `result` links
 /// carry the scaling, and an absent gait's problem gives its speeds in
 /// m/s too (`intervals_m_per_s`).
-pub fn scaled_job_body(job: &JobView, params: &ModelParams, scaling: &Scaling) -> Value {
+pub fn scaled_job_body(job: &JobView, params: &ModelParams, scaling: &Scaling) -> JobBody {
     let Work::Gait { gait, speed } = job.work else {
         return job_body(job);
     };
@@ -91,11 +153,14 @@ pub fn scaled_job_body(job: &JobView, params: &ModelParams, scaling: &Scaling) -
         other => ApiError::from_failure(other, &job.model_id).problem(),
     });
     let mut body = body_with(job, problem);
-    body["links"]["self"] = json!(links::scaled(&links::job(&job.id), scaling));
-    if let Some(orbit) = job.result {
-        body["links"]["result"] = json!(links::scaled(&links::orbit(orbit), scaling));
-    }
-    body["si"] = json!({ "speed_m_per_s": speed * units.speed, "units": units, "scaling": scaling });
+    body.links.this = links::scaled(&links::job(&job.id), scaling);
+    body.links.result = job.result.map(|orbit| links::scaled(&links::orbit(orbit), scaling));
+    body.si = Some(JobSi {
+        speed_m_per_s: speed * units.speed,
+        requested_speed_m_per_s: None,
+        units,
+        scaling: *scaling,
+    });
     body
 }
 
@@ -103,7 +168,7 @@ async fn show(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,
     ApiQuery(query): ApiQuery<ScalingQuery>,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Json<JobBody>, ApiError> {
     let scaling = query.scaling()?;
     let job = state
         .jobs

@@ -22,8 +22,8 @@ use axum::extract::State;
 use axum::http::{header, Method, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use serde::Deserialize;
-use serde_json::{json, Value};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
 
 use super::error::ApiError;
 use super::extract::{ApiJson, ApiPath};
@@ -205,32 +205,84 @@ fn resolve(body: LocusBody, params: &ModelParams) -> Result<LocusSpec, ApiError>
 }
 
 /// The request as it was normalised.
-fn request_json(spec: &LocusSpec) -> Value {
-    json!({
-        "point": spec.point,
-        "parameter": spec.parameter.name(),
-        "from": spec.from,
-        "to": spec.to,
-        "step": spec.step,
-    })
+#[derive(Debug, Serialize)]
+struct RequestBody<'a> {
+    point: &'a str,
+    /// The parameter's field name.
+    parameter: &'static str,
+    from: f64,
+    to: f64,
+    step: f64,
+}
+
+fn request_body(spec: &LocusSpec) -> RequestBody<'_> {
+    RequestBody {
+        point: &spec.point,
+        parameter: spec.parameter.name(),
+        from: spec.from,
+        to: spec.to,
+        step: spec.step,
+    }
 }
 
 /// The JSON of a cached locus: the request, the model, the curves.
-fn locus_body(row: &LocusRow, params: &ModelParams) -> Value {
-    json!({
-        "id": row.id,
-        "model_id": row.model_id,
-        "request": request_json(&row.spec),
-        "parameters_used": params,
-        "loci": row.loci,
-        "created_at": row.created_at,
-        "links": {
-            "self": links::locus(&row.model_id, row.id),
-            "model": links::model(&row.model_id),
-            "bifurcations": links::bifurcations(&row.model_id),
-            "loci": links::loci(&row.model_id),
+#[derive(Debug, Serialize)]
+struct CachedLocus<'a> {
+    id: i64,
+    model_id: &'a str,
+    request: RequestBody<'a>,
+    parameters_used: &'a ModelParams,
+    /// The library's `Vec<Locus>`, as it was stored.
+    loci: &'a Value,
+    created_at: &'a str,
+    links: LocusLinks,
+}
+
+#[derive(Debug, Serialize)]
+struct LocusLinks {
+    #[serde(rename = "self")]
+    this: String,
+    model: String,
+    bifurcations: String,
+    loci: String,
+}
+
+fn locus_body<'a>(row: &'a LocusRow, params: &'a ModelParams) -> CachedLocus<'a> {
+    CachedLocus {
+        id: row.id,
+        model_id: &row.model_id,
+        request: request_body(&row.spec),
+        parameters_used: params,
+        loci: &row.loci,
+        created_at: &row.created_at,
+        links: LocusLinks {
+            this: links::locus(&row.model_id, row.id),
+            model: links::model(&row.model_id),
+            bifurcations: links::bifurcations(&row.model_id),
+            loci: links::loci(&row.model_id),
         },
-    })
+    }
+}
+
+/// `GET /v1/models/{model_id}/loci`: the cached loci, without curves.
+#[derive(Debug, Serialize)]
+struct LocusList<'a> {
+    model_id: &'a str,
+    loci: Vec<LocusItem<'a>>,
+}
+
+#[derive(Debug, Serialize)]
+struct LocusItem<'a> {
+    id: i64,
+    request: RequestBody<'a>,
+    created_at: &'a str,
+    links: SelfLink,
+}
+
+#[derive(Debug, Serialize)]
+struct SelfLink {
+    #[serde(rename = "self")]
+    this: String,
 }
 
 async fn create(
@@ -261,34 +313,36 @@ async fn create(
         .into_response())
 }
 
-async fn list(State(state): State<AppState>, ApiPath(model_id): ApiPath<String>) -> Result<Json<Value>, ApiError> {
+async fn list(State(state): State<AppState>, ApiPath(model_id): ApiPath<String>) -> Result<Response, ApiError> {
     find_model(&state, &model_id).await?;
-    let list: Vec<Value> = state
-        .store
-        .loci(&model_id)
-        .await?
+    let rows = state.store.loci(&model_id).await?;
+    let loci = rows
         .iter()
-        .map(|l| {
-            json!({
-                "id": l.id,
-                "request": request_json(&l.spec),
-                "created_at": l.created_at,
-                "links": { "self": links::locus(&l.model_id, l.id) },
-            })
+        .map(|l| LocusItem {
+            id: l.id,
+            request: request_body(&l.spec),
+            created_at: &l.created_at,
+            links: SelfLink {
+                this: links::locus(&l.model_id, l.id),
+            },
         })
         .collect();
-    Ok(Json(json!({ "model_id": model_id, "loci": list })))
+    Ok(Json(LocusList {
+        model_id: &model_id,
+        loci,
+    })
+    .into_response())
 }
 
 async fn show(
     State(state): State<AppState>,
     ApiPath((model_id, id)): ApiPath<(String, i64)>,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Response, ApiError> {
     let model = find_model(&state, &model_id).await?;
     let row = state
         .store
         .locus_by_id(&model_id, id)
         .await?
         .ok_or_else(|| ApiError::not_found("locus", id))?;
-    Ok(Json(locus_body(&row, &model.params)))
+    Ok(Json(locus_body(&row, &model.params)).into_response())
 }

@@ -10,15 +10,21 @@ use std::collections::{BTreeMap, HashMap};
 
 use axum::extract::State;
 use axum::http::Method;
+use axum::response::{IntoResponse, Response};
 use axum::Json;
-use serde_json::{json, Value};
+use serde::Serialize;
 
 use super::error::ApiError;
 use super::extract::{ApiPath, ApiQuery};
 use super::orbits::ScalingQuery;
 use super::{links, AppState, Routes};
 use crate::store::{AtlasStatus, BranchRow, ModelRow};
-use gaitd_core::robot;
+use gaitd_core::atlas::CarriedSample;
+use gaitd_core::continuation::StopReason;
+use gaitd_core::gait::{Gait, Permutation, Subspace};
+use gaitd_core::model::ModelParams;
+use gaitd_core::orbit::layout::ORBIT_DIM;
+use gaitd_core::robot::{self, Scaling, Units};
 
 pub fn routes() -> Routes {
     Routes::default()
@@ -35,11 +41,57 @@ pub(super) async fn find_model(state: &AppState, id: &str) -> Result<ModelRow, A
         .ok_or_else(|| ApiError::not_found("model", id))
 }
 
+/// `GET /v1/models/{model_id}`.
+#[derive(Debug, Serialize)]
+struct ModelBody<'a> {
+    id: &'a str,
+    parameters: &'a ModelParams,
+    created_at: &'a str,
+    atlas: AtlasBody<'a>,
+    links: ModelLinks,
+    /// Only with a scaling.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    si: Option<ModelSi>,
+}
+
+/// A model's atlas: its status and what it holds.
+#[derive(Debug, Serialize)]
+struct AtlasBody<'a> {
+    /// `none`, `computing`, `ready` or `failed`.
+    status: &'static str,
+    error: Option<&'a str>,
+    computed_at: Option<&'a str>,
+    branches: usize,
+    /// Where the atlas started: null for an in-place hop, else the
+    /// centred model and each carried sample's outcome.
+    homotopy_from: Option<&'a ModelParams>,
+    homotopy_samples: Option<&'a [CarriedSample]>,
+    /// Which gait at which apex speeds (null until the atlas is ready).
+    gaits: Option<&'a BTreeMap<Gait, Vec<(f64, f64)>>>,
+}
+
+#[derive(Debug, Serialize)]
+struct ModelLinks {
+    #[serde(rename = "self")]
+    this: String,
+    branches: String,
+    bifurcations: String,
+    loci: String,
+}
+
+/// A model's gaits in a scaling's SI units.
+#[derive(Debug, Serialize)]
+struct ModelSi {
+    gaits_m_per_s: Option<BTreeMap<Gait, Vec<(f64, f64)>>>,
+    units: Units,
+    scaling: Scaling,
+}
+
 async fn show(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,
     ApiQuery(query): ApiQuery<ScalingQuery>,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Response, ApiError> {
     let scaling = query.scaling()?;
     let model = find_model(&state, &id).await?;
     let status = match model.atlas_status {
@@ -55,44 +107,46 @@ async fn show(
         AtlasStatus::Ready => state.jobs.ready_atlas(&id).await?.map(|atlas| atlas.gait_intervals()),
         _ => None,
     };
-    let mut body = json!({
-        "id": model.id,
-        "parameters": model.params,
-        "created_at": model.created_at,
-        "atlas": {
-            "status": status,
-            "error": model.atlas_error,
-            "computed_at": model.atlas_at,
-            "branches": branch_count,
-            // Where the atlas started: null for an in-place hop, else the
-            // centred model and each carried sample's outcome.
-            "homotopy_from": model.atlas_seeding.as_ref().and_then(|s| s.homotopy_from),
-            "homotopy_samples": model.atlas_seeding.as_ref().map(|s| &s.samples),
-            "gaits": gaits,
-        },
-        "links": {
-            "self": links::model(&model.id),
-            "branches": links::branches(&model.id),
-            "bifurcations": links::bifurcations(&model.id),
-            "loci": links::loci(&model.id),
-        },
-    });
-    if let Some(scaling) = scaling {
+    let mut links = ModelLinks {
+        this: links::model(&model.id),
+        branches: links::branches(&model.id),
+        bifurcations: links::bifurcations(&model.id),
+        loci: links::loci(&model.id),
+    };
+    // With a scaling, the gaits' speeds in m/s under `si`.
+    let si = scaling.map(|scaling| {
         let units = scaling.units_of(&model.params);
-        let gaits_m_per_s: Option<BTreeMap<_, _>> = gaits.as_ref().map(|gaits| {
+        let gaits_m_per_s = gaits.as_ref().map(|gaits| {
             gaits
                 .iter()
                 .map(|(gait, intervals)| (*gait, robot::intervals_m_per_s(intervals, &units)))
                 .collect()
         });
-        body["si"] = json!({
-            "gaits_m_per_s": gaits_m_per_s,
-            "units": units,
-            "scaling": scaling,
-        });
-        body["links"]["self"] = json!(links::scaled(&links::model(&model.id), &scaling));
-    }
-    Ok(Json(body))
+        links.this = links::scaled(&links::model(&model.id), &scaling);
+        ModelSi {
+            gaits_m_per_s,
+            units,
+            scaling,
+        }
+    });
+    let seeding = model.atlas_seeding.as_ref();
+    let body = ModelBody {
+        id: &model.id,
+        parameters: &model.params,
+        created_at: &model.created_at,
+        atlas: AtlasBody {
+            status,
+            error: model.atlas_error.as_deref(),
+            computed_at: model.atlas_at.as_deref(),
+            branches: branch_count,
+            homotopy_from: seeding.and_then(|s| s.homotopy_from.as_ref()),
+            homotopy_samples: seeding.map(|s| s.samples.as_slice()),
+            gaits: gaits.as_ref(),
+        },
+        links,
+        si,
+    };
+    Ok(Json(body).into_response())
 }
 
 /// Public branch ids by atlas index.
@@ -101,56 +155,122 @@ pub(super) fn branch_ids(rows: &[BranchRow]) -> HashMap<usize, i64> {
 }
 
 /// The JSON of a branch without its orbits.
-pub(super) fn branch_summary(b: &BranchRow, ids: &HashMap<usize, i64>) -> Value {
-    let id_of = |index: Option<usize>| index.and_then(|i| ids.get(&i).copied());
-    json!({
-        "id": b.id,
-        "model_id": b.model_id,
-        "index": b.branch.id,
-        "gait": b.branch.gait,
-        "gaits": b.branch.gaits,
-        "subspace": b.branch.subspace,
-        "parent": id_of(b.branch.parent),
-        "from_bifurcation_index": b.branch.from_bifurcation,
-        "mirror_of": id_of(b.branch.mirror_of),
-        "permutation": b.branch.permutation,
-        "speed_min": b.branch.speed_min,
-        "speed_max": b.branch.speed_max,
-        "stop_reason": b.branch.stop_reason,
-        "orbit_count": b.orbit_count,
-        "links": { "self": links::branch(b.id), "model": links::model(&b.model_id) },
-    })
+#[derive(Debug, Serialize)]
+pub(super) struct BranchSummary<'a> {
+    id: i64,
+    model_id: &'a str,
+    index: usize,
+    gait: Gait,
+    gaits: &'a [Gait],
+    subspace: Subspace,
+    /// Public ids (null for none).
+    parent: Option<i64>,
+    from_bifurcation_index: Option<usize>,
+    mirror_of: Option<i64>,
+    permutation: Option<Permutation>,
+    speed_min: f64,
+    speed_max: f64,
+    stop_reason: &'a StopReason,
+    orbit_count: i64,
+    links: BranchLinks,
 }
 
-async fn branches(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Result<Json<Value>, ApiError> {
+#[derive(Debug, Serialize)]
+struct BranchLinks {
+    #[serde(rename = "self")]
+    this: String,
+    model: String,
+}
+
+/// A branch's [`BranchSummary`]; `ids` are the public ids of the model's
+/// branches by atlas index.
+pub(super) fn branch_summary<'a>(row: &'a BranchRow, ids: &HashMap<usize, i64>) -> BranchSummary<'a> {
+    let id_of = |index: Option<usize>| index.and_then(|i| ids.get(&i).copied());
+    let b = &row.branch;
+    BranchSummary {
+        id: row.id,
+        model_id: &row.model_id,
+        index: b.id,
+        gait: b.gait,
+        gaits: &b.gaits,
+        subspace: b.subspace,
+        parent: id_of(b.parent),
+        from_bifurcation_index: b.from_bifurcation,
+        mirror_of: id_of(b.mirror_of),
+        permutation: b.permutation,
+        speed_min: b.speed_min,
+        speed_max: b.speed_max,
+        stop_reason: &b.stop_reason,
+        orbit_count: row.orbit_count,
+        links: BranchLinks {
+            this: links::branch(row.id),
+            model: links::model(&row.model_id),
+        },
+    }
+}
+
+/// `GET /v1/models/{model_id}/branches`.
+#[derive(Debug, Serialize)]
+struct BranchList<'a> {
+    model_id: &'a str,
+    branches: Vec<BranchSummary<'a>>,
+}
+
+async fn branches(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Result<Response, ApiError> {
     find_model(&state, &id).await?;
     let rows = state.store.branches(&id).await?;
     let ids = branch_ids(&rows);
-    let list: Vec<Value> = rows.iter().map(|b| branch_summary(b, &ids)).collect();
-    Ok(Json(json!({ "model_id": id, "branches": list })))
+    let branches = rows.iter().map(|b| branch_summary(b, &ids)).collect();
+    Ok(Json(BranchList {
+        model_id: &id,
+        branches,
+    })
+    .into_response())
 }
 
-async fn bifurcations(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Result<Json<Value>, ApiError> {
+/// `GET /v1/models/{model_id}/bifurcations`.
+#[derive(Debug, Serialize)]
+struct BifurcationList<'a> {
+    model_id: &'a str,
+    bifurcations: Vec<BifurcationBody<'a>>,
+}
+
+/// A bifurcation point, with the public ids of its branches.
+#[derive(Debug, Serialize)]
+struct BifurcationBody<'a> {
+    id: i64,
+    index: usize,
+    label: &'a str,
+    speed: f64,
+    on_branch: Option<i64>,
+    into: Subspace,
+    daughters: Vec<i64>,
+    orbit: [f64; ORBIT_DIM],
+}
+
+async fn bifurcations(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Result<Response, ApiError> {
     find_model(&state, &id).await?;
     let ids = branch_ids(&state.store.branches(&id).await?);
-    let list: Vec<Value> = state
-        .store
-        .bifurcations(&id)
-        .await?
+    let rows = state.store.bifurcations(&id).await?;
+    let bifurcations = rows
         .iter()
         .map(|row| {
             let b = &row.bifurcation;
-            json!({
-                "id": row.id,
-                "index": b.id,
-                "label": b.label,
-                "speed": b.speed,
-                "on_branch": ids.get(&b.on_branch),
-                "into": b.into,
-                "daughters": b.daughters.iter().filter_map(|d| ids.get(d)).collect::<Vec<_>>(),
-                "orbit": b.orbit.0.to_vec(),
-            })
+            BifurcationBody {
+                id: row.id,
+                index: b.id,
+                label: &b.label,
+                speed: b.speed,
+                on_branch: ids.get(&b.on_branch).copied(),
+                into: b.into,
+                daughters: b.daughters.iter().filter_map(|d| ids.get(d).copied()).collect(),
+                orbit: b.orbit.0,
+            }
         })
         .collect();
-    Ok(Json(json!({ "model_id": id, "bifurcations": list })))
+    Ok(Json(BifurcationList {
+        model_id: &id,
+        bifurcations,
+    })
+    .into_response())
 }

@@ -15,17 +15,17 @@ use axum::extract::State;
 use axum::http::{header, Method};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use serde::Deserialize;
-use serde_json::{json, Value};
+use serde::{Deserialize, Serialize};
 
 use super::error::ApiError;
 use super::extract::{ApiPath, ApiQuery};
 use super::{links, AppState, Routes};
 use crate::store::OrbitRow;
-use gaitd_core::model::{Model, ModelParams};
-use gaitd_core::orbit::layout::NAMES;
+use gaitd_core::gait::{Gait, Suspension, Symmetries};
+use gaitd_core::model::{Leg, Model, ModelParams};
+use gaitd_core::orbit::layout::{NAMES, ORBIT_DIM};
 use gaitd_core::robot::{Scaling, Units};
-use gaitd_core::trajectory::{self, TrajectoryError};
+use gaitd_core::trajectory::{self, GaitTiming, TrajectoryError};
 
 /// Most samples one trajectory response may hold (the core allows more;
 /// a response this size is already tens of megabytes of CSV).
@@ -41,60 +41,122 @@ pub fn routes() -> Routes {
     )
 }
 
-/// The JSON of an orbit: its numbers and what it is, with links.
-pub fn orbit_body(row: &OrbitRow) -> Value {
-    let o = &row.orbit;
-    let mut links = json!({
-        "self": links::orbit(row.id),
-        "trajectory": links::trajectory(row.id),
-        "model": links::model(&row.model_id),
-    });
-    if let Some(branch) = row.branch_id {
-        links["branch"] = json!(links::branch(branch));
-    }
-    json!({
-        "id": row.id,
-        "model_id": row.model_id,
-        "gait": o.gait,
-        "speed": o.speed,
-        "requested_speed": row.request_speed,
-        "mean_speed": o.mean_speed,
-        "dphi": o.dphi,
-        "period": o.period,
-        "stable": o.stable,
-        "spectral_radius": o.spectral_radius,
-        "footfalls": o.footfalls,
-        "suspension": o.suspension,
-        "max_abs_residual": o.max_abs_residual,
-        "orbit": o.orbit.0.to_vec(),
-        "layout": NAMES.to_vec(),
-        "branch_id": row.branch_id,
-        "links": links,
-    })
+/// The JSON of an orbit: its numbers and what it is, with links; with a
+/// scaling, its SI figures too ([`scaled_orbit_body`]).
+#[derive(Clone, Debug, Serialize)]
+pub struct OrbitBody {
+    pub id: i64,
+    pub model_id: String,
+    pub gait: Gait,
+    pub speed: f64,
+    /// The speed a solved orbit was asked at (null for an atlas orbit).
+    pub requested_speed: Option<f64>,
+    pub mean_speed: f64,
+    pub dphi: f64,
+    pub period: f64,
+    pub stable: bool,
+    pub spectral_radius: Option<f64>,
+    pub footfalls: [Leg; 4],
+    pub suspension: Suspension,
+    pub max_abs_residual: f64,
+    pub orbit: [f64; ORBIT_DIM],
+    pub layout: [&'static str; ORBIT_DIM],
+    pub branch_id: Option<i64>,
+    pub links: OrbitLinks,
+    /// Only with a scaling.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub si: Option<OrbitSi>,
 }
 
-/// The SI figures of an orbit under a scaling whose factors are `units`:
-/// period, apex, mean and requested speed, and the factors themselves.
-fn si_figures(row: &OrbitRow, scaling: &Scaling, units: &Units) -> Value {
+/// The links of an orbit; `self` and `trajectory` carry the scaling, if
+/// any.
+#[derive(Clone, Debug, Serialize)]
+pub struct OrbitLinks {
+    #[serde(rename = "self")]
+    pub this: String,
+    pub trajectory: String,
+    pub model: String,
+    /// Only for an orbit of (or corrected from) a branch.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub branch: Option<String>,
+}
+
+/// The SI figures of an orbit under a scaling: period, apex, mean and
+/// requested speed, and the factors themselves.
+#[derive(Clone, Debug, Serialize)]
+pub struct OrbitSi {
+    pub period_s: f64,
+    pub speed_m_per_s: f64,
+    pub mean_speed_m_per_s: f64,
+    /// The requested speed in m/s: of the orbit's `requested_speed`, or, at
+    /// the top of a robot's answer, the speed the robot asked for.
+    pub requested_speed_m_per_s: Option<f64>,
+    pub units: Units,
+    pub scaling: Scaling,
+}
+
+/// `GET /v1/orbits/{id}`: the orbit, and what is evaluated on request.
+#[derive(Debug, Serialize)]
+struct OrbitDetail {
+    #[serde(flatten)]
+    orbit: OrbitBody,
+    parameters_used: ModelParams,
+    multipliers: Vec<[f64; 2]>,
+    symmetries: Symmetries,
+    timing: GaitTiming,
+}
+
+/// The JSON of an orbit without a scaling.
+pub fn orbit_body(row: &OrbitRow) -> OrbitBody {
     let o = &row.orbit;
-    json!({
-        "period_s": o.period * units.time,
-        "speed_m_per_s": o.speed * units.speed,
-        "mean_speed_m_per_s": o.mean_speed * units.speed,
-        "requested_speed_m_per_s": row.request_speed.map(|v| v * units.speed),
-        "units": units,
-        "scaling": scaling,
-    })
+    OrbitBody {
+        id: row.id,
+        model_id: row.model_id.clone(),
+        gait: o.gait,
+        speed: o.speed,
+        requested_speed: row.request_speed,
+        mean_speed: o.mean_speed,
+        dphi: o.dphi,
+        period: o.period,
+        stable: o.stable,
+        spectral_radius: o.spectral_radius,
+        footfalls: o.footfalls,
+        suspension: o.suspension,
+        max_abs_residual: o.max_abs_residual,
+        orbit: o.orbit.0,
+        layout: NAMES,
+        branch_id: row.branch_id,
+        links: OrbitLinks {
+            this: links::orbit(row.id),
+            trajectory: links::trajectory(row.id),
+            model: links::model(&row.model_id),
+            branch: row.branch_id.map(links::branch),
+        },
+        si: None,
+    }
+}
+
+/// The SI figures of an orbit under a scaling whose factors are `units`.
+fn si_figures(row: &OrbitRow, scaling: &Scaling, units: &Units) -> OrbitSi {
+    let o = &row.orbit;
+    OrbitSi {
+        period_s: o.period * units.time,
+        speed_m_per_s: o.speed * units.speed,
+        mean_speed_m_per_s: o.mean_speed * units.speed,
+        requested_speed_m_per_s: row.request_speed.map(|v| v * units.speed),
+        units: *units,
+        scaling: *scaling,
+    }
 }
 
 /// [`orbit_body`] in a scaling's SI units: with `si` (the SI figures;
 /// `params` are the orbit's model's) and `self` and `trajectory` links
 /// that carry the scaling.
-pub fn scaled_orbit_body(row: &OrbitRow, params: &ModelParams, scaling: &Scaling) -> Value {
+pub fn scaled_orbit_body(row: &OrbitRow, params: &ModelParams, scaling: &Scaling) -> OrbitBody {
     let mut body = orbit_body(row);
-    body["si"] = si_figures(row, scaling, &scaling.units_of(params));
-    body["links"]["self"] = json!(links::scaled(&links::orbit(row.id), scaling));
-    body["links"]["trajectory"] = json!(links::scaled(&links::trajectory(row.id), scaling));
+    body.si = Some(si_figures(row, scaling, &scaling.units_of(params)));
+    body.links.this = links::scaled(&links::orbit(row.id), scaling);
+    body.links.trajectory = links::scaled(&links::trajectory(row.id), scaling);
     body
 }
 
@@ -191,7 +253,7 @@ async fn show(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<i64>,
     ApiQuery(query): ApiQuery<ScalingQuery>,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Response, ApiError> {
     let scaling = query.scaling()?;
     let (row, model) = load(&state, id).await?;
     let orbit = row.orbit.orbit;
@@ -204,15 +266,18 @@ async fn show(
         })
         .await?;
     let timing = timing.map_err(trajectory_error)?;
-    let mut body = match &scaling {
+    let orbit = match &scaling {
         Some(scaling) => scaled_orbit_body(&row, &params, scaling),
         None => orbit_body(&row),
     };
-    body["parameters_used"] = json!(params);
-    body["multipliers"] = json!(row.orbit.multipliers);
-    body["symmetries"] = json!(symmetries);
-    body["timing"] = json!(timing);
-    Ok(Json(body))
+    Ok(Json(OrbitDetail {
+        orbit,
+        parameters_used: params,
+        multipliers: row.orbit.multipliers,
+        symmetries,
+        timing,
+    })
+    .into_response())
 }
 
 #[derive(Debug, Deserialize)]

@@ -4,13 +4,13 @@
 use axum::extract::State;
 use axum::http::Method;
 use axum::Json;
-use serde::Deserialize;
-use serde_json::{json, Value};
+use serde::{Deserialize, Serialize};
 
 use super::error::ApiError;
 use super::extract::ApiJson;
 use super::{AppState, Routes};
 use gaitd_core::model::ModelParams;
+use gaitd_core::orbit::admissible::Admissibility;
 use gaitd_core::orbit::layout::{NAMES, ORBIT_DIM};
 use gaitd_core::orbit::stride::{max_abs, StrideError};
 use gaitd_core::orbit::OrbitVector;
@@ -27,10 +27,22 @@ struct ResidualRequest {
     orbit: Vec<f64>,
 }
 
+/// The residuals of an orbit, and whether it is a gait (MODEL.md §2).
+#[derive(Debug, Serialize)]
+struct ResidualBody {
+    max_abs_residual: f64,
+    residual: [f64; ORBIT_DIM],
+    layout: [&'static str; ORBIT_DIM],
+    admissible: bool,
+    /// The first condition the orbit breaks (null for a gait).
+    violation: Option<String>,
+    admissibility: Admissibility,
+}
+
 async fn evaluate(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<ResidualRequest>,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Json<ResidualBody>, ApiError> {
     let model = request.model.build()?;
     let orbit = OrbitVector::from_slice(&request.orbit).map_err(|e| {
         ApiError::invalid(
@@ -43,14 +55,14 @@ async fn evaluate(
         .evaluate(move || gaitd_core::orbit::admissible::evaluate(&model, &orbit.0))
         .await?;
     match result {
-        Ok((record, admissibility)) => Ok(Json(json!({
-            "max_abs_residual": max_abs(&record.residual),
-            "residual": record.residual.to_vec(),
-            "layout": NAMES.to_vec(),
-            "admissible": admissibility.is_admissible(),
-            "violation": admissibility.violation().map(|c| c.to_string()),
-            "admissibility": admissibility,
-        }))),
+        Ok((record, admissibility)) => Ok(Json(ResidualBody {
+            max_abs_residual: max_abs(&record.residual),
+            residual: record.residual,
+            layout: NAMES,
+            admissible: admissibility.is_admissible(),
+            violation: admissibility.violation().map(|c| c.to_string()),
+            admissibility,
+        })),
         Err(e @ (StrideError::BadPeriod(_) | StrideError::EventOutOfRange { .. } | StrideError::NonFinite { .. })) => {
             Err(ApiError::inconsistent(
                 "orbit",

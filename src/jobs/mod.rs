@@ -21,7 +21,6 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use serde::Serialize;
 use tokio::sync::Semaphore;
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
@@ -101,14 +100,13 @@ pub enum SubmitError {
     Full { limit: usize },
 }
 
-/// A job as the API shows it.
-#[derive(Clone, Debug, Serialize)]
+/// A job as the API shows it (the API renders it as JSON).
+#[derive(Clone, Debug)]
 pub struct JobView {
     pub id: String,
     pub status: JobStatus,
     pub model_id: String,
-    /// What it computes: `kind` and the request's members.
-    #[serde(flatten)]
+    /// What it computes.
     pub work: Work,
     pub progress: Progress,
     /// Set once a cancel was asked for a job still running.
@@ -116,7 +114,6 @@ pub struct JobView {
     /// What the job made, when it succeeded: the solved orbit of a gait
     /// job, the cached locus of a locus job. The API names it by kind
     /// (`result_orbit`, `result_locus`) and links it.
-    #[serde(skip)]
     pub result: Option<i64>,
     /// Why the job failed, when it failed.
     pub error: Option<JobFailure>,
