@@ -4,7 +4,9 @@
 //! One module per resource, each with its own routes; [`routes`] merges
 //! them and [`router`] adds the tower layers once (trace, panic catcher,
 //! problem+json for every error, timeout, body limit, request metrics).
-//! The route table that [`routes`] builds is the single list of what the
+//! [`App`] is the service without its listener (store, job runner,
+//! router): [`run`] serves it on a socket, the tests also call it
+//! in-process. The route table that [`routes`] builds is the single list of what the
 //! server serves; a test compares it with `openapi.yaml`, which describes
 //! each route, its parameters, schemas and problems:
 //!
@@ -527,6 +529,93 @@ pub async fn serve(config: ServeConfig) -> anyhow::Result<()> {
     run(listener, &config, engine, shutdown_signal()).await
 }
 
+/// The service without its listener: the store opened, the job runner
+/// started (jobs left unfinished resumed), and the application
+/// [`Router`] with the limits of a [`ServeConfig`]: what [`run`] serves.
+///
+/// Also the entry point of the tests that call the application in-process
+/// (`tower::ServiceExt::oneshot` on [`App::router`]); the listener's own
+/// settings (address, header timeout, connection cap) are [`run`]'s, and a
+/// router called in-process has no peer address (`ConnectInfo`), which
+/// the per-client POST limit needs.
+pub struct App {
+    router: Router,
+    store: Store,
+    jobs: Jobs,
+    upkeep: tokio::task::JoinHandle<()>,
+    /// How many unfinished jobs were resumed at the start.
+    pub resumed: usize,
+}
+
+impl App {
+    /// Opens the database at `config.db` (creating it and its schema),
+    /// starts the job runner on `engine` and builds the router.
+    pub async fn start(config: &ServeConfig, engine: Arc<dyn Engine>) -> anyhow::Result<App> {
+        let store = Store::open(&config.db)
+            .await
+            .with_context(|| format!("cannot open the database {}", config.db.display()))?;
+        let jobs_config = JobsConfig {
+            concurrency: usize::from(config.jobs),
+            time_limit: Duration::from_secs(config.job_timeout_secs),
+            max_pending: config.max_pending_jobs as usize,
+            retention: Duration::from_secs(u64::from(config.job_retention_hours) * 3600),
+            ..JobsConfig::default()
+        };
+        let jobs = Jobs::new(store.clone(), engine, jobs_config);
+        let state = AppState::new(store.clone(), jobs.clone());
+        metrics::gauge!(metric::ORBITS_CACHED).set(store.count_orbits().await? as f64);
+        metrics::gauge!(metric::QUEUE_DEPTH).increment(0.0);
+        metrics::gauge!(metric::JOBS_RUNNING).increment(0.0);
+        for outcome in ["succeeded", "failed", "cancelled", "interrupted"] {
+            metrics::counter!(metric::JOBS_TOTAL, "outcome" => outcome).increment(0);
+        }
+        let upkeep = {
+            let handle = state.metrics.clone();
+            tokio::spawn(async move {
+                let mut tick = tokio::time::interval(Duration::from_secs(5));
+                loop {
+                    tick.tick().await;
+                    handle.run_upkeep();
+                }
+            })
+        };
+        let resumed = jobs.resume().await?;
+        let router = router_with(state, config.limits());
+        Ok(App {
+            router,
+            store,
+            jobs,
+            upkeep,
+            resumed,
+        })
+    }
+
+    /// The application, every route with its layers (cheap to clone).
+    pub fn router(&self) -> Router {
+        self.router.clone()
+    }
+
+    /// Lets running jobs stop (they are re-run at the next start) and
+    /// closes the database, as at a shutdown.
+    pub async fn stop(self) {
+        self.jobs.shutdown(Duration::from_secs(5)).await;
+        self.upkeep.abort();
+        self.store.close().await;
+    }
+}
+
+impl ServeConfig {
+    /// The request limits and policy of this configuration.
+    pub fn limits(&self) -> Limits {
+        Limits {
+            request_timeout: Duration::from_secs(self.request_timeout_secs),
+            body_limit: self.body_limit,
+            api_token: self.api_token.as_deref().filter(|t| !t.is_empty()).map(Arc::from),
+            posts_per_minute: self.posts_per_minute,
+        }
+    }
+}
+
 /// Runs the service on a bound listener until `shutdown` completes, then
 /// stops taking requests, lets running jobs stop (they are re-run at the
 /// next start) and closes the database.
@@ -536,60 +625,23 @@ pub async fn run(
     engine: Arc<dyn Engine>,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> anyhow::Result<()> {
-    let store = Store::open(&config.db)
-        .await
-        .with_context(|| format!("cannot open the database {}", config.db.display()))?;
-    let jobs_config = JobsConfig {
-        concurrency: usize::from(config.jobs),
-        time_limit: Duration::from_secs(config.job_timeout_secs),
-        max_pending: config.max_pending_jobs as usize,
-        retention: Duration::from_secs(u64::from(config.job_retention_hours) * 3600),
-        ..JobsConfig::default()
-    };
-    let jobs = Jobs::new(store.clone(), engine, jobs_config);
-    let state = AppState::new(store.clone(), jobs.clone());
-    metrics::gauge!(metric::ORBITS_CACHED).set(store.count_orbits().await? as f64);
-    metrics::gauge!(metric::QUEUE_DEPTH).increment(0.0);
-    metrics::gauge!(metric::JOBS_RUNNING).increment(0.0);
-    for outcome in ["succeeded", "failed", "cancelled", "interrupted"] {
-        metrics::counter!(metric::JOBS_TOTAL, "outcome" => outcome).increment(0);
-    }
-    let upkeep = {
-        let handle = state.metrics.clone();
-        tokio::spawn(async move {
-            let mut tick = tokio::time::interval(Duration::from_secs(5));
-            loop {
-                tick.tick().await;
-                handle.run_upkeep();
-            }
-        })
-    };
-    let resumed = jobs.resume().await?;
-    let limits = Limits {
-        request_timeout: Duration::from_secs(config.request_timeout_secs),
-        body_limit: config.body_limit,
-        api_token: config.api_token.as_deref().filter(|t| !t.is_empty()).map(Arc::from),
-        posts_per_minute: config.posts_per_minute,
-    };
+    let app = App::start(config, engine).await?;
     let addr = listener.local_addr()?;
-    if limits.api_token.is_none() && !addr.ip().is_loopback() {
+    if config.limits().api_token.is_none() && !addr.ip().is_loopback() {
         tracing::warn!(
             %addr,
             "listening on a non-loopback address without an API token: anyone who can reach it may start and cancel jobs; set --api-token or GAITD_API_TOKEN"
         );
     }
-    let app = router_with(state, limits);
-    tracing::info!(addr = %listener.local_addr()?, db = %config.db.display(), resumed, "gaitd listening");
+    tracing::info!(%addr, db = %config.db.display(), resumed = app.resumed, "gaitd listening");
     let connections = serve::ConnectionLimits {
         header_read_timeout: Duration::from_secs(config.header_read_timeout_secs),
         max_connections: config.max_connections as usize,
         shutdown_grace: Duration::from_secs(5),
     };
-    let served = serve::serve(listener, app, connections, shutdown).await;
+    let served = serve::serve(listener, app.router(), connections, shutdown).await;
     tracing::info!("shutting down: stopping jobs");
-    jobs.shutdown(Duration::from_secs(5)).await;
-    upkeep.abort();
-    store.close().await;
+    app.stop().await;
     served.context("the server failed")?;
     tracing::info!("stopped");
     Ok(())
