@@ -1,0 +1,579 @@
+//! The one harness of the service's tests: a [`Server`] is the real
+//! application (`gaitd::api::App`: store, job runner, router with its
+//! layers) on a fresh or given SQLite file, called either in-process
+//! through `tower::ServiceExt::oneshot` ([`Server::start`], most tests:
+//! validation, resources, jobs, restarts) or over a socket
+//! ([`Server::live`], for what needs one: raw connections, timeouts of the
+//! accept loop, streaming to clients that do not read, the per-client POST
+//! limit, which keys on the peer address, and concurrency under load).
+//! Both answer with a buffered [`Response`], so a test reads the same
+//! either way.
+//!
+//! Also the engines the tests drive jobs with: [`GateEngine`], whose
+//! "atlas" runs until it is cancelled, so that queueing, sharing,
+//! cancelling and resuming can be observed without the numerical core;
+//! [`ReferenceEngine`], whose one-branch atlas holds a published orbit;
+//! [`StubbornEngine`], which ignores cancellation for a while; and
+//! [`real_engine`], the real atlas (`gaitd_core::atlas::compute`, seconds
+//! per model; those tests are named `real_atlas_*`).
+
+pub use std::net::SocketAddr;
+pub use std::path::{Path, PathBuf};
+pub use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+pub use std::sync::Arc;
+pub use std::time::{Duration, Instant};
+
+pub use gaitd::api::{self, ServeConfig};
+pub use gaitd::jobs::{CoreEngine, Engine};
+pub use gaitd_core::atlas::{Atlas, AtlasError};
+pub use gaitd_core::model::Model;
+pub use gaitd_core::observe::{Observer, Progress};
+pub use reqwest::{Client, StatusCode};
+pub use serde_json::{json, Value};
+
+use axum::body::{Body, Bytes};
+use axum::http::{HeaderMap, Method, Request};
+use tokio::sync::oneshot;
+use tower::ServiceExt;
+
+/// A response read whole: its status, headers and body (the methods a
+/// test uses are named as `reqwest`'s).
+#[derive(Debug)]
+pub struct Response {
+    status: StatusCode,
+    headers: HeaderMap,
+    body: Bytes,
+}
+
+impl Response {
+    pub fn status(&self) -> StatusCode {
+        self.status
+    }
+
+    pub fn headers(&self) -> &HeaderMap {
+        &self.headers
+    }
+
+    pub async fn json<T: serde::de::DeserializeOwned>(self) -> serde_json::Result<T> {
+        serde_json::from_slice(&self.body)
+    }
+
+    pub async fn text(self) -> Result<String, std::string::FromUtf8Error> {
+        String::from_utf8(self.body.to_vec())
+    }
+
+    async fn from_reqwest(r: reqwest::Response) -> Response {
+        let status = r.status();
+        let headers = r.headers().clone();
+        let body = r.bytes().await.expect("a whole response body");
+        Response { status, headers, body }
+    }
+}
+
+/// How a [`Server`] is reached.
+enum Transport {
+    /// The router, called in-process.
+    InProcess { app: Option<api::App> },
+    /// The real accept loop on an ephemeral port.
+    Live {
+        base: String,
+        client: Client,
+        shutdown: Option<oneshot::Sender<()>>,
+        task: tokio::task::JoinHandle<anyhow::Result<()>>,
+    },
+}
+
+/// The service on a SQLite file, in-process or live.
+pub struct Server {
+    transport: Transport,
+}
+
+impl Server {
+    /// The application in-process with the default settings.
+    pub async fn start(db: &Path, engine: Arc<dyn Engine>) -> Server {
+        Server::start_with(db, engine, |_| {}).await
+    }
+
+    /// The application in-process, with settings changed by `configure`
+    /// (the listener's own are not used).
+    pub async fn start_with(db: &Path, engine: Arc<dyn Engine>, configure: impl FnOnce(&mut ServeConfig)) -> Server {
+        let mut config = ServeConfig::new(SocketAddr::from(([127, 0, 0, 1], 0)), db.to_path_buf());
+        configure(&mut config);
+        let app = api::App::start(&config, engine).await.expect("the service starts");
+        Server {
+            transport: Transport::InProcess { app: Some(app) },
+        }
+    }
+
+    /// The real server (`gaitd::api::run`) on an ephemeral port.
+    pub async fn live(db: &Path, engine: Arc<dyn Engine>) -> Server {
+        Server::live_with(db, engine, |_| {}).await
+    }
+
+    /// The real server with settings changed by `configure`.
+    pub async fn live_with(db: &Path, engine: Arc<dyn Engine>, configure: impl FnOnce(&mut ServeConfig)) -> Server {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let addr: SocketAddr = listener.local_addr().unwrap();
+        let mut config = ServeConfig::new(addr, db.to_path_buf());
+        configure(&mut config);
+        let (tx, rx) = oneshot::channel::<()>();
+        let task = tokio::spawn(async move {
+            api::run(listener, &config, engine, async move {
+                let _ = rx.await;
+            })
+            .await
+        });
+        let base = format!("http://{addr}");
+        let client = fresh_connections();
+        // Ready once it answers.
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            if let Ok(r) = client.get(format!("{base}/healthz")).send().await {
+                if r.status() == StatusCode::OK {
+                    break;
+                }
+            }
+            assert!(Instant::now() < deadline, "server did not start");
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        Server {
+            transport: Transport::Live {
+                base,
+                client,
+                shutdown: Some(tx),
+                task,
+            },
+        }
+    }
+
+    /// The `host:port` a live server listens on, for raw connections.
+    pub fn addr(&self) -> String {
+        match &self.transport {
+            Transport::Live { base, .. } => base.trim_start_matches("http://").to_string(),
+            Transport::InProcess { .. } => panic!("an in-process server has no address: use Server::live"),
+        }
+    }
+
+    /// A request with `headers` and `body`.
+    pub async fn send(&self, method: Method, path: &str, headers: &[(&str, &str)], body: impl Into<Bytes>) -> Response {
+        let body: Bytes = body.into();
+        match &self.transport {
+            Transport::InProcess { app } => {
+                let mut request = Request::builder().method(method).uri(path);
+                if !body.is_empty() {
+                    // As an HTTP client announces a body it knows whole.
+                    request = request.header("content-length", body.len());
+                }
+                for (name, value) in headers {
+                    request = request.header(*name, *value);
+                }
+                let request = request.body(Body::from(body)).unwrap();
+                let router = app.as_ref().expect("running").router();
+                let response = router.oneshot(request).await.unwrap();
+                let (parts, body) = response.into_parts();
+                let body = axum::body::to_bytes(body, usize::MAX)
+                    .await
+                    .expect("a whole response body");
+                Response {
+                    status: parts.status,
+                    headers: parts.headers,
+                    body,
+                }
+            }
+            Transport::Live { base, client, .. } => {
+                let mut request = client.request(method, format!("{base}{path}"));
+                for (name, value) in headers {
+                    request = request.header(*name, *value);
+                }
+                Response::from_reqwest(request.body(body).send().await.unwrap()).await
+            }
+        }
+    }
+
+    pub async fn get(&self, path: &str) -> Response {
+        self.send(Method::GET, path, &[], Bytes::new()).await
+    }
+
+    pub async fn post(&self, path: &str, body: &Value) -> Response {
+        self.post_raw(path, &body.to_string()).await
+    }
+
+    pub async fn post_raw(&self, path: &str, body: &str) -> Response {
+        self.send(
+            Method::POST,
+            path,
+            &[("content-type", "application/json")],
+            body.to_string(),
+        )
+        .await
+    }
+
+    pub async fn delete(&self, path: &str) -> Response {
+        self.send(Method::DELETE, path, &[], Bytes::new()).await
+    }
+
+    /// Cancels the job at `location` (a job's URL, with or without a
+    /// scaling query): `POST {path}/cancel`.
+    pub async fn cancel(&self, location: &str) -> Response {
+        let path = location.split('?').next().unwrap();
+        self.send(Method::POST, &format!("{path}/cancel"), &[], Bytes::new())
+            .await
+    }
+
+    /// Graceful shutdown, as at SIGTERM.
+    pub async fn stop(mut self) {
+        match &mut self.transport {
+            Transport::InProcess { app } => {
+                let app = app.take().expect("running");
+                tokio::time::timeout(Duration::from_secs(60), app.stop())
+                    .await
+                    .expect("server stops within 60 s");
+            }
+            Transport::Live { shutdown, task, .. } => {
+                let _ = shutdown.take().unwrap().send(());
+                tokio::time::timeout(Duration::from_secs(60), task)
+                    .await
+                    .expect("server stops within 60 s")
+                    .unwrap()
+                    .unwrap();
+            }
+        }
+    }
+
+    /// Polls a job until `done` accepts it.
+    pub async fn wait_job(&self, location: &str, timeout: Duration, done: impl Fn(&Value) -> bool) -> Value {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let r = self.get(location).await;
+            assert_eq!(r.status(), StatusCode::OK);
+            let job: Value = r.json().await.unwrap();
+            if done(&job) {
+                return job;
+            }
+            assert!(Instant::now() < deadline, "job did not reach the expected state: {job}");
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    }
+}
+
+/// A client that opens a new connection for every request: the server
+/// closes a connection after rejecting an over-long body (413) while the
+/// client may still be writing it, and a pooled client would then send
+/// the next request into that closed connection (a flaky broken pipe).
+pub fn fresh_connections() -> Client {
+    Client::builder()
+        .pool_max_idle_per_host(0)
+        .build()
+        .expect("a plain HTTP client")
+}
+
+/// A published pronking orbit of the reference model (PF.json, orbit 50):
+/// its residual is below 1e-9.
+pub const PF_ORBIT: [f64; 22] = [
+    0.8204965526547537,
+    1.1007137253576407,
+    5.979357334395749e-14,
+    4.093884639279921e-15,
+    2.0015291090201204e-14,
+    -7.214029913348702e-13,
+    1.1678537024824465,
+    -6.544881209946922e-13,
+    1.1678537024824343,
+    -7.201836502613175e-13,
+    1.1678537024824478,
+    -6.556891395161468e-13,
+    1.1678537024824351,
+    0.4949426195724683,
+    1.0206642439049247,
+    0.4949426195724706,
+    1.020664243904869,
+    0.4949426195724673,
+    1.0206642439049236,
+    0.49494261957247165,
+    1.0206642439048699,
+    1.5156068634764548,
+];
+
+/// An engine whose atlas reports progress until it is cancelled (or
+/// released, when it fails as if no seed were found).
+#[derive(Default)]
+pub struct GateEngine {
+    pub calls: AtomicUsize,
+    pub release: AtomicBool,
+}
+
+impl Engine for GateEngine {
+    fn atlas(&self, _model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+        self.calls.fetch_add(1, Ordering::SeqCst);
+        let mut orbits = 0;
+        loop {
+            if observer.cancelled() {
+                return Err(AtlasError::Cancelled);
+            }
+            if self.release.load(Ordering::SeqCst) {
+                return Err(AtlasError::NoSeed("released by the test".into()));
+            }
+            orbits += 1;
+            observer.progress(&Progress {
+                fraction: 0.5,
+                current: "branch 0 (PF)".into(),
+                orbits,
+            });
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+pub fn temp_db() -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("gaitd.db");
+    (dir, db)
+}
+
+/// Asserts a problem+json response and returns the problem.
+pub async fn problem(r: Response, status: StatusCode) -> Value {
+    assert_eq!(r.status(), status);
+    let content_type = r.headers()["content-type"].to_str().unwrap().to_string();
+    assert_eq!(content_type, "application/problem+json");
+    let p: Value = r.json().await.unwrap();
+    assert_eq!(p["status"], status.as_u16());
+    for key in ["type", "title", "detail"] {
+        assert!(p[key].is_string(), "problem lacks {key}: {p}");
+    }
+    p
+}
+
+pub fn status_of(job: &Value) -> &str {
+    job["status"].as_str().unwrap()
+}
+
+// ---------------------------------------------------------------------
+// With a stand-in atlas made of one published orbit: the cache, the
+// stored atlas and the orbit, branch and trajectory routes, without the
+// continuation.
+
+/// An "atlas" of one pronking branch holding [`PF_ORBIT`], with one
+/// bifurcation point on it; its solve answers PF at that orbit's speed.
+#[derive(Default)]
+pub struct ReferenceEngine {
+    pub atlases: AtomicUsize,
+    pub solves: AtomicUsize,
+}
+
+pub fn reference_orbit(model: &Model) -> gaitd_core::atlas::BranchOrbit {
+    gaitd_core::atlas::describe(model, &gaitd_core::orbit::OrbitVector(PF_ORBIT)).unwrap()
+}
+
+impl Engine for ReferenceEngine {
+    fn atlas(&self, model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+        self.atlases.fetch_add(1, Ordering::SeqCst);
+        observer.progress(&Progress {
+            fraction: 1.0,
+            current: "branch 0 (PF)".into(),
+            orbits: 1,
+        });
+        let orbit = reference_orbit(model);
+        let branch = gaitd_core::atlas::Branch {
+            id: 0,
+            gait: gaitd_core::gait::Gait::PF,
+            gaits: vec![gaitd_core::gait::Gait::PF],
+            subspace: gaitd_core::gait::Subspace::Pronking,
+            parent: None,
+            from_bifurcation: None,
+            mirror_of: None,
+            permutation: None,
+            speed_min: orbit.speed,
+            speed_max: orbit.speed,
+            stop_reason: gaitd_core::continuation::StopReason::SpeedLimit,
+            orbits: vec![orbit.clone(), orbit.clone()],
+        };
+        let bifurcation = gaitd_core::atlas::Bifurcation {
+            id: 0,
+            label: "A".into(),
+            speed: orbit.speed,
+            on_branch: 0,
+            into: gaitd_core::gait::Subspace::Bounding,
+            daughters: vec![],
+            orbit: orbit.orbit,
+        };
+        Ok(Atlas {
+            branches: vec![branch],
+            bifurcations: vec![bifurcation],
+            seeding: Default::default(),
+        })
+    }
+
+    fn solve(
+        &self,
+        atlas: &Atlas,
+        model: &Model,
+        gait: gaitd_core::gait::Gait,
+        speed: f64,
+    ) -> Result<Vec<gaitd_core::atlas::Solution>, gaitd_core::atlas::SolveError> {
+        self.solves.fetch_add(1, Ordering::SeqCst);
+        if gait == gaitd_core::gait::Gait::PF && speed == PF_ORBIT[0] {
+            return Ok(vec![gaitd_core::atlas::Solution {
+                orbit: reference_orbit(model),
+                branch: 0,
+            }]);
+        }
+        Err(gaitd_core::atlas::SolveError::GaitAbsent {
+            gait,
+            speed,
+            intervals: atlas.intervals(gait),
+        })
+    }
+}
+
+// ---------------------------------------------------------------------
+// With the real atlas (`gaitd_core::atlas::compute`, seconds per model); run
+// these alone with `cargo test --test api real_atlas`.
+
+pub fn real_engine() -> Arc<dyn Engine> {
+    Arc::new(CoreEngine::default())
+}
+
+pub async fn solve(server: &Server, body: &Value) -> Value {
+    let r = server.post("/v1/gaits", body).await;
+    if r.status() == StatusCode::OK {
+        return r.json().await.unwrap();
+    }
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job = server
+        .wait_job(&location, Duration::from_secs(600), |j| {
+            status_of(j) != "queued" && status_of(j) != "running"
+        })
+        .await;
+    assert_eq!(status_of(&job), "succeeded", "{job}");
+    let r = server.get(job["links"]["result"].as_str().unwrap()).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    r.json().await.unwrap()
+}
+
+pub fn orbit_vector(orbit: &Value) -> Vec<f64> {
+    orbit["orbit"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect()
+}
+
+pub fn v0(orbit: &Value, i: usize) -> f64 {
+    orbit["orbit"][i].as_f64().unwrap()
+}
+
+// ---------------------------------------------------------------------
+// Robots in SI units: `POST /v1/gaits` with `robot` and `speed_m_per_s`.
+
+pub const GRAVITY: f64 = 9.81;
+
+/// Leg (and torso) length of the test robot, m.
+pub const LEG: f64 = 0.3;
+
+/// A 12 kg robot with 0.3 m legs whose dimensionless parameters are the
+/// reference model's (k = 10, ks = 20, J = 2, lb = 0.5): 3924 N/m legs
+/// swinging at 4.07 Hz, 2.16 kg m^2 of pitch inertia.
+pub fn twelve_kg_robot() -> Value {
+    let robot = gaitd_core::robot::Robot::from_params(&gaitd_core::model::ModelParams::default(), 12.0, LEG, GRAVITY);
+    json!(robot)
+}
+
+pub fn with_robot_field(name: &str, value: Value) -> Value {
+    let mut robot = twelve_kg_robot();
+    robot[name] = value;
+    robot
+}
+
+/// sqrt(g L), m/s per model speed unit.
+pub fn speed_unit() -> f64 {
+    (GRAVITY * LEG).sqrt()
+}
+
+pub fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+pub fn assert_relative(a: f64, b: f64, what: &str) {
+    assert!((a - b).abs() <= 1e-9 * b.abs(), "{what}: {a} vs {b}");
+}
+
+/// The SI figures of an orbit body are its dimensionless ones scaled by
+/// sqrt(L/g) and sqrt(g L).
+pub fn assert_si_figures(orbit: &Value) {
+    let si = &orbit["si"];
+    assert_relative(
+        f(&si["period_s"]),
+        f(&orbit["period"]) * (LEG / GRAVITY).sqrt(),
+        "period_s",
+    );
+    assert_relative(
+        f(&si["speed_m_per_s"]),
+        f(&orbit["speed"]) * speed_unit(),
+        "speed_m_per_s",
+    );
+    assert_relative(
+        f(&si["mean_speed_m_per_s"]),
+        f(&orbit["mean_speed"]) * speed_unit(),
+        "mean_speed_m_per_s",
+    );
+    assert_relative(f(&si["units"]["speed"]), speed_unit(), "units.speed");
+    assert_eq!(
+        si["scaling"],
+        json!({"mass_kg": 12.0, "leg_length_m": LEG, "gravity": GRAVITY})
+    );
+}
+
+// ---------------------------------------------------------------------
+// Loci: `POST /v1/models/{model_id}/loci`, a bifurcation point followed
+// over a model parameter.
+
+/// The reference model's id, created by asking for a gait on it (a job:
+/// the model exists from then on).
+pub async fn reference_model(server: &Server) -> (String, String) {
+    let r = server.post("/v1/gaits", &json!({"gait": "BG", "speed": 5.0})).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job: Value = r.json().await.unwrap();
+    (job["model_id"].as_str().unwrap().to_string(), location)
+}
+
+pub fn loci_path(model_id: &str) -> String {
+    format!("/v1/models/{model_id}/loci")
+}
+
+// ---------------------------------------------------------------------
+// Hardening (issue #10): extreme inputs, cancellation and deadlines of
+// every phase, a bounded queue, persisted cancellation, readiness.
+
+/// An engine that ignores cancellation for up to `seconds` (a computation
+/// that does not check its observer), then fails.
+pub struct StubbornEngine {
+    pub seconds: u64,
+}
+
+impl Engine for StubbornEngine {
+    fn atlas(&self, _model: &Model, _observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+        std::thread::sleep(Duration::from_secs(self.seconds));
+        Err(AtlasError::NoSeed("the stubborn engine gave up".into()))
+    }
+}
+
+/// Polls a job until it has the status, and how long that took.
+pub async fn time_until(server: &Server, location: &str, status: &str, limit: Duration) -> Duration {
+    let start = Instant::now();
+    server.wait_job(location, limit, |j| status_of(j) == status).await;
+    start.elapsed()
+}
+
+/// A store with a solved PF orbit of the reference model cached.
+pub async fn store_with_a_cached_orbit(db: &Path) -> Value {
+    let store = gaitd::store::Store::open(db).await.unwrap();
+    let params = gaitd_core::model::ModelParams::default();
+    let id = store.upsert_model(&params).await.unwrap();
+    let orbit = reference_orbit(&params.build().unwrap());
+    store.insert_solved(&id, PF_ORBIT[0], &[(0, orbit)]).await.unwrap();
+    store.close().await;
+    json!({"gait": "PF", "speed": PF_ORBIT[0]})
+}

@@ -1,0 +1,17 @@
+//! The HTTP service end to end: the application (`gaitd::api::App`) on a
+//! fresh SQLite file, called in-process through `Router::oneshot` or, for
+//! what needs a socket, as a live server (`gaitd::api::run` on an
+//! ephemeral port); see [`harness`]. One module per resource or concern.
+
+mod harness;
+
+mod connections;
+mod gaits;
+mod jobs;
+mod loci;
+mod models;
+mod openapi;
+mod orbits;
+mod robots;
+mod service;
+mod validation;

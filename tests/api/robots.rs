@@ -1,0 +1,181 @@
+//! Robots in SI units: `POST /v1/gaits` with `robot` and `speed_m_per_s`,
+//! answers and links that keep the scaling.
+
+use crate::harness::*;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_atlas_a_robot_gets_its_orbit_and_trajectory_in_si_units() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    let speed_m_per_s = 5.0 * speed_unit();
+    let body = json!({"robot": twelve_kg_robot(), "gait": "BG", "speed_m_per_s": speed_m_per_s});
+
+    // A job, whose Location keeps the robot's scaling.
+    let r = server.post("/v1/gaits", &body).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job: Value = r.json().await.unwrap();
+    assert_eq!(
+        location,
+        format!(
+            "/v1/jobs/{}?mass_kg=12&leg_length_m=0.3&gravity=9.81",
+            job["id"].as_str().unwrap()
+        )
+    );
+    assert_eq!(job["links"]["self"], location.as_str());
+    assert_eq!(job["robot"], twelve_kg_robot());
+    // The conversion is rounded to 12 digits: exactly the reference model,
+    // at exactly apex speed 5.
+    assert_eq!(job["parameters_used"], json!(gaitd_core::model::ModelParams::default()));
+    assert_eq!(job["speed"], 5.0);
+    assert_eq!(f(&job["si"]["requested_speed_m_per_s"]), speed_m_per_s);
+    let job = server
+        .wait_job(&location, Duration::from_secs(600), |j| {
+            status_of(j) != "queued" && status_of(j) != "running"
+        })
+        .await;
+    assert_eq!(status_of(&job), "succeeded", "{job}");
+    let result = job["links"]["result"].as_str().unwrap();
+    assert!(
+        result.ends_with("?mass_kg=12&leg_length_m=0.3&gravity=9.81"),
+        "{result}"
+    );
+
+    // The job's result in SI units.
+    let details: Value = server.get(result).await.json().await.unwrap();
+    assert_eq!(details["gait"], "BG");
+    assert_si_figures(&details);
+    assert_relative(f(&details["si"]["speed_m_per_s"]), speed_m_per_s, "apex speed");
+    assert_eq!(
+        details["parameters_used"],
+        json!(gaitd_core::model::ModelParams::default())
+    );
+    assert_eq!(details["timing"]["scaled"], true);
+    assert_relative(
+        f(&details["timing"]["period"]),
+        f(&details["si"]["period_s"]),
+        "timing period",
+    );
+
+    // The same request now answers 200 from the cache, in SI units.
+    let r = server.post("/v1/gaits", &body).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let orbit: Value = r.json().await.unwrap();
+    assert_eq!(orbit["id"], details["id"]);
+    assert_si_figures(&orbit);
+    assert_eq!(orbit["robot"], twelve_kg_robot());
+    assert_eq!(
+        orbit["parameters_used"],
+        json!(gaitd_core::model::ModelParams::default())
+    );
+    assert_eq!(f(&orbit["si"]["requested_speed_m_per_s"]), speed_m_per_s);
+    assert_eq!(orbit["links"]["self"], result);
+
+    // Its trajectory link gives SI units with no conversion by the client.
+    let link = orbit["links"]["trajectory"].as_str().unwrap();
+    assert!(
+        link.ends_with("/trajectory?mass_kg=12&leg_length_m=0.3&gravity=9.81"),
+        "{link}"
+    );
+    let t: Value = server.get(&format!("{link}&rate_hz=1000")).await.json().await.unwrap();
+    assert_eq!(t["scaled"], true);
+    let names: Vec<&str> = t["columns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    let col = |name: &str| names.iter().position(|n| *n == name).unwrap();
+    assert_eq!(t["columns"][col("t")]["unit"], "s");
+    assert_eq!(t["columns"][col("y")]["unit"], "m");
+    assert_eq!(t["columns"][col("dx")]["unit"], "m/s");
+    let period_s = f(&orbit["si"]["period_s"]);
+    assert_relative(f(&t["period"]), period_s, "trajectory period");
+    let rows = t["rows"].as_array().unwrap();
+    assert_relative(
+        f(&rows[0][col("dx")]),
+        f(&orbit["si"]["speed_m_per_s"]),
+        "dx at the apex",
+    );
+    assert_relative(f(&rows[0][col("y")]), v0(&orbit, 1) * LEG, "apex height");
+    assert_relative(f(&rows[rows.len() - 1][col("t")]), period_s, "last sample time");
+    let mean = f(&t["stride_displacement"]) / period_s;
+    assert!(
+        (mean - f(&orbit["si"]["mean_speed_m_per_s"])).abs() < 1e-6,
+        "x(T)/T is the mean speed: {mean}"
+    );
+
+    // The robot is the reference model: a request in the model's units
+    // shares the cached orbit.
+    let r = server.post("/v1/gaits", &json!({"gait": "BG", "speed": 5.0})).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let plain: Value = r.json().await.unwrap();
+    assert_eq!(plain["id"], orbit["id"]);
+    assert!(plain.get("si").is_none() && plain.get("robot").is_none(), "{plain}");
+    assert_eq!(
+        plain["links"]["trajectory"],
+        format!("/v1/orbits/{}/trajectory", orbit["id"])
+    );
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_absent_gait_of_a_robot_is_reported_in_m_per_s() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(ReferenceEngine::default())).await;
+    // The stand-in atlas has PF only at PF_ORBIT's apex speed.
+    let body = json!({"robot": twelve_kg_robot(), "gait": "PF", "speed_m_per_s": 3.0 * speed_unit()});
+    let pf = [PF_ORBIT[0], PF_ORBIT[0]];
+    let pf_m_per_s = [PF_ORBIT[0] * speed_unit(), PF_ORBIT[0] * speed_unit()];
+    let check = |p: &Value| {
+        assert_eq!(p["type"], "/problems/gait-absent");
+        assert_eq!(p["field"], "speed_m_per_s");
+        assert_eq!(p["intervals"], json!([pf]));
+        let si = p["intervals_m_per_s"][0].as_array().unwrap();
+        assert_relative(f(&si[0]), pf_m_per_s[0], "interval start");
+        assert_relative(f(&si[1]), pf_m_per_s[1], "interval end");
+        let detail = p["detail"].as_str().unwrap();
+        assert!(
+            detail.contains(&format!("{:.4} m/s (apex speed 3)", 3.0 * speed_unit())),
+            "{detail}"
+        );
+        assert!(
+            detail.contains(&format!("[{0:.4}, {0:.4}] m/s", pf_m_per_s[0])),
+            "{detail}"
+        );
+    };
+
+    // Before the atlas is known: a job, which fails with the problem in m/s
+    // when polled at its Location.
+    let r = server.post("/v1/gaits", &body).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job = server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed")
+        .await;
+    check(&job["error"]);
+    assert_relative(f(&job["si"]["speed_m_per_s"]), 3.0 * speed_unit(), "job speed");
+    // Without the scaling the job is in the model's units.
+    let plain: Value = server
+        .get(location.split('?').next().unwrap())
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(plain["error"]["field"], "speed");
+    assert!(plain["error"].get("intervals_m_per_s").is_none(), "{plain}");
+
+    // With the atlas known, at once.
+    let p = problem(server.post("/v1/gaits", &body).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+    check(&p);
+    // In the model's units, as before.
+    let p = problem(
+        server.post("/v1/gaits", &json!({"gait": "PF", "speed": 3.0})).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    assert_eq!(p["field"], "speed");
+    assert_eq!(p["intervals"], json!([pf]));
+    assert!(p.get("intervals_m_per_s").is_none(), "{p}");
+    server.stop().await;
+}
