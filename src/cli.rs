@@ -43,7 +43,7 @@ pub enum Command {
         #[arg(long)]
         model: Option<String>,
         /// Highest apex speed to continue branches to.
-        #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
+        #[arg(long, default_value_t = gaitd_core::atlas::DEFAULT_MAX_SPEED, allow_hyphen_values = true)]
         max_speed: f64,
     },
     /// The orbit of a gait at an exact apex speed (computes the atlas first).
@@ -139,7 +139,7 @@ fn read_input() -> Result<(Model, OrbitVector), CliError> {
     let input: OrbitInput =
         serde_json::from_str(&text).map_err(|e| CliError::Input(format!("invalid input JSON: {e}")))?;
     let model = input.model.build().map_err(|e| CliError::Input(e.to_string()))?;
-    let orbit = OrbitVector::from_slice(&input.orbit).map_err(CliError::Input)?;
+    let orbit = OrbitVector::from_slice(&input.orbit).map_err(|e| CliError::Input(e.to_string()))?;
     Ok((model, orbit))
 }
 
@@ -321,7 +321,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 ..AtlasOptions::default()
             };
             let atlas = compute_with_progress(&model, &options)?;
-            let solutions = atlas.solve_all(&model, gait, speed).map_err(|e| match (&e, &units) {
+            let solutions = atlas.solve_all(gait, speed).map_err(|e| match (&e, &units) {
                 (SolveError::GaitAbsent { gait, speed, intervals }, Some(units)) => {
                     CliError::Compute(gaitd_core::robot::absent_message(*gait, *speed, intervals, units))
                 }

@@ -60,7 +60,7 @@ struct GateEngine {
 }
 
 impl Engine for GateEngine {
-    fn atlas(&self, _model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+    fn atlas(&self, _model: &Model, _max_speed: f64, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
         self.calls.fetch_add(1, Ordering::SeqCst);
         let mut orbits = 0;
         loop {
@@ -942,7 +942,7 @@ fn reference_orbit(model: &Model) -> gaitd_core::atlas::BranchOrbit {
 }
 
 impl Engine for ReferenceEngine {
-    fn atlas(&self, model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+    fn atlas(&self, model: &Model, max_speed: f64, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
         self.atlases.fetch_add(1, Ordering::SeqCst);
         observer.progress(&Progress {
             fraction: 1.0,
@@ -974,6 +974,8 @@ impl Engine for ReferenceEngine {
             orbit: orbit.orbit,
         };
         Ok(Atlas {
+            model: *model,
+            window: (0.0, max_speed),
             branches: vec![branch],
             bifurcations: vec![bifurcation],
             seeding: Default::default(),
@@ -983,14 +985,13 @@ impl Engine for ReferenceEngine {
     fn solve(
         &self,
         atlas: &Atlas,
-        model: &Model,
         gait: gaitd_core::gait::Gait,
         speed: f64,
     ) -> Result<Vec<gaitd_core::atlas::Solution>, gaitd_core::atlas::SolveError> {
         self.solves.fetch_add(1, Ordering::SeqCst);
         if gait == gaitd_core::gait::Gait::PF && speed == PF_ORBIT[0] {
             return Ok(vec![gaitd_core::atlas::Solution {
-                orbit: reference_orbit(model),
+                orbit: reference_orbit(&atlas.model),
                 branch: 0,
             }]);
         }
@@ -2484,7 +2485,7 @@ struct StubbornEngine {
 }
 
 impl Engine for StubbornEngine {
-    fn atlas(&self, _model: &Model, _observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+    fn atlas(&self, _model: &Model, _max_speed: f64, _observer: &dyn Observer) -> Result<Atlas, AtlasError> {
         std::thread::sleep(Duration::from_secs(self.seconds));
         Err(AtlasError::NoSeed("the stubborn engine gave up".into()))
     }

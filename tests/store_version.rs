@@ -15,7 +15,7 @@ async fn an_atlas_of_an_older_version_is_not_served() {
     let params = ModelParams::default();
     let model = params.build().unwrap();
     let atlas = compute(&model, &AtlasOptions::default(), &Silent).unwrap();
-    let solution = atlas.solve(&model, Gait::BG, 5.0).unwrap();
+    let solution = atlas.solve(Gait::BG, 5.0).unwrap();
     let (model_id, orbit_id) = {
         let store = Store::open(&path).await.unwrap();
         let id = store.upsert_model(&params).await.unwrap();

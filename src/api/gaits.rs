@@ -259,7 +259,11 @@ async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitReq
         }
         return Ok((StatusCode::OK, Json(body)).into_response());
     }
-    if let Some(atlas) = state.jobs.ready_atlas(&model_id).await? {
+    let work = Work::Gait { gait, speed };
+    // Absent at once only where the atlas reaches the speed's window;
+    // otherwise the job computes a wider one.
+    let known = state.jobs.ready_atlas(&model_id).await?;
+    if let Some(atlas) = known.filter(|a| a.covers(state.jobs.atlas_window(&work))) {
         let intervals = atlas.intervals(gait);
         let inside = intervals.iter().any(|&(a, b)| speed >= a - 1e-12 && speed <= b + 1e-12);
         if !inside {
@@ -289,7 +293,7 @@ async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitReq
     }
     // The job's row and its model's are written together by the submit;
     // a request refused (queue full) writes neither.
-    let job = state.jobs.submit(&model_id, params, Work::Gait { gait, speed }).await?;
+    let job = state.jobs.submit(&model_id, params, work).await?;
     let (location, body) = match &robot {
         None => (links::job(&job.id), jobs::job_body(&job)),
         Some(r) => {

@@ -7,7 +7,9 @@
 //! A-G, or labels such as `D2`), the parameter by its field name or the
 //! paper's symbol (`parameter`), the interval (`from`, `to`, which must
 //! contain the model's value) and optionally the spacing of the points
-//! (`step`). It is checked here field by field, normalised
+//! (`step`). It is checked by the core's rules
+//! ([`gaitd_core::locus::check_request`], each refusal mapped to the field
+//! at fault), normalised
 //! ([`LocusSpec`]: upper-case label, the parameter's field name, the
 //! default step made explicit) and answered from the cache (200), or by a
 //! job (202 + `Location`) that makes sure the model's atlas is there and
@@ -32,14 +34,9 @@ use super::{jobs, links, AppState, Routes};
 use crate::job::{LocusSpec, Work};
 use crate::jobs::point_labels;
 use crate::store::LocusRow;
-use gaitd_core::locus::Parameter;
+use gaitd_core::locus::{End, LocusRequest, Parameter, RequestError, MAX_POINTS};
 use gaitd_core::model::ModelParams;
 
-/// Most points a locus may ask for over its interval (the numerical
-/// core's limit, [`gaitd_core::locus::check_request`]).
-pub const MAX_POINTS: f64 = 400.0;
-/// Points over the interval when no `step` is given (the core's default).
-pub const DEFAULT_POINTS: f64 = 20.0;
 /// Longest label of a bifurcation point.
 const MAX_LABEL_LEN: usize = 16;
 
@@ -119,89 +116,97 @@ fn resolve(body: LocusBody, params: &ModelParams) -> Result<LocusSpec, ApiError>
             parameter_names(),
         )
     })?;
-    let name = parameter.name();
-    let range = range_of(parameter, params);
-    for (field, end) in [("from", from), ("to", to)] {
-        if let Err(e) = parameter.set(params, end).validate() {
-            return Err(ApiError::inconsistent(
-                field,
-                format!("= {end:?} is not a valid {name}"),
-                format!("{} ({name})", e.allowed),
-            ));
-        }
-    }
-    let value = parameter.get(params);
+    let request = LocusRequest {
+        label: point,
+        parameter,
+        from: plus_zero(from),
+        to: plus_zero(to),
+        step,
+    };
+    // The core's rules (gaitd_core::locus::check_request), each refusal
+    // answered with the field to change and what it accepts.
+    let step = gaitd_core::locus::check_request(&params.build()?, &request).map_err(|e| request_problem(e, params))?;
+    Ok(LocusSpec {
+        point: request.label,
+        parameter,
+        from: request.from,
+        to: request.to,
+        step,
+    })
+}
+
+/// How a locus request the core refuses is answered: 400 for a `step`
+/// that is not a positive number (the schema's rule), 422 for the rules
+/// about the fields together.
+fn request_problem(e: RequestError, params: &ModelParams) -> ApiError {
     let interval = |field: &str, detail: String, allowed: String| ApiError::InvalidTogether {
         field: Some(field.into()),
         fields: vec!["from".into(), "to".into()],
         detail,
         allowed,
     };
-    if from >= to {
-        return Err(interval(
+    let step_allowed = |from: f64, to: f64| {
+        format!(
+            "> 0 and >= {} (at most {MAX_POINTS} points over [{from}, {to}])",
+            RequestError::smallest_step(from, to)
+        )
+    };
+    match e {
+        RequestError::Order { from, to } => interval(
             "to",
             format!("= {to} is not above `from` = {from}"),
             format!("> `from` = {from}"),
-        ));
-    }
-    if from > value {
-        return Err(interval(
-            "from",
-            format!("= {from} is above the model's {name} = {value}: the interval must contain it, where the point is known"),
-            format!("<= {value} (the model's {name}) and {range}"),
-        ));
-    }
-    if to < value {
-        return Err(interval(
-            "to",
-            format!(
-                "= {to} is below the model's {name} = {value}: the interval must contain it, where the point is known"
-            ),
-            format!(">= {value} (the model's {name}) and {range}"),
-        ));
-    }
-    let width = to - from;
-    let step = match step {
-        None => width / DEFAULT_POINTS,
-        Some(step) => {
-            let smallest = width / MAX_POINTS;
-            let allowed = format!("> 0 and >= {smallest} (at most {MAX_POINTS} points over [{from}, {to}])");
-            if !step.is_finite() || step <= 0.0 {
-                return Err(ApiError::invalid(
-                    "step",
-                    format!("= {step} is not a positive spacing"),
-                    allowed,
-                ));
-            }
-            if width / step > MAX_POINTS {
-                return Err(ApiError::InvalidTogether {
-                    field: Some("step".into()),
-                    fields: vec!["from".into(), "to".into(), "step".into()],
-                    detail: format!("= {step} gives {:.0} points over [{from}, {to}]", (width / step).ceil()),
-                    allowed,
-                });
-            }
-            step
-        }
-    };
-    let spec = LocusSpec {
-        point,
-        parameter,
-        from: plus_zero(from),
-        to: plus_zero(to),
-        step,
-    };
-    // The core's own check, for anything the checks above do not cover.
-    let model = params.build()?;
-    gaitd_core::locus::check_request(&model, &spec.request()).map_err(|e| ApiError::InvalidTogether {
-        field: None,
-        fields: vec!["from".into(), "to".into(), "step".into()],
-        detail: e.to_string(),
-        allowed: format!(
-            "an interval of valid {name} values that contains the model's {value}, with at most {MAX_POINTS} points"
         ),
-    })?;
-    Ok(spec)
+        RequestError::End {
+            end,
+            parameter,
+            value,
+            error,
+        } => {
+            let name = parameter.name();
+            ApiError::inconsistent(
+                end.field(),
+                format!("= {value:?} is not a valid {name}"),
+                format!("{} ({name})", error.allowed),
+            )
+        }
+        RequestError::Excludes {
+            end,
+            from,
+            to,
+            parameter,
+            value,
+        } => {
+            let name = parameter.name();
+            let range = range_of(parameter, params);
+            match end {
+                End::From => interval(
+                    "from",
+                    format!("= {from} is above the model's {name} = {value}: the interval must contain it, where the point is known"),
+                    format!("<= {value} (the model's {name}) and {range}"),
+                ),
+                End::To => interval(
+                    "to",
+                    format!("= {to} is below the model's {name} = {value}: the interval must contain it, where the point is known"),
+                    format!(">= {value} (the model's {name}) and {range}"),
+                ),
+            }
+        }
+        RequestError::Step { step, from, to } => ApiError::invalid(
+            "step",
+            format!("= {step} is not a positive spacing"),
+            step_allowed(from, to),
+        ),
+        RequestError::TooManyPoints { step, from, to } => ApiError::InvalidTogether {
+            field: Some("step".into()),
+            fields: vec!["from".into(), "to".into(), "step".into()],
+            detail: format!(
+                "= {step} gives {:.0} points over [{from}, {to}]",
+                ((to - from) / step).ceil()
+            ),
+            allowed: step_allowed(from, to),
+        },
+    }
 }
 
 /// The request as it was normalised.

@@ -34,6 +34,8 @@ mod orbits;
 mod residual;
 mod serve;
 
+pub use orbits::MAX_SERVED_SAMPLES;
+
 use std::future::Future;
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -85,9 +87,10 @@ pub struct ServeConfig {
     /// and failed.
     #[arg(long, env = "GAITD_JOB_TIMEOUT", default_value_t = 1800, value_parser = clap::value_parser!(u64).range(1..))]
     pub job_timeout_secs: u64,
-    /// Highest apex speed an atlas covers; faster gaits are reported
-    /// absent.
-    #[arg(long, env = "GAITD_ATLAS_MAX_SPEED", default_value_t = 10.0)]
+    /// The least top apex speed of every atlas (a locus's atlas covers
+    /// up to it); a gait at speed V gets an atlas to at least
+    /// `gaitd_core::speed_window(V)` as well, as on the command line.
+    #[arg(long, env = "GAITD_ATLAS_MAX_SPEED", default_value_t = gaitd_core::atlas::DEFAULT_MAX_SPEED)]
     pub atlas_max_speed: f64,
     /// Most jobs queued or running at once; a request for new work past
     /// it is refused with 503 and `Retry-After`.
@@ -129,7 +132,7 @@ impl ServeConfig {
             request_timeout_secs: 30,
             body_limit: 64 * 1024,
             job_timeout_secs: 1800,
-            atlas_max_speed: 10.0,
+            atlas_max_speed: gaitd_core::atlas::DEFAULT_MAX_SPEED,
             max_pending_jobs: crate::jobs::DEFAULT_MAX_PENDING as u32,
             api_token: None,
             header_read_timeout_secs: 10,
@@ -539,7 +542,9 @@ pub async fn run(
     let store = Store::open(&config.db)
         .await
         .with_context(|| format!("cannot open the database {}", config.db.display()))?;
+    let atlas_options = config.atlas_options()?;
     let jobs_config = JobsConfig {
+        min_atlas_speed: atlas_options.max_speed,
         concurrency: usize::from(config.jobs),
         time_limit: Duration::from_secs(config.job_timeout_secs),
         max_pending: config.max_pending_jobs as usize,
@@ -675,6 +680,7 @@ mod tests {
         fn atlas(
             &self,
             _: &gaitd_core::model::Model,
+            _: f64,
             _: &dyn gaitd_core::observe::Observer,
         ) -> Result<gaitd_core::atlas::Atlas, gaitd_core::atlas::AtlasError> {
             Err(gaitd_core::atlas::AtlasError::NoSeed("idle".into()))

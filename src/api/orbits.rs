@@ -243,22 +243,8 @@ async fn trajectory(
         }
     };
     let rate_hz = query.rate_hz.unwrap_or(500.0);
-    if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= trajectory::MAX_RATE_HZ) {
-        return Err(ApiError::invalid(
-            "rate_hz",
-            format!("= {rate_hz:?} is out of range"),
-            format!("finite and in (0, {}]", trajectory::MAX_RATE_HZ),
-        ));
-    }
-    let strides = query.strides.unwrap_or(1);
-    if !(1..=trajectory::MAX_STRIDES as u64).contains(&strides) {
-        return Err(ApiError::invalid(
-            "strides",
-            format!("= {strides} is out of range"),
-            format!("an integer in 1..={}", trajectory::MAX_STRIDES),
-        ));
-    }
-    let strides = strides as usize;
+    trajectory::check_rate(rate_hz).map_err(trajectory_error)?;
+    let strides = trajectory::check_strides(query.strides.unwrap_or(1)).map_err(trajectory_error)?;
     let scaling = ScalingQuery {
         mass_kg: query.mass_kg,
         leg_length_m: query.leg_length_m,

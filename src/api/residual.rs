@@ -35,7 +35,7 @@ async fn evaluate(
     let orbit = OrbitVector::from_slice(&request.orbit).map_err(|e| {
         ApiError::invalid(
             "orbit",
-            e,
+            e.to_string(),
             format!("{ORBIT_DIM} finite numbers in the reference layout"),
         )
     })?;

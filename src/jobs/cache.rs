@@ -4,6 +4,19 @@
 use super::*;
 
 impl Jobs {
+    /// The apex speed the atlas of a job for `work` must reach: for a gait
+    /// at speed V, [`gaitd_core::speed_window`]`(V)` (the rule of the
+    /// command line and the library), at least
+    /// [`JobsConfig::min_atlas_speed`]. An atlas that stops short of it
+    /// cannot say a gait is absent there.
+    pub fn atlas_window(&self, work: &Work) -> f64 {
+        let least = self.inner.config.min_atlas_speed;
+        match work {
+            Work::Gait { speed, .. } => gaitd_core::speed_window(*speed).max(least),
+            Work::Locus { .. } => least,
+        }
+    }
+
     /// Why the model's atlas could not be computed, if it could not (by
     /// this atlas version): the answer to every request that needs it.
     pub async fn atlas_failure(&self, model_id: &str) -> Result<Option<JobFailure>, StoreError> {
@@ -34,9 +47,10 @@ impl Jobs {
         lock(&self.inner.atlases).put(model_id.to_string(), atlas);
     }
 
-    /// The model's atlas: cached, stored, or computed now (once per model
-    /// at a time; a job that waited for another's computation uses its
-    /// result).
+    /// The model's atlas, reaching [`Jobs::atlas_window`] of the job:
+    /// cached, stored, or computed now (once per model at a time; a job
+    /// that waited for another's computation uses its result). A cached
+    /// atlas that stops short is replaced by a wider one.
     pub(super) async fn atlas_for(
         &self,
         job: &Arc<JobState>,
@@ -68,8 +82,11 @@ impl Jobs {
             _ = job.shutdown.cancelled() => return Ok(Err(Outcome::Interrupted)),
             _ = job.deadline.cancelled() => return Ok(Err(self.timed_out())),
         };
+        let max_speed = self.atlas_window(&job.work);
         if let Some(atlas) = self.ready_atlas(&job.model_id).await? {
-            return Ok(Ok(atlas));
+            if atlas.covers(max_speed) {
+                return Ok(Ok(atlas));
+            }
         }
         // A failure of this atlas version is remembered: answer it again
         // rather than computing it again.
@@ -87,7 +104,7 @@ impl Jobs {
             },
         };
         let start = Instant::now();
-        let computed = tokio::task::spawn_blocking(move || engine.atlas(&model, &observer)).await;
+        let computed = tokio::task::spawn_blocking(move || engine.atlas(&model, max_speed, &observer)).await;
         metrics::histogram!(metric::ATLAS_SECONDS).record(start.elapsed().as_secs_f64());
         match computed {
             Ok(Ok(atlas)) => {

@@ -71,6 +71,10 @@ pub struct JobsConfig {
     /// cancelled early, mostly) stays readable before it and its model
     /// row are deleted ([`Store::prune_abandoned_models`]).
     pub retention: Duration,
+    /// The least top speed of every atlas computed (a locus job's atlas
+    /// is computed to it); a gait job at speed V needs one to
+    /// [`gaitd_core::speed_window`]`(V)` as well ([`Jobs::atlas_window`]).
+    pub min_atlas_speed: f64,
 }
 
 impl Default for JobsConfig {
@@ -81,6 +85,7 @@ impl Default for JobsConfig {
             max_pending: DEFAULT_MAX_PENDING,
             max_attempts: 3,
             retention: DEFAULT_RETENTION,
+            min_atlas_speed: gaitd_core::atlas::DEFAULT_MAX_SPEED,
         }
     }
 }

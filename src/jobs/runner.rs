@@ -154,7 +154,7 @@ impl Jobs {
             return Ok(Outcome::Cancelled);
         }
         match &job.work {
-            Work::Gait { gait, speed } => self.solve(job, model, atlas, *gait, *speed).await,
+            Work::Gait { gait, speed } => self.solve(job, atlas, *gait, *speed).await,
             Work::Locus { locus } => self.follow(job, model, atlas, locus).await,
         }
     }
@@ -163,7 +163,6 @@ impl Jobs {
     pub(super) async fn solve(
         &self,
         job: &Arc<JobState>,
-        model: Model,
         atlas: Arc<Atlas>,
         gait: Gait,
         speed: f64,
@@ -171,7 +170,7 @@ impl Jobs {
         job.set_current(format!("solving {gait} at speed {speed}"));
         let engine = self.inner.engine.clone();
         let start = Instant::now();
-        let solved = tokio::task::spawn_blocking(move || engine.solve(&atlas, &model, gait, speed)).await;
+        let solved = tokio::task::spawn_blocking(move || engine.solve(&atlas, gait, speed)).await;
         metrics::histogram!(metric::SOLVE_SECONDS).record(start.elapsed().as_secs_f64());
         match solved {
             Ok(Ok(solutions)) => {

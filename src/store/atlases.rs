@@ -67,6 +67,13 @@ impl Store {
     /// any earlier one) and marks the model ready, in one transaction.
     pub async fn write_atlas(&self, model_id: &str, atlas: &Atlas) -> Result<(), StoreError> {
         let mut tx = self.pool.begin().await?;
+        // Solved orbits outlive the atlas they were solved on (a wider one
+        // replaces it): they keep their rows and ids, not the link to a
+        // branch that is gone.
+        sqlx::query("UPDATE orbits SET branch_id = NULL WHERE model_id = ? AND solved = 1")
+            .bind(model_id)
+            .execute(&mut *tx)
+            .await?;
         sqlx::query("DELETE FROM orbits WHERE model_id = ? AND solved = 0")
             .bind(model_id)
             .execute(&mut *tx)
@@ -121,10 +128,11 @@ impl Store {
         }
         sqlx::query(&format!(
             "UPDATE models SET atlas_status = 'ready', atlas_error = NULL, atlas_at = {NOW}, atlas_seeding = ?, \
-             atlas_version = ? WHERE id = ?"
+             atlas_version = ?, atlas_window = ? WHERE id = ?"
         ))
         .bind(to_json(&atlas.seeding))
         .bind(ATLAS_VERSION)
+        .bind(to_json(&atlas.window))
         .bind(model_id)
         .execute(&mut *tx)
         .await?;
@@ -132,12 +140,19 @@ impl Store {
         Ok(())
     }
 
-    /// The stored atlas of a model, if it is ready.
+    /// The stored atlas of a model, if it is ready, with the model of
+    /// the model's row.
     pub async fn load_atlas(&self, model_id: &str) -> Result<Option<Atlas>, StoreError> {
-        let seeding = match self.model(model_id).await? {
-            Some(m) if m.atlas_status == AtlasStatus::Ready => m.atlas_seeding.unwrap_or_default(),
+        let row = match self.model(model_id).await? {
+            Some(m) if m.atlas_status == AtlasStatus::Ready => m,
             _ => return Ok(None),
         };
+        let model = row
+            .params
+            .build()
+            .map_err(|e| corrupt("models", format!("model {model_id}: {e}")))?;
+        let window = row.atlas_window.unwrap_or(super::models::LEGACY_WINDOW);
+        let seeding = row.atlas_seeding.unwrap_or_default();
         let rows = self.branches(model_id).await?;
         let mut branches = Vec::with_capacity(rows.len());
         for row in rows {
@@ -164,6 +179,8 @@ impl Store {
             .map(|b| b.bifurcation)
             .collect();
         Ok(Some(Atlas {
+            model,
+            window,
             branches,
             bifurcations,
             seeding,

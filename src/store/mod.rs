@@ -41,7 +41,7 @@ pub use atlases::{BifurcationRow, BranchRow};
 pub use codec::{canonical_params, model_id};
 pub use jobs::JobRow;
 pub use loci::{LocusRow, LocusSummary};
-pub use models::{AtlasStatus, ModelRow};
+pub use models::{AtlasStatus, ModelRow, LEGACY_WINDOW};
 pub use orbits::OrbitRow;
 
 /// The version of the atlas algorithm whose atlases and solved orbits the

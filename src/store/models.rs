@@ -36,7 +36,18 @@ pub struct ModelRow {
     /// How the atlas was started (`None` before it is computed, or for an
     /// atlas stored before this was recorded).
     pub atlas_seeding: Option<gaitd_core::atlas::Seeding>,
+    /// The apex speed window of the atlas ([`Atlas::window`]); `None`
+    /// before it is computed, or for an atlas stored before this was
+    /// recorded (then [`LEGACY_WINDOW`]).
+    pub atlas_window: Option<(f64, f64)>,
 }
+
+/// The window of an atlas stored before windows were recorded: the
+/// service's default then.
+pub const LEGACY_WINDOW: (f64, f64) = (
+    gaitd_core::atlas::ATLAS_SPEED_RANGE.0,
+    gaitd_core::atlas::DEFAULT_MAX_SPEED,
+);
 
 impl Store {
     /// Deletes the models that never got an atlas and that nothing needs
@@ -74,7 +85,7 @@ impl Store {
 
     pub async fn model(&self, id: &str) -> Result<Option<ModelRow>, StoreError> {
         let row = sqlx::query(
-            "SELECT id, params, atlas_status, atlas_error, created_at, atlas_at, atlas_seeding, atlas_version \
+            "SELECT id, params, atlas_status, atlas_error, created_at, atlas_at, atlas_seeding, atlas_version, atlas_window \
              FROM models WHERE id = ?",
         )
         .bind(id)
@@ -94,6 +105,10 @@ impl Store {
                 atlas_at: row.try_get("atlas_at")?,
                 atlas_seeding: row
                     .try_get::<Option<String>, _>("atlas_seeding")?
+                    .map(|text| parse_json("models", &text))
+                    .transpose()?,
+                atlas_window: row
+                    .try_get::<Option<String>, _>("atlas_window")?
                     .map(|text| parse_json("models", &text))
                     .transpose()?,
             })

@@ -304,7 +304,7 @@ pub fn continue_branch(
                     _ => {
                         ds *= 0.5;
                         if ds < settings.min_step {
-                            break StopReason::EventOrderChanged(message);
+                            break StopReason::EventOrderChanged(message.to_string());
                         }
                     }
                 }
@@ -313,7 +313,7 @@ pub fn continue_branch(
                 ds *= 0.5;
                 if ds < settings.min_step {
                     break match e {
-                        CorrectError::EventOrder(m) => StopReason::EventOrderChanged(m),
+                        CorrectError::EventOrder(m) => StopReason::EventOrderChanged(m.to_string()),
                         CorrectError::NonPhysical(m) => StopReason::NonPhysical(m),
                         other => StopReason::StepBelowMinimum(other.to_string()),
                     };

@@ -14,10 +14,16 @@
 //! # Ok::<(), gaitd_core::Error>(())
 //! ```
 
-use crate::atlas::{self, AtlasError, AtlasOptions, Solution, SolveError, SOLVE_SPEED_RANGE};
+use crate::atlas::WindowError;
+use crate::atlas::{
+    self, AtlasError, AtlasOptions, Solution, SolveError, ATLAS_SPEED_RANGE, DEFAULT_MAX_SPEED, SOLVE_SPEED_RANGE,
+};
 use crate::gait::Gait;
+use crate::locus::{LocusError, RequestError};
 use crate::model::{ModelParams, ParameterError};
 use crate::observe::Observer;
+use crate::orbit::OrbitInputError;
+use crate::trajectory::TrajectoryError;
 
 /// Everything the front door can refuse or fail with.
 #[derive(Debug, thiserror::Error)]
@@ -35,13 +41,32 @@ pub enum Error {
     /// failed.
     #[error(transparent)]
     Solve(#[from] SolveError),
+    /// A speed window an atlas cannot be computed over.
+    #[error(transparent)]
+    Window(#[from] WindowError),
+    /// A list of numbers that is not an orbit.
+    #[error(transparent)]
+    Orbit(#[from] OrbitInputError),
+    /// A locus request refused, or a locus that could not be followed.
+    #[error(transparent)]
+    Locus(#[from] LocusError),
+    /// A trajectory request refused, or a stride that could not be sampled.
+    #[error(transparent)]
+    Trajectory(#[from] TrajectoryError),
+}
+
+impl From<RequestError> for Error {
+    fn from(e: RequestError) -> Self {
+        Error::Locus(e.into())
+    }
 }
 
 /// The highest apex speed the atlas is computed to for a request at
-/// `speed`: the default window (10), or a little above the speed asked
-/// for, at most 20. The one rule for the command line and the library.
+/// `speed`: the default window ([`DEFAULT_MAX_SPEED`]), or a little above
+/// the speed asked for, at most the top of [`ATLAS_SPEED_RANGE`]. The one
+/// rule for the command line, the library and the service.
 pub fn speed_window(speed: f64) -> f64 {
-    (speed + 1.0).clamp(AtlasOptions::default().max_speed, SOLVE_SPEED_RANGE.1)
+    (speed + 1.0).clamp(DEFAULT_MAX_SPEED, ATLAS_SPEED_RANGE.1)
 }
 
 /// The orbit of `gait` at apex speed `speed` exactly on the model of
@@ -59,7 +84,7 @@ pub fn solve(params: &ModelParams, gait: Gait, speed: f64, observer: &dyn Observ
         ..AtlasOptions::default()
     };
     let atlas = atlas::compute(&model, &options, observer)?;
-    Ok(atlas.solve(&model, gait, speed)?)
+    Ok(atlas.solve(gait, speed)?)
 }
 
 #[cfg(test)]

@@ -37,7 +37,7 @@ pub mod scalar;
 pub mod seed;
 pub mod trajectory;
 
-pub use atlas::{Atlas, AtlasError, AtlasOptions, BranchOrbit, Solution, SolveError};
+pub use atlas::{Atlas, AtlasError, AtlasOptions, BranchOrbit, Solution, SolveError, WindowError};
 pub use front::{solve, speed_window, Error};
 pub use gait::Gait;
 pub use model::{Model, ModelParams, ParameterError};

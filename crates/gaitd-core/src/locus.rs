@@ -35,7 +35,7 @@ use crate::atlas::Atlas;
 use crate::bifurcation::{scan_for, test_at, Breaking, Located};
 use crate::continuation::{continue_branch, point, Settings};
 use crate::gait::Subspace;
-use crate::model::{Model, ModelParams};
+use crate::model::{Model, ModelParams, ParameterError};
 use crate::observe::{Observer, Progress};
 use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::stride::{max_abs, residual};
@@ -185,18 +185,92 @@ pub struct Locus {
 pub enum LocusError {
     #[error("the atlas of this model has no bifurcation point labelled `{label}`; it has {available}")]
     UnknownLabel { label: String, available: String },
-    #[error("{0}")]
-    Interval(String),
+    /// The request breaks a rule of [`check_request`].
+    #[error(transparent)]
+    Interval(#[from] RequestError),
     #[error("cancelled")]
     Cancelled,
 }
+
+/// An end of a locus's parameter interval.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum End {
+    /// `from`, the lower end.
+    From,
+    /// `to`, the upper end.
+    To,
+}
+
+impl End {
+    /// The request field: `from` or `to`.
+    pub fn field(self) -> &'static str {
+        match self {
+            End::From => "from",
+            End::To => "to",
+        }
+    }
+}
+
+/// A locus request that [`check_request`] refuses, with the fields at
+/// fault and their values.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RequestError {
+    /// The interval is not `from < to` (or an end is not finite).
+    #[error("`from` ({from}) must be finite and below `to` ({to})")]
+    Order { from: f64, to: f64 },
+    /// An end of the interval is not a valid value of the parameter.
+    #[error("interval end: {error}")]
+    End {
+        /// Which end.
+        end: End,
+        /// The parameter, and its value at that end.
+        parameter: Parameter,
+        value: f64,
+        /// Why the model with the parameter at that end is invalid.
+        error: ParameterError,
+    },
+    /// The interval does not contain the model's value of the parameter
+    /// (where the point is known): `end` is the end to move.
+    #[error(
+        "the interval [{from}, {to}] must contain the model's {} = {value}, where the point is known",
+        parameter.name()
+    )]
+    Excludes {
+        end: End,
+        from: f64,
+        to: f64,
+        parameter: Parameter,
+        /// The model's value of the parameter.
+        value: f64,
+    },
+    /// `step` is not a positive spacing.
+    #[error("`step` ({step}) must be > 0 and give at most {MAX_POINTS} points over the interval")]
+    Step { step: f64, from: f64, to: f64 },
+    /// `step` gives more than [`MAX_POINTS`] points over the interval.
+    #[error("`step` ({step}) must be > 0 and give at most {MAX_POINTS} points over the interval")]
+    TooManyPoints { step: f64, from: f64, to: f64 },
+}
+
+impl RequestError {
+    /// The smallest `step` that gives at most [`MAX_POINTS`] points over
+    /// `[from, to]`.
+    pub fn smallest_step(from: f64, to: f64) -> f64 {
+        (to - from) / MAX_POINTS
+    }
+}
+
+/// Most points a request may ask for over its interval (`(to - from) /
+/// step`).
+pub const MAX_POINTS: f64 = 400.0;
+/// Points over the interval when a request gives no `step`.
+pub const DEFAULT_POINTS: f64 = 20.0;
 
 /// Smallest parameter step, as a fraction of the requested spacing.
 const MIN_STEP_FRACTION: f64 = 1.0 / 512.0;
 /// First parameter step, as a fraction of the requested spacing.
 const FIRST_STEP_FRACTION: f64 = 1.0 / 64.0;
 /// Apex speeds a locus is followed over (the atlas's default window).
-const SPEED_WINDOW: (f64, f64) = (0.0, 10.0);
+const SPEED_WINDOW: (f64, f64) = (crate::atlas::ATLAS_SPEED_RANGE.0, crate::atlas::DEFAULT_MAX_SPEED);
 /// Largest step in apex speed where the locus is followed in speed.
 const SPEED_STEP: f64 = 0.05;
 /// Most points on one side of a locus.
@@ -208,34 +282,47 @@ const MAX_JUMP: f64 = 0.5;
 /// Most points of one local continuation of the parent family.
 const LOCAL_POINTS: usize = 14;
 
-/// Checks a request against the model: a finite interval inside the
-/// parameter's valid range, containing the model's value.
-pub fn check_request(model: &Model, request: &LocusRequest) -> Result<f64, LocusError> {
+/// Checks a request against the model: a finite interval whose ends are
+/// valid values of the parameter, `from < to`, containing the model's
+/// value, and a positive `step` (default `(to - from) /`
+/// [`DEFAULT_POINTS`]) giving at most [`MAX_POINTS`] points. Returns the
+/// step. The rules are checked in this order.
+pub fn check_request(model: &Model, request: &LocusRequest) -> Result<f64, RequestError> {
     let (from, to) = (request.from, request.to);
-    let name = request.parameter.name();
-    if !from.is_finite() || !to.is_finite() || from >= to {
-        return Err(LocusError::Interval(format!(
-            "`from` ({from}) must be finite and below `to` ({to})"
-        )));
+    if !from.is_finite() || !to.is_finite() {
+        return Err(RequestError::Order { from, to });
     }
-    for end in [from, to] {
+    for (end, value) in [(End::From, from), (End::To, to)] {
         request
             .parameter
-            .set(&model.params, end)
+            .set(&model.params, value)
             .validate()
-            .map_err(|e| LocusError::Interval(format!("interval end: {e}")))?;
+            .map_err(|error| RequestError::End {
+                end,
+                parameter: request.parameter,
+                value,
+                error,
+            })?;
+    }
+    if from >= to {
+        return Err(RequestError::Order { from, to });
     }
     let value = request.parameter.get(&model.params);
     if value < from || value > to {
-        return Err(LocusError::Interval(format!(
-            "the interval [{from}, {to}] must contain the model's {name} = {value}, where the point is known"
-        )));
+        return Err(RequestError::Excludes {
+            end: if value < from { End::From } else { End::To },
+            from,
+            to,
+            parameter: request.parameter,
+            value,
+        });
     }
-    let step = request.step.unwrap_or((to - from) / 20.0);
-    if !step.is_finite() || step <= 0.0 || (to - from) / step > 400.0 {
-        return Err(LocusError::Interval(format!(
-            "`step` ({step}) must be > 0 and give at most 400 points over the interval"
-        )));
+    let step = request.step.unwrap_or((to - from) / DEFAULT_POINTS);
+    if !step.is_finite() || step <= 0.0 {
+        return Err(RequestError::Step { step, from, to });
+    }
+    if (to - from) / step > MAX_POINTS {
+        return Err(RequestError::TooManyPoints { step, from, to });
     }
     Ok(step)
 }

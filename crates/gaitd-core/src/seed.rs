@@ -20,6 +20,7 @@ use crate::integrate::Dop853;
 use crate::model::Model;
 use crate::orbit::jacobian::linearize_in;
 use crate::orbit::layout::{self, OrbitVector, ORBIT_DIM};
+use crate::orbit::stride::StrideError;
 
 /// The vertical hop with apex height `h` (> l), in closed form.
 pub fn vertical_hop(model: &Model, h: f64) -> OrbitVector {
@@ -71,16 +72,40 @@ pub struct Seed {
 /// Why no seed was found.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SeedError {
+    /// The model has no in-place vertical hop: its stance pitches
+    /// (`lb k_hind != (1 - lb) k_front`).
+    #[error(
+        "the vertical hop needs a torque-free stance (lb k_hind = (1 - lb) k_front), but lb = {lb} and k_hind, k_front = {k_hind:.4}, {k_front:.4}"
+    )]
+    NoVerticalHop {
+        /// `com_from_hind_hip`.
+        lb: f64,
+        /// Stiffness of a hind leg.
+        k_hind: f64,
+        /// Stiffness of a front leg.
+        k_front: f64,
+    },
+    /// The test function could not be evaluated while a sign change was
+    /// refined.
+    #[error("stride failed while refining the seed")]
+    RefineFailed,
+    /// The stride at the branch point could not be linearized.
     #[error("{0}")]
-    NotFound(String),
+    Linearize(StrideError),
+    /// The singular value decomposition at the branch point failed.
+    #[error("SVD failed")]
+    Svd,
+    /// No sign change of the test function on the scanned heights.
+    #[error("no branch point of the vertical hop family for apex heights up to 2 l")]
+    NoBranchPoint,
     #[error("cancelled")]
     Cancelled,
 }
 
 /// Finds the branch points above the rest height, scanning apex heights up
 /// to `2 l` and refining each by bisection to 1e-12, lowest first.
-pub fn find_seeds(model: &Model) -> Result<Vec<Seed>, String> {
-    find_seeds_with(model, &crate::observe::Silent).map_err(|e| e.to_string())
+pub fn find_seeds(model: &Model) -> Result<Vec<Seed>, SeedError> {
+    find_seeds_with(model, &crate::observe::Silent)
 }
 
 /// [`find_seeds`], stopping with [`SeedError::Cancelled`] within one
@@ -88,10 +113,11 @@ pub fn find_seeds(model: &Model) -> Result<Vec<Seed>, String> {
 /// one stride Jacobian, bounded by the integrator's step limit).
 pub fn find_seeds_with(model: &Model, observer: &dyn crate::observe::Observer) -> Result<Vec<Seed>, SeedError> {
     if !has_vertical_hop(model) {
-        return Err(SeedError::NotFound(format!(
-            "the vertical hop needs a torque-free stance (lb k_hind = (1 - lb) k_front), but lb = {} and k_hind, k_front = {:.4}, {:.4}",
-            model.params.com_from_hind_hip, model.stiffness[0], model.stiffness[1]
-        )));
+        return Err(SeedError::NoVerticalHop {
+            lb: model.params.com_from_hind_hip,
+            k_hind: model.stiffness[0],
+            k_front: model.stiffness[1],
+        });
     }
     let solver = Dop853::default();
     let w = Subspace::Vertical.breaking_directions(Subspace::Pronking);
@@ -113,15 +139,14 @@ pub fn find_seeds_with(model: &Model, observer: &dyn crate::observe::Observer) -
                     if observer.cancelled() {
                         return Err(SeedError::Cancelled);
                     }
-                    mirror_test(model, &solver, &w, h)
-                        .ok_or_else(|| SeedError::NotFound("stride failed while refining the seed".into()))
+                    mirror_test(model, &solver, &w, h).ok_or(SeedError::RefineFailed)
                 };
                 let apex_height = bisect(test, h0, h, tau0)?;
                 let hop = vertical_hop(model, apex_height);
-                let lin = linearize_in(model, &solver, &hop.0, &w).map_err(|e| SeedError::NotFound(e.to_string()))?;
+                let lin = linearize_in(model, &solver, &hop.0, &w).map_err(SeedError::Linearize)?;
                 let block = w.transpose() * &lin.jacobian;
                 let svd = block.svd(false, true);
-                let v_t = svd.v_t.ok_or_else(|| SeedError::NotFound("SVD failed".into()))?;
+                let v_t = svd.v_t.ok_or(SeedError::Svd)?;
                 let k = crate::continuation::smallest(&svd.singular_values);
                 let mut direction = &w * v_t.row(k).transpose();
                 direction /= direction.norm();
@@ -138,9 +163,7 @@ pub fn find_seeds_with(model: &Model, observer: &dyn crate::observe::Observer) -
         prev = Some((h, tau));
     }
     if seeds.is_empty() {
-        return Err(SeedError::NotFound(
-            "no branch point of the vertical hop family for apex heights up to 2 l".into(),
-        ));
+        return Err(SeedError::NoBranchPoint);
     }
     Ok(seeds)
 }

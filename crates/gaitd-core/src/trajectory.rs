@@ -204,15 +204,17 @@ pub fn columns(scaled: bool) -> Vec<Column> {
 /// Why a trajectory or timing summary could not be produced.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum TrajectoryError {
-    /// A request parameter outside its allowed range.
+    /// A request parameter outside its allowed range ([`check_rate`],
+    /// [`check_strides`]).
     #[error("parameter `{parameter}` = {value} is out of range: must be {allowed}")]
     OutOfRange {
         /// The parameter's name (`rate_hz` or `strides`).
         parameter: &'static str,
-        /// The rejected value, as written by the caller.
-        value: String,
-        /// The allowed range, in words.
-        allowed: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The allowed range, in words (from [`MAX_RATE_HZ`],
+        /// [`MAX_STRIDES`]).
+        allowed: String,
     },
     /// The request would produce more than [`MAX_SAMPLES`] samples.
     #[error(
@@ -390,26 +392,29 @@ pub fn write_json_row<W: std::io::Write>(sample: &Sample, out: W) -> std::io::Re
     serde_json::to_writer(out, &Row(sample)).map_err(std::io::Error::other)
 }
 
-fn check_rate(rate_hz: f64) -> Result<(), TrajectoryError> {
+/// Checks a sampling rate: finite and in `(0, MAX_RATE_HZ]`.
+pub fn check_rate(rate_hz: f64) -> Result<(), TrajectoryError> {
     if !rate_hz.is_finite() || rate_hz <= 0.0 || rate_hz > MAX_RATE_HZ {
         return Err(TrajectoryError::OutOfRange {
             parameter: "rate_hz",
-            value: rate_hz.to_string(),
-            allowed: "finite and in (0, 10000]",
+            value: rate_hz,
+            allowed: format!("finite and in (0, {MAX_RATE_HZ}]"),
         });
     }
     Ok(())
 }
 
-fn check_strides(strides: usize) -> Result<(), TrajectoryError> {
-    if !(1..=MAX_STRIDES).contains(&strides) {
-        return Err(TrajectoryError::OutOfRange {
+/// Checks a number of strides: an integer in `1..=MAX_STRIDES` (a `u64`,
+/// as a query gives it).
+pub fn check_strides(strides: u64) -> Result<usize, TrajectoryError> {
+    match usize::try_from(strides) {
+        Ok(n) if (1..=MAX_STRIDES).contains(&n) => Ok(n),
+        _ => Err(TrajectoryError::OutOfRange {
             parameter: "strides",
-            value: strides.to_string(),
-            allowed: "an integer in 1..=100",
-        });
+            value: strides as f64,
+            allowed: format!("an integer in 1..={MAX_STRIDES}"),
+        }),
     }
-    Ok(())
 }
 
 /// The number of samples for `duration * rate_hz` (both in output units):
@@ -580,7 +585,7 @@ impl Sampler {
         scaling: Option<&Scaling>,
     ) -> Result<Self, TrajectoryError> {
         check_rate(rate_hz)?;
-        check_strides(strides)?;
+        check_strides(strides as u64)?;
         let units = Units::resolve(model, scaling)?;
         let period = orbit.period();
         if !(period.is_finite() && period > 0.0) {

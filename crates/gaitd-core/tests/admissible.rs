@@ -107,7 +107,7 @@ fn lb_06_every_orbit_is_a_gait_and_bg_at_5_is_absent() {
             check.condition.name()
         );
     }
-    match atlas.solve(&model, Gait::BG, 5.0) {
+    match atlas.solve(Gait::BG, 5.0) {
         Err(SolveError::GaitAbsent { intervals, .. }) => {
             assert!(!intervals.is_empty());
             assert!(intervals.iter().all(|&(a, b)| !(a <= 5.0 && 5.0 <= b)));
@@ -178,7 +178,7 @@ fn reference_images_and_every_gallop_footfall_order() {
     // is an answer: the four images of one orbit.
     let (lo, hi) = atlas.intervals(Gait::GG)[0];
     let speed = 0.5 * (lo + hi);
-    let solutions = atlas.solve_all(&model, Gait::GG, speed).unwrap();
+    let solutions = atlas.solve_all(Gait::GG, speed).unwrap();
     let orders: BTreeSet<[Leg; 4]> = solutions.iter().map(|s| s.orbit.footfalls).collect();
     let first = &solutions[0].orbit.orbit;
     let expected: BTreeSet<[Leg; 4]> = std::iter::once(footfalls(first))
@@ -223,7 +223,7 @@ fn lb_04_bg_and_be_coexist_and_all_orbits_are_answered() {
         // atlas orbit between others, has no bracketing segment.)
         for &(a, b) in atlas.intervals(gait).iter().filter(|(a, b)| b - a > 1e-6) {
             let speed = 0.5 * (a + b);
-            let solutions = atlas.solve_all(&model, gait, speed).unwrap();
+            let solutions = atlas.solve_all(gait, speed).unwrap();
             let on_branches: BTreeSet<usize> = solutions.iter().map(|s| s.branch).collect();
             eprintln!(
                 "{gait} at {speed:.3}: {} orbits on branches {on_branches:?}",

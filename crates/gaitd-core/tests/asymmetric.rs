@@ -149,7 +149,7 @@ fn com_towards_the_hind_legs_bounds_extended_when_slow_and_gathered_when_fast() 
         .collect();
     assert!(bg.iter().all(|&(a, _)| a > 0.9), "BG intervals {bg:?}");
     assert!(bg.iter().any(|&(a, b)| a < 1.0 && b > 5.0), "BG intervals {bg:?}");
-    let at_2 = atlas.solve_all(&model, Gait::BG, 2.0).expect("BG at speed 2");
+    let at_2 = atlas.solve_all(Gait::BG, 2.0).expect("BG at speed 2");
     for s in &at_2 {
         let (_, admissibility) = evaluate(&model, &s.orbit.orbit.0).unwrap();
         assert!(admissibility.is_admissible());
@@ -158,7 +158,7 @@ fn com_towards_the_hind_legs_bounds_extended_when_slow_and_gathered_when_fast() 
         let fold = branch.speed_folds().first().copied().expect("a fold in speed");
         assert!(fold.maximum && (5.0..5.5).contains(&fold.speed), "{fold:?}");
     }
-    let be_at_2 = atlas.solve_all(&model, Gait::BE, 2.0).expect("BE at speed 2");
+    let be_at_2 = atlas.solve_all(Gait::BE, 2.0).expect("BE at speed 2");
     assert!(!be_at_2.is_empty());
     eprintln!(
         "lb = 0.4: BE up to {be_max:.3}, BG up to {bg_max:.3}, BG intervals {bg:?}; at speed 2 {} BG and {} BE orbits",
@@ -224,7 +224,7 @@ fn com_towards_the_front_legs_bounds_extended_above_2_5() {
         .iter()
         .any(|f| f.maximum && (f.speed - top.speed).abs() < 1e-9));
     // Two BE orbits at 5.5, one on each side of that fold.
-    let at = atlas.solve_all(&model, Gait::BE, 5.5).unwrap();
+    let at = atlas.solve_all(Gait::BE, 5.5).unwrap();
     assert!(at.len() >= 2, "{} BE orbits at 5.5", at.len());
     // Past the fold the branch comes back down as BE to below 2, where a
     // hind stance reaches the apex; the other direction from the carried

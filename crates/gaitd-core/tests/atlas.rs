@@ -188,11 +188,11 @@ fn time_reversal_gives_an_orbit_for_bounding_not_for_half_bounding() {
 fn solve_lands_on_the_exact_speed_or_names_the_intervals() {
     let model = Model::default();
     let atlas = atlas();
-    let be = atlas.solve(&model, Gait::BE, 7.0).unwrap();
+    let be = atlas.solve(Gait::BE, 7.0).unwrap();
     assert_eq!(be.orbit.gait, Gait::BE);
     assert!((be.orbit.speed - 7.0).abs() <= 1e-9);
     assert!(max_abs(&residual(&model, &be.orbit.orbit.0).unwrap()) <= 1e-9);
-    match atlas.solve(&model, Gait::HG, 8.0) {
+    match atlas.solve(Gait::HG, 8.0) {
         Err(SolveError::GaitAbsent { intervals, .. }) => {
             assert!(!intervals.is_empty());
             assert!(intervals.iter().all(|&(a, b)| b < 8.0 && a <= b));

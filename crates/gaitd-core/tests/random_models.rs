@@ -33,7 +33,7 @@ fn ten_random_models_get_an_orbit_or_a_clear_absence() {
         let started = std::time::Instant::now();
         std::thread::spawn(move || {
             let _ = tx.send(compute(&model, &AtlasOptions::default(), &Silent).map(|atlas| {
-                let solved = atlas.solve(&model, gait, speed);
+                let solved = atlas.solve(gait, speed);
                 (atlas, solved)
             }));
         });

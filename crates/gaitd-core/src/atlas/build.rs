@@ -368,6 +368,8 @@ pub(super) fn grow_tree(
     });
     Ok((
         Atlas {
+            model: *model,
+            window: (options.min_speed, options.max_speed),
             branches,
             bifurcations,
             seeding: Seeding::default(),

@@ -34,13 +34,21 @@ mod seeding;
 
 use build::*;
 
+/// Apex speeds an atlas's window may span: `0 <= min_speed < max_speed
+/// <= 20` ([`AtlasOptions::validate`]).
+pub const ATLAS_SPEED_RANGE: (f64, f64) = (0.0, 20.0);
+
+/// The highest apex speed of the default window ([`AtlasOptions::default`]),
+/// and the least window of [`crate::speed_window`].
+pub const DEFAULT_MAX_SPEED: f64 = 10.0;
+
 /// Settings of an atlas computation.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AtlasOptions {
     /// Lowest apex speed of interest (default 0).
     pub min_speed: f64,
-    /// Highest apex speed of interest (default 10).
+    /// Highest apex speed of interest (default [`DEFAULT_MAX_SPEED`]).
     pub max_speed: f64,
     /// Worker threads for branches of one generation (default: all cores).
     pub threads: usize,
@@ -49,24 +57,48 @@ pub struct AtlasOptions {
 impl Default for AtlasOptions {
     fn default() -> Self {
         AtlasOptions {
-            min_speed: 0.0,
-            max_speed: 10.0,
+            min_speed: ATLAS_SPEED_RANGE.0,
+            max_speed: DEFAULT_MAX_SPEED,
             threads: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
         }
     }
 }
 
+/// A speed window an atlas cannot be computed over.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum WindowError {
+    /// An end of the window is not finite.
+    #[error("speed window must be finite")]
+    NotFinite {
+        /// The window's lower end.
+        min_speed: f64,
+        /// The window's upper end.
+        max_speed: f64,
+    },
+    /// The window is empty or leaves [`ATLAS_SPEED_RANGE`].
+    #[error(
+        "speed window [{min_speed}, {max_speed}] is out of range: need {} <= min_speed < max_speed <= {}",
+        ATLAS_SPEED_RANGE.0,
+        ATLAS_SPEED_RANGE.1
+    )]
+    OutOfRange {
+        /// The window's lower end.
+        min_speed: f64,
+        /// The window's upper end.
+        max_speed: f64,
+    },
+}
+
 impl AtlasOptions {
-    /// Checks the speed window.
-    pub fn validate(&self) -> Result<(), String> {
-        if !self.min_speed.is_finite() || !self.max_speed.is_finite() {
-            return Err("speed window must be finite".into());
+    /// Checks the speed window against [`ATLAS_SPEED_RANGE`].
+    pub fn validate(&self) -> Result<(), WindowError> {
+        let (min_speed, max_speed) = (self.min_speed, self.max_speed);
+        if !min_speed.is_finite() || !max_speed.is_finite() {
+            return Err(WindowError::NotFinite { min_speed, max_speed });
         }
-        if !(0.0..=20.0).contains(&self.max_speed) || self.max_speed <= self.min_speed || self.min_speed < 0.0 {
-            return Err(format!(
-                "speed window [{}, {}] is out of range: need 0 <= min_speed < max_speed <= 20",
-                self.min_speed, self.max_speed
-            ));
+        let (lo, hi) = ATLAS_SPEED_RANGE;
+        if !(lo..=hi).contains(&max_speed) || max_speed <= min_speed || min_speed < lo {
+            return Err(WindowError::OutOfRange { min_speed, max_speed });
         }
         Ok(())
     }
@@ -233,11 +265,43 @@ pub struct Bifurcation {
 /// The atlas of one model.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Atlas {
+    /// The model it is the atlas of (in JSON: its parameters).
+    #[serde(with = "model_as_params")]
+    pub model: Model,
+    /// The apex speed window it was computed over: `(min_speed,
+    /// max_speed)` of its [`AtlasOptions`]. Its gaits are known within it
+    /// only.
+    pub window: (f64, f64),
     pub branches: Vec<Branch>,
     pub bifurcations: Vec<Bifurcation>,
     /// Where the atlas started.
     #[serde(default)]
     pub seeding: Seeding,
+}
+
+impl Atlas {
+    /// Whether the atlas was computed up to apex speed `max_speed` at
+    /// least: what it has not, it does not know of.
+    pub fn covers(&self, max_speed: f64) -> bool {
+        self.window.1 >= max_speed
+    }
+}
+
+/// An atlas's model as the JSON of its parameters, built (and so
+/// validated) when read back.
+mod model_as_params {
+    use super::{Model, ModelParams};
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(model: &Model, serializer: S) -> Result<S::Ok, S::Error> {
+        model.params.serialize(serializer)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Model, D::Error> {
+        ModelParams::deserialize(deserializer)?
+            .build()
+            .map_err(serde::de::Error::custom)
+    }
 }
 
 /// How an atlas was started: from the model's in-place hop, or (a model
@@ -291,7 +355,7 @@ pub enum AtlasError {
     #[error("cancelled")]
     Cancelled,
     #[error("invalid options: {0}")]
-    Options(String),
+    Options(#[from] WindowError),
 }
 
 /// Why a solve failed.
@@ -346,7 +410,7 @@ pub struct Solution {
 
 /// Computes the atlas of `model`.
 pub fn compute(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
-    options.validate().map_err(AtlasError::Options)?;
+    options.validate()?;
     build(model, options, observer, Seeds::HopOrHomotopy)
 }
 
@@ -479,6 +543,8 @@ mod tests {
     fn gait_intervals_merge_runs_over_branches() {
         let run = |gaits: &[(f64, Gait)]| branch(gaits.iter().map(|&(v, g)| orbit_at(v, g)).collect());
         let atlas = Atlas {
+            model: Model::default(),
+            window: (0.0, DEFAULT_MAX_SPEED),
             branches: vec![
                 run(&[(1.0, Gait::BG), (2.0, Gait::BG), (3.0, Gait::BE), (4.0, Gait::BG)]),
                 run(&[(1.5, Gait::BG), (2.5, Gait::BG)]),

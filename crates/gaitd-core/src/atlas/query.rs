@@ -47,8 +47,8 @@ impl Atlas {
 
     /// The orbit of `gait` at apex speed `speed` exactly: the first of
     /// [`Atlas::solve_all`] (the most stable).
-    pub fn solve(&self, model: &Model, gait: Gait, speed: f64) -> Result<Solution, SolveError> {
-        let mut all = self.solve_all(model, gait, speed)?;
+    pub fn solve(&self, gait: Gait, speed: f64) -> Result<Solution, SolveError> {
+        let mut all = self.solve_all(gait, speed)?;
         Ok(all.swap_remove(0))
     }
 
@@ -60,8 +60,9 @@ impl Atlas {
     /// gait, periodic to 1e-9 and admissible (the corrector refuses
     /// anything else). Orbits found twice are kept once. Sorted most
     /// stable first: smallest spectral radius (unknown last), then branch.
-    /// Never empty when `Ok`.
-    pub fn solve_all(&self, model: &Model, gait: Gait, speed: f64) -> Result<Vec<Solution>, SolveError> {
+    /// Never empty when `Ok`. The orbits are of the atlas's own model.
+    pub fn solve_all(&self, gait: Gait, speed: f64) -> Result<Vec<Solution>, SolveError> {
+        let model = &self.model;
         let absent = || SolveError::GaitAbsent {
             gait,
             speed,

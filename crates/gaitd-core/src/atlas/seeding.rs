@@ -22,7 +22,7 @@ pub(super) fn vertical_hop_tasks(
     // branch off the hops; they are not followed.
     let seeds = crate::seed::find_seeds_with(model, observer).map_err(|e| match e {
         crate::seed::SeedError::Cancelled => AtlasError::Cancelled,
-        crate::seed::SeedError::NotFound(m) => AtlasError::NoSeed(m),
+        other => AtlasError::NoSeed(other.to_string()),
     })?;
     let vertical = Breaking {
         from: Subspace::Vertical,

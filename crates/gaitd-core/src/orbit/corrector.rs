@@ -73,7 +73,7 @@ pub enum CorrectError {
     #[error("singular Jacobian after {iterations} iterations (smallest relative singular value {ratio:.3e})")]
     Singular { iterations: usize, ratio: f64 },
     #[error("event order broken: {0}")]
-    EventOrder(String),
+    EventOrder(EventOrderError),
     #[error("leg length non-physical: {0}")]
     NonPhysical(String),
     /// The corrector converged on a periodic orbit that is not a gait
@@ -84,10 +84,30 @@ pub enum CorrectError {
     Stride(StrideError),
 }
 
+/// How an iterate broke the event order of its guess.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum EventOrderError {
+    /// The guess's period is not positive.
+    #[error("period must be > 0")]
+    PeriodNotPositive,
+    /// A Newton step moved a leg's stance across t = 0 (with
+    /// [`Corrector::hold_pattern`]).
+    #[error("a leg's stance moved across the apex section (t = 0)")]
+    StanceCrossedApex,
+    /// A Newton step made the period non-positive.
+    #[error("period became <= 0")]
+    PeriodBecameNonPositive,
+    /// The stride refused the event times (out of range, or a bad period).
+    #[error("{0}")]
+    Stride(StrideError),
+}
+
 impl From<StrideError> for CorrectError {
     fn from(e: StrideError) -> Self {
         match e {
-            StrideError::EventOutOfRange { .. } | StrideError::BadPeriod(_) => CorrectError::EventOrder(e.to_string()),
+            StrideError::EventOutOfRange { .. } | StrideError::BadPeriod(_) => {
+                CorrectError::EventOrder(EventOrderError::Stride(e))
+            }
             StrideError::NonPhysicalStance { .. } => CorrectError::NonPhysical(e.to_string()),
             other => CorrectError::Stride(other),
         }
@@ -189,7 +209,7 @@ impl Corrector {
             let p = &basis * (basis.transpose() * g);
             u.copy_from_slice(p.as_slice());
         }
-        let pattern = stance_across_zero(&u).ok_or_else(|| CorrectError::EventOrder("period must be > 0".into()))?;
+        let pattern = stance_across_zero(&u).ok_or(CorrectError::EventOrder(EventOrderError::PeriodNotPositive))?;
         let m = basis.ncols();
         let has_constraint = !matches!(constraint, Constraint::None);
         let rows = ORBIT_DIM + has_constraint as usize;
@@ -237,12 +257,8 @@ impl Corrector {
                 }
                 match stance_across_zero(&trial) {
                     Some(p) if p == pattern || !self.hold_pattern => {}
-                    Some(_) => {
-                        return Err(CorrectError::EventOrder(
-                            "a leg's stance moved across the apex section (t = 0)".into(),
-                        ))
-                    }
-                    None => return Err(CorrectError::EventOrder("period became <= 0".into())),
+                    Some(_) => return Err(CorrectError::EventOrder(EventOrderError::StanceCrossedApex)),
+                    None => return Err(CorrectError::EventOrder(EventOrderError::PeriodBecameNonPositive)),
                 }
                 match residual_with(model, &self.solver, &trial, &mut Default::default()) {
                     Ok((rt, _)) => {

@@ -88,19 +88,44 @@ impl OrbitVector {
         (wrap_time(self.0[touchdown(leg)], t), wrap_time(self.0[liftoff(leg)], t))
     }
     /// Parses a slice of exactly 22 finite numbers.
-    pub fn from_slice(values: &[f64]) -> Result<Self, String> {
+    pub fn from_slice(values: &[f64]) -> Result<Self, OrbitInputError> {
         if values.len() != ORBIT_DIM {
-            return Err(format!("orbit must have {ORBIT_DIM} numbers, got {}", values.len()));
+            return Err(OrbitInputError::Length { got: values.len() });
         }
         let mut out = [0.0; ORBIT_DIM];
         for (i, v) in values.iter().enumerate() {
             if !v.is_finite() {
-                return Err(format!("orbit[{i}] ({}) must be finite", NAMES[i]));
+                return Err(OrbitInputError::NonFinite {
+                    index: i,
+                    name: NAMES[i],
+                    value: *v,
+                });
             }
             out[i] = *v;
         }
         Ok(OrbitVector(out))
     }
+}
+
+/// Why a list of numbers is not an orbit ([`OrbitVector::from_slice`]).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum OrbitInputError {
+    /// Not [`ORBIT_DIM`] numbers.
+    #[error("orbit must have {ORBIT_DIM} numbers, got {got}")]
+    Length {
+        /// How many there were.
+        got: usize,
+    },
+    /// A number that is not finite.
+    #[error("orbit[{index}] ({name}) must be finite")]
+    NonFinite {
+        /// Its position in the layout.
+        index: usize,
+        /// Its name in the layout ([`NAMES`]).
+        name: &'static str,
+        /// The value.
+        value: f64,
+    },
 }
 
 /// Takes an event time modulo the period: a time below 0 or above `period`

@@ -11,7 +11,7 @@ pub mod layout;
 pub mod stride;
 
 pub use admissible::{Admissibility, Check, Condition, Inadmissible};
-pub use corrector::{Constraint, CorrectError, Corrected, Corrector};
+pub use corrector::{Constraint, CorrectError, Corrected, Corrector, EventOrderError};
 pub use floquet::Floquet;
-pub use layout::{OrbitVector, ORBIT_DIM};
+pub use layout::{OrbitInputError, OrbitVector, ORBIT_DIM};
 pub use stride::{residual, simulate, StrideError, StrideRecord};
