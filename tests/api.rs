@@ -2960,3 +2960,92 @@ async fn clients_that_never_read_a_large_trajectory_do_not_grow_memory() {
     drop(idle);
     server.stop().await;
 }
+
+// ---------------------------------------------------------------------
+// The atlas window of a gait request (the rule of the command line,
+// `gaitd_core::speed_window`), and the limits the spec states.
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_speed_past_the_atlas_window_gets_a_wider_atlas_not_an_absent_gait() {
+    let (_dir, db) = temp_db();
+    let engine = Arc::new(ReferenceEngine::default());
+    let server = Server::start(&db, engine.clone()).await;
+    let pf = json!({"gait": "PF", "speed": PF_ORBIT[0]});
+    let first = solve(&server, &pf).await;
+    assert_eq!(engine.atlases.load(Ordering::SeqCst), 1);
+    // The atlas reaches 10: at 12 it cannot say PF is absent, so a job
+    // computes one to speed_window(12) = 13.
+    let fast = json!({"gait": "PF", "speed": 12.0});
+    let r = server.post("/v1/gaits", &fast).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job = server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed")
+        .await;
+    assert_eq!(job["error"]["type"], "/problems/gait-absent");
+    assert_eq!(engine.atlases.load(Ordering::SeqCst), 2);
+    // Now the atlas reaches 13: absent at once, at 12 and below.
+    for speed in [12.0, 5.0] {
+        let p = problem(
+            server.post("/v1/gaits", &json!({"gait": "PF", "speed": speed})).await,
+            StatusCode::UNPROCESSABLE_ENTITY,
+        )
+        .await;
+        assert_eq!(p["type"], "/problems/gait-absent");
+    }
+    assert_eq!(engine.atlases.load(Ordering::SeqCst), 2);
+    // The answer solved on the narrower atlas is still served, by id too.
+    let again: Value = server.post("/v1/gaits", &pf).await.json().await.unwrap();
+    assert_eq!(again["id"], first["id"]);
+    let r = server.get(&format!("/v1/orbits/{}", first["id"])).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_atlas_bounding_at_speed_12_is_answered_past_the_default_window() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    let orbit = solve(&server, &json!({"gait": "BG", "speed": 12.0})).await;
+    assert_eq!(orbit["gait"], "BG");
+    assert!((orbit["speed"].as_f64().unwrap() - 12.0).abs() < 1e-9, "{orbit}");
+    assert!(orbit["max_abs_residual"].as_f64().unwrap() <= 1e-9);
+    server.stop().await;
+}
+
+#[test]
+fn openapi_states_the_limits_of_the_core() {
+    use gaitd_core::atlas::SOLVE_SPEED_RANGE;
+    use gaitd_core::locus::{DEFAULT_POINTS, MAX_POINTS};
+    use gaitd_core::trajectory::{MAX_RATE_HZ, MAX_STRIDES};
+    let file = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("openapi.yaml")).unwrap();
+    let spec: serde_yaml::Value = serde_yaml::from_str(&file).unwrap();
+    let schemas = &spec["components"]["schemas"];
+    let speed = &schemas["GaitRequest"]["properties"]["speed"];
+    assert_eq!(speed["minimum"].as_f64(), Some(SOLVE_SPEED_RANGE.0));
+    assert_eq!(speed["maximum"].as_f64(), Some(SOLVE_SPEED_RANGE.1));
+    let step = schemas["LocusRequest"]["properties"]["step"]["description"]
+        .as_str()
+        .unwrap();
+    assert!(step.contains(&format!("most {MAX_POINTS}.")), "{step}");
+    assert!(step.contains(&format!("(to - from) / {DEFAULT_POINTS}.")), "{step}");
+    let parameters = spec["paths"]["/v1/orbits/{id}/trajectory"]["parameters"]
+        .as_sequence()
+        .unwrap();
+    let parameter = |name: &str| {
+        parameters
+            .iter()
+            .find(|p| p["name"].as_str() == Some(name))
+            .unwrap_or_else(|| panic!("no query parameter {name}"))
+    };
+    let rate = parameter("rate_hz");
+    assert_eq!(rate["schema"]["maximum"].as_f64(), Some(MAX_RATE_HZ));
+    let served = gaitd::api::MAX_SERVED_SAMPLES;
+    let text = rate["description"].as_str().unwrap();
+    assert!(text.contains(&format!("(0, {MAX_RATE_HZ}]")), "{text}");
+    assert!(text.contains(&format!("at most {served} samples")), "{text}");
+    assert_eq!(
+        parameter("strides")["schema"]["maximum"].as_u64(),
+        Some(MAX_STRIDES as u64)
+    );
+}

@@ -76,3 +76,41 @@ async fn an_atlas_of_an_older_version_is_not_served() {
     );
     store.close().await;
 }
+
+/// An atlas stored before atlases kept their window reads back with the
+/// window of the service then, and with its model from the model's row.
+#[tokio::test]
+async fn an_atlas_stored_without_its_window_reads_back_with_the_legacy_window() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("gaitd.db");
+    let params = ModelParams::default();
+    let model = params.build().unwrap();
+    let options = AtlasOptions {
+        max_speed: 3.0,
+        ..AtlasOptions::default()
+    };
+    let atlas = compute(&model, &options, &Silent).unwrap();
+    assert_eq!(atlas.window, (0.0, 3.0));
+    let store = Store::open(&path).await.unwrap();
+    let id = store.upsert_model(&params).await.unwrap();
+    store.write_atlas(&id, &atlas).await.unwrap();
+    let loaded = store.load_atlas(&id).await.unwrap().unwrap();
+    assert_eq!(loaded.window, (0.0, 3.0));
+    assert_eq!(loaded.model.params, params);
+    store.close().await;
+    {
+        let options = sqlx::sqlite::SqliteConnectOptions::new().filename(&path);
+        let pool = sqlx::SqlitePool::connect_with(options).await.unwrap();
+        sqlx::query("UPDATE models SET atlas_window = NULL")
+            .execute(&pool)
+            .await
+            .unwrap();
+        pool.close().await;
+    }
+    let store = Store::open(&path).await.unwrap();
+    let loaded = store.load_atlas(&id).await.unwrap().unwrap();
+    assert_eq!(loaded.window, gaitd::store::LEGACY_WINDOW);
+    assert_eq!(loaded.model.params, params);
+    assert_eq!(loaded.branches.len(), atlas.branches.len());
+    store.close().await;
+}
