@@ -36,8 +36,18 @@ pub struct ModelRow {
     /// How the atlas was started (`None` before it is computed, or for an
     /// atlas stored before this was recorded).
     pub atlas_seeding: Option<gaitd_core::atlas::Seeding>,
+    /// The apex speed window of the atlas ([`Atlas::window`]); `None`
+    /// before it is computed, or for an atlas stored before this was
+    /// recorded (then [`LEGACY_WINDOW`]).
+    pub atlas_window: Option<(f64, f64)>,
 }
 
+/// The window of an atlas stored before windows were recorded: the
+/// service's default then.
+pub const LEGACY_WINDOW: (f64, f64) = (
+    gaitd_core::atlas::ATLAS_SPEED_RANGE.0,
+    gaitd_core::atlas::DEFAULT_MAX_SPEED,
+);
 /// A row of `models` as its columns decode.
 #[derive(sqlx::FromRow)]
 struct ModelRecord {
@@ -49,6 +59,7 @@ struct ModelRecord {
     atlas_at: Option<String>,
     atlas_seeding: Option<Json<gaitd_core::atlas::Seeding>>,
     atlas_version: i64,
+    atlas_window: Option<Json<(f64, f64)>>,
 }
 
 impl TryFrom<ModelRecord> for ModelRow {
@@ -70,6 +81,7 @@ impl TryFrom<ModelRecord> for ModelRow {
             created_at: r.created_at,
             atlas_at: r.atlas_at,
             atlas_seeding: r.atlas_seeding.map(|s| s.0),
+            atlas_window: r.atlas_window.map(|w| w.0),
         })
     }
 }
@@ -110,7 +122,7 @@ impl Store {
 
     pub async fn model(&self, id: &str) -> Result<Option<ModelRow>, StoreError> {
         sqlx::query_as::<_, ModelRecord>(
-            "SELECT id, params, atlas_status, atlas_error, created_at, atlas_at, atlas_seeding, atlas_version \
+            "SELECT id, params, atlas_status, atlas_error, created_at, atlas_at, atlas_seeding, atlas_version, atlas_window \
              FROM models WHERE id = ?",
         )
         .bind(id)

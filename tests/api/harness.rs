@@ -303,7 +303,7 @@ pub struct GateEngine {
 }
 
 impl Engine for GateEngine {
-    fn atlas(&self, _model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+    fn atlas(&self, _model: &Model, _max_speed: f64, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
         self.calls.fetch_add(1, Ordering::SeqCst);
         let mut orbits = 0;
         loop {
@@ -365,7 +365,7 @@ pub fn reference_orbit(model: &Model) -> gaitd_core::atlas::BranchOrbit {
 }
 
 impl Engine for ReferenceEngine {
-    fn atlas(&self, model: &Model, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+    fn atlas(&self, model: &Model, max_speed: f64, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
         self.atlases.fetch_add(1, Ordering::SeqCst);
         observer.progress(&Progress {
             fraction: 1.0,
@@ -397,6 +397,8 @@ impl Engine for ReferenceEngine {
             orbit: orbit.orbit,
         };
         Ok(Atlas {
+            model: *model,
+            window: (0.0, max_speed),
             branches: vec![branch],
             bifurcations: vec![bifurcation],
             seeding: Default::default(),
@@ -406,14 +408,13 @@ impl Engine for ReferenceEngine {
     fn solve(
         &self,
         atlas: &Atlas,
-        model: &Model,
         gait: gaitd_core::gait::Gait,
         speed: f64,
     ) -> Result<Vec<gaitd_core::atlas::Solution>, gaitd_core::atlas::SolveError> {
         self.solves.fetch_add(1, Ordering::SeqCst);
         if gait == gaitd_core::gait::Gait::PF && speed == PF_ORBIT[0] {
             return Ok(vec![gaitd_core::atlas::Solution {
-                orbit: reference_orbit(model),
+                orbit: reference_orbit(&atlas.model),
                 branch: 0,
             }]);
         }
@@ -554,7 +555,7 @@ pub struct StubbornEngine {
 }
 
 impl Engine for StubbornEngine {
-    fn atlas(&self, _model: &Model, _observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+    fn atlas(&self, _model: &Model, _max_speed: f64, _observer: &dyn Observer) -> Result<Atlas, AtlasError> {
         std::thread::sleep(Duration::from_secs(self.seconds));
         Err(AtlasError::NoSeed("the stubborn engine gave up".into()))
     }

@@ -62,3 +62,40 @@ async fn openapi_describes_exactly_the_served_routes() {
     assert_eq!(served_spec, file);
     server.stop().await;
 }
+
+#[test]
+fn openapi_states_the_limits_of_the_core() {
+    use gaitd_core::atlas::SOLVE_SPEED_RANGE;
+    use gaitd_core::locus::{DEFAULT_POINTS, MAX_POINTS};
+    use gaitd_core::trajectory::{MAX_RATE_HZ, MAX_STRIDES};
+    let file = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("openapi.yaml")).unwrap();
+    let spec: serde_yaml::Value = serde_yaml::from_str(&file).unwrap();
+    let schemas = &spec["components"]["schemas"];
+    let speed = &schemas["GaitRequest"]["properties"]["speed"];
+    assert_eq!(speed["minimum"].as_f64(), Some(SOLVE_SPEED_RANGE.0));
+    assert_eq!(speed["maximum"].as_f64(), Some(SOLVE_SPEED_RANGE.1));
+    let step = schemas["LocusRequest"]["properties"]["step"]["description"]
+        .as_str()
+        .unwrap();
+    assert!(step.contains(&format!("most {MAX_POINTS}.")), "{step}");
+    assert!(step.contains(&format!("(to - from) / {DEFAULT_POINTS}.")), "{step}");
+    let parameters = spec["paths"]["/v1/orbits/{id}/trajectory"]["parameters"]
+        .as_sequence()
+        .unwrap();
+    let parameter = |name: &str| {
+        parameters
+            .iter()
+            .find(|p| p["name"].as_str() == Some(name))
+            .unwrap_or_else(|| panic!("no query parameter {name}"))
+    };
+    let rate = parameter("rate_hz");
+    assert_eq!(rate["schema"]["maximum"].as_f64(), Some(MAX_RATE_HZ));
+    let served = gaitd::api::MAX_SERVED_SAMPLES;
+    let text = rate["description"].as_str().unwrap();
+    assert!(text.contains(&format!("(0, {MAX_RATE_HZ}]")), "{text}");
+    assert!(text.contains(&format!("at most {served} samples")), "{text}");
+    assert_eq!(
+        parameter("strides")["schema"]["maximum"].as_u64(),
+        Some(MAX_STRIDES as u64)
+    );
+}

@@ -66,7 +66,7 @@ fn main() {
             max_speed: speed_window(*speed),
             ..AtlasOptions::default()
         };
-        let whole = compute(&model, &options, &Silent).map(|atlas| atlas.solve(&model, *gait, *speed));
+        let whole = compute(&model, &options, &Silent).map(|atlas| atlas.solve(*gait, *speed));
         slow.push(start.elapsed().as_secs_f64());
         let answer = match (&targeted, &whole) {
             (Ok(t), Ok(Ok(w))) => {

@@ -84,7 +84,7 @@ pub enum CorrectError {
     /// The event pattern broke: a step moved a leg's stance across the section t = 0 (with
     /// [`Corrector::hold_pattern`]), the period became <= 0, or an event time left (-T, 2T).
     #[error("event order broken: {0}")]
-    EventOrder(String),
+    EventOrder(EventOrderError),
     /// The stride reached a stance state without meaning: a hip at or below the ground, or a
     /// stance leg nearly horizontal.
     #[error("leg length non-physical: {0}")]
@@ -99,10 +99,30 @@ pub enum CorrectError {
     Stride(StrideError),
 }
 
+/// How an iterate broke the event order of its guess.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum EventOrderError {
+    /// The guess's period is not positive.
+    #[error("period must be > 0")]
+    PeriodNotPositive,
+    /// A Newton step moved a leg's stance across t = 0 (with
+    /// [`Corrector::hold_pattern`]).
+    #[error("a leg's stance moved across the apex section (t = 0)")]
+    StanceCrossedApex,
+    /// A Newton step made the period non-positive.
+    #[error("period became <= 0")]
+    PeriodBecameNonPositive,
+    /// The stride refused the event times (out of range, or a bad period).
+    #[error("{0}")]
+    Stride(StrideError),
+}
+
 impl From<StrideError> for CorrectError {
     fn from(e: StrideError) -> Self {
         match e {
-            StrideError::EventOutOfRange { .. } | StrideError::BadPeriod(_) => CorrectError::EventOrder(e.to_string()),
+            StrideError::EventOutOfRange { .. } | StrideError::BadPeriod(_) => {
+                CorrectError::EventOrder(EventOrderError::Stride(e))
+            }
             StrideError::NonPhysicalStance { .. } => CorrectError::NonPhysical(e.to_string()),
             other => CorrectError::Stride(other),
         }
@@ -211,7 +231,7 @@ impl Corrector {
             let p = &basis * (basis.transpose() * g);
             u.copy_from_slice(p.as_slice());
         }
-        let pattern = stance_across_zero(&u).ok_or_else(|| CorrectError::EventOrder("period must be > 0".into()))?;
+        let pattern = stance_across_zero(&u).ok_or(CorrectError::EventOrder(EventOrderError::PeriodNotPositive))?;
         let m = basis.ncols();
         let has_constraint = !matches!(constraint, Constraint::None);
         let rows = ORBIT_DIM + has_constraint as usize;
@@ -259,12 +279,8 @@ impl Corrector {
                 }
                 match stance_across_zero(&trial) {
                     Some(p) if p == pattern || !self.hold_pattern => {}
-                    Some(_) => {
-                        return Err(CorrectError::EventOrder(
-                            "a leg's stance moved across the apex section (t = 0)".into(),
-                        ))
-                    }
-                    None => return Err(CorrectError::EventOrder("period became <= 0".into())),
+                    Some(_) => return Err(CorrectError::EventOrder(EventOrderError::StanceCrossedApex)),
+                    None => return Err(CorrectError::EventOrder(EventOrderError::PeriodBecameNonPositive)),
                 }
                 match residual_with(model, &self.solver, &trial, &mut Default::default()) {
                     Ok((rt, _)) => {

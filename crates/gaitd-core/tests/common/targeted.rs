@@ -78,10 +78,7 @@ pub fn assert_targeted_matches(model: &Model, full: &Atlas, extra_speeds: &[f64]
                     continue;
                 }
                 compared += 1;
-                match (
-                    full.solve_all(model, gait, speed),
-                    targeted.solve_all(model, gait, speed),
-                ) {
+                match (full.solve_all(gait, speed), targeted.solve_all(gait, speed)) {
                     (Ok(want), Ok(got)) => {
                         assert_eq!(want.len(), got.len(), "{case}: {gait} at {speed}: orbit counts");
                         for (w, g) in want.iter().zip(&got) {
