@@ -26,8 +26,8 @@ use serde_json::{json, Value};
 
 use super::error::ApiError;
 use super::extract::ApiJson;
-use super::{jobs, links, orbits, AppState, Routes};
-use crate::job::Work;
+use super::{jobs, links, orbits, prefer, AppState, Routes};
+use crate::job::{JobStatus, Work};
 use gaitd_core::atlas::SolveError;
 use gaitd_core::gait::Gait;
 use gaitd_core::model::ModelParams;
@@ -233,31 +233,80 @@ fn add_robot(body: &mut Value, params: &ModelParams, request: &RobotRequest) {
     body["si"]["requested_speed_m_per_s"] = json!(request.speed_m_per_s);
 }
 
-async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitRequest>) -> Result<Response, ApiError> {
+async fn create(
+    State(state): State<AppState>,
+    headers: axum::http::HeaderMap,
+    ApiJson(request): ApiJson<GaitRequest>,
+) -> Result<Response, ApiError> {
+    let resolved = resolve(request)?;
+    // A cached answer needs no write (the model's id is a function of its
+    // parameters), so it is served from a database that refuses writes.
+    let model_id = crate::store::model_id(&resolved.params);
+    if let Some(answer) = known_answer(&state, &model_id, &resolved).await? {
+        return Ok(answer);
+    }
     let Resolved {
         gait,
         params,
         speed,
         robot,
-    } = resolve(request)?;
-    // A cached answer needs no write (the model's id is a function of its
-    // parameters), so it is served from a database that refuses writes.
-    let model_id = crate::store::model_id(&params);
+    } = &resolved;
+    let (gait, params, speed) = (*gait, *params, *speed);
+    // The job's row and its model's are written together by the submit;
+    // a request refused (queue full) writes neither.
+    let job = state.jobs.submit(&model_id, params, Work::Gait { gait, speed }).await?;
+    // `Prefer: wait=N`: the answer itself if the job ends within N s.
+    let wait = prefer::wait(&headers);
+    if let Some(wait) = wait {
+        let ended = state.jobs.wait(&job.id, wait).await?;
+        if ended.is_some_and(|j| !matches!(j.status, JobStatus::Queued | JobStatus::Running)) {
+            let answer = known_answer(&state, &model_id, &resolved).await;
+            if let Some(mut answer) = answer.unwrap_or_else(|e| Some(e.into_response())) {
+                answer.headers_mut().extend([prefer::applied(wait)]);
+                return Ok(answer);
+            }
+        }
+    }
+    let (location, body) = match robot {
+        None => (links::job(&job.id), jobs::job_body(&job)),
+        Some(r) => {
+            let scaling = r.robot.scaling();
+            let mut body = jobs::scaled_job_body(&job, &params, &scaling);
+            add_robot(&mut body, &params, r);
+            (links::scaled(&links::job(&job.id), &scaling), body)
+        }
+    };
+    let mut response = (StatusCode::ACCEPTED, [(header::LOCATION, location)], Json(body)).into_response();
+    response.headers_mut().extend(wait.map(prefer::applied));
+    Ok(response)
+}
+
+/// The answer the store has for a request now, without a job: the cached
+/// orbits (200), an absent gait on a known atlas (422), or the model's
+/// failed atlas; `None` when it takes a job.
+async fn known_answer(state: &AppState, model_id: &str, resolved: &Resolved) -> Result<Option<Response>, ApiError> {
+    let Resolved {
+        gait,
+        params,
+        speed,
+        robot,
+    } = resolved;
+    let (gait, speed, model_id) = (*gait, *speed, model_id.to_string());
     let solved = state.store.solved_orbits(&model_id, gait, speed).await?;
     if !solved.is_empty() {
         // Every orbit of the gait at the speed under `orbits`, most stable
         // first; the first one's fields also at the top level.
         let one = |orbit| match &robot {
             None => orbits::orbit_body(orbit),
-            Some(r) => orbits::scaled_orbit_body(orbit, &params, &r.robot.scaling()),
+            Some(r) => orbits::scaled_orbit_body(orbit, params, &r.robot.scaling()),
         };
         let all: Vec<Value> = solved.iter().map(one).collect();
         let mut body = all[0].clone();
         body["orbits"] = Value::Array(all);
         if let Some(r) = &robot {
-            add_robot(&mut body, &params, r);
+            add_robot(&mut body, params, r);
         }
-        return Ok((StatusCode::OK, Json(body)).into_response());
+        return Ok(Some((StatusCode::OK, Json(body)).into_response()));
     }
     if let Some(atlas) = state.jobs.ready_atlas(&model_id).await? {
         let intervals = atlas.intervals(gait);
@@ -287,17 +336,5 @@ async fn create(State(state): State<AppState>, ApiJson(request): ApiJson<GaitReq
     if let Some(failure) = state.jobs.atlas_failure(&model_id).await? {
         return Err(ApiError::from_failure(&failure, &model_id));
     }
-    // The job's row and its model's are written together by the submit;
-    // a request refused (queue full) writes neither.
-    let job = state.jobs.submit(&model_id, params, Work::Gait { gait, speed }).await?;
-    let (location, body) = match &robot {
-        None => (links::job(&job.id), jobs::job_body(&job)),
-        Some(r) => {
-            let scaling = r.robot.scaling();
-            let mut body = jobs::scaled_job_body(&job, &params, &scaling);
-            add_robot(&mut body, &params, r);
-            (links::scaled(&links::job(&job.id), &scaling), body)
-        }
-    };
-    Ok((StatusCode::ACCEPTED, [(header::LOCATION, location)], Json(body)).into_response())
+    Ok(None)
 }

@@ -31,8 +31,11 @@ mod jobs;
 mod loci;
 mod models;
 mod orbits;
+mod prefer;
 mod residual;
 mod serve;
+pub mod trajectory_cache;
+pub mod trajectory_render;
 
 use std::future::Future;
 use std::net::SocketAddr;
@@ -117,6 +120,11 @@ pub struct ServeConfig {
     /// client has the proxy's address: limit there instead.
     #[arg(long, env = "GAITD_POSTS_PER_MINUTE", default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
     pub posts_per_minute: u32,
+    /// Memory for rendered trajectories kept to answer again (MiB); the
+    /// least recently used go first. 0: none kept.
+    #[arg(long, env = "GAITD_TRAJECTORY_CACHE_MB", default_value_t = trajectory_cache::DEFAULT_TRAJECTORY_CACHE_MB,
+          value_parser = clap::value_parser!(u32).range(0..=1_048_576))]
+    pub trajectory_cache_mb: u32,
 }
 
 impl ServeConfig {
@@ -136,6 +144,7 @@ impl ServeConfig {
             max_connections: 512,
             job_retention_hours: (crate::jobs::DEFAULT_RETENTION.as_secs() / 3600) as u32,
             posts_per_minute: 0,
+            trajectory_cache_mb: trajectory_cache::DEFAULT_TRAJECTORY_CACHE_MB,
         }
     }
 
@@ -161,6 +170,8 @@ pub struct AppState {
     /// Bounds the blocking threads that direct evaluations (residuals,
     /// trajectories, orbit details) occupy at once.
     pub evaluations: Arc<Semaphore>,
+    /// Rendered trajectories ([`trajectory_cache`]).
+    pub trajectories: Arc<trajectory_cache::TrajectoryCache>,
 }
 
 impl AppState {
@@ -170,7 +181,16 @@ impl AppState {
             jobs,
             metrics: metrics_handle(),
             evaluations: Arc::new(Semaphore::new(4)),
+            trajectories: Arc::new(trajectory_cache::TrajectoryCache::with_megabytes(
+                trajectory_cache::DEFAULT_TRAJECTORY_CACHE_MB,
+            )),
         }
+    }
+
+    /// This state with a trajectory cache of `megabytes` MiB.
+    pub fn with_trajectory_cache_mb(mut self, megabytes: u32) -> Self {
+        self.trajectories = Arc::new(trajectory_cache::TrajectoryCache::with_megabytes(megabytes));
+        self
     }
 
     /// Runs a CPU-bound evaluation on the blocking pool, a few at a time.
@@ -547,7 +567,7 @@ pub async fn run(
         ..JobsConfig::default()
     };
     let jobs = Jobs::new(store.clone(), engine, jobs_config);
-    let state = AppState::new(store.clone(), jobs.clone());
+    let state = AppState::new(store.clone(), jobs.clone()).with_trajectory_cache_mb(config.trajectory_cache_mb);
     metrics::gauge!(metric::ORBITS_CACHED).set(store.count_orbits().await? as f64);
     metrics::gauge!(metric::QUEUE_DEPTH).increment(0.0);
     metrics::gauge!(metric::JOBS_RUNNING).increment(0.0);

@@ -12,7 +12,7 @@
 use std::sync::Arc;
 
 use axum::extract::State;
-use axum::http::{header, Method};
+use axum::http::Method;
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::Deserialize;
@@ -20,6 +20,8 @@ use serde_json::{json, Value};
 
 use super::error::ApiError;
 use super::extract::{ApiPath, ApiQuery};
+use super::trajectory_cache::MAX_CACHED_SAMPLES;
+use super::trajectory_render::{self as render, Format, Rendered, TrajectoryRequest};
 use super::{links, AppState, Routes};
 use crate::store::OrbitRow;
 use gaitd_core::model::{Model, ModelParams};
@@ -34,10 +36,15 @@ pub const MAX_SERVED_SAMPLES: f64 = 50_000.0;
 pub const DEFAULT_GRAVITY: f64 = 9.81;
 
 pub fn routes() -> Routes {
+    // Trajectories are compressed by `Accept-Encoding` (gzip, br); a coded
+    // body gets its own strong ETag.
+    let coded = tower::ServiceBuilder::new()
+        .map_response(render::tag_encoding)
+        .layer(tower_http::compression::CompressionLayer::new().gzip(true).br(true));
     Routes::default().route(Method::GET, "/v1/orbits/{id}", show).route(
         Method::GET,
         "/v1/orbits/{id}/trajectory",
-        trajectory,
+        axum::handler::Handler::layer(trajectory, coded),
     )
 }
 
@@ -230,6 +237,7 @@ async fn trajectory(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<i64>,
     ApiQuery(query): ApiQuery<TrajectoryQuery>,
+    headers: axum::http::HeaderMap,
 ) -> Result<Response, ApiError> {
     let csv = match query.format.as_deref() {
         None | Some("json") => false,
@@ -265,6 +273,21 @@ async fn trajectory(
         gravity: query.gravity,
     }
     .scaling()?;
+    let request = TrajectoryRequest {
+        orbit_id: id,
+        rate_hz,
+        strides,
+        scaling,
+        format: if csv { Format::Csv } else { Format::Json },
+    };
+    // Rendered before: no store read, no evaluation slot.
+    if let Some(cached) = state.trajectories.get(&request.key()) {
+        return Ok(match render::matching_tag(&headers, &cached.etag) {
+            Some(tag) => render::not_modified(tag),
+            None => cached.response(),
+        }
+        .into_response());
+    }
     let (row, model) = load(&state, id).await?;
     let time_unit = scaling.map(|s| s.units(&model).time).unwrap_or(1.0);
     let samples = (row.orbit.period * time_unit * strides as f64 * rate_hz).floor() + 1.0;
@@ -278,41 +301,59 @@ async fn trajectory(
         ));
     }
     let orbit = row.orbit.orbit;
-    // The stride is simulated on the blocking pool (one evaluation slot);
-    // the samples are computed and formatted a chunk at a time as the
-    // client reads, so a connection holds one stride and one chunk,
-    // however large the trajectory and however slow the client.
+    // The tag is known from the inputs: a client that holds the body gets
+    // its 304 without a render.
+    let etag = request.etag(&row.model_id, &orbit.0);
+    if let Some(tag) = render::matching_tag(&headers, &etag) {
+        return Ok(render::not_modified(tag).into_response());
+    }
+    let format = request.format;
+    if samples <= MAX_CACHED_SAMPLES {
+        // Rendered whole on one evaluation slot, once however many ask at
+        // the same time, then kept.
+        let rendered = state
+            .trajectories
+            .get_or_render(request.key(), || async {
+                let body = state
+                    .evaluate(move || {
+                        trajectory::Sampler::new(&model, &orbit, rate_hz, strides, scaling.as_ref())
+                            .map(|sampler| render::render(&sampler, format))
+                    })
+                    .await?
+                    .map_err(trajectory_error)?;
+                Ok::<_, ApiError>(Rendered {
+                    etag,
+                    format,
+                    body: body.into(),
+                })
+            })
+            .await?;
+        return Ok(rendered.response().into_response());
+    }
+    // A large trajectory: the stride is simulated on the blocking pool
+    // (one evaluation slot); the samples are computed and formatted a
+    // chunk at a time as the client reads, so a connection holds one
+    // stride and one chunk, however large the trajectory and however slow
+    // the client.
     let sampler = state
         .evaluate(move || trajectory::Sampler::new(&model, &orbit, rate_hz, strides, scaling.as_ref()))
         .await?
         .map_err(trajectory_error)?;
-    let content_type = if csv {
-        "text/csv; charset=utf-8"
-    } else {
-        "application/json"
-    };
-    let body = axum::body::Body::from_stream(trajectory_chunks(Arc::new(sampler), csv));
-    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
+    // Fused: the compression layer polls once more after the end.
+    let chunks = futures_util::StreamExt::fuse(trajectory_chunks(Arc::new(sampler), format));
+    let mut response = axum::body::Body::from_stream(chunks).into_response();
+    render::headers(response.headers_mut(), &etag, format);
+    Ok(response)
 }
-
-/// Samples formatted per chunk of a streamed trajectory body.
-const SAMPLES_PER_CHUNK: usize = 256;
 
 /// The body of a trajectory as a stream of chunks: the head (CSV header
 /// line, or the JSON members before `rows`), the rows a chunk at a time,
-/// and the JSON tail.
+/// and the JSON tail; the same bytes as [`render::render`].
 fn trajectory_chunks(
     sampler: Arc<trajectory::Sampler>,
-    csv: bool,
+    format: Format,
 ) -> impl futures_util::Stream<Item = Result<axum::body::Bytes, std::io::Error>> + Send + 'static {
-    let meta = sampler.metadata();
-    let head = if csv {
-        let mut out = Vec::new();
-        let _ = meta.write_csv_header(&mut out);
-        out
-    } else {
-        meta.json_head()
-    };
+    let head = render::head(&sampler, format);
     let total = sampler.len();
     futures_util::stream::unfold(Some(0usize), move |next| {
         let sampler = sampler.clone();
@@ -320,24 +361,12 @@ fn trajectory_chunks(
         async move {
             let start = next?;
             let mut out = if start == 0 { head } else { Vec::new() };
-            let end = (start + SAMPLES_PER_CHUNK).min(total);
-            for (i, sample) in sampler.samples(start..end).iter().enumerate() {
-                let written = if csv {
-                    trajectory::write_csv_row(sample, &mut out)
-                } else {
-                    if start + i > 0 {
-                        out.push(b',');
-                    }
-                    trajectory::write_json_row(sample, &mut out)
-                };
-                if let Err(e) = written {
-                    return Some((Err(e), None));
-                }
-            }
+            render::write_rows(&sampler, start, format, &mut ryu::Buffer::new(), &mut out);
+            let end = (start + render::SAMPLES_PER_CHUNK).min(total);
             let more = if end < total {
                 Some(end)
             } else {
-                if !csv {
+                if format == Format::Json {
                     out.extend_from_slice(b"]}");
                 }
                 None

@@ -136,6 +136,9 @@ struct JobState {
     shutdown: CancellationToken,
     /// Cancelled when the job exceeds its time limit.
     deadline: CancellationToken,
+    /// Cancelled when the job has ended and its end is recorded
+    /// ([`Jobs::wait`]).
+    ended: CancellationToken,
     created_at: String,
     updated_at: Mutex<String>,
 }
@@ -381,6 +384,7 @@ impl Jobs {
             cancel: CancellationToken::new(),
             shutdown: self.inner.shutdown.clone(),
             deadline: CancellationToken::new(),
+            ended: CancellationToken::new(),
             updated_at: Mutex::new(created_at.clone()),
             created_at,
         })
@@ -428,6 +432,17 @@ impl Jobs {
         let view = job.view();
         self.launch(job);
         Ok(view)
+    }
+
+    /// The job after it ended, or after `limit` if it has not by then
+    /// (`None` if there is no such job): for a request that would rather
+    /// wait for the answer than poll.
+    pub async fn wait(&self, id: &str, limit: Duration) -> Result<Option<JobView>, StoreError> {
+        let job = lock(&self.inner.active).get(id).cloned();
+        if let Some(job) = job {
+            let _ = tokio::time::timeout(limit, job.ended.cancelled()).await;
+        }
+        self.get(id).await
     }
 
     /// A job, in flight or from the table.

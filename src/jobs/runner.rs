@@ -106,6 +106,7 @@ impl Jobs {
         lock(&self.inner.active).remove(&job.id);
         job.set_status(status);
         *lock(&job.progress) = progress;
+        job.ended.cancel();
         if status != JobStatus::Succeeded {
             self.prune().await;
         }

@@ -1,0 +1,534 @@
+//! A trajectory response rendered once: the whole body as bytes (JSON or
+//! CSV, [`render`]), its strong ETag, known from the inputs before anything
+//! is rendered ([`TrajectoryRequest::etag`]), conditional requests
+//! (`If-None-Match`, [`matching_tag`]) and the headers every trajectory
+//! response carries (`ETag`, `Cache-Control`).
+//!
+//! An orbit is immutable, so a trajectory is a function of the orbit's
+//! numbers, its model, the rate, the strides, the scaling, the format and
+//! [`RENDER_VERSION`]; the ETag is a hash of exactly those. With a
+//! content coding (gzip, br: tower-http's compression layer on the route)
+//! the body differs, so its strong ETag does too: [`tag_encoding`]
+//! appends the coding (`"…-gzip"`), and [`matching_tag`] recognises the
+//! coded variants a client sends back.
+//!
+//! CSV numbers are written as `{}` (`Display`) writes them, the shortest
+//! digits that read back to the same `f64`, without an exponent, but from
+//! `ryu`'s digits instead of the formatting machinery per cell (five times
+//! slower: CSV then cost five JSONs).
+
+use axum::body::{Body, Bytes};
+use axum::http::{header, HeaderMap, HeaderValue, Response, StatusCode};
+use sha2::{Digest, Sha256};
+
+use gaitd_core::orbit::layout::ORBIT_DIM;
+use gaitd_core::robot::Scaling;
+use gaitd_core::trajectory::{self, Sample, Sampler};
+
+/// Version of the rendered bytes, hashed into every ETag: bump it when the
+/// body for the same inputs changes (columns, number format, members), so
+/// that clients and caches holding the old body see a new tag.
+pub const RENDER_VERSION: u32 = 1;
+
+/// `Cache-Control` of a trajectory: the same URL always gives the same
+/// bytes.
+pub const CACHE_CONTROL: &str = "public, max-age=31536000, immutable";
+
+/// Samples rendered per piece (of a whole body, or of one chunk of a
+/// streamed one).
+pub const SAMPLES_PER_CHUNK: usize = 256;
+
+/// The content codings the trajectory route may apply, as they appear in
+/// `Content-Encoding` and in the suffix of a coded variant's ETag.
+const CODINGS: [&str; 2] = ["gzip", "br"];
+
+/// The body's format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Format {
+    Json,
+    Csv,
+}
+
+impl Format {
+    pub fn content_type(self) -> &'static str {
+        match self {
+            Format::Json => "application/json",
+            Format::Csv => "text/csv; charset=utf-8",
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Format::Json => "json",
+            Format::Csv => "csv",
+        }
+    }
+}
+
+/// A checked trajectory request: everything but the orbit's numbers that
+/// its body is a function of.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrajectoryRequest {
+    pub orbit_id: i64,
+    pub rate_hz: f64,
+    pub strides: usize,
+    pub scaling: Option<Scaling>,
+    pub format: Format,
+}
+
+/// [`TrajectoryRequest`] as a map key: numbers by their bits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct TrajectoryKey {
+    orbit_id: i64,
+    rate_hz: u64,
+    strides: usize,
+    scaling: Option<[u64; 3]>,
+    format: Format,
+}
+
+impl TrajectoryRequest {
+    /// The cache key: the orbit by its id (orbits are immutable), the rest
+    /// by value.
+    pub fn key(&self) -> TrajectoryKey {
+        TrajectoryKey {
+            orbit_id: self.orbit_id,
+            rate_hz: self.rate_hz.to_bits(),
+            strides: self.strides,
+            scaling: self
+                .scaling
+                .map(|s| [s.mass_kg.to_bits(), s.leg_length_m.to_bits(), s.gravity.to_bits()]),
+            format: self.format,
+        }
+    }
+
+    /// The strong ETag of the body for the orbit `orbit` of the model
+    /// `model_id`: a hash of the renderer's version and every input, so
+    /// known before rendering and the same in every process.
+    pub fn etag(&self, model_id: &str, orbit: &[f64; ORBIT_DIM]) -> HeaderValue {
+        let mut hash = Sha256::new();
+        hash.update(b"gaitd trajectory\0");
+        hash.update(RENDER_VERSION.to_le_bytes());
+        hash.update(model_id.as_bytes());
+        hash.update(b"\0");
+        hash.update(self.orbit_id.to_le_bytes());
+        for v in orbit {
+            hash.update(v.to_bits().to_le_bytes());
+        }
+        hash.update(self.rate_hz.to_bits().to_le_bytes());
+        hash.update((self.strides as u64).to_le_bytes());
+        match &self.scaling {
+            None => hash.update([0u8]),
+            Some(s) => {
+                hash.update([1u8]);
+                for v in [s.mass_kg, s.leg_length_m, s.gravity] {
+                    hash.update(v.to_bits().to_le_bytes());
+                }
+            }
+        }
+        hash.update(self.format.name().as_bytes());
+        let digest = hash.finalize();
+        let hex: String = digest[..16].iter().map(|b| format!("{b:02x}")).collect();
+        HeaderValue::from_str(&format!("\"{hex}\"")).expect("hex digits in quotes")
+    }
+}
+
+/// A rendered trajectory body and what its response needs.
+#[derive(Clone, Debug)]
+pub struct Rendered {
+    pub etag: HeaderValue,
+    pub format: Format,
+    pub body: Bytes,
+}
+
+impl Rendered {
+    /// Bytes this entry holds (the body, its tag, and the entry itself).
+    pub fn weight(&self) -> usize {
+        self.body.len() + self.etag.len() + std::mem::size_of::<Self>() + std::mem::size_of::<TrajectoryKey>()
+    }
+
+    /// The 200 response, sharing the bytes (no copy).
+    pub fn response(&self) -> Response<Body> {
+        let mut response = Response::new(Body::from(self.body.clone()));
+        headers(response.headers_mut(), &self.etag, self.format);
+        response
+    }
+}
+
+/// The headers of a 200 trajectory response.
+pub fn headers(headers: &mut HeaderMap, etag: &HeaderValue, format: Format) {
+    headers.insert(header::CONTENT_TYPE, HeaderValue::from_static(format.content_type()));
+    headers.insert(header::ETAG, etag.clone());
+    headers.insert(header::CACHE_CONTROL, HeaderValue::from_static(CACHE_CONTROL));
+}
+
+/// The tag of `If-None-Match` that matches `etag` (weak comparison, as
+/// RFC 9110 §13.1.2 asks, of `etag` and its content-coded variants), or
+/// `etag` itself for `*`; `None` when none matches.
+pub fn matching_tag(request: &HeaderMap, etag: &HeaderValue) -> Option<HeaderValue> {
+    let ours = etag.to_str().ok()?.trim_matches('"');
+    for value in request.get_all(header::IF_NONE_MATCH) {
+        let Ok(value) = value.to_str() else { continue };
+        for tag in value.split(',').map(str::trim) {
+            if tag == "*" {
+                return Some(etag.clone());
+            }
+            let opaque = tag.strip_prefix("W/").unwrap_or(tag);
+            let Some(inner) = opaque.strip_prefix('"').and_then(|t| t.strip_suffix('"')) else {
+                continue;
+            };
+            let coded = inner
+                .strip_prefix(ours)
+                .and_then(|rest| rest.strip_prefix('-'))
+                .is_some_and(|coding| CODINGS.contains(&coding));
+            if inner == ours || coded {
+                return HeaderValue::from_str(opaque).ok();
+            }
+        }
+    }
+    None
+}
+
+/// The 304 for a client that holds the representation tagged `tag`.
+pub fn not_modified(tag: HeaderValue) -> Response<Body> {
+    let mut response = Response::new(Body::empty());
+    *response.status_mut() = StatusCode::NOT_MODIFIED;
+    let headers = response.headers_mut();
+    headers.insert(header::ETAG, tag);
+    headers.insert(header::CACHE_CONTROL, HeaderValue::from_static(CACHE_CONTROL));
+    headers.insert(header::VARY, HeaderValue::from_static("accept-encoding"));
+    response
+}
+
+/// Gives a content-coded response its own strong ETag: `"tag"` becomes
+/// `"tag-gzip"` (or `-br`). Runs outside the compression layer.
+pub fn tag_encoding<B>(mut response: Response<B>) -> Response<B> {
+    let headers = response.headers_mut();
+    let coding = headers
+        .get(header::CONTENT_ENCODING)
+        .and_then(|v| v.to_str().ok())
+        .filter(|c| CODINGS.contains(c))
+        .map(str::to_string);
+    if let (Some(coding), Some(tag)) = (coding, headers.get(header::ETAG).and_then(|t| t.to_str().ok())) {
+        if let Some(inner) = tag.strip_prefix('"').and_then(|t| t.strip_suffix('"')) {
+            if let Ok(coded) = HeaderValue::from_str(&format!("\"{inner}-{coding}\"")) {
+                headers.insert(header::ETAG, coded);
+            }
+        }
+    }
+    response
+}
+
+/// The whole body of a trajectory: the same bytes as the streamed body
+/// (the CSV header line or the JSON members before `rows`, the rows, the
+/// JSON tail).
+pub fn render(sampler: &Sampler, format: Format) -> Vec<u8> {
+    let total = sampler.len();
+    let mut out = head(sampler, format);
+    out.reserve(total * trajectory::COLUMN_COUNT * 20);
+    let mut numbers = ryu::Buffer::new();
+    for start in (0..total).step_by(SAMPLES_PER_CHUNK) {
+        write_rows(sampler, start, format, &mut numbers, &mut out);
+    }
+    if format == Format::Json {
+        out.extend_from_slice(b"]}");
+    }
+    out
+}
+
+/// What a body starts with: the CSV header line, or the JSON members
+/// before `rows` and `"rows":[`.
+pub fn head(sampler: &Sampler, format: Format) -> Vec<u8> {
+    let meta = sampler.metadata();
+    match format {
+        Format::Csv => {
+            let mut out = Vec::new();
+            // Writing to a Vec cannot fail.
+            let _ = meta.write_csv_header(&mut out);
+            out
+        }
+        Format::Json => meta.json_head(),
+    }
+}
+
+/// The rows of samples `start..start + SAMPLES_PER_CHUNK` (clipped),
+/// appended to `out`; JSON rows after the first are comma separated.
+pub fn write_rows(sampler: &Sampler, start: usize, format: Format, numbers: &mut ryu::Buffer, out: &mut Vec<u8>) {
+    for (i, sample) in sampler.samples(start..start + SAMPLES_PER_CHUNK).iter().enumerate() {
+        match format {
+            Format::Csv => write_csv_row(sample, numbers, out),
+            Format::Json => {
+                if start + i > 0 {
+                    out.push(b',');
+                }
+                // Writing to a Vec cannot fail.
+                let _ = trajectory::write_json_row(sample, &mut *out);
+            }
+        }
+    }
+}
+
+/// One sample as a CSV line, byte for byte what
+/// [`gaitd_core::trajectory::write_csv_row`] writes.
+pub fn write_csv_row(sample: &Sample, numbers: &mut ryu::Buffer, out: &mut Vec<u8>) {
+    for (i, v) in sample.values().iter().enumerate() {
+        if i > 0 {
+            out.push(b',');
+        }
+        write_display(*v, numbers, out);
+    }
+    out.push(b'\n');
+}
+
+/// `v` as `format!("{v}")` writes it: the shortest digits that read back
+/// to `v`, in positional notation (`1`, `0.00012`, `1500000`, `-0`,
+/// `NaN`, `inf`), from `ryu`'s shortest digits.
+pub fn write_display(v: f64, numbers: &mut ryu::Buffer, out: &mut Vec<u8>) {
+    if v.is_nan() {
+        out.extend_from_slice(b"NaN");
+        return;
+    }
+    if v.is_infinite() {
+        out.extend_from_slice(if v > 0.0 { b"inf" } else { b"-inf" });
+        return;
+    }
+    if v == 0.0 {
+        out.extend_from_slice(if v.is_sign_negative() { b"-0" } else { b"0" });
+        return;
+    }
+    if may_tie(v) {
+        // Writing to a Vec cannot fail.
+        let _ = std::io::Write::write_fmt(out, format_args!("{v}"));
+        return;
+    }
+    let text = numbers.format_finite(v).as_bytes();
+    let (negative, text) = match text.split_first() {
+        Some((b'-', rest)) => (true, rest),
+        _ => (false, text),
+    };
+    let (mantissa, exponent) = match text.iter().position(|&c| c == b'e') {
+        Some(at) => (&text[..at], parse_exponent(&text[at + 1..])),
+        None => (text, 0),
+    };
+    // The digits without the point, and where the point goes: after
+    // `point` digits (negative: that many zeros before them).
+    let mut digits = [0u8; 24];
+    let mut count = 0;
+    let mut integer_digits = mantissa.len();
+    for (i, &c) in mantissa.iter().enumerate() {
+        if c == b'.' {
+            integer_digits = i;
+        } else {
+            digits[count] = c;
+            count += 1;
+        }
+    }
+    let mut point = integer_digits as i32 + exponent;
+    let mut first = 0;
+    while first < count && digits[first] == b'0' {
+        first += 1;
+        point -= 1;
+    }
+    while count > first && digits[count - 1] == b'0' {
+        count -= 1;
+    }
+    let digits = &digits[first..count];
+    if negative {
+        out.push(b'-');
+    }
+    if point <= 0 {
+        out.extend_from_slice(b"0.");
+        out.resize(out.len() + (-point) as usize, b'0');
+        out.extend_from_slice(digits);
+    } else if point as usize >= digits.len() {
+        out.extend_from_slice(digits);
+        out.resize(out.len() + point as usize - digits.len(), b'0');
+    } else {
+        let (int, frac) = digits.split_at(point as usize);
+        out.extend_from_slice(int);
+        out.push(b'.');
+        out.extend_from_slice(frac);
+    }
+}
+
+/// Whether the shortest digits of `v` could be a tie between two
+/// candidates, which `ryu` breaks to even and `Display` away from zero:
+/// only when the exact decimal expansion of `v` has at most 18
+/// significant digits (a tie at k digits is an exact value of k + 1
+/// digits ending in 5, and the shortest digits are at most 17). With
+/// `v = m 2^e` (m odd), that is an integer of 2^53 or more (smaller ones
+/// are written exactly), or `m 5^-e < 10^18`. Rare: trajectories never
+/// reach 2^53, and a fraction needs at most 25 binary digits for it.
+fn may_tie(v: f64) -> bool {
+    let bits = v.to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i32;
+    let fraction = bits & ((1u64 << 52) - 1);
+    let (mut m, mut e) = if biased == 0 {
+        (fraction, -1074)
+    } else {
+        (fraction | (1u64 << 52), biased - 1075)
+    };
+    if m == 0 {
+        return false;
+    }
+    let zeros = m.trailing_zeros();
+    m >>= zeros;
+    e += zeros as i32;
+    if e >= 0 {
+        return v.abs() >= 9_007_199_254_740_992.0;
+    }
+    if e < -25 {
+        return false;
+    }
+    u128::from(m) * 5u128.pow((-e) as u32) < 1_000_000_000_000_000_000
+}
+
+fn parse_exponent(text: &[u8]) -> i32 {
+    let (sign, digits) = match text.split_first() {
+        Some((b'-', rest)) => (-1, rest),
+        _ => (1, text),
+    };
+    sign * digits.iter().fold(0i32, |acc, d| acc * 10 + i32::from(d - b'0'))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn display(v: f64) -> String {
+        let mut out = Vec::new();
+        write_display(v, &mut ryu::Buffer::new(), &mut out);
+        String::from_utf8(out).unwrap()
+    }
+
+    #[test]
+    fn numbers_are_written_as_display_writes_them() {
+        let special = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.1,
+            1.5e-7,
+            1e-5,
+            1e-4,
+            123456.789,
+            1e15,
+            1e16,
+            1e17,
+            1.2345e21,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            5e-324,
+            -2.2250738585072014e-308,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            std::f64::consts::PI,
+            0.29 * 100.0,
+            1.0 + 2f64.powi(-17),
+            1690060720831323.3,
+            -(2f64.powi(60) + 2f64.powi(8)),
+            0.1 + 0.2,
+        ];
+        for v in special {
+            assert_eq!(display(v), format!("{v}"), "{v:?}");
+        }
+        // Random bit patterns (every exponent), and random values of the
+        // sizes a trajectory has.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..200_000 {
+            let bits = f64::from_bits(next());
+            let small = (next() >> 11) as f64 / (1u64 << 53) as f64 * 20.0 - 10.0;
+            // Few binary digits: the values whose digits may tie.
+            let dyadic = (next() >> (10 + next() % 50)) as f64 / 2f64.powi((next() % 40) as i32);
+            for v in [bits, small, small * 1e-9, dyadic, -dyadic * 1e12] {
+                assert_eq!(display(v), format!("{v}"), "{v:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_etag_follows_every_input_and_if_none_match_finds_it() {
+        let request = TrajectoryRequest {
+            orbit_id: 7,
+            rate_hz: 500.0,
+            strides: 2,
+            scaling: None,
+            format: Format::Json,
+        };
+        let orbit = [0.5; ORBIT_DIM];
+        let tag = request.etag("m", &orbit);
+        assert_eq!(tag, request.etag("m", &orbit));
+        let mut other_orbit = orbit;
+        other_orbit[3] = 0.25;
+        let variants = [
+            request.etag("n", &orbit),
+            request.etag("m", &other_orbit),
+            TrajectoryRequest {
+                rate_hz: 400.0,
+                ..request
+            }
+            .etag("m", &orbit),
+            TrajectoryRequest { strides: 3, ..request }.etag("m", &orbit),
+            TrajectoryRequest {
+                scaling: Some(Scaling {
+                    mass_kg: 12.0,
+                    leg_length_m: 0.3,
+                    gravity: 9.81,
+                }),
+                ..request
+            }
+            .etag("m", &orbit),
+            TrajectoryRequest {
+                format: Format::Csv,
+                ..request
+            }
+            .etag("m", &orbit),
+        ];
+        for v in &variants {
+            assert_ne!(v, &tag);
+        }
+        let text = tag.to_str().unwrap();
+        assert!(
+            text.starts_with('"') && text.ends_with('"') && text.len() == 34,
+            "{text}"
+        );
+        let inner = text.trim_matches('"');
+        let ask = |value: &str| {
+            let mut h = HeaderMap::new();
+            h.insert(header::IF_NONE_MATCH, HeaderValue::from_str(value).unwrap());
+            matching_tag(&h, &tag).map(|t| t.to_str().unwrap().to_string())
+        };
+        assert_eq!(ask(text).as_deref(), Some(text));
+        assert_eq!(ask(&format!("W/{text}")).as_deref(), Some(text));
+        assert_eq!(ask("*").as_deref(), Some(text));
+        let gzip = format!("\"{inner}-gzip\"");
+        assert_eq!(ask(&format!("\"x\", {gzip}")).as_deref(), Some(gzip.as_str()));
+        assert_eq!(ask(&format!("\"{inner}-zstd\"")), None);
+        assert_eq!(ask("\"x\""), None);
+        assert_eq!(ask(variants[0].to_str().unwrap()), None);
+        assert_eq!(matching_tag(&HeaderMap::new(), &tag), None);
+    }
+
+    #[test]
+    fn a_coded_body_gets_its_own_tag() {
+        let tagged = |coding: Option<&'static str>| {
+            let mut response = Response::new(());
+            let headers = response.headers_mut();
+            headers.insert(header::ETAG, HeaderValue::from_static("\"abc\""));
+            if let Some(coding) = coding {
+                headers.insert(header::CONTENT_ENCODING, HeaderValue::from_static(coding));
+            }
+            tag_encoding(response).headers()[header::ETAG].clone()
+        };
+        assert_eq!(tagged(None), "\"abc\"");
+        assert_eq!(tagged(Some("br")), "\"abc-br\"");
+        assert_eq!(tagged(Some("gzip")), "\"abc-gzip\"");
+    }
+}
