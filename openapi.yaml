@@ -147,6 +147,22 @@ paths:
         (SI figures), and their links (and the `Location`) carry the
         robot's scaling as query parameters: the job's `result`, the
         orbit's `self` and its `trajectory` then answer in SI units.
+
+        With `Prefer: wait=N` (RFC 7240) a request that needs a job waits
+        up to N seconds (at most 10) for it: if the job ends by then, the
+        answer is what the same request gets afterwards (the 200 with the
+        orbit, or the 422 of an absent gait), else the usual 202; both
+        carry `Preference-Applied: wait=N` (N capped). An invalid `Prefer`
+        is ignored.
+      parameters:
+        - name: Prefer
+          in: header
+          required: false
+          description: |
+            RFC 7240 preferences; `wait=N` (delta-seconds, capped at 10) is
+            honoured, others and invalid values are ignored.
+          schema: { type: string }
+          example: wait=5
       requestBody:
         required: true
         content:
@@ -174,7 +190,11 @@ paths:
             The answer, from the store: every admissible orbit of the gait
             at the speed (on different branches, on the symmetry images of
             a branch, or past a fold), most stable first, under `orbits`;
-            the first one's fields also at the top level.
+            the first one's fields also at the top level. Also the answer
+            of a job that ended within a `Prefer: wait`.
+          headers:
+            Preference-Applied:
+              $ref: "#/components/headers/PreferenceApplied"
           content:
             application/json:
               schema:
@@ -195,6 +215,8 @@ paths:
                 The job, `/v1/jobs/{id}`; for a robot with its scaling,
                 `/v1/jobs/{id}?mass_kg=..&leg_length_m=..&gravity=..`.
               schema: { type: string }
+            Preference-Applied:
+              $ref: "#/components/headers/PreferenceApplied"
           content:
             application/json:
               schema: { $ref: "#/components/schemas/Job" }
@@ -572,6 +594,13 @@ paths:
       - $ref: "#/components/parameters/MassKg"
       - $ref: "#/components/parameters/LegLengthM"
       - $ref: "#/components/parameters/Gravity"
+      - name: If-None-Match
+        in: header
+        required: false
+        description: |
+          Entity tags the client holds (or `*`); when one is this
+          trajectory's (weak comparison, any content coding), 304.
+        schema: { type: string }
     get:
       tags: [orbits]
       operationId: getTrajectory
@@ -584,9 +613,32 @@ paths:
         model's `leg_length` (for a robot: its torso length). The
         `trajectory` link of a robot's orbit has the robot's scaling filled
         in; add `rate_hz`, `strides` and `format` to it.
+
+        An orbit never changes, so neither does its trajectory: the body
+        is rendered once and kept in memory (`--trajectory-cache-mb`), it
+        has a strong `ETag` computed from the request (known before any
+        rendering: `If-None-Match` with it answers 304) and
+        `Cache-Control: public, max-age=31536000, immutable`. By
+        `Accept-Encoding` the body is sent gzip or br coded
+        (`Content-Encoding`), with its own tag (`"...-gzip"`).
       responses:
         "200":
           description: The trajectory.
+          headers:
+            ETag:
+              description: Strong entity tag of this body (with `-gzip` or `-br` before the closing quote when coded).
+              required: true
+              schema: { type: string }
+            Cache-Control:
+              description: "`public, max-age=31536000, immutable`."
+              required: true
+              schema: { type: string }
+            Content-Encoding:
+              description: "`gzip` or `br` when the client accepts it (`Accept-Encoding`); absent for an uncoded body."
+              schema: { type: string, enum: [gzip, br] }
+            Vary:
+              description: "`accept-encoding`."
+              schema: { type: string }
           content:
             application/json:
               schema: { $ref: "#/components/schemas/Trajectory" }
@@ -594,6 +646,17 @@ paths:
               schema:
                 type: string
                 description: A header line `name [unit],...`, then one line per sample.
+        "304":
+          description: The client's copy (its `If-None-Match`) is this trajectory; no body.
+          headers:
+            ETag:
+              description: The matching entity tag.
+              required: true
+              schema: { type: string }
+            Cache-Control:
+              description: "`public, max-age=31536000, immutable`."
+              required: true
+              schema: { type: string }
         "400": { $ref: "#/components/responses/BadRequest" }
         "404": { $ref: "#/components/responses/NotFound" }
         "422": { $ref: "#/components/responses/ComputationFailed" }
@@ -651,6 +714,10 @@ paths:
         "429": { $ref: "#/components/responses/RateLimited" }
         "500": { $ref: "#/components/responses/Internal" }
 components:
+  headers:
+    PreferenceApplied:
+      description: "`wait=N` (RFC 7240) when the request's `Prefer: wait` was honoured; N is the wait applied, at most 10."
+      schema: { type: string, pattern: "^wait=[0-9]+$" }
   parameters:
     JobId:
       name: id
