@@ -253,7 +253,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Residual => {
             let (model, orbit) = read_input()?;
-            let (record, admissibility) = gaitd_core::orbit::admissible::evaluate(&model, &orbit.0)
+            let (record, admissibility) = gaitd_core::orbit::admissible::evaluate(&model, orbit.as_array())
                 .map_err(|e| CliError::Compute(e.to_string()))?;
             print_json(&ResidualOutput {
                 max_abs_residual: max_abs(&record.residual),
@@ -419,10 +419,10 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                     .correct_to_speed(&model, &corrected.orbit, v)
                     .map_err(|e| CliError::Compute(format!("could not reach speed {v} on this branch: {e}")))?,
             };
-            let (_, end) = residual_with(&model, &corrector.solver, &out.orbit.0, &mut Default::default())
+            let (_, end) = residual_with(&model, &corrector.solver, out.orbit.as_array(), &mut Default::default())
                 .map_err(|e| CliError::Compute(e.to_string()))?;
             print_json(&CorrectOutput {
-                orbit: out.orbit.0.to_vec(),
+                orbit: out.orbit.as_array().to_vec(),
                 max_abs_residual: out.max_abs_residual,
                 iterations: out.iterations,
                 speed: out.orbit.speed(),

@@ -938,7 +938,7 @@ struct ReferenceEngine {
 }
 
 fn reference_orbit(model: &Model) -> gaitd_core::atlas::BranchOrbit {
-    gaitd_core::atlas::describe(model, &gaitd_core::orbit::OrbitVector(PF_ORBIT)).unwrap()
+    gaitd_core::atlas::describe(model, &gaitd_core::orbit::OrbitVector::from(PF_ORBIT)).unwrap()
 }
 
 impl Engine for ReferenceEngine {

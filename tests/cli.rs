@@ -35,7 +35,7 @@ fn orbit_json(orbit: &[f64]) -> String {
 fn residual_of_a_reference_orbit_is_small() {
     let Some(dir) = common::reference_dir() else { return };
     let orbit = common::load(&dir, "BE").orbits[40];
-    let (code, out, err) = run(&["residual"], &orbit_json(&orbit.0));
+    let (code, out, err) = run(&["residual"], &orbit_json(orbit.as_array()));
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert!(v["max_abs_residual"].as_f64().unwrap() < 1e-9);
@@ -49,7 +49,7 @@ fn correct_with_speed_lands_on_the_requested_speed() {
     for v in orbit.0.iter_mut() {
         *v += 1e-3;
     }
-    let (code, out, err) = run(&["correct", "--speed", "5.25"], &orbit_json(&orbit.0));
+    let (code, out, err) = run(&["correct", "--speed", "5.25"], &orbit_json(orbit.as_array()));
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert!((v["speed"].as_f64().unwrap() - 5.25).abs() <= 1e-9);

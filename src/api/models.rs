@@ -148,7 +148,7 @@ async fn bifurcations(State(state): State<AppState>, ApiPath(id): ApiPath<String
                 "on_branch": ids.get(&b.on_branch),
                 "into": b.into,
                 "daughters": b.daughters.iter().filter_map(|d| ids.get(d)).collect::<Vec<_>>(),
-                "orbit": b.orbit.0.to_vec(),
+                "orbit": b.orbit.as_array().to_vec(),
             })
         })
         .collect();

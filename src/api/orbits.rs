@@ -66,7 +66,7 @@ pub fn orbit_body(row: &OrbitRow) -> Value {
         "footfalls": o.footfalls,
         "suspension": o.suspension,
         "max_abs_residual": o.max_abs_residual,
-        "orbit": o.orbit.0.to_vec(),
+        "orbit": o.orbit.as_array().to_vec(),
         "layout": NAMES.to_vec(),
         "branch_id": row.branch_id,
         "links": links,

@@ -40,7 +40,7 @@ async fn evaluate(
         )
     })?;
     let result = state
-        .evaluate(move || gaitd_core::orbit::admissible::evaluate(&model, &orbit.0))
+        .evaluate(move || gaitd_core::orbit::admissible::evaluate(&model, orbit.as_array()))
         .await?;
     match result {
         Ok((record, admissibility)) => Ok(Json(json!({

@@ -115,7 +115,7 @@ impl Store {
             .bind(b.on_branch as i64)
             .bind(subspace_text(b.into))
             .bind(to_json(&b.daughters))
-            .bind(f64s_to_blob(b.orbit.0))
+            .bind(f64s_to_blob(b.orbit.0.iter().copied()))
             .execute(&mut *tx)
             .await?;
         }

@@ -63,7 +63,7 @@ pub(super) fn blob_to_orbit(table: &'static str, blob: &[u8]) -> Result<OrbitVec
     let array: [f64; ORBIT_DIM] = values
         .try_into()
         .map_err(|v: Vec<f64>| corrupt(table, format!("orbit has {} numbers", v.len())))?;
-    Ok(OrbitVector(array))
+    Ok(OrbitVector::from(array))
 }
 
 pub(super) fn parse_gait(table: &'static str, text: &str) -> Result<Gait, StoreError> {

@@ -48,7 +48,7 @@ pub(super) async fn insert_orbit(
     .bind(o.mean_speed)
     .bind(o.stable as i64)
     .bind(o.max_abs_residual)
-    .bind(f64s_to_blob(o.orbit.0))
+    .bind(f64s_to_blob(o.orbit.0.iter().copied()))
     .bind(f64s_to_blob(o.multipliers.iter().flat_map(|m| *m)))
     .bind(rank)
     .bind(ATLAS_VERSION)

@@ -49,12 +49,12 @@ fn main() {
         let orbits = load(name);
         let orbit = orbits[orbits.len() / 2];
         let mut stats = Stats::default();
-        residual_with(&model, &solver, &orbit.0, &mut stats).unwrap();
+        residual_with(&model, &solver, orbit.as_array(), &mut stats).unwrap();
         let stride = time(|| {
-            std::hint::black_box(residual_with(&model, &solver, &orbit.0, &mut Stats::default()).unwrap());
+            std::hint::black_box(residual_with(&model, &solver, orbit.as_array(), &mut Stats::default()).unwrap());
         });
         let jac = time(|| {
-            std::hint::black_box(linearize(&model, &solver, &orbit.0).unwrap());
+            std::hint::black_box(linearize(&model, &solver, orbit.as_array()).unwrap());
         });
         let mut guess = orbit;
         for (i, v) in guess.0.iter_mut().enumerate() {

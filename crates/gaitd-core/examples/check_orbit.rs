@@ -23,7 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let input: Input = serde_json::from_str(&text)?;
     let model = input.model.build()?;
     let orbit = OrbitVector::from_slice(&input.orbit)?;
-    let (record, admissibility) = admissible::evaluate(&model, &orbit.0)?;
+    let (record, admissibility) = admissible::evaluate(&model, orbit.as_array())?;
     println!("max |residual| {:.3e}", max_abs(&record.residual));
     match admissibility.violation() {
         None => println!("admissible: a gait"),

@@ -268,7 +268,7 @@ fn locate(
         }
         let (guess, constraint) = a.arclength_step(s);
         let out = corrector.correct(model, &guess, &constraint).ok()?;
-        let lin = linearize_in(model, &solver, &out.orbit.0, &d).ok()?;
+        let lin = linearize_in(model, &solver, out.orbit.as_array(), &d).ok()?;
         let full_tangent = crate::continuation::point(model, subspace, out.orbit, &a.tangent)
             .ok()?
             .tangent;
@@ -309,7 +309,7 @@ pub fn branching_direction(model: &Model, located: &Located) -> Option<DVector<f
     let solver = Dop853::default();
     let breaking = located.breaking;
     let d = breaking.directions();
-    let lin = linearize_in(model, &solver, &located.orbit.0, &d).ok()?;
+    let lin = linearize_in(model, &solver, located.orbit.as_array(), &d).ok()?;
     let block = d.transpose() * &lin.jacobian;
     let svd = block.svd(false, true);
     let v_t = svd.v_t?;
@@ -356,11 +356,11 @@ pub fn first_daughter_orbit(
         }
         let constraint = Constraint::Arclength {
             tangent: direction.clone(),
-            origin: origin.0,
+            origin: *origin.as_array(),
             step: epsilon,
         };
         if let Ok(out) = corrector.correct(model, &guess, &constraint) {
-            if crate::continuation::distance_to(breaking.from, &out.orbit.0) > 0.05 * epsilon {
+            if crate::continuation::distance_to(breaking.from, out.orbit.as_array()) > 0.05 * epsilon {
                 return Some(out.orbit);
             }
         }

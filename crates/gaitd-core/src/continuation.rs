@@ -93,7 +93,7 @@ impl Point {
         }
         let constraint = Constraint::Arclength {
             tangent: self.tangent.clone(),
-            origin: self.orbit.0,
+            origin: *self.orbit.as_array(),
             step: s,
         };
         (guess, constraint)
@@ -139,7 +139,7 @@ pub fn point(
     orbit: OrbitVector,
     previous: &DVector<f64>,
 ) -> Result<Point, StrideError> {
-    let linearization = linearize(model, &Dop853::default(), &orbit.0)?;
+    let linearization = linearize(model, &Dop853::default(), orbit.as_array())?;
     let tangent = tangent(&linearization.jacobian, &subspace.basis(), previous);
     Ok(Point {
         orbit,
@@ -195,7 +195,7 @@ pub fn continue_branch(
     };
     points.push(first);
     let mut ds = settings.initial_step;
-    let mut max_distance: Vec<f64> = smaller.iter().map(|&s| distance_to(s, &start.0)).collect();
+    let mut max_distance: Vec<f64> = smaller.iter().map(|&s| distance_to(s, start.as_array())).collect();
     let stop = loop {
         if observer.cancelled() {
             break StopReason::Cancelled;
@@ -222,7 +222,7 @@ pub fn continue_branch(
                         .sqrt();
                     d < 0.5 * ds
                 };
-                let distances: Vec<f64> = smaller.iter().map(|&s| distance_to(s, &p.orbit.0)).collect();
+                let distances: Vec<f64> = smaller.iter().map(|&s| distance_to(s, p.orbit.as_array())).collect();
                 points.push(p);
                 // A branch may start a little below the window (pronking
                 // starts just behind the in-place hop).
@@ -380,10 +380,10 @@ fn locate_exit(
 ) -> Exit {
     let condition = failing.condition;
     let at = |s: f64| relaxed_step(model, corrector, last, s);
-    let Ok(record) = simulate(model, &corrector.solver, &last.orbit.0) else {
+    let Ok(record) = simulate(model, &corrector.solver, last.orbit.as_array()) else {
         return Exit::NotFound;
     };
-    let start = assess(model, &last.orbit.0, &record);
+    let start = assess(model, last.orbit.as_array(), &record);
     if !start.is_admissible() {
         return Exit::NotFound;
     }

@@ -331,7 +331,9 @@ pub fn symmetries(model: &Model, orbit: &OrbitVector) -> Symmetries {
         .map(|p| p.name())
         .collect();
     let image = time_reversed(orbit);
-    let time_reversal_residual = residual(model, &image.0).map(|r| max_abs(&r)).unwrap_or(f64::INFINITY);
+    let time_reversal_residual = residual(model, image.as_array())
+        .map(|r| max_abs(&r))
+        .unwrap_or(f64::INFINITY);
     Symmetries {
         permutations,
         time_reversal_residual,
@@ -503,7 +505,7 @@ mod tests {
 
     #[test]
     fn time_reversal_is_an_involution() {
-        let mut o = OrbitVector([0.0; ORBIT_DIM]);
+        let mut o = OrbitVector::from([0.0; ORBIT_DIM]);
         for (i, v) in o.0.iter_mut().enumerate() {
             *v = 0.01 * i as f64 + 0.1;
         }

@@ -154,7 +154,7 @@ mod tests {
         };
         let pronk = slow_pronk(&from);
         let out = carry(&from, &to, &pronk, Subspace::Pronking).unwrap();
-        let r = residual(&to.build().unwrap(), &out.0).unwrap();
+        let r = residual(&to.build().unwrap(), out.as_array()).unwrap();
         assert!(max_abs(&r) <= 1e-10);
         assert!((out.speed() - pronk.speed()).abs() < 1e-9);
     }
@@ -176,7 +176,7 @@ mod tests {
             &crate::observe::Silent,
         )
         .unwrap();
-        let r = residual(&to.build().unwrap(), &out.0).unwrap();
+        let r = residual(&to.build().unwrap(), out.as_array()).unwrap();
         assert!(max_abs(&r) <= 1e-10);
     }
 }

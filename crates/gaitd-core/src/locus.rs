@@ -461,7 +461,9 @@ fn parameter_model(model: &Model, parameter: Parameter, value: f64) -> Option<Mo
 }
 
 fn locus_point(model: &Model, value: f64, orbit: OrbitVector) -> LocusPoint {
-    let max_abs_residual = residual(model, &orbit.0).map(|r| max_abs(&r)).unwrap_or(f64::INFINITY);
+    let max_abs_residual = residual(model, orbit.as_array())
+        .map(|r| max_abs(&r))
+        .unwrap_or(f64::INFINITY);
     LocusPoint {
         value,
         speed: orbit.speed(),

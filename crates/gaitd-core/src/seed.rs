@@ -40,7 +40,7 @@ pub fn vertical_hop(model: &Model, h: f64) -> OrbitVector {
         u[layout::liftoff(leg)] = t_flight + t_stance;
     }
     u[layout::PERIOD] = 2.0 * t_flight + t_stance;
-    OrbitVector(u)
+    OrbitVector::from(u)
 }
 
 /// Whether the model has a torque-free vertical hop.
@@ -54,7 +54,7 @@ pub fn has_vertical_hop(model: &Model) -> bool {
 /// Jacobian restricted to the mirror-breaking directions within pronking.
 fn mirror_test(model: &Model, solver: &Dop853, w: &DMatrix<f64>, h: f64) -> Option<f64> {
     let u = vertical_hop(model, h);
-    let lin = linearize_in(model, solver, &u.0, w).ok()?;
+    let lin = linearize_in(model, solver, u.as_array(), w).ok()?;
     Some((w.transpose() * &lin.jacobian).determinant())
 }
 
@@ -118,7 +118,8 @@ pub fn find_seeds_with(model: &Model, observer: &dyn crate::observe::Observer) -
                 };
                 let apex_height = bisect(test, h0, h, tau0)?;
                 let hop = vertical_hop(model, apex_height);
-                let lin = linearize_in(model, &solver, &hop.0, &w).map_err(|e| SeedError::NotFound(e.to_string()))?;
+                let lin =
+                    linearize_in(model, &solver, hop.as_array(), &w).map_err(|e| SeedError::NotFound(e.to_string()))?;
                 let block = w.transpose() * &lin.jacobian;
                 let svd = block.svd(false, true);
                 let v_t = svd.v_t.ok_or_else(|| SeedError::NotFound("SVD failed".into()))?;
@@ -172,7 +173,7 @@ mod tests {
     fn closed_form_hop_is_periodic() {
         let model = Model::default();
         for h in [1.05, 1.117, 1.4] {
-            let r = residual(&model, &vertical_hop(&model, h).0).unwrap();
+            let r = residual(&model, vertical_hop(&model, h).as_array()).unwrap();
             assert!(max_abs(&r) < 1e-10, "h = {h}: {:e}", max_abs(&r));
         }
     }

@@ -588,7 +588,7 @@ impl Sampler {
         }
         let duration = strides as f64 * period * units.time;
         let count = sample_count(rate_hz, strides, duration)?;
-        let record = simulate(model, &Dop853::default(), &orbit.0)?;
+        let record = simulate(model, &Dop853::default(), orbit.as_array())?;
         DenseLookup::new(&record).ok_or(StrideError::BadPeriod(period))?;
         Ok(Sampler {
             model: *model,
@@ -749,7 +749,7 @@ pub fn timing_summary(
     scaling: Option<&Scaling>,
 ) -> Result<GaitTiming, TrajectoryError> {
     let units = Units::resolve(model, scaling)?;
-    let record = simulate(model, &Dop853::default(), &orbit.0)?;
+    let record = simulate(model, &Dop853::default(), orbit.as_array())?;
     let period = orbit.period();
     let legs = Leg::ALL.map(|leg| {
         let (td, lo) = orbit.stance_times(leg.index());

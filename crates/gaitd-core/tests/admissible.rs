@@ -61,7 +61,7 @@ fn old_failures_are_rejected_with_the_right_reason() {
         ("old_bg_at_5", Condition::FlightApex),
     ] {
         let orbit = orbit_of(&data[key]);
-        let (record, admissibility) = evaluate(&model, &orbit.0).unwrap();
+        let (record, admissibility) = evaluate(&model, orbit.as_array()).unwrap();
         // Periodic: the residuals cannot tell.
         assert!(max_abs(&record.residual) <= 1e-9, "{key}");
         let violation = admissibility.violation().unwrap_or_else(|| panic!("{key} passed"));
@@ -76,7 +76,7 @@ fn old_failures_are_rejected_with_the_right_reason() {
     }
     // The upward touchdown is the one the issue describes: a foot coming up
     // through the ground at about +2 (sqrt(g l0)).
-    let (_, a) = evaluate(&model, &orbit_of(&data["upward_touchdown"]).0).unwrap();
+    let (_, a) = evaluate(&model, orbit_of(&data["upward_touchdown"]).as_array()).unwrap();
     let td = a.check(Condition::DownwardTouchdown);
     assert!(-td.margin > 1.0, "{td}");
 }
@@ -98,7 +98,7 @@ fn lb_06_every_orbit_is_a_gait_and_bg_at_5_is_absent() {
     assert!(!ends.is_empty());
     for (b, check) in &ends {
         let last = b.orbits.last().unwrap();
-        let (_, a) = evaluate(&model, &last.orbit.0).unwrap();
+        let (_, a) = evaluate(&model, last.orbit.as_array()).unwrap();
         let margin = a.check(check.condition).margin;
         assert!(
             margin.abs() <= 1e-6,
@@ -117,7 +117,7 @@ fn lb_06_every_orbit_is_a_gait_and_bg_at_5_is_absent() {
             // If it exists it is an admissible BG orbit at exactly 5.
             assert_eq!(s.orbit.gait, Gait::BG);
             assert!((s.orbit.speed - 5.0).abs() <= 1e-9);
-            assert!(evaluate(&model, &s.orbit.orbit.0).unwrap().1.is_admissible());
+            assert!(evaluate(&model, s.orbit.orbit.as_array()).unwrap().1.is_admissible());
         }
         Err(e) => panic!("{e}"),
     }
@@ -139,7 +139,7 @@ fn assert_images_are_permutations(model: &Model, atlas: &Atlas) -> usize {
         assert_eq!(of.subspace, b.subspace);
         let originals: Vec<OrbitVector> = of.orbits.iter().map(|o| p.apply(&o.orbit)).collect();
         for o in &b.orbits {
-            let (record, a) = evaluate(model, &o.orbit.0).unwrap();
+            let (record, a) = evaluate(model, o.orbit.as_array()).unwrap();
             assert!(max_abs(&record.residual) <= 1e-9);
             assert!(a.is_admissible());
             assert!(
@@ -197,7 +197,7 @@ fn reference_images_and_every_gallop_footfall_order() {
     for s in &solutions {
         assert_eq!(s.orbit.gait, Gait::GG);
         assert!((s.orbit.speed - speed).abs() <= 1e-9);
-        assert!(evaluate(&model, &s.orbit.orbit.0).unwrap().1.is_admissible());
+        assert!(evaluate(&model, s.orbit.orbit.as_array()).unwrap().1.is_admissible());
     }
     // Most stable first.
     let radii: Vec<f64> = solutions
@@ -232,7 +232,7 @@ fn lb_04_bg_and_be_coexist_and_all_orbits_are_answered() {
             for s in &solutions {
                 assert_eq!(s.orbit.gait, gait);
                 assert!((s.orbit.speed - speed).abs() <= 1e-9);
-                assert!(evaluate(&model, &s.orbit.orbit.0).unwrap().1.is_admissible());
+                assert!(evaluate(&model, s.orbit.orbit.as_array()).unwrap().1.is_admissible());
             }
             // Distinct orbits.
             for (i, x) in solutions.iter().enumerate() {

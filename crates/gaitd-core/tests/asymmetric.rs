@@ -61,7 +61,7 @@ fn check_periodic_and_no_pronking(model: &Model, atlas: &Atlas) {
     let orbits = all_orbits(atlas);
     assert!(!orbits.is_empty());
     for o in &orbits {
-        assert!(max_abs(&residual(model, &o.orbit.0).unwrap()) <= 1e-9);
+        assert!(max_abs(&residual(model, o.orbit.as_array()).unwrap()) <= 1e-9);
     }
     // Pronking does not exist for forward speeds (MODEL.md §4).
     assert!(!orbits.iter().any(|o| o.gait == Gait::PF && o.speed > 0.1));
@@ -151,7 +151,7 @@ fn com_towards_the_hind_legs_bounds_extended_when_slow_and_gathered_when_fast() 
     assert!(bg.iter().any(|&(a, b)| a < 1.0 && b > 5.0), "BG intervals {bg:?}");
     let at_2 = atlas.solve_all(&model, Gait::BG, 2.0).expect("BG at speed 2");
     for s in &at_2 {
-        let (_, admissibility) = evaluate(&model, &s.orbit.orbit.0).unwrap();
+        let (_, admissibility) = evaluate(&model, s.orbit.orbit.as_array()).unwrap();
         assert!(admissibility.is_admissible());
         common::referee::referee(&model, &s.orbit.orbit).unwrap();
         let branch = &atlas.branches[s.branch];
@@ -211,7 +211,7 @@ fn com_towards_the_front_legs_bounds_extended_above_2_5() {
         .max_by(|a, b| a.speed.total_cmp(&b.speed))
         .unwrap();
     assert!((6.1..6.3).contains(&top.speed), "BE exists up to {}", top.speed);
-    let (_, admissibility) = evaluate(&model, &top.orbit.0).unwrap();
+    let (_, admissibility) = evaluate(&model, top.orbit.as_array()).unwrap();
     assert!(admissibility.is_admissible());
     common::referee::referee(&model, &top.orbit).unwrap();
     let fold_branch = atlas
@@ -305,18 +305,18 @@ fn the_fore_aft_mirror_maps_an_orbit_to_a_backward_orbit_of_the_mirrored_model()
     .unwrap();
     let forward = slow_bound(&params);
     let m = params.build().unwrap();
-    assert!(max_abs(&residual(&m, &forward.0).unwrap()) <= 1e-10);
+    assert!(max_abs(&residual(&m, forward.as_array()).unwrap()) <= 1e-10);
     assert!(forward.speed() > 0.0);
 
     let backward = mirrored(&forward);
     assert_eq!(backward.speed(), -forward.speed());
-    let r = max_abs(&residual(&mirror, &backward.0).unwrap());
+    let r = max_abs(&residual(&mirror, backward.as_array()).unwrap());
     assert!(r <= 1e-10, "the mirror image has residual {r:e} on the mirrored model");
     // Under the original model it is no orbit (the model is off centre).
-    assert!(max_abs(&residual(&m, &backward.0).unwrap()) > 1e-6);
+    assert!(max_abs(&residual(&m, backward.as_array()).unwrap()) > 1e-6);
 
     let reversed = time_reversed(&backward);
-    let r = max_abs(&residual(&mirror, &reversed.0).unwrap());
+    let r = max_abs(&residual(&mirror, reversed.as_array()).unwrap());
     assert!(
         r > 1e-6,
         "mirror and time reversal gave a forward orbit (residual {r:e})"
@@ -345,7 +345,7 @@ fn the_slow_bounding_family_of_a_front_heavy_body_loses_its_flight_apex_at_speed
     assert!(backward.speed() < 0.0);
     let corrector = Corrector::default().with_basis(Some(Subspace::Bounding.basis()));
     let standing = corrector.correct_to_speed(&front_heavy, &backward, 0.0).unwrap().orbit;
-    assert!(max_abs(&residual(&front_heavy, &standing.0).unwrap()) <= 1e-9);
+    assert!(max_abs(&residual(&front_heavy, standing.as_array()).unwrap()) <= 1e-9);
     let period = standing.period();
     for leg in [Leg::FL, Leg::FR] {
         let (touchdown, liftoff) = standing.stance_times(leg.index());

@@ -86,7 +86,7 @@ fn every_atlas_orbit_is_periodic() {
     let mut count = 0;
     for b in &atlas().branches {
         for o in &b.orbits {
-            let r = max_abs(&residual(&model, &o.orbit.0).unwrap());
+            let r = max_abs(&residual(&model, o.orbit.as_array()).unwrap());
             assert!(r <= 1e-9, "branch {} orbit at speed {}: residual {r:e}", b.id, o.speed);
             assert!(o.max_abs_residual <= 1e-9);
             assert_eq!(o.multipliers.len(), 12);
@@ -191,7 +191,7 @@ fn solve_lands_on_the_exact_speed_or_names_the_intervals() {
     let be = atlas.solve(&model, Gait::BE, 7.0).unwrap();
     assert_eq!(be.orbit.gait, Gait::BE);
     assert!((be.orbit.speed - 7.0).abs() <= 1e-9);
-    assert!(max_abs(&residual(&model, &be.orbit.orbit.0).unwrap()) <= 1e-9);
+    assert!(max_abs(&residual(&model, be.orbit.orbit.as_array()).unwrap()) <= 1e-9);
     match atlas.solve(&model, Gait::HG, 8.0) {
         Err(SolveError::GaitAbsent { intervals, .. }) => {
             assert!(!intervals.is_empty());

@@ -32,7 +32,7 @@ fn jacobian_matches_central_differences() {
     for name in common::BRANCHES {
         let branch = common::load(&dir, name);
         for &i in &[branch.orbits.len() / 3, 2 * branch.orbits.len() / 3] {
-            let u = branch.orbits[i].0;
+            let u = *branch.orbits[i].as_array();
             let exact = linearize(&model, &solver, &u).unwrap().jacobian;
             let fd = finite_difference_jacobian(&model, &solver, &u, 1e-6).unwrap();
             let scale = exact.abs().max();
@@ -53,7 +53,7 @@ fn per_piece_composition_matches_duals_through_the_stride() {
     for name in common::BRANCHES {
         let branch = common::load(&dir, name);
         for &i in &[0, branch.orbits.len() / 2, branch.orbits.len() - 1] {
-            let u = branch.orbits[i].0;
+            let u = *branch.orbits[i].as_array();
             for subspace in [Subspace::Full, Subspace::FrontSync, Subspace::HindSync] {
                 let basis = subspace.basis();
                 let composed = linearize_in(&model, &solver, &u, &basis).unwrap();
@@ -87,7 +87,7 @@ fn corrector_brings_perturbed_orbits_back_to_their_branch() {
                 .unwrap_or_else(|e| panic!("{name}[{i}]: {e}"));
             assert!(out.iterations <= 10, "{name}[{i}]: {} iterations", out.iterations);
             assert!(out.max_abs_residual <= 1e-10);
-            assert!(max_abs(&residual(&model, &out.orbit.0).unwrap()) <= 1e-10);
+            assert!(max_abs(&residual(&model, out.orbit.as_array()).unwrap()) <= 1e-10);
             // Back on the branch: the corrected orbit is within the
             // perturbation of the reference one (the family direction may
             // slide it along the branch by about as much).

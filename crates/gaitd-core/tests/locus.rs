@@ -36,7 +36,7 @@ fn a_over_lb_is_a_continuous_curve_through_4_43_at_lb_0_5() {
             .build()
             .unwrap();
             assert!(
-                max_abs(&residual(&m, &p.orbit.0).unwrap()) <= 1e-9,
+                max_abs(&residual(&m, p.orbit.as_array()).unwrap()) <= 1e-9,
                 "not periodic at lb = {}",
                 p.value
             );
@@ -167,7 +167,7 @@ fn a_over_a_parameter_that_keeps_pronking_is_one_branch_point_of_pronking() {
         }
         .build()
         .unwrap();
-        assert!(max_abs(&residual(&m, &p.orbit.0).unwrap()) <= 1e-9);
+        assert!(max_abs(&residual(&m, p.orbit.as_array()).unwrap()) <= 1e-9);
         // Still pronking: no pitch, all legs together.
         assert_eq!(gaitd_core::gait::classify(&p.orbit), gaitd_core::gait::Gait::PF);
     }

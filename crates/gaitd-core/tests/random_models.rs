@@ -57,7 +57,7 @@ fn ten_random_models_get_an_orbit_or_a_clear_absence() {
                     "case {case}: speed {} for {speed}",
                     o.speed
                 );
-                assert!(max_abs(&residual(&model, &o.orbit.0).unwrap()) <= 1e-9);
+                assert!(max_abs(&residual(&model, o.orbit.as_array()).unwrap()) <= 1e-9);
                 answered += 1;
             }
             Err(SolveError::GaitAbsent { intervals, .. }) => {

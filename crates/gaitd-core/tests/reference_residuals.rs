@@ -14,7 +14,7 @@ fn every_reference_orbit_has_residual_below_1e_9() {
     for name in common::BRANCHES {
         let branch = common::load(&dir, name);
         for (i, orbit) in branch.orbits.iter().enumerate() {
-            let r = residual(&model, &orbit.0).unwrap_or_else(|e| panic!("{name}[{i}]: {e}"));
+            let r = residual(&model, orbit.as_array()).unwrap_or_else(|e| panic!("{name}[{i}]: {e}"));
             let m = max_abs(&r);
             assert!(m < 1e-9, "{name}[{i}] max |residual| = {m:e}");
             worst = worst.max(m);

@@ -93,7 +93,7 @@ fn sample_count_and_grid_follow_the_convention() {
 fn end_sample_equals_start_sample_shifted() {
     let Some(orbit) = bg_orbit() else { return };
     let model = Model::default();
-    let record = simulate(&model, &Dop853::default(), &orbit.0).unwrap();
+    let record = simulate(&model, &Dop853::default(), orbit.as_array()).unwrap();
     let displacement = record.final_state[state::X];
     assert!(displacement > 0.0);
     for strides in [1, 3] {
@@ -289,7 +289,7 @@ fn integrate_to(model: &Model, orbit: &OrbitVector, t: f64) -> [f64; STATE_DIM] 
     let solver = Dop853::default();
     let mut found = None;
     let mut stats = Stats::default();
-    run_stride(model, &orbit.0, |contact, t0, duration, y0| {
+    run_stride(model, orbit.as_array(), |contact, t0, duration, y0| {
         let field = model.phase(contact);
         if found.is_none() && t0 <= t && t < t0 + duration {
             let mut memory = StepMemory::default();
@@ -309,7 +309,7 @@ fn dense_samples_agree_with_direct_integration() {
     let Some(orbit) = bg_orbit() else { return };
     let model = Model::default();
     let period = orbit.period();
-    let record = simulate(&model, &Dop853::default(), &orbit.0).unwrap();
+    let record = simulate(&model, &Dop853::default(), orbit.as_array()).unwrap();
     let strides = 2;
     let traj = sample(&model, &orbit, 97.0, strides, None).unwrap();
     let n = traj.samples.len();
@@ -554,7 +554,7 @@ fn timing_summary_matches_the_orbit() {
             assert_eq!(timing.period, period);
             assert!((timing.frequency - 1.0 / period).abs() < 1e-15);
             assert_eq!(timing.apex_speed, orbit.speed());
-            let record = simulate(&model, &Dop853::default(), &orbit.0).unwrap();
+            let record = simulate(&model, &Dop853::default(), orbit.as_array()).unwrap();
             let mean = record.final_state[state::X] / period;
             assert!((timing.mean_speed - mean).abs() < 1e-14);
             assert!((timing.froude - mean * mean).abs() < 1e-12);

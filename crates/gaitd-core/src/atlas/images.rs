@@ -21,7 +21,7 @@ pub(super) fn mirror_branch(
         .iter()
         .filter_map(|o| {
             let image = swap.apply(&o.orbit);
-            let (record, admissibility) = crate::orbit::admissible::evaluate(model, &image.0).ok()?;
+            let (record, admissibility) = crate::orbit::admissible::evaluate(model, image.as_array()).ok()?;
             let max = crate::orbit::stride::max_abs(&record.residual);
             (max <= 1e-9 && admissibility.is_admissible())
                 .then(|| BranchOrbit::new(image, o.mean_speed, o.multipliers.clone(), o.stable, max))

@@ -126,7 +126,7 @@ impl BranchOrbit {
 
 /// Describes a converged orbit: speeds, gait, multipliers.
 pub fn describe(model: &Model, orbit: &OrbitVector) -> Result<BranchOrbit, StrideError> {
-    let lin = linearize(model, &Dop853::default(), &orbit.0)?;
+    let lin = linearize(model, &Dop853::default(), orbit.as_array())?;
     Ok(describe_with(orbit, &lin))
 }
 
@@ -438,7 +438,7 @@ mod tests {
         let mut u = [0.0; ORBIT_DIM];
         u[0] = speed;
         u[ORBIT_DIM - 1] = 1.0;
-        let mut o = BranchOrbit::new(OrbitVector(u), speed, Vec::new(), false, 0.0);
+        let mut o = BranchOrbit::new(OrbitVector::from(u), speed, Vec::new(), false, 0.0);
         o.gait = gait;
         o
     }
@@ -510,7 +510,7 @@ mod tests {
             let mut u = [0.0; ORBIT_DIM];
             u[0] = x;
             u[1] = y;
-            OrbitVector(u)
+            OrbitVector::from(u)
         };
         let curve = [at(0.0, 0.0), at(1.0, 0.0), at(1.0, 1.0)];
         assert!(lies_on(&at(0.5, 0.005), &curve));

@@ -219,7 +219,7 @@ pub fn assess(model: &Model, orbit: &[f64; ORBIT_DIM], record: &StrideRecord) ->
     let [apex, touchdown, liftoff, compressed, above] = &mut checks[..] else {
         unreachable!("five conditions")
     };
-    let o = OrbitVector(*orbit);
+    let o = OrbitVector::from(*orbit);
     let period = o.period();
     for leg in 0..4 {
         let (td, lo) = o.stance_times(leg);

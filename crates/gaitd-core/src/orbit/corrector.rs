@@ -148,7 +148,7 @@ fn stance_across_zero(u: &[f64; ORBIT_DIM]) -> Option<[bool; 4]> {
     if !(period > 0.0) {
         return None;
     }
-    let o = OrbitVector(*u);
+    let o = OrbitVector::from(*u);
     let mut out = [false; 4];
     for (leg, flag) in out.iter_mut().enumerate() {
         let (td, lo) = o.stance_times(leg);
@@ -183,9 +183,9 @@ impl Corrector {
     ) -> Result<Corrected, CorrectError> {
         let basis = self.basis();
         // Project the guess onto the subspace.
-        let mut u = guess.0;
+        let mut u = *guess.as_array();
         if self.basis.is_some() {
-            let g = DVector::from_row_slice(&guess.0);
+            let g = DVector::from_row_slice(guess.as_array());
             let p = &basis * (basis.transpose() * g);
             u.copy_from_slice(p.as_slice());
         }
@@ -277,7 +277,7 @@ impl Corrector {
                 .value_and_gradient(&u)
                 .map_or(true, |(c, _)| c.abs() <= 1e-12_f64.max(self.tolerance * 1e-2));
             if rmax <= self.tolerance && constraint_ok {
-                return self.conclude(model, OrbitVector(u), Some(rmax), iteration + 1);
+                return self.conclude(model, OrbitVector::from(u), Some(rmax), iteration + 1);
             }
             if lambda == 1.0 && contraction < 0.05 {
                 system = Some(a);
@@ -301,8 +301,8 @@ impl Corrector {
         max_abs_residual: Option<f64>,
         iterations: usize,
     ) -> Result<Corrected, CorrectError> {
-        let record = simulate(model, &self.solver, &orbit.0)?;
-        let admissibility = assess(model, &orbit.0, &record);
+        let record = simulate(model, &self.solver, orbit.as_array())?;
+        let admissibility = assess(model, orbit.as_array(), &record);
         if self.require_admissible {
             if let Some(check) = admissibility.violation() {
                 return Err(CorrectError::Inadmissible {

@@ -10,6 +10,7 @@
 //! The residual uses the same indices: 13 periodicity residuals (every
 //! state but x), 8 ground residuals at the event times, and `dy(T)`.
 
+use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
 pub const ORBIT_DIM: usize = 22;
@@ -66,12 +67,33 @@ pub const NAMES: [&str; ORBIT_DIM] = [
     "T",
 ];
 
-/// An orbit's 22 numbers in the reference layout.
+/// An orbit's 22 numbers in the reference layout, as a nalgebra vector
+/// (so differences, norms and max-abs distances come with it).
+///
+/// In JSON (the API, stored atlases) it is a plain array of 22 numbers:
+/// it serializes through `[f64; 22]`, not nalgebra's own serde form.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(transparent)]
-pub struct OrbitVector(pub [f64; ORBIT_DIM]);
+#[serde(from = "[f64; ORBIT_DIM]", into = "[f64; ORBIT_DIM]")]
+pub struct OrbitVector(pub SVector<f64, ORBIT_DIM>);
+
+impl From<[f64; ORBIT_DIM]> for OrbitVector {
+    fn from(values: [f64; ORBIT_DIM]) -> Self {
+        OrbitVector(SVector::from(values))
+    }
+}
+
+impl From<OrbitVector> for [f64; ORBIT_DIM] {
+    fn from(orbit: OrbitVector) -> Self {
+        *orbit.as_array()
+    }
+}
 
 impl OrbitVector {
+    /// The 22 numbers as an array (what the stride map, Jacobian and
+    /// admissibility checks take).
+    pub fn as_array(&self) -> &[f64; ORBIT_DIM] {
+        &self.0.data.0[0]
+    }
     /// Apex forward speed (the paper's speed axis).
     pub fn speed(&self) -> f64 {
         self.0[DX]
@@ -99,7 +121,7 @@ impl OrbitVector {
             }
             out[i] = *v;
         }
-        Ok(OrbitVector(out))
+        Ok(OrbitVector::from(out))
     }
 }
 
@@ -112,5 +134,102 @@ pub fn wrap_time(t: f64, period: f64) -> f64 {
         t - period
     } else {
         t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 22 numbers that stress the JSON round trip: shortest forms, long
+    /// mantissas, a negative zero, a subnormal, huge and tiny magnitudes.
+    fn awkward() -> [f64; ORBIT_DIM] {
+        let mut a = [0.0; ORBIT_DIM];
+        for (i, v) in a.iter_mut().enumerate() {
+            *v = (i as f64 + 0.1) / 3.0 * if i % 2 == 0 { 1.0 } else { -1.0 };
+        }
+        a[3] = -0.0;
+        a[4] = 0.1 + 0.2;
+        a[5] = f64::MIN_POSITIVE / 8.0;
+        a[6] = 1.7976931348623157e308;
+        a[7] = 5e-324;
+        a
+    }
+
+    #[test]
+    fn json_is_the_plain_array_of_22_numbers() {
+        let a = awkward();
+        let o = OrbitVector::from(a);
+        let json = serde_json::to_string(&o).unwrap();
+        assert_eq!(json, serde_json::to_string(&a).unwrap());
+        assert!(json.starts_with('[') && !json.starts_with("[["));
+        assert_eq!(serde_json::to_value(o).unwrap().as_array().unwrap().len(), ORBIT_DIM);
+    }
+
+    #[test]
+    fn json_reads_back_bit_for_bit() {
+        let a = awkward();
+        let back: OrbitVector = serde_json::from_str(&serde_json::to_string(&OrbitVector::from(a)).unwrap()).unwrap();
+        for (x, y) in back.as_array().iter().zip(a.iter()) {
+            assert_eq!(x.to_bits(), y.to_bits());
+        }
+        // And the array's own JSON reads as an orbit.
+        let from_array: OrbitVector = serde_json::from_str(&serde_json::to_string(&a).unwrap()).unwrap();
+        assert_eq!(from_array, back);
+    }
+
+    #[test]
+    fn json_of_the_wrong_length_or_shape_is_refused() {
+        assert!(serde_json::from_str::<OrbitVector>(&serde_json::to_string(&[1.0; 21]).unwrap()).is_err());
+        assert!(serde_json::from_str::<OrbitVector>(&serde_json::to_string(&vec![1.0; 23]).unwrap()).is_err());
+        assert!(serde_json::from_str::<OrbitVector>("[[1.0]]").is_err());
+        assert!(serde_json::from_str::<OrbitVector>(r#"{"0": 1.0}"#).is_err());
+    }
+
+    #[test]
+    fn the_array_the_vector_and_the_accessors_agree() {
+        let a = awkward();
+        let o = OrbitVector::from(a);
+        assert_eq!(o.as_array(), &a);
+        assert_eq!(<[f64; ORBIT_DIM]>::from(o), a);
+        for (i, v) in a.iter().enumerate() {
+            assert_eq!(o.0[i].to_bits(), v.to_bits());
+        }
+        assert_eq!(o.speed(), a[DX]);
+        assert_eq!(o.period(), a[PERIOD]);
+        assert_eq!(o.pitch_rate(), a[DPHI]);
+    }
+
+    #[test]
+    fn from_slice_takes_22_finite_numbers() {
+        let a = awkward();
+        assert_eq!(OrbitVector::from_slice(&a).unwrap(), OrbitVector::from(a));
+        assert!(OrbitVector::from_slice(&a[..21])
+            .unwrap_err()
+            .contains("22 numbers, got 21"));
+        let mut bad = a;
+        bad[PERIOD] = f64::NAN;
+        assert!(OrbitVector::from_slice(&bad).unwrap_err().contains("orbit[21] (T)"));
+    }
+
+    #[test]
+    fn wrap_time_shifts_by_one_period_at_most() {
+        assert_eq!(wrap_time(0.3, 1.0), 0.3);
+        assert_eq!(wrap_time(-0.25, 1.0), 0.75);
+        assert_eq!(wrap_time(1.25, 1.0), 0.25);
+        assert_eq!(wrap_time(0.0, 1.0), 0.0);
+        assert_eq!(wrap_time(1.0, 1.0), 1.0);
+        // Once only.
+        assert_eq!(wrap_time(2.5, 1.0), 1.5);
+    }
+
+    #[test]
+    fn stance_times_are_wrapped_into_the_period() {
+        let mut a = [0.0; ORBIT_DIM];
+        a[PERIOD] = 2.0;
+        a[touchdown(1)] = -0.5;
+        a[liftoff(1)] = 2.5;
+        let o = OrbitVector::from(a);
+        assert_eq!(o.stance_times(1), (1.5, 0.5));
     }
 }

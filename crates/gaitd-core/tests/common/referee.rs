@@ -72,7 +72,7 @@ fn stance_length(model: &Model, leg: usize, y: &[f64; STATE_DIM]) -> f64 {
 
 /// Judges `orbit`; `Err` names the first failure.
 pub fn referee(model: &Model, orbit: &OrbitVector) -> Result<(), String> {
-    let u = &orbit.0;
+    let u = orbit.as_array();
     let period = orbit.period();
     let mut events: Vec<(f64, usize, bool)> = Vec::new();
     let mut contact = Contact::default();
@@ -165,13 +165,13 @@ pub fn assert_admissible(model: &Model, atlas: &Atlas, stride: usize) -> usize {
     let mut refereed = 0;
     for branch in &atlas.branches {
         for (i, o) in branch.orbits.iter().enumerate() {
-            let record = simulate(model, &Dop853::default(), &o.orbit.0).unwrap();
+            let record = simulate(model, &Dop853::default(), o.orbit.as_array()).unwrap();
             assert!(
                 max_abs(&record.residual) <= 1e-9,
                 "branch {} orbit {i}: residual",
                 branch.id
             );
-            let a = assess(model, &o.orbit.0, &record);
+            let a = assess(model, o.orbit.as_array(), &record);
             assert!(
                 a.is_admissible(),
                 "branch {} ({}) orbit {i} at speed {}: {}",
