@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 /// The core's modules from the bottom layer up; a module may import the
 /// modules of the layers before its own, not those of its own layer.
 const CORE_LAYERS: &[&[&str]] = &[
-    &["scalar", "observe"],
+    &["scalar", "observe", "step"],
     &["integrate"],
     &["model"],
     &["orbit"],

@@ -15,6 +15,7 @@ use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::stride::simulate;
 use crate::orbit::stride::StrideError;
 use crate::orbit::{Check, Constraint, CorrectError, Corrected, Corrector, OrbitVector};
+use crate::step::StepControl;
 
 /// Why a branch ended.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -194,7 +195,15 @@ pub fn continue_branch(
         }
     };
     points.push(first);
-    let mut ds = settings.initial_step;
+    // Grows by 1.5 after a correction within 3 Newton iterations, halves
+    // on every failure.
+    let mut control = StepControl {
+        step: settings.initial_step,
+        min: settings.min_step,
+        max: settings.max_step,
+        grow: 1.5,
+        shrink: 0.5,
+    };
     let mut max_distance: Vec<f64> = smaller.iter().map(|&s| distance_to(s, start.as_array())).collect();
     let stop = loop {
         if observer.cancelled() {
@@ -204,6 +213,7 @@ pub fn continue_branch(
             break StopReason::MaxPoints;
         }
         let last = points.last().expect("non-empty");
+        let ds = control.step;
         let (guess, constraint) = last.arclength_step(ds);
         let outcome = corrector.correct(model, &guess, &constraint).and_then(|c| {
             point(model, subspace, c.orbit, &last.tangent)
@@ -259,13 +269,10 @@ pub fn continue_branch(
                         speed
                     ));
                 }
-                if iterations <= 3 {
-                    ds = (ds * 1.5).min(settings.max_step);
-                }
+                control.accept(iterations <= 3);
             }
             Ok(_) => {
-                ds *= 0.5;
-                if ds < settings.min_step {
+                if control.reject().is_err() {
                     break StopReason::StepBelowMinimum("the branch turned too sharply".into());
                 }
             }
@@ -279,8 +286,7 @@ pub fn continue_branch(
                     }
                     Exit::AtLast(check) => break StopReason::Inadmissible(check),
                     Exit::NotFound => {
-                        ds *= 0.5;
-                        if ds < settings.min_step {
+                        if control.reject().is_err() {
                             break StopReason::Inadmissible(check);
                         }
                     }
@@ -302,16 +308,14 @@ pub fn continue_branch(
                     }
                     Some(Exit::AtLast(check)) => break StopReason::Inadmissible(check),
                     _ => {
-                        ds *= 0.5;
-                        if ds < settings.min_step {
+                        if control.reject().is_err() {
                             break StopReason::EventOrderChanged(message);
                         }
                     }
                 }
             }
             Err(e) => {
-                ds *= 0.5;
-                if ds < settings.min_step {
+                if control.reject().is_err() {
                     break match e {
                         CorrectError::EventOrder(m) => StopReason::EventOrderChanged(m),
                         CorrectError::NonPhysical(m) => StopReason::NonPhysical(m),

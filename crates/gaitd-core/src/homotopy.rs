@@ -12,8 +12,8 @@
 
 use crate::gait::Subspace;
 use crate::model::{Model, ModelParams, ParameterError};
-use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::{Constraint, Corrector, OrbitVector};
+use crate::step::{secant, StepControl};
 
 /// Why a homotopy stopped short of the target model.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -79,35 +79,44 @@ pub fn carry_holding(
         Hold::Nothing => Constraint::None,
     };
     let corrector = Corrector::default().with_basis(Some(subspace.basis()));
-    let (mut s, mut ds) = (0.0_f64, 0.25_f64);
+    let mut s = 0.0_f64;
+    // A step in s: grows by 1.5 (to at most 0.5) after a correction within
+    // 4 Newton iterations, halves on a failure, and below 1e-4 the orbit
+    // has met a fold in the parameters.
+    let mut control = StepControl {
+        step: 0.25,
+        min: 1e-4,
+        max: 0.5,
+        grow: 1.5,
+        shrink: 0.5,
+    };
     let mut current = *orbit;
     let mut previous: Option<(f64, OrbitVector)> = None;
     while s < 1.0 {
         if observer.cancelled() {
             return Err(HomotopyError::Cancelled);
         }
-        let step = ds.min(1.0 - s);
+        let step = control.step.min(1.0 - s);
         let target = s + step;
         let model: Model = interpolate(from, to, target).build()?;
-        let mut guess = current;
-        if let Some((s_prev, prev)) = previous {
-            let scale = step / (s - s_prev);
-            for i in 0..ORBIT_DIM {
-                guess.0[i] += (current.0[i] - prev.0[i]) * scale;
+        // The secant through the last two orbits, scaled to the step (the
+        // ratio first: `scale` is the rise, 1 the run).
+        let guess = match previous {
+            Some((s_prev, prev)) => {
+                let scale = step / (s - s_prev);
+                OrbitVector(secant(&prev.0, &current.0, scale, 1.0))
             }
-        }
+            None => current,
+        };
         match corrector.correct(&model, &guess, &constraint) {
             Ok(out) => {
                 previous = Some((s, current));
                 current = out.orbit;
                 s = target;
-                if out.iterations <= 4 {
-                    ds = (ds * 1.5).min(0.5);
-                }
+                control.accept(out.iterations <= 4);
             }
             Err(e) => {
-                ds *= 0.5;
-                if ds < 1e-4 {
+                if control.reject().is_err() {
                     return Err(HomotopyError::Vanished {
                         reached: s,
                         reason: e.to_string(),

@@ -9,6 +9,8 @@
 //! - [`observe`]: progress and cancellation of long computations;
 //! - [`model`]: parameters, equations of motion, events, resets;
 //! - [`scalar`]: `f64` and dual numbers for exact derivatives;
+//! - [`step`]: the step-size controller and secant predictor of every
+//!   path follower (continuation, homotopy, corrector, locus);
 //! - [`integrate`]: the DOP853 integrator with dense output;
 //! - [`orbit`]: the 22-number layout, stride map, residual, Jacobian,
 //!   corrector, Floquet multipliers, and admissibility (whether a periodic
@@ -35,6 +37,7 @@ pub mod orbit;
 pub mod robot;
 pub mod scalar;
 pub mod seed;
+pub mod step;
 pub mod trajectory;
 
 pub use atlas::{Atlas, AtlasError, AtlasOptions, BranchOrbit, Solution, SolveError};

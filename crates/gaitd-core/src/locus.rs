@@ -40,6 +40,7 @@ use crate::observe::{Observer, Progress};
 use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::stride::{max_abs, residual};
 use crate::orbit::{Constraint, Corrector, OrbitVector};
+use crate::step::{secant, StepControl};
 
 /// A model parameter a locus can be followed in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -510,10 +511,23 @@ fn sweep(
     // Signed step in the parameter: the first step was short (the point
     // may be a singular orbit of its family: at A the unfolded family
     // passes at a distance of order the square root of the step); steps
-    // grow back to `|step|`.
-    let mut h = 2.0 * step * FIRST_STEP_FRACTION;
-    // Signed step in speed (speed mode).
-    let mut hv = 0.0_f64;
+    // double back to `|step|` on every success and halve on a failure.
+    let mut h = StepControl {
+        step: 2.0 * step * FIRST_STEP_FRACTION,
+        min: step.abs() * MIN_STEP_FRACTION,
+        max: step.abs(),
+        grow: 2.0,
+        shrink: 0.5,
+    };
+    // Signed step in speed (speed mode, which sets its first step): grows
+    // by 1.5 to SPEED_STEP, halves on a failure.
+    let mut hv = StepControl {
+        step: 0.0,
+        min: SPEED_STEP * MIN_STEP_FRACTION,
+        max: SPEED_STEP,
+        grow: 1.5,
+        shrink: 0.5,
+    };
     let inside = |v: f64| v >= from - 1e-12 && v <= to + 1e-12;
     while out.len() < MAX_LOCUS_POINTS {
         if observer.cancelled() {
@@ -521,6 +535,7 @@ fn sweep(
         }
         let found = match mode {
             Mode::Parameter => {
+                let h = h.step;
                 let bound = if h > 0.0 { to } else { from };
                 if (bound - value) * h.signum() <= 1e-12 {
                     return Ok((
@@ -539,14 +554,13 @@ fn sweep(
                 let Ok(next_model) = parameter.set(&model.params, next).build() else {
                     return Ok((out, Some(format!("{} = {next} is not a valid model", parameter.name()))));
                 };
-                // Secant predictor along the curve.
+                // Secant predictor along the curve (the ratio first: `scale`
+                // is the rise, 1 the run).
                 let mut guess = orbit;
                 if let Some((v_prev, o_prev)) = previous {
                     let scale = (next - value) / (value - v_prev);
                     if scale.is_finite() && scale.abs() < 4.0 {
-                        for i in 0..ORBIT_DIM {
-                            guess.0[i] += (orbit.0[i] - o_prev.0[i]) * scale;
-                        }
+                        guess = OrbitVector(secant(&o_prev.0, &orbit.0, scale, 1.0));
                     }
                 }
                 relocate_all(&next_model, breaking, &[guess], &orbit)
@@ -554,7 +568,7 @@ fn sweep(
                     .map(|&o| (next, o))
             }
             Mode::Speed => {
-                let target_speed = orbit.speed() + hv;
+                let target_speed = orbit.speed() + hv.step;
                 at_speed(
                     model,
                     parameter,
@@ -600,33 +614,27 @@ fn sweep(
                 let upright = ds.abs() * step.abs() > 2.0 * dv.abs() * SPEED_STEP;
                 match mode {
                     Mode::Parameter => {
-                        h = (h * 2.0).abs().min(step.abs()) * h.signum();
+                        h.accept(true);
                         if upright {
                             mode = Mode::Speed;
-                            hv = SPEED_STEP * ds.signum();
+                            hv.restart(SPEED_STEP * ds.signum());
                         }
                     }
                     Mode::Speed => {
-                        hv = (hv * 1.5).abs().min(SPEED_STEP) * hv.signum();
+                        hv.accept(true);
                         if !upright {
                             mode = Mode::Parameter;
-                            h = step.abs() * FIRST_STEP_FRACTION * dv.signum();
+                            h.restart(step.abs() * FIRST_STEP_FRACTION * dv.signum());
                         }
                     }
                 }
             }
             None => {
-                let small = match mode {
-                    Mode::Parameter => {
-                        h *= 0.5;
-                        h.abs() < step.abs() * MIN_STEP_FRACTION
-                    }
-                    Mode::Speed => {
-                        hv *= 0.5;
-                        hv.abs() < SPEED_STEP * MIN_STEP_FRACTION
-                    }
+                let shrunk = match mode {
+                    Mode::Parameter => h.reject(),
+                    Mode::Speed => hv.reject(),
                 };
-                if small {
+                if shrunk.is_err() {
                     if mode == Mode::Speed && !inside(value + (value - previous.map_or(value, |p| p.0)) * 2.0) {
                         return Ok((
                             out,

@@ -24,6 +24,7 @@ use super::admissible::{assess, Admissibility, Check};
 use super::jacobian::{linearize_in, Linearization};
 use super::layout::{self, OrbitVector, ORBIT_DIM};
 use super::stride::{max_abs, residual_with, simulate, StrideError};
+use crate::step::{secant, StepControl};
 
 /// An extra scalar equation for the corrector.
 // One constraint lives per correction and none is stored in bulk, so the
@@ -357,9 +358,16 @@ impl Corrector {
     pub fn correct_to_speed(&self, model: &Model, start: &OrbitVector, target: f64) -> Result<Corrected, CorrectError> {
         let mut current = *start;
         let mut previous: Option<OrbitVector> = None;
-        let mut step = (target - start.speed()).abs().min(0.25);
+        // A speed step: grows by 1.5 (no cap) after a correction within 4
+        // Newton iterations, halves on a failure; below 1e-6 the walk gives up.
+        let mut control = StepControl {
+            step: (target - start.speed()).abs().min(0.25),
+            min: 1e-6,
+            max: f64::INFINITY,
+            grow: 1.5,
+            shrink: 0.5,
+        };
         let mut total_iterations = 0;
-        let mut last_error = None;
         // The last correction: already assessed, so it is the answer once
         // it sits at the target speed.
         let mut last: Option<Corrected> = None;
@@ -374,22 +382,23 @@ impl Corrector {
                     None => self.conclude(model, current, None, total_iterations),
                 };
             }
-            if step < 1e-6 {
-                return Err(last_error.unwrap_or(CorrectError::NotConverged {
+            // Only a first step can be below the minimum here (the distance
+            // to a target within 1e-6); a failure that halves below it has
+            // returned already.
+            if control.check().is_err() {
+                return Err(CorrectError::NotConverged {
                     iterations: total_iterations,
                     residual: f64::NAN,
-                }));
+                });
             }
-            let ds = remaining.signum() * step.min(remaining.abs());
+            let ds = remaining.signum() * control.step.min(remaining.abs());
             let speed = current.speed() + ds;
             // Secant predictor along the branch, scaled to the speed step.
             let mut guess = current;
             if let Some(prev) = previous {
                 let dv = current.speed() - prev.speed();
                 if dv.abs() > 1e-12 {
-                    for i in 0..ORBIT_DIM {
-                        guess.0[i] += (current.0[i] - prev.0[i]) * ds / dv;
-                    }
+                    guess = OrbitVector(secant(&prev.0, &current.0, ds, dv));
                 }
             }
             guess.0[layout::DX] = speed;
@@ -398,14 +407,13 @@ impl Corrector {
                     total_iterations += out.iterations;
                     previous = Some(current);
                     current = out.orbit;
-                    if out.iterations <= 4 {
-                        step *= 1.5;
-                    }
+                    control.accept(out.iterations <= 4);
                     last = Some(out);
                 }
                 Err(e) => {
-                    last_error = Some(e);
-                    step *= 0.5;
+                    if control.reject().is_err() {
+                        return Err(e);
+                    }
                 }
             }
         }
