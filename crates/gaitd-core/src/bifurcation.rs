@@ -250,10 +250,10 @@ fn locate(
     let at_a = test_at(breaking, a, None);
     debug_assert!(at_a.value.signum() == value_a.signum() || breaking.mirror().is_none());
     let mut left = at_a.left;
-    let length: f64 = (0..ORBIT_DIM)
-        .map(|i| (b.orbit.0[i] - a.orbit.0[i]).powi(2))
-        .sum::<f64>()
-        .sqrt();
+    // The squares summed in order, not `norm()` (nalgebra's unrolled sum
+    // can differ in the last bit): the length is the end of the secant
+    // bracket below, so its bits are those of the located point.
+    let length = (b.orbit.0 - a.orbit.0).map(|x| x * x).sum().sqrt();
     let (mut s_lo, mut f_lo, mut o_lo) = (0.0, at_a.value, a.orbit);
     let value_b = test_at(breaking, b, left.as_ref()).value;
     let (mut s_hi, mut f_hi, mut o_hi) = (length, value_b, b.orbit);

@@ -225,13 +225,7 @@ pub fn continue_branch(
                 if p.tangent.dot(&last.tangent) >= settings.min_tangent_cosine || ds <= settings.min_step * 1.01 =>
             {
                 let speed = p.orbit.speed();
-                let back_home = points.len() > 5 && {
-                    let d: f64 = (0..ORBIT_DIM)
-                        .map(|i| (p.orbit.0[i] - start.0[i]).powi(2))
-                        .sum::<f64>()
-                        .sqrt();
-                    d < 0.5 * ds
-                };
+                let back_home = points.len() > 5 && (p.orbit.0 - start.0).norm() < 0.5 * ds;
                 let distances: Vec<f64> = smaller.iter().map(|&s| distance_to(s, p.orbit.as_array())).collect();
                 points.push(p);
                 // A branch may start a little below the window (pronking
@@ -449,13 +443,7 @@ fn locate_exit(
     }
     // A boundary, not a jump: the nearest orbit past it lies next to the
     // boundary orbit (|du| is about the arclength along the branch).
-    let continuous = beyond.is_some_and(|(s, h)| {
-        let gap: f64 = (0..ORBIT_DIM)
-            .map(|i| (h.0[i] - best.orbit.0[i]).powi(2))
-            .sum::<f64>()
-            .sqrt();
-        gap <= 4.0 * (s - lo.0) + 1e-6
-    });
+    let continuous = beyond.is_some_and(|(s, h)| (h.0 - best.orbit.0).norm() <= 4.0 * (s - lo.0) + 1e-6);
     if !continuous {
         return Exit::NotFound;
     }

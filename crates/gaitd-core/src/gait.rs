@@ -511,8 +511,6 @@ mod tests {
         }
         o.0[layout::PERIOD] = 1.3;
         let back = time_reversed(&time_reversed(&o));
-        for i in 0..ORBIT_DIM {
-            assert!((back.0[i] - o.0[i]).abs() < 1e-15);
-        }
+        assert!((back.0 - o.0).amax() < 1e-15);
     }
 }

@@ -150,7 +150,7 @@ mod tests {
         let p = ModelParams::default();
         let pronk = slow_pronk(&p);
         let out = carry(&p, &p, &pronk, Subspace::Pronking).unwrap();
-        assert!(out.0.iter().zip(pronk.0.iter()).all(|(a, b)| (a - b).abs() < 1e-8));
+        assert!((out.0 - pronk.0).amax() < 1e-8);
     }
 
     #[test]

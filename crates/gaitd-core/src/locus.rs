@@ -293,12 +293,7 @@ pub fn follow(
     // point is a singular orbit of its family (A, where PF and bounding
     // cross) the family of a nearby model comes in separate pieces, and
     // the point's continuations can lie on different ones.
-    let distance = |o: &OrbitVector| {
-        (0..ORBIT_DIM)
-            .map(|i| (o.0[i] - bif.orbit.0[i]).powi(2))
-            .sum::<f64>()
-            .sqrt()
-    };
+    let distance = |o: &OrbitVector| (o.0 - bif.orbit.0).norm();
     let mut guesses = vec![bif.orbit];
     for b in std::iter::once(bif.on_branch).chain(bif.daughters.iter().copied()) {
         let mut near: Vec<OrbitVector> = atlas.branches[b]
@@ -719,16 +714,14 @@ fn at_speed(
 /// guess the orbit is corrected onto the family, the family continued a
 /// short way each side and scanned.
 fn relocate_all(model: &Model, breaking: Breaking, guesses: &[OrbitVector], last: &OrbitVector) -> Vec<OrbitVector> {
-    let distance = |o: &OrbitVector| (0..ORBIT_DIM).map(|i| (o.0[i] - last.0[i]).powi(2)).sum::<f64>().sqrt();
+    let distance = |o: &OrbitVector| (o.0 - last.0).norm();
     let mut found: Vec<OrbitVector> = Vec::new();
     for guess in guesses {
         for located in relocate(model, breaking, guess) {
             // A point far from the last one is another point of the same
             // kind: the step was too long to tell.
             let o = located.orbit;
-            let new = found
-                .iter()
-                .all(|f| (0..ORBIT_DIM).map(|i| (f.0[i] - o.0[i]).powi(2)).sum::<f64>().sqrt() > 1e-3);
+            let new = found.iter().all(|f| (f.0 - o.0).norm() > 1e-3);
             if distance(&o) < MAX_JUMP && new {
                 found.push(o);
             }

@@ -60,10 +60,7 @@ fn a_over_lb_is_a_continuous_curve_through_4_43_at_lb_0_5() {
                 b.speed,
                 a.value
             );
-            let distance = (0..22)
-                .map(|i| (b.orbit.0[i] - a.orbit.0[i]).powi(2))
-                .sum::<f64>()
-                .sqrt();
+            let distance = (b.orbit.0 - a.orbit.0).norm();
             assert!(distance <= 0.5, "orbit jumps by {distance} at lb {}", a.value);
         }
         let lbs = locus.points.iter().map(|p| p.value);

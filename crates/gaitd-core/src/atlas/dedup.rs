@@ -5,13 +5,12 @@ use super::*;
 
 /// Whether `orbit` lies on the polyline through `curve` (within 1e-2).
 pub(super) fn lies_on(orbit: &OrbitVector, curve: &[OrbitVector]) -> bool {
-    let o = DVector::from_row_slice(orbit.as_array());
+    let o = &orbit.0;
     curve.windows(2).any(|w| {
-        let a = DVector::from_row_slice(w[0].as_array());
-        let b = DVector::from_row_slice(w[1].as_array());
-        let ab = &b - &a;
-        let t = ((&o - &a).dot(&ab) / ab.norm_squared().max(1e-300)).clamp(0.0, 1.0);
-        (&o - &a - &ab * t).norm() < 1e-2
+        let (a, b) = (&w[0].0, &w[1].0);
+        let ab = b - a;
+        let t = ((o - a).dot(&ab) / ab.norm_squared().max(1e-300)).clamp(0.0, 1.0);
+        (o - a - ab * t).norm() < 1e-2
     })
 }
 

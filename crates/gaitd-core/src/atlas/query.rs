@@ -80,10 +80,7 @@ impl Atlas {
                 }
                 let span = hi.speed - lo.speed;
                 let w = if span > 0.0 { (speed - lo.speed) / span } else { 0.0 };
-                let mut guess = lo.orbit;
-                for i in 0..guess.0.len() {
-                    guess.0[i] = (1.0 - w) * lo.orbit.0[i] + w * hi.orbit.0[i];
-                }
+                let guess = OrbitVector(lo.orbit.0 * (1.0 - w) + hi.orbit.0 * w);
                 candidates.push((branch.id, guess));
             }
         }
