@@ -452,3 +452,57 @@ fn locate_exit(
         Err(_) => Exit::NotFound,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smallest_is_the_index_of_the_least_singular_value_in_any_order() {
+        assert_eq!(smallest(&DVector::from_vec(vec![3.0, 0.5, 2.0, 1e-9, 4.0])), 3);
+        assert_eq!(smallest(&DVector::from_vec(vec![1e-12])), 0);
+        assert_eq!(smallest(&DVector::from_vec(Vec::new())), 0);
+    }
+
+    #[test]
+    fn distance_to_a_subspace_is_zero_inside_it_and_grows_off_it() {
+        let model_free = |s: Subspace| {
+            // A vector of the subspace: its basis times any coefficients.
+            let b = s.basis();
+            let v = &b * DVector::from_fn(b.ncols(), |i, _| 0.1 * (i as f64 + 1.0));
+            let mut u = [0.0; ORBIT_DIM];
+            u.copy_from_slice(v.as_slice());
+            u
+        };
+        for s in [
+            Subspace::Pronking,
+            Subspace::Bounding,
+            Subspace::FrontSync,
+            Subspace::Full,
+        ] {
+            let u = model_free(s);
+            assert!(distance_to(s, &u) < 1e-12, "{}", s.name());
+        }
+        // A bounding orbit with its hind legs' angles moved 0.15 apart
+        // each way lies 0.15 sqrt(2) off the bounding subspace.
+        let mut u = model_free(Subspace::Bounding);
+        u[crate::orbit::layout::alpha(0)] += 0.15;
+        u[crate::orbit::layout::alpha(2)] -= 0.15;
+        let off = distance_to(Subspace::Bounding, &u);
+        assert!((off - 0.15 * 2f64.sqrt()).abs() < 1e-12, "{off}");
+        assert!(distance_to(Subspace::Full, &u) < 1e-12);
+    }
+
+    #[test]
+    fn smaller_subspaces_are_the_next_more_symmetric_ones() {
+        assert_eq!(
+            smaller_subspaces(Subspace::Full),
+            &[Subspace::FrontSync, Subspace::HindSync]
+        );
+        assert_eq!(smaller_subspaces(Subspace::FrontSync), &[Subspace::Bounding]);
+        assert_eq!(smaller_subspaces(Subspace::HindSync), &[Subspace::Bounding]);
+        assert_eq!(smaller_subspaces(Subspace::Bounding), &[Subspace::Pronking]);
+        assert!(smaller_subspaces(Subspace::Pronking).is_empty());
+        assert!(smaller_subspaces(Subspace::Vertical).is_empty());
+    }
+}

@@ -146,6 +146,24 @@ mod tests {
     }
 
     #[test]
+    fn interpolate_is_the_straight_line_between_the_models() {
+        let from = ModelParams::default();
+        let to = ModelParams {
+            leg_stiffness: 14.0,
+            com_from_hind_hip: 0.6,
+            ..from
+        };
+        assert_eq!(interpolate(&from, &to, 0.0), from);
+        let end = interpolate(&from, &to, 1.0);
+        assert!((end.leg_stiffness - 14.0).abs() < 1e-15 && (end.com_from_hind_hip - 0.6).abs() < 1e-15);
+        let half = interpolate(&from, &to, 0.5);
+        assert!((half.leg_stiffness - 0.5 * (from.leg_stiffness + 14.0)).abs() < 1e-14);
+        assert!((half.com_from_hind_hip - 0.5 * (from.com_from_hind_hip + 0.6)).abs() < 1e-15);
+        assert_eq!(half.pitch_inertia, from.pitch_inertia);
+        assert_eq!(half.stiffness_ratio, from.stiffness_ratio);
+    }
+
+    #[test]
     fn identity_homotopy_keeps_the_orbit() {
         let p = ModelParams::default();
         let pronk = slow_pronk(&p);

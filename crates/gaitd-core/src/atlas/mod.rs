@@ -519,4 +519,29 @@ mod tests {
         assert!(!lies_on(&at(-0.02, 0.0), &curve));
         assert!(!lies_on(&at(0.5, 0.0), &curve[..1]));
     }
+
+    #[test]
+    fn same_orbit_compares_within_1e7_with_event_times_modulo_the_period() {
+        use crate::orbit::layout::{touchdown, PERIOD};
+        let mut u = [0.0; ORBIT_DIM];
+        for (i, v) in u.iter_mut().enumerate() {
+            *v = 0.01 * i as f64;
+        }
+        u[PERIOD] = 1.0;
+        u[touchdown(0)] = 0.9;
+        let a = OrbitVector::from(u);
+        let mut near = a;
+        near.0[2] += 0.9e-7;
+        assert!(query::same_orbit(&a, &near));
+        let mut far = a;
+        far.0[2] += 2e-7;
+        assert!(!query::same_orbit(&a, &far));
+        // A touchdown one period earlier is the same event.
+        let mut shifted = a;
+        shifted.0[touchdown(0)] -= 1.0;
+        assert!(query::same_orbit(&a, &shifted));
+        let mut longer = a;
+        longer.0[PERIOD] += 2e-7;
+        assert!(!query::same_orbit(&a, &longer));
+    }
 }
