@@ -53,7 +53,7 @@ const PF_ORBIT: [f64; 22] = [
 ];
 
 fn reference_orbit(model: &Model) -> gaitd_core::atlas::BranchOrbit {
-    gaitd_core::atlas::describe(model, &gaitd_core::orbit::OrbitVector(PF_ORBIT)).unwrap()
+    gaitd_core::atlas::describe(model, &gaitd_core::orbit::OrbitVector::from(PF_ORBIT)).unwrap()
 }
 
 /// An "atlas" of one pronking branch holding [`PF_ORBIT`]; its solve
@@ -216,7 +216,7 @@ fn uncached(
     let model = ModelParams::default().build().unwrap();
     gaitd_core::trajectory::sample(
         &model,
-        &gaitd_core::orbit::OrbitVector(PF_ORBIT),
+        &gaitd_core::orbit::OrbitVector::from(PF_ORBIT),
         rate_hz,
         strides,
         scaling,

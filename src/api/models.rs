@@ -264,7 +264,7 @@ async fn bifurcations(State(state): State<AppState>, ApiPath(id): ApiPath<String
                 on_branch: ids.get(&b.on_branch).copied(),
                 into: b.into,
                 daughters: b.daughters.iter().filter_map(|d| ids.get(d).copied()).collect(),
-                orbit: b.orbit.0,
+                orbit: *b.orbit.as_array(),
             }
         })
         .collect();

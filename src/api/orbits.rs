@@ -130,7 +130,7 @@ pub fn orbit_body(row: &OrbitRow) -> OrbitBody {
         footfalls: o.footfalls,
         suspension: o.suspension,
         max_abs_residual: o.max_abs_residual,
-        orbit: o.orbit.0,
+        orbit: *o.orbit.as_array(),
         layout: NAMES,
         branch_id: row.branch_id,
         links: OrbitLinks {
@@ -354,7 +354,7 @@ async fn trajectory(
     let orbit = row.orbit.orbit;
     // The tag is known from the inputs: a client that holds the body gets
     // its 304 without a render.
-    let etag = request.etag(&row.model_id, &orbit.0);
+    let etag = request.etag(&row.model_id, orbit.as_array());
     if let Some(tag) = render::matching_tag(&headers, &etag) {
         return Ok(render::not_modified(tag).into_response());
     }

@@ -361,7 +361,7 @@ pub struct ReferenceEngine {
 }
 
 pub fn reference_orbit(model: &Model) -> gaitd_core::atlas::BranchOrbit {
-    gaitd_core::atlas::describe(model, &gaitd_core::orbit::OrbitVector(PF_ORBIT)).unwrap()
+    gaitd_core::atlas::describe(model, &gaitd_core::orbit::OrbitVector::from(PF_ORBIT)).unwrap()
 }
 
 impl Engine for ReferenceEngine {

@@ -277,10 +277,10 @@ fn locate(
     let at_a = test_at(breaking, a, None);
     debug_assert!(at_a.value.signum() == value_a.signum() || breaking.mirror().is_none());
     let mut left = at_a.left;
-    let length: f64 = (0..ORBIT_DIM)
-        .map(|i| (b.orbit.0[i] - a.orbit.0[i]).powi(2))
-        .sum::<f64>()
-        .sqrt();
+    // The squares summed in order, not `norm()` (nalgebra's unrolled sum
+    // can differ in the last bit): the length is the end of the secant
+    // bracket below, so its bits are those of the located point.
+    let length = (b.orbit.0 - a.orbit.0).map(|x| x * x).sum().sqrt();
     let (mut s_lo, mut f_lo, mut o_lo) = (0.0, at_a.value, a.orbit);
     let value_b = test_at(breaking, b, left.as_ref()).value;
     let (mut s_hi, mut f_hi, mut o_hi) = (length, value_b, b.orbit);
@@ -295,7 +295,7 @@ fn locate(
         }
         let (guess, constraint) = a.arclength_step(s);
         let out = corrector.correct(model, &guess, &constraint).ok()?;
-        let lin = linearize_in(model, &solver, &out.orbit.0, &d).ok()?;
+        let lin = linearize_in(model, &solver, out.orbit.as_array(), &d).ok()?;
         let full_tangent = crate::continuation::point(model, subspace, out.orbit, &a.tangent)
             .ok()?
             .tangent;
@@ -336,7 +336,7 @@ pub fn branching_direction(model: &Model, located: &Located) -> Option<DVector<f
     let solver = Dop853::default();
     let breaking = located.breaking;
     let d = breaking.directions();
-    let lin = linearize_in(model, &solver, &located.orbit.0, &d).ok()?;
+    let lin = linearize_in(model, &solver, located.orbit.as_array(), &d).ok()?;
     let block = d.transpose() * &lin.jacobian;
     let svd = block.svd(false, true);
     let v_t = svd.v_t?;
@@ -383,11 +383,11 @@ pub fn first_daughter_orbit(
         }
         let constraint = Constraint::Arclength {
             tangent: direction.clone(),
-            origin: origin.0,
+            origin: *origin.as_array(),
             step: epsilon,
         };
         if let Ok(out) = corrector.correct(model, &guess, &constraint) {
-            if crate::continuation::distance_to(breaking.from, &out.orbit.0) > 0.05 * epsilon {
+            if crate::continuation::distance_to(breaking.from, out.orbit.as_array()) > 0.05 * epsilon {
                 return Some(out.orbit);
             }
         }

@@ -15,6 +15,7 @@ use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::stride::simulate;
 use crate::orbit::stride::StrideError;
 use crate::orbit::{Check, Constraint, CorrectError, Corrected, Corrector, OrbitVector};
+use crate::step::StepControl;
 
 /// Why a branch ended.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -102,7 +103,7 @@ impl Point {
         }
         let constraint = Constraint::Arclength {
             tangent: self.tangent.clone(),
-            origin: self.orbit.0,
+            origin: *self.orbit.as_array(),
             step: s,
         };
         (guess, constraint)
@@ -151,7 +152,7 @@ pub fn point(
     orbit: OrbitVector,
     previous: &DVector<f64>,
 ) -> Result<Point, StrideError> {
-    let linearization = linearize(model, &Dop853::default(), &orbit.0)?;
+    let linearization = linearize(model, &Dop853::default(), orbit.as_array())?;
     let tangent = tangent(&linearization.jacobian, &subspace.basis(), previous);
     Ok(Point {
         orbit,
@@ -206,8 +207,16 @@ pub fn continue_branch(
         }
     };
     points.push(first);
-    let mut ds = settings.initial_step;
-    let mut max_distance: Vec<f64> = smaller.iter().map(|&s| distance_to(s, &start.0)).collect();
+    // Grows by 1.5 after a correction within 3 Newton iterations, halves
+    // on every failure.
+    let mut control = StepControl {
+        step: settings.initial_step,
+        min: settings.min_step,
+        max: settings.max_step,
+        grow: 1.5,
+        shrink: 0.5,
+    };
+    let mut max_distance: Vec<f64> = smaller.iter().map(|&s| distance_to(s, start.as_array())).collect();
     let stop = loop {
         if observer.cancelled() {
             break StopReason::Cancelled;
@@ -216,6 +225,7 @@ pub fn continue_branch(
             break StopReason::MaxPoints;
         }
         let last = points.last().expect("non-empty");
+        let ds = control.step;
         let (guess, constraint) = last.arclength_step(ds);
         let outcome = corrector.correct(model, &guess, &constraint).and_then(|c| {
             point(model, subspace, c.orbit, &last.tangent)
@@ -227,14 +237,8 @@ pub fn continue_branch(
                 if p.tangent.dot(&last.tangent) >= settings.min_tangent_cosine || ds <= settings.min_step * 1.01 =>
             {
                 let speed = p.orbit.speed();
-                let back_home = points.len() > 5 && {
-                    let d: f64 = (0..ORBIT_DIM)
-                        .map(|i| (p.orbit.0[i] - start.0[i]).powi(2))
-                        .sum::<f64>()
-                        .sqrt();
-                    d < 0.5 * ds
-                };
-                let distances: Vec<f64> = smaller.iter().map(|&s| distance_to(s, &p.orbit.0)).collect();
+                let back_home = points.len() > 5 && (p.orbit.0 - start.0).norm() < 0.5 * ds;
+                let distances: Vec<f64> = smaller.iter().map(|&s| distance_to(s, p.orbit.as_array())).collect();
                 points.push(p);
                 // A branch may start a little below the window (pronking
                 // starts just behind the in-place hop).
@@ -271,13 +275,10 @@ pub fn continue_branch(
                         speed
                     ));
                 }
-                if iterations <= 3 {
-                    ds = (ds * 1.5).min(settings.max_step);
-                }
+                control.accept(iterations <= 3);
             }
             Ok(_) => {
-                ds *= 0.5;
-                if ds < settings.min_step {
+                if control.reject().is_err() {
                     break StopReason::StepBelowMinimum("the branch turned too sharply".into());
                 }
             }
@@ -291,8 +292,7 @@ pub fn continue_branch(
                     }
                     Exit::AtLast(check) => break StopReason::Inadmissible(check),
                     Exit::NotFound => {
-                        ds *= 0.5;
-                        if ds < settings.min_step {
+                        if control.reject().is_err() {
                             break StopReason::Inadmissible(check);
                         }
                     }
@@ -314,16 +314,14 @@ pub fn continue_branch(
                     }
                     Some(Exit::AtLast(check)) => break StopReason::Inadmissible(check),
                     _ => {
-                        ds *= 0.5;
-                        if ds < settings.min_step {
+                        if control.reject().is_err() {
                             break StopReason::EventOrderChanged(message.to_string());
                         }
                     }
                 }
             }
             Err(e) => {
-                ds *= 0.5;
-                if ds < settings.min_step {
+                if control.reject().is_err() {
                     break match e {
                         CorrectError::EventOrder(m) => StopReason::EventOrderChanged(m.to_string()),
                         CorrectError::NonPhysical(m) => StopReason::NonPhysical(m),
@@ -392,10 +390,10 @@ fn locate_exit(
 ) -> Exit {
     let condition = failing.condition;
     let at = |s: f64| relaxed_step(model, corrector, last, s);
-    let Ok(record) = simulate(model, &corrector.solver, &last.orbit.0) else {
+    let Ok(record) = simulate(model, &corrector.solver, last.orbit.as_array()) else {
         return Exit::NotFound;
     };
-    let start = assess(model, &last.orbit.0, &record);
+    let start = assess(model, last.orbit.as_array(), &record);
     if !start.is_admissible() {
         return Exit::NotFound;
     }
@@ -457,18 +455,66 @@ fn locate_exit(
     }
     // A boundary, not a jump: the nearest orbit past it lies next to the
     // boundary orbit (|du| is about the arclength along the branch).
-    let continuous = beyond.is_some_and(|(s, h)| {
-        let gap: f64 = (0..ORBIT_DIM)
-            .map(|i| (h.0[i] - best.orbit.0[i]).powi(2))
-            .sum::<f64>()
-            .sqrt();
-        gap <= 4.0 * (s - lo.0) + 1e-6
-    });
+    let continuous = beyond.is_some_and(|(s, h)| (h.0 - best.orbit.0).norm() <= 4.0 * (s - lo.0) + 1e-6);
     if !continuous {
         return Exit::NotFound;
     }
     match point(model, subspace, best.orbit, &last.tangent) {
         Ok(p) => Exit::Located(Box::new(p), past),
         Err(_) => Exit::NotFound,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smallest_is_the_index_of_the_least_singular_value_in_any_order() {
+        assert_eq!(smallest(&DVector::from_vec(vec![3.0, 0.5, 2.0, 1e-9, 4.0])), 3);
+        assert_eq!(smallest(&DVector::from_vec(vec![1e-12])), 0);
+        assert_eq!(smallest(&DVector::from_vec(Vec::new())), 0);
+    }
+
+    #[test]
+    fn distance_to_a_subspace_is_zero_inside_it_and_grows_off_it() {
+        let model_free = |s: Subspace| {
+            // A vector of the subspace: its basis times any coefficients.
+            let b = s.basis();
+            let v = &b * DVector::from_fn(b.ncols(), |i, _| 0.1 * (i as f64 + 1.0));
+            let mut u = [0.0; ORBIT_DIM];
+            u.copy_from_slice(v.as_slice());
+            u
+        };
+        for s in [
+            Subspace::Pronking,
+            Subspace::Bounding,
+            Subspace::FrontSync,
+            Subspace::Full,
+        ] {
+            let u = model_free(s);
+            assert!(distance_to(s, &u) < 1e-12, "{}", s.name());
+        }
+        // A bounding orbit with its hind legs' angles moved 0.15 apart
+        // each way lies 0.15 sqrt(2) off the bounding subspace.
+        let mut u = model_free(Subspace::Bounding);
+        u[crate::orbit::layout::alpha(0)] += 0.15;
+        u[crate::orbit::layout::alpha(2)] -= 0.15;
+        let off = distance_to(Subspace::Bounding, &u);
+        assert!((off - 0.15 * 2f64.sqrt()).abs() < 1e-12, "{off}");
+        assert!(distance_to(Subspace::Full, &u) < 1e-12);
+    }
+
+    #[test]
+    fn smaller_subspaces_are_the_next_more_symmetric_ones() {
+        assert_eq!(
+            smaller_subspaces(Subspace::Full),
+            &[Subspace::FrontSync, Subspace::HindSync]
+        );
+        assert_eq!(smaller_subspaces(Subspace::FrontSync), &[Subspace::Bounding]);
+        assert_eq!(smaller_subspaces(Subspace::HindSync), &[Subspace::Bounding]);
+        assert_eq!(smaller_subspaces(Subspace::Bounding), &[Subspace::Pronking]);
+        assert!(smaller_subspaces(Subspace::Pronking).is_empty());
+        assert!(smaller_subspaces(Subspace::Vertical).is_empty());
     }
 }

@@ -357,7 +357,9 @@ pub fn symmetries(model: &Model, orbit: &OrbitVector) -> Symmetries {
         .map(|p| p.name())
         .collect();
     let image = time_reversed(orbit);
-    let time_reversal_residual = residual(model, &image.0).map(|r| max_abs(&r)).unwrap_or(f64::INFINITY);
+    let time_reversal_residual = residual(model, image.as_array())
+        .map(|r| max_abs(&r))
+        .unwrap_or(f64::INFINITY);
     Symmetries {
         permutations,
         time_reversal_residual,
@@ -581,14 +583,12 @@ mod tests {
 
     #[test]
     fn time_reversal_is_an_involution() {
-        let mut o = OrbitVector([0.0; ORBIT_DIM]);
+        let mut o = OrbitVector::from([0.0; ORBIT_DIM]);
         for (i, v) in o.0.iter_mut().enumerate() {
             *v = 0.01 * i as f64 + 0.1;
         }
         o.0[layout::PERIOD] = 1.3;
         let back = time_reversed(&time_reversed(&o));
-        for i in 0..ORBIT_DIM {
-            assert!((back.0[i] - o.0[i]).abs() < 1e-15);
-        }
+        assert!((back.0 - o.0).amax() < 1e-15);
     }
 }

@@ -178,7 +178,7 @@ impl BranchOrbit {
 
 /// Describes a converged orbit: speeds, gait, multipliers.
 pub fn describe(model: &Model, orbit: &OrbitVector) -> Result<BranchOrbit, StrideError> {
-    let lin = linearize(model, &Dop853::default(), &orbit.0)?;
+    let lin = linearize(model, &Dop853::default(), orbit.as_array())?;
     Ok(describe_with(orbit, &lin))
 }
 
@@ -564,7 +564,7 @@ mod tests {
         let mut u = [0.0; ORBIT_DIM];
         u[0] = speed;
         u[ORBIT_DIM - 1] = 1.0;
-        let mut o = BranchOrbit::new(OrbitVector(u), speed, Vec::new(), false, 0.0);
+        let mut o = BranchOrbit::new(OrbitVector::from(u), speed, Vec::new(), false, 0.0);
         o.gait = gait;
         o
     }
@@ -638,7 +638,7 @@ mod tests {
             let mut u = [0.0; ORBIT_DIM];
             u[0] = x;
             u[1] = y;
-            OrbitVector(u)
+            OrbitVector::from(u)
         };
         let curve = [at(0.0, 0.0), at(1.0, 0.0), at(1.0, 1.0)];
         assert!(lies_on(&at(0.5, 0.005), &curve));
@@ -646,5 +646,30 @@ mod tests {
         assert!(!lies_on(&at(0.5, 0.02), &curve));
         assert!(!lies_on(&at(-0.02, 0.0), &curve));
         assert!(!lies_on(&at(0.5, 0.0), &curve[..1]));
+    }
+
+    #[test]
+    fn same_orbit_compares_within_1e7_with_event_times_modulo_the_period() {
+        use crate::orbit::layout::{touchdown, PERIOD};
+        let mut u = [0.0; ORBIT_DIM];
+        for (i, v) in u.iter_mut().enumerate() {
+            *v = 0.01 * i as f64;
+        }
+        u[PERIOD] = 1.0;
+        u[touchdown(0)] = 0.9;
+        let a = OrbitVector::from(u);
+        let mut near = a;
+        near.0[2] += 0.9e-7;
+        assert!(query::same_orbit(&a, &near));
+        let mut far = a;
+        far.0[2] += 2e-7;
+        assert!(!query::same_orbit(&a, &far));
+        // A touchdown one period earlier is the same event.
+        let mut shifted = a;
+        shifted.0[touchdown(0)] -= 1.0;
+        assert!(query::same_orbit(&a, &shifted));
+        let mut longer = a;
+        longer.0[PERIOD] += 2e-7;
+        assert!(!query::same_orbit(&a, &longer));
     }
 }
