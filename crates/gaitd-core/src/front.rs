@@ -34,7 +34,12 @@ pub enum Error {
     /// The requested apex speed is outside [`SOLVE_SPEED_RANGE`].
     /// `value` is the speed given, `range` the accepted (lowest, highest) apex speed.
     #[error("`speed` = {value:?} is out of range: must be finite and in [{}, {}]", .range.0, .range.1)]
-    Speed { value: f64, range: (f64, f64) },
+    Speed {
+        /// The speed given.
+        value: f64,
+        /// The accepted (lowest, highest) apex speed, [`SOLVE_SPEED_RANGE`].
+        range: (f64, f64),
+    },
     /// The atlas could not be computed (or the computation was cancelled).
     #[error(transparent)]
     Atlas(#[from] AtlasError),

@@ -21,7 +21,12 @@ pub enum HomotopyError {
     /// The step in `s` fell below its minimum (1e-4) at `s = reached`: the orbit folds back
     /// or vanishes there (a fold in the parameters); `reason` is the last correction's failure.
     #[error("the orbit folds back or vanishes at homotopy parameter s = {reached:.4} (0 = start model, 1 = target): {reason}")]
-    Vanished { reached: f64, reason: String },
+    Vanished {
+        /// The homotopy parameter `s` reached, 0 (start model) to 1 (target).
+        reached: f64,
+        /// The last correction's failure.
+        reason: String,
+    },
     /// A model on the way, or the target, has invalid parameters.
     #[error(transparent)]
     Parameter(#[from] ParameterError),

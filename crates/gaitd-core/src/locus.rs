@@ -205,7 +205,12 @@ pub enum LocusError {
     /// The atlas has no bifurcation point labelled `label`; `available` lists the labels it
     /// has, comma separated.
     #[error("the atlas of this model has no bifurcation point labelled `{label}`; it has {available}")]
-    UnknownLabel { label: String, available: String },
+    UnknownLabel {
+        /// The label asked for.
+        label: String,
+        /// The labels the atlas has, comma separated.
+        available: String,
+    },
     /// The request breaks a rule of [`check_request`].
     #[error(transparent)]
     Interval(#[from] RequestError),
@@ -239,14 +244,20 @@ impl End {
 pub enum RequestError {
     /// The interval is not `from < to` (or an end is not finite).
     #[error("`from` ({from}) must be finite and below `to` ({to})")]
-    Order { from: f64, to: f64 },
+    Order {
+        /// The requested lower end.
+        from: f64,
+        /// The requested upper end.
+        to: f64,
+    },
     /// An end of the interval is not a valid value of the parameter.
     #[error("interval end: {error}")]
     End {
         /// Which end.
         end: End,
-        /// The parameter, and its value at that end.
+        /// The parameter.
         parameter: Parameter,
+        /// Its value at that end.
         value: f64,
         /// Why the model with the parameter at that end is invalid.
         error: ParameterError,
@@ -258,19 +269,37 @@ pub enum RequestError {
         parameter.name()
     )]
     Excludes {
+        /// The end to move so that the interval contains the model's value.
         end: End,
+        /// The requested lower end.
         from: f64,
+        /// The requested upper end.
         to: f64,
+        /// The parameter followed.
         parameter: Parameter,
         /// The model's value of the parameter.
         value: f64,
     },
     /// `step` is not a positive spacing.
     #[error("`step` ({step}) must be > 0 and give at most {MAX_POINTS} points over the interval")]
-    Step { step: f64, from: f64, to: f64 },
+    Step {
+        /// The requested spacing.
+        step: f64,
+        /// The requested lower end.
+        from: f64,
+        /// The requested upper end.
+        to: f64,
+    },
     /// `step` gives more than [`MAX_POINTS`] points over the interval.
     #[error("`step` ({step}) must be > 0 and give at most {MAX_POINTS} points over the interval")]
-    TooManyPoints { step: f64, from: f64, to: f64 },
+    TooManyPoints {
+        /// The requested spacing.
+        step: f64,
+        /// The requested lower end.
+        from: f64,
+        /// The requested upper end.
+        to: f64,
+    },
 }
 
 impl RequestError {

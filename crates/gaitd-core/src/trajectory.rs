@@ -261,7 +261,14 @@ pub enum TrajectoryError {
         "rate_hz = {rate_hz} is too low: strides * period = {duration} holds less than one sample \
          interval; rate_hz must be at least {minimum}"
     )]
-    TooFewSamples { rate_hz: f64, duration: f64, minimum: f64 },
+    TooFewSamples {
+        /// The requested rate, per output time unit.
+        rate_hz: f64,
+        /// `strides * period`, in the output time unit.
+        duration: f64,
+        /// The lowest rate that gives one sample interval, `1 / duration`.
+        minimum: f64,
+    },
     /// A bad [`Scaling`].
     #[error(transparent)]
     Scaling(#[from] ScalingError),

@@ -384,12 +384,25 @@ pub enum CarryOutcome {
     /// It arrived, at apex speed `arrival_speed` (its own, unless the
     /// orbit of its speed folded away on the way and it drifted along its
     /// family), and started these branches (both directions in speed).
-    Arrived { arrival_speed: f64, branches: Vec<usize> },
+    Arrived {
+        /// Apex speed of the orbit it arrived as, in sqrt(g l0).
+        arrival_speed: f64,
+        /// Indices in [`Atlas::branches`] of the branches it started.
+        branches: Vec<usize>,
+    },
     /// It arrived on a branch started by an earlier sample.
-    OnBranch { branch: usize },
+    OnBranch {
+        /// Index in [`Atlas::branches`] of the branch it arrived on.
+        branch: usize,
+    },
     /// Its branch folded back or vanished on the way: `reached` is the
     /// fraction of the way to this model (0 = symmetric model).
-    Vanished { reached: f64, reason: String },
+    Vanished {
+        /// The homotopy parameter reached, 0 (symmetric model) to 1 (this model).
+        reached: f64,
+        /// Why it stopped there (the last correction's failure).
+        reason: String,
+    },
     /// It arrived, but the atlas had reached its size limit.
     NotFollowed,
 }
@@ -428,7 +441,14 @@ pub enum SolveError {
     /// Atlas orbits of `gait` bracket `speed`, but no correction onto it at exactly that speed
     /// gave a periodic (1e-9), admissible orbit of the gait; `reason` is the last failure.
     #[error("the correction onto gait {gait} at speed {speed} failed: {reason}")]
-    Failed { gait: Gait, speed: f64, reason: String },
+    Failed {
+        /// The gait asked for.
+        gait: Gait,
+        /// The apex speed asked for, in sqrt(g l0).
+        speed: f64,
+        /// The last correction's failure.
+        reason: String,
+    },
 }
 
 /// Apex speeds a gait may be asked for (`gaitd solve`, `POST /v1/gaits`):

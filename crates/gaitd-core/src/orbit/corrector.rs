@@ -73,15 +73,30 @@ pub enum CorrectError {
     /// No damped step (the Newton step halved up to 5 times) lowered the merit
     /// max |residual, constraint| at step `iterations`; `residual` is the merit before it.
     #[error("diverged after {iterations} iterations (max |residual| {residual:.3e})")]
-    Diverged { iterations: usize, residual: f64 },
+    Diverged {
+        /// Newton steps taken, the failed one included.
+        iterations: usize,
+        /// The merit max |residual, constraint| before the failed step.
+        residual: f64,
+    },
     /// [`Corrector::max_iterations`] steps (`iterations`) did not reach the tolerance;
     /// `residual` is the merit after the last.
     #[error("did not converge in {iterations} iterations (max |residual| {residual:.3e})")]
-    NotConverged { iterations: usize, residual: f64 },
+    NotConverged {
+        /// Newton steps taken.
+        iterations: usize,
+        /// The merit max |residual, constraint| after the last step.
+        residual: f64,
+    },
     /// The least-squares system was numerically singular at step `iterations` (0-based):
     /// `ratio`, its smallest kept singular value relative to the largest, was below 1e-14.
     #[error("singular Jacobian after {iterations} iterations (smallest relative singular value {ratio:.3e})")]
-    Singular { iterations: usize, ratio: f64 },
+    Singular {
+        /// Newton steps completed before the singular one.
+        iterations: usize,
+        /// Smallest kept singular value relative to the largest (below 1e-14).
+        ratio: f64,
+    },
     /// The event pattern broke: a step moved a leg's stance across the section t = 0 (with
     /// [`Corrector::hold_pattern`]), the period became <= 0, or an event time left (-T, 2T).
     #[error("event order broken: {0}")]
@@ -93,7 +108,12 @@ pub enum CorrectError {
     /// The corrector converged on a periodic orbit that is not a gait
     /// (MODEL.md §2); the orbit and the worst failing condition.
     #[error("the periodic orbit it converged on is not an admissible gait: {check}")]
-    Inadmissible { orbit: Box<OrbitVector>, check: Check },
+    Inadmissible {
+        /// The periodic orbit the corrector converged on.
+        orbit: Box<OrbitVector>,
+        /// The condition that fails worst on it.
+        check: Check,
+    },
     /// The stride could not be evaluated otherwise (the integration failed, a non-finite
     /// number).
     #[error("stride failed: {0}")]

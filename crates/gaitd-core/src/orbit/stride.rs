@@ -22,10 +22,20 @@ pub enum StrideError {
     /// An event time (`name`, e.g. `"t_BL_TD"`, = `value`) lies outside (-T, 2T): one shift
     /// by T cannot wrap it into [0, T].
     #[error("event time {name} = {value} is outside (-T, 2T) and cannot be wrapped into the stride")]
-    EventOutOfRange { name: &'static str, value: f64 },
+    EventOutOfRange {
+        /// The event time's layout name, e.g. `"t_BL_TD"`.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
     /// The orbit number `name` (its layout name) is NaN or infinite (`value`).
     #[error("orbit value {name} = {value} is not finite")]
-    NonFinite { name: &'static str, value: f64 },
+    NonFinite {
+        /// The number's layout name, e.g. `"dphi"`.
+        name: &'static str,
+        /// Its value (NaN or infinite).
+        value: f64,
+    },
     /// A stance leg reached a state where its geometry has no meaning: its hip at or below
     /// the ground, or the leg nearly horizontal (`cos theta <= 0.05`).
     #[error(
