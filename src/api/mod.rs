@@ -565,6 +565,7 @@ pub struct App {
     router: Router,
     store: Store,
     jobs: Jobs,
+    evaluations: Arc<Semaphore>,
     upkeep: tokio::task::JoinHandle<()>,
     /// How many unfinished jobs were resumed at the start.
     pub resumed: usize,
@@ -605,11 +606,13 @@ impl App {
             })
         };
         let resumed = jobs.resume().await?;
+        let evaluations = state.evaluations.clone();
         let router = router_with(state, config.limits());
         Ok(App {
             router,
             store,
             jobs,
+            evaluations,
             upkeep,
             resumed,
         })
@@ -618,6 +621,12 @@ impl App {
     /// The application, every route with its layers (cheap to clone).
     pub fn router(&self) -> Router {
         self.router.clone()
+    }
+
+    /// The evaluation slots of its router ([`AppState::evaluations`]), for
+    /// tests that hold them all to see what is answered without one.
+    pub fn evaluations(&self) -> Arc<Semaphore> {
+        self.evaluations.clone()
     }
 
     /// Lets running jobs stop (they are re-run at the next start) and

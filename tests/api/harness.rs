@@ -7,7 +7,9 @@
 //! accept loop, streaming to clients that do not read, the per-client POST
 //! limit, which keys on the peer address, and concurrency under load).
 //! Both answer with a buffered [`Response`], so a test reads the same
-//! either way.
+//! either way; its bytes are the router's, not decoded (a compressed body
+//! stays compressed). An in-process server can also have its evaluation
+//! slots held ([`Server::hold_evaluations`]).
 //!
 //! Also the engines the tests drive jobs with: [`GateEngine`], whose
 //! "atlas" runs until it is cancelled, so that queueing, sharing,
@@ -60,6 +62,16 @@ impl Response {
 
     pub async fn text(self) -> Result<String, std::string::FromUtf8Error> {
         String::from_utf8(self.body.to_vec())
+    }
+
+    /// The body as sent (still compressed under a `Content-Encoding`).
+    pub async fn bytes(self) -> Bytes {
+        self.body
+    }
+
+    /// A header's value, if it has one (and it is text).
+    pub fn header(&self, name: &str) -> Option<&str> {
+        self.headers.get(name).map(|v| v.to_str().expect("a text header"))
     }
 
     async fn from_reqwest(r: reqwest::Response) -> Response {
@@ -194,8 +206,20 @@ impl Server {
         self.send(Method::GET, path, &[], Bytes::new()).await
     }
 
+    /// A GET with request headers (`If-None-Match`, `Accept-Encoding`).
+    pub async fn get_with(&self, path: &str, headers: &[(&str, &str)]) -> Response {
+        self.send(Method::GET, path, headers, Bytes::new()).await
+    }
+
     pub async fn post(&self, path: &str, body: &Value) -> Response {
         self.post_raw(path, &body.to_string()).await
+    }
+
+    /// A JSON POST with request headers (`Prefer`).
+    pub async fn post_with(&self, path: &str, headers: &[(&str, &str)], body: &Value) -> Response {
+        let mut all = vec![("content-type", "application/json")];
+        all.extend_from_slice(headers);
+        self.send(Method::POST, path, &all, body.to_string()).await
     }
 
     pub async fn post_raw(&self, path: &str, body: &str) -> Response {
@@ -218,6 +242,21 @@ impl Server {
         let path = location.split('?').next().unwrap();
         self.send(Method::POST, &format!("{path}/cancel"), &[], Bytes::new())
             .await
+    }
+
+    /// Takes every evaluation slot of an in-process server (the blocking
+    /// work of residuals, trajectories and orbit details) until the permit
+    /// is dropped: what it answers meanwhile needed no slot, and what
+    /// needs one waits.
+    pub async fn hold_evaluations(&self) -> tokio::sync::OwnedSemaphorePermit {
+        match &self.transport {
+            Transport::InProcess { app } => {
+                let slots = app.as_ref().expect("running").evaluations();
+                let all = slots.available_permits() as u32;
+                slots.acquire_many_owned(all).await.expect("the slots are open")
+            }
+            Transport::Live { .. } => panic!("a live server's slots are out of reach: use Server::start"),
+        }
     }
 
     /// Graceful shutdown, as at SIGTERM.
@@ -568,13 +607,25 @@ pub async fn time_until(server: &Server, location: &str, status: &str, limit: Du
     start.elapsed()
 }
 
-/// A store with a solved PF orbit of the reference model cached.
+/// A store with a solved PF orbit of the reference model cached; the
+/// request that finds it.
 pub async fn store_with_a_cached_orbit(db: &Path) -> Value {
+    store_the_reference_orbit(db).await;
+    json!({"gait": "PF", "speed": PF_ORBIT[0]})
+}
+
+/// The store at `db` with [`PF_ORBIT`] solved on the reference model; the
+/// orbit's id (`/v1/orbits/{id}`).
+pub async fn store_the_reference_orbit(db: &Path) -> i64 {
     let store = gaitd::store::Store::open(db).await.unwrap();
     let params = gaitd_core::model::ModelParams::default();
     let id = store.upsert_model(&params).await.unwrap();
     let orbit = reference_orbit(&params.build().unwrap());
     store.insert_solved(&id, PF_ORBIT[0], &[(0, orbit)]).await.unwrap();
+    let rows = store
+        .solved_orbits(&id, gaitd_core::gait::Gait::PF, PF_ORBIT[0])
+        .await
+        .unwrap();
     store.close().await;
-    json!({"gait": "PF", "speed": PF_ORBIT[0]})
+    rows[0].id
 }

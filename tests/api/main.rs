@@ -1,11 +1,13 @@
 //! The HTTP service end to end: the application (`gaitd::api::App`) on a
 //! fresh SQLite file, called in-process through `Router::oneshot` or, for
 //! what needs a socket, as a live server (`gaitd::api::run` on an
-//! ephemeral port); see [`harness`]. One module per resource or concern.
+//! ephemeral port); see [`harness`]. One module per resource or concern
+//! (`fast`: the trajectory cache and `Prefer: wait`).
 
 mod harness;
 
 mod connections;
+mod fast;
 mod gaits;
 mod jobs;
 mod loci;
