@@ -39,7 +39,7 @@ pub struct Breaking {
 
 impl Breaking {
     /// The breakings to scan for on a branch in `subspace`.
-    pub fn candidates(subspace: Subspace) -> Vec<Breaking> {
+    pub(crate) fn candidates(subspace: Subspace) -> Vec<Breaking> {
         let into: &[Subspace] = match subspace {
             Subspace::Vertical => &[Subspace::Pronking],
             Subspace::Pronking => &[Subspace::Bounding],
@@ -76,7 +76,7 @@ impl Breaking {
 /// The value of a test function at one orbit, with the left null vector
 /// used (bordered kind) so the next evaluation can keep its orientation.
 #[derive(Clone, Debug)]
-pub struct TestValue {
+pub(crate) struct TestValue {
     /// The test function's value; a sign change between two points of a branch brackets a
     /// bifurcation point.
     pub value: f64,
@@ -127,7 +127,7 @@ fn test_from(
 }
 
 /// Test function at a branch point that already has its full Jacobian.
-pub fn test_at(breaking: Breaking, p: &Point, previous_left: Option<&DVector<f64>>) -> TestValue {
+pub(crate) fn test_at(breaking: Breaking, p: &Point, previous_left: Option<&DVector<f64>>) -> TestValue {
     let jd = &p.linearization.jacobian * breaking.directions();
     test_from(breaking, &jd, &p.tangent, previous_left)
 }
@@ -180,7 +180,7 @@ pub fn scan(
 
 /// [`scan`] for the given `breakings` only (a subset of the candidates
 /// of `subspace`; none: nothing is evaluated).
-pub fn scan_among(
+pub(crate) fn scan_among(
     model: &Model,
     subspace: Subspace,
     points: &[Point],
@@ -198,7 +198,7 @@ pub fn scan_among(
 
 /// Scans the pairs `(k, k + 1)` for `k` in `pairs` of a branch for sign
 /// changes of the test functions of `breakings`, and locates each one.
-pub fn scan_for(
+pub(crate) fn scan_for(
     model: &Model,
     subspace: Subspace,
     points: &[Point],
@@ -332,7 +332,7 @@ fn locate(
 
 /// The direction (unit, 22 numbers) of the daughter branch at a located
 /// point: the new null vector of the Jacobian in the daughter subspace.
-pub fn branching_direction(model: &Model, located: &Located) -> Option<DVector<f64>> {
+pub(crate) fn branching_direction(model: &Model, located: &Located) -> Option<DVector<f64>> {
     let solver = Dop853::default();
     let breaking = located.breaking;
     let d = breaking.directions();

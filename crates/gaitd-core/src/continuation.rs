@@ -96,7 +96,7 @@ pub struct Point {
 impl Point {
     /// The pseudo-arclength step of length `s` from this point: the
     /// tangent predictor and the constraint `tangent . (u - orbit) = s`.
-    pub fn arclength_step(&self, s: f64) -> (OrbitVector, Constraint) {
+    pub(crate) fn arclength_step(&self, s: f64) -> (OrbitVector, Constraint) {
         let mut guess = self.orbit;
         for i in 0..ORBIT_DIM {
             guess.0[i] += s * self.tangent[i];
@@ -132,7 +132,7 @@ pub fn smallest(singular_values: &DVector<f64>) -> usize {
 
 /// The unit tangent of the branch through a point: the null vector of
 /// `J E`, oriented along `previous`.
-pub fn tangent(jacobian: &DMatrix<f64>, basis: &DMatrix<f64>, previous: &DVector<f64>) -> DVector<f64> {
+pub(crate) fn tangent(jacobian: &DMatrix<f64>, basis: &DMatrix<f64>, previous: &DVector<f64>) -> DVector<f64> {
     let je = jacobian * basis;
     let svd = je.svd(false, true);
     let v_t = svd.v_t.expect("computed");
@@ -162,7 +162,7 @@ pub fn point(
 }
 
 /// Distance of `u` from the linear subspace `s`.
-pub fn distance_to(s: Subspace, u: &[f64; ORBIT_DIM]) -> f64 {
+pub(crate) fn distance_to(s: Subspace, u: &[f64; ORBIT_DIM]) -> f64 {
     let b = s.basis();
     let v = DVector::from_row_slice(u);
     (&v - &b * (b.transpose() * &v)).norm()
@@ -170,7 +170,7 @@ pub fn distance_to(s: Subspace, u: &[f64; ORBIT_DIM]) -> f64 {
 
 /// The proper symmetry subspaces inside `s` that a branch of `s` can run
 /// into (and end at, having joined a more symmetric branch there).
-pub fn smaller_subspaces(s: Subspace) -> &'static [Subspace] {
+pub(crate) fn smaller_subspaces(s: Subspace) -> &'static [Subspace] {
     match s {
         Subspace::Full => &[Subspace::FrontSync, Subspace::HindSync],
         Subspace::FrontSync | Subspace::HindSync => &[Subspace::Bounding],

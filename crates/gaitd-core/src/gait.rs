@@ -496,7 +496,7 @@ impl Subspace {
 
     /// The symmetry-breaking directions (orthonormal, 22 x k) that lead
     /// from this subspace into `child` (its orthogonal complement there).
-    pub fn breaking_directions(self, child: Subspace) -> DMatrix<f64> {
+    pub(crate) fn breaking_directions(self, child: Subspace) -> DMatrix<f64> {
         let parent = self.basis();
         let child = child.basis();
         // Project the child's basis off the parent's and orthonormalise.

@@ -36,7 +36,7 @@ pub enum HomotopyError {
 }
 
 /// The parameters a fraction `s` of the way from `from` to `to`.
-pub fn interpolate(from: &ModelParams, to: &ModelParams, s: f64) -> ModelParams {
+pub(crate) fn interpolate(from: &ModelParams, to: &ModelParams, s: f64) -> ModelParams {
     let lerp = |a: f64, b: f64| a + s * (b - a);
     ModelParams {
         leg_stiffness: lerp(from.leg_stiffness, to.leg_stiffness),

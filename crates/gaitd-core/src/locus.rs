@@ -6,7 +6,7 @@
 //! (in the parent's symmetry subspace, minimum-norm Gauss-Newton), the
 //! family is continued a short way in both directions, and the point is
 //! located again by the sign change of its test function
-//! ([`crate::bifurcation::scan_for`]); the located point nearest the last
+//! (`bifurcation::scan_for`); the located point nearest the last
 //! one continues the locus. Where the curve stands nearly upright in the
 //! parameter (its speed moving much faster than the parameter, as at a
 //! fold of the locus) the sweep steps in speed instead: at a fixed apex

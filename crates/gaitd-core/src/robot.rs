@@ -142,7 +142,7 @@ pub struct Field {
 impl Field {
     /// Whether `value` is in a closed range of the field (a field bounded
     /// by the torso length is checked with the robot, [`Robot::check`]).
-    pub fn admits(&self, value: f64) -> bool {
+    pub(crate) fn admits(&self, value: f64) -> bool {
         match self.bounds {
             Bounds::Closed(min, max) => value.is_finite() && (min..=max).contains(&value),
             Bounds::InsideTorso => value.is_finite() && value > 0.0,

@@ -714,7 +714,7 @@ pub struct LegTiming {
 impl LegTiming {
     /// The timing of `leg` from its touchdown and liftoff times and the
     /// period `period` (times are wrapped by one period if outside [0, T]).
-    pub fn from_times(leg: Leg, touchdown: f64, liftoff: f64, period: f64) -> Self {
+    pub(crate) fn from_times(leg: Leg, touchdown: f64, liftoff: f64, period: f64) -> Self {
         let phase = |t: f64| {
             let p = (t / period).rem_euclid(1.0);
             // rem_euclid can round up to exactly 1.0 for tiny negatives.

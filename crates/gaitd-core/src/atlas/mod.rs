@@ -183,7 +183,7 @@ pub fn describe(model: &Model, orbit: &OrbitVector) -> Result<BranchOrbit, Strid
 }
 
 /// Like [`describe`], from a full linearization already at hand.
-pub fn describe_with(orbit: &OrbitVector, lin: &Linearization) -> BranchOrbit {
+pub(crate) fn describe_with(orbit: &OrbitVector, lin: &Linearization) -> BranchOrbit {
     let floquet = crate::orbit::floquet::multipliers(&lin.jacobian);
     BranchOrbit::new(
         *orbit,

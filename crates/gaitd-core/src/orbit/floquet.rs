@@ -36,7 +36,7 @@ pub struct Floquet {
 
 /// The return-map Jacobian `DP` on the section (12 x 12), from the full
 /// 22 x 22 residual Jacobian. `None` if the timing block is singular.
-pub fn return_map_jacobian(jacobian: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+pub(crate) fn return_map_jacobian(jacobian: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     assert_eq!(jacobian.shape(), (ORBIT_DIM, ORBIT_DIM));
     let n = PERIODIC_DIM;
     let w = ORBIT_DIM - n;
@@ -93,7 +93,7 @@ pub fn multipliers(jacobian: &DMatrix<f64>) -> Option<Floquet> {
 /// The spectral radius of a list of multipliers (re, im) of a
 /// conservative return map: the largest modulus but the trivial
 /// multiplier's (the one nearest 1). `None` for an empty list.
-pub fn spectral_radius_of(multipliers: &[[f64; 2]]) -> Option<f64> {
+pub(crate) fn spectral_radius_of(multipliers: &[[f64; 2]]) -> Option<f64> {
     let distance_to_one = |m: &[f64; 2]| (m[0] - 1.0).hypot(m[1]);
     let trivial = multipliers
         .iter()

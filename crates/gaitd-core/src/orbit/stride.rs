@@ -76,7 +76,7 @@ pub struct Event<S> {
 
 /// The events of an orbit in the order they happen, and the contact set
 /// at t = 0.
-pub fn event_schedule<S: Scalar>(u: &[S; ORBIT_DIM]) -> Result<(Contact, [Event<S>; 8]), StrideError> {
+pub(crate) fn event_schedule<S: Scalar>(u: &[S; ORBIT_DIM]) -> Result<(Contact, [Event<S>; 8]), StrideError> {
     for (i, v) in u.iter().enumerate() {
         if !v.re().is_finite() {
             return Err(StrideError::NonFinite {
@@ -135,7 +135,7 @@ pub fn event_schedule<S: Scalar>(u: &[S; ORBIT_DIM]) -> Result<(Contact, [Event<
 }
 
 /// The state at t = 0 of an orbit vector (x = 0).
-pub fn initial_state<S: Scalar>(u: &[S; ORBIT_DIM]) -> [S; STATE_DIM] {
+pub(crate) fn initial_state<S: Scalar>(u: &[S; ORBIT_DIM]) -> [S; STATE_DIM] {
     let mut y = [S::cst(0.0); STATE_DIM];
     y[state::X] = S::cst(0.0);
     y[1..STATE_DIM].copy_from_slice(&u[0..PERIODIC_DIM]);
