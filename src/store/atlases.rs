@@ -115,6 +115,11 @@ impl Store {
     /// Writes an atlas (all its branches, orbits and bifurcations, replacing
     /// any earlier one) and marks the model ready, in one transaction.
     pub async fn write_atlas(&self, model_id: &str, atlas: &Atlas) -> Result<(), StoreError> {
+        // A targeted atlas holds only the gaits of its scope: it is no
+        // answer to "which gaits does this model have".
+        if let Some(scope) = atlas.scope {
+            return Err(StoreError::Targeted(scope));
+        }
         let mut tx = self.pool.begin().await?;
         // Solved orbits outlive the atlas they were solved on (a wider one
         // replaces it): they keep their rows and ids, not the link to a
@@ -216,6 +221,8 @@ impl Store {
         Ok(Some(Atlas {
             model,
             window,
+            // Only whole atlases are stored (`write_atlas`).
+            scope: None,
             branches,
             bifurcations,
             seeding,

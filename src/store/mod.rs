@@ -59,6 +59,10 @@ pub enum StoreError {
     Database(#[from] sqlx::Error),
     #[error("migration failed: {0}")]
     Migrate(#[from] sqlx::migrate::MigrateError),
+    /// A targeted atlas ([`gaitd_core::AtlasOptions::scope`]) offered as a
+    /// model's atlas.
+    #[error("a targeted atlas (scope {0:?}) is not stored as a model's atlas")]
+    Targeted(gaitd_core::gait::Subspace),
     #[error("corrupt row in table {table}: {detail}")]
     Corrupt { table: &'static str, detail: String },
 }

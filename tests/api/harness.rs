@@ -438,6 +438,7 @@ impl Engine for ReferenceEngine {
         Ok(Atlas {
             model: *model,
             window: (0.0, max_speed),
+            scope: None,
             branches: vec![branch],
             bifurcations: vec![bifurcation],
             seeding: Default::default(),

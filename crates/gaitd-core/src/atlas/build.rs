@@ -153,7 +153,7 @@ pub(super) fn build(
     model: &Model,
     options: &AtlasOptions,
     observer: &dyn Observer,
-    seeds: Seeds,
+    anchor: Option<&Atlas>,
 ) -> Result<Atlas, AtlasError> {
     let settings = Settings {
         min_speed: options.min_speed,
@@ -173,14 +173,14 @@ pub(super) fn build(
             Seeding::default(),
             observer,
         )
-    } else if seeds == Seeds::HopOnly {
+    } else if let Some(anchor) = anchor {
+        let (tasks, seeding) = homotopy_tasks(model, anchor, options, &settings, observer)?;
+        (tasks, seeding, &tree_stage)
+    } else {
         return Err(AtlasError::NoSeed(format!(
-            "the centred model {:?} has no in-place hop to start from",
+            "the model {:?} has no in-place hop to start from",
             model.params
         )));
-    } else {
-        let (tasks, seeding) = homotopy_tasks(model, options, &settings, observer)?;
-        (tasks, seeding, &tree_stage)
     };
     let (mut atlas, roots) = grow_tree(model, options, &settings, tree_observer, tasks)?;
     atlas.seeding = seeding;
@@ -396,6 +396,7 @@ pub(super) fn grow_tree(
         Atlas {
             model: *model,
             window: (options.min_speed, options.max_speed),
+            scope: options.scope,
             branches,
             bifurcations,
             seeding: Seeding::default(),

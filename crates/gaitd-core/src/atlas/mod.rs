@@ -312,6 +312,10 @@ pub struct Atlas {
     /// max_speed)` of its [`AtlasOptions`]. Its gaits are known within it
     /// only.
     pub window: (f64, f64),
+    /// The scope it was computed in ([`AtlasOptions::scope`]): `None` for
+    /// a whole atlas; a targeted one holds only the gaits of its scope.
+    #[serde(default)]
+    pub scope: Option<Subspace>,
     /// Every branch, indexed by [`Branch::id`]: the tree's branches generation by generation
     /// (a pitchfork's mirror daughter right after its sibling), then the leg-swap images.
     pub branches: Vec<Branch>,
@@ -418,6 +422,10 @@ pub enum AtlasError {
     /// The observer asked to stop ([`Observer::cancelled`]).
     #[error("cancelled")]
     Cancelled,
+    /// The centred model's atlas handed to [`compute_from`] cannot seed
+    /// this one; the message says why.
+    #[error("the seeding atlas does not fit: {0}")]
+    Anchor(&'static str),
     /// The [`AtlasOptions`] are refused ([`AtlasOptions::validate`]); the message says why.
     #[error("invalid options: {0}")]
     Options(#[from] WindowError),
@@ -491,9 +499,77 @@ pub struct Solution {
 }
 
 /// Computes the atlas of `model`.
+///
+/// A model with an in-place hop grows its tree from the hop. Any other
+/// model is seeded from the atlas of its centred model ([`centred`]),
+/// which is computed here first (the first 40 % of the progress) and
+/// handed to [`compute_from`]; the centred model has the hop, so this
+/// never recurses.
 pub fn compute(model: &Model, options: &AtlasOptions, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
     options.validate()?;
-    build(model, options, observer, Seeds::HopOrHomotopy)
+    if crate::seed::has_vertical_hop(model) {
+        return build(model, options, observer, None);
+    }
+    let anchor_params = centred(&model.params);
+    if anchor_params == model.params {
+        // A homotopy from the model to itself would seed nothing.
+        return Err(AtlasError::NoSeed(
+            "the model has no in-place hop, and it is its own centred model".into(),
+        ));
+    }
+    let anchor = anchor_params.build().map_err(|e| AtlasError::NoSeed(e.to_string()))?;
+    let stage = Stage {
+        whole: observer,
+        span: (0.0, 0.4),
+        prefix: "centred model: ",
+    };
+    let anchor_atlas = build(&anchor, options, &stage, None)?;
+    compute_from(model, options, &anchor_atlas, observer)
+}
+
+/// The fore-aft symmetric model an atlas of a model without an in-place
+/// hop is seeded from: the same parameters with the COM centred (`lb =
+/// 0.5`) and equal hind and front legs (`kr = 1`).
+pub fn centred(params: &ModelParams) -> ModelParams {
+    ModelParams {
+        com_from_hind_hip: 0.5,
+        stiffness_ratio: 1.0,
+        ..*params
+    }
+}
+
+/// The atlas of `model` seeded from `anchor`, the atlas of its centred
+/// model computed by the caller (for one kept from an earlier request):
+/// each branch of `anchor` is sampled and carried to `model` by homotopy.
+/// A model with an in-place hop ignores `anchor`. `anchor` must be the
+/// atlas of [`centred`]`(model)`, over at least the window of `options`
+/// and whole or of a scope that holds `options.scope`
+/// ([`AtlasError::Anchor`] otherwise).
+pub fn compute_from(
+    model: &Model,
+    options: &AtlasOptions,
+    anchor: &Atlas,
+    observer: &dyn Observer,
+) -> Result<Atlas, AtlasError> {
+    options.validate()?;
+    if crate::seed::has_vertical_hop(model) {
+        return build(model, options, observer, None);
+    }
+    if anchor.model.params != centred(&model.params) {
+        return Err(AtlasError::Anchor("it is not the atlas of the model's centred model"));
+    }
+    if anchor.window.0 > options.min_speed || anchor.window.1 < options.max_speed {
+        return Err(AtlasError::Anchor("its speed window does not cover the requested one"));
+    }
+    let holds = match (anchor.scope, options.scope) {
+        (None, _) => true,
+        (Some(_), None) => false,
+        (Some(a), Some(wanted)) => a.contains(wanted),
+    };
+    if !holds {
+        return Err(AtlasError::Anchor("its scope does not hold the requested one"));
+    }
+    build(model, options, observer, Some(anchor))
 }
 
 /// Most generations of the tree (PF, bounding, half-bounding, galloping).
@@ -529,16 +605,6 @@ struct TaskResult {
 
 /// Most image branches added to an atlas beyond [`MAX_BRANCHES`].
 const MAX_IMAGES: usize = 48;
-
-/// How an atlas may be seeded.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Seeds {
-    /// The in-place hop, or else by homotopy from the centred model.
-    HopOrHomotopy,
-    /// The in-place hop only: the centred model a homotopy starts from,
-    /// which must not itself start a homotopy (no recursion).
-    HopOnly,
-}
 
 /// What became of a root task of a homotopy group.
 enum RootOutcome {
@@ -627,6 +693,7 @@ mod tests {
         let atlas = Atlas {
             model: Model::default(),
             window: (0.0, DEFAULT_MAX_SPEED),
+            scope: None,
             branches: vec![
                 run(&[(1.0, Gait::BG), (2.0, Gait::BG), (3.0, Gait::BE), (4.0, Gait::BG)]),
                 run(&[(1.5, Gait::BG), (2.5, Gait::BG)]),

@@ -75,35 +75,20 @@ pub(super) fn vertical_hop_tasks(
 /// The root tasks of a model without a vertical hop (COM off centre, or
 /// hind and front legs differing so that a vertical stance pitches): every
 /// branch of the nearest fore-aft symmetric model (same parameters with
-/// `lb = 0.5`, `kr = 1`) is sampled at several speeds and each sample is
+/// `lb = 0.5`, `kr = 1`; its atlas `anchor_atlas`, computed by the
+/// caller) is sampled at several speeds and each sample is
 /// carried to this model by parameter homotopy at fixed speed; each orbit
 /// that arrives starts two branches (both directions in speed). Pronking
 /// samples continue in the bounding subspace: hind = front is not
 /// invariant here.
 pub(super) fn homotopy_tasks(
     model: &Model,
+    anchor_atlas: &Atlas,
     options: &AtlasOptions,
     settings: &Settings,
     observer: &dyn Observer,
 ) -> Result<(Vec<Task>, Seeding), AtlasError> {
-    let anchor_params = ModelParams {
-        com_from_hind_hip: 0.5,
-        stiffness_ratio: 1.0,
-        ..model.params
-    };
-    if anchor_params == model.params {
-        // A homotopy from the model to itself would seed nothing.
-        return Err(AtlasError::NoSeed(
-            "the model has no in-place hop, and it is its own centred model".into(),
-        ));
-    }
-    let anchor = anchor_params.build().map_err(|e| AtlasError::NoSeed(e.to_string()))?;
-    let anchor_stage = Stage {
-        whole: observer,
-        span: (0.0, 0.4),
-        prefix: "centred model: ",
-    };
-    let anchor_atlas = build(&anchor, options, &anchor_stage, Seeds::HopOnly)?;
+    let anchor_params = anchor_atlas.model.params;
     observer.progress(&Progress {
         fraction: 0.4,
         current: "parameter homotopy from the symmetric model".into(),
