@@ -19,9 +19,9 @@ async fn an_atlas_of_an_older_version_is_not_served() {
     let (model_id, orbit_id) = {
         let store = Store::open(&path).await.unwrap();
         let id = store.upsert_model(&params).await.unwrap();
-        store.write_atlas(&id, &atlas).await.unwrap();
+        store.write_atlas(&id, &atlas, &[]).await.unwrap();
         let ids = store
-            .insert_solved(&id, 5.0, &[(solution.branch, solution.orbit.clone())])
+            .insert_solved(&id, 5.0, &[(Some(solution.branch), solution.orbit.clone())])
             .await
             .unwrap();
         assert_eq!(
@@ -61,7 +61,7 @@ async fn an_atlas_of_an_older_version_is_not_served() {
     assert!(store.orbit(orbit_id).await.unwrap().is_some());
     // A recomputed answer is stored beside it and served.
     let ids = store
-        .insert_solved(&model_id, 5.0, &[(solution.branch, solution.orbit.clone())])
+        .insert_solved(&model_id, 5.0, &[(Some(solution.branch), solution.orbit.clone())])
         .await
         .unwrap();
     assert_ne!(ids[0], orbit_id);
@@ -69,7 +69,7 @@ async fn an_atlas_of_an_older_version_is_not_served() {
         store.solved_orbit(&model_id, Gait::BG, 5.0).await.unwrap().unwrap().id,
         ids[0]
     );
-    store.write_atlas(&model_id, &atlas).await.unwrap();
+    store.write_atlas(&model_id, &atlas, &[]).await.unwrap();
     assert_eq!(
         store.model(&model_id).await.unwrap().unwrap().atlas_status,
         AtlasStatus::Ready
@@ -93,7 +93,7 @@ async fn an_atlas_stored_without_its_window_reads_back_with_the_legacy_window() 
     assert_eq!(atlas.window, (0.0, 3.0));
     let store = Store::open(&path).await.unwrap();
     let id = store.upsert_model(&params).await.unwrap();
-    store.write_atlas(&id, &atlas).await.unwrap();
+    store.write_atlas(&id, &atlas, &[]).await.unwrap();
     let loaded = store.load_atlas(&id).await.unwrap().unwrap();
     assert_eq!(loaded.window, (0.0, 3.0));
     assert_eq!(loaded.model.params, params);

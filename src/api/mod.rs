@@ -543,9 +543,7 @@ pub fn init_tracing() {
 /// `gaitd serve`: listens on `config.addr` until SIGINT or SIGTERM.
 pub async fn serve(config: ServeConfig) -> anyhow::Result<()> {
     init_tracing();
-    let engine = Arc::new(CoreEngine {
-        options: config.atlas_options()?,
-    });
+    let engine = Arc::new(CoreEngine::new(config.atlas_options()?));
     let listener = TcpListener::bind(config.addr)
         .await
         .with_context(|| format!("cannot listen on {}", config.addr))?;

@@ -47,6 +47,23 @@ impl Jobs {
         lock(&self.inner.atlases).put(model_id.to_string(), atlas);
     }
 
+    /// The lock that lets one computation of a model's atlas run at a
+    /// time; give it back with [`Jobs::release_model_lock`].
+    fn model_lock(&self, model_id: &str) -> Arc<tokio::sync::Mutex<()>> {
+        lock(&self.inner.atlas_locks)
+            .entry(model_id.to_string())
+            .or_default()
+            .clone()
+    }
+
+    /// Forgets the model's lock when no other task holds or waits for it.
+    fn release_model_lock(&self, model_id: &str, model_lock: Arc<tokio::sync::Mutex<()>>) {
+        let mut locks = lock(&self.inner.atlas_locks);
+        if Arc::strong_count(&model_lock) == 2 {
+            locks.remove(model_id);
+        }
+    }
+
     /// The model's atlas, reaching [`Jobs::atlas_window`] of the job:
     /// cached, stored, or computed now (once per model at a time; a job
     /// that waited for another's computation uses its result). A cached
@@ -56,16 +73,9 @@ impl Jobs {
         job: &Arc<JobState>,
         model: Model,
     ) -> Result<Result<Arc<Atlas>, Outcome>, StoreError> {
-        let lock_for_model = lock(&self.inner.atlas_locks)
-            .entry(job.model_id.clone())
-            .or_default()
-            .clone();
-        let result = self.atlas_under(job, model, &lock_for_model).await;
-        // Forget the model's lock when no other job holds or waits for it.
-        let mut locks = lock(&self.inner.atlas_locks);
-        if Arc::strong_count(&lock_for_model) == 2 {
-            locks.remove(&job.model_id);
-        }
+        let model_lock = self.model_lock(&job.model_id);
+        let result = self.atlas_under(job, model, &model_lock).await;
+        self.release_model_lock(&job.model_id, model_lock);
         result
     }
 
@@ -73,11 +83,11 @@ impl Jobs {
         &self,
         job: &Arc<JobState>,
         model: Model,
-        lock_for_model: &tokio::sync::Mutex<()>,
+        model_lock: &tokio::sync::Mutex<()>,
     ) -> Result<Result<Arc<Atlas>, Outcome>, StoreError> {
         job.set_current("waiting for the model's atlas");
         let _guard = tokio::select! {
-            g = lock_for_model.lock() => g,
+            g = model_lock.lock() => g,
             _ = job.cancel.cancelled() => return Ok(Err(Outcome::Cancelled)),
             _ = job.shutdown.cancelled() => return Ok(Err(Outcome::Interrupted)),
             _ = job.deadline.cancelled() => return Ok(Err(self.timed_out())),
@@ -94,7 +104,6 @@ impl Jobs {
             return Ok(Err(failed(failure)));
         }
         job.set_current("computing the atlas");
-        let engine = self.inner.engine.clone();
         let observer = match job.work {
             Work::Gait { .. } => JobObserver::whole(job),
             Work::Locus { .. } => JobObserver {
@@ -103,34 +112,268 @@ impl Jobs {
                 prefix: "atlas: ",
             },
         };
+        Ok(
+            match self.compute_atlas(&job.model_id, model, max_speed, observer).await? {
+                AtlasRun::Ready(atlas) => Ok(atlas),
+                AtlasRun::Stopped => Err(self.stopped(job)),
+                AtlasRun::Failed(e) => Err(failed(match &e {
+                    AtlasError::Options(_) => JobFailure::Internal,
+                    _ => JobFailure::Failed {
+                        detail: format!("the atlas of model {} could not be computed: {e}", job.model_id),
+                    },
+                })),
+                AtlasRun::Panicked => Err(failed(JobFailure::Internal)),
+            },
+        )
+    }
+
+    /// Computes the model's whole atlas on the blocking pool and stores
+    /// it (a failure is recorded on the model: [`Jobs::atlas_failure`]).
+    /// The caller holds the model's lock.
+    async fn compute_atlas(
+        &self,
+        model_id: &str,
+        model: Model,
+        max_speed: f64,
+        observer: impl Observer + Send + 'static,
+    ) -> Result<AtlasRun, StoreError> {
+        let engine = self.inner.engine.clone();
         let start = Instant::now();
         let computed = tokio::task::spawn_blocking(move || engine.atlas(&model, max_speed, &observer)).await;
         metrics::histogram!(metric::ATLAS_SECONDS).record(start.elapsed().as_secs_f64());
         match computed {
             Ok(Ok(atlas)) => {
-                job.set_current("storing the atlas");
-                self.inner.store.write_atlas(&job.model_id, &atlas).await?;
-                metrics::gauge!(metric::ORBITS_CACHED).set(self.inner.store.count_orbits().await? as f64);
                 let atlas = Arc::new(atlas);
-                self.remember_atlas(&job.model_id, atlas.clone());
-                Ok(Ok(atlas))
+                let links = self.links_to(model_id, atlas.clone()).await?;
+                self.inner.store.write_atlas(model_id, &atlas, &links).await?;
+                metrics::gauge!(metric::ORBITS_CACHED).set(self.inner.store.count_orbits().await? as f64);
+                self.remember_atlas(model_id, atlas.clone());
+                Ok(AtlasRun::Ready(atlas))
             }
-            Ok(Err(AtlasError::Cancelled)) => Ok(Err(self.stopped(job))),
+            Ok(Err(AtlasError::Cancelled)) => Ok(AtlasRun::Stopped),
             Ok(Err(e)) => {
-                tracing::warn!(job = %job.id, model = %job.model_id, error = %e, "atlas failed");
-                let failure = match &e {
-                    AtlasError::Options(_) => JobFailure::Internal,
-                    _ => JobFailure::Failed {
-                        detail: format!("the atlas of model {} could not be computed: {e}", job.model_id),
-                    },
-                };
-                self.inner.store.set_atlas_failed(&job.model_id, &e.to_string()).await?;
-                Ok(Err(failed(failure)))
+                tracing::warn!(model = %model_id, error = %e, "atlas failed");
+                self.inner.store.set_atlas_failed(model_id, &e.to_string()).await?;
+                Ok(AtlasRun::Failed(e))
             }
             Err(join) => {
-                tracing::error!(job = %job.id, error = %join, "atlas computation panicked");
-                Ok(Err(failed(JobFailure::Internal)))
+                tracing::error!(model = %model_id, error = %join, "atlas computation panicked");
+                Ok(AtlasRun::Panicked)
             }
         }
+    }
+
+    /// Where the model's cached answers lie on `atlas`, a new whole atlas
+    /// of the model (they may have been solved on a targeted atlas, or on
+    /// a narrower one this replaces): `(orbit id, branch index)` for
+    /// [`Store::write_atlas`]. The atlas solves each request again; the
+    /// orbit it finds within [`LINK_TOLERANCE`] of the cached one names
+    /// the branch. At most [`MOST_LINKED`] answers (the oldest) are
+    /// linked; the cached rows themselves (and their ids) never change.
+    async fn links_to(&self, model_id: &str, atlas: Arc<Atlas>) -> Result<Vec<(i64, usize)>, StoreError> {
+        let mut rows = self.inner.store.solved_of_model(model_id).await?;
+        rows.truncate(MOST_LINKED);
+        if rows.is_empty() {
+            return Ok(Vec::new());
+        }
+        let engine = self.inner.engine.clone();
+        let found = tokio::task::spawn_blocking(move || {
+            let mut links = Vec::new();
+            for row in &rows {
+                let Some(speed) = row.request_speed else { continue };
+                let Ok(solutions) = engine.solve(&atlas, row.orbit.gait, speed) else {
+                    continue;
+                };
+                let near = solutions
+                    .iter()
+                    .find(|s| (s.orbit.orbit.0 - row.orbit.orbit.0).amax() <= LINK_TOLERANCE);
+                if let Some(s) = near {
+                    links.push((row.id, s.branch));
+                }
+            }
+            links
+        })
+        .await;
+        Ok(found.unwrap_or_else(|join| {
+            tracing::error!(model = %model_id, error = %join, "linking cached answers panicked");
+            Vec::new()
+        }))
+    }
+
+    /// The answer to a gait job from the atlas of the gait's subspace
+    /// only ([`Engine::targeted`]), when the model has no whole atlas
+    /// reaching the job's window yet: the first answer on a new model
+    /// without waiting for every branch. The whole atlas is then computed
+    /// in the background ([`Jobs::atlas_in_background`]). `None`: answer
+    /// from the whole atlas instead (it is ready, its failure is known,
+    /// or the targeted atlas could not be computed).
+    pub(super) async fn answer_targeted(
+        &self,
+        job: &Arc<JobState>,
+        model: Model,
+        gait: Gait,
+        speed: f64,
+        scope: Subspace,
+    ) -> Result<Option<Outcome>, StoreError> {
+        let max_speed = self.atlas_window(&job.work);
+        if let Some(atlas) = self.ready_atlas(&job.model_id).await? {
+            if atlas.covers(max_speed) {
+                return Ok(None);
+            }
+        }
+        if self.atlas_failure(&job.model_id).await?.is_some() {
+            return Ok(None);
+        }
+        let key = (job.model_id.clone(), scope);
+        let kept = lock(&self.inner.targeted)
+            .get(&key)
+            .filter(|a| a.covers(max_speed))
+            .cloned();
+        let atlas = match kept {
+            Some(atlas) => atlas,
+            None => {
+                job.set_current(format!("computing the atlas of the {} subspace", scope.name()));
+                // Recorded as atlas time too: it is the atlas this answer needs.
+                let engine = self.inner.engine.clone();
+                let observer = JobObserver::whole(job);
+                let start = Instant::now();
+                let computed =
+                    tokio::task::spawn_blocking(move || engine.targeted(&model, max_speed, scope, &observer)).await;
+                metrics::histogram!(metric::ATLAS_SECONDS).record(start.elapsed().as_secs_f64());
+                match computed {
+                    Ok(Ok(Some(atlas))) => {
+                        let atlas = Arc::new(atlas);
+                        lock(&self.inner.targeted).put(key, atlas.clone());
+                        atlas
+                    }
+                    Ok(Ok(None)) => return Ok(None),
+                    Ok(Err(AtlasError::Cancelled)) => return Ok(Some(self.stopped(job))),
+                    Ok(Err(e)) => {
+                        tracing::info!(job = %job.id, error = %e, "targeted atlas failed; computing the whole atlas");
+                        return Ok(None);
+                    }
+                    Err(join) => {
+                        tracing::error!(job = %job.id, error = %join, "targeted atlas panicked; computing the whole atlas");
+                        return Ok(None);
+                    }
+                }
+            }
+        };
+        if job.cancel.is_cancelled() {
+            return Ok(Some(Outcome::Cancelled));
+        }
+        // Its branches are not the stored atlas's: the orbits are stored
+        // without a branch.
+        let outcome = self.solve(job, atlas, gait, speed, false).await?;
+        self.atlas_in_background(&job.model_id, model, max_speed);
+        Ok(Some(outcome))
+    }
+
+    /// Computes and stores the model's whole atlas in the background (for
+    /// `GET /v1/models/{id}` and the requests that need it), unless one
+    /// is ready, failed, or already waiting or computing. At most
+    /// [`BACKGROUND_ATLASES`] wait at once (others are left to the next
+    /// request that needs them); one computes at a time, on its own slot
+    /// so that no job waits behind it; each stops at shutdown and at the
+    /// job time limit.
+    pub(super) fn atlas_in_background(&self, model_id: &str, model: Model, max_speed: f64) {
+        if self.inner.shutdown.is_cancelled() {
+            return;
+        }
+        {
+            let mut waiting = lock(&self.inner.background);
+            if waiting.len() >= BACKGROUND_ATLASES || !waiting.insert(model_id.to_string()) {
+                return;
+            }
+        }
+        let this = self.clone();
+        let model_id = model_id.to_string();
+        self.inner.tracker.spawn(async move {
+            if let Err(e) = this.background_atlas(&model_id, model, max_speed).await {
+                tracing::warn!(model = %model_id, error = %e, "background atlas not stored");
+            }
+            lock(&this.inner.background).remove(&model_id);
+        });
+    }
+
+    async fn background_atlas(&self, model_id: &str, model: Model, max_speed: f64) -> Result<(), StoreError> {
+        let shutdown = self.inner.shutdown.clone();
+        let slot = tokio::select! {
+            p = self.inner.background_permits.clone().acquire_owned() => p.ok(),
+            _ = shutdown.cancelled() => None,
+        };
+        let Some(_slot) = slot else {
+            return Ok(());
+        };
+        let model_lock = self.model_lock(model_id);
+        let result = async {
+            let _guard = tokio::select! {
+                g = model_lock.lock() => g,
+                _ = shutdown.cancelled() => return Ok(()),
+            };
+            if let Some(atlas) = self.ready_atlas(model_id).await? {
+                if atlas.covers(max_speed) {
+                    return Ok(());
+                }
+            }
+            if self.atlas_failure(model_id).await?.is_some() {
+                return Ok(());
+            }
+            let deadline = CancellationToken::new();
+            let timer = {
+                let (deadline, limit) = (deadline.clone(), self.inner.config.time_limit);
+                tokio::spawn(async move {
+                    tokio::time::sleep(limit).await;
+                    deadline.cancel();
+                })
+            };
+            let observer = BackgroundObserver {
+                shutdown: shutdown.clone(),
+                deadline,
+            };
+            let run = self.compute_atlas(model_id, model, max_speed, observer).await;
+            timer.abort();
+            if let AtlasRun::Ready(atlas) = run? {
+                tracing::info!(model = %model_id, branches = atlas.branches.len(), "background atlas stored");
+            }
+            Ok(())
+        }
+        .await;
+        self.release_model_lock(model_id, model_lock);
+        result
+    }
+}
+
+/// How near (largest difference of the 22 numbers) an orbit the whole
+/// atlas solves must be to a cached answer to name its branch
+/// ([`Jobs::links_to`]): both are corrected to 1e-9 residual, so the
+/// same orbit agrees far closer; another orbit of the gait at the speed
+/// is far further.
+const LINK_TOLERANCE: f64 = 1e-6;
+
+/// Most cached answers of a model linked to a new atlas's branches
+/// ([`Jobs::links_to`]): each costs a correction.
+const MOST_LINKED: usize = 256;
+
+/// How a computation of a whole atlas ended.
+enum AtlasRun {
+    Ready(Arc<Atlas>),
+    /// Its observer asked it to stop (cancel, shutdown or time limit).
+    Stopped,
+    Failed(AtlasError),
+    Panicked,
+}
+
+/// The observer of a background atlas: no one reads its progress; it
+/// stops at shutdown or at the time limit.
+struct BackgroundObserver {
+    shutdown: CancellationToken,
+    deadline: CancellationToken,
+}
+
+impl Observer for BackgroundObserver {
+    fn progress(&self, _: &Progress) {}
+    fn cancelled(&self) -> bool {
+        self.shutdown.is_cancelled() || self.deadline.is_cancelled()
     }
 }

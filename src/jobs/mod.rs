@@ -17,7 +17,7 @@
 //! resume, shutdown); `engine` the computation behind a job, `runner` how
 //! a job runs and ends, `cache` where its atlas comes from.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -27,7 +27,7 @@ use tokio_util::task::TaskTracker;
 
 use crate::store::{JobRow, Store, StoreError};
 use gaitd_core::atlas::{Atlas, AtlasError, AtlasOptions, Solution, SolveError};
-use gaitd_core::gait::Gait;
+use gaitd_core::gait::{Gait, Subspace};
 use gaitd_core::locus::{Locus, LocusError, LocusRequest};
 use gaitd_core::model::{Model, ModelParams};
 use gaitd_core::observe::{Observer, Progress};
@@ -284,12 +284,24 @@ struct Inner {
     atlas_locks: Mutex<HashMap<String, Arc<tokio::sync::Mutex<()>>>>,
     /// The most recently used atlases (least recently used evicted).
     atlases: Mutex<lru::LruCache<String, Arc<Atlas>>>,
+    /// The most recently used targeted atlases, by model and scope: they
+    /// answer the gaits of their scope until the whole atlas is ready.
+    targeted: Mutex<lru::LruCache<(String, Subspace), Arc<Atlas>>>,
+    /// The models whose whole atlas waits or computes in the background.
+    background: Mutex<HashSet<String>>,
+    /// The one slot of background atlases.
+    background_permits: Arc<Semaphore>,
     shutdown: CancellationToken,
     tracker: TaskTracker,
 }
 
-/// How many atlases are kept in memory.
+/// How many atlases are kept in memory (whole ones, and targeted ones
+/// apart).
 const ATLAS_CACHE: usize = 8;
+
+/// Most whole atlases waiting or computing in the background at once
+/// ([`Jobs::atlas_in_background`]).
+pub const BACKGROUND_ATLASES: usize = 16;
 
 /// The job runner; cheap to clone.
 #[derive(Clone)]
@@ -321,6 +333,11 @@ impl Jobs {
             atlases: Mutex::new(lru::LruCache::new(
                 std::num::NonZeroUsize::new(ATLAS_CACHE).unwrap_or(std::num::NonZeroUsize::MIN),
             )),
+            targeted: Mutex::new(lru::LruCache::new(
+                std::num::NonZeroUsize::new(ATLAS_CACHE).unwrap_or(std::num::NonZeroUsize::MIN),
+            )),
+            background: Mutex::new(HashSet::new()),
+            background_permits: Arc::new(Semaphore::new(1)),
             shutdown: CancellationToken::new(),
             tracker: TaskTracker::new(),
         };

@@ -147,6 +147,14 @@ impl Jobs {
                 return Ok(Outcome::Succeeded(row.id));
             }
         }
+        if let Work::Gait { gait, speed } = job.work {
+            // The gait's subspace first, the whole atlas after.
+            if let Some(scope) = gaitd_core::scope_of(gait) {
+                if let Some(outcome) = self.answer_targeted(job, model, gait, speed, scope).await? {
+                    return Ok(outcome);
+                }
+            }
+        }
         let atlas = match self.atlas_for(job, model).await? {
             Ok(a) => a,
             Err(outcome) => return Ok(outcome),
@@ -155,18 +163,21 @@ impl Jobs {
             return Ok(Outcome::Cancelled);
         }
         match &job.work {
-            Work::Gait { gait, speed } => self.solve(job, atlas, *gait, *speed).await,
+            Work::Gait { gait, speed } => self.solve(job, atlas, *gait, *speed, true).await,
             Work::Locus { locus } => self.follow(job, model, atlas, locus).await,
         }
     }
 
-    /// The orbit of `gait` at `speed` on the atlas, stored.
+    /// The orbit of `gait` at `speed` on the atlas, stored; linked to the
+    /// stored atlas's branch it was solved on if `linked` (the atlas is
+    /// the model's stored one).
     pub(super) async fn solve(
         &self,
         job: &Arc<JobState>,
         atlas: Arc<Atlas>,
         gait: Gait,
         speed: f64,
+        linked: bool,
     ) -> Result<Outcome, StoreError> {
         job.set_current(format!("solving {gait} at speed {speed}"));
         let engine = self.inner.engine.clone();
@@ -175,7 +186,10 @@ impl Jobs {
         metrics::histogram!(metric::SOLVE_SECONDS).record(start.elapsed().as_secs_f64());
         match solved {
             Ok(Ok(solutions)) => {
-                let orbits: Vec<(usize, _)> = solutions.into_iter().map(|s| (s.branch, s.orbit)).collect();
+                let orbits: Vec<(Option<usize>, _)> = solutions
+                    .into_iter()
+                    .map(|s| (linked.then_some(s.branch), s.orbit))
+                    .collect();
                 let ids = self.inner.store.insert_solved(&job.model_id, speed, &orbits).await?;
                 metrics::gauge!(metric::ORBITS_CACHED).set(self.inner.store.count_orbits().await? as f64);
                 match ids.first() {

@@ -114,7 +114,10 @@ impl TryFrom<BifurcationRecord> for BifurcationRow {
 impl Store {
     /// Writes an atlas (all its branches, orbits and bifurcations, replacing
     /// any earlier one) and marks the model ready, in one transaction.
-    pub async fn write_atlas(&self, model_id: &str, atlas: &Atlas) -> Result<(), StoreError> {
+    /// Cached answers keep their rows; each `(orbit id, branch index)` of
+    /// `links` links one to the new atlas's branch it lies on (the others
+    /// are left without a branch).
+    pub async fn write_atlas(&self, model_id: &str, atlas: &Atlas, links: &[(i64, usize)]) -> Result<(), StoreError> {
         // A targeted atlas holds only the gaits of its scope: it is no
         // answer to "which gaits does this model have".
         if let Some(scope) = atlas.scope {
@@ -176,6 +179,18 @@ impl Store {
             .bind(subspace_text(b.into))
             .bind(to_json(&b.daughters))
             .bind(f64s_to_blob(b.orbit.0.iter().copied()))
+            .execute(&mut *tx)
+            .await?;
+        }
+        for &(id, index) in links {
+            sqlx::query(
+                "UPDATE orbits SET branch_id = (SELECT id FROM branches WHERE model_id = ? AND idx = ?) \
+                 WHERE id = ? AND model_id = ? AND solved = 1",
+            )
+            .bind(model_id)
+            .bind(index as i64)
+            .bind(id)
+            .bind(model_id)
             .execute(&mut *tx)
             .await?;
         }

@@ -139,14 +139,15 @@ impl Store {
     }
 
     /// Caches the answer to a request (every orbit of the gait at the
-    /// speed, each with the index of the atlas branch it was corrected
-    /// from, first the one to lead with), keeping an earlier answer to the
+    /// speed, each with the index of the stored atlas's branch it was
+    /// corrected from, or `None` when it was solved on an atlas that is
+    /// not stored (a targeted one); first the one to lead with), keeping an earlier answer to the
     /// same request, and returns the ids of the cached rows in rank order.
     pub async fn insert_solved(
         &self,
         model_id: &str,
         request_speed: f64,
-        orbits: &[(usize, BranchOrbit)],
+        orbits: &[(Option<usize>, BranchOrbit)],
     ) -> Result<Vec<i64>, StoreError> {
         let Some((_, first)) = orbits.first() else {
             return Ok(Vec::new());
@@ -157,7 +158,10 @@ impl Store {
         }
         let mut branch_ids = Vec::with_capacity(orbits.len());
         for (index, _) in orbits {
-            branch_ids.push(self.branch_id(model_id, *index).await?);
+            branch_ids.push(match index {
+                Some(index) => self.branch_id(model_id, *index).await?,
+                None => None,
+            });
         }
         let mut tx = self.pool.begin().await?;
         let mut ids = Vec::with_capacity(orbits.len());
@@ -177,6 +181,14 @@ impl Store {
         }
         tx.commit().await?;
         Ok(ids)
+    }
+
+    /// Every cached answer of a model (of this atlas version), oldest
+    /// first: the orbits a new atlas links to its branches
+    /// ([`Store::write_atlas`]).
+    pub async fn solved_of_model(&self, model_id: &str) -> Result<Vec<OrbitRow>, StoreError> {
+        let sql = format!("{ORBIT_SELECT} WHERE model_id = ? AND solved = 1 AND atlas_version = ? ORDER BY id");
+        fetch_orbits(sqlx::query_as(&sql).bind(model_id).bind(ATLAS_VERSION), &self.pool).await
     }
 
     pub async fn orbit(&self, id: i64) -> Result<Option<OrbitRow>, StoreError> {

@@ -69,7 +69,7 @@ async fn a_solved_orbit_is_cached_stored_and_served() {
 
     // Its branch, the model, the atlas lists.
     let branch: Value = server
-        .get(orbit["links"]["branch"].as_str().unwrap())
+        .get(details["links"]["branch"].as_str().unwrap())
         .await
         .json()
         .await
@@ -241,6 +241,13 @@ async fn real_atlas_bounding_at_speed_5_is_solved_cached_and_kept_across_restart
         assert!((f(&o["speed"]) - 5.0).abs() <= 1e-9);
     }
 
+    // The answer came from the atlas of the bounding subspace; the
+    // whole atlas follows in the background and, once stored, names the
+    // branch the orbit lies on.
+    assert!(orbit["branch_id"].is_null(), "answered before the whole atlas: {orbit}");
+    let model_id = orbit["model_id"].as_str().unwrap().to_string();
+    let model = wait_for_atlas(&server, &model_id).await;
+    assert_eq!(model["atlas"]["status"], "ready");
     // The orbit's details and its branch.
     let details: Value = server
         .get(orbit["links"]["self"].as_str().unwrap())
@@ -252,7 +259,7 @@ async fn real_atlas_bounding_at_speed_5_is_solved_cached_and_kept_across_restart
     assert!(!details["multipliers"].as_array().unwrap().is_empty());
     assert_eq!(details["timing"]["legs"].as_array().unwrap().len(), 4);
     let branch: Value = server
-        .get(orbit["links"]["branch"].as_str().unwrap())
+        .get(details["links"]["branch"].as_str().unwrap())
         .await
         .json()
         .await
@@ -264,14 +271,6 @@ async fn real_atlas_bounding_at_speed_5_is_solved_cached_and_kept_across_restart
     }
 
     // The model's atlas.
-    let model_id = orbit["model_id"].as_str().unwrap().to_string();
-    let model: Value = server
-        .get(&format!("/v1/models/{model_id}"))
-        .await
-        .json()
-        .await
-        .unwrap();
-    assert_eq!(model["atlas"]["status"], "ready");
     // Which gait at which speeds: BG where it was just solved, and every
     // gait of the reference atlas.
     let gait_intervals = model["atlas"]["gaits"].clone();
@@ -387,14 +386,10 @@ async fn real_atlas_an_off_centre_model_never_seen_is_answered_by_homotopy() {
         .await
         .unwrap();
     assert!(check["max_abs_residual"].as_f64().unwrap() <= 1e-9, "{check}");
-    // The model says where its atlas came from, sample by sample.
+    // The model says where its atlas came from, sample by sample (once
+    // the whole atlas, computed after the answer, is stored).
     let model_id = orbit["model_id"].as_str().unwrap().to_string();
-    let model: Value = server
-        .get(&format!("/v1/models/{model_id}"))
-        .await
-        .json()
-        .await
-        .unwrap();
+    let model = wait_for_atlas(&server, &model_id).await;
     assert_eq!(model["atlas"]["homotopy_from"]["com_from_hind_hip"], 0.5, "{model}");
     let samples = model["atlas"]["homotopy_samples"].as_array().unwrap();
     assert!(samples.iter().any(|s| s["outcome"] == "arrived"), "{samples:?}");
@@ -450,7 +445,10 @@ async fn real_atlas_an_absent_gait_is_422_naming_its_intervals() {
     assert_eq!(status_of(&job), "failed", "{job}");
     assert_eq!(job["error"]["status"], 422);
     assert_eq!(job["error"]["type"], "/problems/gait-absent");
-    // With the atlas known, the answer is immediate.
+    // The verdict came from the atlas of the gait's subspace; the whole
+    // atlas follows in the background, and with it known the answer is
+    // immediate.
+    wait_for_atlas(&server, job["model_id"].as_str().unwrap()).await;
     let p = problem(server.post("/v1/gaits", &body).await, StatusCode::UNPROCESSABLE_ENTITY).await;
     assert_eq!(p["field"], "speed");
     let intervals = p["intervals"].as_array().unwrap();
@@ -555,5 +553,92 @@ async fn real_atlas_bounding_at_speed_12_is_answered_past_the_default_window() {
     assert_eq!(orbit["gait"], "BG");
     assert!((orbit["speed"].as_f64().unwrap() - 12.0).abs() < 1e-9, "{orbit}");
     assert!(orbit["max_abs_residual"].as_f64().unwrap() <= 1e-9);
+    server.stop().await;
+}
+
+/// The real core, but its whole atlas waits until the test opens the
+/// gate (the atlas of a gait's subspace does not).
+#[derive(Default)]
+struct HeldWholeAtlas {
+    core: CoreEngine,
+    open: AtomicBool,
+    whole: AtomicUsize,
+}
+
+impl Engine for HeldWholeAtlas {
+    fn atlas(&self, model: &Model, max_speed: f64, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+        self.whole.fetch_add(1, Ordering::SeqCst);
+        while !self.open.load(Ordering::SeqCst) {
+            if observer.cancelled() {
+                return Err(AtlasError::Cancelled);
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        self.core.atlas(model, max_speed, observer)
+    }
+
+    fn targeted(
+        &self,
+        model: &Model,
+        max_speed: f64,
+        scope: gaitd_core::gait::Subspace,
+        observer: &dyn Observer,
+    ) -> Result<Option<Atlas>, AtlasError> {
+        self.core.targeted(model, max_speed, scope, observer)
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_atlas_the_first_answer_does_not_wait_for_the_whole_atlas() {
+    let (_dir, db) = temp_db();
+    let engine = Arc::new(HeldWholeAtlas::default());
+    let server = Server::start(&db, engine.clone()).await;
+    // An off-centre model never seen: answered from the atlas of the
+    // bounding subspace (seeded from its centred model), while the whole
+    // atlas is held.
+    let body = json!({"model": {"lb": 0.45}, "gait": "BG", "speed": 4.0});
+    let orbit = solve(&server, &body).await;
+    assert_eq!(orbit["gait"], "BG");
+    assert!((f(&orbit["speed"]) - 4.0).abs() <= 1e-9);
+    assert!(f(&orbit["max_abs_residual"]) <= 1e-9, "{orbit}");
+    assert!(orbit["branch_id"].is_null(), "{orbit}");
+    let model_id = orbit["model_id"].as_str().unwrap().to_string();
+    let model: Value = server
+        .get(&format!("/v1/models/{model_id}"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(model["atlas"]["status"], "none", "{model}");
+    // Another speed of the same gait is answered from the same targeted
+    // atlas, with the whole one still held.
+    let other = solve(&server, &json!({"model": {"lb": 0.45}, "gait": "BG", "speed": 3.5})).await;
+    assert!((f(&other["speed"]) - 3.5).abs() <= 1e-9);
+    // The whole atlas was started once, in the background.
+    let started = Instant::now();
+    while engine.whole.load(Ordering::SeqCst) == 0 {
+        assert!(started.elapsed() < Duration::from_secs(60), "no background atlas");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    engine.open.store(true, Ordering::SeqCst);
+    let model = wait_for_atlas(&server, &model_id).await;
+    assert_eq!(model["atlas"]["status"], "ready", "{model}");
+    assert_eq!(engine.whole.load(Ordering::SeqCst), 1);
+    // The whole atlas finds the same orbits (to 1e-6 in every number, or
+    // it would not link them) and names their branches; the cached rows
+    // and ids stay.
+    for answer in [&orbit, &other] {
+        let details: Value = server
+            .get(answer["links"]["self"].as_str().unwrap())
+            .await
+            .json()
+            .await
+            .unwrap();
+        assert_eq!(details["id"], answer["id"]);
+        assert_eq!(orbit_vector(&details), orbit_vector(answer));
+        assert!(details["branch_id"].is_i64(), "not linked: {details}");
+    }
+    let again = solve(&server, &body).await;
+    assert_eq!(again["id"], orbit["id"]);
     server.stop().await;
 }

@@ -492,6 +492,29 @@ pub async fn solve(server: &Server, body: &Value) -> Value {
     r.json().await.unwrap()
 }
 
+/// Waits until the model's whole atlas is stored (a gait is answered
+/// from its subspace's atlas first, the whole atlas follows in the
+/// background) and returns the model's document.
+pub async fn wait_for_atlas(server: &Server, model_id: &str) -> Value {
+    let started = Instant::now();
+    loop {
+        let model: Value = server
+            .get(&format!("/v1/models/{model_id}"))
+            .await
+            .json()
+            .await
+            .unwrap();
+        if model["atlas"]["status"] != "none" {
+            return model;
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(600),
+            "the atlas of {model_id} is not ready: {model}"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
 pub fn orbit_vector(orbit: &Value) -> Vec<f64> {
     orbit["orbit"]
         .as_array()
@@ -622,7 +645,10 @@ pub async fn store_the_reference_orbit(db: &Path) -> i64 {
     let params = gaitd_core::model::ModelParams::default();
     let id = store.upsert_model(&params).await.unwrap();
     let orbit = reference_orbit(&params.build().unwrap());
-    store.insert_solved(&id, PF_ORBIT[0], &[(0, orbit)]).await.unwrap();
+    store
+        .insert_solved(&id, PF_ORBIT[0], &[(Some(0), orbit)])
+        .await
+        .unwrap();
     let rows = store
         .solved_orbits(&id, gaitd_core::gait::Gait::PF, PF_ORBIT[0])
         .await

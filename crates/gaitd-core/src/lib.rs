@@ -45,6 +45,6 @@ pub use atlas::{Atlas, AtlasError, AtlasOptions, BranchOrbit, Solution, SolveErr
 pub use front::{scope_of, solve, speed_window, Error};
 pub use gait::Gait;
 pub use model::{Model, ModelParams, ParameterError};
-pub use observe::{Observer, Progress, Silent};
+pub use observe::{Observer, Progress, Silent, Stage};
 pub use orbit::OrbitVector;
 pub use robot::{Robot, Scaling};

@@ -58,7 +58,7 @@ impl Observer for Silent {}
 /// each message; cancellation is the whole's. Stages laid end to end keep
 /// the whole's progress from running backwards (an atlas seeded by
 /// homotopy computes another model's atlas first).
-pub(crate) struct Stage<'a> {
+pub struct Stage<'a> {
     /// The observer of the whole computation: it receives the mapped progress and answers
     /// [`Observer::cancelled`] for the stage.
     pub whole: &'a dyn Observer,

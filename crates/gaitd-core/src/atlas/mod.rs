@@ -332,6 +332,30 @@ impl Atlas {
     pub fn covers(&self, max_speed: f64) -> bool {
         self.window.1 >= max_speed
     }
+
+    /// Whether this atlas can seed the atlas of a model with parameters
+    /// `params` over `options` ([`compute_from`]): it must be the atlas of
+    /// [`centred`]`(params)`, over at least the window of `options`, and
+    /// whole or of a scope that holds `options.scope`. The error says
+    /// which condition fails.
+    pub fn can_seed(&self, params: &ModelParams, options: &AtlasOptions) -> Result<(), &'static str> {
+        if self.model.params != centred(params) {
+            return Err("it is not the atlas of the model's centred model");
+        }
+        if self.window.0 > options.min_speed || self.window.1 < options.max_speed {
+            return Err("its speed window does not cover the requested one");
+        }
+        let holds = match (self.scope, options.scope) {
+            (None, _) => true,
+            (Some(_), None) => false,
+            (Some(a), Some(wanted)) => a.contains(wanted),
+        };
+        if holds {
+            Ok(())
+        } else {
+            Err("its scope does not hold the requested one")
+        }
+    }
 }
 
 /// An atlas's model as the JSON of its parameters, built (and so
@@ -541,10 +565,8 @@ pub fn centred(params: &ModelParams) -> ModelParams {
 /// The atlas of `model` seeded from `anchor`, the atlas of its centred
 /// model computed by the caller (for one kept from an earlier request):
 /// each branch of `anchor` is sampled and carried to `model` by homotopy.
-/// A model with an in-place hop ignores `anchor`. `anchor` must be the
-/// atlas of [`centred`]`(model)`, over at least the window of `options`
-/// and whole or of a scope that holds `options.scope`
-/// ([`AtlasError::Anchor`] otherwise).
+/// A model with an in-place hop ignores `anchor`. `anchor` must be able
+/// to seed it ([`Atlas::can_seed`]; [`AtlasError::Anchor`] otherwise).
 pub fn compute_from(
     model: &Model,
     options: &AtlasOptions,
@@ -555,20 +577,7 @@ pub fn compute_from(
     if crate::seed::has_vertical_hop(model) {
         return build(model, options, observer, None);
     }
-    if anchor.model.params != centred(&model.params) {
-        return Err(AtlasError::Anchor("it is not the atlas of the model's centred model"));
-    }
-    if anchor.window.0 > options.min_speed || anchor.window.1 < options.max_speed {
-        return Err(AtlasError::Anchor("its speed window does not cover the requested one"));
-    }
-    let holds = match (anchor.scope, options.scope) {
-        (None, _) => true,
-        (Some(_), None) => false,
-        (Some(a), Some(wanted)) => a.contains(wanted),
-    };
-    if !holds {
-        return Err(AtlasError::Anchor("its scope does not hold the requested one"));
-    }
+    anchor.can_seed(&model.params, options).map_err(AtlasError::Anchor)?;
     build(model, options, observer, Some(anchor))
 }
 
