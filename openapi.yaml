@@ -208,7 +208,13 @@ paths:
                         minItems: 1
                         items: { $ref: "#/components/schemas/Orbit" }
         "202":
-          description: A job computes the orbit; poll the `Location`.
+          description: |
+            A job computes the orbit; poll the `Location`. On a model
+            without an atlas it answers from the atlas of the gait's
+            subspace (cheaper, same orbits); the model's whole atlas
+            follows in the background (the model shows `computing`),
+            and once stored it links the answer to its branch
+            (`branch_id`, until then null).
           headers:
             Location:
               description: |

@@ -499,9 +499,11 @@ impl Jobs {
         }
     }
 
-    /// Whether a job is computing this model's atlas or waiting to.
+    /// Whether a job is computing this model's atlas or waiting to, or its
+    /// whole atlas is computing or waiting in the background.
     pub fn model_busy(&self, model_id: &str) -> bool {
         lock(&self.inner.active).values().any(|j| j.model_id == model_id)
+            || lock(&self.inner.background).contains(model_id)
     }
 
     /// Jobs queued or running now, and the bound.

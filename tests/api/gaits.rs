@@ -609,7 +609,7 @@ async fn real_atlas_the_first_answer_does_not_wait_for_the_whole_atlas() {
         .json()
         .await
         .unwrap();
-    assert_eq!(model["atlas"]["status"], "none", "{model}");
+    assert_eq!(model["atlas"]["status"], "computing", "the whole atlas waits: {model}");
     // Another speed of the same gait is answered from the same targeted
     // atlas, with the whole one still held.
     let other = solve(&server, &json!({"model": {"lb": 0.45}, "gait": "BG", "speed": 3.5})).await;

@@ -504,7 +504,7 @@ pub async fn wait_for_atlas(server: &Server, model_id: &str) -> Value {
             .json()
             .await
             .unwrap();
-        if model["atlas"]["status"] != "none" {
+        if model["atlas"]["status"] != "none" && model["atlas"]["status"] != "computing" {
             return model;
         }
         assert!(
