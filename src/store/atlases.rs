@@ -144,10 +144,13 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         for branch in &atlas.branches {
-            let branch_id: i64 = sqlx::query_scalar(
-                "INSERT INTO branches (model_id, idx, gait, gaits, subspace, parent_idx, from_bifurcation, mirror_of_idx, \
-                 permutation, speed_min, speed_max, stop_reason) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            let branch_id = next_id(&mut tx, IdSequence::Branches).await?;
+            sqlx::query(
+                "INSERT INTO branches (id, model_id, idx, gait, gaits, subspace, parent_idx, from_bifurcation, \
+                 mirror_of_idx, permutation, speed_min, speed_max, stop_reason) \
+                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
             )
+            .bind(branch_id)
             .bind(model_id)
             .bind(branch.id as i64)
             .bind(branch.gait.name())
@@ -160,7 +163,7 @@ impl Store {
             .bind(branch.speed_min)
             .bind(branch.speed_max)
             .bind(to_json(&branch.stop_reason))
-            .fetch_one(&mut *tx)
+            .execute(&mut *tx)
             .await?;
             for (seq, orbit) in branch.orbits.iter().enumerate() {
                 insert_orbit(&mut tx, model_id, Some(branch_id), Some(seq as i64), None, 0, orbit).await?;

@@ -75,6 +75,31 @@ pub struct Store {
 
 const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 
+/// A table whose ids are public and never handed out twice.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum IdSequence {
+    Orbits,
+    Branches,
+}
+
+/// The next id of `sequence`, never one handed out before (even if its
+/// row was deleted since): the `id_sequences` table keeps the last one.
+pub(super) async fn next_id(
+    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
+    sequence: IdSequence,
+) -> Result<i64, StoreError> {
+    let name = match sequence {
+        IdSequence::Orbits => "orbits",
+        IdSequence::Branches => "branches",
+    };
+    Ok(
+        sqlx::query_scalar("UPDATE id_sequences SET last = last + 1 WHERE name = ? RETURNING last")
+            .bind(name)
+            .fetch_one(&mut **tx)
+            .await?,
+    )
+}
+
 impl Store {
     /// Opens (creating it if missing) the SQLite file at `path`, in WAL
     /// mode with foreign keys on, and applies the migrations.
@@ -305,6 +330,64 @@ mod tests {
         let listed: Vec<i64> = store.loci(&model).await.unwrap().iter().map(|l| l.id).collect();
         assert_eq!(listed, [first, other]);
         assert!(store.locus_by_id("0000000000000000", first).await.unwrap().is_none());
+        store.close().await;
+    }
+
+    /// A wider atlas replacing a model's atlas deletes its branches and
+    /// orbits; their ids are never handed out again (a client may keep an
+    /// orbit's trajectory under its URL), and the cached answer keeps its
+    /// id and is linked to the new atlas's branch.
+    #[tokio::test]
+    async fn public_ids_are_never_handed_out_twice() {
+        use gaitd_core::atlas::{compute, AtlasOptions};
+        use gaitd_core::observe::Silent;
+
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("t.db")).await.unwrap();
+        let params = ModelParams::default();
+        let model = store.upsert_model(&params).await.unwrap();
+        let atlas = compute(&params.build().unwrap(), &AtlasOptions::default(), &Silent).unwrap();
+        let ids = |table: &'static str| {
+            let pool = store.pool.clone();
+            async move {
+                sqlx::query_scalar::<_, i64>(&format!("SELECT id FROM {table} ORDER BY id"))
+                    .fetch_all(&pool)
+                    .await
+                    .unwrap()
+            }
+        };
+        store.write_atlas(&model, &atlas, &[]).await.unwrap();
+        let (orbits, branches) = (ids("orbits").await, ids("branches").await);
+        assert!(orbits.len() > 100 && !branches.is_empty());
+        // The same atlas again: every row is replaced, none keeps an id of
+        // before (SQLite alone would start again after the largest id
+        // left, here none).
+        store.write_atlas(&model, &atlas, &[]).await.unwrap();
+        let (new_orbits, new_branches) = (ids("orbits").await, ids("branches").await);
+        assert_eq!(new_orbits.len(), orbits.len());
+        assert!(new_orbits[0] > *orbits.last().unwrap(), "an orbit id came back");
+        assert!(new_branches[0] > *branches.last().unwrap(), "a branch id came back");
+        for &old in &orbits {
+            assert!(store.orbit(old).await.unwrap().is_none(), "orbit {old} came back");
+        }
+        // A cached answer keeps its id through a new atlas and is linked
+        // to its branch.
+        let solution = atlas.solve(Gait::BG, 5.0).unwrap();
+        let solved = store
+            .insert_solved(&model, 5.0, &[(Some(solution.branch), solution.orbit.clone())])
+            .await
+            .unwrap()[0];
+        store
+            .write_atlas(&model, &atlas, &[(solved, solution.branch)])
+            .await
+            .unwrap();
+        let answer = store.orbit(solved).await.unwrap().unwrap();
+        assert_eq!(answer.orbit.orbit, solution.orbit.orbit);
+        assert_eq!(
+            answer.branch_id,
+            store.branch_id(&model, solution.branch).await.unwrap()
+        );
+        assert!(answer.branch_id.is_some());
         store.close().await;
     }
 }

@@ -31,11 +31,13 @@ pub(super) async fn insert_orbit(
     rank: i64,
     o: &BranchOrbit,
 ) -> Result<i64, StoreError> {
-    let id = sqlx::query_scalar(
-        "INSERT INTO orbits (model_id, branch_id, seq, solved, request_speed, gait, speed, dphi, period, mean_speed, \
-         stable, max_abs_residual, orbit, multipliers, rank, atlas_version) \
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+    let id = next_id(tx, IdSequence::Orbits).await?;
+    sqlx::query(
+        "INSERT INTO orbits (id, model_id, branch_id, seq, solved, request_speed, gait, speed, dphi, period, \
+         mean_speed, stable, max_abs_residual, orbit, multipliers, rank, atlas_version) \
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
     )
+    .bind(id)
     .bind(model_id)
     .bind(branch_id)
     .bind(seq)
@@ -52,7 +54,7 @@ pub(super) async fn insert_orbit(
     .bind(f64s_to_blob(o.multipliers.iter().flat_map(|m| *m)))
     .bind(rank)
     .bind(ATLAS_VERSION)
-    .fetch_one(&mut **tx)
+    .execute(&mut **tx)
     .await?;
     Ok(id)
 }
