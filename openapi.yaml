@@ -586,11 +586,38 @@ paths:
         schema: { type: number, default: 500, exclusiveMinimum: 0, maximum: 10000 }
       - name: strides
         in: query
-        description: Consecutive strides to sample.
+        description: Consecutive strides to sample (1 with `loop=true`).
         schema: { type: integer, default: 1, minimum: 1, maximum: 100 }
+      - name: grid
+        in: query
+        description: |
+          Where the samples lie, with D = strides * period and r = rate_hz
+          (both in the output time unit). `uniform`: n = floor(D r)
+          intervals of D / n (at least 1 / r, dividing D evenly), n + 1
+          samples at t_j = j D / n, both ends included (the last sample is
+          the integrated end of the last stride). `exact`: samples at
+          exactly t_k = k / r from the apex, for every k >= 0 with t_k < D
+          (the last one strictly before the end; a 500 Hz clock is
+          t = 0, 0.002, 0.004, ... s).
+        schema: { type: string, enum: [uniform, exact], default: uniform }
+      - name: loop
+        in: query
+        description: |
+          `true`: one stride without its endpoint, to be repeated. On the
+          uniform grid n = floor(T r) samples at t_j = j T / n, j < n, so
+          the spacing T / n holds across the seam too; on the exact grid
+          t_k = k / r < T, and the last sample is followed by the repeat of
+          the first after `wrap_interval` = T - t_last, in (0, 1 / r].
+          Needs `strides` 1 (or left out).
+        schema: { type: boolean, default: false }
       - name: format
         in: query
-        schema: { type: string, enum: [json, csv], default: json }
+        description: |
+          `json` (columns, rows, events and metadata), `csv` (the samples)
+          or `events.csv` (the events table alone: a header
+          `leg,kind,stride,time [unit],phase [1]`, then one touchdown or
+          liftoff per line, 8 a stride; not limited by the sample count).
+        schema: { type: string, enum: [json, csv, events.csv], default: json }
       - $ref: "#/components/parameters/MassKg"
       - $ref: "#/components/parameters/LegLengthM"
       - $ref: "#/components/parameters/Gravity"
@@ -604,12 +631,35 @@ paths:
     get:
       tags: [orbits]
       operationId: getTrajectory
-      summary: The orbit sampled in time (torso, legs, feet, ground forces).
+      summary: The orbit sampled in time (clock, torso, legs, feet, ground forces, accelerations, events).
       description: |
         Dimensionless unless `mass_kg` and `leg_length_m` are given; then
-        times are in s, lengths in m, speeds in m/s, angular rates in rad/s
-        and forces in N (`gravity` defaults to 9.81 m/s^2). Each column
-        names its unit. The length unit is `leg_length_m` divided by the
+        times are in s, lengths in m, speeds in m/s, accelerations in
+        m/s^2, angular rates in rad/s, angular accelerations in rad/s^2
+        and forces in N (`gravity` defaults to 9.81 m/s^2); dimensionless,
+        accelerations are in g and angular accelerations in rad/(l0/g).
+        Each column names its unit.
+
+        The columns, in this order (stable: new columns are only ever
+        appended), legs in the order BL, FL, BR, FR:
+        `t`; `x, y, phi, dx, dy, dphi`; per leg `alpha, dalpha, theta,
+        length, foot_x, foot_y, grf_x, grf_y, contact` (`alpha_BL`, ...);
+        `phase` (t / T - stride, in [0, 1)), `stride` (floor(t / T), from
+        0; the uniform grid's endpoint t = strides T is stride `strides`
+        at phase 0); `ddx, ddy, ddphi`; per leg `dtheta, ddalpha, ddtheta,
+        dlength, ddlength, foot_dx, foot_dy`. Accelerations are the
+        model's equations of motion at the sampled state, not finite
+        differences: the torso's from the stance forces, the legs' from
+        the fixed-foot (stance) or swing equations; `dtheta = dalpha +
+        dphi`, `ddtheta = ddalpha + ddphi`; the leg length rates are 0 in
+        flight (the leg keeps its rest length), the foot velocities 0 in
+        stance (the foot is fixed) and `hip velocity + l dtheta (cos theta,
+        sin theta)` in flight.
+
+        The events table (`events` in JSON, or `format=events.csv`) lists
+        each leg's touchdown and liftoff in every sampled stride, in time
+        order: the orbit's event times wrapped into the stride, as
+        `phase` and as `time = (stride + phase) T` in the unit of `t`. The length unit is `leg_length_m` divided by the
         model's `leg_length` (for a robot: its torso length). The
         `trajectory` link of a robot's orbit has the robot's scaling filled
         in; add `rate_hz`, `strides` and `format` to it.
@@ -645,7 +695,7 @@ paths:
             text/csv:
               schema:
                 type: string
-                description: A header line `name [unit],...`, then one line per sample.
+                description: "`format=csv`: a header line `name [unit],...`, then one line per sample. `format=events.csv`: a header line `leg,kind,stride,time [unit],phase [1]`, then one line per event."
         "304":
           description: The client's copy (its `If-None-Match`) is this trajectory; no body.
           headers:
@@ -1149,7 +1199,7 @@ components:
             result: { type: string, description: "The orbit (with the scaling, if any) or the locus, once the job succeeded." }
     Orbit:
       type: object
-      required: [id, model_id, gait, speed, mean_speed, dphi, period, stable, max_abs_residual, orbit, layout, links]
+      required: [id, model_id, gait, speed, mean_speed, dphi, period, stable, spectral_radius, max_abs_residual, orbit, layout, links]
       properties:
         id: { type: integer }
         model_id: { type: string }
@@ -1159,8 +1209,8 @@ components:
         mean_speed: { type: number, description: "Mean forward speed x(T)/T." }
         dphi: { type: number, description: Apex pitch rate. }
         period: { type: number }
-        stable: { type: boolean }
-        spectral_radius: { type: [number, "null"], description: "Largest modulus of the non-trivial Floquet multipliers (smaller is more stable)." }
+        stable: { type: boolean, description: "Whether every non-trivial Floquet multiplier of the apex return map lies on or inside the unit circle (to 1e-6); false where they could not be computed." }
+        spectral_radius: { type: [number, "null"], description: "Largest modulus of the non-trivial Floquet multipliers (smaller is more stable; null where they could not be computed)." }
         footfalls:
           type: array
           description: "The legs in touchdown order from the apex, e.g. [BL, BR, FL, FR] (transverse gallop) or [BL, BR, FR, FL] (rotary); legs landing together in layout order."
@@ -1546,7 +1596,7 @@ components:
             self: { type: string }
     Trajectory:
       type: object
-      required: [columns, rows, rate_hz, sample_interval, strides, period, stride_displacement, scaled]
+      required: [columns, rows, rate_hz, sample_interval, strides, grid, loop, wrap_interval, period, stride_displacement, scaled, time_unit, events]
       properties:
         columns:
           type: array
@@ -1563,8 +1613,26 @@ components:
             type: array
             items: { type: number }
         rate_hz: { type: number }
-        sample_interval: { type: number }
+        sample_interval: { type: number, description: "Time between consecutive samples: D / n on the uniform grid, 1 / rate_hz on the exact one." }
         strides: { type: integer }
+        grid: { type: string, enum: [uniform, exact] }
+        loop: { type: boolean }
+        wrap_interval:
+          type: [number, "null"]
+          description: For a loop, the time from the last sample to the repeat of the first (sample_interval on the uniform grid, T - t_last on the exact one); null otherwise.
         period: { type: number }
         stride_displacement: { type: number }
         scaled: { type: boolean }
+        time_unit: { type: string, enum: [s, "sqrt(l0/g)"], description: "The unit of t, of the intervals, of period and of the events' times." }
+        events:
+          type: array
+          description: The touchdowns and liftoffs of the sampled strides, in time order (8 a stride).
+          items:
+            type: object
+            required: [leg, kind, stride, time, phase]
+            properties:
+              leg: { type: string, enum: [BL, FL, BR, FR] }
+              kind: { type: string, enum: [touchdown, liftoff] }
+              stride: { type: integer, minimum: 0 }
+              time: { type: number, description: "(stride + phase) T, in time_unit." }
+              phase: { type: number, minimum: 0, exclusiveMaximum: 1 }

@@ -1,7 +1,8 @@
-//! Orbits: `GET /v1/orbits/{id}` (the 22 numbers, gait, symmetries,
-//! Floquet multipliers, timing summary) and
-//! `GET /v1/orbits/{id}/trajectory` (sampled in time, JSON or CSV,
-//! dimensionless or in SI units).
+//! Orbits: `GET /v1/orbits/{id}` (the 22 numbers, gait, stability and
+//! spectral radius, symmetries, Floquet multipliers, timing summary) and
+//! `GET /v1/orbits/{id}/trajectory` (sampled in time on a uniform or an
+//! exact clock, optionally as a loop, JSON or CSV, with its events table,
+//! also alone as `format=events.csv`; dimensionless or in SI units).
 //!
 //! Both take a scaling (`mass_kg`, `leg_length_m`, `gravity`) in the query;
 //! with one, an orbit also gets its SI figures ([`scaled_orbit_body`]) and
@@ -27,7 +28,7 @@ use gaitd_core::gait::{Gait, Suspension, Symmetries};
 use gaitd_core::model::{Leg, Model, ModelParams};
 use gaitd_core::orbit::layout::{NAMES, ORBIT_DIM};
 use gaitd_core::robot::{Scaling, Units};
-use gaitd_core::trajectory::{self, GaitTiming, TrajectoryError};
+use gaitd_core::trajectory::{self, GaitTiming, Grid, Sampling, TrajectoryError};
 
 /// Most samples one trajectory response may hold (the core allows more;
 /// a response this size is already tens of megabytes of CSV).
@@ -241,6 +242,9 @@ fn trajectory_error(e: TrajectoryError) -> ApiError {
             value,
             allowed,
         } => ApiError::invalid(parameter, format!("= {value:?} is out of range"), allowed),
+        e @ TrajectoryError::LoopOfOneStride { .. } => {
+            ApiError::inconsistent("strides", e.to_string(), "1 (or left out) with loop=true")
+        }
         e @ TrajectoryError::TooManySamples { .. } => ApiError::inconsistent(
             "rate_hz",
             e.to_string(),
@@ -292,6 +296,12 @@ async fn show(
 struct TrajectoryQuery {
     rate_hz: Option<f64>,
     strides: Option<u64>,
+    /// `uniform` (default) or `exact`.
+    grid: Option<String>,
+    /// `true` or `false` (default): read here, so that a bad value names
+    /// the field.
+    #[serde(rename = "loop")]
+    looped: Option<String>,
     format: Option<String>,
     mass_kg: Option<f64>,
     leg_length_m: Option<f64>,
@@ -304,20 +314,39 @@ async fn trajectory(
     ApiQuery(query): ApiQuery<TrajectoryQuery>,
     headers: axum::http::HeaderMap,
 ) -> Result<Response, ApiError> {
-    let csv = match query.format.as_deref() {
-        None | Some("json") => false,
-        Some("csv") => true,
+    let format = match query.format.as_deref() {
+        None => Format::Json,
+        Some(name) => Format::from_name(name).ok_or_else(|| {
+            let names: Vec<&str> = Format::ALL.iter().map(|f| f.name()).collect();
+            ApiError::invalid("format", format!("`{name}` is not a format"), names.join(", "))
+        })?,
+    };
+    let grid = match query.grid.as_deref() {
+        None => Grid::Uniform,
+        Some(name) => Grid::from_name(name)
+            .ok_or_else(|| ApiError::invalid("grid", format!("`{name}` is not a grid"), "uniform or exact"))?,
+    };
+    let looped = match query.looped.as_deref() {
+        None | Some("false") => false,
+        Some("true") => true,
         Some(other) => {
             return Err(ApiError::invalid(
-                "format",
-                format!("`{other}` is not a format"),
-                "json or csv",
+                "loop",
+                format!("`{other}` is not a boolean"),
+                "true or false",
             ))
         }
     };
     let rate_hz = query.rate_hz.unwrap_or(500.0);
     trajectory::check_rate(rate_hz).map_err(trajectory_error)?;
     let strides = trajectory::check_strides(query.strides.unwrap_or(1)).map_err(trajectory_error)?;
+    let sampling = Sampling {
+        rate_hz,
+        strides,
+        grid,
+        looped,
+    };
+    sampling.check().map_err(trajectory_error)?;
     let scaling = ScalingQuery {
         mass_kg: query.mass_kg,
         leg_length_m: query.leg_length_m,
@@ -328,8 +357,10 @@ async fn trajectory(
         orbit_id: id,
         rate_hz,
         strides,
+        grid,
+        looped,
         scaling,
-        format: if csv { Format::Csv } else { Format::Json },
+        format,
     };
     // Rendered before: no store read, no evaluation slot.
     if let Some(cached) = state.trajectories.get(&request.key()) {
@@ -341,8 +372,13 @@ async fn trajectory(
     }
     let (row, model) = load(&state, id).await?;
     let time_unit = scaling.map(|s| s.units(&model).time).unwrap_or(1.0);
-    let samples = (row.orbit.period * time_unit * strides as f64 * rate_hz).floor() + 1.0;
-    if !samples.is_finite() || samples > MAX_SERVED_SAMPLES {
+    let duration = row.orbit.period * time_unit * strides as f64;
+    // The events table holds 8 rows a stride, whatever the rate.
+    let samples = match format {
+        Format::EventsCsv => 0,
+        _ => sampling.count(duration).map_err(trajectory_error)?,
+    };
+    if samples as f64 > MAX_SERVED_SAMPLES {
         return Err(ApiError::inconsistent(
             "rate_hz",
             format!(
@@ -358,8 +394,23 @@ async fn trajectory(
     if let Some(tag) = render::matching_tag(&headers, &etag) {
         return Ok(render::not_modified(tag).into_response());
     }
-    let format = request.format;
-    if samples <= MAX_CACHED_SAMPLES {
+    if format == Format::EventsCsv {
+        // Nothing to integrate: the orbit's own event times.
+        let rendered = state
+            .trajectories
+            .get_or_render(request.key(), || async {
+                let events =
+                    trajectory::events(&model, &orbit, &sampling, scaling.as_ref()).map_err(trajectory_error)?;
+                Ok::<_, ApiError>(Rendered {
+                    etag,
+                    format,
+                    body: render::events_csv(&events, scaling.is_some()).into(),
+                })
+            })
+            .await?;
+        return Ok(rendered.response().into_response());
+    }
+    if samples as f64 <= MAX_CACHED_SAMPLES {
         // Rendered whole on one evaluation slot, once however many ask at
         // the same time, then kept.
         let rendered = state
@@ -367,7 +418,7 @@ async fn trajectory(
             .get_or_render(request.key(), || async {
                 let body = state
                     .evaluate(move || {
-                        trajectory::Sampler::new(&model, &orbit, rate_hz, strides, scaling.as_ref())
+                        trajectory::Sampler::new(&model, &orbit, &sampling, scaling.as_ref())
                             .map(|sampler| render::render(&sampler, format))
                     })
                     .await?
@@ -387,7 +438,7 @@ async fn trajectory(
     // stride and one chunk, however large the trajectory and however slow
     // the client.
     let sampler = state
-        .evaluate(move || trajectory::Sampler::new(&model, &orbit, rate_hz, strides, scaling.as_ref()))
+        .evaluate(move || trajectory::Sampler::new(&model, &orbit, &sampling, scaling.as_ref()))
         .await?
         .map_err(trajectory_error)?;
     // Fused: the compression layer polls once more after the end.

@@ -27,8 +27,8 @@ use super::trajectory_render::{Rendered, TrajectoryKey};
 pub const DEFAULT_TRAJECTORY_CACHE_MB: u32 = 256;
 
 /// Largest trajectory (in samples) rendered whole and cached; larger ones
-/// are streamed. At 43 columns of about 20 bytes a sample, 10,000 samples
-/// are about 9 MB of CSV or JSON (500 Hz over 2 strides of the reference
+/// are streamed. At 76 columns of about 20 bytes a sample, 10,000 samples
+/// are about 15 MB of CSV or JSON (500 Hz over 2 strides of the reference
 /// orbits is 1,000 to 3,000 samples).
 pub const MAX_CACHED_SAMPLES: f64 = 10_000.0;
 
@@ -184,6 +184,8 @@ mod tests {
             orbit_id,
             rate_hz: 500.0,
             strides: 1,
+            grid: gaitd_core::trajectory::Grid::Uniform,
+            looped: false,
             scaling: None,
             format: Format::Csv,
         }

@@ -5,8 +5,9 @@
 //! response carries (`ETag`, `Cache-Control`).
 //!
 //! An orbit is immutable, so a trajectory is a function of the orbit's
-//! numbers, its model, the rate, the strides, the scaling, the format and
-//! [`RENDER_VERSION`]; the ETag is a hash of exactly those. With a
+//! numbers, its model, the rate, the strides, the grid, the loop flag, the
+//! scaling, the format and [`RENDER_VERSION`]; the ETag is a hash of
+//! exactly those. With a
 //! content coding (gzip, br: tower-http's compression layer on the route)
 //! the body differs, so its strong ETag does too: [`tag_encoding`]
 //! appends the coding (`"…-gzip"`), and [`matching_tag`] recognises the
@@ -23,12 +24,12 @@ use sha2::{Digest, Sha256};
 
 use gaitd_core::orbit::layout::ORBIT_DIM;
 use gaitd_core::robot::Scaling;
-use gaitd_core::trajectory::{self, Sample, Sampler};
+use gaitd_core::trajectory::{self, Grid, Sample, Sampler, Sampling, TrajectoryEvent};
 
 /// Version of the rendered bytes, hashed into every ETag: bump it when the
 /// body for the same inputs changes (columns, number format, members), so
 /// that clients and caches holding the old body see a new tag.
-pub const RENDER_VERSION: u32 = 1;
+pub const RENDER_VERSION: u32 = 2;
 
 /// `Cache-Control` of a trajectory: the same URL always gives the same
 /// bytes.
@@ -47,21 +48,33 @@ const CODINGS: [&str; 2] = ["gzip", "br"];
 pub enum Format {
     Json,
     Csv,
+    /// The events table alone, as CSV (`format=events.csv`).
+    EventsCsv,
 }
 
 impl Format {
+    /// Every format, in the order the spec lists them.
+    pub const ALL: [Format; 3] = [Format::Json, Format::Csv, Format::EventsCsv];
+
     pub fn content_type(self) -> &'static str {
         match self {
             Format::Json => "application/json",
-            Format::Csv => "text/csv; charset=utf-8",
+            Format::Csv | Format::EventsCsv => "text/csv; charset=utf-8",
         }
     }
 
-    fn name(self) -> &'static str {
+    /// Its name in the query, `format=...`.
+    pub fn name(self) -> &'static str {
         match self {
             Format::Json => "json",
             Format::Csv => "csv",
+            Format::EventsCsv => "events.csv",
         }
+    }
+
+    /// The format called `name`.
+    pub fn from_name(name: &str) -> Option<Format> {
+        Format::ALL.into_iter().find(|f| f.name() == name)
     }
 }
 
@@ -72,6 +85,8 @@ pub struct TrajectoryRequest {
     pub orbit_id: i64,
     pub rate_hz: f64,
     pub strides: usize,
+    pub grid: Grid,
+    pub looped: bool,
     pub scaling: Option<Scaling>,
     pub format: Format,
 }
@@ -82,6 +97,8 @@ pub struct TrajectoryKey {
     orbit_id: i64,
     rate_hz: u64,
     strides: usize,
+    grid: Grid,
+    looped: bool,
     scaling: Option<[u64; 3]>,
     format: Format,
 }
@@ -94,10 +111,22 @@ impl TrajectoryRequest {
             orbit_id: self.orbit_id,
             rate_hz: self.rate_hz.to_bits(),
             strides: self.strides,
+            grid: self.grid,
+            looped: self.looped,
             scaling: self
                 .scaling
                 .map(|s| [s.mass_kg.to_bits(), s.leg_length_m.to_bits(), s.gravity.to_bits()]),
             format: self.format,
+        }
+    }
+
+    /// What to sample.
+    pub fn sampling(&self) -> Sampling {
+        Sampling {
+            rate_hz: self.rate_hz,
+            strides: self.strides,
+            grid: self.grid,
+            looped: self.looped,
         }
     }
 
@@ -116,6 +145,8 @@ impl TrajectoryRequest {
         }
         hash.update(self.rate_hz.to_bits().to_le_bytes());
         hash.update((self.strides as u64).to_le_bytes());
+        hash.update(self.grid.name().as_bytes());
+        hash.update([b'\0', u8::from(self.looped)]);
         match &self.scaling {
             None => hash.update([0u8]),
             Some(s) => {
@@ -220,7 +251,7 @@ pub fn tag_encoding<B>(mut response: Response<B>) -> Response<B> {
 
 /// The whole body of a trajectory: the same bytes as the streamed body
 /// (the CSV header line or the JSON members before `rows`, the rows, the
-/// JSON tail).
+/// JSON tail; the events table is all head).
 pub fn render(sampler: &Sampler, format: Format) -> Vec<u8> {
     let total = sampler.len();
     let mut out = head(sampler, format);
@@ -236,7 +267,7 @@ pub fn render(sampler: &Sampler, format: Format) -> Vec<u8> {
 }
 
 /// What a body starts with: the CSV header line, or the JSON members
-/// before `rows` and `"rows":[`.
+/// before `rows` and `"rows":[`, or the whole events table.
 pub fn head(sampler: &Sampler, format: Format) -> Vec<u8> {
     let meta = sampler.metadata();
     match format {
@@ -247,15 +278,30 @@ pub fn head(sampler: &Sampler, format: Format) -> Vec<u8> {
             out
         }
         Format::Json => meta.json_head(),
+        Format::EventsCsv => events_csv(&meta.events, meta.scaled),
     }
+}
+
+/// The body of `format=events.csv`
+/// ([`gaitd_core::trajectory::write_events_csv`]).
+pub fn events_csv(events: &[TrajectoryEvent], scaled: bool) -> Vec<u8> {
+    let mut out = Vec::with_capacity(64 + events.len() * 48);
+    // Writing to a Vec cannot fail.
+    let _ = trajectory::write_events_csv(events, scaled, &mut out);
+    out
 }
 
 /// The rows of samples `start..start + SAMPLES_PER_CHUNK` (clipped),
 /// appended to `out`; JSON rows after the first are comma separated.
+/// The events table has no rows (it is all [`head`]).
 pub fn write_rows(sampler: &Sampler, start: usize, format: Format, numbers: &mut ryu::Buffer, out: &mut Vec<u8>) {
+    if format == Format::EventsCsv {
+        return;
+    }
     for (i, sample) in sampler.samples(start..start + SAMPLES_PER_CHUNK).iter().enumerate() {
         match format {
             Format::Csv => write_csv_row(sample, numbers, out),
+            Format::EventsCsv => {}
             Format::Json => {
                 if start + i > 0 {
                     out.push(b',');
@@ -459,6 +505,8 @@ mod tests {
             orbit_id: 7,
             rate_hz: 500.0,
             strides: 2,
+            grid: Grid::Uniform,
+            looped: false,
             scaling: None,
             format: Format::Json,
         };
@@ -490,10 +538,39 @@ mod tests {
                 ..request
             }
             .etag("m", &orbit),
+            TrajectoryRequest {
+                format: Format::EventsCsv,
+                ..request
+            }
+            .etag("m", &orbit),
+            TrajectoryRequest {
+                grid: Grid::Exact,
+                ..request
+            }
+            .etag("m", &orbit),
+            TrajectoryRequest {
+                looped: true,
+                ..request
+            }
+            .etag("m", &orbit),
         ];
-        for v in &variants {
+        for (i, v) in variants.iter().enumerate() {
             assert_ne!(v, &tag);
+            assert!(variants[..i].iter().all(|u| u != v), "variant {i} repeats a tag");
         }
+        let keys = [
+            TrajectoryRequest {
+                grid: Grid::Exact,
+                ..request
+            }
+            .key(),
+            TrajectoryRequest {
+                looped: true,
+                ..request
+            }
+            .key(),
+        ];
+        assert!(keys.iter().all(|k| *k != request.key()) && keys[0] != keys[1]);
         let text = tag.to_str().unwrap();
         assert!(
             text.starts_with('"') && text.ends_with('"') && text.len() == 34,

@@ -98,4 +98,26 @@ fn openapi_states_the_limits_of_the_core() {
         parameter("strides")["schema"]["maximum"].as_u64(),
         Some(MAX_STRIDES as u64)
     );
+    // The grids, the loop flag and the formats the route parses.
+    let grids: Vec<&str> = parameter("grid")["schema"]["enum"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    let names: Vec<&str> = gaitd_core::trajectory::Grid::ALL.iter().map(|g| g.name()).collect();
+    assert_eq!(grids, names);
+    assert_eq!(parameter("grid")["schema"]["default"].as_str(), Some("uniform"));
+    assert_eq!(parameter("loop")["schema"]["type"].as_str(), Some("boolean"));
+    let formats: Vec<&str> = parameter("format")["schema"]["enum"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    let names: Vec<&str> = gaitd::api::trajectory_render::Format::ALL
+        .iter()
+        .map(|f| f.name())
+        .collect();
+    assert_eq!(formats, names);
 }

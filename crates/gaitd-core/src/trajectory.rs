@@ -1,33 +1,79 @@
-//! Sampling an orbit into a reference trajectory, SI scaling, and the gait
-//! timing summary.
+//! Sampling an orbit into a reference trajectory, SI scaling, the events
+//! table and the gait timing summary.
 //!
 //! This module owns:
-//! - [`sample`]: one stride of an orbit is simulated once with the DOP853
-//!   integrator and its 7th-order dense output is sampled on a uniform grid
-//!   covering any number of consecutive strides, giving torso, leg, foot and
-//!   ground-reaction-force columns ([`Trajectory`], exported as CSV or JSON);
+//! - [`sample`] and [`sample_with`]: one stride of an orbit is simulated
+//!   once with the DOP853 integrator and its 7th-order dense output is
+//!   sampled on a time grid ([`Sampling`], [`Grid`]) covering any number of
+//!   consecutive strides, giving clock, torso, leg, foot and
+//!   ground-reaction-force columns, with velocities and accelerations from
+//!   the equations of motion ([`Trajectory`], exported as CSV or JSON);
+//! - the sampling rules: the uniform grid (both ends included), the exact
+//!   clock `t_k = k / rate_hz` and loops (one stride without its endpoint),
+//!   and their limits ([`check_rate`], [`check_strides`], [`MAX_SAMPLES`]);
+//! - [`events`]: the touchdown and liftoff times of every sampled stride
+//!   ([`TrajectoryEvent`], [`write_events_csv`]);
 //! - [`Scaling`]: conversion of the dimensionless model (MODEL.md §1: torso
 //!   mass 1, gravity 1, unit length) to a robot's SI units;
 //! - [`timing_summary`]: per-leg touchdown/liftoff phases and duty factors,
 //!   stride period and frequency, speeds and Froude number ([`GaitTiming`]).
 //!
+//! # Sampling rules
+//!
+//! With `D = strides * T` (output time unit) and `r = rate_hz`:
+//! - [`Grid::Uniform`] (the default): `n = floor(D r)` intervals of `D / n`
+//!   (the shortest spacing of at least `1 / r` that divides `D` evenly);
+//!   `n + 1` samples at `t_j = j D / n`, both ends included. With `loop`,
+//!   one stride without its endpoint: `n` samples `j = 0..n-1`, so that
+//!   repeating them keeps the spacing `D / n` across the seam.
+//! - [`Grid::Exact`]: samples at exactly `t_k = k / r` from the apex, for
+//!   every `k >= 0` with `t_k < D` (the last one strictly before the end of
+//!   the last stride, so the next stride's apex is never duplicated). With
+//!   `loop`, one stride of them; the gap from the last sample to the repeat
+//!   of the first is `T - t_last`, in `(0, 1 / r]`
+//!   ([`Trajectory::wrap_interval`]).
+//!
+//! Every sample carries its `stride` index `floor(t / T)` and `phase`
+//! `t / T - stride` in `[0, 1)`; the uniform grid's endpoint `t = D` is
+//! stride `strides` at phase 0 (the apex the next stride starts from).
+//!
+//! # Columns
+//!
+//! In this order (the order is stable: later columns are only ever
+//! appended), legs in the order BL, FL, BR, FR:
+//! 1. `t`;
+//! 2. torso: `x, y, phi, dx, dy, dphi`;
+//! 3. per leg: `alpha, dalpha, theta, length, foot_x, foot_y, grf_x,
+//!    grf_y, contact` (as `alpha_BL`, ...);
+//! 4. clock: `phase, stride`;
+//! 5. torso accelerations: `ddx, ddy, ddphi`;
+//! 6. per leg: `dtheta, ddalpha, ddtheta, dlength, ddlength, foot_dx,
+//!    foot_dy`.
+//!
+//! Rates and accelerations are exact, not finite differences: the
+//! accelerations are the vector field of the model (MODEL.md §1) at the
+//! sampled state, the leg length and foot rates its kinematics.
+//!
 //! # Units
 //!
 //! Without a [`Scaling`] every number is dimensionless: lengths in `l0` (the
 //! model's unit length, the resting leg length on the reference model),
-//! time in `sqrt(l0/g)`, speed in `sqrt(g*l0)`, angular rate in
-//! `rad/sqrt(l0/g)`, force in `M*g`. With a scaling, times are in s, lengths
-//! in m, speeds in m/s, angular rates in rad/s and forces in N; angles are
-//! in rad either way. See [`Units`] for the factors.
+//! time in `sqrt(l0/g)`, speed in `sqrt(g*l0)`, acceleration in `g`,
+//! angular rate in `rad/sqrt(l0/g)`, angular acceleration in `rad/(l0/g)`,
+//! force in `M*g`. With a scaling, times are in s, lengths in m, speeds in
+//! m/s, accelerations in m/s^2, angular rates in rad/s, angular
+//! accelerations in rad/s^2 and forces in N; angles are in rad either way.
+//! See [`Units`] for the factors.
 //!
 //! # Example
 //!
 //! Two strides of an in-place hop of the reference model (an exact orbit, in closed
 //! form: [`crate::seed::vertical_hop`]), dimensionless, then one stride in SI units for a
-//! 12 kg robot with 0.3 m legs at 500 Hz:
+//! 12 kg robot with 0.3 m legs on a 500 Hz clock, as a loop:
 //!
 //! ```
 //! use gaitd_core::{seed, trajectory, ModelParams, Scaling};
+//! use gaitd_core::trajectory::{Grid, Sampling};
 //!
 //! let model = ModelParams::default().build()?;
 //! let hop = seed::vertical_hop(&model, 1.2); // apex height 1.2 l0
@@ -38,20 +84,24 @@
 //! assert!(apex.time == 0.0 && (apex.torso.y - 1.2).abs() < 1e-12);
 //! assert!(apex.legs.iter().all(|leg| !leg.contact && leg.grf_y == 0.0)); // in flight
 //! assert!(t.column("grf_y_BL").unwrap().iter().any(|&f| f > 1.0)); // stance, in M g
+//! assert_eq!(t.events.len(), 2 * 8); // a touchdown and a liftoff per leg and stride
 //!
-//! let si = trajectory::sample(&model, &hop, 500.0, 1, Some(&Scaling::new(12.0, 0.3, 9.81)?))?;
+//! let clock = Sampling { grid: Grid::Exact, looped: true, ..Sampling::uniform(500.0, 1) };
+//! let si = trajectory::sample_with(&model, &hop, &clock, Some(&Scaling::new(12.0, 0.3, 9.81)?))?;
 //! assert_eq!((si.columns[0].name.as_str(), si.columns[0].unit.as_str()), ("t", "s"));
 //! assert!((si.period - hop.period() * (0.3_f64 / 9.81).sqrt()).abs() < 1e-12);
+//! assert!(si.samples.iter().enumerate().all(|(k, s)| s.time == k as f64 / 500.0));
+//! assert!(si.samples.last().unwrap().time < si.period);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 use serde::ser::{SerializeSeq, SerializeStruct};
 use serde::{Serialize, Serializer};
 
-use crate::integrate::Dop853;
+use crate::integrate::{Dop853, VectorField};
 use crate::model::{state, Leg, Model, STATE_DIM};
 use crate::orbit::layout::OrbitVector;
-use crate::orbit::stride::{simulate, Piece, StrideError, StrideRecord};
+use crate::orbit::stride::{simulate, EventKind, Piece, StrideError, StrideRecord};
 use crate::robot::{Scaling, ScalingError, Units};
 
 /// Largest accepted sampling rate (samples per output time unit).
@@ -67,10 +117,13 @@ enum Quantity {
     Time,
     Length,
     Speed,
+    Acceleration,
     Angle,
     AngularRate,
+    AngularAcceleration,
     Force,
-    Flag,
+    /// A pure number: contact flags, the phase, the stride index.
+    Number,
 }
 
 impl Quantity {
@@ -82,12 +135,16 @@ impl Quantity {
             (Quantity::Length, false) => "l0",
             (Quantity::Speed, true) => "m/s",
             (Quantity::Speed, false) => "sqrt(g*l0)",
+            (Quantity::Acceleration, true) => "m/s^2",
+            (Quantity::Acceleration, false) => "g",
             (Quantity::Angle, _) => "rad",
             (Quantity::AngularRate, true) => "rad/s",
             (Quantity::AngularRate, false) => "rad/sqrt(l0/g)",
+            (Quantity::AngularAcceleration, true) => "rad/s^2",
+            (Quantity::AngularAcceleration, false) => "rad/(l0/g)",
             (Quantity::Force, true) => "N",
             (Quantity::Force, false) => "M*g",
-            (Quantity::Flag, _) => "1",
+            (Quantity::Number, _) => "1",
         }
     }
 }
@@ -97,9 +154,9 @@ impl Quantity {
 pub struct Column {
     /// Name, e.g. `x`, `theta_BL`, `grf_y_FR`.
     pub name: String,
-    /// Unit label, e.g. `m`, `rad/s`, `N`, or dimensionless `l0`,
-    /// `sqrt(l0/g)`, `sqrt(g*l0)`, `rad/sqrt(l0/g)`, `M*g`; `1` for the 0/1
-    /// contact flags.
+    /// Unit label, e.g. `m`, `rad/s`, `m/s^2`, `N`, or dimensionless `l0`,
+    /// `sqrt(l0/g)`, `sqrt(g*l0)`, `g`, `rad/sqrt(l0/g)`, `rad/(l0/g)`,
+    /// `M*g`; `1` for the 0/1 contact flags, the phase and the stride index.
     pub unit: String,
 }
 
@@ -118,6 +175,13 @@ pub struct TorsoSample {
     pub dy: f64,
     /// Pitch rate.
     pub dphi: f64,
+    /// Forward acceleration, `sum -F_i sin theta_i` (MODEL.md §1).
+    pub ddx: f64,
+    /// Vertical acceleration, `sum F_i cos theta_i - 1` (gravity included:
+    /// `-1` in flight, dimensionless).
+    pub ddy: f64,
+    /// Pitch acceleration, `sum F_i d_i cos alpha_i / J`.
+    pub ddphi: f64,
 }
 
 /// The columns of one leg in a sample.
@@ -142,6 +206,23 @@ pub struct LegSample {
     pub grf_y: f64,
     /// Whether the foot is on the ground.
     pub contact: bool,
+    /// Absolute leg angular rate, `dalpha + dphi`.
+    pub dtheta: f64,
+    /// Leg angular acceleration relative to the torso: the stance
+    /// (fixed-foot) or swing equation of MODEL.md §1 at the sampled state.
+    pub ddalpha: f64,
+    /// Absolute leg angular acceleration, `ddalpha + ddphi`.
+    pub ddtheta: f64,
+    /// Rate of the leg length: `d/dt (y_h / cos theta)` in stance, 0 in
+    /// flight.
+    pub dlength: f64,
+    /// Its rate (0 in flight).
+    pub ddlength: f64,
+    /// Foot velocity, forward: 0 in stance (the foot is fixed), else
+    /// `dx_h + l cos theta dtheta`.
+    pub foot_dx: f64,
+    /// Foot velocity, upward: 0 in stance, else `dy_h + l sin theta dtheta`.
+    pub foot_dy: f64,
 }
 
 /// One sample of a trajectory, in output units.
@@ -149,14 +230,26 @@ pub struct LegSample {
 pub struct Sample {
     /// Time since the first apex.
     pub time: f64,
-    /// Torso position, pitch and rates.
+    /// Torso position, pitch, rates and accelerations.
     pub torso: TorsoSample,
     /// Legs in the order BL, FL, BR, FR.
     pub legs: [LegSample; 4],
+    /// Time since the start of the sample's stride over the period, in
+    /// `[0, 1)`.
+    pub phase: f64,
+    /// Index of the sample's stride, from 0 (the uniform grid's endpoint
+    /// is the start of stride `strides`).
+    pub stride: usize,
 }
 
-/// Number of columns of a sample: time, 6 torso columns, 9 per leg.
-pub const COLUMN_COUNT: usize = 1 + 6 + 4 * LEG_COLUMNS.len();
+/// Number of columns of a sample: time, 6 torso columns, 9 per leg, 2
+/// clock columns, 3 torso accelerations, 7 rates per leg.
+pub const COLUMN_COUNT: usize = 1
+    + TORSO_COLUMNS.len()
+    + 4 * LEG_COLUMNS.len()
+    + CLOCK_COLUMNS.len()
+    + TORSO_ACCELERATIONS.len()
+    + 4 * LEG_RATES.len();
 
 const TORSO_COLUMNS: [(&str, Quantity); 6] = [
     ("x", Quantity::Length),
@@ -176,12 +269,35 @@ const LEG_COLUMNS: [(&str, Quantity); 9] = [
     ("foot_y", Quantity::Length),
     ("grf_x", Quantity::Force),
     ("grf_y", Quantity::Force),
-    ("contact", Quantity::Flag),
+    ("contact", Quantity::Number),
 ];
+
+const CLOCK_COLUMNS: [(&str, Quantity); 2] = [("phase", Quantity::Number), ("stride", Quantity::Number)];
+
+const TORSO_ACCELERATIONS: [(&str, Quantity); 3] = [
+    ("ddx", Quantity::Acceleration),
+    ("ddy", Quantity::Acceleration),
+    ("ddphi", Quantity::AngularAcceleration),
+];
+
+const LEG_RATES: [(&str, Quantity); 7] = [
+    ("dtheta", Quantity::AngularRate),
+    ("ddalpha", Quantity::AngularAcceleration),
+    ("ddtheta", Quantity::AngularAcceleration),
+    ("dlength", Quantity::Speed),
+    ("ddlength", Quantity::Acceleration),
+    ("foot_dx", Quantity::Speed),
+    ("foot_dy", Quantity::Speed),
+];
+
+/// Index of the first clock column (`phase`) in [`Sample::values`].
+const CLOCK_START: usize = 1 + TORSO_COLUMNS.len() + 4 * LEG_COLUMNS.len();
+/// Index of the first per-leg rate column (`dtheta_BL`).
+const LEG_RATES_START: usize = CLOCK_START + CLOCK_COLUMNS.len() + TORSO_ACCELERATIONS.len();
 
 impl Sample {
     /// The sample's values in column order ([`Trajectory::columns`]), with
-    /// the contact flags as 0 or 1.
+    /// the contact flags as 0 or 1 and the stride index as a number.
     pub fn values(&self) -> [f64; COLUMN_COUNT] {
         let mut out = [0.0; COLUMN_COUNT];
         let t = &self.torso;
@@ -200,12 +316,25 @@ impl Sample {
                 if leg.contact { 1.0 } else { 0.0 },
             ]);
         }
+        out[CLOCK_START..LEG_RATES_START].copy_from_slice(&[self.phase, self.stride as f64, t.ddx, t.ddy, t.ddphi]);
+        for (i, leg) in self.legs.iter().enumerate() {
+            let base = LEG_RATES_START + i * LEG_RATES.len();
+            out[base..base + LEG_RATES.len()].copy_from_slice(&[
+                leg.dtheta,
+                leg.ddalpha,
+                leg.ddtheta,
+                leg.dlength,
+                leg.ddlength,
+                leg.foot_dx,
+                leg.foot_dy,
+            ]);
+        }
         out
     }
 }
 
 /// The columns of a trajectory, with unit labels for scaled (SI) or
-/// dimensionless output.
+/// dimensionless output, in the order of the module documentation.
 pub fn columns(scaled: bool) -> Vec<Column> {
     let mut out = Vec::with_capacity(COLUMN_COUNT);
     let mut push = |name: String, q: Quantity| {
@@ -223,7 +352,139 @@ pub fn columns(scaled: bool) -> Vec<Column> {
             push(format!("{name}_{}", leg.name()), q);
         }
     }
+    for (name, q) in CLOCK_COLUMNS.into_iter().chain(TORSO_ACCELERATIONS) {
+        push(name.to_string(), q);
+    }
+    for leg in Leg::ALL {
+        for (name, q) in LEG_RATES {
+            push(format!("{name}_{}", leg.name()), q);
+        }
+    }
     out
+}
+
+/// Where the samples of a trajectory lie in time (the rules are in the
+/// module documentation).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Grid {
+    /// Evenly spaced over the strides, at least `1 / rate_hz` apart, both
+    /// ends included (without `loop`).
+    #[default]
+    Uniform,
+    /// At exactly `k / rate_hz` from the apex, the last one strictly
+    /// before the end of the strides.
+    Exact,
+}
+
+impl Grid {
+    /// Every grid, for messages and parsers.
+    pub const ALL: [Grid; 2] = [Grid::Uniform, Grid::Exact];
+
+    /// Its name: `uniform` or `exact`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Grid::Uniform => "uniform",
+            Grid::Exact => "exact",
+        }
+    }
+
+    /// The grid called `name`.
+    pub fn from_name(name: &str) -> Option<Grid> {
+        Grid::ALL.into_iter().find(|g| g.name() == name)
+    }
+}
+
+/// What to sample: the rate, the strides and where the samples lie.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sampling {
+    /// Samples per output time unit: Hz with a scaling, else per
+    /// `sqrt(l0/g)`; finite and in `(0, MAX_RATE_HZ]`.
+    pub rate_hz: f64,
+    /// Consecutive strides, `1..=MAX_STRIDES`; 1 with `looped`.
+    pub strides: usize,
+    /// The grid.
+    pub grid: Grid,
+    /// One stride without its endpoint, to be repeated (`loop=true`).
+    pub looped: bool,
+}
+
+impl Sampling {
+    /// Today's default: the uniform grid, both ends included.
+    pub fn uniform(rate_hz: f64, strides: usize) -> Self {
+        Sampling {
+            rate_hz,
+            strides,
+            grid: Grid::Uniform,
+            looped: false,
+        }
+    }
+
+    /// Checks the rate ([`check_rate`]), the strides ([`check_strides`])
+    /// and that a loop is one stride.
+    pub fn check(&self) -> Result<(), TrajectoryError> {
+        check_rate(self.rate_hz)?;
+        check_strides(self.strides as u64)?;
+        if self.looped && self.strides != 1 {
+            return Err(TrajectoryError::LoopOfOneStride { strides: self.strides });
+        }
+        Ok(())
+    }
+
+    /// The number of samples over `duration = strides * period` (output
+    /// time unit), by the rules of the module documentation; at least two
+    /// and at most [`MAX_SAMPLES`].
+    pub fn count(&self, duration: f64) -> Result<usize, TrajectoryError> {
+        let rate_hz = self.rate_hz;
+        let too_many = |count: f64| TrajectoryError::TooManySamples {
+            rate_hz,
+            strides: self.strides,
+            duration,
+            count,
+        };
+        let too_few = |minimum: f64| TrajectoryError::TooFewSamples {
+            rate_hz,
+            duration,
+            minimum,
+        };
+        match self.grid {
+            Grid::Uniform => {
+                // A product within a few ulps below an integer counts as it.
+                let intervals = (duration * rate_hz * (1.0 + 4.0 * f64::EPSILON)).floor();
+                let count = if self.looped { intervals } else { intervals + 1.0 };
+                if !count.is_finite() || count > MAX_SAMPLES as f64 {
+                    return Err(too_many(count));
+                }
+                if count < 2.0 {
+                    let intervals_needed = if self.looped { 2.0 } else { 1.0 };
+                    return Err(too_few(intervals_needed / duration));
+                }
+                // In [2, MAX_SAMPLES]: the cast is exact.
+                Ok(count as usize)
+            }
+            Grid::Exact => {
+                // The number of k >= 0 with k / rate < duration.
+                let estimate = (duration * rate_hz).ceil();
+                if !estimate.is_finite() || estimate > MAX_SAMPLES as f64 + 1.0 {
+                    return Err(too_many(estimate));
+                }
+                let mut count = estimate.max(0.0) as usize;
+                while count > 0 && (count - 1) as f64 / rate_hz >= duration {
+                    count -= 1;
+                }
+                while (count as f64) / rate_hz < duration {
+                    count += 1;
+                }
+                if count > MAX_SAMPLES {
+                    return Err(too_many(count as f64));
+                }
+                if count < 2 {
+                    return Err(too_few(1.0 / duration * (1.0 + 4.0 * f64::EPSILON)));
+                }
+                Ok(count)
+            }
+        }
+    }
 }
 
 /// Why a trajectory or timing summary could not be produced.
@@ -241,6 +502,12 @@ pub enum TrajectoryError {
         /// [`MAX_STRIDES`]).
         allowed: String,
     },
+    /// A loop of more than one stride.
+    #[error("a loop is one stride: strides = {strides} must be 1 with loop = true")]
+    LoopOfOneStride {
+        /// The requested number of strides.
+        strides: usize,
+    },
     /// The request would produce more than [`MAX_SAMPLES`] samples.
     #[error(
         "rate_hz = {rate_hz} over strides = {strides} (duration {duration}) gives {count} samples; \
@@ -253,20 +520,22 @@ pub enum TrajectoryError {
         strides: usize,
         /// `strides * period`, in the output time unit.
         duration: f64,
-        /// The number of samples that would give, `floor(duration * rate_hz) + 1`.
+        /// The number of samples that would give ([`Sampling::count`]).
         count: f64,
     },
-    /// The request would not give one sample interval over the trajectory.
+    /// The request would give fewer than two samples.
     #[error(
-        "rate_hz = {rate_hz} is too low: strides * period = {duration} holds less than one sample \
-         interval; rate_hz must be at least {minimum}"
+        "rate_hz = {rate_hz} is too low: strides * period = {duration} gives fewer than two samples \
+         on this grid; rate_hz must be at least {minimum}"
     )]
     TooFewSamples {
         /// The requested rate, per output time unit.
         rate_hz: f64,
         /// `strides * period`, in the output time unit.
         duration: f64,
-        /// The lowest rate that gives one sample interval, `1 / duration`.
+        /// The lowest rate that gives two samples: `1 / duration` on the
+        /// uniform grid, `2 / duration` for its loop, just above
+        /// `1 / duration` on the exact grid.
         minimum: f64,
     },
     /// A bad [`Scaling`].
@@ -277,22 +546,40 @@ pub enum TrajectoryError {
     Stride(#[from] StrideError),
 }
 
+/// One touchdown or liftoff of a sampled stride.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TrajectoryEvent {
+    /// Which leg.
+    pub leg: Leg,
+    /// `touchdown` or `liftoff`.
+    pub kind: EventKind,
+    /// The stride it happens in, from 0.
+    pub stride: usize,
+    /// Its time since the first apex, `(stride + phase) T` (output time
+    /// unit: s when scaled).
+    pub time: f64,
+    /// Its time within the stride over the period, in `[0, 1)`: the
+    /// orbit's event time wrapped into the stride.
+    pub phase: f64,
+}
+
 /// A sampled reference trajectory.
 ///
-/// Samples are uniformly spaced over `[0, strides * period]`, both ends
+/// The samples lie on the grid of its [`Sampling`] (module documentation):
+/// by default uniformly spaced over `[0, strides * period]`, both ends
 /// included: with `D = strides * period` (output time unit) there are
 /// `N = floor(D * rate_hz) + 1` samples at `t_j = j * D / (N - 1)`, so the
 /// actual spacing [`sample_interval`](Self::sample_interval) `= D / (N - 1)`
 /// is the shortest interval that is at least `1 / rate_hz` and divides the
-/// trajectory evenly (the actual rate is at most `rate_hz`, and exactly
-/// `rate_hz` when `D * rate_hz` is an integer). The last sample is the
-/// integrated state at the end of the stride, which equals the first sample
-/// shifted forward by `strides * stride_displacement` up to the orbit's
-/// periodicity residual.
+/// trajectory evenly. The last sample is then the integrated state at the
+/// end of the stride, which equals the first sample shifted forward by
+/// `strides * stride_displacement` up to the orbit's periodicity residual.
+/// On the exact grid the samples are at `k / rate_hz`; a loop is one
+/// stride without its endpoint.
 ///
 /// Serialized (JSON) as an object with `columns`, `rows` (each row the
-/// sample's values in column order, contact flags as 0/1) and the metadata
-/// fields below.
+/// sample's values in column order, contact flags as 0/1), `events` and
+/// the metadata fields below.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trajectory {
     /// The columns, in the order of [`Sample::values`].
@@ -301,16 +588,28 @@ pub struct Trajectory {
     pub samples: Vec<Sample>,
     /// The requested rate (per output time unit: Hz when scaled).
     pub rate_hz: f64,
-    /// The actual time between consecutive samples (output time unit).
+    /// The time between consecutive samples (output time unit): `D / n`
+    /// on the uniform grid, `1 / rate_hz` on the exact one.
     pub sample_interval: f64,
     /// Number of strides covered.
     pub strides: usize,
+    /// The grid.
+    pub grid: Grid,
+    /// Whether this is a loop (one stride without its endpoint).
+    pub looped: bool,
+    /// For a loop, the time from the last sample to the repeat of the
+    /// first (the next stride's apex): `sample_interval` on the uniform
+    /// grid, `period - t_last` in `(0, 1 / rate_hz]` on the exact one.
+    pub wrap_interval: Option<f64>,
     /// Stride period (output time unit).
     pub period: f64,
     /// Forward distance travelled in one stride, `x(T)` (output length unit).
     pub stride_displacement: f64,
     /// Whether the output is in SI units (else dimensionless).
     pub scaled: bool,
+    /// The touchdowns and liftoffs of the sampled strides, in time order
+    /// ([`events`]).
+    pub events: Vec<TrajectoryEvent>,
 }
 
 /// One sample as a sequence of its values (a JSON row).
@@ -337,15 +636,20 @@ impl Serialize for Rows<'_> {
 
 impl Serialize for Trajectory {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let mut s = serializer.serialize_struct("Trajectory", 8)?;
+        let mut s = serializer.serialize_struct("Trajectory", 13)?;
         s.serialize_field("columns", &self.columns)?;
         s.serialize_field("rows", &Rows(&self.samples))?;
         s.serialize_field("rate_hz", &self.rate_hz)?;
         s.serialize_field("sample_interval", &self.sample_interval)?;
         s.serialize_field("strides", &self.strides)?;
+        s.serialize_field("grid", &self.grid)?;
+        s.serialize_field("loop", &self.looped)?;
+        s.serialize_field("wrap_interval", &self.wrap_interval)?;
         s.serialize_field("period", &self.period)?;
         s.serialize_field("stride_displacement", &self.stride_displacement)?;
         s.serialize_field("scaled", &self.scaled)?;
+        s.serialize_field("time_unit", self.time_unit())?;
+        s.serialize_field("events", &self.events)?;
         s.end()
     }
 }
@@ -390,14 +694,33 @@ impl Trajectory {
             "rate_hz": self.rate_hz,
             "sample_interval": self.sample_interval,
             "strides": self.strides,
+            "grid": self.grid,
+            "loop": self.looped,
+            "wrap_interval": self.wrap_interval,
             "period": self.period,
             "stride_displacement": self.stride_displacement,
             "scaled": self.scaled,
+            "time_unit": self.time_unit(),
+            "events": self.events,
         });
         let mut out = serde_json::to_vec(&head).unwrap_or_else(|_| b"{}".to_vec());
         out.pop(); // the closing brace
         out.extend_from_slice(b",\"rows\":[");
         out
+    }
+
+    /// The unit of `t`, of the periods and intervals and of the events'
+    /// times: `s` or `sqrt(l0/g)`.
+    pub fn time_unit(&self) -> &'static str {
+        Quantity::Time.label(self.scaled)
+    }
+
+    /// The events table as CSV ([`write_events_csv`]).
+    pub fn events_csv(&self) -> String {
+        let mut out = Vec::new();
+        // Writing to a Vec cannot fail, and the text is ASCII.
+        let _ = write_events_csv(&self.events, self.scaled, &mut out);
+        String::from_utf8_lossy(&out).into_owned()
     }
 
     /// The index of the column called `name`.
@@ -453,28 +776,72 @@ pub fn check_strides(strides: u64) -> Result<usize, TrajectoryError> {
     }
 }
 
-/// The number of samples for `duration * rate_hz` (both in output units):
-/// `floor(duration * rate_hz) + 1`, where a product within a few ulps
-/// below an integer counts as that integer.
-fn sample_count(rate_hz: f64, strides: usize, duration: f64) -> Result<usize, TrajectoryError> {
-    let intervals = (duration * rate_hz * (1.0 + 4.0 * f64::EPSILON)).floor();
-    if !intervals.is_finite() || intervals + 1.0 > MAX_SAMPLES as f64 {
-        return Err(TrajectoryError::TooManySamples {
-            rate_hz,
-            strides,
-            duration,
-            count: intervals + 1.0,
-        });
+/// Writes an events table as CSV: a header line `leg,kind,stride,time
+/// [unit],phase [1]` (`unit` `s` when `scaled`, else `sqrt(l0/g)`), then
+/// one line per event (`BL,touchdown,0,0.0812,0.2961`; numbers in shortest
+/// round-trip form).
+pub fn write_events_csv<W: std::io::Write>(
+    events: &[TrajectoryEvent],
+    scaled: bool,
+    mut out: W,
+) -> std::io::Result<()> {
+    writeln!(out, "leg,kind,stride,time [{}],phase [1]", Quantity::Time.label(scaled))?;
+    for e in events {
+        let kind = match e.kind {
+            EventKind::Touchdown => "touchdown",
+            EventKind::Liftoff => "liftoff",
+        };
+        writeln!(out, "{},{kind},{},{},{}", e.leg.name(), e.stride, e.time, e.phase)?;
     }
-    if intervals < 1.0 {
-        return Err(TrajectoryError::TooFewSamples {
-            rate_hz,
-            duration,
-            minimum: 1.0 / duration,
-        });
+    Ok(())
+}
+
+/// The touchdowns and liftoffs of the strides `sampling` covers (one for a
+/// loop), in time order (ties in layout order): each leg's orbit event
+/// times wrapped into `[0, T)`, as phases and as times `(stride + phase) T`
+/// in the output time unit (s with a scaling). Nothing is integrated: the
+/// stride map integrates each piece to exactly these times (MODEL.md §2).
+///
+/// Errors: a bad sampling ([`Sampling::check`]) or scaling, or a period
+/// that is not finite and positive.
+pub fn events(
+    model: &Model,
+    orbit: &OrbitVector,
+    sampling: &Sampling,
+    scaling: Option<&Scaling>,
+) -> Result<Vec<TrajectoryEvent>, TrajectoryError> {
+    sampling.check()?;
+    let units = Units::resolve(model, scaling)?;
+    let period = orbit.period();
+    if !(period.is_finite() && period > 0.0) {
+        return Err(StrideError::BadPeriod(period).into());
     }
-    // In [2, MAX_SAMPLES]: the cast is exact.
-    Ok(intervals as usize + 1)
+    Ok(events_of(orbit, sampling.strides, &units))
+}
+
+fn events_of(orbit: &OrbitVector, strides: usize, units: &Units) -> Vec<TrajectoryEvent> {
+    let period = orbit.period();
+    let mut one = Vec::with_capacity(8);
+    for leg in Leg::ALL {
+        let (td, lo) = orbit.stance_times(leg.index());
+        for (kind, t) in [(EventKind::Touchdown, td), (EventKind::Liftoff, lo)] {
+            // In [0, T]: an event at T is the next stride's at 0.
+            let t = if t >= period { 0.0 } else { t };
+            one.push((leg, kind, t));
+        }
+    }
+    one.sort_by(|a, b| a.2.total_cmp(&b.2));
+    (0..strides)
+        .flat_map(|stride| {
+            one.iter().map(move |&(leg, kind, t)| TrajectoryEvent {
+                leg,
+                kind,
+                stride,
+                time: (stride as f64 * period + t) * units.time,
+                phase: t / period,
+            })
+        })
+        .collect()
 }
 
 /// Looks up dense output in a simulated stride. Pieces without steps
@@ -505,7 +872,8 @@ impl<'a> DenseLookup<'a> {
 }
 
 /// The sample of state `y` (dimensionless, contact set `contact`) at output
-/// time `time`, with x shifted by `x_shift` (dimensionless).
+/// time `time`, with x shifted by `x_shift` (dimensionless); its clock
+/// columns (`phase`, `stride`) are left for the caller.
 fn make_sample(
     model: &Model,
     units: &Units,
@@ -514,8 +882,14 @@ fn make_sample(
     contact: crate::model::Contact,
     x_shift: f64,
 ) -> Sample {
+    // The equations of motion at the sampled state: the accelerations.
+    let mut dydt = [0.0; STATE_DIM];
+    model.phase(contact).eval(y, &mut dydt);
+    let acceleration = units.speed / units.time;
+    let angular_acceleration = units.angular_rate / units.time;
     let x = y[state::X] + x_shift;
     let phi = y[state::PHI];
+    let (dphi, ddphi) = (y[state::DPHI], dydt[state::DPHI]);
     let (sin_phi, cos_phi) = phi.sin_cos();
     let rest = model.params.leg_length;
     let mut legs = [LegSample::default(); 4];
@@ -526,11 +900,27 @@ fn make_sample(
         let (sin_theta, cos_theta) = theta.sin_cos();
         let hip_x = x + d * cos_phi;
         let hip_y = y[state::Y] + d * sin_phi;
+        let hip_dx = y[state::DX] - d * sin_phi * dphi;
+        let hip_dy = y[state::DY] + d * cos_phi * dphi;
         let on_ground = contact.contains(leg);
-        let length = if on_ground {
-            model.stance_leg_length(leg, y)
+        let dtheta = y[state::dalpha(leg)] + dphi;
+        let ddtheta = dydt[state::dalpha(leg)] + ddphi;
+        let (length, dlength, ddlength, foot_dx, foot_dy) = if on_ground {
+            // L = y_h sec(theta), differentiated along the flow (theta' is
+            // the fixed-foot rate the equations integrate).
+            let hip_ddy = dydt[state::DY] - d * sin_phi * dphi * dphi + d * cos_phi * ddphi;
+            let rate = dydt[state::alpha(leg)] + dphi;
+            let (sec, tan) = (1.0 / cos_theta, sin_theta / cos_theta);
+            let dlength = hip_dy * sec + hip_y * sec * tan * rate;
+            let ddlength = hip_ddy * sec
+                + 2.0 * hip_dy * sec * tan * rate
+                + hip_y * sec * (tan * tan + sec * sec) * rate * rate
+                + hip_y * sec * tan * ddtheta;
+            (model.stance_leg_length(leg, y), dlength, ddlength, 0.0, 0.0)
         } else {
-            rest
+            let foot_dx = hip_dx + rest * cos_theta * dtheta;
+            let foot_dy = hip_dy + rest * sin_theta * dtheta;
+            (rest, 0.0, 0.0, foot_dx, foot_dy)
         };
         let force = if on_ground {
             model.stiffness[leg] * (rest - length)
@@ -547,6 +937,13 @@ fn make_sample(
             grf_x: -force * sin_theta * units.force,
             grf_y: force * cos_theta * units.force,
             contact: on_ground,
+            dtheta: dtheta * units.angular_rate,
+            ddalpha: dydt[state::dalpha(leg)] * angular_acceleration,
+            ddtheta: ddtheta * angular_acceleration,
+            dlength: dlength * units.speed,
+            ddlength: ddlength * acceleration,
+            foot_dx: foot_dx * units.speed,
+            foot_dy: foot_dy * units.speed,
         };
     }
     Sample {
@@ -557,25 +954,25 @@ fn make_sample(
             phi,
             dx: y[state::DX] * units.speed,
             dy: y[state::DY] * units.speed,
-            dphi: y[state::DPHI] * units.angular_rate,
+            dphi: dphi * units.angular_rate,
+            ddx: dydt[state::DX] * acceleration,
+            ddy: dydt[state::DY] * acceleration,
+            ddphi: ddphi * angular_acceleration,
         },
         legs,
+        phase: 0.0,
+        stride: 0,
     }
 }
 
 /// Samples `strides` consecutive strides of `orbit` at `rate_hz` into a
-/// reference trajectory.
+/// reference trajectory on the uniform grid (today's default):
+/// [`sample_with`] of [`Sampling::uniform`].
 ///
-/// One stride is simulated with [`simulate`] (default [`Dop853`],
-/// tolerances 1e-12) and every sample is evaluated from the 7th-order dense
-/// output of the integration step that contains it. Later strides reuse it:
-/// the state at `k T + tau` is the state at `tau` with x shifted by
-/// `k x(T)`. The sample grid is described on [`Trajectory`]:
 /// `floor(strides * T * rate_hz) + 1` samples from `t = 0` to
-/// `t = strides * T` inclusive.
-///
-/// `rate_hz` is per output time unit: Hz (per second) when `scaling` is
-/// given, else per dimensionless time unit `sqrt(l0/g)`.
+/// `t = strides * T` inclusive. `rate_hz` is per output time unit: Hz (per
+/// second) when `scaling` is given, else per dimensionless time unit
+/// `sqrt(l0/g)`.
 ///
 /// Errors: `rate_hz` not finite or outside (0, 10000]; `strides` outside
 /// 1..=100; more than [`MAX_SAMPLES`] samples or fewer than two; a bad
@@ -587,7 +984,25 @@ pub fn sample(
     strides: usize,
     scaling: Option<&Scaling>,
 ) -> Result<Trajectory, TrajectoryError> {
-    let sampler = Sampler::new(model, orbit, rate_hz, strides, scaling)?;
+    sample_with(model, orbit, &Sampling::uniform(rate_hz, strides), scaling)
+}
+
+/// Samples `orbit` on the grid of `sampling` into a reference trajectory.
+///
+/// One stride is simulated with [`simulate`] (default [`Dop853`],
+/// tolerances 1e-12) and every sample is evaluated from the 7th-order dense
+/// output of the integration step that contains it. Later strides reuse it:
+/// the state at `k T + tau` is the state at `tau` with x shifted by
+/// `k x(T)`. The grids are described in the module documentation.
+///
+/// Errors: as [`sample`], and a loop of more than one stride.
+pub fn sample_with(
+    model: &Model,
+    orbit: &OrbitVector,
+    sampling: &Sampling,
+    scaling: Option<&Scaling>,
+) -> Result<Trajectory, TrajectoryError> {
+    let sampler = Sampler::new(model, orbit, sampling, scaling)?;
     let mut trajectory = sampler.metadata();
     trajectory.samples = sampler.samples(0..sampler.len());
     Ok(trajectory)
@@ -596,39 +1011,37 @@ pub fn sample(
 /// The samples of a trajectory computed on demand, a range at a time, from
 /// one simulated stride: for rendering a large trajectory in chunks
 /// without holding all of it (the HTTP service streams its bodies so).
-/// [`sample`] collects them all.
+/// [`sample_with`] collects them all.
 #[derive(Clone, Debug)]
 pub struct Sampler {
     model: Model,
     record: crate::orbit::StrideRecord,
     units: Units,
     scaled: bool,
-    rate_hz: f64,
-    strides: usize,
+    sampling: Sampling,
     period: f64,
     count: usize,
     displacement: f64,
     duration: f64,
+    events: Vec<TrajectoryEvent>,
 }
 
 impl Sampler {
-    /// Checks the request (as [`sample`]) and simulates the stride.
+    /// Checks the request (as [`sample_with`]) and simulates the stride.
     pub fn new(
         model: &Model,
         orbit: &OrbitVector,
-        rate_hz: f64,
-        strides: usize,
+        sampling: &Sampling,
         scaling: Option<&Scaling>,
     ) -> Result<Self, TrajectoryError> {
-        check_rate(rate_hz)?;
-        check_strides(strides as u64)?;
+        sampling.check()?;
         let units = Units::resolve(model, scaling)?;
         let period = orbit.period();
         if !(period.is_finite() && period > 0.0) {
             return Err(StrideError::BadPeriod(period).into());
         }
-        let duration = strides as f64 * period * units.time;
-        let count = sample_count(rate_hz, strides, duration)?;
+        let duration = sampling.strides as f64 * period * units.time;
+        let count = sampling.count(duration)?;
         let record = simulate(model, &Dop853::default(), orbit.as_array())?;
         DenseLookup::new(&record).ok_or(StrideError::BadPeriod(period))?;
         Ok(Sampler {
@@ -637,11 +1050,11 @@ impl Sampler {
             record,
             units,
             scaled: scaling.is_some(),
-            rate_hz,
-            strides,
+            sampling: *sampling,
             period,
             count,
             duration,
+            events: events_of(orbit, sampling.strides, &units),
         })
     }
 
@@ -655,43 +1068,105 @@ impl Sampler {
         self.count == 0
     }
 
+    /// The number of intervals of the uniform grid over the strides.
+    fn uniform_intervals(&self) -> usize {
+        if self.sampling.looped {
+            self.count
+        } else {
+            self.count - 1
+        }
+    }
+
+    /// The output time of sample `j`.
+    fn time_of(&self, j: usize) -> f64 {
+        match self.sampling.grid {
+            Grid::Uniform => {
+                let end = self.sampling.strides as f64 * self.period;
+                end * (j as f64 / self.uniform_intervals() as f64) * self.units.time
+            }
+            Grid::Exact => j as f64 / self.sampling.rate_hz,
+        }
+    }
+
     /// The trajectory without its samples: columns and metadata.
     pub fn metadata(&self) -> Trajectory {
+        let sample_interval = match self.sampling.grid {
+            Grid::Uniform => self.duration / self.uniform_intervals() as f64,
+            Grid::Exact => 1.0 / self.sampling.rate_hz,
+        };
+        let wrap_interval = self.sampling.looped.then(|| match self.sampling.grid {
+            Grid::Uniform => sample_interval,
+            Grid::Exact => self.duration - self.time_of(self.count - 1),
+        });
         Trajectory {
             columns: columns(self.scaled),
             samples: Vec::new(),
-            rate_hz: self.rate_hz,
-            sample_interval: self.duration / (self.count - 1) as f64,
-            strides: self.strides,
+            rate_hz: self.sampling.rate_hz,
+            sample_interval,
+            strides: self.sampling.strides,
+            grid: self.sampling.grid,
+            looped: self.sampling.looped,
+            wrap_interval,
             period: self.period * self.units.time,
             stride_displacement: self.displacement * self.units.length,
             scaled: self.scaled,
+            events: self.events.clone(),
         }
     }
 
     /// The samples with indices in `range` (clipped to the trajectory).
     pub fn samples(&self, range: std::ops::Range<usize>) -> Vec<Sample> {
         let lookup = DenseLookup::new(&self.record).expect("checked in new");
-        let intervals = (self.count - 1) as f64;
-        let (period, strides) = (self.period, self.strides);
+        let (period, strides) = (self.period, self.sampling.strides);
         let end = strides as f64 * period;
+        let uniform = self.sampling.grid == Grid::Uniform;
+        let intervals = self.uniform_intervals() as f64;
+        let endpoint = (uniform && !self.sampling.looped).then_some(self.count - 1);
         (range.start.min(self.count)..range.end.min(self.count))
             .map(|j| {
-                // Dimensionless time; exactly `end` at the last sample.
-                let t = end * (j as f64 / intervals);
+                // Dimensionless time (exactly `end` at the uniform grid's
+                // endpoint) and output time.
+                let (t, time) = if uniform {
+                    let t = end * (j as f64 / intervals);
+                    (t, t * self.units.time)
+                } else {
+                    let time = j as f64 / self.sampling.rate_hz;
+                    (time / self.units.time, time)
+                };
                 // Stride index k in 0..strides, so that the very end is the
                 // end of the last stride (tau = T), not the start of one more.
-                let k = ((t / period).floor().max(0.0) as usize).min(strides - 1);
-                let tau = (t - k as f64 * period).clamp(0.0, period);
+                // A time within rounding of a stride's start is that start
+                // (`j D / n` for `j = n / strides` is a few ulps off `T`).
+                let cycles = t / period;
+                let start = cycles.round();
+                let at_start = (cycles - start).abs() <= 8.0 * f64::EPSILON * start.max(1.0);
+                let k = ((if at_start { start } else { cycles }).floor().max(0.0) as usize).min(strides - 1);
+                let tau = if at_start {
+                    (start - k as f64) * period
+                } else {
+                    (t - k as f64 * period).clamp(0.0, period)
+                };
                 let (y, contact) = lookup.eval(tau);
-                make_sample(
+                let mut sample = make_sample(
                     &self.model,
                     &self.units,
-                    t * self.units.time,
+                    time,
                     &y,
                     contact,
                     k as f64 * self.displacement,
-                )
+                );
+                let phase = tau / period;
+                (sample.stride, sample.phase) = if phase < 1.0 {
+                    (k, phase)
+                } else if Some(j) == endpoint {
+                    // The end state of the last stride is the apex the
+                    // next one starts from.
+                    (k + 1, 0.0)
+                } else {
+                    // Rounding within an ulp of the end of a stride.
+                    (k, 1.0 - f64::EPSILON / 2.0)
+                };
+                sample
             })
             .collect()
     }
@@ -834,22 +1309,59 @@ mod tests {
     fn columns_match_sample_values() {
         let cols = columns(true);
         assert_eq!(cols.len(), COLUMN_COUNT);
-        assert_eq!(COLUMN_COUNT, 43);
+        assert_eq!(COLUMN_COUNT, 76);
         assert_eq!(cols[0].name, "t");
         assert_eq!(cols[0].unit, "s");
         assert_eq!(cols[7].name, "alpha_BL");
-        assert_eq!(cols[COLUMN_COUNT - 1].name, "contact_FR");
-        assert_eq!(cols[COLUMN_COUNT - 1].unit, "1");
+        // The first 43 columns are those of every earlier version.
+        assert_eq!(cols[42].name, "contact_FR");
+        assert_eq!(cols[42].unit, "1");
+        let names: Vec<&str> = cols[43..51].iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "phase",
+                "stride",
+                "ddx",
+                "ddy",
+                "ddphi",
+                "dtheta_BL",
+                "ddalpha_BL",
+                "ddtheta_BL"
+            ]
+        );
+        assert_eq!(cols[COLUMN_COUNT - 1].name, "foot_dy_FR");
         let mut s = Sample::default();
         s.legs[3].contact = true;
         s.legs[1].grf_y = 2.5;
+        s.legs[2].ddlength = -3.0;
+        s.legs[3].foot_dy = 0.75;
+        s.torso.ddphi = 4.0;
+        s.stride = 7;
+        s.phase = 0.5;
         let v = s.values();
-        assert_eq!(v[COLUMN_COUNT - 1], 1.0);
-        let idx = cols.iter().position(|c| c.name == "grf_y_FL").unwrap();
-        assert_eq!(v[idx], 2.5);
+        assert_eq!(v[42], 1.0);
+        for (name, value) in [
+            ("grf_y_FL", 2.5),
+            ("ddlength_BR", -3.0),
+            ("foot_dy_FR", 0.75),
+            ("ddphi", 4.0),
+            ("stride", 7.0),
+            ("phase", 0.5),
+        ] {
+            let idx = cols.iter().position(|c| c.name == name).unwrap();
+            assert_eq!(v[idx], value, "{name}");
+        }
+        let unit = |name: &str| cols.iter().find(|c| c.name == name).unwrap().unit.as_str();
+        assert_eq!(
+            [unit("ddx"), unit("ddphi"), unit("ddalpha_FL"), unit("dlength_BL")],
+            ["m/s^2", "rad/s^2", "rad/s^2", "m/s"]
+        );
         let unscaled = columns(false);
         assert_eq!(unscaled[0].unit, "sqrt(l0/g)");
         assert_eq!(unscaled[4].unit, "sqrt(g*l0)");
+        assert_eq!(unscaled[45].unit, "g");
+        assert_eq!(unscaled[47].unit, "rad/(l0/g)");
     }
 
     #[test]
@@ -868,22 +1380,67 @@ mod tests {
 
     #[test]
     fn sample_count_convention() {
-        assert_eq!(sample_count(10.0, 1, 1.55).unwrap(), 16);
+        let count = |rate: f64, strides: usize, duration: f64| Sampling::uniform(rate, strides).count(duration);
+        assert_eq!(count(10.0, 1, 1.55).unwrap(), 16);
         // A product just below an integer through rounding counts as it.
         assert_eq!(0.29 * 100.0, 28.999999999999996);
-        assert_eq!(sample_count(100.0, 1, 0.29).unwrap(), 30);
+        assert_eq!(count(100.0, 1, 0.29).unwrap(), 30);
+        assert!(matches!(count(0.5, 1, 1.0), Err(TrajectoryError::TooFewSamples { .. })));
         assert!(matches!(
-            sample_count(0.5, 1, 1.0),
-            Err(TrajectoryError::TooFewSamples { .. })
-        ));
-        assert!(matches!(
-            sample_count(1e4, 100, 200.0),
+            count(1e4, 100, 200.0),
             Err(TrajectoryError::TooManySamples { .. })
         ));
         assert!(matches!(
-            sample_count(1e4, 1, f64::INFINITY),
+            count(1e4, 1, f64::INFINITY),
             Err(TrajectoryError::TooManySamples { .. })
         ));
+        // A loop drops the endpoint, and needs two samples.
+        let looped = |rate: f64, duration: f64| {
+            Sampling {
+                looped: true,
+                ..Sampling::uniform(rate, 1)
+            }
+            .count(duration)
+        };
+        assert_eq!(looped(10.0, 1.55).unwrap(), 15);
+        assert_eq!(looped(100.0, 0.29).unwrap(), 29);
+        assert!(matches!(looped(1.5, 1.0), Err(TrajectoryError::TooFewSamples { .. })));
+        // The exact grid: every k with k / rate < duration.
+        let exact = |rate: f64, strides: usize, duration: f64| {
+            Sampling {
+                grid: Grid::Exact,
+                ..Sampling::uniform(rate, strides)
+            }
+            .count(duration)
+        };
+        assert_eq!(exact(10.0, 1, 1.55).unwrap(), 16);
+        assert_eq!(exact(10.0, 1, 1.5).unwrap(), 15); // 1.5 itself is the next stride's
+        assert_eq!(exact(100.0, 1, 0.29).unwrap(), 29);
+        assert_eq!(exact(500.0, 1, 0.2694).unwrap(), 135);
+        for (rate, duration) in [(500.0, 0.2694), (333.3, 1.0), (7.0, 3.0), (1e4, 0.123456)] {
+            let n = exact(rate, 1, duration).unwrap();
+            assert!(((n - 1) as f64 / rate) < duration && (n as f64 / rate) >= duration);
+        }
+        assert!(matches!(exact(1.0, 1, 1.0), Err(TrajectoryError::TooFewSamples { .. })));
+        let minimum = match exact(1.0, 1, 1.0) {
+            Err(TrajectoryError::TooFewSamples { minimum, .. }) => minimum,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(exact(minimum, 1, 1.0).unwrap(), 2);
+        assert!(matches!(
+            exact(1e4, 100, 200.0),
+            Err(TrajectoryError::TooManySamples { .. })
+        ));
+        // A loop is one stride.
+        let two = Sampling {
+            looped: true,
+            ..Sampling::uniform(100.0, 2)
+        };
+        assert_eq!(two.check(), Err(TrajectoryError::LoopOfOneStride { strides: 2 }));
+        assert!(Sampling { strides: 1, ..two }.check().is_ok());
+        assert_eq!(Grid::from_name("exact"), Some(Grid::Exact));
+        assert_eq!(Grid::from_name("Exact"), None);
+        assert_eq!(Grid::default(), Grid::Uniform);
     }
 
     #[test]

@@ -1,15 +1,19 @@
-//! Reference trajectories sampled from published orbits: sample grid,
-//! periodicity, SI scaling, contacts, agreement with direct integration,
-//! CSV/JSON output, input validation and the gait timing summary.
+//! Reference trajectories sampled from published orbits: sample grids
+//! (uniform, exact clock, loops), periodicity, SI scaling, contacts,
+//! agreement with direct integration, accelerations against finite
+//! differences, the events table, CSV/JSON output, input validation and
+//! the gait timing summary.
 
 mod common;
 
 use gaitd_core::integrate::{Dop853, Stats, StepMemory};
-use gaitd_core::model::{state, Model, STATE_DIM};
+use gaitd_core::model::{state, Contact, Model, STATE_DIM};
 use gaitd_core::orbit::layout::{self, OrbitVector};
-use gaitd_core::orbit::stride::{run_stride, simulate, StrideError};
+use gaitd_core::orbit::stride::{run_stride, simulate, EventKind, StrideError};
 use gaitd_core::robot::Scaling;
-use gaitd_core::trajectory::{sample, timing_summary, Trajectory, TrajectoryError, COLUMN_COUNT};
+use gaitd_core::trajectory::{
+    events, sample, sample_with, timing_summary, Grid, Sample, Sampling, Trajectory, TrajectoryError, COLUMN_COUNT,
+};
 
 const LEGS: [&str; 4] = ["BL", "FL", "BR", "FR"];
 
@@ -17,6 +21,13 @@ const LEGS: [&str; 4] = ["BL", "FL", "BR", "FR"];
 fn bg_orbit() -> Option<OrbitVector> {
     let dir = common::reference_dir()?;
     let branch = common::load(&dir, "BG");
+    Some(branch.orbits[branch.orbits.len() / 2])
+}
+
+/// A half-bounding (HG) orbit: its hind legs land apart.
+fn hg_orbit() -> Option<OrbitVector> {
+    let dir = common::reference_dir()?;
+    let branch = common::load(&dir, "HG");
     Some(branch.orbits[branch.orbits.len() / 2])
 }
 
@@ -36,7 +47,7 @@ fn col(traj: &Trajectory, name: &str) -> usize {
 
 /// Columns that repeat every stride without a shift.
 fn is_periodic(name: &str) -> bool {
-    name != "t" && name != "x" && !name.starts_with("foot_x")
+    name != "t" && name != "x" && name != "stride" && !name.starts_with("foot_x")
 }
 
 /// Columns shifted forward by the stride displacement every stride.
@@ -152,6 +163,8 @@ fn later_strides_repeat_the_first_shifted() {
             for (i, c) in traj.columns.iter().enumerate() {
                 if c.name == "t" {
                     assert!((b[i] - a[i] - k as f64 * traj.period).abs() < 1e-12);
+                } else if c.name == "stride" {
+                    assert_eq!(b[i] - a[i], k as f64);
                 } else if is_shifted(&c.name) {
                     assert!((b[i] - a[i] - k as f64 * d).abs() < 1e-10, "{} at sample {j}", c.name);
                 } else {
@@ -194,6 +207,8 @@ fn si_scaling_of_a_12_kg_robot() {
                 "m" => l,
                 "m/s" => vs,
                 "rad/s" => 1.0 / ts,
+                "m/s^2" => g,
+                "rad/s^2" => 1.0 / (ts * ts),
                 "N" => fs,
                 "rad" | "1" => 1.0,
                 other => panic!("unexpected SI unit {other} of {}", c.name),
@@ -592,4 +607,356 @@ fn timing_summary_matches_the_orbit() {
     assert!(v["legs"][3]["duty_factor"].as_f64().unwrap() > 0.0);
     assert_eq!(v["units"]["frequency"], "Hz");
     assert!(v["froude"].as_f64().is_some());
+}
+
+/// The 14 states of a dimensionless sample (x as sampled, shifted by its
+/// stride).
+fn state_of(s: &Sample) -> [f64; STATE_DIM] {
+    let t = &s.torso;
+    let mut y = [0.0; STATE_DIM];
+    y[..6].copy_from_slice(&[t.x, t.dx, t.y, t.dy, t.phi, t.dphi]);
+    for (leg, l) in s.legs.iter().enumerate() {
+        y[state::alpha(leg)] = l.alpha;
+        y[state::dalpha(leg)] = l.dalpha;
+    }
+    y
+}
+
+fn contact_of(s: &Sample) -> Contact {
+    let mut c = Contact::default();
+    for (leg, l) in s.legs.iter().enumerate() {
+        if l.contact {
+            c.toggle(leg);
+        }
+    }
+    c
+}
+
+/// Integrates the model from the state of sample `s` for `duration`
+/// (dimensionless), in its contact set, without dense output: what the
+/// next sample must be, found independently of the sampler.
+fn step_from(model: &Model, s: &Sample, duration: f64) -> [f64; STATE_DIM] {
+    let solver = Dop853::default();
+    solver
+        .integrate(
+            &model.phase(contact_of(s)),
+            state_of(s),
+            duration,
+            &mut StepMemory::default(),
+            &mut Stats::default(),
+        )
+        .unwrap()
+}
+
+fn assert_states_close(got: &[f64; STATE_DIM], want: &[f64; STATE_DIM], tolerance: f64, what: &str) {
+    for i in 0..STATE_DIM {
+        assert!(
+            (got[i] - want[i]).abs() < tolerance,
+            "{what}: state {i}: {} vs {} (difference {:e})",
+            got[i],
+            want[i],
+            got[i] - want[i]
+        );
+    }
+}
+
+fn exact(rate_hz: f64, strides: usize) -> Sampling {
+    Sampling {
+        grid: Grid::Exact,
+        ..Sampling::uniform(rate_hz, strides)
+    }
+}
+
+fn looped(sampling: Sampling) -> Sampling {
+    Sampling {
+        looped: true,
+        ..sampling
+    }
+}
+
+/// `grid=exact`: samples at exactly k / rate (bit for bit, in s for a
+/// robot), the last one strictly before the end; stride and phase columns;
+/// across each stride boundary the next sample is what integrating the
+/// model for 1 / rate from the one before gives.
+#[test]
+fn the_exact_grid_is_k_over_rate_and_crosses_strides_seamlessly() {
+    let Some(orbit) = bg_orbit() else { return };
+    let model = Model::default();
+    let period = orbit.period();
+    for (rate, strides, scaling) in [
+        (97.0, 3, None),
+        (333.3, 2, None),
+        (500.0, 3, Some(robot())),
+        (10_000.0, 1, Some(robot())),
+    ] {
+        let traj = sample_with(&model, &orbit, &exact(rate, strides), scaling.as_ref()).unwrap();
+        assert_eq!(traj.grid, Grid::Exact);
+        assert!(!traj.looped && traj.wrap_interval.is_none());
+        assert_eq!(traj.sample_interval, 1.0 / rate);
+        let end = strides as f64 * traj.period;
+        let n = traj.samples.len();
+        for (k, s) in traj.samples.iter().enumerate() {
+            assert_eq!(s.time, k as f64 / rate, "sample {k} at {rate}");
+            let cycles = s.time / traj.period;
+            assert_eq!(s.stride, cycles.floor() as usize, "sample {k}");
+            assert!((0.0..1.0).contains(&s.phase));
+            assert!((s.phase - (cycles - cycles.floor())).abs() < 1e-12);
+        }
+        assert!(
+            traj.samples[n - 1].time < end && n as f64 / rate >= end,
+            "{rate}: {n} samples"
+        );
+        assert_eq!(traj.samples[n - 1].stride, strides - 1);
+    }
+    // Independent continuation: integrate from the last sample of each
+    // stride across the apex to the first sample of the next.
+    let rate = 97.0;
+    let traj = sample_with(&model, &orbit, &exact(rate, 3), None).unwrap();
+    let mut crossings = 0;
+    for pair in traj.samples.windows(2) {
+        if pair[1].stride == pair[0].stride {
+            continue;
+        }
+        assert!(pair[0].legs.iter().all(|l| !l.contact), "flight around the apex");
+        let next = step_from(&model, &pair[0], 1.0 / rate);
+        assert_states_close(&next, &state_of(&pair[1]), 1e-8, "across a stride boundary");
+        crossings += 1;
+    }
+    assert_eq!(crossings, 2);
+    // Interior samples too (a check of the check): one step from sample
+    // 10 to 11 in the second stride.
+    let j = traj.samples.iter().position(|s| s.stride == 1).unwrap() + 10;
+    let next = step_from(&model, &traj.samples[j], 1.0 / rate);
+    assert_states_close(&next, &state_of(&traj.samples[j + 1]), 1e-9, "inside a stride");
+    assert!(period * 3.0 * rate > 3.0);
+}
+
+/// `loop=true`: one stride without its endpoint. Integrating from the last
+/// sample for the wrap interval gives the first sample again, x moved on
+/// by one stride; on the exact grid, integrating 1 / rate from it gives
+/// the next stride's first sample on the clock (sample n of two strides).
+#[test]
+fn loops_repeat_seamlessly() {
+    let model = Model::default();
+    for orbit in [bg_orbit(), hg_orbit()].into_iter().flatten() {
+        let period = orbit.period();
+        // The uniform loop: spacing T / n across the seam too.
+        let rate = 97.0;
+        let traj = sample_with(&model, &orbit, &looped(Sampling::uniform(rate, 1)), None).unwrap();
+        let n = traj.samples.len();
+        assert_eq!(n, (period * rate).floor() as usize);
+        assert!(traj.looped);
+        assert_eq!(traj.wrap_interval, Some(traj.sample_interval));
+        assert!((traj.sample_interval - period / n as f64).abs() < 1e-15);
+        assert!(traj.sample_interval >= 1.0 / rate);
+        for (j, s) in traj.samples.iter().enumerate() {
+            assert!((s.time - j as f64 * period / n as f64).abs() < 1e-14);
+            assert_eq!(s.stride, 0);
+        }
+        let last = &traj.samples[n - 1];
+        assert!(last.time < period);
+        let mut first = state_of(&traj.samples[0]);
+        first[state::X] += traj.stride_displacement;
+        let wrapped = step_from(&model, last, traj.wrap_interval.unwrap());
+        assert_states_close(&wrapped, &first, 1e-8, "uniform loop seam");
+
+        // The exact loop: k / rate, the seam gap T - t_last.
+        let rate = 23.7;
+        let traj = sample_with(&model, &orbit, &looped(exact(rate, 1)), None).unwrap();
+        let n = traj.samples.len();
+        assert!(traj.samples.iter().enumerate().all(|(k, s)| s.time == k as f64 / rate));
+        let last = &traj.samples[n - 1];
+        let gap = traj.wrap_interval.unwrap();
+        assert_eq!(gap, period - last.time);
+        assert!(gap > 0.0 && gap <= 1.0 / rate);
+        let wrapped = step_from(&model, last, gap);
+        assert_states_close(&wrapped, &first, 1e-8, "exact loop seam");
+        let two = sample_with(&model, &orbit, &exact(rate, 2), None).unwrap();
+        assert_eq!(two.samples[..n], traj.samples[..]);
+        let on = step_from(&model, last, 1.0 / rate);
+        assert_states_close(&on, &state_of(&two.samples[n]), 1e-8, "exact loop to the next stride");
+        assert_eq!((two.samples[n].stride, two.samples[n].time), (1, n as f64 / rate));
+    }
+    // Loops are one stride.
+    let Some(orbit) = bg_orbit() else { return };
+    let err = sample_with(&model, &orbit, &looped(exact(100.0, 2)), None).unwrap_err();
+    assert_eq!(err, TrajectoryError::LoopOfOneStride { strides: 2 });
+    assert!(err.to_string().contains("strides") && err.to_string().contains("loop"));
+}
+
+/// Accelerations and rates are the equations of motion and kinematics at
+/// the sampled state: they agree with finite differences of the sampled
+/// positions and velocities (here, and only here, finite differences:
+/// 5-point central differences at 10 kHz, away from events) to 1e-6
+/// relative, in dimensionless and in SI units.
+#[test]
+fn accelerations_and_rates_agree_with_finite_differences() {
+    let model = Model::default();
+    let mut pairs: Vec<(String, String)> = [
+        ("x", "dx"),
+        ("y", "dy"),
+        ("phi", "dphi"),
+        ("dx", "ddx"),
+        ("dy", "ddy"),
+        ("dphi", "ddphi"),
+    ]
+    .iter()
+    .map(|(a, b)| (a.to_string(), b.to_string()))
+    .collect();
+    for leg in LEGS {
+        for (a, b) in [
+            ("theta", "dtheta"),
+            ("dalpha", "ddalpha"),
+            ("dtheta", "ddtheta"),
+            ("length", "dlength"),
+            ("dlength", "ddlength"),
+            ("foot_x", "foot_dx"),
+            ("foot_y", "foot_dy"),
+        ] {
+            pairs.push((format!("{a}_{leg}"), format!("{b}_{leg}")));
+        }
+    }
+    for orbit in [bg_orbit(), hg_orbit()].into_iter().flatten() {
+        for scaling in [None, Some(robot())] {
+            let traj = sample(&model, &orbit, 10_000.0, 1, scaling.as_ref()).unwrap();
+            let h = traj.sample_interval;
+            let samples = &traj.samples;
+            let columns: Vec<Vec<f64>> = (0..COLUMN_COUNT)
+                .map(|i| samples.iter().map(|s| s.values()[i]).collect())
+                .collect();
+            // Samples whose neighbours are in the same contact set.
+            let smooth: Vec<usize> = (2..samples.len() - 2)
+                .filter(|&j| (j - 2..=j + 2).all(|i| contact_of(&samples[i]) == contact_of(&samples[j])))
+                .collect();
+            assert!(smooth.len() > samples.len() * 9 / 10);
+            for (value, rate) in &pairs {
+                let v = &columns[col(&traj, value)];
+                let a = &columns[col(&traj, rate)];
+                let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                let mut worst = 0.0f64;
+                for &j in &smooth {
+                    let fd = (v[j - 2] - 8.0 * v[j - 1] + 8.0 * v[j + 1] - v[j + 2]) / (12.0 * h);
+                    // Relative to the value, or to a thousandth of the
+                    // column's largest where it crosses zero.
+                    let error = (fd - a[j]).abs() / a[j].abs().max(1e-3 * scale).max(1e-300);
+                    worst = worst.max(error);
+                    if !(error <= 1e-6) {
+                        panic!(
+                            "d/dt {value} at t = {}: finite difference {fd} vs {rate} = {} (relative {error:e}, scaled {})",
+                            samples[j].time,
+                            a[j],
+                            scaling.is_some()
+                        );
+                    }
+                }
+                if scale > 0.0 {
+                    eprintln!("{rate}: worst relative {worst:e} (scale {scale:.3e})");
+                }
+            }
+            // In stance the foot is fixed, the rates say so; in flight the
+            // leg keeps its rest length.
+            for s in samples {
+                for l in &s.legs {
+                    if l.contact {
+                        assert_eq!((l.foot_dx, l.foot_dy), (0.0, 0.0));
+                    } else {
+                        assert_eq!((l.dlength, l.ddlength), (0.0, 0.0));
+                    }
+                    assert!((l.dtheta - l.dalpha - s.torso.dphi).abs() < 1e-12 * (1.0 + l.dtheta.abs()));
+                    assert!((l.ddtheta - l.ddalpha - s.torso.ddphi).abs() < 1e-12 * (1.0 + l.ddtheta.abs()));
+                }
+            }
+        }
+    }
+}
+
+/// The events table: every touchdown and liftoff of every sampled stride
+/// at the orbit's event times (the integrated pieces end there, and the
+/// sampled contact flags switch there), as times and phases.
+#[test]
+fn the_events_table_holds_the_orbit_event_times() {
+    let model = Model::default();
+    let ts = (0.3f64 / 9.81).sqrt();
+    for orbit in [bg_orbit(), hg_orbit(), pf_orbit()].into_iter().flatten() {
+        let period = orbit.period();
+        let record = simulate(&model, &Dop853::default(), orbit.as_array()).unwrap();
+        // The integrated pieces end at the events, in time order, then at T.
+        let piece_ends: Vec<f64> = record.pieces.iter().map(|p| p.t1).collect();
+        assert_eq!(piece_ends.len(), 9);
+        let traj = sample(&model, &orbit, 1000.0, 2, None).unwrap();
+        let table = &traj.events;
+        assert_eq!(table.len(), 16);
+        assert!(table.windows(2).all(|p| p[0].time <= p[1].time));
+        for (i, e) in table.iter().enumerate() {
+            assert_eq!(e.stride, i / 8);
+            let index = match e.kind {
+                EventKind::Touchdown => layout::touchdown(e.leg.index()),
+                EventKind::Liftoff => layout::liftoff(e.leg.index()),
+            };
+            let t = orbit.0[index];
+            assert!(t > 0.0 && t < period);
+            assert_eq!(e.phase, t / period);
+            assert!((e.time - (e.stride as f64 * period + t)).abs() < 1e-14);
+            assert!(
+                (piece_ends[i % 8] - t).abs() < 1e-14,
+                "piece {} ends at {}",
+                i % 8,
+                piece_ends[i % 8]
+            );
+            // The sampled contact flag switches there.
+            let before = traj.samples.iter().rev().find(|s| s.time < e.time - 1e-9).unwrap();
+            let after = traj.samples.iter().find(|s| s.time > e.time + 1e-9).unwrap();
+            let leg = e.leg.index();
+            let touchdown = e.kind == EventKind::Touchdown;
+            assert_eq!(
+                (before.legs[leg].contact, after.legs[leg].contact),
+                (!touchdown, touchdown),
+                "{:?} {:?} at {}",
+                e.leg,
+                e.kind,
+                e.time
+            );
+        }
+        // Each leg touches down and lifts off once a stride.
+        for leg in 0..4 {
+            for kind in [EventKind::Touchdown, EventKind::Liftoff] {
+                assert_eq!(
+                    table.iter().filter(|e| e.leg.index() == leg && e.kind == kind).count(),
+                    2
+                );
+            }
+        }
+        // In SI, times in s; a loop has one stride's; the same without
+        // sampling.
+        let si = sample_with(&model, &orbit, &looped(exact(500.0, 1)), Some(&robot())).unwrap();
+        assert_eq!(si.events.len(), 8);
+        for (e, plain) in si.events.iter().zip(table) {
+            assert!((e.time - plain.time * ts).abs() < 1e-14);
+            assert_eq!(e.phase, plain.phase);
+        }
+        let alone = events(&model, &orbit, &looped(exact(500.0, 1)), Some(&robot())).unwrap();
+        assert_eq!(alone, si.events);
+        let csv = si.events_csv();
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines[0], "leg,kind,stride,time [s],phase [1]");
+        assert_eq!(lines.len(), 9);
+        for (line, e) in lines[1..].iter().zip(&si.events) {
+            let fields: Vec<&str> = line.split(',').collect();
+            assert_eq!(fields[0], e.leg.name());
+            assert!(fields[1] == "touchdown" || fields[1] == "liftoff");
+            assert_eq!(fields[2], "0");
+            assert_eq!(fields[3].parse::<f64>().unwrap(), e.time);
+            assert_eq!(fields[4].parse::<f64>().unwrap(), e.phase);
+        }
+        let json = serde_json::to_value(&si).unwrap();
+        assert_eq!(json["events"].as_array().unwrap().len(), 8);
+        assert_eq!(json["events"][0]["leg"], si.events[0].leg.name());
+        assert!(matches!(
+            json["events"][0]["kind"].as_str(),
+            Some("touchdown" | "liftoff")
+        ));
+        assert_eq!(json["time_unit"], "s");
+        assert_eq!(json["grid"], "exact");
+        assert_eq!(json["loop"], true);
+    }
 }

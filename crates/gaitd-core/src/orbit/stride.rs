@@ -56,6 +56,7 @@ pub enum StrideError {
 
 /// Touchdown or liftoff.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum EventKind {
     /// The foot reaches the ground: the leg enters stance.
     Touchdown,
