@@ -29,7 +29,7 @@ use super::extract::ApiJson;
 use super::jobs::{self, JobBody};
 use super::orbits::{self, OrbitBody};
 use super::{links, prefer, AppState, Routes};
-use crate::job::{JobStatus, Work};
+use crate::job::{JobFailure, JobStatus, Work};
 use gaitd_core::atlas::SolveError;
 use gaitd_core::gait::Gait;
 use gaitd_core::model::ModelParams;
@@ -277,17 +277,29 @@ async fn create(
     let (gait, params, speed) = (*gait, *params, *speed);
     // The job's row and its model's are written together by the submit;
     // a request refused (queue full) writes neither.
-    let job = state.jobs.submit(&model_id, params, Work::Gait { gait, speed }).await?;
-    // `Prefer: wait=N`: the answer itself if the job ends within N s.
+    let mut job = state.jobs.submit(&model_id, params, Work::Gait { gait, speed }).await?;
+    // `Prefer: wait=N`: the answer itself if the job ends within N s: the
+    // store's (the orbits, or an absent gait on the stored atlas), else
+    // the job's own failure (an absent gait on the gait's targeted
+    // atlas, before the whole atlas is stored).
     let wait = prefer::wait(&headers);
     if let Some(wait) = wait {
-        let ended = state.jobs.wait(&job.id, wait).await?;
-        if ended.is_some_and(|j| !matches!(j.status, JobStatus::Queued | JobStatus::Running)) {
-            let answer = known_answer(&state, &model_id, &resolved).await;
-            if let Some(mut answer) = answer.unwrap_or_else(|e| Some(e.into_response())) {
-                answer.headers_mut().extend([prefer::applied(wait)]);
-                return Ok(answer);
+        if let Some(ended) = state.jobs.wait(&job.id, wait).await? {
+            if !matches!(ended.status, JobStatus::Queued | JobStatus::Running) {
+                let answer = match known_answer(&state, &model_id, &resolved).await {
+                    Ok(Some(answer)) => Some(answer),
+                    Err(e) => Some(e.into_response()),
+                    Ok(None) => ended
+                        .error
+                        .as_ref()
+                        .map(|failure| failure_error(failure, &model_id, &resolved).into_response()),
+                };
+                if let Some(mut answer) = answer {
+                    answer.headers_mut().extend([prefer::applied(wait)]);
+                    return Ok(answer);
+                }
             }
+            job = ended;
         }
     }
     let (location, body) = match robot {
@@ -317,6 +329,38 @@ async fn create(
     let mut response = (StatusCode::ACCEPTED, [(header::LOCATION, location)], Json(body)).into_response();
     response.headers_mut().extend(wait.map(prefer::applied));
     Ok(response)
+}
+
+/// The 422 of a gait absent at the requested speed, with the intervals
+/// where it exists (and in m/s for a robot).
+fn absent_error(resolved: &Resolved, intervals: Vec<(f64, f64)>) -> ApiError {
+    let (gait, speed) = (resolved.gait, resolved.speed);
+    match &resolved.robot {
+        None => {
+            let detail = SolveError::GaitAbsent {
+                gait,
+                speed,
+                intervals: intervals.clone(),
+            }
+            .to_string();
+            ApiError::gait_absent(detail, intervals)
+        }
+        Some(r) => ApiError::GaitAbsent {
+            detail: robot::absent_message(gait, speed, &intervals, &r.units),
+            field: "speed_m_per_s",
+            intervals_m_per_s: Some(robot::intervals_m_per_s(&intervals, &r.units)),
+            intervals,
+        },
+    }
+}
+
+/// The problem a failed gait job is answered with: its absent gait as
+/// [`absent_error`] words it, any other failure as the job records it.
+fn failure_error(failure: &JobFailure, model_id: &str, resolved: &Resolved) -> ApiError {
+    match failure {
+        JobFailure::GaitAbsent { intervals, .. } => absent_error(resolved, intervals.clone()),
+        other => ApiError::from_failure(other, model_id),
+    }
 }
 
 /// The answer the store has for a request now, without a job: the cached
@@ -361,23 +405,7 @@ async fn known_answer(state: &AppState, model_id: &str, resolved: &Resolved) -> 
         let intervals = atlas.intervals(gait);
         let inside = intervals.iter().any(|&(a, b)| speed >= a - 1e-12 && speed <= b + 1e-12);
         if !inside {
-            return Err(match &robot {
-                None => {
-                    let detail = SolveError::GaitAbsent {
-                        gait,
-                        speed,
-                        intervals: intervals.clone(),
-                    }
-                    .to_string();
-                    ApiError::gait_absent(detail, intervals)
-                }
-                Some(r) => ApiError::GaitAbsent {
-                    detail: robot::absent_message(gait, speed, &intervals, &r.units),
-                    field: "speed_m_per_s",
-                    intervals_m_per_s: Some(robot::intervals_m_per_s(&intervals, &r.units)),
-                    intervals,
-                },
-            });
+            return Err(absent_error(resolved, intervals));
         }
     }
     // The model's atlas failed before (this atlas version): the same

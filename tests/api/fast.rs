@@ -270,3 +270,55 @@ async fn prefer_wait_gives_a_slow_job_202_after_the_wait_and_never_waits_past_th
     );
     server.stop().await;
 }
+
+/// The stand-in atlas as the atlas of the bounding subspace; the whole
+/// atlas is held until the server stops.
+#[derive(Default)]
+struct TargetedOnly(ReferenceEngine);
+
+impl Engine for TargetedOnly {
+    fn atlas(&self, _model: &Model, _max_speed: f64, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+        while !observer.cancelled() {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        Err(AtlasError::Cancelled)
+    }
+
+    fn targeted(
+        &self,
+        model: &Model,
+        max_speed: f64,
+        scope: gaitd_core::gait::Subspace,
+        observer: &dyn Observer,
+    ) -> Result<Option<Atlas>, AtlasError> {
+        let mut atlas = self.0.atlas(model, max_speed, observer)?;
+        atlas.scope = Some(scope);
+        Ok(Some(atlas))
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn prefer_wait_answers_an_absent_gait_of_the_targeted_atlas_with_its_422() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(TargetedOnly::default())).await;
+    // Bounding where the (targeted) atlas has only pronking: the job
+    // fails at once; the whole atlas is not stored, so the answer is the
+    // job's own failure.
+    let body = json!({"gait": "BG", "speed": PF_ORBIT[0]});
+    let r = server.post_with("/v1/gaits", &[("prefer", "wait=5")], &body).await;
+    assert_eq!(r.header("preference-applied"), Some("wait=5"));
+    let p = problem(r, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(p["type"], "/problems/gait-absent", "{p}");
+    assert!(p["intervals"].is_array(), "{p}");
+    assert!(p["detail"].as_str().unwrap().contains("BG"), "{p}");
+    // A robot's request gets the intervals in m/s too.
+    let robot = json!({
+        "robot": {"mass_kg": 12.0, "leg_length_m": 0.3, "leg_stiffness_n_per_m": 3924.0,
+                  "pitch_inertia_kg_m2": 2.16, "com_from_hind_hip_m": 0.15, "swing_frequency_hz": 4.07},
+        "gait": "BG", "speed_m_per_s": 1.0
+    });
+    let r = server.post_with("/v1/gaits", &[("prefer", "wait=5")], &robot).await;
+    let p = problem(r, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert!(p["intervals_m_per_s"].is_array(), "{p}");
+    server.stop().await;
+}
