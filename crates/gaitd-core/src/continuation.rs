@@ -1,5 +1,15 @@
 //! Pseudo-arclength continuation of a branch of orbits (Keller 1977;
 //! Allgower & Georg, *Numerical Continuation Methods*, ch. 2).
+//!
+//! The step length adapts to the branch ([`Settings::adaptation`],
+//! [`crate::step::Adaptation`]): after each accepted step the next is
+//! `h * clamp(min(alpha*/alpha, sqrt(delta*/delta), sqrt(theta*/theta)),
+//! 1/4, 2)` from the turn `alpha` of the tangent over the step, the first
+//! Newton correction `delta` and Newton's contraction `theta`, so a branch
+//! costs orbits where it bends and few where it is straight; a step that
+//! overshot a target by more than a factor 2 (factor below 1/2) is refused
+//! and retried shorter. A correction that fails halves the step, as does a
+//! turn of the tangent beyond [`Settings::min_tangent_cosine`].
 
 use serde::{Deserialize, Serialize};
 
@@ -15,7 +25,7 @@ use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::stride::simulate;
 use crate::orbit::stride::StrideError;
 use crate::orbit::{Check, Constraint, CorrectError, Corrected, Corrector, OrbitVector};
-use crate::step::StepControl;
+use crate::step::{Adaptation, Observed, StepControl};
 
 /// Why a branch ended.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -52,8 +62,9 @@ pub struct Settings {
     /// Smallest step: a step that would have to shrink below it ends the branch
     /// ([`StopReason::StepBelowMinimum`]).
     pub min_step: f64,
-    /// Largest step; after a step corrected in at most 3 iterations the next grows by half,
-    /// up to this.
+    /// Largest step. With [`Settings::adaptation`] the step follows the
+    /// branch's geometry up to this; without, a step corrected in at most
+    /// 3 iterations makes the next grow by half, up to this.
     pub max_step: f64,
     /// Speed window; the branch stops when its apex speed leaves it.
     pub min_speed: f64,
@@ -64,18 +75,37 @@ pub struct Settings {
     /// Smallest cosine between consecutive tangents (larger turns are
     /// retried with a smaller step, to avoid jumping between branches).
     pub min_tangent_cosine: f64,
+    /// Step-length adaptation from the turn of the tangent, the first
+    /// Newton correction and Newton's contraction ([`crate::step`]);
+    /// `None`: grow by half after an easy correction, halve on a failure.
+    pub adaptation: Option<Adaptation>,
 }
+
+/// The default step-length adaptation of a branch: a turn of the tangent
+/// of 0.2 rad per step, a first Newton correction of 0.03 and a Newton
+/// contraction of 0.3 (norms in the 22-number layout); at most doubling,
+/// at least quartering a step; a step that overshot by more than a factor
+/// 2 is refused.
+pub const ADAPTATION: Adaptation = Adaptation {
+    angle: 0.2,
+    correction: 0.03,
+    contraction: 0.3,
+    max_factor: 2.0,
+    min_factor: 0.25,
+    reject_below: 0.5,
+};
 
 impl Default for Settings {
     fn default() -> Self {
         Settings {
             initial_step: 0.05,
             min_step: 1e-4,
-            max_step: 0.35,
+            max_step: 1.0,
             min_speed: 0.0,
             max_speed: 10.0,
             max_points: 1500,
             min_tangent_cosine: 0.95,
+            adaptation: Some(ADAPTATION),
         }
     }
 }
@@ -207,8 +237,8 @@ pub fn continue_branch(
         }
     };
     points.push(first);
-    // Grows by 1.5 after a correction within 3 Newton iterations, halves
-    // on every failure.
+    // Without adaptation: grows by 1.5 after a correction within 3 Newton
+    // iterations. Halves on every failure.
     let mut control = StepControl {
         step: settings.initial_step,
         min: settings.min_step,
@@ -217,6 +247,12 @@ pub fn continue_branch(
         shrink: 0.5,
     };
     let mut max_distance: Vec<f64> = smaller.iter().map(|&s| distance_to(s, start.as_array())).collect();
+    // A point past which the corrections jump off the branch instead of
+    // leaving the admissible set continuously ([`Exit::Jump`]): a step
+    // across it is not searched for an exit again.
+    let mut obstacle: Option<OrbitVector> = None;
+    // Distance of the last point from the nearest smaller subspace.
+    let mut last_distance = max_distance.iter().copied().fold(f64::INFINITY, f64::min);
     let stop = loop {
         if observer.cancelled() {
             break StopReason::Cancelled;
@@ -229,13 +265,40 @@ pub fn continue_branch(
         let (guess, constraint) = last.arclength_step(ds);
         let outcome = corrector.correct(model, &guess, &constraint).and_then(|c| {
             point(model, subspace, c.orbit, &last.tangent)
-                .map(|p| (p, c.iterations))
+                .map(|p| (p, c))
                 .map_err(CorrectError::from)
         });
+        let smallest = ds.abs() <= settings.min_step * 1.01;
+        // The adaptation's factor for the next step (or for a retry).
+        let factor = match (&outcome, settings.adaptation) {
+            (Ok((p, c)), Some(adaptation)) => Some((
+                adaptation,
+                adaptation.factor(&Observed {
+                    angle: p.tangent.dot(&last.tangent).clamp(-1.0, 1.0).acos(),
+                    correction: c.first_step,
+                    contraction: c.contraction,
+                }),
+            )),
+            _ => None,
+        };
+        let crosses_obstacle = |ds: f64| {
+            obstacle.is_some_and(|o| {
+                let along: f64 = (0..ORBIT_DIM)
+                    .map(|i| last.tangent[i] * (o.0[i] - last.orbit.0[i]))
+                    .sum();
+                along > 0.0 && along <= ds * (1.0 + 1e-9)
+            })
+        };
         match outcome {
-            Ok((p, iterations))
-                if p.tangent.dot(&last.tangent) >= settings.min_tangent_cosine || ds <= settings.min_step * 1.01 =>
-            {
+            Ok(_) if !smallest && factor.is_some_and(|(a, f)| a.rejects(f)) => {
+                // Too long a step for the branch: retry shorter.
+                let f = factor.map_or(0.5, |(_, f)| f);
+                if control.scale(f).is_err() {
+                    control.step = settings.min_step * ds.signum();
+                }
+            }
+            Ok((p, c)) if p.tangent.dot(&last.tangent) >= settings.min_tangent_cosine || smallest => {
+                let iterations = c.iterations;
                 let speed = p.orbit.speed();
                 let back_home = points.len() > 5 && (p.orbit.0 - start.0).norm() < 0.5 * ds;
                 let distances: Vec<f64> = smaller.iter().map(|&s| distance_to(s, p.orbit.as_array())).collect();
@@ -269,13 +332,55 @@ pub fn continue_branch(
                         (points.len() > 3 && d < 0.2 * *max && d < near).then_some(*s)
                     });
                 if let Some(s) = joined {
+                    let mut speed = speed;
+                    // Crossing another subspace transversally: end on the
+                    // crossing (the distance extrapolated linearly to 0
+                    // along the tangent, one correction), so that the curve
+                    // reaches the point where it meets the branch there,
+                    // as short steps would have come close to it.
+                    let d = distance_to(s, points.last().expect("pushed").orbit.as_array());
+                    if settings.adaptation.is_some() && Some(s) != parent && last_distance > d {
+                        let end = points.last().expect("pushed");
+                        let extra = d / (last_distance - d) * ds;
+                        if extra > 0.0 && extra <= ds {
+                            let (guess, constraint) = end.arclength_step(extra);
+                            let crossing = corrector
+                                .correct(model, &guess, &constraint)
+                                .ok()
+                                .filter(|c| distance_to(s, c.orbit.as_array()) < d)
+                                .and_then(|c| point(model, subspace, c.orbit, &end.tangent).ok());
+                            if let Some(q) = crossing {
+                                speed = q.orbit.speed();
+                                points.push(q);
+                            }
+                        }
+                    }
                     break StopReason::JoinedParent(format!(
                         "returned into the {} subspace at speed {:.4}",
                         s.name(),
                         speed
                     ));
                 }
-                control.accept(iterations <= 3);
+                match factor {
+                    Some((_, f)) => {
+                        if control.scale(f).is_err() {
+                            control.step = settings.min_step * ds.signum();
+                        }
+                        // Closing in on a smaller subspace: no step longer
+                        // than the distance left (at least 0.05), so the
+                        // branch ends next to where it joins it, as with
+                        // short steps.
+                        let nearest = distances.iter().copied().fold(f64::INFINITY, f64::min);
+                        if nearest < last_distance {
+                            let cap = nearest.max(0.05);
+                            if control.step.abs() > cap {
+                                control.step = cap * control.step.signum();
+                            }
+                        }
+                        last_distance = nearest;
+                    }
+                    None => control.accept(iterations <= 3),
+                }
             }
             Ok(_) => {
                 if control.reject().is_err() {
@@ -285,12 +390,23 @@ pub fn continue_branch(
             Err(CorrectError::Inadmissible { check, orbit }) => {
                 // The step converged outside the admissible set: the branch
                 // leaves it within this step, unless the corrector jumped.
-                match locate_exit(model, subspace, &corrector, last, ds, (*orbit, check)) {
+                let exit = if crosses_obstacle(ds) {
+                    Exit::NotFound
+                } else {
+                    locate_exit(model, subspace, &corrector, last, ds, (*orbit, check))
+                };
+                match exit {
                     Exit::Located(p, check) => {
                         points.push(*p);
                         break StopReason::Inadmissible(check);
                     }
                     Exit::AtLast(check) => break StopReason::Inadmissible(check),
+                    Exit::Jump(at) => {
+                        obstacle = Some(at);
+                        if control.reject().is_err() {
+                            break StopReason::Inadmissible(check);
+                        }
+                    }
                     Exit::NotFound => {
                         if control.reject().is_err() {
                             break StopReason::Inadmissible(check);
@@ -302,10 +418,14 @@ pub fn continue_branch(
                 // Newton was stopped from moving a stance across t = 0: the
                 // branch may leave the admissible set within this step.
                 // Let the iterates cross to see where it goes.
-                let crossed = relaxed_step(model, &corrector, last, ds).and_then(|c| {
-                    let check = c.admissibility.violation()?;
-                    Some((c.orbit, check))
-                });
+                let crossed = if crosses_obstacle(ds) {
+                    None
+                } else {
+                    relaxed_step(model, &corrector, last, ds).and_then(|c| {
+                        let check = c.admissibility.violation()?;
+                        Some((c.orbit, check))
+                    })
+                };
                 let exit = crossed.map(|failed| locate_exit(model, subspace, &corrector, last, ds, failed));
                 match exit {
                     Some(Exit::Located(p, check)) => {
@@ -313,6 +433,12 @@ pub fn continue_branch(
                         break StopReason::Inadmissible(check);
                     }
                     Some(Exit::AtLast(check)) => break StopReason::Inadmissible(check),
+                    Some(Exit::Jump(at)) => {
+                        obstacle = Some(at);
+                        if control.reject().is_err() {
+                            break StopReason::EventOrderChanged(message.to_string());
+                        }
+                    }
                     _ => {
                         if control.reject().is_err() {
                             break StopReason::EventOrderChanged(message.to_string());
@@ -362,6 +488,11 @@ enum Exit {
     /// No boundary within the step: the inadmissible orbit was a jump of
     /// the corrector, not the continuation of the branch.
     NotFound,
+    /// The search closed in on the arclength past which the corrections
+    /// jump off the branch (the orbit there, admissible, is given) instead
+    /// of crossing the boundary continuously: no exit either, and a later
+    /// step across that orbit finds the same.
+    Jump(OrbitVector),
 }
 
 /// Most corrections spent locating a boundary point.
@@ -411,7 +542,8 @@ fn locate_exit(
     let mut bisect = false;
     for _ in 0..MAX_EXIT_ITERATIONS {
         let width = hi - lo.0;
-        if lo.1 <= target || width <= 1e-13 * ds {
+        // Closed in, on the margin's zero or on a jump of the corrections.
+        if lo.1 <= target || width <= 1e-9 * ds {
             break;
         }
         let secant = previous.and_then(|(s0, g0)| {
@@ -457,7 +589,11 @@ fn locate_exit(
     // boundary orbit (|du| is about the arclength along the branch).
     let continuous = beyond.is_some_and(|(s, h)| (h.0 - best.orbit.0).norm() <= 4.0 * (s - lo.0) + 1e-6);
     if !continuous {
-        return Exit::NotFound;
+        return if lo.1 > target {
+            Exit::Jump(best.orbit)
+        } else {
+            Exit::NotFound
+        };
     }
     match point(model, subspace, best.orbit, &last.tangent) {
         Ok(p) => Exit::Located(Box::new(p), past),

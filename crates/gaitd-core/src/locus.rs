@@ -885,6 +885,7 @@ fn relocate(model: &Model, breaking: Breaking, guess: &OrbitVector) -> Vec<Locat
         min_speed: (speed - 0.5).max(-0.1),
         max_speed: speed + 0.5,
         max_points: LOCAL_POINTS,
+        adaptation: None,
         ..Settings::default()
     };
     let Ok(first) = point(model, subspace, landed, &DVector::from_element(ORBIT_DIM, 0.0)) else {

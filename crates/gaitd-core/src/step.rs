@@ -3,10 +3,50 @@
 //! corrector's walk to a speed and the locus sweep.
 //!
 //! This module owns how a step grows after an easy success and shrinks
-//! after a failure ([`StepControl`]), and the linear extrapolation through
-//! the two latest points of a path ([`secant`]). It knows nothing of
-//! orbits or models; each follower keeps its own constants (first step,
-//! bounds, factors) and decides what makes a step easy.
+//! after a failure ([`StepControl`]), the step-length adaptation from the
+//! geometry of the path and the contraction of Newton's method that
+//! branch continuation uses on top of it ([`Adaptation`]), and the linear
+//! extrapolation through the two latest points of a path ([`secant`]).
+//! It knows nothing of orbits or models; each follower keeps its own
+//! constants (first step, bounds, factors) and decides what makes a step
+//! easy.
+//!
+//! # Step-length adaptation
+//!
+//! A pseudo-arclength step of length `h` from a point `u` of a curve with
+//! unit tangent `t` predicts `u + h t`; Newton's method corrects the
+//! prediction onto the curve at `u'`, whose tangent is `t'`. Expanding the
+//! curve in its arclength about `u` (curvature `kappa`, and `omega` a
+//! bound on the change of the Jacobian, i.e. the nonlinearity Newton sees)
+//! gives three quantities observed on every accepted step and their
+//! leading order in `h`:
+//!
+//! - the turn of the tangent, `alpha = angle(t, t') = kappa h + O(h^2)`;
+//! - the first Newton correction, `delta = |first Newton step| = kappa
+//!   h^2 / 2 + O(h^3)` (the distance of the prediction from the curve);
+//! - Newton's contraction, `theta = |second step| / |first step| ~ omega
+//!   delta / 2`, so `theta = O(h^2)` too.
+//!
+//! Each has a target (`alpha*`, `delta*`, `theta*`): the step length that
+//! would have met it exactly, to leading order, is `h alpha* / alpha`,
+//! `h sqrt(delta* / delta)` and `h sqrt(theta* / theta)`. The next step is
+//! the most cautious of the three,
+//!
+//! ```text
+//! h_next = h * clamp(min(alpha*/alpha, sqrt(delta*/delta), sqrt(theta*/theta)), f_min, f_max)
+//! ```
+//!
+//! (a quantity that is 0 sets no limit). Where the curve is straight and
+//! Newton contracts fast the step grows by up to `f_max` a step; where it
+//! bends it shrinks in proportion to the curvature. If the step just taken
+//! was too long by more than a factor `1 / f_reject` on any measure
+//! (the factor is below `f_reject`), it is refused and retried with
+//! `h * factor`, so an accepted step never turned much more than
+//! `alpha* / f_reject` or moved Newton much further than
+//! `delta* / f_reject^2`. This is the asymptotic step-length adaptation of
+//! Allgower & Georg (*Numerical Continuation Methods*, sect. 6.1) and of
+//! Deuflhard's contraction-based step control, derived here for the
+//! three measures above.
 
 use nalgebra::SVector;
 
@@ -79,6 +119,75 @@ impl StepControl {
     /// in), keeping the bounds and factors.
     pub fn restart(&mut self, step: f64) {
         self.step = step;
+    }
+}
+
+/// What a path follower observed on one accepted step, for
+/// [`Adaptation::factor`] (see the module documentation).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Observed {
+    /// Angle (radians) between the unit tangents at the two ends of the step.
+    pub angle: f64,
+    /// Length of the first Newton step of the correction: the distance of
+    /// the prediction from the path, to first order.
+    pub correction: f64,
+    /// Newton's contraction: the second step's length over the first's
+    /// (0 when one step sufficed).
+    pub contraction: f64,
+}
+
+/// Step-length adaptation from the observed geometry and Newton
+/// contraction (module documentation: the formula and its derivation).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Adaptation {
+    /// Target turn of the tangent per step, `alpha*` (radians).
+    pub angle: f64,
+    /// Target first Newton correction, `delta*` (the follower's norm).
+    pub correction: f64,
+    /// Target Newton contraction, `theta*`.
+    pub contraction: f64,
+    /// Largest factor of growth in one step, `f_max` (e.g. 2).
+    pub max_factor: f64,
+    /// Smallest factor of shrinking in one step, `f_min` (e.g. 0.25).
+    pub min_factor: f64,
+    /// A step whose factor falls below this, `f_reject` (e.g. 0.5), was
+    /// too long: it is refused and retried with the shorter step.
+    pub reject_below: f64,
+}
+
+impl Adaptation {
+    /// The factor `clamp(min(alpha*/alpha, sqrt(delta*/delta),
+    /// sqrt(theta*/theta)), f_min, f_max)` the step just taken should be
+    /// multiplied by; an observed 0 sets no limit.
+    pub fn factor(&self, observed: &Observed) -> f64 {
+        let ratio = |target: f64, seen: f64, power: f64| {
+            if seen > 0.0 && seen.is_finite() {
+                (target / seen).powf(power)
+            } else if seen == 0.0 {
+                f64::INFINITY
+            } else {
+                0.0
+            }
+        };
+        let f = ratio(self.angle, observed.angle, 1.0)
+            .min(ratio(self.correction, observed.correction, 0.5))
+            .min(ratio(self.contraction, observed.contraction, 0.5));
+        f.clamp(self.min_factor, self.max_factor)
+    }
+
+    /// Whether a step with this factor ([`Adaptation::factor`]) is refused.
+    pub fn rejects(&self, factor: f64) -> bool {
+        factor < self.reject_below
+    }
+}
+
+impl StepControl {
+    /// Scales the next step by `factor` (from [`Adaptation::factor`]),
+    /// magnitude capped at `max`, sign kept; [`TooSmall`] if it falls
+    /// below `min`.
+    pub fn scale(&mut self, factor: f64) -> Result<(), TooSmall> {
+        self.step = (self.step * factor).abs().min(self.max) * self.step.signum();
+        self.check()
     }
 }
 
@@ -206,6 +315,75 @@ mod tests {
                 }
             }
         }
+    }
+
+    fn adaptation() -> Adaptation {
+        Adaptation {
+            angle: 0.1,
+            correction: 0.01,
+            contraction: 0.25,
+            max_factor: 2.0,
+            min_factor: 0.25,
+            reject_below: 0.5,
+        }
+    }
+
+    #[test]
+    fn adaptation_meets_the_most_demanding_target_to_leading_order() {
+        let a = adaptation();
+        // The angle is linear in h: twice the target angle halves the step.
+        let f = a.factor(&Observed {
+            angle: 0.2,
+            correction: 1e-4,
+            contraction: 1e-3,
+        });
+        assert!((f - 0.5).abs() < 1e-15, "{f}");
+        // The correction is quadratic in h: four times its target halves it.
+        let f = a.factor(&Observed {
+            angle: 0.01,
+            correction: 0.04,
+            contraction: 1e-3,
+        });
+        assert!((f - 0.5).abs() < 1e-15, "{f}");
+        // So is the contraction.
+        let f = a.factor(&Observed {
+            angle: 0.01,
+            correction: 1e-4,
+            contraction: 0.5625,
+        });
+        assert!((f - 2.0 / 3.0).abs() < 1e-15, "{f}");
+        // Along a straight path with one Newton step the step doubles.
+        let f = a.factor(&Observed {
+            angle: 0.0,
+            correction: 0.0,
+            contraction: 0.0,
+        });
+        assert_eq!(f, 2.0);
+        // Far off target it is clamped, and below 1/2 the step is refused.
+        let f = a.factor(&Observed {
+            angle: 3.0,
+            correction: 0.0,
+            contraction: 0.0,
+        });
+        assert_eq!(f, 0.25);
+        assert!(a.rejects(f) && a.rejects(0.49) && !a.rejects(0.5));
+        // A non-finite observation is the most cautious one.
+        let f = a.factor(&Observed {
+            angle: f64::NAN,
+            correction: 0.0,
+            contraction: 0.0,
+        });
+        assert_eq!(f, 0.25);
+    }
+
+    #[test]
+    fn scale_keeps_the_sign_caps_the_magnitude_and_refuses_below_the_minimum() {
+        let mut c = control(-0.1, 1e-3, 0.3, 1.5);
+        assert_eq!(c.scale(2.0), Ok(()));
+        assert_eq!(c.step, -0.2);
+        assert_eq!(c.scale(2.0), Ok(()));
+        assert_eq!(c.step, -0.3);
+        assert!(c.scale(1e-3).is_err());
     }
 
     #[test]

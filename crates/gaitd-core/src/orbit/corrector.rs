@@ -160,6 +160,15 @@ pub struct Corrected {
     pub max_abs_residual: f64,
     /// Newton steps taken.
     pub iterations: usize,
+    /// Length (Euclidean, 22 numbers) of the first full Newton step: how
+    /// far the guess was from the orbit, to first order (0 when the guess
+    /// needed no step).
+    pub first_step: f64,
+    /// Newton's observed contraction: the length of the second full step
+    /// over that of the first (0 when one step sufficed). Near 0 in
+    /// Newton's quadratic phase; near 1 the guess was at the edge of its
+    /// convergence region.
+    pub contraction: f64,
     /// Its admissibility (MODEL.md §2), from the stride simulated at the
     /// end of the correction.
     pub admissibility: Admissibility,
@@ -261,6 +270,8 @@ impl Corrector {
         let mut system: Option<DMatrix<f64>> = None;
         let mut residual = DVector::zeros(rows);
         let mut merit = f64::INFINITY;
+        // Lengths of the first two full Newton steps.
+        let mut steps = [0.0_f64; 2];
         for iteration in 0..self.max_iterations {
             let a = match system.take() {
                 Some(a) => a,
@@ -289,6 +300,9 @@ impl Corrector {
                 ratio,
             })?;
             let du = &basis * dv;
+            if iteration < 2 {
+                steps[iteration] = du.norm();
+            }
 
             // Damped step: halve until the merit (max |residual, constraint|) drops.
             let mut lambda = 1.0;
@@ -336,7 +350,14 @@ impl Corrector {
                 .value_and_gradient(&u)
                 .map_or(true, |(c, _)| c.abs() <= 1e-12_f64.max(self.tolerance * 1e-2));
             if rmax <= self.tolerance && constraint_ok {
-                return self.conclude(model, OrbitVector::from(u), Some(rmax), iteration + 1);
+                let contraction = if steps[0] > 0.0 { steps[1] / steps[0] } else { 0.0 };
+                return self
+                    .conclude(model, OrbitVector::from(u), Some(rmax), iteration + 1)
+                    .map(|c| Corrected {
+                        first_step: steps[0],
+                        contraction,
+                        ..c
+                    });
             }
             if lambda == 1.0 && contraction < 0.05 {
                 system = Some(a);
@@ -374,6 +395,8 @@ impl Corrector {
             orbit,
             max_abs_residual: max_abs_residual.unwrap_or_else(|| max_abs(&record.residual)),
             iterations,
+            first_step: 0.0,
+            contraction: 0.0,
             admissibility,
         })
     }
