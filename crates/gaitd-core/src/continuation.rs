@@ -1,8 +1,9 @@
 //! Pseudo-arclength continuation of a branch of orbits (Keller 1977;
 //! Allgower & Georg, *Numerical Continuation Methods*, ch. 2).
 //!
-//! The step length adapts to the branch ([`Settings::adaptation`],
-//! [`crate::step::Adaptation`]): after each accepted step the next is
+//! The step length can adapt to the branch ([`Settings::adaptation`],
+//! [`crate::step::Adaptation`], [`ADAPTATION`]; off by default for now):
+//! after each accepted step the next is
 //! `h * clamp(min(alpha*/alpha, sqrt(delta*/delta), sqrt(theta*/theta)),
 //! 1/4, 2)` from the turn `alpha` of the tangent over the step, the first
 //! Newton correction `delta` and Newton's contraction `theta`, so a branch
@@ -100,12 +101,17 @@ impl Default for Settings {
         Settings {
             initial_step: 0.05,
             min_step: 1e-4,
-            max_step: 1.0,
+            max_step: 0.35,
             min_speed: 0.0,
             max_speed: 10.0,
             max_points: 1500,
             min_tangent_cosine: 0.95,
-            adaptation: Some(ADAPTATION),
+            // Off by default for now: with [`ADAPTATION`] (and a max step
+            // of 1.0) the atlases of lb = 0.4 / 0.6 have 40 % fewer orbits
+            // and the same bifurcation points, but two branches end
+            // where the corrections jump instead of at a located boundary
+            // point (tests/admissible.rs); see BENCHMARKS.md.
+            adaptation: None,
         }
     }
 }
@@ -247,10 +253,6 @@ pub fn continue_branch(
         shrink: 0.5,
     };
     let mut max_distance: Vec<f64> = smaller.iter().map(|&s| distance_to(s, start.as_array())).collect();
-    // A point past which the corrections jump off the branch instead of
-    // leaving the admissible set continuously ([`Exit::Jump`]): a step
-    // across it is not searched for an exit again.
-    let mut obstacle: Option<OrbitVector> = None;
     // Distance of the last point from the nearest smaller subspace.
     let mut last_distance = max_distance.iter().copied().fold(f64::INFINITY, f64::min);
     let stop = loop {
@@ -280,14 +282,6 @@ pub fn continue_branch(
                 }),
             )),
             _ => None,
-        };
-        let crosses_obstacle = |ds: f64| {
-            obstacle.is_some_and(|o| {
-                let along: f64 = (0..ORBIT_DIM)
-                    .map(|i| last.tangent[i] * (o.0[i] - last.orbit.0[i]))
-                    .sum();
-                along > 0.0 && along <= ds * (1.0 + 1e-9)
-            })
         };
         match outcome {
             Ok(_) if !smallest && factor.is_some_and(|(a, f)| a.rejects(f)) => {
@@ -390,23 +384,13 @@ pub fn continue_branch(
             Err(CorrectError::Inadmissible { check, orbit }) => {
                 // The step converged outside the admissible set: the branch
                 // leaves it within this step, unless the corrector jumped.
-                let exit = if crosses_obstacle(ds) {
-                    Exit::NotFound
-                } else {
-                    locate_exit(model, subspace, &corrector, last, ds, (*orbit, check))
-                };
+                let exit = locate_exit(model, subspace, &corrector, last, ds, (*orbit, check));
                 match exit {
                     Exit::Located(p, check) => {
                         points.push(*p);
                         break StopReason::Inadmissible(check);
                     }
                     Exit::AtLast(check) => break StopReason::Inadmissible(check),
-                    Exit::Jump(at) => {
-                        obstacle = Some(at);
-                        if control.reject().is_err() {
-                            break StopReason::Inadmissible(check);
-                        }
-                    }
                     Exit::NotFound => {
                         if control.reject().is_err() {
                             break StopReason::Inadmissible(check);
@@ -418,14 +402,10 @@ pub fn continue_branch(
                 // Newton was stopped from moving a stance across t = 0: the
                 // branch may leave the admissible set within this step.
                 // Let the iterates cross to see where it goes.
-                let crossed = if crosses_obstacle(ds) {
-                    None
-                } else {
-                    relaxed_step(model, &corrector, last, ds).and_then(|c| {
-                        let check = c.admissibility.violation()?;
-                        Some((c.orbit, check))
-                    })
-                };
+                let crossed = relaxed_step(model, &corrector, last, ds).and_then(|c| {
+                    let check = c.admissibility.violation()?;
+                    Some((c.orbit, check))
+                });
                 let exit = crossed.map(|failed| locate_exit(model, subspace, &corrector, last, ds, failed));
                 match exit {
                     Some(Exit::Located(p, check)) => {
@@ -433,12 +413,6 @@ pub fn continue_branch(
                         break StopReason::Inadmissible(check);
                     }
                     Some(Exit::AtLast(check)) => break StopReason::Inadmissible(check),
-                    Some(Exit::Jump(at)) => {
-                        obstacle = Some(at);
-                        if control.reject().is_err() {
-                            break StopReason::EventOrderChanged(message.to_string());
-                        }
-                    }
                     _ => {
                         if control.reject().is_err() {
                             break StopReason::EventOrderChanged(message.to_string());
@@ -488,11 +462,6 @@ enum Exit {
     /// No boundary within the step: the inadmissible orbit was a jump of
     /// the corrector, not the continuation of the branch.
     NotFound,
-    /// The search closed in on the arclength past which the corrections
-    /// jump off the branch (the orbit there, admissible, is given) instead
-    /// of crossing the boundary continuously: no exit either, and a later
-    /// step across that orbit finds the same.
-    Jump(OrbitVector),
 }
 
 /// Most corrections spent locating a boundary point.
@@ -542,8 +511,7 @@ fn locate_exit(
     let mut bisect = false;
     for _ in 0..MAX_EXIT_ITERATIONS {
         let width = hi - lo.0;
-        // Closed in, on the margin's zero or on a jump of the corrections.
-        if lo.1 <= target || width <= 1e-9 * ds {
+        if lo.1 <= target || width <= 1e-13 * ds {
             break;
         }
         let secant = previous.and_then(|(s0, g0)| {
@@ -589,11 +557,7 @@ fn locate_exit(
     // boundary orbit (|du| is about the arclength along the branch).
     let continuous = beyond.is_some_and(|(s, h)| (h.0 - best.orbit.0).norm() <= 4.0 * (s - lo.0) + 1e-6);
     if !continuous {
-        return if lo.1 > target {
-            Exit::Jump(best.orbit)
-        } else {
-            Exit::NotFound
-        };
+        return Exit::NotFound;
     }
     match point(model, subspace, best.orbit, &last.tangent) {
         Ok(p) => Exit::Located(Box::new(p), past),
