@@ -1,5 +1,16 @@
 //! Pseudo-arclength continuation of a branch of orbits (Keller 1977;
 //! Allgower & Georg, *Numerical Continuation Methods*, ch. 2).
+//!
+//! The step length can adapt to the branch ([`Settings::adaptation`],
+//! [`crate::step::Adaptation`], [`ADAPTATION`]; off by default for now):
+//! after each accepted step the next is
+//! `h * clamp(min(alpha*/alpha, sqrt(delta*/delta), sqrt(theta*/theta)),
+//! 1/4, 2)` from the turn `alpha` of the tangent over the step, the first
+//! Newton correction `delta` and Newton's contraction `theta`, so a branch
+//! costs orbits where it bends and few where it is straight; a step that
+//! overshot a target by more than a factor 2 (factor below 1/2) is refused
+//! and retried shorter. A correction that fails halves the step, as does a
+//! turn of the tangent beyond [`Settings::min_tangent_cosine`].
 
 use serde::{Deserialize, Serialize};
 
@@ -15,7 +26,7 @@ use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::stride::simulate;
 use crate::orbit::stride::StrideError;
 use crate::orbit::{Check, Constraint, CorrectError, Corrected, Corrector, OrbitVector};
-use crate::step::StepControl;
+use crate::step::{Adaptation, Observed, StepControl};
 
 /// Why a branch ended.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -52,8 +63,9 @@ pub struct Settings {
     /// Smallest step: a step that would have to shrink below it ends the branch
     /// ([`StopReason::StepBelowMinimum`]).
     pub min_step: f64,
-    /// Largest step; after a step corrected in at most 3 iterations the next grows by half,
-    /// up to this.
+    /// Largest step. With [`Settings::adaptation`] the step follows the
+    /// branch's geometry up to this; without, a step corrected in at most
+    /// 3 iterations makes the next grow by half, up to this.
     pub max_step: f64,
     /// Speed window; the branch stops when its apex speed leaves it.
     pub min_speed: f64,
@@ -64,7 +76,25 @@ pub struct Settings {
     /// Smallest cosine between consecutive tangents (larger turns are
     /// retried with a smaller step, to avoid jumping between branches).
     pub min_tangent_cosine: f64,
+    /// Step-length adaptation from the turn of the tangent, the first
+    /// Newton correction and Newton's contraction ([`crate::step`]);
+    /// `None`: grow by half after an easy correction, halve on a failure.
+    pub adaptation: Option<Adaptation>,
 }
+
+/// The default step-length adaptation of a branch: a turn of the tangent
+/// of 0.2 rad per step, a first Newton correction of 0.03 and a Newton
+/// contraction of 0.3 (norms in the 22-number layout); at most doubling,
+/// at least quartering a step; a step that overshot by more than a factor
+/// 2 is refused.
+pub const ADAPTATION: Adaptation = Adaptation {
+    angle: 0.2,
+    correction: 0.03,
+    contraction: 0.3,
+    max_factor: 2.0,
+    min_factor: 0.25,
+    reject_below: 0.5,
+};
 
 impl Default for Settings {
     fn default() -> Self {
@@ -76,6 +106,12 @@ impl Default for Settings {
             max_speed: 10.0,
             max_points: 1500,
             min_tangent_cosine: 0.95,
+            // Off by default for now: with [`ADAPTATION`] (and a max step
+            // of 1.0) the atlases of lb = 0.4 / 0.6 have 40 % fewer orbits
+            // and the same bifurcation points, but two branches end
+            // where the corrections jump instead of at a located boundary
+            // point (tests/admissible.rs); see BENCHMARKS.md.
+            adaptation: None,
         }
     }
 }
@@ -207,8 +243,8 @@ pub fn continue_branch(
         }
     };
     points.push(first);
-    // Grows by 1.5 after a correction within 3 Newton iterations, halves
-    // on every failure.
+    // Without adaptation: grows by 1.5 after a correction within 3 Newton
+    // iterations. Halves on every failure.
     let mut control = StepControl {
         step: settings.initial_step,
         min: settings.min_step,
@@ -217,6 +253,8 @@ pub fn continue_branch(
         shrink: 0.5,
     };
     let mut max_distance: Vec<f64> = smaller.iter().map(|&s| distance_to(s, start.as_array())).collect();
+    // Distance of the last point from the nearest smaller subspace.
+    let mut last_distance = max_distance.iter().copied().fold(f64::INFINITY, f64::min);
     let stop = loop {
         if observer.cancelled() {
             break StopReason::Cancelled;
@@ -229,13 +267,32 @@ pub fn continue_branch(
         let (guess, constraint) = last.arclength_step(ds);
         let outcome = corrector.correct(model, &guess, &constraint).and_then(|c| {
             point(model, subspace, c.orbit, &last.tangent)
-                .map(|p| (p, c.iterations))
+                .map(|p| (p, c))
                 .map_err(CorrectError::from)
         });
+        let smallest = ds.abs() <= settings.min_step * 1.01;
+        // The adaptation's factor for the next step (or for a retry).
+        let factor = match (&outcome, settings.adaptation) {
+            (Ok((p, c)), Some(adaptation)) => Some((
+                adaptation,
+                adaptation.factor(&Observed {
+                    angle: p.tangent.dot(&last.tangent).clamp(-1.0, 1.0).acos(),
+                    correction: c.first_step,
+                    contraction: c.contraction,
+                }),
+            )),
+            _ => None,
+        };
         match outcome {
-            Ok((p, iterations))
-                if p.tangent.dot(&last.tangent) >= settings.min_tangent_cosine || ds <= settings.min_step * 1.01 =>
-            {
+            Ok(_) if !smallest && factor.is_some_and(|(a, f)| a.rejects(f)) => {
+                // Too long a step for the branch: retry shorter.
+                let f = factor.map_or(0.5, |(_, f)| f);
+                if control.scale(f).is_err() {
+                    control.step = settings.min_step * ds.signum();
+                }
+            }
+            Ok((p, c)) if p.tangent.dot(&last.tangent) >= settings.min_tangent_cosine || smallest => {
+                let iterations = c.iterations;
                 let speed = p.orbit.speed();
                 let back_home = points.len() > 5 && (p.orbit.0 - start.0).norm() < 0.5 * ds;
                 let distances: Vec<f64> = smaller.iter().map(|&s| distance_to(s, p.orbit.as_array())).collect();
@@ -269,13 +326,55 @@ pub fn continue_branch(
                         (points.len() > 3 && d < 0.2 * *max && d < near).then_some(*s)
                     });
                 if let Some(s) = joined {
+                    let mut speed = speed;
+                    // Crossing another subspace transversally: end on the
+                    // crossing (the distance extrapolated linearly to 0
+                    // along the tangent, one correction), so that the curve
+                    // reaches the point where it meets the branch there,
+                    // as short steps would have come close to it.
+                    let d = distance_to(s, points.last().expect("pushed").orbit.as_array());
+                    if settings.adaptation.is_some() && Some(s) != parent && last_distance > d {
+                        let end = points.last().expect("pushed");
+                        let extra = d / (last_distance - d) * ds;
+                        if extra > 0.0 && extra <= ds {
+                            let (guess, constraint) = end.arclength_step(extra);
+                            let crossing = corrector
+                                .correct(model, &guess, &constraint)
+                                .ok()
+                                .filter(|c| distance_to(s, c.orbit.as_array()) < d)
+                                .and_then(|c| point(model, subspace, c.orbit, &end.tangent).ok());
+                            if let Some(q) = crossing {
+                                speed = q.orbit.speed();
+                                points.push(q);
+                            }
+                        }
+                    }
                     break StopReason::JoinedParent(format!(
                         "returned into the {} subspace at speed {:.4}",
                         s.name(),
                         speed
                     ));
                 }
-                control.accept(iterations <= 3);
+                match factor {
+                    Some((_, f)) => {
+                        if control.scale(f).is_err() {
+                            control.step = settings.min_step * ds.signum();
+                        }
+                        // Closing in on a smaller subspace: no step longer
+                        // than the distance left (at least 0.05), so the
+                        // branch ends next to where it joins it, as with
+                        // short steps.
+                        let nearest = distances.iter().copied().fold(f64::INFINITY, f64::min);
+                        if nearest < last_distance {
+                            let cap = nearest.max(0.05);
+                            if control.step.abs() > cap {
+                                control.step = cap * control.step.signum();
+                            }
+                        }
+                        last_distance = nearest;
+                    }
+                    None => control.accept(iterations <= 3),
+                }
             }
             Ok(_) => {
                 if control.reject().is_err() {
@@ -285,7 +384,8 @@ pub fn continue_branch(
             Err(CorrectError::Inadmissible { check, orbit }) => {
                 // The step converged outside the admissible set: the branch
                 // leaves it within this step, unless the corrector jumped.
-                match locate_exit(model, subspace, &corrector, last, ds, (*orbit, check)) {
+                let exit = locate_exit(model, subspace, &corrector, last, ds, (*orbit, check));
+                match exit {
                     Exit::Located(p, check) => {
                         points.push(*p);
                         break StopReason::Inadmissible(check);
