@@ -338,7 +338,9 @@ paths:
       description: |
         Once the atlas is ready, `atlas.gaits` gives, for every gait it has,
         the apex speed intervals where the gait exists (over all branches,
-        merged). With a scaling (`mass_kg` and `leg_length_m`) `si` gives
+        merged; clipped to the forward window, apex speed >= 0, with no
+        zero-width entry: every interval has 0 <= from < to). With a
+        scaling (`mass_kg` and `leg_length_m`) `si` gives
         the same intervals in m/s, and the `self` link keeps the scaling.
       parameters:
         - $ref: "#/components/parameters/MassKg"
@@ -1006,6 +1008,30 @@ components:
           type: array
           description: For an unknown bifurcation point, the labels of the points the model's atlas has.
           items: { type: string }
+        errors:
+          type: array
+          description: |
+            For invalid fields of a request: every problem found, all in one
+            answer, each naming the field as the client wrote it
+            (`model.k`, `model.K` for an unknown member, `robot.mass_kg`,
+            `gait`, `speed`). `field`, `detail` and `allowed` repeat the
+            first one's.
+          items:
+            type: object
+            required: [field, detail]
+            properties:
+              field: { type: string }
+              detail: { type: string }
+              allowed: { type: string }
+        gaits:
+          type: array
+          description: For a gait name that is not a code, every gait code with its meaning.
+          items:
+            type: object
+            required: [code, meaning]
+            properties:
+              code: { type: string }
+              meaning: { type: string }
     Gait:
       type: string
       description: |
@@ -1346,8 +1372,9 @@ components:
               description: >-
                 Which gait at which speeds: for every gait the atlas has (a key
                 per gait, PF to GE), its apex speed intervals [from, to] in the
-                model's units, merged and ascending. Null until the atlas is
-                ready.
+                model's units, merged and ascending, clipped to the forward
+                window (from >= 0) and never of zero width (from < to). Null
+                until the atlas is ready.
               oneOf:
                 - { $ref: "#/components/schemas/GaitIntervals" }
                 - { type: "null" }

@@ -346,3 +346,15 @@ fn solve_on_a_model_never_seen_finds_the_gait_by_homotopy_or_says_it_is_absent()
     assert_ne!(code, 0);
     assert!(err.contains("does not exist at apex speed 3"), "{err}");
 }
+
+/// The service's database in a checkout is not tracked.
+#[test]
+fn gaitd_db_is_git_ignored() {
+    let ignore = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/.gitignore")).unwrap();
+    let lines: Vec<&str> = ignore.lines().map(str::trim).collect();
+    assert!(
+        lines.iter().any(|l| *l == "/gaitd.db" || *l == "gaitd.db"),
+        ".gitignore: {ignore}"
+    );
+    assert!(lines.contains(&"/gaitd.db-*"), ".gitignore: {ignore}");
+}

@@ -53,6 +53,41 @@ pub struct Problem {
     /// model's atlas has.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub labels: Option<Vec<String>>,
+    /// For a request body with invalid fields: every problem found, each
+    /// naming the field as the client wrote it (`model.k`, `robot.mass_kg`);
+    /// `field`, `detail` and `allowed` are the first one's.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub errors: Option<Vec<FieldProblem>>,
+    /// For a gait name that is not a code: every code with its meaning.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub gaits: Option<Vec<GaitCode>>,
+}
+
+/// One problem of a request's field.
+#[derive(Clone, Debug, Serialize, serde::Deserialize, PartialEq)]
+pub struct FieldProblem {
+    pub field: String,
+    pub detail: String,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub allowed: Option<String>,
+}
+
+/// A gait code and its meaning.
+#[derive(Clone, Debug, Serialize, serde::Deserialize, PartialEq)]
+pub struct GaitCode {
+    pub code: String,
+    pub meaning: String,
+}
+
+/// Every gait code with its meaning, in the paper's order.
+pub fn gait_codes() -> Vec<GaitCode> {
+    gaitd_core::Gait::ALL
+        .iter()
+        .map(|g| GaitCode {
+            code: g.name().to_string(),
+            meaning: g.description().to_string(),
+        })
+        .collect()
 }
 
 /// Longest `detail` of a problem, in characters: a detail that quotes the
@@ -82,6 +117,8 @@ impl Problem {
             intervals: None,
             intervals_m_per_s: None,
             labels: None,
+            errors: None,
+            gaits: None,
         }
     }
 }
@@ -132,6 +169,11 @@ pub enum ApiError {
         intervals: Vec<(f64, f64)>,
         intervals_m_per_s: Option<Vec<(f64, f64)>>,
     },
+    /// Several problems of one request, all reported in one answer
+    /// (never fewer than two; see [`ApiError::several`]). A 400 when one
+    /// of them is, else a 422.
+    #[error("{} problems: {}", .0.len(), .0.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("; "))]
+    Several(Vec<ApiError>),
     /// The model's atlas has no bifurcation point with this label.
     #[error("{detail}")]
     UnknownPoint { detail: String, labels: Vec<String> },
@@ -209,8 +251,36 @@ impl ApiError {
         }
     }
 
+    /// All of `errors` in one answer: the error itself when there is one.
+    /// Panics on an empty list.
+    pub fn several(mut errors: Vec<ApiError>) -> Self {
+        if errors.len() == 1 {
+            errors.swap_remove(0)
+        } else {
+            assert!(!errors.is_empty(), "ApiError::several of no errors");
+            ApiError::Several(errors)
+        }
+    }
+
+    /// A problem of one field, for a problem's `errors`.
+    fn field_problem(&self) -> Option<FieldProblem> {
+        let p = self.problem();
+        p.field.map(|field| FieldProblem {
+            field,
+            detail: p.detail,
+            allowed: p.allowed,
+        })
+    }
+
     pub fn status(&self) -> StatusCode {
         match self {
+            ApiError::Several(errors) => {
+                if errors.iter().any(|e| e.status() == StatusCode::BAD_REQUEST) {
+                    StatusCode::BAD_REQUEST
+                } else {
+                    StatusCode::UNPROCESSABLE_ENTITY
+                }
+            }
             ApiError::MalformedBody { status, .. } => *status,
             ApiError::MalformedQuery(_) | ApiError::InvalidInput { .. } => StatusCode::BAD_REQUEST,
             ApiError::Parameter(e) if !e.derived => StatusCode::BAD_REQUEST,
@@ -257,6 +327,33 @@ impl ApiError {
                 let mut p = base("invalid-input", "Invalid input", self.to_string());
                 p.field = Some(field.clone());
                 p.allowed = allowed.clone();
+                p.errors = Some(vec![FieldProblem {
+                    field: field.clone(),
+                    detail: p.detail.clone(),
+                    allowed: allowed.clone(),
+                }]);
+                if field == "gait" || field.ends_with(".gait") {
+                    p.gaits = Some(gait_codes());
+                }
+                p
+            }
+            ApiError::Several(errors) => {
+                let first = errors[0].problem();
+                let kind = if status == StatusCode::BAD_REQUEST {
+                    "invalid-input"
+                } else {
+                    "inconsistent-input"
+                };
+                let title = if status == StatusCode::BAD_REQUEST {
+                    "Invalid input"
+                } else {
+                    "Inconsistent input"
+                };
+                let mut p = base(kind, title, self.to_string());
+                p.field = first.field;
+                p.allowed = first.allowed;
+                p.errors = Some(errors.iter().filter_map(ApiError::field_problem).collect());
+                p.gaits = errors.iter().find_map(|e| e.problem().gaits);
                 p
             }
             ApiError::InvalidTogether {
@@ -280,6 +377,11 @@ impl ApiError {
                 let mut p = base("invalid-model-parameter", "Invalid model parameter", e.to_string());
                 p.field = Some(format!("model.{}", e.field));
                 p.allowed = Some(e.allowed.to_string());
+                p.errors = Some(vec![FieldProblem {
+                    field: format!("model.{}", e.field),
+                    detail: p.detail.clone(),
+                    allowed: p.allowed.clone(),
+                }]);
                 p
             }
             ApiError::ConflictingFields { fields, detail } => {

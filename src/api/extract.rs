@@ -57,15 +57,6 @@ where
     gaitd_core::model::ModelParams::deserialize(serde_json::Value::Object(map)).map_err(serde::de::Error::custom)
 }
 
-/// [`model_object`] for an optional `model` (with `#[serde(default)]`):
-/// absent is `None`, given (even `{}`) is `Some`.
-pub fn some_model_object<'de, D>(deserializer: D) -> Result<Option<gaitd_core::model::ModelParams>, D::Error>
-where
-    D: serde::Deserializer<'de>,
-{
-    model_object(deserializer).map(Some)
-}
-
 /// Any JSON value, `null` included, as `Some` (with `#[serde(default)]`):
 /// an absent field is `None`, a present one is `Some` whatever it holds,
 /// for the handler to check with a message of its own.

@@ -46,8 +46,10 @@ pub fn routes() -> Routes {
 #[serde(deny_unknown_fields)]
 struct GaitRequest {
     /// Overrides of the reference parameters; not with `robot`.
-    #[serde(default, deserialize_with = "super::extract::some_model_object")]
-    model: Option<ModelParams>,
+    /// Read by [`ModelParams::from_json`] so that every problem is
+    /// reported at once, each naming the member as the client wrote it.
+    #[serde(default, deserialize_with = "super::extract::present")]
+    model: Option<Value>,
     /// A robot in SI units, read by [`Robot::from_json`] so that an error
     /// names the robot's field.
     #[serde(default, deserialize_with = "super::extract::present")]
@@ -80,10 +82,11 @@ struct Resolved {
 
 /// Parses a gait name (case-insensitive).
 pub fn parse_gait(field: &str, text: &str) -> Result<Gait, ApiError> {
+    // The problem lists every code with its meaning (`gaits`).
     Gait::from_str(text).map_err(|e| ApiError::InvalidInput {
         field: field.into(),
         detail: e,
-        allowed: Some("one of PF, BG, BE, HG, HE, FG, FE, GG, GE".into()),
+        allowed: Some(format!("a gait code, one of {}", Gait::codes())),
     })
 }
 
@@ -122,17 +125,47 @@ fn check_speed_m_per_s(speed_m_per_s: f64, units: &Units) -> Result<f64, ApiErro
     })
 }
 
-/// Reads the `robot` member: a JSON object of SI fields.
-fn parse_robot(value: &Value) -> Result<Robot, ApiError> {
+/// Reads the `robot` member: a JSON object of SI fields; every problem.
+fn parse_robot(value: &Value) -> Result<Robot, Vec<ApiError>> {
     let names: Vec<&str> = robot::FIELDS.iter().map(|f| f.name).collect();
     let object = value.as_object().ok_or_else(|| {
-        ApiError::invalid(
+        vec![ApiError::invalid(
             "robot",
             "is not a JSON object",
             format!("an object of SI fields: {}", names.join(", ")),
-        )
+        )]
     })?;
-    Robot::from_json(object).map_err(robot_error)
+    Robot::from_json_all(object).map_err(|errors| errors.into_iter().map(robot_error).collect())
+}
+
+/// Reads the `model` member: a JSON object of parameter overrides; every
+/// problem, each named `model.NAME` as the client wrote it. A value out
+/// of its own range is a 400, a derived quantity out of range a 422.
+pub fn parse_model(value: &Value) -> Result<ModelParams, Vec<ApiError>> {
+    let names: Vec<String> = gaitd_core::model::PARAMETER_NAMES
+        .iter()
+        .map(|(n, s)| format!("{n} ({s})"))
+        .collect();
+    let object = value.as_object().ok_or_else(|| {
+        vec![ApiError::invalid(
+            "model",
+            "is not a JSON object",
+            format!("an object of model parameters: {}", names.join(", ")),
+        )]
+    })?;
+    ModelParams::from_json(object).map_err(|errors| {
+        errors
+            .into_iter()
+            .map(|e| {
+                let field = format!("model.{}", e.field);
+                if e.derived {
+                    ApiError::inconsistent(field, e.problem, e.allowed)
+                } else {
+                    ApiError::invalid(field, e.problem, e.allowed)
+                }
+            })
+            .collect()
+    })
 }
 
 /// A robot's field out of its range is a 400; a value wrong given the
@@ -187,29 +220,44 @@ fn resolve(request: GaitRequest) -> Result<Resolved, ApiError> {
             "`speed_m_per_s` is in m/s and needs a `robot` to convert it; with `model` (or neither), give `speed` in the model's units",
         ));
     }
-    let gait = parse_gait("gait", &gait)?;
+    // Every problem of the fields at once, in one answer.
+    let mut errors = Vec::new();
+    let gait = parse_gait("gait", &gait).map_err(|e| errors.push(e)).ok();
     let Some(robot) = robot else {
-        let speed = speed.ok_or_else(|| {
-            let (lo, hi) = SPEED_RANGE;
-            ApiError::invalid(
-                "speed",
-                "is missing",
-                format!("the apex speed in the model's units, finite and in [{lo}, {hi}]"),
-            )
-        })?;
-        let speed = check_speed(speed)?;
-        let params = model.unwrap_or_default();
-        params.validate()?;
-        return Ok(Resolved {
-            gait,
-            params,
-            speed,
-            robot: None,
-        });
+        let speed = speed
+            .ok_or_else(|| {
+                let (lo, hi) = SPEED_RANGE;
+                ApiError::invalid(
+                    "speed",
+                    "is missing",
+                    format!("the apex speed in the model's units, finite and in [{lo}, {hi}]"),
+                )
+            })
+            .and_then(check_speed)
+            .map_err(|e| errors.push(e))
+            .ok();
+        let params = match &model {
+            None => Some(ModelParams::default()),
+            Some(model) => parse_model(model).map_err(|e| errors.extend(e)).ok(),
+        };
+        return match (gait, speed, params) {
+            (Some(gait), Some(speed), Some(params)) => Ok(Resolved {
+                gait,
+                params,
+                speed,
+                robot: None,
+            }),
+            _ => Err(ApiError::several(errors)),
+        };
     };
     let speed_m_per_s = speed_m_per_s
-        .ok_or_else(|| ApiError::invalid("speed_m_per_s", "is missing", "the apex speed in m/s (with `robot`)"))?;
-    let robot = parse_robot(&robot)?;
+        .ok_or_else(|| ApiError::invalid("speed_m_per_s", "is missing", "the apex speed in m/s (with `robot`)"))
+        .map_err(|e| errors.push(e))
+        .ok();
+    let robot = parse_robot(&robot).map_err(|e| errors.extend(e)).ok();
+    let (Some(gait), Some(speed_m_per_s), Some(robot)) = (gait, speed_m_per_s, robot) else {
+        return Err(ApiError::several(errors));
+    };
     // Every field was in its range; a model parameter derived from them
     // together is not.
     let params = robot.to_params().map_err(robot_error)?;

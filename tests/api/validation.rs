@@ -35,7 +35,7 @@ async fn bad_requests_are_problem_json() {
     .await;
     assert!(p["detail"].as_str().unwrap().contains("colour"), "{p}");
 
-    // Unknown gait.
+    // Unknown gait: the codes with their meanings.
     let p = problem(
         server.post("/v1/gaits", &json!({"gait": "XX", "speed": 5.0})).await,
         StatusCode::BAD_REQUEST,
@@ -74,9 +74,12 @@ async fn bad_requests_are_problem_json() {
     // A bad model parameter, by its paper alias.
     let body = json!({"model": {"k": -1.0}, "gait": "BG", "speed": 5.0});
     let p = problem(server.post("/v1/gaits", &body).await, StatusCode::BAD_REQUEST).await;
-    assert_eq!(p["field"], "model.leg_stiffness");
+    assert_eq!(p["field"], "model.k");
     assert_eq!(p["allowed"], "finite and > 0");
     let body = json!({"model": {"lb": 1.5}, "gait": "BG", "speed": 5.0});
+    let p = problem(server.post("/v1/gaits", &body).await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "model.lb");
+    let body = json!({"model": {"com_from_hind_hip": 1.5}, "gait": "BG", "speed": 5.0});
     let p = problem(server.post("/v1/gaits", &body).await, StatusCode::BAD_REQUEST).await;
     assert_eq!(p["field"], "model.com_from_hind_hip");
     let body = json!({"model": {"stiffness": 3}, "gait": "BG", "speed": 5.0});
@@ -538,13 +541,13 @@ async fn bad_locus_requests_are_problems_naming_the_field() {
 async fn extreme_models_get_a_4xx_naming_the_field_and_the_server_keeps_serving() {
     let (_dir, db) = temp_db();
     let server = Server::start(&db, real_engine()).await;
-    for (model, field) in [
-        (json!({"k": 1e308}), "leg_stiffness"),
-        (json!({"k": 9e307}), "leg_stiffness"),
-        (json!({"kr": 1e-320}), "stiffness_ratio"),
-        (json!({"J": 1e-310}), "pitch_inertia"),
-        (json!({"l": 1e-200}), "leg_length"),
-        (json!({"l": 1e308}), "leg_length"),
+    for (model, field, written) in [
+        (json!({"k": 1e308}), "leg_stiffness", "k"),
+        (json!({"k": 9e307}), "leg_stiffness", "k"),
+        (json!({"kr": 1e-320}), "stiffness_ratio", "kr"),
+        (json!({"J": 1e-310}), "pitch_inertia", "J"),
+        (json!({"l": 1e-200}), "leg_length", "l"),
+        (json!({"leg_length": 1e308}), "leg_length", "leg_length"),
     ] {
         let r = server
             .post("/v1/gaits", &json!({"model": model, "gait": "BG", "speed": 5.0}))
@@ -553,7 +556,8 @@ async fn extreme_models_get_a_4xx_naming_the_field_and_the_server_keeps_serving(
         // not: well formed, inconsistent.
         let p = problem(r, StatusCode::UNPROCESSABLE_ENTITY).await;
         assert_eq!(p["type"], "/problems/inconsistent-input", "{model}: {p}");
-        assert_eq!(p["field"], format!("model.{field}"), "{model}: {p}");
+        // Named as the client wrote it.
+        assert_eq!(p["field"], format!("model.{written}"), "{model}: {p}");
         let detail = p["detail"].as_str().unwrap();
         assert!(detail.contains(field), "{model}: {p}");
         // The number is printed short (1e308, not 309 digits).
@@ -569,5 +573,135 @@ async fn extreme_models_get_a_4xx_naming_the_field_and_the_server_keeps_serving(
         p["detail"].as_str().unwrap().len()
     );
     assert_eq!(server.get("/healthz").await.status(), StatusCode::OK);
+    server.stop().await;
+}
+
+/// A gait name that is not a code gets every code with its meaning.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_gait_name_that_is_not_a_code_gets_the_codes_with_their_meanings() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(GateEngine::default())).await;
+    let p = problem(
+        server
+            .post("/v1/gaits", &json!({"gait": "bounding", "speed": 5.0}))
+            .await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
+    assert_eq!(p["field"], "gait");
+    let codes = p["gaits"].as_array().unwrap();
+    assert_eq!(codes.len(), 9, "{p}");
+    let table: Vec<(String, String)> = codes
+        .iter()
+        .map(|c| {
+            (
+                c["code"].as_str().unwrap().into(),
+                c["meaning"].as_str().unwrap().into(),
+            )
+        })
+        .collect();
+    assert_eq!(table[0], ("PF".into(), "pronking".into()));
+    assert_eq!(table[1], ("BG".into(), "bounding, gathered suspension".into()));
+    assert_eq!(table[2], ("BE".into(), "bounding, extended suspension".into()));
+    assert!(table[7].1.starts_with("galloping"), "{p}");
+    // The words are in the detail and `allowed` too.
+    for text in [&p["detail"], &p["allowed"]] {
+        let text = text.as_str().unwrap();
+        assert!(text.contains("BG (bounding, gathered suspension)"), "{text}");
+        assert!(
+            text.contains("HE (half-bounding with spread hind legs, extended suspension)"),
+            "{text}"
+        );
+    }
+    server.stop().await;
+}
+
+/// A request with several wrong fields gets one 400 listing them all,
+/// each named as the client wrote it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_problem_of_a_request_comes_in_one_400() {
+    let (_dir, db) = temp_db();
+    let engine = Arc::new(GateEngine::default());
+    let server = Server::start(&db, engine.clone()).await;
+    let fields_of = |p: &Value| -> Vec<String> {
+        p["errors"]
+            .as_array()
+            .unwrap_or_else(|| panic!("no errors: {p}"))
+            .iter()
+            .map(|e| {
+                assert!(e["detail"].is_string(), "{e}");
+                e["field"].as_str().unwrap().to_string()
+            })
+            .collect()
+    };
+
+    // A model with four problems: an unknown member (`K`), a symbol out of
+    // range (`lb`), a name given a string (`pitch_inertia`), and a
+    // parameter given twice (`ks` and `swing_stiffness`); plus a bad gait
+    // and a speed out of range.
+    let body = json!({
+        "model": {"K": 10, "lb": 1.5, "pitch_inertia": "2", "ks": 20, "swing_stiffness": 20},
+        "gait": "bounding",
+        "speed": -1.0,
+    });
+    let p = problem(server.post("/v1/gaits", &body).await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["type"], "/problems/invalid-input", "{p}");
+    let mut fields = fields_of(&p);
+    fields.sort();
+    let mut expected = vec![
+        "gait",
+        "model.K",
+        "model.lb",
+        "model.pitch_inertia",
+        // Whichever of the two came second in the object.
+        if fields.contains(&"model.ks".to_string()) {
+            "model.ks"
+        } else {
+            "model.swing_stiffness"
+        },
+        "speed",
+    ];
+    expected.sort();
+    assert_eq!(fields, expected, "{p}");
+    assert_eq!(p["field"], p["errors"][0]["field"]);
+    assert!(p["gaits"].is_array(), "{p}");
+    let detail = p["detail"].as_str().unwrap();
+    assert!(detail.starts_with("6 problems"), "{detail}");
+
+    // A robot with four problems: one round trip, not four.
+    let robot = json!({"mass_kg": -12, "leg_length_m": "0.3", "colour": "red", "pitch_inertia_kg_m2": 2.16,
+                       "com_from_hind_hip_m": 0.15, "swing_frequency_hz": 4.0});
+    let body = json!({"robot": robot, "gait": "BG", "speed_m_per_s": 5.0});
+    let p = problem(server.post("/v1/gaits", &body).await, StatusCode::BAD_REQUEST).await;
+    let mut fields = fields_of(&p);
+    fields.sort();
+    assert_eq!(
+        fields,
+        [
+            "robot.colour",
+            "robot.leg_length_m",
+            "robot.leg_stiffness_n_per_m",
+            "robot.mass_kg"
+        ],
+        "{p}"
+    );
+    let missing = p["errors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["field"] == "robot.leg_stiffness_n_per_m")
+        .unwrap();
+    assert!(missing["detail"].as_str().unwrap().contains("is missing"), "{missing}");
+    assert!(missing["allowed"].as_str().unwrap().contains("N/m"), "{missing}");
+
+    // One problem is still one problem, with a one-entry `errors`.
+    let body = json!({"model": {"K": 10}, "gait": "BG", "speed": 5.0});
+    let p = problem(server.post("/v1/gaits", &body).await, StatusCode::BAD_REQUEST).await;
+    assert_eq!(p["field"], "model.K", "{p}");
+    assert_eq!(fields_of(&p), ["model.K"]);
+    assert!(p["allowed"].as_str().unwrap().contains("leg_stiffness (k)"), "{p}");
+
+    // Nothing was computed.
+    assert_eq!(engine.calls.load(Ordering::SeqCst), 0);
     server.stop().await;
 }

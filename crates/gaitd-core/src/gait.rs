@@ -97,6 +97,16 @@ impl Gait {
         }
     }
 
+    /// Every code with its meaning, for messages: `PF (pronking), BG
+    /// (bounding, gathered suspension), ...`.
+    pub fn codes() -> String {
+        Gait::ALL
+            .iter()
+            .map(|g| format!("{} ({})", g.name(), g.description()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
     /// The smallest symmetry subspace that holds every orbit of this gait.
     pub fn subspace(self) -> Subspace {
         match self {
@@ -126,7 +136,7 @@ impl FromStr for Gait {
                 // Quote a short prefix only: the name may be anything.
                 let shown: String = s.chars().take(16).collect();
                 let more = if s.chars().count() > 16 { "..." } else { "" };
-                format!("unknown gait `{shown}{more}`: must be one of PF, BG, BE, HG, HE, FG, FE, GG, GE")
+                format!("unknown gait `{shown}{more}`: must be a code, one of {}", Gait::codes())
             })
     }
 }

@@ -204,14 +204,169 @@ impl Default for ModelParams {
     }
 }
 
+/// The JSON type of a value, for messages.
+fn json_kind(value: &serde_json::Value) -> &'static str {
+    match value {
+        serde_json::Value::Null => "null",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "an array",
+        serde_json::Value::Object(_) => "an object",
+    }
+}
+
 /// A parameter's name, value, allowed range in words and test.
 type RangeCheck = (&'static str, f64, &'static str, fn(f64) -> bool);
 
+/// Every parameter of [`ModelParams`] in its field order: the serde name
+/// and the paper's symbol (an alias).
+pub const PARAMETER_NAMES: [(&str, &str); 6] = [
+    ("leg_stiffness", "k"),
+    ("swing_stiffness", "ks"),
+    ("pitch_inertia", "J"),
+    ("leg_length", "l"),
+    ("com_from_hind_hip", "lb"),
+    ("stiffness_ratio", "kr"),
+];
+
+/// A problem with one member of a model's JSON object, named as the
+/// client wrote it (`k` stays `k`, an unknown `K` is `K`).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("model field `{field}` {problem}: must be {allowed}")]
+pub struct ModelFieldError {
+    /// The member's name as written in the request.
+    pub field: String,
+    /// What is wrong, e.g. `= -1.0 is out of range`, `is not a model parameter`.
+    pub problem: String,
+    /// What the member accepts.
+    pub allowed: String,
+    /// The value is in its own range but a quantity derived from the
+    /// parameters together is not ([`ParameterError::derived`]).
+    pub derived: bool,
+}
+
 impl ModelParams {
+    /// Reads overrides of the reference parameters from a JSON object (by
+    /// name or by the paper's symbol) and validates them, reporting every
+    /// problem at once, each named as the client wrote it: unknown
+    /// members, a parameter given twice (by name and symbol), values that
+    /// are not numbers, values out of range; then, when each value is in
+    /// its own range, the derived quantities ([`ModelParams::validate`]).
+    ///
+    /// ```
+    /// use gaitd_core::ModelParams;
+    /// let json = serde_json::json!({"k": -1, "K": 3, "lb": "half"});
+    /// let errors = ModelParams::from_json(json.as_object().unwrap()).unwrap_err();
+    /// let fields: Vec<&str> = errors.iter().map(|e| e.field.as_str()).collect();
+    /// assert_eq!(fields, ["K", "lb", "k"]);
+    /// ```
+    pub fn from_json(object: &serde_json::Map<String, serde_json::Value>) -> Result<ModelParams, Vec<ModelFieldError>> {
+        let names = || {
+            PARAMETER_NAMES
+                .iter()
+                .map(|(name, symbol)| format!("{name} ({symbol})"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let mut errors = Vec::new();
+        let mut written: [Option<&str>; 6] = [None; 6];
+        let mut params = ModelParams::default();
+        let mut type_errors = Vec::new();
+        for (key, value) in object {
+            let Some(i) = PARAMETER_NAMES.iter().position(|(n, s)| n == key || s == key) else {
+                errors.push(ModelFieldError {
+                    field: key.clone(),
+                    problem: "is not a model parameter".into(),
+                    allowed: format!("one of {} (by name or symbol)", names()),
+                    derived: false,
+                });
+                continue;
+            };
+            let checks = params.range_checks();
+            if let Some(before) = written[i] {
+                errors.push(ModelFieldError {
+                    field: key.clone(),
+                    problem: format!("gives `{}` again (also given as `{before}`)", PARAMETER_NAMES[i].0),
+                    allowed: "each parameter once, by its name or its symbol".into(),
+                    derived: false,
+                });
+                continue;
+            }
+            written[i] = Some(key);
+            match value.as_f64() {
+                Some(v) => params.set(i, v),
+                None => type_errors.push(ModelFieldError {
+                    field: key.clone(),
+                    problem: format!("is {}, not a number", json_kind(value)),
+                    allowed: format!("a number, {}", checks[i].2),
+                    derived: false,
+                }),
+            }
+        }
+        errors.append(&mut type_errors);
+        let typed: Vec<String> = errors.iter().map(|e| e.field.clone()).collect();
+        for (i, (_, value, allowed, ok)) in params.range_checks().into_iter().enumerate() {
+            let Some(key) = written[i] else { continue };
+            if typed.iter().any(|t| t == key) {
+                continue;
+            }
+            if !value.is_finite() || !ok(value) {
+                errors.push(ModelFieldError {
+                    field: key.to_string(),
+                    problem: format!("= {value:?} is out of range"),
+                    allowed: allowed.to_string(),
+                    derived: false,
+                });
+            }
+        }
+        if !errors.is_empty() {
+            return Err(errors);
+        }
+        params.validate().map_err(|e| {
+            let i = PARAMETER_NAMES.iter().position(|(n, _)| *n == e.field).unwrap_or(0);
+            vec![ModelFieldError {
+                field: written[i].unwrap_or(e.field).to_string(),
+                problem: format!("= {:?} is out of range ({e})", e.value),
+                allowed: e.allowed.to_string(),
+                derived: e.derived,
+            }]
+        })?;
+        Ok(params)
+    }
+
+    /// Sets the parameter of field index `i` ([`PARAMETER_NAMES`]).
+    fn set(&mut self, i: usize, value: f64) {
+        let slot = match i {
+            0 => &mut self.leg_stiffness,
+            1 => &mut self.swing_stiffness,
+            2 => &mut self.pitch_inertia,
+            3 => &mut self.leg_length,
+            4 => &mut self.com_from_hind_hip,
+            _ => &mut self.stiffness_ratio,
+        };
+        *slot = value;
+    }
+
     /// Checks every parameter against its allowed range, then the
     /// quantities derived from them (finite, and nonzero where they divide).
     pub fn validate(&self) -> Result<(), ParameterError> {
-        let checks: [RangeCheck; 6] = [
+        for (field, value, allowed, ok) in self.range_checks() {
+            if !value.is_finite() || !ok(value) {
+                return Err(ParameterError {
+                    field,
+                    value,
+                    allowed,
+                    derived: false,
+                });
+            }
+        }
+        self.validate_derived()
+    }
+
+    /// Each parameter's own range, in field order.
+    fn range_checks(&self) -> [RangeCheck; 6] {
+        [
             ("leg_stiffness", self.leg_stiffness, "finite and > 0", |v| v > 0.0),
             ("swing_stiffness", self.swing_stiffness, "finite and >= 0", |v| v >= 0.0),
             ("pitch_inertia", self.pitch_inertia, "finite and > 0", |v| v > 0.0),
@@ -223,18 +378,7 @@ impl ModelParams {
                 |v| v > 0.0 && v < 1.0,
             ),
             ("stiffness_ratio", self.stiffness_ratio, "finite and > 0", |v| v > 0.0),
-        ];
-        for (field, value, allowed, ok) in checks {
-            if !value.is_finite() || !ok(value) {
-                return Err(ParameterError {
-                    field,
-                    value,
-                    allowed,
-                    derived: false,
-                });
-            }
-        }
-        self.validate_derived()
+        ]
     }
 
     /// Validates and builds the model.

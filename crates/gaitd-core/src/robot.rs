@@ -264,15 +264,54 @@ fn json_kind(value: &serde_json::Value) -> &'static str {
     }
 }
 
+/// Every given value (in [`FIELDS`] order) checked against its range:
+/// every error, in field order. A COM is checked against the torso
+/// length only when the torso length is given and in range (or, without
+/// one, the leg length).
+fn check_values(values: &[Option<f64>; FIELDS.len()]) -> Vec<RobotError> {
+    let mut errors = Vec::new();
+    let torso = values[2].or(values[1]).unwrap_or(f64::NAN);
+    for (f, value) in FIELDS.iter().zip(values) {
+        let Some(value) = *value else { continue };
+        let inside = match f.bounds {
+            Bounds::Closed(min, max) => (min..=max).contains(&value),
+            // With a bad torso length the check of the torso reports first.
+            Bounds::InsideTorso => value > 0.0 && !(value >= torso),
+        };
+        if !value.is_finite() || !inside {
+            let allowed = match f.bounds {
+                Bounds::InsideTorso if torso.is_finite() => {
+                    format!("finite and in (0, {torso}) m, strictly inside the torso")
+                }
+                _ => f.allowed.to_string(),
+            };
+            let error = RobotError::new(f.name, format!("= {value:?} is out of range"), allowed);
+            // A COM that is a positive length but not inside this
+            // torso is wrong given the torso length.
+            let relational = matches!(f.bounds, Bounds::InsideTorso) && value.is_finite() && value > 0.0;
+            errors.push(if relational { error.relational() } else { error });
+        }
+    }
+    errors
+}
+
 impl Robot {
     /// Reads a robot from a JSON object of its fields. Unlike serde's
     /// derived `Deserialize` (kept for the Rust API), every failure names
     /// the field and the range it accepts: a missing field, an unknown
     /// one, a value that is not a number (`"NaN"`), one out of range.
     pub fn from_json(object: &serde_json::Map<String, serde_json::Value>) -> Result<Robot, RobotError> {
-        if let Some(unknown) = object.keys().find(|k| field(k).is_none()) {
-            let names: Vec<&str> = FIELDS.iter().map(|f| f.name).collect();
-            return Err(RobotError::new(
+        Robot::from_json_all(object).map_err(|mut errors| errors.swap_remove(0))
+    }
+
+    /// [`Robot::from_json`] reporting every problem at once (never an
+    /// empty list): unknown fields, values that are not numbers, missing
+    /// fields, then every given value out of its range, in that order.
+    pub fn from_json_all(object: &serde_json::Map<String, serde_json::Value>) -> Result<Robot, Vec<RobotError>> {
+        let mut errors = Vec::new();
+        let names: Vec<&str> = FIELDS.iter().map(|f| f.name).collect();
+        for unknown in object.keys().filter(|k| field(k).is_none()) {
+            errors.push(RobotError::new(
                 unknown,
                 "is not a field of a robot",
                 format!("one of {}", names.join(", ")),
@@ -294,11 +333,22 @@ impl Robot {
             }
         };
         let mut values = [None; FIELDS.len()];
-        for (value, f) in values.iter_mut().zip(&FIELDS) {
-            *value = number(f)?;
-            if value.is_none() && f.required {
-                return Err(RobotError::new(f.name, "is missing", f.allowed));
+        let mut bad = [false; FIELDS.len()];
+        for ((value, f), bad) in values.iter_mut().zip(&FIELDS).zip(&mut bad) {
+            match number(f) {
+                Ok(v) => *value = v,
+                Err(e) => {
+                    errors.push(e);
+                    *bad = true;
+                }
             }
+            if value.is_none() && f.required && !*bad {
+                errors.push(RobotError::new(f.name, "is missing", f.allowed));
+            }
+        }
+        errors.extend(check_values(&values));
+        if !errors.is_empty() {
+            return Err(errors);
         }
         let [mass_kg, leg_length_m, torso_length_m, gravity, leg_stiffness_n_per_m, pitch_inertia_kg_m2, com_from_hind_hip_m, swing_frequency_hz, stiffness_ratio] =
             values;
@@ -313,7 +363,7 @@ impl Robot {
             swing_frequency_hz: swing_frequency_hz.unwrap_or_default(),
             stiffness_ratio: stiffness_ratio.unwrap_or_else(default_ratio),
         };
-        robot.check()?;
+        robot.check().map_err(|e| vec![e])?;
         Ok(robot)
     }
 
@@ -325,7 +375,6 @@ impl Robot {
 
     /// Checks every field against its range ([`FIELDS`]).
     pub fn check(&self) -> Result<(), RobotError> {
-        let torso = self.torso_length();
         let values = [
             Some(self.mass_kg),
             Some(self.leg_length_m),
@@ -337,28 +386,10 @@ impl Robot {
             Some(self.swing_frequency_hz),
             Some(self.stiffness_ratio),
         ];
-        for (f, value) in FIELDS.iter().zip(values) {
-            let Some(value) = value else { continue };
-            let inside = match f.bounds {
-                Bounds::Closed(min, max) => (min..=max).contains(&value),
-                // With a bad torso length the check of the torso reports first.
-                Bounds::InsideTorso => value > 0.0 && value < torso,
-            };
-            if !value.is_finite() || !inside {
-                let allowed = match f.bounds {
-                    Bounds::InsideTorso if torso.is_finite() => {
-                        format!("finite and in (0, {torso}) m, strictly inside the torso")
-                    }
-                    _ => f.allowed.to_string(),
-                };
-                let error = RobotError::new(f.name, format!("= {value:?} is out of range"), allowed);
-                // A COM that is a positive length but not inside this
-                // torso is wrong given the torso length.
-                let relational = matches!(f.bounds, Bounds::InsideTorso) && value.is_finite() && value > 0.0;
-                return Err(if relational { error.relational() } else { error });
-            }
+        match check_values(&values).into_iter().next() {
+            Some(e) => Err(e),
+            None => Ok(()),
         }
-        Ok(())
     }
 
     /// The dimensionless model parameters of this robot (validated, each

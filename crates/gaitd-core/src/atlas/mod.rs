@@ -707,13 +707,22 @@ mod tests {
                 run(&[(1.0, Gait::BG), (2.0, Gait::BG), (3.0, Gait::BE), (4.0, Gait::BG)]),
                 run(&[(1.5, Gait::BG), (2.5, Gait::BG)]),
                 run(&[(6.0, Gait::BG), (5.0, Gait::BG)]),
+                run(&[(-0.2, Gait::PF), (-0.1, Gait::PF), (0.5, Gait::PF), (0.7, Gait::BE)]),
+                run(&[(-0.3, Gait::HG), (-0.1, Gait::HG)]),
             ],
             bifurcations: Vec::new(),
             seeding: Seeding::default(),
         };
-        assert_eq!(atlas.intervals(Gait::BG), vec![(1.0, 2.5), (4.0, 4.0), (5.0, 6.0)]);
-        assert_eq!(atlas.intervals(Gait::BE), vec![(3.0, 3.0)]);
+        // A run of one orbit has no width and is left out; a run below 0
+        // is clipped to the forward window (or left out when it lies below).
+        assert_eq!(atlas.intervals(Gait::BG), vec![(1.0, 2.5), (5.0, 6.0)]);
+        assert!(atlas.intervals(Gait::BE).is_empty());
+        assert_eq!(atlas.intervals(Gait::PF), vec![(0.0, 0.5)]);
+        assert!(atlas.intervals(Gait::HG).is_empty());
         assert!(atlas.intervals(Gait::GG).is_empty());
+        for gait in Gait::ALL {
+            assert!(atlas.intervals(gait).iter().all(|&(a, b)| 0.0 <= a && a < b), "{gait}");
+        }
     }
 
     #[test]

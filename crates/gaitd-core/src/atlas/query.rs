@@ -26,6 +26,12 @@ impl Atlas {
     /// merged. Speeds are apex `dx`, in sqrt(g l0); empty if the atlas has no orbit of the
     /// gait.
     ///
+    /// Intervals are clipped to the forward window, apex speed >= 0 (a
+    /// branch may dip just below 0 before it turns, e.g. pronking from
+    /// -0.015: those orbits move backwards and are not answered), and an
+    /// interval of zero width (a run of one orbit, or one that lay below
+    /// 0) is left out: every interval has `0 <= lo < hi`.
+    ///
     /// ```
     /// use gaitd_core::{atlas, AtlasOptions, Gait, ModelParams, Silent};
     ///
@@ -71,7 +77,12 @@ impl Atlas {
                 _ => merged.push((a, b)),
             }
         }
+        // The forward window: no negative speeds, no zero-width entries.
         merged
+            .into_iter()
+            .map(|(a, b)| (a.max(0.0), b))
+            .filter(|&(a, b)| b > a)
+            .collect()
     }
 
     /// The orbit of `gait` at apex speed `speed` exactly: the first of

@@ -32,7 +32,14 @@ pub fn reference_dir() -> Option<PathBuf> {
     if std::env::var_os("CI").is_some() {
         panic!("../shared/reference is missing under CI");
     }
-    eprintln!("SKIP: ../shared/reference not found; reference-orbit tests skipped");
+    // Straight to the process's stderr, not through `eprintln!`: the test
+    // harness captures the print macros of passing tests, so the notice
+    // would only show with `--nocapture`.
+    use std::io::Write;
+    let _ = writeln!(
+        std::io::stderr(),
+        "WARNING: SKIP: ../shared/reference not found; the reference-orbit tests pass without checking anything (under CI=true they fail)"
+    );
     None
 }
 
