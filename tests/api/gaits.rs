@@ -39,7 +39,9 @@ async fn a_solved_orbit_is_cached_stored_and_served() {
         StatusCode::UNPROCESSABLE_ENTITY,
     )
     .await;
-    assert_eq!(p["intervals"], json!([[PF_ORBIT[0], PF_ORBIT[0]]]));
+    // The stand-in atlas has PF at one speed only: a zero-width run,
+    // which intervals leave out.
+    assert_eq!(p["intervals"], json!([]));
     assert_eq!(engine.atlases.load(Ordering::SeqCst), 1);
 
     // The orbit's details.

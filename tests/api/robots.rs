@@ -125,22 +125,16 @@ async fn an_absent_gait_of_a_robot_is_reported_in_m_per_s() {
     let server = Server::start(&db, Arc::new(ReferenceEngine::default())).await;
     // The stand-in atlas has PF only at PF_ORBIT's apex speed.
     let body = json!({"robot": twelve_kg_robot(), "gait": "PF", "speed_m_per_s": 3.0 * speed_unit()});
-    let pf = [PF_ORBIT[0], PF_ORBIT[0]];
-    let pf_m_per_s = [PF_ORBIT[0] * speed_unit(), PF_ORBIT[0] * speed_unit()];
+    // (One orbit is a zero-width run, which intervals leave out: the
+    // intervals are empty in both units.)
     let check = |p: &Value| {
         assert_eq!(p["type"], "/problems/gait-absent");
         assert_eq!(p["field"], "speed_m_per_s");
-        assert_eq!(p["intervals"], json!([pf]));
-        let si = p["intervals_m_per_s"][0].as_array().unwrap();
-        assert_relative(f(&si[0]), pf_m_per_s[0], "interval start");
-        assert_relative(f(&si[1]), pf_m_per_s[1], "interval end");
+        assert_eq!(p["intervals"], json!([]));
+        assert_eq!(p["intervals_m_per_s"], json!([]));
         let detail = p["detail"].as_str().unwrap();
         assert!(
             detail.contains(&format!("{:.4} m/s (apex speed 3)", 3.0 * speed_unit())),
-            "{detail}"
-        );
-        assert!(
-            detail.contains(&format!("[{0:.4}, {0:.4}] m/s", pf_m_per_s[0])),
             "{detail}"
         );
     };
@@ -175,7 +169,7 @@ async fn an_absent_gait_of_a_robot_is_reported_in_m_per_s() {
     )
     .await;
     assert_eq!(p["field"], "speed");
-    assert_eq!(p["intervals"], json!([pf]));
+    assert_eq!(p["intervals"], json!([]));
     assert!(p.get("intervals_m_per_s").is_none(), "{p}");
     server.stop().await;
 }
