@@ -622,8 +622,56 @@ paths:
           `json` (columns, rows, events and metadata), `csv` (the samples)
           or `events.csv` (the events table alone: a header
           `leg,kind,stride,time [unit],phase [1]`, then one touchdown or
-          liftoff per line, 8 a stride; not limited by the sample count).
-        schema: { type: string, enum: [json, csv, events.csv], default: json }
+          liftoff per line, 8 a stride; not limited by the sample count),
+          or a format pipelines read (rendered whole, never streamed; legs
+          in the robot order LF = FL, RF = FR, LH = BL, RH = BR):
+
+          - `npz` (`application/zip`): a numpy archive as `numpy.savez`
+            writes it (entries stored): one little-endian float64 array
+            of shape (n,) per column, named by the column (`t`, `x`,
+            `alpha_BL`, ...; characters other than letters, digits and `_`
+            become `_`), and `metadata`, a 0-d unicode array holding JSON:
+            `columns` (name, unit, key), `samples`, `rate_hz`,
+            `sample_interval`, `period`, `strides`, `grid`, `loop`,
+            `wrap_interval`, `stride_displacement`, `scaled`, `time_unit`,
+            `gait`, `orbit_id`, `model_id`, `events`. Read with
+            `z = numpy.load(f)`, `json.loads(str(z["metadata"]))`.
+          - `amp` (`application/json`): an AMP motion file (legged_gym /
+            Isaac Gym): `LoopMode` "Wrap", `FrameDuration` (the sample
+            interval), `EnableCycleOffsetPosition`,
+            `EnableCycleOffsetRotation`, `MotionWeight` 1, `Frames`, and
+            `gaitd` (every frame entry's name and unit, legs, joints,
+            gait, orbit, model). A loop: `loop` defaults to true and false
+            is a 422. World x forward, y left, z up; a frame is: root
+            position (x, 0, height), root rotation quaternion (x, y, z, w)
+            = (0, sin(-phi/2), 0, cos(-phi/2)), joint positions (8: legs
+            LF, RF, LH, RH, hip then knee), toe positions relative to the
+            root in the body frame (3 a leg, lateral 0), root linear
+            velocity in the body frame (3), root angular velocity (0,
+            -dphi, 0), joint velocities (8), toe velocities (the rates of
+            the body-frame toe positions, 3 a leg): 53 numbers. The
+            joints are the two-link hip and knee angles when the
+            trajectory has those columns, else the SLIP leg's angle to
+            the torso (`alpha`, the "hip", rad) and its length
+            (`length`, a prismatic "knee", m).
+          - `mcap` (`application/octet-stream`): an MCAP file (profile
+            `ros2`, schema encoding `ros2msg`, message encoding `cdr`):
+            `/joint_trajectory`, one `trajectory_msgs/msg/JointTrajectory`
+            at time 0 with every sample as a point (the joints of `amp`:
+            positions, velocities, accelerations, `time_from_start`), and
+            `/contacts`, one `gaitd_msgs/msg/Contacts` per sample at its
+            time (`stamp`, `legs`, `contact`, `force_x`, `force_z`,
+            `foot_x`, `foot_z`, `phase`, `stride`). Channel metadata give
+            the units, gait, orbit and model.
+          - `ocs2` (`application/json`): the OCS2 mode schedule:
+            `modeSequence` (contact flags as OCS2's mode numbers: bit 3 LF,
+            bit 2 RF, bit 1 LH, bit 0 RH; STANCE 15, FLY 0), `modeNames`
+            (`LF_RH`, ...), `switchingTimes` (from 0 to strides * T, one
+            more than the modes), `eventTimes` (the inner switching
+            times), `legEvents` (each leg's touchdown and liftoff times),
+            `legOrder`, `period`, `strides`, `time_unit`; not limited by
+            the sample count.
+        schema: { type: string, enum: [json, csv, events.csv, npz, amp, mcap, ocs2], default: json }
       - $ref: "#/components/parameters/MassKg"
       - $ref: "#/components/parameters/LegLengthM"
       - $ref: "#/components/parameters/Gravity"
@@ -697,11 +745,25 @@ paths:
               schema: { type: string }
           content:
             application/json:
-              schema: { $ref: "#/components/schemas/Trajectory" }
+              schema:
+                oneOf:
+                  - $ref: "#/components/schemas/Trajectory"
+                  - $ref: "#/components/schemas/AmpMotion"
+                  - $ref: "#/components/schemas/Ocs2Schedule"
             text/csv:
               schema:
                 type: string
                 description: "`format=csv`: a header line `name [unit],...`, then one line per sample. `format=events.csv`: a header line `leg,kind,stride,time [unit],phase [1]`, then one line per event."
+            application/zip:
+              schema:
+                type: string
+                format: binary
+                description: "`format=npz`: a numpy archive (see `format`)."
+            application/octet-stream:
+              schema:
+                type: string
+                format: binary
+                description: "`format=mcap`: an MCAP file of ROS 2 messages (see `format`)."
         "304":
           description: The client's copy (its `If-None-Match`) is this trajectory; no body.
           headers:
@@ -1600,6 +1662,37 @@ components:
           type: object
           properties:
             self: { type: string }
+    AmpMotion:
+      description: "`format=amp`: an AMP motion file (the frame layout is in the `format` parameter)."
+      type: object
+      required: [LoopMode, FrameDuration, EnableCycleOffsetPosition, EnableCycleOffsetRotation, MotionWeight, Frames, gaitd]
+      properties:
+        LoopMode: { type: string, enum: [Wrap] }
+        FrameDuration: { type: number }
+        EnableCycleOffsetPosition: { type: boolean }
+        EnableCycleOffsetRotation: { type: boolean }
+        MotionWeight: { type: number }
+        Frames:
+          type: array
+          items: { type: array, items: { type: number } }
+        gaitd:
+          type: object
+          description: The names and units of a frame's entries, legs, joints, gait, orbit and model.
+    Ocs2Schedule:
+      description: "`format=ocs2`: the OCS2 mode schedule (see the `format` parameter)."
+      type: object
+      required: [modeSequence, modeNames, switchingTimes, eventTimes, legOrder, legEvents, period, strides, time_unit]
+      properties:
+        modeSequence: { type: array, items: { type: integer, minimum: 0, maximum: 15 } }
+        modeNames: { type: array, items: { type: string } }
+        switchingTimes: { type: array, items: { type: number } }
+        eventTimes: { type: array, items: { type: number } }
+        legOrder: { type: array, items: { type: string } }
+        modeBits: { type: object }
+        legEvents: { type: object }
+        period: { type: number }
+        strides: { type: integer }
+        time_unit: { type: string }
     Trajectory:
       type: object
       required: [columns, rows, rate_hz, sample_interval, strides, grid, loop, wrap_interval, period, stride_displacement, scaled, time_unit, events]

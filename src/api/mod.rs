@@ -37,6 +37,7 @@ mod prefer;
 mod residual;
 mod serve;
 pub mod trajectory_cache;
+pub mod trajectory_formats;
 pub mod trajectory_render;
 
 pub use orbits::MAX_SERVED_SAMPLES;

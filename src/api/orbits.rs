@@ -2,7 +2,9 @@
 //! spectral radius, symmetries, Floquet multipliers, timing summary) and
 //! `GET /v1/orbits/{id}/trajectory` (sampled in time on a uniform or an
 //! exact clock, optionally as a loop, JSON or CSV, with its events table,
-//! also alone as `format=events.csv`; dimensionless or in SI units).
+//! also alone as `format=events.csv`, or as `npz`, `amp`, `mcap` or `ocs2`
+//! for pipelines ([`super::trajectory_formats`]); dimensionless or in SI
+//! units).
 //!
 //! Both take a scaling (`mass_kg`, `leg_length_m`, `gravity`) in the query;
 //! with one, an orbit also gets its SI figures ([`scaled_orbit_body`]) and
@@ -21,6 +23,7 @@ use serde::{Deserialize, Serialize};
 use super::error::ApiError;
 use super::extract::{ApiPath, ApiQuery};
 use super::trajectory_cache::MAX_CACHED_SAMPLES;
+use super::trajectory_formats as formats;
 use super::trajectory_render::{self as render, Format, Rendered, TrajectoryRequest};
 use super::{links, AppState, Routes};
 use crate::store::OrbitRow;
@@ -327,7 +330,16 @@ async fn trajectory(
             .ok_or_else(|| ApiError::invalid("grid", format!("`{name}` is not a grid"), "uniform or exact"))?,
     };
     let looped = match query.looped.as_deref() {
-        None | Some("false") => false,
+        // An AMP motion loops (`LoopMode: "Wrap"`).
+        None => format == Format::Amp,
+        Some("false") if format == Format::Amp => {
+            return Err(ApiError::inconsistent(
+                "loop",
+                "is false, but an AMP motion is a loop",
+                "true (or left out) with format=amp",
+            ))
+        }
+        Some("false") => false,
         Some("true") => true,
         Some(other) => {
             return Err(ApiError::invalid(
@@ -375,7 +387,7 @@ async fn trajectory(
     let duration = row.orbit.period * time_unit * strides as f64;
     // The events table holds 8 rows a stride, whatever the rate.
     let samples = match format {
-        Format::EventsCsv => 0,
+        Format::EventsCsv | Format::Ocs2 => 0,
         _ => sampling.count(duration).map_err(trajectory_error)?,
     };
     if samples as f64 > MAX_SERVED_SAMPLES {
@@ -393,6 +405,32 @@ async fn trajectory(
     let etag = request.etag(&row.model_id, orbit.as_array());
     if let Some(tag) = render::matching_tag(&headers, &etag) {
         return Ok(render::not_modified(tag).into_response());
+    }
+    if format.is_whole() {
+        // npz, amp, mcap, ocs2: rendered whole (trajectory_formats).
+        let provenance = formats::Provenance {
+            orbit_id: id,
+            model_id: row.model_id.clone(),
+            gait: row.orbit.gait,
+        };
+        let rendered = state
+            .trajectories
+            .get_or_render(request.key(), || async {
+                let body = state
+                    .evaluate(move || formats::render(format, &model, &orbit, &sampling, scaling.as_ref(), &provenance))
+                    .await?
+                    .map_err(|e| match e {
+                        formats::FormatError::Trajectory(e) => trajectory_error(e),
+                        e @ formats::FormatError::Write { .. } => ApiError::Internal(e.into()),
+                    })?;
+                Ok::<_, ApiError>(Rendered {
+                    etag,
+                    format,
+                    body: body.into(),
+                })
+            })
+            .await?;
+        return Ok(rendered.response().into_response());
     }
     if format == Format::EventsCsv {
         // Nothing to integrate: the orbit's own event times.

@@ -50,17 +50,41 @@ pub enum Format {
     Csv,
     /// The events table alone, as CSV (`format=events.csv`).
     EventsCsv,
+    /// A numpy archive ([`super::trajectory_formats::npz`]).
+    Npz,
+    /// An AMP motion file ([`super::trajectory_formats::amp`]).
+    Amp,
+    /// An MCAP file of ROS 2 messages ([`super::trajectory_formats::ros2`]).
+    Mcap,
+    /// The OCS2 mode schedule ([`super::trajectory_formats::ocs2`]).
+    Ocs2,
 }
 
 impl Format {
     /// Every format, in the order the spec lists them.
-    pub const ALL: [Format; 3] = [Format::Json, Format::Csv, Format::EventsCsv];
+    pub const ALL: [Format; 7] = [
+        Format::Json,
+        Format::Csv,
+        Format::EventsCsv,
+        Format::Npz,
+        Format::Amp,
+        Format::Mcap,
+        Format::Ocs2,
+    ];
 
     pub fn content_type(self) -> &'static str {
         match self {
-            Format::Json => "application/json",
+            Format::Json | Format::Amp | Format::Ocs2 => "application/json",
             Format::Csv | Format::EventsCsv => "text/csv; charset=utf-8",
+            Format::Npz => "application/zip",
+            Format::Mcap => "application/octet-stream",
         }
+    }
+
+    /// Whether the body is rendered whole by
+    /// [`super::trajectory_formats`] (never streamed).
+    pub fn is_whole(self) -> bool {
+        matches!(self, Format::Npz | Format::Amp | Format::Mcap | Format::Ocs2)
     }
 
     /// Its name in the query, `format=...`.
@@ -69,6 +93,10 @@ impl Format {
             Format::Json => "json",
             Format::Csv => "csv",
             Format::EventsCsv => "events.csv",
+            Format::Npz => "npz",
+            Format::Amp => "amp",
+            Format::Mcap => "mcap",
+            Format::Ocs2 => "ocs2",
         }
     }
 
@@ -279,6 +307,8 @@ pub fn head(sampler: &Sampler, format: Format) -> Vec<u8> {
         }
         Format::Json => meta.json_head(),
         Format::EventsCsv => events_csv(&meta.events, meta.scaled),
+        // Rendered whole by trajectory_formats.
+        Format::Npz | Format::Amp | Format::Mcap | Format::Ocs2 => Vec::new(),
     }
 }
 
@@ -295,13 +325,13 @@ pub fn events_csv(events: &[TrajectoryEvent], scaled: bool) -> Vec<u8> {
 /// appended to `out`; JSON rows after the first are comma separated.
 /// The events table has no rows (it is all [`head`]).
 pub fn write_rows(sampler: &Sampler, start: usize, format: Format, numbers: &mut ryu::Buffer, out: &mut Vec<u8>) {
-    if format == Format::EventsCsv {
+    if format == Format::EventsCsv || format.is_whole() {
         return;
     }
     for (i, sample) in sampler.samples(start..start + SAMPLES_PER_CHUNK).iter().enumerate() {
         match format {
             Format::Csv => write_csv_row(sample, numbers, out),
-            Format::EventsCsv => {}
+            Format::EventsCsv | Format::Npz | Format::Amp | Format::Mcap | Format::Ocs2 => {}
             Format::Json => {
                 if start + i > 0 {
                     out.push(b',');

@@ -8,6 +8,7 @@ mod harness;
 
 mod connections;
 mod fast;
+mod formats;
 mod gaits;
 mod jobs;
 mod loci;
