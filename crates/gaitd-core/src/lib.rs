@@ -21,7 +21,9 @@
 //! - [`seed`], [`homotopy`]: where an atlas starts (the in-place hop, or
 //!   orbits carried over from the fore-aft symmetric model);
 //! - [`locus`]: a bifurcation point followed over a model parameter;
-//! - [`robot`], [`trajectory`]: SI units and sampled reference trajectories.
+//! - [`robot`], [`trajectory`]: SI units and sampled reference trajectories;
+//! - [`joints`]: a SLIP leg as the hip and knee of a two-link leg, with a
+//!   swing-foot clearance profile.
 
 #![warn(missing_docs)]
 pub mod atlas;
@@ -31,6 +33,7 @@ mod front;
 pub mod gait;
 pub mod homotopy;
 pub mod integrate;
+pub mod joints;
 pub mod locus;
 pub mod model;
 pub mod observe;

@@ -48,7 +48,14 @@
 //! 4. clock: `phase, stride`;
 //! 5. torso accelerations: `ddx, ddy, ddphi`;
 //! 6. per leg: `dtheta, ddalpha, ddtheta, dlength, ddlength, foot_dx,
-//!    foot_dy`.
+//!    foot_dy`;
+//! 7. only with a joint space ([`Sampler::with_joints`],
+//!    [`sample_joint_space`]), per leg: `hip_angle, knee_angle,
+//!    dhip_angle, dknee_angle, ddhip_angle, ddknee_angle, joint_length,
+//!    joint_foot_x, joint_foot_y, joint_foot_dx, joint_foot_dy`: the
+//!    two-link leg's joints and its foot, which in swing is lifted by the
+//!    clearance profile of [`crate::joints`] (`joint_foot_*` differ from
+//!    `foot_*` only there).
 //!
 //! Rates and accelerations are exact, not finite differences: the
 //! accelerations are the vector field of the model (MODEL.md §1) at the
@@ -99,6 +106,7 @@ use serde::ser::{SerializeSeq, SerializeStruct};
 use serde::{Serialize, Serializer};
 
 use crate::integrate::{Dop853, VectorField};
+use crate::joints::{self, GeometryError, JointError, JointSample, LegGeometry, SlipLeg};
 use crate::model::{state, Leg, Model, STATE_DIM};
 use crate::orbit::layout::OrbitVector;
 use crate::orbit::stride::{simulate, EventKind, Piece, StrideError, StrideRecord};
@@ -240,6 +248,9 @@ pub struct Sample {
     /// Index of the sample's stride, from 0 (the uniform grid's endpoint
     /// is the start of stride `strides`).
     pub stride: usize,
+    /// The joint-space reference of each leg (output units), with a joint
+    /// space only ([`Sampler::with_joints`]).
+    pub joints: Option<[JointSample; 4]>,
 }
 
 /// Number of columns of a sample: time, 6 torso columns, 9 per leg, 2
@@ -290,6 +301,26 @@ const LEG_RATES: [(&str, Quantity); 7] = [
     ("foot_dy", Quantity::Speed),
 ];
 
+/// The joint-space columns of each leg, after the [`COLUMN_COUNT`] others
+/// (only with a joint space).
+const JOINT_COLUMNS: [(&str, Quantity); 11] = [
+    ("hip_angle", Quantity::Angle),
+    ("knee_angle", Quantity::Angle),
+    ("dhip_angle", Quantity::AngularRate),
+    ("dknee_angle", Quantity::AngularRate),
+    ("ddhip_angle", Quantity::AngularAcceleration),
+    ("ddknee_angle", Quantity::AngularAcceleration),
+    ("joint_length", Quantity::Length),
+    ("joint_foot_x", Quantity::Length),
+    ("joint_foot_y", Quantity::Length),
+    ("joint_foot_dx", Quantity::Speed),
+    ("joint_foot_dy", Quantity::Speed),
+];
+
+/// Number of joint-space columns (11 per leg), after the [`COLUMN_COUNT`]
+/// others when a trajectory has a joint space.
+pub const JOINT_COLUMN_COUNT: usize = 4 * JOINT_COLUMNS.len();
+
 /// Index of the first clock column (`phase`) in [`Sample::values`].
 const CLOCK_START: usize = 1 + TORSO_COLUMNS.len() + 4 * LEG_COLUMNS.len();
 /// Index of the first per-leg rate column (`dtheta_BL`).
@@ -331,6 +362,40 @@ impl Sample {
         }
         out
     }
+
+    /// The joint-space values in column order (module documentation), if
+    /// the sample has a joint space.
+    pub fn joint_values(&self) -> Option<[f64; JOINT_COLUMN_COUNT]> {
+        let joints = self.joints.as_ref()?;
+        let mut out = [0.0; JOINT_COLUMN_COUNT];
+        for (i, j) in joints.iter().enumerate() {
+            let q = &j.angles;
+            out[i * JOINT_COLUMNS.len()..(i + 1) * JOINT_COLUMNS.len()].copy_from_slice(&[
+                q.hip, q.knee, q.dhip, q.dknee, q.ddhip, q.ddknee, j.length, j.foot_x, j.foot_y, j.foot_dx, j.foot_dy,
+            ]);
+        }
+        Some(out)
+    }
+
+    /// Every value of the sample in column order: [`values`](Self::values),
+    /// then the [`joint_values`](Self::joint_values) if any.
+    pub fn all_values(&self) -> impl Iterator<Item = f64> {
+        self.values().into_iter().chain(self.joint_values().into_iter().flatten())
+    }
+}
+
+/// The joint-space columns (module documentation), appended to
+/// [`columns`] when a trajectory has a joint space.
+pub fn joint_columns(scaled: bool) -> Vec<Column> {
+    Leg::ALL
+        .into_iter()
+        .flat_map(|leg| {
+            JOINT_COLUMNS.into_iter().map(move |(name, q)| Column {
+                name: format!("{name}_{}", leg.name()),
+                unit: q.label(scaled).to_string(),
+            })
+        })
+        .collect()
 }
 
 /// The columns of a trajectory, with unit labels for scaled (SI) or
@@ -541,6 +606,13 @@ pub enum TrajectoryError {
     /// A bad [`Scaling`].
     #[error(transparent)]
     Scaling(#[from] ScalingError),
+    /// A bad [`LegGeometry`] (in model units).
+    #[error(transparent)]
+    Geometry(#[from] GeometryError),
+    /// A leg that cannot follow the orbit in joint space (the first sample
+    /// where it fails).
+    #[error(transparent)]
+    Joint(#[from] JointError),
     /// The orbit's stride could not be simulated.
     #[error("cannot simulate the orbit's stride: {0}")]
     Stride(#[from] StrideError),
@@ -617,10 +689,10 @@ struct Row<'a>(&'a Sample);
 
 impl Serialize for Row<'_> {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let values = self.0.values();
-        let mut seq = serializer.serialize_seq(Some(values.len()))?;
-        for v in values.iter() {
-            seq.serialize_element(v)?;
+        let count = COLUMN_COUNT + if self.0.joints.is_some() { JOINT_COLUMN_COUNT } else { 0 };
+        let mut seq = serializer.serialize_seq(Some(count))?;
+        for v in self.0.all_values() {
+            seq.serialize_element(&v)?;
         }
         seq.end()
     }
@@ -731,14 +803,14 @@ impl Trajectory {
     /// The values of the column called `name`, one per sample.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
         let index = self.column_index(name)?;
-        Some(self.samples.iter().map(|s| s.values()[index]).collect())
+        self.samples.iter().map(|s| s.all_values().nth(index)).collect()
     }
 }
 
 /// One sample as a CSV line (numbers in shortest round-trip form, contact
 /// flags as 0/1).
 pub fn write_csv_row<W: std::io::Write>(sample: &Sample, mut out: W) -> std::io::Result<()> {
-    for (i, v) in sample.values().iter().enumerate() {
+    for (i, v) in sample.all_values().enumerate() {
         let sep = if i > 0 { "," } else { "" };
         write!(out, "{sep}{v}")?;
     }
@@ -873,7 +945,9 @@ impl<'a> DenseLookup<'a> {
 
 /// The sample of state `y` (dimensionless, contact set `contact`) at output
 /// time `time`, with x shifted by `x_shift` (dimensionless); its clock
-/// columns (`phase`, `stride`) are left for the caller.
+/// columns (`phase`, `stride`) and joint space are left for the caller,
+/// with the legs' kinematics in model units for the latter (their swing
+/// phases left at 0).
 fn make_sample(
     model: &Model,
     units: &Units,
@@ -881,7 +955,7 @@ fn make_sample(
     y: &[f64; STATE_DIM],
     contact: crate::model::Contact,
     x_shift: f64,
-) -> Sample {
+) -> (Sample, [SlipLeg; 4]) {
     // The equations of motion at the sampled state: the accelerations.
     let mut dydt = [0.0; STATE_DIM];
     model.phase(contact).eval(y, &mut dydt);
@@ -893,6 +967,7 @@ fn make_sample(
     let (sin_phi, cos_phi) = phi.sin_cos();
     let rest = model.params.leg_length;
     let mut legs = [LegSample::default(); 4];
+    let mut slip = [SlipLeg::default(); 4];
     for (leg, out) in legs.iter_mut().enumerate() {
         let d = model.hip_offset[leg];
         let alpha = y[state::alpha(leg)];
@@ -905,10 +980,10 @@ fn make_sample(
         let on_ground = contact.contains(leg);
         let dtheta = y[state::dalpha(leg)] + dphi;
         let ddtheta = dydt[state::dalpha(leg)] + ddphi;
+        let hip_ddy = dydt[state::DY] - d * sin_phi * dphi * dphi + d * cos_phi * ddphi;
         let (length, dlength, ddlength, foot_dx, foot_dy) = if on_ground {
             // L = y_h sec(theta), differentiated along the flow (theta' is
             // the fixed-foot rate the equations integrate).
-            let hip_ddy = dydt[state::DY] - d * sin_phi * dphi * dphi + d * cos_phi * ddphi;
             let rate = dydt[state::alpha(leg)] + dphi;
             let (sec, tan) = (1.0 / cos_theta, sin_theta / cos_theta);
             let dlength = hip_dy * sec + hip_y * sec * tan * rate;
@@ -926,6 +1001,27 @@ fn make_sample(
             model.stiffness[leg] * (rest - length)
         } else {
             0.0
+        };
+        slip[leg] = SlipLeg {
+            hip_x,
+            hip_y,
+            hip_dx,
+            hip_dy,
+            hip_ddy,
+            alpha,
+            // The rate of the sampled angle: the fixed-foot rate in stance
+            // (which the integrated dalpha tracks to integrator accuracy).
+            dalpha: dydt[state::alpha(leg)],
+            ddalpha: dydt[state::dalpha(leg)],
+            theta,
+            dtheta: dydt[state::alpha(leg)] + dphi,
+            ddtheta,
+            length,
+            dlength,
+            ddlength,
+            contact: on_ground,
+            swing_phase: 0.0,
+            swing_rate: 0.0,
         };
         *out = LegSample {
             alpha,
@@ -946,7 +1042,7 @@ fn make_sample(
             foot_dy: foot_dy * units.speed,
         };
     }
-    Sample {
+    let sample = Sample {
         time,
         torso: TorsoSample {
             x: x * units.length,
@@ -962,7 +1058,9 @@ fn make_sample(
         legs,
         phase: 0.0,
         stride: 0,
-    }
+        joints: None,
+    };
+    (sample, slip)
 }
 
 /// Samples `strides` consecutive strides of `orbit` at `rate_hz` into a
@@ -1008,6 +1106,24 @@ pub fn sample_with(
     Ok(trajectory)
 }
 
+/// Samples `orbit` as [`sample_with`] does, with the joint space of a
+/// two-link leg of geometry `geometry` (model units): [`Sampler::with_joints`].
+///
+/// Errors: as [`sample_with`], a bad geometry, and a leg that cannot reach
+/// or keep its clearance (naming the first such sample's time and leg).
+pub fn sample_joint_space(
+    model: &Model,
+    orbit: &OrbitVector,
+    sampling: &Sampling,
+    scaling: Option<&Scaling>,
+    geometry: LegGeometry,
+) -> Result<Trajectory, TrajectoryError> {
+    let sampler = Sampler::new(model, orbit, sampling, scaling)?.with_joints(geometry)?;
+    let mut trajectory = sampler.metadata();
+    trajectory.samples = sampler.samples(0..sampler.len());
+    Ok(trajectory)
+}
+
 /// The samples of a trajectory computed on demand, a range at a time, from
 /// one simulated stride: for rendering a large trajectory in chunks
 /// without holding all of it (the HTTP service streams its bodies so).
@@ -1024,6 +1140,10 @@ pub struct Sampler {
     displacement: f64,
     duration: f64,
     events: Vec<TrajectoryEvent>,
+    /// Each leg's liftoff time and swing duration (dimensionless).
+    swings: [(f64, f64); 4],
+    /// The joint space, in model units ([`Sampler::with_joints`]).
+    joints: Option<LegGeometry>,
 }
 
 impl Sampler {
@@ -1055,7 +1175,39 @@ impl Sampler {
             count,
             duration,
             events: events_of(orbit, sampling.strides, &units),
+            swings: Leg::ALL.map(|leg| {
+                let (td, lo) = orbit.stance_times(leg.index());
+                (lo, (td - lo).rem_euclid(period))
+            }),
+            joints: None,
         })
+    }
+
+    /// Adds the joint space of a two-link leg of geometry `geometry` (in
+    /// model units, `l0`: thigh, shank and clearance) to every sample
+    /// (columns `hip_angle_BL`, ... of the module documentation; the
+    /// mapping and the clearance profile are those of [`crate::joints`]).
+    ///
+    /// Every sample is mapped once here, so that a leg that cannot follow
+    /// the orbit is an error before anything is rendered.
+    ///
+    /// Errors: a bad geometry ([`LegGeometry::validate`] against the
+    /// model's rest leg length), or the first sample (in time, then leg
+    /// order) where a leg cannot reach or keep its clearance
+    /// ([`TrajectoryError::Joint`]: its time in the output time unit and
+    /// lengths in the output length unit).
+    pub fn with_joints(mut self, geometry: LegGeometry) -> Result<Self, TrajectoryError> {
+        geometry.validate(self.model.params.leg_length)?;
+        self.joints = Some(geometry);
+        for start in (0..self.count).step_by(1024) {
+            self.joint_samples(start..start + 1024)?;
+        }
+        Ok(self)
+    }
+
+    /// The joint space, if any (model units).
+    pub fn joints(&self) -> Option<&LegGeometry> {
+        self.joints.as_ref()
     }
 
     /// Number of samples.
@@ -1088,7 +1240,8 @@ impl Sampler {
         }
     }
 
-    /// The trajectory without its samples: columns and metadata.
+    /// The trajectory without its samples: columns (with the joint-space
+    /// ones if any) and metadata.
     pub fn metadata(&self) -> Trajectory {
         let sample_interval = match self.sampling.grid {
             Grid::Uniform => self.duration / self.uniform_intervals() as f64,
@@ -1098,8 +1251,12 @@ impl Sampler {
             Grid::Uniform => sample_interval,
             Grid::Exact => self.duration - self.time_of(self.count - 1),
         });
+        let mut columns = columns(self.scaled);
+        if self.joints.is_some() {
+            columns.extend(joint_columns(self.scaled));
+        }
         Trajectory {
-            columns: columns(self.scaled),
+            columns,
             samples: Vec::new(),
             rate_hz: self.sampling.rate_hz,
             sample_interval,
@@ -1115,7 +1272,63 @@ impl Sampler {
     }
 
     /// The samples with indices in `range` (clipped to the trajectory).
+    /// With a joint space, a sample where a leg cannot follow (never, after
+    /// [`with_joints`](Self::with_joints) checked them all) has NaN joint
+    /// values.
     pub fn samples(&self, range: std::ops::Range<usize>) -> Vec<Sample> {
+        self.joint_samples(range.clone()).unwrap_or_else(|_| {
+            self.sample_range(range, true)
+                .into_iter()
+                .map(|(sample, _)| sample)
+                .collect()
+        })
+    }
+
+    /// The samples of `range` with their joint space, if any; the first
+    /// sample where a leg cannot follow is an error.
+    fn joint_samples(&self, range: std::ops::Range<usize>) -> Result<Vec<Sample>, JointError> {
+        let Some(geometry) = &self.joints else {
+            return Ok(self.sample_range(range, false).into_iter().map(|(s, _)| s).collect());
+        };
+        let rest = self.model.params.leg_length;
+        let u = &self.units;
+        let angular_acceleration = u.angular_rate / u.time;
+        self.sample_range(range, false)
+            .into_iter()
+            .map(|(mut sample, slip)| {
+                let mut out = [JointSample::default(); 4];
+                for (leg, (o, s)) in Leg::ALL.into_iter().zip(out.iter_mut().zip(slip.iter())) {
+                    let j = joints::map_leg(geometry, rest, leg, sample.time, s)
+                        .map_err(|e| {
+                            let length = Quantity::Length.label(self.scaled);
+                            e.in_units(u.length, length, Quantity::Time.label(self.scaled))
+                        })?;
+                    let q = j.angles;
+                    *o = JointSample {
+                        angles: joints::JointAngles {
+                            dhip: q.dhip * u.angular_rate,
+                            dknee: q.dknee * u.angular_rate,
+                            ddhip: q.ddhip * angular_acceleration,
+                            ddknee: q.ddknee * angular_acceleration,
+                            ..q
+                        },
+                        length: j.length * u.length,
+                        foot_x: j.foot_x * u.length,
+                        foot_y: j.foot_y * u.length,
+                        foot_dx: j.foot_dx * u.speed,
+                        foot_dy: j.foot_dy * u.speed,
+                    };
+                }
+                sample.joints = Some(out);
+                Ok(sample)
+            })
+            .collect()
+    }
+
+    /// The samples of `range` (clipped) with their legs' kinematics (model
+    /// units, swing phases filled in); with `nan_joints`, joint values of
+    /// NaN.
+    fn sample_range(&self, range: std::ops::Range<usize>, nan_joints: bool) -> Vec<(Sample, [SlipLeg; 4])> {
         let lookup = DenseLookup::new(&self.record).expect("checked in new");
         let (period, strides) = (self.period, self.sampling.strides);
         let end = strides as f64 * period;
@@ -1147,7 +1360,7 @@ impl Sampler {
                     (t - k as f64 * period).clamp(0.0, period)
                 };
                 let (y, contact) = lookup.eval(tau);
-                let mut sample = make_sample(
+                let (mut sample, mut slip) = make_sample(
                     &self.model,
                     &self.units,
                     time,
@@ -1166,7 +1379,30 @@ impl Sampler {
                     // Rounding within an ulp of the end of a stride.
                     (k, 1.0 - f64::EPSILON / 2.0)
                 };
-                sample
+                for (leg, &(liftoff, swing)) in slip.iter_mut().zip(self.swings.iter()) {
+                    if !leg.contact && swing > 0.0 {
+                        leg.swing_phase = ((tau - liftoff).rem_euclid(period) / swing).clamp(0.0, 1.0);
+                        leg.swing_rate = 1.0 / swing;
+                    }
+                }
+                if nan_joints {
+                    sample.joints = Some([JointSample {
+                        angles: joints::JointAngles {
+                            hip: f64::NAN,
+                            knee: f64::NAN,
+                            dhip: f64::NAN,
+                            dknee: f64::NAN,
+                            ddhip: f64::NAN,
+                            ddknee: f64::NAN,
+                        },
+                        length: f64::NAN,
+                        foot_x: f64::NAN,
+                        foot_y: f64::NAN,
+                        foot_dx: f64::NAN,
+                        foot_dy: f64::NAN,
+                    }; 4]);
+                }
+                (sample, slip)
             })
             .collect()
     }
