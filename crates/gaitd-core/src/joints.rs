@@ -88,46 +88,34 @@
 //!
 //! Over a swing (liftoff at swing phase `sigma = 0`, the next touchdown at
 //! `sigma = 1`, `sigma` linear in time) the foot is kept at or above the
-//! target height
+//! target height `H(sigma) = h ramp(sigma)` ([`target_height`]), where `h`
+//! is the clearance ([`LegGeometry::clearance`]) and `ramp` rises from 0
+//! at liftoff to 1 over the first [`RAMP_FRACTION`] `rho` of the swing and
+//! falls back to 0 at touchdown over the last, with the quintic smoothstep
+//! `S(u) = 10u^3 - 15u^4 + 6u^5`:
+//! `ramp(sigma) = S(min(1, sigma / rho, (1 - sigma) / rho))`.
+//! So the foot is at least `h` above the ground over the middle of the
+//! swing (`rho <= sigma <= 1 - rho`) and above it everywhere in swing
+//! (for `h > 0`).
 //!
-//! `H(sigma) = (h + w/2) ramp(sigma) - w/2`,
+//! The retraction has the same shape, with one amplitude `R >= 0` per leg
+//! (the same in every stride: the orbit is periodic):
 //!
-//! where `h` is the clearance ([`LegGeometry::clearance`]), `w` the blend
-//! width ([`BLEND_FRACTION`] of `l`) and `ramp` rises from 0 at the ends
-//! to 1 over the first and last [`RAMP_FRACTION`] of the swing with the
-//! quintic smoothstep `S(u) = 10u^3 - 15u^4 + 6u^5`:
-//! `ramp(sigma) = S(min(1, sigma / rho, (1 - sigma) / rho))`, `rho` =
-//! [`RAMP_FRACTION`]. So the foot is at least `h` above the ground over the
-//! middle of the swing (`rho <= sigma <= 1 - rho`), and at least `0` where
-//! `ramp >= w / (2h + w)`; at liftoff and touchdown `H = -w/2` lies below
-//! the SLIP foot (on the ground there), which is what keeps the SLIP leg
-//! unchanged near both ends.
+//! `r(t) = R ramp(sigma(t))`, `dr = R ramp'(sigma) dsigma`,
+//! `ddr = R ramp''(sigma) dsigma^2`.
 //!
-//! The retraction needed for the target is `u = (H - f) / cos theta` (the
-//! deficit along the leg); the retraction applied is a C2 smooth
-//! `max(0, u)` that never falls below `u`:
-//!
-//! `r = Q(u)`, with `Q(u) = 0` for `u <= -w/2`, `Q(u) = u` for `u >= w/2`,
-//! and between, with `v = u + w/2`, `Q = v^3 / w^2 - v^4 / (2 w^3)`.
-//!
-//! `Q` is convex, `Q >= max(0, u)`, and its value, slope and curvature
-//! match at both joins (`Q(w/2) = w/2`, `Q' = 1`, `Q'' = 0`; at `-w/2` all
-//! vanish). So the joint-space foot height `f + r cos theta >= H`, the leg
-//! is exactly the SLIP leg wherever the SLIP foot is at least `w/2 cos
-//! theta` above the target (in particular around liftoff and touchdown,
-//! which therefore happen at the orbit's times and places, with the orbit's
-//! rates and accelerations), and the length is twice continuously
-//! differentiable in time. Its derivatives are analytic: with
-//! `c = cos theta`, `e = H - f`,
-//! `de = H' dsigma - dy_h - l sin theta dtheta`,
-//! `dde = H'' dsigma^2 - ddy_h - l (cos theta dtheta^2 + sin theta ddtheta)`,
-//! `u = e / c`, `du = (de c - e dc) / c^2`,
-//! `ddu = dde / c - 2 de dc / c^2 + e (2 dc^2 - c ddc) / c^3`
-//! (`dc = -sin theta dtheta`, `ddc = -cos theta dtheta^2 - sin theta ddtheta`),
-//! `dr = Q'(u) du`, `ddr = Q''(u) du^2 + Q'(u) ddu`.
-//! A swing leg pointing at or above the horizontal (`cos theta <= 0`)
-//! cannot lift its foot by shortening; it is left unchanged if its foot is
-//! above the target, else the sample is an error ([`JointErrorKind::CannotClear`]).
+//! `R` is the least amplitude that keeps the foot at or above the target:
+//! the foot height is `f + R ramp cos theta >= h ramp`, so
+//! `R = max(0, sup over the swing of (h ramp - f) / (ramp cos theta))`
+//! ([`retraction_amplitude`]: a search over 2048 swing phases, each local
+//! maximum refined by golden sections to `1e-12` in `sigma`). Since `ramp`
+//! vanishes at both ends with its first two derivatives, the joint-space
+//! leg is the SLIP leg at liftoff and touchdown with the same first and
+//! second derivatives: touchdown and liftoff happen at the orbit's times
+//! and places, and the joint trajectories are as smooth as the orbit's (C2
+//! in swing). A swing leg at or above the horizontal (`cos theta <= 0`)
+//! cannot lift its foot by shortening: if its foot is below the target
+//! there, the swing is an error ([`JointErrorKind::CannotClear`]).
 //!
 //! A leg whose length (retracted or in stance) leaves `(|a - b|, a + b)` is
 //! an error naming the first such sample's time and leg
@@ -144,11 +132,10 @@ pub const MAX_CLEARANCE_FRACTION: f64 = 0.5;
 /// The longest thigh or shank, as a multiple of the rest leg length.
 pub const MAX_SEGMENT_FRACTION: f64 = 10.0;
 /// The fraction of the swing, at each end, over which the target foot
-/// height ramps up from below the ground to the clearance (`rho`).
-pub const RAMP_FRACTION: f64 = 0.2;
-/// The blend width `w` of the retraction's smooth maximum, as a fraction
-/// of the rest leg length.
-pub const BLEND_FRACTION: f64 = 0.02;
+/// height and the retraction ramp between 0 and their full value (`rho`).
+pub const RAMP_FRACTION: f64 = 0.25;
+/// The swing phases searched for the retraction amplitude.
+const SEARCH_POINTS: usize = 2048;
 
 /// Which way the knee points.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize)]
@@ -422,8 +409,6 @@ pub struct Retraction {
     pub dr: f64,
     /// `d^2r/dt^2`.
     pub ddr: f64,
-    /// The target foot height `H(sigma)` the foot is kept at or above.
-    pub target: f64,
 }
 
 /// The quintic smoothstep and its first two derivatives on `[0, 1]`
@@ -456,29 +441,98 @@ fn ramp(sigma: f64) -> (f64, f64, f64) {
     }
 }
 
-/// The target foot height `H(sigma) = (h + w/2) ramp(sigma) - w/2` of a
-/// swing at phase `sigma` in `[0, 1]`, for legs of rest length
-/// `rest_length` (module documentation).
-pub fn target_height(geometry: &LegGeometry, rest_length: f64, sigma: f64) -> f64 {
-    let half = 0.5 * BLEND_FRACTION * rest_length;
-    (geometry.clearance + half) * ramp(sigma).0 - half
+/// The target foot height `H(sigma) = h ramp(sigma)` of a swing at phase
+/// `sigma` in `[0, 1]` (module documentation).
+pub fn target_height(geometry: &LegGeometry, sigma: f64) -> f64 {
+    geometry.clearance * ramp(sigma.clamp(0.0, 1.0)).0
 }
 
-/// `Q(u)` of the module documentation and its first two derivatives.
-fn smooth_max(u: f64, w: f64) -> (f64, f64, f64) {
-    let half = 0.5 * w;
-    if u <= -half {
-        (0.0, 0.0, 0.0)
-    } else if u >= half {
-        (u, 1.0, 0.0)
-    } else {
-        let v = u + half;
-        let (w2, w3) = (w * w, w * w * w);
-        (
-            v * v * v / w2 - v * v * v * v / (2.0 * w3),
-            3.0 * v * v / w2 - 2.0 * v * v * v / w3,
-            6.0 * v / w2 - 6.0 * v * v / w3,
-        )
+/// A swing whose foot cannot be kept at the target height by shortening
+/// the leg: where, and the leg's angle there.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ClearanceFailure {
+    /// The swing phase.
+    pub sigma: f64,
+    /// The leg's angle from the vertical there.
+    pub theta: f64,
+}
+
+/// The retraction amplitude `R` of one swing (module documentation), from
+/// `slip(sigma)`, the SLIP foot's height `f` and the leg's angle from the
+/// vertical `theta` at swing phase `sigma` in `(0, 1)`.
+///
+/// Errors: a phase where the leg is at or above the horizontal with its
+/// foot below the target, or where the amplitude the rest of the swing
+/// needs would push such a foot below it.
+pub fn retraction_amplitude(
+    geometry: &LegGeometry,
+    mut slip: impl FnMut(f64) -> (f64, f64),
+) -> Result<f64, ClearanceFailure> {
+    let h = geometry.clearance;
+    // The amplitude needed at sigma, or the failure there.
+    let mut need = |sigma: f64| -> Result<(f64, f64, f64, f64), ClearanceFailure> {
+        let (f, theta) = slip(sigma);
+        let w = ramp(sigma).0;
+        let c = theta.cos();
+        let deficit = h * w - f;
+        if c > 0.0 && w > 0.0 {
+            Ok(((deficit / (w * c)), f, w, c))
+        } else if deficit <= 0.0 {
+            Ok((f64::NEG_INFINITY, f, w, c))
+        } else {
+            Err(ClearanceFailure { sigma, theta })
+        }
+    };
+    let n = SEARCH_POINTS;
+    let mut grid = Vec::with_capacity(n - 1);
+    for k in 1..n {
+        let sigma = k as f64 / n as f64;
+        grid.push((sigma, need(sigma)?));
+    }
+    let mut best = 0.0f64;
+    for k in 0..grid.len() {
+        let value = grid[k].1 .0;
+        best = best.max(value);
+        let left = if k > 0 { grid[k - 1].1 .0 } else { f64::NEG_INFINITY };
+        let right = grid.get(k + 1).map(|g| g.1 .0).unwrap_or(f64::NEG_INFINITY);
+        if value.is_finite() && value >= left && value >= right {
+            // A local maximum: golden sections on its neighbourhood.
+            let (mut lo, mut hi) = (grid[k].0 - 1.0 / n as f64, grid[k].0 + 1.0 / n as f64);
+            let ratio = 0.5 * (5f64.sqrt() - 1.0);
+            while hi - lo > 1e-12 {
+                let (x1, x2) = (hi - ratio * (hi - lo), lo + ratio * (hi - lo));
+                let (v1, v2) = (need(x1)?.0, need(x2)?.0);
+                best = best.max(v1).max(v2);
+                if v1 > v2 {
+                    hi = x2;
+                } else {
+                    lo = x1;
+                }
+            }
+        }
+    }
+    // A leg pointing up is lowered by retraction: it must stay clear.
+    for &(sigma, (_, f, w, c)) in &grid {
+        if c <= 0.0 && f + best * w * c < h * w {
+            let (_, theta) = slip(sigma);
+            return Err(ClearanceFailure { sigma, theta });
+        }
+    }
+    Ok(best)
+}
+
+/// The retraction of a swing leg (module documentation) from its amplitude
+/// [`SlipLeg::swing_amplitude`], with its rates; zero in stance.
+pub fn swing_retraction(leg: &SlipLeg) -> Retraction {
+    if leg.contact || leg.swing_amplitude == 0.0 {
+        return Retraction::default();
+    }
+    let (w, dw, ddw) = ramp(leg.swing_phase.clamp(0.0, 1.0));
+    let (amplitude, rate) = (leg.swing_amplitude, leg.swing_rate);
+    Retraction {
+        r: amplitude * w,
+        dr: amplitude * dw * rate,
+        ddr: amplitude * ddw * rate * rate,
     }
 }
 
@@ -523,6 +577,8 @@ pub struct SlipLeg {
     pub swing_phase: f64,
     /// `d sigma / dt`, one over the swing's duration.
     pub swing_rate: f64,
+    /// The swing's retraction amplitude `R` ([`retraction_amplitude`]).
+    pub swing_amplitude: f64,
 }
 
 /// The joint-space reference of one leg at one sample.
@@ -610,7 +666,13 @@ impl JointError {
         let leg = self.leg.name();
         let time = self.time;
         let phase = if self.swing { "swing" } else { "stance" };
-        let spaced = |unit: &str| if unit.is_empty() { String::new() } else { format!(" {unit}") };
+        let spaced = |unit: &str| {
+            if unit.is_empty() {
+                String::new()
+            } else {
+                format!(" {unit}")
+            }
+        };
         let unit = spaced(self.length_unit);
         let time = format!("{time}{}", spaced(self.time_unit));
         match self.kind {
@@ -630,78 +692,14 @@ impl JointError {
     }
 }
 
-/// The retraction of a swing leg of rest length `rest_length` that keeps
-/// its foot at or above the target height (module documentation), with its
-/// rates. Zero in stance. Errors: the leg is at or above the horizontal
-/// with its foot below the target ([`JointErrorKind::CannotClear`]).
-pub fn swing_retraction(
-    geometry: &LegGeometry,
-    rest_length: f64,
-    leg: &SlipLeg,
-) -> Result<Retraction, JointErrorKind> {
-    if leg.contact {
-        return Ok(Retraction::default());
-    }
-    let sigma = leg.swing_phase.clamp(0.0, 1.0);
-    let w = BLEND_FRACTION * rest_length;
-    let half = 0.5 * w;
-    let (ramp, ramp_d, ramp_dd) = ramp(sigma);
-    let scale = geometry.clearance + half;
-    let (target, target_d, target_dd) = (scale * ramp - half, scale * ramp_d, scale * ramp_dd);
-    let ds = leg.swing_rate;
-    let (sin_t, cos_t) = leg.theta.sin_cos();
-    let (dt, ddt) = (leg.dtheta, leg.ddtheta);
-    let l = rest_length;
-    // The SLIP foot height f = y_h - l cos theta, and the deficit e = H - f.
-    let e = target - (leg.hip_y - l * cos_t);
-    if cos_t <= 0.0 {
-        return if e <= 0.0 {
-            Ok(Retraction {
-                target,
-                ..Retraction::default()
-            })
-        } else {
-            Err(JointErrorKind::CannotClear { theta: leg.theta })
-        };
-    }
-    let de = target_d * ds - leg.hip_dy - l * sin_t * dt;
-    let dde = target_dd * ds * ds - leg.hip_ddy - l * (cos_t * dt * dt + sin_t * ddt);
-    let c = cos_t;
-    let dc = -sin_t * dt;
-    let ddc = -cos_t * dt * dt - sin_t * ddt;
-    let u = e / c;
-    if u <= -half {
-        // Well clear: the SLIP leg itself (also where c is tiny).
-        return Ok(Retraction {
-            target,
-            ..Retraction::default()
-        });
-    }
-    let du = (de * c - e * dc) / (c * c);
-    let ddu = dde / c - 2.0 * de * dc / (c * c) + e * (2.0 * dc * dc - c * ddc) / (c * c * c);
-    let (q, q_d, q_dd) = smooth_max(u, w);
-    Ok(Retraction {
-        r: q,
-        dr: q_d * du,
-        ddr: q_dd * du * du + q_d * ddu,
-        target,
-    })
-}
-
 /// The joint-space reference of one sampled SLIP leg `slip` (leg `leg`, at
-/// output time `time`, used in the error only), for legs of rest length
-/// `rest_length`: the stance leg as it is, the swing leg retracted
-/// ([`swing_retraction`]), then [`inverse_kinematics`].
+/// output time `time`, used in the error only): the stance leg as it is,
+/// the swing leg retracted ([`swing_retraction`]), then
+/// [`inverse_kinematics`].
 ///
-/// Errors: the leg cannot reach, or cannot keep the clearance, at this
-/// sample ([`JointError`], naming `leg` and `time`).
-pub fn map_leg(
-    geometry: &LegGeometry,
-    rest_length: f64,
-    leg: Leg,
-    time: f64,
-    slip: &SlipLeg,
-) -> Result<JointSample, JointError> {
+/// Errors: the leg cannot reach at this sample ([`JointError`], naming
+/// `leg` and `time`).
+pub fn map_leg(geometry: &LegGeometry, leg: Leg, time: f64, slip: &SlipLeg) -> Result<JointSample, JointError> {
     let error = |kind| JointError {
         leg,
         time,
@@ -710,7 +708,7 @@ pub fn map_leg(
         length_unit: "",
         time_unit: "",
     };
-    let retraction = swing_retraction(geometry, rest_length, slip).map_err(error)?;
+    let retraction = swing_retraction(slip);
     let length = slip.length - retraction.r;
     let dlength = slip.dlength - retraction.dr;
     let ddlength = slip.ddlength - retraction.ddr;
@@ -819,19 +817,6 @@ mod tests {
             assert!(((vp - vm) / (2.0 * h) - d).abs() < 1e-6 && ((dp - dm) / (2.0 * h) - dd).abs() < 1e-4);
             assert!((0.0..=1.0).contains(&v));
         }
-        let w = 0.02;
-        for u in [-0.02, -0.01, -0.005, 0.0, 0.003, 0.01, 0.02] {
-            let (v, d, dd) = smooth_max(u, w);
-            let (vm, dm, _) = smooth_max(u - h * w, w);
-            let (vp, dp, _) = smooth_max(u + h * w, w);
-            assert!(v >= u.max(0.0), "Q({u}) = {v}");
-            assert!(((vp - vm) / (2.0 * h * w) - d).abs() < 1e-6);
-            assert!(((dp - dm) / (2.0 * h * w) - dd).abs() < 1e-4 / w);
-        }
-        // Value, slope and curvature match at the joins.
-        assert_eq!(smooth_max(-0.01, w), (0.0, 0.0, 0.0));
-        let (v, d, dd) = smooth_max(0.01 - 1e-12, w);
-        assert!((v - 0.01).abs() < 1e-11 && (d - 1.0).abs() < 1e-9 && dd.abs() < 1e-7);
         assert_eq!(ramp(0.5), (1.0, 0.0, 0.0));
         assert_eq!(ramp(0.0).0, 0.0);
         assert_eq!(ramp(1.0).0, 0.0);

@@ -380,7 +380,9 @@ impl Sample {
     /// Every value of the sample in column order: [`values`](Self::values),
     /// then the [`joint_values`](Self::joint_values) if any.
     pub fn all_values(&self) -> impl Iterator<Item = f64> {
-        self.values().into_iter().chain(self.joint_values().into_iter().flatten())
+        self.values()
+            .into_iter()
+            .chain(self.joint_values().into_iter().flatten())
     }
 }
 
@@ -1022,6 +1024,7 @@ fn make_sample(
             contact: on_ground,
             swing_phase: 0.0,
             swing_rate: 0.0,
+            swing_amplitude: 0.0,
         };
         *out = LegSample {
             alpha,
@@ -1144,6 +1147,8 @@ pub struct Sampler {
     swings: [(f64, f64); 4],
     /// The joint space, in model units ([`Sampler::with_joints`]).
     joints: Option<LegGeometry>,
+    /// Each leg's swing retraction amplitude (model units).
+    amplitudes: [f64; 4],
 }
 
 impl Sampler {
@@ -1180,6 +1185,7 @@ impl Sampler {
                 (lo, (td - lo).rem_euclid(period))
             }),
             joints: None,
+            amplitudes: [0.0; 4],
         })
     }
 
@@ -1198,6 +1204,27 @@ impl Sampler {
     /// lengths in the output length unit).
     pub fn with_joints(mut self, geometry: LegGeometry) -> Result<Self, TrajectoryError> {
         geometry.validate(self.model.params.leg_length)?;
+        let lookup = DenseLookup::new(&self.record).expect("checked in new");
+        let rest = self.model.params.leg_length;
+        for leg in Leg::ALL {
+            let (liftoff, swing) = self.swings[leg.index()];
+            let tau = |sigma: f64| (liftoff + sigma * swing).rem_euclid(self.period);
+            let amplitude = joints::retraction_amplitude(&geometry, |sigma| {
+                let (y, contact) = lookup.eval(tau(sigma));
+                let (_, slip) = make_sample(&self.model, &Units::DIMENSIONLESS, 0.0, &y, contact, 0.0);
+                let l = &slip[leg.index()];
+                (l.hip_y - rest * l.theta.cos(), l.theta)
+            })
+            .map_err(|failure| JointError {
+                leg,
+                time: tau(failure.sigma) * self.units.time,
+                swing: true,
+                kind: joints::JointErrorKind::CannotClear { theta: failure.theta },
+                length_unit: Quantity::Length.label(self.scaled),
+                time_unit: Quantity::Time.label(self.scaled),
+            })?;
+            self.amplitudes[leg.index()] = amplitude;
+        }
         self.joints = Some(geometry);
         for start in (0..self.count).step_by(1024) {
             self.joint_samples(start..start + 1024)?;
@@ -1290,7 +1317,6 @@ impl Sampler {
         let Some(geometry) = &self.joints else {
             return Ok(self.sample_range(range, false).into_iter().map(|(s, _)| s).collect());
         };
-        let rest = self.model.params.leg_length;
         let u = &self.units;
         let angular_acceleration = u.angular_rate / u.time;
         self.sample_range(range, false)
@@ -1298,11 +1324,10 @@ impl Sampler {
             .map(|(mut sample, slip)| {
                 let mut out = [JointSample::default(); 4];
                 for (leg, (o, s)) in Leg::ALL.into_iter().zip(out.iter_mut().zip(slip.iter())) {
-                    let j = joints::map_leg(geometry, rest, leg, sample.time, s)
-                        .map_err(|e| {
-                            let length = Quantity::Length.label(self.scaled);
-                            e.in_units(u.length, length, Quantity::Time.label(self.scaled))
-                        })?;
+                    let j = joints::map_leg(geometry, leg, sample.time, s).map_err(|e| {
+                        let length = Quantity::Length.label(self.scaled);
+                        e.in_units(u.length, length, Quantity::Time.label(self.scaled))
+                    })?;
                     let q = j.angles;
                     *o = JointSample {
                         angles: joints::JointAngles {
@@ -1379,28 +1404,33 @@ impl Sampler {
                     // Rounding within an ulp of the end of a stride.
                     (k, 1.0 - f64::EPSILON / 2.0)
                 };
-                for (leg, &(liftoff, swing)) in slip.iter_mut().zip(self.swings.iter()) {
+                for ((leg, &(liftoff, swing)), &amplitude) in
+                    slip.iter_mut().zip(self.swings.iter()).zip(self.amplitudes.iter())
+                {
                     if !leg.contact && swing > 0.0 {
                         leg.swing_phase = ((tau - liftoff).rem_euclid(period) / swing).clamp(0.0, 1.0);
                         leg.swing_rate = 1.0 / swing;
+                        leg.swing_amplitude = amplitude;
                     }
                 }
                 if nan_joints {
-                    sample.joints = Some([JointSample {
-                        angles: joints::JointAngles {
-                            hip: f64::NAN,
-                            knee: f64::NAN,
-                            dhip: f64::NAN,
-                            dknee: f64::NAN,
-                            ddhip: f64::NAN,
-                            ddknee: f64::NAN,
-                        },
-                        length: f64::NAN,
-                        foot_x: f64::NAN,
-                        foot_y: f64::NAN,
-                        foot_dx: f64::NAN,
-                        foot_dy: f64::NAN,
-                    }; 4]);
+                    sample.joints = Some(
+                        [JointSample {
+                            angles: joints::JointAngles {
+                                hip: f64::NAN,
+                                knee: f64::NAN,
+                                dhip: f64::NAN,
+                                dknee: f64::NAN,
+                                ddhip: f64::NAN,
+                                ddknee: f64::NAN,
+                            },
+                            length: f64::NAN,
+                            foot_x: f64::NAN,
+                            foot_y: f64::NAN,
+                            foot_dx: f64::NAN,
+                            foot_dy: f64::NAN,
+                        }; 4],
+                    );
                 }
                 (sample, slip)
             })

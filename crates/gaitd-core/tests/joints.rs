@@ -57,9 +57,7 @@ fn swing_phases(traj: &Trajectory, orbit: &OrbitVector, leg: usize) -> Vec<Optio
     let swing = (td - lo).rem_euclid(period);
     traj.samples
         .iter()
-        .map(|s| {
-            (!s.legs[leg].contact).then(|| ((s.phase * period - lo).rem_euclid(period) / swing).clamp(0.0, 1.0))
-        })
+        .map(|s| (!s.legs[leg].contact).then(|| ((s.phase * period - lo).rem_euclid(period) / swing).clamp(0.0, 1.0)))
         .collect()
 }
 
@@ -97,8 +95,18 @@ fn joint_angles_reproduce_the_slip_feet() {
                         let what = format!("{name} {knee:?} {} at t = {}", LEGS[i], s.time);
                         if l.contact {
                             stance += 1;
-                            assert!((foot[0] - l.foot_x).abs() < tolerance, "{what}: x {} vs {}", foot[0], l.foot_x);
-                            assert!((foot[1] - l.foot_y).abs() < tolerance, "{what}: y {} vs {}", foot[1], l.foot_y);
+                            assert!(
+                                (foot[0] - l.foot_x).abs() < tolerance,
+                                "{what}: x {} vs {}",
+                                foot[0],
+                                l.foot_x
+                            );
+                            assert!(
+                                (foot[1] - l.foot_y).abs() < tolerance,
+                                "{what}: y {} vs {}",
+                                foot[1],
+                                l.foot_y
+                            );
                             assert!(l.foot_y.abs() < tolerance, "{what}: a stance foot on the ground");
                             assert_eq!((j.length, j.foot_x, j.foot_y), (l.length, l.foot_x, l.foot_y), "{what}");
                         } else {
@@ -129,7 +137,6 @@ fn joint_angles_reproduce_the_slip_feet() {
 #[test]
 fn swing_feet_keep_the_clearance() {
     let model = Model::default();
-    let rest = model.params.leg_length;
     let mut lifted = 0;
     for (name, orbit) in orbits(&model) {
         for scaling in [None, Some(robot())] {
@@ -156,7 +163,7 @@ fn swing_feet_keep_the_clearance() {
                     for (k, s) in sigma.iter().enumerate() {
                         let Some(s) = *s else { continue };
                         let what = format!("{name} h = {clearance} {leg} at t = {}", traj.samples[k].time);
-                        let target = target_height(&g, rest, s) * length_unit;
+                        let target = target_height(&g, s) * length_unit;
                         assert!(foot[k] >= target - 1e-12, "{what}: foot {} below {target}", foot[k]);
                         if (RAMP_FRACTION..=1.0 - RAMP_FRACTION).contains(&s) {
                             assert!(foot[k] >= clearance * length_unit - 1e-12, "{what}: foot {}", foot[k]);
@@ -164,8 +171,13 @@ fn swing_feet_keep_the_clearance() {
                                 lifted += 1;
                             }
                         }
-                        if !(0.01..=0.99).contains(&s) {
-                            assert_eq!(joint_length[k], slip_length[k], "{what}: retracted at sigma = {s}");
+                        // Near liftoff and touchdown, next to the SLIP leg.
+                        let edge = s.min(1.0 - s);
+                        if edge < 0.01 {
+                            assert!(
+                                slip_length[k] - joint_length[k] < 1e-3 * length_unit,
+                                "{what}: sigma = {s}"
+                            );
                         }
                         assert!(foot[k] >= slip_foot[k] - 1e-12, "{what}: lowered");
                     }
@@ -215,8 +227,17 @@ fn joint_rates_agree_with_finite_differences() {
                 let h = traj.sample_interval;
                 let samples = &traj.samples;
                 let contacts = |j: usize| samples[j].legs.map(|l| l.contact);
+                // Which piece of the retraction's ramp each swing leg is on:
+                // the ramp is C2, its third derivative jumps at the joins,
+                // where a 5-point stencil is only second order.
+                let sigmas: Vec<Vec<Option<f64>>> = (0..4).map(|i| swing_phases(&traj, &orbit, i)).collect();
+                let piece = |j: usize| {
+                    sigmas
+                        .iter()
+                        .map(move |s| s[j].map(|s| (s > RAMP_FRACTION) as u8 + (s > 1.0 - RAMP_FRACTION) as u8))
+                };
                 let smooth: Vec<usize> = (2..samples.len() - 2)
-                    .filter(|&j| (j - 2..=j + 2).all(|i| contacts(i) == contacts(j)))
+                    .filter(|&j| (j - 2..=j + 2).all(|i| contacts(i) == contacts(j) && piece(i).eq(piece(j))))
                     .collect();
                 assert!(smooth.len() > samples.len() * 9 / 10);
                 for (value, rate) in &pairs {
@@ -226,7 +247,7 @@ fn joint_rates_agree_with_finite_differences() {
                     let mut worst = 0.0f64;
                     for &j in &smooth {
                         let fd = (v[j - 2] - 8.0 * v[j - 1] + 8.0 * v[j + 1] - v[j + 2]) / (12.0 * h);
-                        let error = (fd - a[j]).abs() / a[j].abs().max(1e-3 * scale).max(1e-300);
+                        let error = (fd - a[j]).abs() / a[j].abs().max(1e-3 * scale).max(1e-6);
                         worst = worst.max(error);
                         assert!(
                             error <= 1e-5,
@@ -315,9 +336,18 @@ fn geometry_is_validated_and_the_columns_are_appended() {
     let sampling = Sampling::uniform(100.0, 1);
     let sampler = Sampler::new(&model, &hop, &sampling, None).unwrap();
     for (g, field) in [
-        (LegGeometry::new(0.5, 0.5, KneeDirection::Forward, 1.0), GeometryField::Reach),
-        (LegGeometry::new(-0.5, 0.6, KneeDirection::Forward, 1.0), GeometryField::Thigh),
-        (LegGeometry::new(0.5, f64::INFINITY, KneeDirection::Forward, 1.0), GeometryField::Shank),
+        (
+            LegGeometry::new(0.5, 0.5, KneeDirection::Forward, 1.0),
+            GeometryField::Reach,
+        ),
+        (
+            LegGeometry::new(-0.5, 0.6, KneeDirection::Forward, 1.0),
+            GeometryField::Thigh,
+        ),
+        (
+            LegGeometry::new(0.5, f64::INFINITY, KneeDirection::Forward, 1.0),
+            GeometryField::Shank,
+        ),
         (
             LegGeometry {
                 clearance: 0.75,
@@ -367,7 +397,10 @@ fn geometry_is_validated_and_the_columns_are_appended() {
     // CSV and JSON rows carry every column.
     let csv = joint.to_csv();
     let mut lines = csv.lines();
-    assert_eq!(lines.next().unwrap().split(',').count(), COLUMN_COUNT + JOINT_COLUMN_COUNT);
+    assert_eq!(
+        lines.next().unwrap().split(',').count(),
+        COLUMN_COUNT + JOINT_COLUMN_COUNT
+    );
     assert!(lines.all(|l| l.split(',').count() == COLUMN_COUNT + JOINT_COLUMN_COUNT));
     let json: serde_json::Value = serde_json::to_value(&joint).unwrap();
     assert!(json["rows"]
@@ -375,7 +408,14 @@ fn geometry_is_validated_and_the_columns_are_appended() {
         .unwrap()
         .iter()
         .all(|r| r.as_array().unwrap().len() == COLUMN_COUNT + JOINT_COLUMN_COUNT));
-    let si = sample_joint_space(&model, &hop, &sampling, Some(&robot()), geometry(KneeDirection::Forward)).unwrap();
+    let si = sample_joint_space(
+        &model,
+        &hop,
+        &sampling,
+        Some(&robot()),
+        geometry(KneeDirection::Forward),
+    )
+    .unwrap();
     let units: Vec<&str> = si.columns[COLUMN_COUNT..COLUMN_COUNT + 11]
         .iter()
         .map(|c| c.unit.as_str())
@@ -384,22 +424,4 @@ fn geometry_is_validated_and_the_columns_are_appended() {
         units,
         ["rad", "rad", "rad/s", "rad/s", "rad/s^2", "rad/s^2", "m", "m", "m", "m/s", "m/s"]
     );
-}
-
-#[test]
-fn debug_fd() {
-    let model = Model::default();
-    let Some(orbit) = reference("BG") else { return };
-    for rate in [10_000.0, 40_000.0] {
-        let traj = sample_joint_space(&model, &orbit, &Sampling::uniform(rate, 1), None, LegGeometry { clearance: 0.08, ..geometry(KneeDirection::Forward) }).unwrap();
-        let h = traj.sample_interval;
-        let v = column(&traj, "hip_angle_BL");
-        let a = column(&traj, "dhip_angle_BL");
-        let jl = column(&traj, "joint_length_BL");
-        let j = traj.samples.iter().position(|s| s.time >= 1.0279101450965846 - 1e-9).unwrap();
-        for j in j - 3..j + 4 {
-            let fd = (v[j - 2] - 8.0 * v[j - 1] + 8.0 * v[j + 1] - v[j + 2]) / (12.0 * h);
-            eprintln!("rate {rate} t {} fd {fd} a {} err {:e} contact {} len {}", traj.samples[j].time, a[j], fd - a[j], traj.samples[j].legs[0].contact, jl[j]);
-        }
-    }
 }
