@@ -21,10 +21,11 @@ use serde::{Deserialize, Serialize};
 use super::error::ApiError;
 use super::extract::{ApiPath, ApiQuery};
 use super::trajectory_cache::MAX_CACHED_SAMPLES;
-use super::trajectory_render::{self as render, Format, Rendered, TrajectoryRequest};
+use super::trajectory_render::{self as render, Format, JointQuery, Rendered, TrajectoryRequest};
 use super::{links, AppState, Routes};
 use crate::store::OrbitRow;
 use gaitd_core::gait::{Gait, Suspension, Symmetries};
+use gaitd_core::joints::{GeometryError, GeometryField, KneeDirection, LegGeometry, DEFAULT_CLEARANCE_FRACTION};
 use gaitd_core::model::{Leg, Model, ModelParams};
 use gaitd_core::orbit::layout::{NAMES, ORBIT_DIM};
 use gaitd_core::robot::{Scaling, Units};
@@ -257,6 +258,140 @@ fn trajectory_error(e: TrajectoryError) -> ApiError {
             ApiError::invalid(e.field, format!("= {:?} is out of range", e.value), e.allowed)
         }
         TrajectoryError::Stride(e) => ApiError::Unprocessable(format!("cannot simulate the orbit: {e}")),
+        TrajectoryError::Geometry(e) => geometry_error(&e, false, 1.0),
+        // A leg that cannot follow the orbit: its time and leg.
+        TrajectoryError::Joint(e) => ApiError::Unprocessable(e.to_string()),
+    }
+}
+
+/// A rejected leg geometry, named as the query wrote it (`thigh_m` with
+/// bounds in m when `si`, `thigh` in model units otherwise; the reach rule
+/// `thigh + shank > leg length` is charged to the shank).
+fn geometry_error(e: &GeometryError, si: bool, metres: f64) -> ApiError {
+    let suffix = if si { "_m" } else { "" };
+    let (scale, unit) = if si {
+        (metres, " m")
+    } else {
+        (1.0, " (model units, l0)")
+    };
+    let field = match e.field {
+        GeometryField::Thigh => "thigh",
+        GeometryField::Shank | GeometryField::Reach => "shank",
+        GeometryField::Clearance => "clearance",
+    };
+    let detail = match e.field {
+        GeometryField::Reach => format!(
+            "makes thigh{suffix} + shank{suffix} = {} too short: the leg must reach the rest leg length (a straight knee is singular)",
+            e.value * scale
+        ),
+        _ => format!("= {} is out of range", e.value * scale),
+    };
+    ApiError::invalid(
+        format!("{field}{suffix}"),
+        detail,
+        format!("{}{unit}", e.allowed(scale)),
+    )
+}
+
+impl JointQuery {
+    /// The joint space from the query's fields, checked for consistency
+    /// (ranges are checked against the model once it is loaded:
+    /// [`JointQuery::geometry`]).
+    fn from_query(q: &TrajectoryQuery, scaled: bool) -> Result<Option<JointQuery>, ApiError> {
+        let knee = match q.knee.as_deref() {
+            None => None,
+            Some(name) => Some(KneeDirection::from_name(name).ok_or_else(|| {
+                ApiError::invalid(
+                    "knee",
+                    format!("`{name}` is not a knee direction"),
+                    "forward or backward",
+                )
+            })?),
+        };
+        let si = q.thigh_m.is_some() || q.shank_m.is_some() || q.clearance_m.is_some();
+        let model = q.thigh.is_some() || q.shank.is_some() || q.clearance.is_some();
+        if si && model {
+            return Err(ApiError::inconsistent(
+                if q.thigh.is_some() {
+                    "thigh"
+                } else if q.shank.is_some() {
+                    "shank"
+                } else {
+                    "clearance"
+                },
+                "is in model units, and the other leg fields are in m",
+                "thigh_m, shank_m and clearance_m together, or thigh, shank and clearance together",
+            ));
+        }
+        let (thigh, shank, clearance, suffix) = if si {
+            (q.thigh_m, q.shank_m, q.clearance_m, "_m")
+        } else {
+            (q.thigh, q.shank, q.clearance, "")
+        };
+        match (thigh, shank) {
+            (None, None) => {
+                if clearance.is_some() || knee.is_some() {
+                    let field = if clearance.is_some() {
+                        format!("clearance{suffix}")
+                    } else {
+                        "knee".to_string()
+                    };
+                    return Err(ApiError::inconsistent(
+                        field,
+                        "is only used with a thigh and a shank",
+                        format!("given together with thigh{suffix} and shank{suffix}"),
+                    ));
+                }
+                Ok(None)
+            }
+            (Some(_), None) => Err(ApiError::inconsistent(
+                format!("shank{suffix}"),
+                "is missing",
+                format!("given together with thigh{suffix}"),
+            )),
+            (None, Some(_)) => Err(ApiError::inconsistent(
+                format!("thigh{suffix}"),
+                "is missing",
+                format!("given together with shank{suffix}"),
+            )),
+            (Some(thigh), Some(shank)) => {
+                if si && !scaled {
+                    return Err(ApiError::inconsistent(
+                        "thigh_m",
+                        "is in m, and the trajectory has no scaling",
+                        "given with mass_kg and leg_length_m (or use thigh and shank, in model units)",
+                    ));
+                }
+                Ok(Some(JointQuery {
+                    thigh,
+                    shank,
+                    si,
+                    knee: knee.unwrap_or_default(),
+                    clearance,
+                }))
+            }
+        }
+    }
+
+    /// The geometry in model units for `model` (`metres` per model unit
+    /// with a scaling), validated; the clearance defaults to
+    /// [`DEFAULT_CLEARANCE_FRACTION`] of the rest leg length.
+    fn geometry(&self, model: &Model, metres: f64) -> Result<LegGeometry, ApiError> {
+        let scale = if self.si { metres } else { 1.0 };
+        let rest = model.params.leg_length;
+        let geometry = LegGeometry {
+            thigh: self.thigh / scale,
+            shank: self.shank / scale,
+            knee: self.knee,
+            clearance: self
+                .clearance
+                .map(|c| c / scale)
+                .unwrap_or(DEFAULT_CLEARANCE_FRACTION * rest),
+        };
+        geometry
+            .validate(rest)
+            .map_err(|e| geometry_error(&e, self.si, metres))?;
+        Ok(geometry)
     }
 }
 
@@ -306,6 +441,15 @@ struct TrajectoryQuery {
     mass_kg: Option<f64>,
     leg_length_m: Option<f64>,
     gravity: Option<f64>,
+    /// The joint space: thigh and shank in m (with a scaling) or in model
+    /// units, the knee direction, the swing clearance.
+    thigh_m: Option<f64>,
+    shank_m: Option<f64>,
+    clearance_m: Option<f64>,
+    thigh: Option<f64>,
+    shank: Option<f64>,
+    clearance: Option<f64>,
+    knee: Option<String>,
 }
 
 async fn trajectory(
@@ -353,6 +497,7 @@ async fn trajectory(
         gravity: query.gravity,
     }
     .scaling()?;
+    let joints = JointQuery::from_query(&query, scaling.is_some())?;
     let request = TrajectoryRequest {
         orbit_id: id,
         rate_hz,
@@ -361,6 +506,7 @@ async fn trajectory(
         looped,
         scaling,
         format,
+        joints,
     };
     // Rendered before: no store read, no evaluation slot.
     if let Some(cached) = state.trajectories.get(&request.key()) {
@@ -372,6 +518,9 @@ async fn trajectory(
     }
     let (row, model) = load(&state, id).await?;
     let time_unit = scaling.map(|s| s.units(&model).time).unwrap_or(1.0);
+    let metres = scaling.map(|s| s.units(&model).length).unwrap_or(1.0);
+    let geometry = joints.map(|j| j.geometry(&model, metres)).transpose()?;
+
     let duration = row.orbit.period * time_unit * strides as f64;
     // The events table holds 8 rows a stride, whatever the rate.
     let samples = match format {
@@ -418,7 +567,7 @@ async fn trajectory(
             .get_or_render(request.key(), || async {
                 let body = state
                     .evaluate(move || {
-                        trajectory::Sampler::new(&model, &orbit, &sampling, scaling.as_ref())
+                        new_sampler(&model, &orbit, &sampling, scaling.as_ref(), geometry)
                             .map(|sampler| render::render(&sampler, format))
                     })
                     .await?
@@ -438,7 +587,7 @@ async fn trajectory(
     // stride and one chunk, however large the trajectory and however slow
     // the client.
     let sampler = state
-        .evaluate(move || trajectory::Sampler::new(&model, &orbit, &sampling, scaling.as_ref()))
+        .evaluate(move || new_sampler(&model, &orbit, &sampling, scaling.as_ref(), geometry))
         .await?
         .map_err(trajectory_error)?;
     // Fused: the compression layer polls once more after the end.
@@ -446,6 +595,22 @@ async fn trajectory(
     let mut response = axum::body::Body::from_stream(chunks).into_response();
     render::headers(response.headers_mut(), &etag, format);
     Ok(response)
+}
+
+/// The sampler of a trajectory, with its joint space if asked for (every
+/// sample checked: a leg that cannot follow is an error before rendering).
+fn new_sampler(
+    model: &Model,
+    orbit: &gaitd_core::OrbitVector,
+    sampling: &Sampling,
+    scaling: Option<&Scaling>,
+    geometry: Option<LegGeometry>,
+) -> Result<trajectory::Sampler, TrajectoryError> {
+    let sampler = trajectory::Sampler::new(model, orbit, sampling, scaling)?;
+    match geometry {
+        Some(g) => sampler.with_joints(g),
+        None => Ok(sampler),
+    }
 }
 
 /// The body of a trajectory as a stream of chunks: the head (CSV header

@@ -6,7 +6,8 @@
 //!
 //! An orbit is immutable, so a trajectory is a function of the orbit's
 //! numbers, its model, the rate, the strides, the grid, the loop flag, the
-//! scaling, the format and [`RENDER_VERSION`]; the ETag is a hash of
+//! scaling, the format, the joint space (if asked for) and
+//! [`RENDER_VERSION`]; the ETag is a hash of
 //! exactly those. With a
 //! content coding (gzip, br: tower-http's compression layer on the route)
 //! the body differs, so its strong ETag does too: [`tag_encoding`]
@@ -22,6 +23,7 @@ use axum::body::{Body, Bytes};
 use axum::http::{header, HeaderMap, HeaderValue, Response, StatusCode};
 use sha2::{Digest, Sha256};
 
+use gaitd_core::joints::KneeDirection;
 use gaitd_core::orbit::layout::ORBIT_DIM;
 use gaitd_core::robot::Scaling;
 use gaitd_core::trajectory::{self, Grid, Sample, Sampler, Sampling, TrajectoryEvent};
@@ -89,6 +91,32 @@ pub struct TrajectoryRequest {
     pub looped: bool,
     pub scaling: Option<Scaling>,
     pub format: Format,
+    /// The joint space asked for, as the query gave it (`thigh`, ...).
+    pub joints: Option<JointQuery>,
+}
+
+/// The joint space of a trajectory request, as the query gave it: thigh
+/// and shank in m (`si`: `thigh_m`, `shank_m`, `clearance_m`) or in model
+/// units, the knee, the clearance if given.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointQuery {
+    pub thigh: f64,
+    pub shank: f64,
+    pub si: bool,
+    pub knee: KneeDirection,
+    pub clearance: Option<f64>,
+}
+
+impl JointQuery {
+    fn key(&self) -> (u64, u64, bool, KneeDirection, Option<u64>) {
+        (
+            self.thigh.to_bits(),
+            self.shank.to_bits(),
+            self.si,
+            self.knee,
+            self.clearance.map(f64::to_bits),
+        )
+    }
 }
 
 /// [`TrajectoryRequest`] as a map key: numbers by their bits.
@@ -101,6 +129,7 @@ pub struct TrajectoryKey {
     looped: bool,
     scaling: Option<[u64; 3]>,
     format: Format,
+    joints: Option<(u64, u64, bool, KneeDirection, Option<u64>)>,
 }
 
 impl TrajectoryRequest {
@@ -117,6 +146,7 @@ impl TrajectoryRequest {
                 .scaling
                 .map(|s| [s.mass_kg.to_bits(), s.leg_length_m.to_bits(), s.gravity.to_bits()]),
             format: self.format,
+            joints: self.joints.as_ref().map(JointQuery::key),
         }
     }
 
@@ -157,6 +187,22 @@ impl TrajectoryRequest {
             }
         }
         hash.update(self.format.name().as_bytes());
+        // Hashed only when asked for: the tags of other requests stay.
+        if let Some(j) = &self.joints {
+            hash.update(b"\0joints\0");
+            for v in [j.thigh, j.shank] {
+                hash.update(v.to_bits().to_le_bytes());
+            }
+            hash.update([u8::from(j.si)]);
+            hash.update(j.knee.name().as_bytes());
+            match j.clearance {
+                None => hash.update([0u8]),
+                Some(c) => {
+                    hash.update([1u8]);
+                    hash.update(c.to_bits().to_le_bytes());
+                }
+            }
+        }
         let digest = hash.finalize();
         let hex: String = digest[..16].iter().map(|b| format!("{b:02x}")).collect();
         HeaderValue::from_str(&format!("\"{hex}\"")).expect("hex digits in quotes")
@@ -316,11 +362,11 @@ pub fn write_rows(sampler: &Sampler, start: usize, format: Format, numbers: &mut
 /// One sample as a CSV line, byte for byte what
 /// [`gaitd_core::trajectory::write_csv_row`] writes.
 pub fn write_csv_row(sample: &Sample, numbers: &mut ryu::Buffer, out: &mut Vec<u8>) {
-    for (i, v) in sample.values().iter().enumerate() {
+    for (i, v) in sample.all_values().enumerate() {
         if i > 0 {
             out.push(b',');
         }
-        write_display(*v, numbers, out);
+        write_display(v, numbers, out);
     }
     out.push(b'\n');
 }
@@ -509,6 +555,7 @@ mod tests {
             looped: false,
             scaling: None,
             format: Format::Json,
+            joints: None,
         };
         let orbit = [0.5; ORBIT_DIM];
         let tag = request.etag("m", &orbit);
@@ -550,6 +597,39 @@ mod tests {
             .etag("m", &orbit),
             TrajectoryRequest {
                 looped: true,
+                ..request
+            }
+            .etag("m", &orbit),
+            TrajectoryRequest {
+                joints: Some(JointQuery {
+                    thigh: 0.5,
+                    shank: 0.55,
+                    si: false,
+                    knee: KneeDirection::Backward,
+                    clearance: None,
+                }),
+                ..request
+            }
+            .etag("m", &orbit),
+            TrajectoryRequest {
+                joints: Some(JointQuery {
+                    thigh: 0.5,
+                    shank: 0.55,
+                    si: false,
+                    knee: KneeDirection::Forward,
+                    clearance: None,
+                }),
+                ..request
+            }
+            .etag("m", &orbit),
+            TrajectoryRequest {
+                joints: Some(JointQuery {
+                    thigh: 0.5,
+                    shank: 0.55,
+                    si: false,
+                    knee: KneeDirection::Backward,
+                    clearance: Some(0.05),
+                }),
                 ..request
             }
             .etag("m", &orbit),
