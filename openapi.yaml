@@ -627,6 +627,48 @@ paths:
       - $ref: "#/components/parameters/MassKg"
       - $ref: "#/components/parameters/LegLengthM"
       - $ref: "#/components/parameters/Gravity"
+      - name: thigh_m
+        in: query
+        description: |
+          Joint space of a two-link leg: thigh length in m (needs
+          `mass_kg` and `leg_length_m`, and `shank_m`). Finite and in
+          (0, 10 leg_length_m]; thigh + shank must exceed the rest leg
+          length. Adds per leg (appended) `hip_angle, knee_angle,
+          dhip_angle, dknee_angle, ddhip_angle, ddknee_angle,
+          joint_length, joint_foot_x, joint_foot_y, joint_foot_dx,
+          joint_foot_dy`; stance legs are the orbit's, swing legs are
+          retracted by the clearance profile (gaitd-core `joints`). A leg
+          that cannot reach is a 422 naming the time and the leg.
+        schema: { type: number, exclusiveMinimum: 0 }
+      - name: shank_m
+        in: query
+        description: Shank length in m (with `thigh_m`); as `thigh_m`.
+        schema: { type: number, exclusiveMinimum: 0 }
+      - name: clearance_m
+        in: query
+        description: |
+          Swing-foot clearance h in m, in [0, 0.5 leg_length_m]; default
+          5 % of the leg length. The foot stays at or above h ramp(sigma)
+          over each swing (h over its middle half).
+        schema: { type: number, minimum: 0 }
+      - name: thigh
+        in: query
+        description: Thigh length in model units (l0), instead of `thigh_m`.
+        schema: { type: number, exclusiveMinimum: 0 }
+      - name: shank
+        in: query
+        description: Shank length in model units (l0), instead of `shank_m`.
+        schema: { type: number, exclusiveMinimum: 0 }
+      - name: clearance
+        in: query
+        description: Swing-foot clearance in model units, instead of `clearance_m`.
+        schema: { type: number, minimum: 0 }
+      - name: knee
+        in: query
+        description: |
+          Which way the knee points: `backward` (behind the hip-foot line,
+          knee angle > 0) or `forward` (knee angle < 0).
+        schema: { type: string, enum: [forward, backward], default: backward }
       - name: If-None-Match
         in: header
         required: false
