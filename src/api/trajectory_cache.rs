@@ -188,6 +188,7 @@ mod tests {
             looped: false,
             scaling: None,
             format: Format::Csv,
+            joints: None,
         }
         .key()
     }
