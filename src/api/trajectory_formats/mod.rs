@@ -32,6 +32,7 @@ pub mod ocs2;
 pub mod ros2;
 
 use gaitd_core::gait::Gait;
+use gaitd_core::joints::LegGeometry;
 use gaitd_core::model::{Leg, Model};
 use gaitd_core::orbit::layout::OrbitVector;
 use gaitd_core::robot::Scaling;
@@ -101,8 +102,8 @@ pub struct Joint {
 const JOINT_SOURCES: [[(&str, &str, [&str; 3]); 2]; 2] = [
     // Two-link legs (hip and knee angles), when the trajectory has them.
     [
-        ("hip", "revolute", ["hip", "dhip", "ddhip"]),
-        ("knee", "revolute", ["knee", "dknee", "ddknee"]),
+        ("hip", "revolute", ["hip_angle", "dhip_angle", "ddhip_angle"]),
+        ("knee", "revolute", ["knee_angle", "dknee_angle", "ddknee_angle"]),
     ],
     // The SLIP leg: its angle to the torso and its length.
     [
@@ -165,13 +166,15 @@ pub enum FormatError {
 }
 
 /// The body of a whole-rendered `format` ([`Format::is_whole`]): the
-/// events for `ocs2`, else the stride simulated once and every sample.
+/// events for `ocs2`, else the stride simulated once and every sample
+/// (with the joint space of `geometry` when given).
 pub fn render(
     format: Format,
     model: &Model,
     orbit: &OrbitVector,
     sampling: &Sampling,
     scaling: Option<&Scaling>,
+    geometry: Option<LegGeometry>,
     provenance: &Provenance,
 ) -> Result<Vec<u8>, FormatError> {
     if format == Format::Ocs2 {
@@ -187,6 +190,12 @@ pub fn render(
         ));
     }
     let sampler = Sampler::new(model, orbit, sampling, scaling)?;
+    // With a leg geometry, the two-link joints (hip, knee) replace the
+    // SLIP leg as the joints of every format ([`JOINT_SOURCES`]).
+    let sampler = match geometry {
+        Some(g) => sampler.with_joints(g)?,
+        None => sampler,
+    };
     let whole = Whole::of(&sampler);
     Ok(match format {
         Format::Npz => npz::render(&whole, provenance),
