@@ -38,7 +38,7 @@ mod cache;
 mod engine;
 mod runner;
 
-pub use engine::{CoreEngine, Engine};
+pub use engine::{CoreEngine, Engine, ANCHOR_CACHE};
 pub use runner::{point_labels, solve_failure};
 
 /// Metric names, kept in one place for the exporter's bucket settings and
@@ -300,7 +300,7 @@ struct Inner {
 const ATLAS_CACHE: usize = 8;
 
 /// Most whole atlases waiting or computing in the background at once
-/// ([`Jobs::atlas_in_background`]).
+/// (the whole atlas a gait job answered from a targeted atlas leaves behind).
 pub const BACKGROUND_ATLASES: usize = 16;
 
 /// The job runner; cheap to clone.

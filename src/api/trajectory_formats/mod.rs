@@ -113,7 +113,7 @@ const JOINT_SOURCES: [[(&str, &str, [&str; 3]); 2]; 2] = [
 ];
 
 /// The joints of a trajectory, legs in `legs` order, two a leg (hip, knee):
-/// the first of [`JOINT_SOURCES`] whose columns are all there.
+/// the first of `JOINT_SOURCES` whose columns are all there.
 pub fn joints(meta: &Trajectory, legs: &[Leg]) -> Vec<Joint> {
     let find = |stem: &str, leg: Leg| meta.column_index(&format!("{stem}_{}", leg.name()));
     for source in JOINT_SOURCES {
@@ -191,7 +191,7 @@ pub fn render(
     }
     let sampler = Sampler::new(model, orbit, sampling, scaling)?;
     // With a leg geometry, the two-link joints (hip, knee) replace the
-    // SLIP leg as the joints of every format ([`JOINT_SOURCES`]).
+    // SLIP leg as the joints of every format (`JOINT_SOURCES`).
     let sampler = match geometry {
         Some(g) => sampler.with_joints(g)?,
         None => sampler,
