@@ -389,7 +389,7 @@ async fn exact_clocks_loops_and_the_events_table() {
     let p = problem(server.get(&path("grid=fast")).await, StatusCode::BAD_REQUEST).await;
     assert_eq!(p["allowed"], "uniform or exact");
     let p = problem(server.get(&path("format=xml")).await, StatusCode::BAD_REQUEST).await;
-    assert_eq!(p["allowed"], "json, csv, events.csv");
+    assert_eq!(p["allowed"], "json, csv, events.csv, npz, amp, mcap, ocs2");
     server.stop().await;
 }
 
