@@ -319,14 +319,19 @@ fn atlas_of_an_off_centre_model_reports_its_homotopy_and_folds() {
             .collect();
         assert!(intervals.windows(2).all(|w| w[0].1 < w[1].0), "{gait}: {intervals:?}");
         let speeds: Vec<f64> = orbits.iter().filter(|(g, _)| g == gait).map(|&(_, v)| v).collect();
-        for &v in &speeds {
+        // The intervals are clipped to the forward window (speed >= 0).
+        for &v in speeds.iter().filter(|&&v| v > 0.0) {
             assert!(
                 intervals.iter().any(|&(a, b)| a <= v && v <= b),
                 "{gait} at {v} outside {intervals:?}"
             );
         }
         for &(a, b) in &intervals {
-            assert!(speeds.contains(&a) && speeds.contains(&b), "{gait}: [{a}, {b}]");
+            assert!(a >= 0.0 && a < b, "{gait}: [{a}, {b}]");
+            assert!(
+                (a == 0.0 || speeds.contains(&a)) && speeds.contains(&b),
+                "{gait}: [{a}, {b}]"
+            );
         }
     }
 }
