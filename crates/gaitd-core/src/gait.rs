@@ -588,7 +588,10 @@ mod tests {
         for g in Gait::ALL {
             assert_eq!(g.name().parse::<Gait>().unwrap(), g);
         }
-        assert!("XX".parse::<Gait>().unwrap_err().contains("PF, BG"));
+        // The codes with their meanings, in order.
+        let message = "XX".parse::<Gait>().unwrap_err();
+        let (pf, bg) = (message.find("PF (").unwrap(), message.find("BG (").unwrap());
+        assert!(pf < bg, "{message}");
     }
 
     #[test]
