@@ -18,6 +18,7 @@ const CORE_LAYERS: &[&[&str]] = &[
     &["scalar", "observe", "step"],
     &["integrate"],
     &["model"],
+    &["joints"],
     &["orbit"],
     &["gait"],
     &["continuation"],
