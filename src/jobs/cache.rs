@@ -320,13 +320,7 @@ impl Jobs {
                 return Ok(());
             }
             let deadline = CancellationToken::new();
-            let timer = {
-                let (deadline, limit) = (deadline.clone(), self.inner.config.time_limit);
-                tokio::spawn(async move {
-                    tokio::time::sleep(limit).await;
-                    deadline.cancel();
-                })
-            };
+            let timer = self.start_deadline(&deadline);
             let observer = BackgroundObserver {
                 shutdown: shutdown.clone(),
                 deadline,

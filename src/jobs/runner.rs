@@ -42,13 +42,7 @@ impl Jobs {
                 job.set_status(JobStatus::Running);
                 job.set_current("starting");
                 metrics::gauge!(metric::JOBS_RUNNING).increment(1.0);
-                let timer = {
-                    let (deadline, limit) = (job.deadline.clone(), self.inner.config.time_limit);
-                    tokio::spawn(async move {
-                        tokio::time::sleep(limit).await;
-                        deadline.cancel();
-                    })
-                };
+                let timer = self.start_deadline(&job.deadline);
                 let outcome = match self.inner.store.start_job(&job.id).await {
                     Ok(_) => self.execute(&job).await,
                     Err(e) => Err(e),
@@ -262,6 +256,16 @@ impl Jobs {
         } else {
             self.timed_out()
         }
+    }
+
+    /// Cancels `deadline` once the job time limit has passed from now;
+    /// abort the returned task when the computation ends first.
+    pub(super) fn start_deadline(&self, deadline: &CancellationToken) -> tokio::task::JoinHandle<()> {
+        let (deadline, limit) = (deadline.clone(), self.inner.config.time_limit);
+        tokio::spawn(async move {
+            tokio::time::sleep(limit).await;
+            deadline.cancel();
+        })
     }
 
     pub(super) fn timed_out(&self) -> Outcome {
