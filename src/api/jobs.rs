@@ -190,14 +190,8 @@ async fn show(
 async fn cancel(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Result<Response, ApiError> {
     match state.jobs.cancel(&id).await? {
         Cancel::NotFound => Err(ApiError::not_found("job", &id)),
-        Cancel::Done(job) => {
-            let status = if job.status == JobStatus::Cancelled {
-                StatusCode::OK
-            } else {
-                StatusCode::ACCEPTED
-            };
-            Ok((status, Json(job_body(&job))).into_response())
-        }
+        Cancel::Cancelled(job) => Ok((StatusCode::OK, Json(job_body(&job))).into_response()),
+        Cancel::Stopping(job) => Ok((StatusCode::ACCEPTED, Json(job_body(&job))).into_response()),
         Cancel::Finished(job) if job.status == JobStatus::Cancelled => {
             Ok((StatusCode::OK, Json(job_body(&job))).into_response())
         }

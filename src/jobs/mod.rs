@@ -311,8 +311,10 @@ pub struct Jobs {
 
 /// The result of a cancel request.
 pub enum Cancel {
-    /// Cancelled now (it was queued) or asked to stop (it was running).
-    Done(JobView),
+    /// Cancelled now (it was queued), or cancelled before.
+    Cancelled(JobView),
+    /// Asked to stop (it was running): it stops at its next check.
+    Stopping(JobView),
     /// It had finished already.
     Finished(JobView),
     NotFound,
@@ -477,6 +479,13 @@ impl Jobs {
     pub async fn cancel(&self, id: &str) -> Result<Cancel, StoreError> {
         let job = lock(&self.inner.active).get(id).cloned();
         if let Some(job) = job {
+            // The status before the token is cancelled: a running job may
+            // notice and record its cancellation before this returns.
+            let was = *lock(&job.status);
+            if matches!(was, JobStatus::Succeeded | JobStatus::Failed) {
+                // Finished, not yet out of the table of active jobs.
+                return Ok(Cancel::Finished(job.view()));
+            }
             job.cancel.cancel();
             // Recorded at once, so that a restart before the computation
             // notices does not run the job again.
@@ -484,14 +493,15 @@ impl Jobs {
                 .store
                 .update_job(id, JobStatus::Cancelled, None, None, None)
                 .await?;
-            let status = *lock(&job.status);
-            if status == JobStatus::Queued {
-                // The task wakes from its wait for a permit and records
-                // the cancellation; show it as cancelled already.
-                job.set_status(JobStatus::Cancelled);
-                return Ok(Cancel::Done(job.view()));
-            }
-            return Ok(Cancel::Done(job.view()));
+            return Ok(match was {
+                JobStatus::Running => Cancel::Stopping(job.view()),
+                JobStatus::Queued | JobStatus::Cancelled | JobStatus::Succeeded | JobStatus::Failed => {
+                    // A queued task wakes from its wait for a permit and
+                    // records the cancellation; show it as cancelled already.
+                    job.set_status(JobStatus::Cancelled);
+                    Cancel::Cancelled(job.view())
+                }
+            });
         }
         match self.inner.store.job(id).await? {
             None => Ok(Cancel::NotFound),
