@@ -6,9 +6,19 @@ mod common;
 use std::io::Write;
 use std::process::{Command, Stdio};
 
+/// Runs `gaitd` with a cache of its own (a fresh user cache directory):
+/// no call sees another's answers.
 fn run(args: &[&str], stdin: &str) -> (i32, String, String) {
+    let home = tempfile::tempdir().unwrap();
+    run_in(home.path(), args, stdin)
+}
+
+/// Runs `gaitd` with `home` as the user's cache directory.
+fn run_in(home: &std::path::Path, args: &[&str], stdin: &str) -> (i32, String, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_gaitd"))
         .args(args)
+        .env("XDG_CACHE_HOME", home)
+        .env_remove("GAITD_CLI_DB")
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -362,4 +372,185 @@ fn gaitd_db_is_git_ignored() {
         ".gitignore: {ignore}"
     );
     assert!(lines.contains(&"/gaitd.db-*"), ".gitignore: {ignore}");
+}
+
+#[test]
+fn the_cache_answers_a_repeated_solve_without_computing_and_atlas_fills_it() {
+    let home = tempfile::tempdir().unwrap();
+    let solve = ["solve", "--gait", "BG", "--speed", "5"];
+    let (code, out, err) = run_in(home.path(), &solve, "");
+    assert_eq!(code, 0, "{err}");
+    let first: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(first["source"], "computed");
+    // The default file, under the user's cache directory.
+    let file = home.path().join("gaitd/cli.db");
+    assert!(file.is_file(), "no cache at {}", file.display());
+    assert_eq!(first["cache"], file.to_str().unwrap());
+    assert!(first["orbit_id"].as_i64().is_some(), "{first}");
+
+    // The same request: the cached answer, nothing computed, the same
+    // orbit bit for bit.
+    let (code, out, err) = run_in(home.path(), &solve, "");
+    assert_eq!(code, 0, "{err}");
+    let second: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(second["source"], "cached_answer");
+    assert!(err.contains("answered from the cache"), "{err}");
+    assert_eq!(second["orbit_id"], first["orbit_id"]);
+    assert_eq!(second["orbit"], first["orbit"]);
+    assert_eq!(
+        second["orbits"].as_array().unwrap().len(),
+        first["orbits"].as_array().unwrap().len()
+    );
+
+    // Without the cache: computed again, nothing kept.
+    let (code, out, err) = run_in(home.path(), &[&solve[..], &["--no-cache"]].concat(), "");
+    assert_eq!(code, 0, "{err}");
+    let uncached: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(uncached["source"], "computed");
+    assert!(
+        uncached["orbit_id"].is_null() && uncached["cache"].is_null(),
+        "{uncached}"
+    );
+    assert_eq!(uncached["orbit"], first["orbit"]);
+
+    // `gaitd atlas` keeps the whole atlas in another file (--db); every
+    // gait at any speed in its window is then solved on it.
+    let db = home.path().join("elsewhere.db");
+    let db = db.to_str().unwrap();
+    let (code, _, err) = run_in(home.path(), &["atlas", "--db", db], "");
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = run_in(home.path(), &["atlas", "--db", db], "");
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("solved on the atlas cached"),
+        "the second atlas was computed: {err}"
+    );
+    let (code, out, err) = run_in(
+        home.path(),
+        &["solve", "--gait", "HG", "--speed", "4.2", "--db", db],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let on_atlas: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(on_atlas["source"], "cached_atlas");
+    assert_eq!(on_atlas["gait"], "HG");
+    assert!((on_atlas["speed"].as_f64().unwrap() - 4.2).abs() <= 1e-9);
+    assert!(on_atlas["max_abs_residual"].as_f64().unwrap() <= 1e-9);
+
+    // A --db that cannot be opened is an error naming it.
+    let (code, _, err) = run_in(
+        home.path(),
+        &["solve", "--gait", "BG", "--speed", "5", "--db", "/proc/no/such.db"],
+        "",
+    );
+    assert_eq!(code, 1);
+    assert!(err.starts_with("error: --db /proc/no/such.db"), "{err}");
+}
+
+#[test]
+fn trajectory_writes_joint_space_references_in_every_format_for_a_robot() {
+    let home = tempfile::tempdir().unwrap();
+    let robot = twelve_kg_robot().to_string();
+    let velocity = (9.81_f64 * 0.3).sqrt();
+    let speed = (5.0 * velocity).to_string();
+    let base = [
+        "trajectory",
+        "--gait",
+        "BG",
+        "--speed",
+        &speed,
+        "--robot",
+        &robot,
+        "--rate-hz",
+        "500",
+        "--grid",
+        "exact",
+        "--loop",
+        "--thigh",
+        "0.16",
+        "--shank",
+        "0.16",
+    ];
+    let (code, out, err) = run_in(home.path(), &base, "");
+    assert_eq!(code, 0, "{err}");
+    let t: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let names: Vec<&str> = t["columns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    for column in ["t", "phase", "hip_angle_BL", "knee_angle_FR", "joint_foot_y_FL"] {
+        assert!(names.contains(&column), "no {column} in {names:?}");
+    }
+    let rows = t["rows"].as_array().unwrap();
+    // The exact 500 Hz clock from the apex, one stride without its end.
+    let period_s = t["period"].as_f64().unwrap();
+    assert_eq!(rows.len(), (period_s * 500.0).ceil() as usize, "{period_s}");
+    for (k, row) in rows.iter().enumerate() {
+        assert!((row[0].as_f64().unwrap() - k as f64 / 500.0).abs() <= 1e-12);
+    }
+    // The second call answers from the cache.
+    let npz = home.path().join("bg.npz");
+    let amp = home.path().join("bg.json");
+    let (code, _, err) = run_in(
+        home.path(),
+        &[&base[..], &["--format", "npz", "--output", npz.to_str().unwrap()]].concat(),
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("answered from the cache"), "{err}");
+    let bytes = std::fs::read(&npz).unwrap();
+    assert_eq!(&bytes[..2], b"PK", "a zip archive");
+    let (code, _, err) = run_in(
+        home.path(),
+        &[&base[..], &["--format", "amp", "-o", amp.to_str().unwrap()]].concat(),
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let a: serde_json::Value = serde_json::from_slice(&std::fs::read(&amp).unwrap()).unwrap();
+    assert_eq!(a["LoopMode"], "Wrap");
+    assert!((a["FrameDuration"].as_f64().unwrap() - 1.0 / 500.0).abs() <= 1e-15);
+    assert_eq!(a["Frames"].as_array().unwrap().len(), rows.len());
+    for format in ["csv", "events.csv", "ocs2"] {
+        let (code, out, err) = run_in(home.path(), &[&base[..], &["--format", format]].concat(), "");
+        assert_eq!(code, 0, "{format}: {err}");
+        assert!(!out.is_empty(), "{format}");
+    }
+    let (code, out, err) = run_in(home.path(), &[&base[..], &["--format", "csv"]].concat(), "");
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out.lines().count(), rows.len() + 1, "a header and one line per sample");
+
+    // Bad options name themselves and what they take.
+    for (extra, expected) in [
+        (&["--format", "xml"][..], "--format"),
+        (&["--grid", "round"][..], "--grid"),
+        (
+            &["--thigh", "0.2", "--shank", "0.2", "--knee", "sideways"][..],
+            "--knee",
+        ),
+        (&["--rate-hz", "0"][..], "--rate-hz"),
+        (&["--rank", "99"][..], "--rank"),
+    ] {
+        let (code, _, err) = run_in(home.path(), &[&base[..7], extra].concat(), "");
+        assert_eq!(code, 1, "{extra:?}: {err}");
+        // One error line (after the cache's notice, for --rank).
+        let errors: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();
+        assert_eq!(errors.len(), 1, "{err}");
+        assert!(errors[0].starts_with(&format!("error: {expected}")), "{extra:?}: {err}");
+    }
+    let short = [&base[..12], &["--thigh", "0.1", "--shank", "0.1"]].concat();
+    let (code, _, err) = run_in(home.path(), &short, "");
+    assert_eq!(code, 1);
+    assert!(
+        err.starts_with("error: --shank") && err.contains("0.3"),
+        "the reach, in m: {err}"
+    );
+    let bad_thigh = [&base[..12], &["--thigh", "-1", "--shank", "0.2"]].concat();
+    let (code, _, err) = run_in(home.path(), &bad_thigh, "");
+    assert_eq!(code, 1);
+    assert!(
+        err.starts_with("error: --thigh -1 is out of range") && err.contains(" m"),
+        "{err}"
+    );
 }

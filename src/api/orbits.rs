@@ -558,7 +558,7 @@ async fn trajectory(
     if format.is_whole() {
         // npz, amp, mcap, ocs2: rendered whole (trajectory_formats).
         let provenance = formats::Provenance {
-            orbit_id: id,
+            orbit_id: Some(id),
             model_id: row.model_id.clone(),
             gait: row.orbit.gait,
         };

@@ -505,3 +505,131 @@ async fn ocs2_mode_schedule_matches_the_contact_columns() {
     }
     fx.server.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn joint_space_columns_feed_every_format_and_bad_legs_are_named() {
+    let fx = fixture().await;
+    let legs = "thigh_m=0.16&shank_m=0.16";
+    let plain = fx.json("rate_hz=500&grid=exact&loop=true").await;
+    let t = fx.json(&format!("rate_hz=500&grid=exact&loop=true&{legs}")).await;
+    let columns = t["columns"].as_array().unwrap();
+    // 11 joint columns a leg after the 76 of the SLIP trajectory.
+    assert_eq!(columns.len(), plain["columns"].as_array().unwrap().len() + 44);
+    assert_eq!(
+        t["rows"].as_array().unwrap().len(),
+        plain["rows"].as_array().unwrap().len()
+    );
+    for leg in LEGS {
+        for name in ["hip_angle", "knee_angle", "dhip_angle", "ddknee_angle", "joint_foot_y"] {
+            column_index(&t, &format!("{name}_{leg}"));
+        }
+    }
+    let hip = column(&t, "hip_angle_FL");
+    let csv = fx
+        .get(&format!("rate_hz=500&grid=exact&loop=true&format=csv&{legs}"))
+        .await
+        .text()
+        .await
+        .unwrap();
+    assert_eq!(csv.lines().next().unwrap().split(',').count(), columns.len());
+
+    // The joint formats take the two-link joints.
+    let amp: Value = fx
+        .get(&format!("rate_hz=500&grid=exact&{legs}&format=amp"))
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(amp["gaitd"]["joint_columns"][0], "hip_angle_FL");
+    assert_eq!(amp["gaitd"]["joint_columns"][1], "knee_angle_FL");
+    assert_eq!(amp["gaitd"]["joint_kinds"][1], "revolute");
+    let npz = fx
+        .get(&format!("rate_hz=500&grid=exact&loop=true&{legs}&format=npz"))
+        .await
+        .bytes()
+        .await;
+    let mcap = fx
+        .get(&format!("rate_hz=500&grid=exact&loop=true&{legs}&format=mcap"))
+        .await
+        .bytes()
+        .await;
+    assert!(npz.starts_with(b"PK") && mcap.starts_with(b"\x89MCAP"));
+    if let Some(python) = python_with("numpy") {
+        let z = run_python(&python, NPZ_READER, &npz, ".npz");
+        let read: Vec<f64> = z["arrays"]["hip_angle_FL"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(read, hip, "numpy reads the JSON's hip angles bit for bit");
+    }
+
+    // Bad legs: a problem naming the field as the query wrote it, with its
+    // range in m: 400 for a value out of its range, 422 for fields that
+    // do not go together.
+    let path = |q: &str| format!("/v1/orbits/{}/trajectory?{q}", fx.id);
+    let (bad, together) = (StatusCode::BAD_REQUEST, StatusCode::UNPROCESSABLE_ENTITY);
+    for (query, status, field, allowed) in [
+        (
+            "mass_kg=12&leg_length_m=0.3&thigh_m=-1&shank_m=0.2",
+            bad,
+            "thigh_m",
+            " m",
+        ),
+        (
+            "mass_kg=12&leg_length_m=0.3&thigh_m=0.2",
+            together,
+            "shank_m",
+            "thigh_m",
+        ),
+        (
+            "mass_kg=12&leg_length_m=0.3&thigh_m=0.1&shank_m=0.1",
+            bad,
+            "shank_m",
+            "0.3",
+        ),
+        (
+            "mass_kg=12&leg_length_m=0.3&thigh_m=0.2&shank_m=0.2&clearance_m=1",
+            bad,
+            "clearance_m",
+            " m",
+        ),
+        (
+            "mass_kg=12&leg_length_m=0.3&thigh_m=0.2&shank_m=0.2&knee=sideways",
+            bad,
+            "knee",
+            "forward or backward",
+        ),
+        (
+            "mass_kg=12&leg_length_m=0.3&thigh=0.6&shank_m=0.2",
+            together,
+            "thigh",
+            "thigh_m",
+        ),
+        ("thigh_m=0.2&shank_m=0.2", together, "thigh_m", "mass_kg"),
+        ("clearance=0.1", together, "clearance", "thigh"),
+    ] {
+        let r = fx.server.get(&path(query)).await;
+        assert_eq!(r.status(), status, "{query}");
+        let p = problem(r, status).await;
+        assert_eq!(p["field"], field, "{query}: {p}");
+        assert!(p["allowed"].as_str().unwrap().contains(allowed), "{query}: {p}");
+    }
+    // A leg that cannot follow the orbit: a 422 with the leg and the time.
+    // Swing feet held 0.15 m up shorten the swing legs below |thigh -
+    // shank| = 0.24 m.
+    let p = problem(
+        fx.server
+            .get(&path(
+                "mass_kg=12&leg_length_m=0.3&thigh_m=0.28&shank_m=0.04&clearance_m=0.15",
+            ))
+            .await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    let detail = p["detail"].as_str().unwrap();
+    assert!(LEGS.iter().any(|leg| detail.contains(leg)), "{detail}");
+    assert!(detail.contains(" s"), "the time in s: {detail}");
+    fx.server.stop().await;
+}

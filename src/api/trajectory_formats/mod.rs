@@ -44,7 +44,9 @@ use super::trajectory_render::Format;
 /// the samples.
 #[derive(Clone, Debug)]
 pub struct Provenance {
-    pub orbit_id: i64,
+    /// The orbit's id in the store (`None`: computed by the command line
+    /// without a cache).
+    pub orbit_id: Option<i64>,
     pub model_id: String,
     pub gait: Gait,
 }
@@ -58,10 +60,11 @@ pub struct Whole {
 }
 
 impl Whole {
-    /// Every sample of `sampler`.
+    /// Every sample of `sampler`, with its joint columns if it has a
+    /// joint space (every column of the metadata).
     pub fn of(sampler: &Sampler) -> Self {
         let samples = sampler.samples(0..sampler.len());
-        let values = samples.iter().map(|s| s.values().to_vec()).collect();
+        let values = samples.iter().map(|s| s.all_values().collect()).collect();
         Whole {
             meta: sampler.metadata(),
             samples,
@@ -165,9 +168,11 @@ pub enum FormatError {
     Write { format: &'static str, detail: String },
 }
 
-/// The body of a whole-rendered `format` ([`Format::is_whole`]): the
-/// events for `ocs2`, else the stride simulated once and every sample
-/// (with the joint space of `geometry` when given).
+/// The whole body of a trajectory in any `format`: the events for `ocs2`
+/// and `events.csv`, else the stride simulated once and every sample
+/// (with the joint space of `geometry` when given). The service streams
+/// large JSON and CSV bodies instead (the same bytes); the command line
+/// writes them whole.
 pub fn render(
     format: Format,
     model: &Model,
@@ -177,17 +182,24 @@ pub fn render(
     geometry: Option<LegGeometry>,
     provenance: &Provenance,
 ) -> Result<Vec<u8>, FormatError> {
-    if format == Format::Ocs2 {
-        let events = trajectory::events(model, orbit, sampling, scaling)?;
-        let time = scaling.map(|s| s.units(model).time).unwrap_or(1.0);
-        let time_unit = if scaling.is_some() { "s" } else { "sqrt(l0/g)" };
-        return Ok(ocs2::render(
-            &events,
-            sampling.strides,
-            orbit.period() * time,
-            time_unit,
-            provenance,
-        ));
+    match format {
+        Format::EventsCsv => {
+            let events = trajectory::events(model, orbit, sampling, scaling)?;
+            return Ok(super::trajectory_render::events_csv(&events, scaling.is_some()));
+        }
+        Format::Ocs2 => {
+            let events = trajectory::events(model, orbit, sampling, scaling)?;
+            let time = scaling.map(|s| s.units(model).time).unwrap_or(1.0);
+            let time_unit = if scaling.is_some() { "s" } else { "sqrt(l0/g)" };
+            return Ok(ocs2::render(
+                &events,
+                sampling.strides,
+                orbit.period() * time,
+                time_unit,
+                provenance,
+            ));
+        }
+        Format::Json | Format::Csv | Format::Npz | Format::Amp | Format::Mcap => {}
     }
     let sampler = Sampler::new(model, orbit, sampling, scaling)?;
     // With a leg geometry, the two-link joints (hip, knee) replace the
@@ -196,16 +208,17 @@ pub fn render(
         Some(g) => sampler.with_joints(g)?,
         None => sampler,
     };
+    if matches!(format, Format::Json | Format::Csv) {
+        return Ok(super::trajectory_render::render(&sampler, format));
+    }
     let whole = Whole::of(&sampler);
     Ok(match format {
         Format::Npz => npz::render(&whole, provenance),
         Format::Amp => amp::render(&whole, provenance),
-        Format::Mcap => ros2::render(&whole, provenance).map_err(|e| FormatError::Write {
+        // mcap (the others were answered above).
+        _ => ros2::render(&whole, provenance).map_err(|e| FormatError::Write {
             format: "mcap",
             detail: e.to_string(),
         })?,
-        Format::Json | Format::Csv | Format::EventsCsv | Format::Ocs2 => {
-            unreachable!("{} is not rendered here", format.name())
-        }
     })
 }

@@ -186,7 +186,9 @@ pub fn render(whole: &Whole, provenance: &Provenance) -> mcap::McapResult<Vec<u8
         .create(Cursor::new(Vec::with_capacity(trajectory.len() * 2 + 4096)))?;
     let mut common = BTreeMap::new();
     common.insert("gait".to_string(), provenance.gait.to_string());
-    common.insert("orbit_id".to_string(), provenance.orbit_id.to_string());
+    if let Some(id) = provenance.orbit_id {
+        common.insert("orbit_id".to_string(), id.to_string());
+    }
     common.insert("model_id".to_string(), provenance.model_id.clone());
     common.insert("time_unit".to_string(), m.time_unit().to_string());
     common.insert("period".to_string(), m.period.to_string());

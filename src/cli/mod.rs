@@ -1,6 +1,9 @@
 //! The command line: `gaitd residual`, `gaitd correct` (JSON on stdin and
-//! stdout), `gaitd atlas`, `gaitd solve` and `gaitd serve`, so that other
-//! tools and scripts can drive the core.
+//! stdout), `gaitd atlas`, `gaitd solve`, `gaitd trajectory`
+//! ([`trajectory`]), `gaitd locus` and `gaitd serve`, so that other tools
+//! and scripts can drive the core. `atlas`, `solve` and `trajectory` keep
+//! what they compute in a cache ([`cache`]); `solve` and `trajectory`
+//! answer from it ([`answer`]).
 //!
 //! Every failure is one line on stderr (`error: ...`) and a non-zero exit
 //! code: 1 for bad input or a failed computation, 2 for bad usage.
@@ -10,13 +13,19 @@ use std::io::Read;
 use clap::{Parser, Subcommand};
 use serde::{Deserialize, Serialize};
 
-use gaitd_core::atlas::{AtlasOptions, SolveError};
-use gaitd_core::gait::Gait;
+use gaitd_core::atlas::AtlasOptions;
 use gaitd_core::model::{Model, ModelParams};
 use gaitd_core::observe::{Observer, Progress};
 use gaitd_core::orbit::stride::{max_abs, residual_with};
 use gaitd_core::orbit::{Constraint, Corrector, OrbitVector};
 use gaitd_core::robot::Robot;
+
+pub mod answer;
+pub mod cache;
+pub mod trajectory;
+
+use answer::RequestArgs;
+use cache::{Cache, CacheArgs, Source};
 
 /// gaitd: natural gaits of a spring-mass quadruped.
 #[derive(Debug, Parser)]
@@ -45,24 +54,21 @@ pub enum Command {
         /// Highest apex speed to continue branches to.
         #[arg(long, default_value_t = gaitd_core::atlas::DEFAULT_MAX_SPEED, allow_hyphen_values = true)]
         max_speed: f64,
+        #[command(flatten)]
+        cache: CacheArgs,
     },
-    /// The orbit of a gait at an exact apex speed (computes the atlas first).
+    /// The orbit of a gait at an exact apex speed (from the cache, or
+    /// computed: the atlas first).
     Solve {
-        /// Gait: PF, BG, BE, HG, HE, FG, FE, GG or GE.
-        #[arg(long)]
-        gait: String,
-        /// Apex forward speed: in the model's units, sqrt(g L), or in m/s
-        /// with --robot.
-        #[arg(long, allow_hyphen_values = true)]
-        speed: f64,
-        /// Model parameters as JSON, or @FILE.
-        #[arg(long, conflicts_with = "robot")]
-        model: Option<String>,
-        /// The robot in SI units as JSON (see `gaitd::robot::Robot`), or
-        /// @FILE; the output then also gives period and speeds in SI.
-        #[arg(long)]
-        robot: Option<String>,
+        #[command(flatten)]
+        request: RequestArgs,
+        #[command(flatten)]
+        cache: CacheArgs,
     },
+    /// The sampled reference trajectory of a gait at an exact apex speed,
+    /// in any format of the service (json, csv, events.csv, npz, amp,
+    /// mcap, ocs2), with two-link joints if --thigh and --shank are given.
+    Trajectory(trajectory::TrajectoryArgs),
     /// Follow one bifurcation point of the atlas (e.g. A) as a model
     /// parameter varies: the curve of its speed (JSON on stdout).
     Locus {
@@ -248,6 +254,18 @@ fn check_speed_m_per_s(speed: f64, units: &gaitd_core::robot::Units) -> Result<f
     })
 }
 
+/// Says on stderr where an answer came from (`solve`, `trajectory`,
+/// `atlas`): nothing computed when it is the cache.
+fn report_source(source: Source, cache: Option<&Cache>) {
+    if let Some(cache) = cache {
+        match source {
+            Source::CachedAnswer => eprintln!("answered from the cache {} (nothing computed)", cache.path().display()),
+            Source::CachedAtlas => eprintln!("solved on the atlas cached in {}", cache.path().display()),
+            Source::Computed => {}
+        }
+    }
+}
+
 /// Runs a parsed command.
 pub fn execute(cli: Cli) -> Result<(), CliError> {
     match cli.command {
@@ -263,7 +281,11 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                 admissibility,
             })
         }
-        Command::Atlas { model, max_speed } => {
+        Command::Atlas {
+            model,
+            max_speed,
+            cache,
+        } => {
             let model = parse_model(model.as_deref())?;
             let options = AtlasOptions {
                 max_speed,
@@ -272,7 +294,25 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             options
                 .validate()
                 .map_err(|e| CliError::Input(format!("--max-speed: {e}")))?;
-            let atlas = compute_with_progress(&model, &options)?;
+            let cache = Cache::open(&cache)?;
+            let model_id = cache.as_ref().map(|c| c.model(&model.params)).transpose()?;
+            let cached = match (&cache, &model_id) {
+                (Some(c), Some(id)) => c.atlas(id)?.filter(|a| a.covers(max_speed)),
+                _ => None,
+            };
+            let atlas = match cached {
+                Some(atlas) => {
+                    report_source(Source::CachedAtlas, cache.as_ref());
+                    atlas
+                }
+                None => {
+                    let atlas = compute_with_progress(&model, &options)?;
+                    if let (Some(c), Some(id)) = (&cache, &model_id) {
+                        c.keep_atlas(id, &atlas)?;
+                    }
+                    atlas
+                }
+            };
             // Every orbit with the symmetries it has (leg permutations, and
             // whether its time-reversed image is an orbit of the model).
             let mut value = serde_json::to_value(&atlas).map_err(|e| CliError::Compute(e.to_string()))?;
@@ -295,44 +335,15 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             }
             print_json(&value)
         }
-        Command::Solve {
-            gait,
-            speed,
-            model,
-            robot,
-        } => {
-            let gait: Gait = gait.parse().map_err(|e| CliError::Input(format!("--gait: {e}")))?;
-            let robot = robot.as_deref().map(parse_robot).transpose()?;
-            let model = match &robot {
-                Some(r) => {
-                    let params = r.to_params().map_err(|e| CliError::Input(format!("--robot: {e}")))?;
-                    params.build().map_err(|e| CliError::Input(format!("--robot: {e}")))?
-                }
-                None => parse_model(model.as_deref())?,
-            };
-            // With a robot the speed is in m/s.
-            let units = robot.map(|r| r.units(&model.params));
-            let speed = match &units {
-                Some(units) => check_speed_m_per_s(speed, units)?,
-                None => check_speed(speed, SOLVE_SPEED_RANGE)?,
-            };
-            // The targeted atlas of the gait: the whole atlas's answer,
-            // without the branches that cannot hold the gait.
-            let options = AtlasOptions {
-                max_speed: gaitd_core::speed_window(speed),
-                scope: gaitd_core::scope_of(gait),
-                ..AtlasOptions::default()
-            };
-            let atlas = compute_with_progress(&model, &options)?;
-            let solutions = atlas.solve_all(gait, speed).map_err(|e| match (&e, &units) {
-                (SolveError::GaitAbsent { gait, speed, intervals }, Some(units)) => {
-                    CliError::Compute(gaitd_core::robot::absent_message(*gait, *speed, intervals, units))
-                }
-                _ => CliError::Compute(e.to_string()),
-            })?;
+        Command::Solve { request, cache } => {
+            let request = request.resolve()?;
+            let cache = Cache::open(&cache)?;
+            let answer = answer::answer(&request, cache.as_ref())?;
+            report_source(answer.source, cache.as_ref());
+            let (model, units, gait) = (&request.model, request.units, request.gait);
             // Every orbit of the gait at the speed, most stable first; the
             // first one's fields also at the top level.
-            let one = |solution: &gaitd_core::atlas::Solution| {
+            let one = |solution: &answer::Answered| {
                 let o = &solution.orbit;
                 let si = units.map(|units| {
                     serde_json::json!({
@@ -356,13 +367,19 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
                     "spectral_radius": o.spectral_radius,
                     "footfalls": o.footfalls,
                     "suspension": o.suspension,
-                    "symmetries": gaitd_core::gait::symmetries(&model, &o.orbit),
+                    "symmetries": gaitd_core::gait::symmetries(model, &o.orbit),
                     "branch": solution.branch,
+                    "orbit_id": solution.id,
                 })
             };
-            let all: Vec<serde_json::Value> = solutions.iter().map(one).collect();
-            let mut output = all[0].clone();
-            output["robot"] = serde_json::json!(robot);
+            let all: Vec<serde_json::Value> = answer.orbits.iter().map(one).collect();
+            let Some(first) = all.first() else {
+                return Err(CliError::Compute("the answer has no orbit".into()));
+            };
+            let mut output = first.clone();
+            output["source"] = serde_json::json!(answer.source);
+            output["cache"] = serde_json::json!(cache.as_ref().map(|c| c.path()));
+            output["robot"] = serde_json::json!(request.robot);
             output["parameters_used"] = serde_json::json!(model.params);
             output["orbits"] = serde_json::Value::Array(all);
             print_json(&output)
@@ -397,6 +414,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             })?;
             print_json(&serde_json::json!({ "parameters_used": model.params, "loci": loci }))
         }
+        Command::Trajectory(args) => trajectory::run(&args),
         Command::Serve(config) => {
             let runtime = tokio::runtime::Builder::new_multi_thread()
                 .enable_all()
