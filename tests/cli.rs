@@ -517,6 +517,49 @@ fn trajectory_writes_joint_space_references_in_every_format_for_a_robot() {
         assert_eq!(code, 0, "{format}: {err}");
         assert!(!out.is_empty(), "{format}");
     }
+    // The OCS2 schedule of bounding: the contact modes the events table
+    // implies (from the apex, in flight), switching at the events' times.
+    let (_, out, _) = run_in(home.path(), &[&base[..7], &["--format", "ocs2"]].concat(), "");
+    let ocs2: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let (_, out, _) = run_in(home.path(), &[&base[..7], &["--format", "events.csv"]].concat(), "");
+    let bit = |leg: &str| match leg {
+        "FL" => 8,
+        "FR" => 4,
+        "BL" => 2,
+        "BR" => 1,
+        other => panic!("leg {other}"),
+    };
+    let (mut modes, mut times, mut mode) = (vec![0u64], Vec::<f64>::new(), 0u64);
+    for line in out.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        let time: f64 = cells[3].parse().unwrap();
+        if times.last() != Some(&time) {
+            if !times.is_empty() {
+                modes.push(mode);
+            }
+            times.push(time);
+        }
+        mode = match cells[1] {
+            "touchdown" => mode | bit(cells[0]),
+            _ => mode & !bit(cells[0]),
+        };
+    }
+    modes.push(mode);
+    assert_eq!(mode, 0, "the stride ends in flight");
+    assert_eq!(ocs2["modeSequence"], serde_json::json!(modes));
+    // Bounding: the hind pair lands first, then the front pair.
+    assert_eq!((modes[1], modes[modes.len() - 2]), (3, 12), "{modes:?}");
+    let switching: Vec<f64> = ocs2["switchingTimes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(switching[1..switching.len() - 1], times[..]);
+    assert_eq!(
+        (switching[0], switching[switching.len() - 1]),
+        (0.0, ocs2["period"].as_f64().unwrap())
+    );
     let (code, out, err) = run_in(home.path(), &[&base[..], &["--format", "csv"]].concat(), "");
     assert_eq!(code, 0, "{err}");
     assert_eq!(out.lines().count(), rows.len() + 1, "a header and one line per sample");
