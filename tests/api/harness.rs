@@ -466,6 +466,28 @@ impl Engine for ReferenceEngine {
     }
 }
 
+/// [`ReferenceEngine`]'s atlas with a run of pronking: its branch holds
+/// [`PF_ORBIT`] and the same orbit corrected to 0.1 faster, so PF exists
+/// on one interval of speeds; solved by the real `solve_all`.
+#[derive(Default)]
+pub struct PronkingRunEngine;
+
+impl Engine for PronkingRunEngine {
+    fn atlas(&self, model: &Model, max_speed: f64, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+        let mut atlas = ReferenceEngine::default().atlas(model, max_speed, observer)?;
+        let first = reference_orbit(model);
+        let corrected = gaitd_core::orbit::Corrector::default()
+            .correct_to_speed(model, &first.orbit, first.speed + 0.1)
+            .map_err(|e| AtlasError::NoSeed(e.to_string()))?;
+        let second =
+            gaitd_core::atlas::describe(model, &corrected.orbit).map_err(|e| AtlasError::NoSeed(e.to_string()))?;
+        let branch = &mut atlas.branches[0];
+        branch.speed_max = second.speed;
+        branch.orbits = vec![first, second];
+        Ok(atlas)
+    }
+}
+
 // ---------------------------------------------------------------------
 // With the real atlas (`gaitd_core::atlas::compute`, seconds per model); run
 // these alone with `cargo test --test api real_atlas`.

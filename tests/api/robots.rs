@@ -173,3 +173,29 @@ async fn an_absent_gait_of_a_robot_is_reported_in_m_per_s() {
     assert!(p.get("intervals_m_per_s").is_none(), "{p}");
     server.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_absent_gait_of_a_robot_gets_the_speeds_where_it_exists_in_m_per_s() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, Arc::new(PronkingRunEngine)).await;
+    let (low, high) = (PF_ORBIT[0], PF_ORBIT[0] + 0.1);
+    let body = json!({"robot": twelve_kg_robot(), "gait": "PF", "speed_m_per_s": 3.0 * speed_unit()});
+    let r = server.post("/v1/gaits", &body).await;
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    server
+        .wait_job(&location, Duration::from_secs(30), |j| status_of(j) == "failed")
+        .await;
+    let p = problem(server.post("/v1/gaits", &body).await, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(p["type"], "/problems/gait-absent");
+    let interval = |v: &Value| (f(&v[0][0]), f(&v[0][1]));
+    assert_eq!(p["intervals"].as_array().unwrap().len(), 1, "{p}");
+    let (a, b) = interval(&p["intervals"]);
+    assert_relative(a, low, "interval start");
+    assert_relative(b, high, "interval end");
+    let (a_si, b_si) = interval(&p["intervals_m_per_s"]);
+    assert_relative(a_si, a * speed_unit(), "interval start in m/s");
+    assert_relative(b_si, b * speed_unit(), "interval end in m/s");
+    let detail = p["detail"].as_str().unwrap();
+    assert!(detail.contains("m/s"), "{detail}");
+    server.stop().await;
+}
