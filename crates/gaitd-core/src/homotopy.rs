@@ -18,7 +18,7 @@ use crate::step::{secant, StepControl};
 /// Why a homotopy stopped short of the target model.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum HomotopyError {
-    /// The step in `s` fell below its minimum (1e-4) at `s = reached`: the orbit folds back
+    /// The step in `s` fell below its minimum (1e-2) at `s = reached`: the orbit folds back
     /// or vanishes there (a fold in the parameters); `reason` is the last correction's failure.
     #[error("the orbit folds back or vanishes at homotopy parameter s = {reached:.4} (0 = start model, 1 = target): {reason}")]
     Vanished {
@@ -90,11 +90,15 @@ pub fn carry_holding(
     let corrector = Corrector::default().with_basis(Some(subspace.basis()));
     let mut s = 0.0_f64;
     // A step in s: grows by 1.5 (to at most 0.5) after a correction within
-    // 4 Newton iterations, halves on a failure, and below 1e-4 the orbit
-    // has met a fold in the parameters.
+    // 4 Newton iterations, halves on a failure, and below 1e-2 the orbit
+    // has met a fold in the parameters. (It was 1e-4: the seven halvings
+    // more only delayed the verdict on samples that do not arrive. The
+    // atlases of lb = 0.4 and 0.6 keep the same 1557 and 860 orbits in 52
+    // and 38 branches, and the first answers on the ten unseen models of
+    // `benches/first_answer.rs` are the same; BENCHMARKS.md.)
     let mut control = StepControl {
         step: 0.25,
-        min: 1e-4,
+        min: 1e-2,
         max: 0.5,
         grow: 1.5,
         shrink: 0.5,
