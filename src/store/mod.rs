@@ -73,7 +73,19 @@ pub struct Store {
     pool: SqlitePool,
 }
 
-const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
+/// The one timestamp format of every table (`2026-12-17T12:00:00.000Z`),
+/// as an SQLite `strftime` format literal.
+macro_rules! timestamp_format {
+    () => {
+        "'%Y-%m-%dT%H:%M:%fZ'"
+    };
+}
+
+/// Now, in the timestamp format.
+const NOW: &str = concat!("strftime(", timestamp_format!(), ", 'now')");
+/// Now minus the interval bound as `?1` (`-N seconds`), in the timestamp
+/// format.
+const AGO: &str = concat!("strftime(", timestamp_format!(), ", 'now', ?1)");
 
 /// A table whose ids are public and never handed out twice.
 #[derive(Clone, Copy, Debug)]

@@ -95,18 +95,15 @@ impl Store {
     /// Returns how many models were deleted.
     pub async fn prune_abandoned_models(&self, retention: std::time::Duration) -> Result<u64, StoreError> {
         let cutoff = format!("-{} seconds", retention.as_secs());
-        let done = sqlx::query(
+        let sql = format!(
             "DELETE FROM models WHERE atlas_status = 'none' \
-             AND created_at < strftime('%Y-%m-%dT%H:%M:%fZ', 'now', ?1) \
+             AND created_at < {AGO} \
              AND NOT EXISTS (SELECT 1 FROM jobs j WHERE j.model_id = models.id \
-                 AND (j.status IN ('queued', 'running') \
-                      OR j.updated_at >= strftime('%Y-%m-%dT%H:%M:%fZ', 'now', ?1))) \
+                 AND (j.status IN ('queued', 'running') OR j.updated_at >= {AGO})) \
              AND NOT EXISTS (SELECT 1 FROM orbits o WHERE o.model_id = models.id) \
-             AND NOT EXISTS (SELECT 1 FROM loci l WHERE l.model_id = models.id)",
-        )
-        .bind(cutoff)
-        .execute(&self.pool)
-        .await?;
+             AND NOT EXISTS (SELECT 1 FROM loci l WHERE l.model_id = models.id)"
+        );
+        let done = sqlx::query(&sql).bind(cutoff).execute(&self.pool).await?;
         Ok(done.rows_affected())
     }
 
