@@ -181,11 +181,17 @@ impl Server {
                 }
                 let request = request.body(Body::from(body)).unwrap();
                 let router = app.as_ref().expect("running").router();
-                let response = router.oneshot(request).await.unwrap();
-                let (parts, body) = response.into_parts();
-                let body = axum::body::to_bytes(body, usize::MAX)
+                let exchange = async {
+                    let response = router.oneshot(request).await.unwrap();
+                    let (parts, body) = response.into_parts();
+                    let body = axum::body::to_bytes(body, usize::MAX)
+                        .await
+                        .expect("a whole response body");
+                    (parts, body)
+                };
+                let (parts, body) = tokio::time::timeout(REQUEST_TIMEOUT, exchange)
                     .await
-                    .expect("a whole response body");
+                    .unwrap_or_else(|_| panic!("no response to {path} within {REQUEST_TIMEOUT:?}"));
                 Response {
                     status: parts.status,
                     headers: parts.headers,
@@ -295,6 +301,11 @@ impl Server {
     }
 }
 
+/// The longest a test waits for one response (the longest a server may
+/// hold one is `Prefer: wait`'s 10 s): a hang fails the test instead of
+/// the run.
+pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(120);
+
 /// A client that opens a new connection for every request: the server
 /// closes a connection after rejecting an over-long body (413) while the
 /// client may still be writing it, and a pooled client would then send
@@ -302,6 +313,7 @@ impl Server {
 pub fn fresh_connections() -> Client {
     Client::builder()
         .pool_max_idle_per_host(0)
+        .timeout(REQUEST_TIMEOUT)
         .build()
         .expect("a plain HTTP client")
 }
