@@ -353,13 +353,22 @@ pub struct GateEngine {
     pub release: AtomicBool,
 }
 
+/// How long a [`GateEngine`] waits to be released or cancelled before it
+/// gives up: a test that fails before it releases the gate must not keep
+/// its runtime (which waits for blocking tasks when dropped) forever.
+pub const GATE_LIMIT: Duration = Duration::from_secs(120);
+
 impl Engine for GateEngine {
     fn atlas(&self, _model: &Model, _max_speed: f64, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
         self.calls.fetch_add(1, Ordering::SeqCst);
+        let started = Instant::now();
         let mut orbits = 0;
         loop {
             if observer.cancelled() {
                 return Err(AtlasError::Cancelled);
+            }
+            if started.elapsed() > GATE_LIMIT {
+                return Err(AtlasError::NoSeed("the gate was never released".into()));
             }
             if self.release.load(Ordering::SeqCst) {
                 return Err(AtlasError::NoSeed("released by the test".into()));

@@ -390,6 +390,12 @@ async fn bad_locus_requests_are_problems_naming_the_field() {
     let engine = Arc::new(GateEngine::default());
     let server = Server::start(&db, engine.clone()).await;
     let (model_id, gait_job) = reference_model(&server).await;
+    // The gait job holds the model's atlas (the engine counts one call).
+    server
+        .wait_job(&gait_job, Duration::from_secs(30), |j| {
+            status_of(j) == "running" && j["progress"]["orbits"].as_u64() > Some(0)
+        })
+        .await;
     let path = loci_path(&model_id);
     let good = json!({"point": "A", "parameter": "lb", "from": 0.49, "to": 0.51, "step": 0.005});
     let with = |field: &str, value: Value| {
