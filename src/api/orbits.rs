@@ -555,8 +555,26 @@ async fn trajectory(
     if let Some(tag) = render::matching_tag(&headers, &etag) {
         return Ok(render::not_modified(tag).into_response());
     }
-    if format.is_whole() {
-        // npz, amp, mcap, ocs2: rendered whole (trajectory_formats).
+    if format == Format::EventsCsv {
+        // Nothing to integrate: the orbit's own event times.
+        let rendered = state
+            .trajectories
+            .get_or_render(request.key(), || async {
+                let events =
+                    trajectory::events(&model, &orbit, &sampling, scaling.as_ref()).map_err(trajectory_error)?;
+                Ok::<_, ApiError>(Rendered {
+                    etag,
+                    format,
+                    body: render::events_csv(&events, scaling.is_some()).into(),
+                })
+            })
+            .await?;
+        return Ok(rendered.response().into_response());
+    }
+    if format.is_whole() || samples as f64 <= MAX_CACHED_SAMPLES {
+        // npz, amp, mcap, ocs2, and JSON or CSV up to the cache's bound:
+        // rendered whole (trajectory_formats) on one evaluation slot, once
+        // however many ask at the same time, then kept.
         let provenance = formats::Provenance {
             orbit_id: Some(id),
             model_id: row.model_id.clone(),
@@ -591,51 +609,13 @@ async fn trajectory(
             .await?;
         return Ok(rendered.response().into_response());
     }
-    if format == Format::EventsCsv {
-        // Nothing to integrate: the orbit's own event times.
-        let rendered = state
-            .trajectories
-            .get_or_render(request.key(), || async {
-                let events =
-                    trajectory::events(&model, &orbit, &sampling, scaling.as_ref()).map_err(trajectory_error)?;
-                Ok::<_, ApiError>(Rendered {
-                    etag,
-                    format,
-                    body: render::events_csv(&events, scaling.is_some()).into(),
-                })
-            })
-            .await?;
-        return Ok(rendered.response().into_response());
-    }
-    if samples as f64 <= MAX_CACHED_SAMPLES {
-        // Rendered whole on one evaluation slot, once however many ask at
-        // the same time, then kept.
-        let rendered = state
-            .trajectories
-            .get_or_render(request.key(), || async {
-                let body = state
-                    .evaluate(move || {
-                        new_sampler(&model, &orbit, &sampling, scaling.as_ref(), geometry)
-                            .map(|sampler| render::render(&sampler, format))
-                    })
-                    .await?
-                    .map_err(trajectory_error)?;
-                Ok::<_, ApiError>(Rendered {
-                    etag,
-                    format,
-                    body: body.into(),
-                })
-            })
-            .await?;
-        return Ok(rendered.response().into_response());
-    }
     // A large trajectory: the stride is simulated on the blocking pool
     // (one evaluation slot); the samples are computed and formatted a
     // chunk at a time as the client reads, so a connection holds one
     // stride and one chunk, however large the trajectory and however slow
     // the client.
     let sampler = state
-        .evaluate(move || new_sampler(&model, &orbit, &sampling, scaling.as_ref(), geometry))
+        .evaluate(move || formats::sampler(&model, &orbit, &sampling, scaling.as_ref(), geometry))
         .await?
         .map_err(trajectory_error)?;
     // Fused: the compression layer polls once more after the end.
@@ -643,22 +623,6 @@ async fn trajectory(
     let mut response = axum::body::Body::from_stream(chunks).into_response();
     render::headers(response.headers_mut(), &etag, format);
     Ok(response)
-}
-
-/// The sampler of a trajectory, with its joint space if asked for (every
-/// sample checked: a leg that cannot follow is an error before rendering).
-fn new_sampler(
-    model: &Model,
-    orbit: &gaitd_core::OrbitVector,
-    sampling: &Sampling,
-    scaling: Option<&Scaling>,
-    geometry: Option<LegGeometry>,
-) -> Result<trajectory::Sampler, TrajectoryError> {
-    let sampler = trajectory::Sampler::new(model, orbit, sampling, scaling)?;
-    match geometry {
-        Some(g) => sampler.with_joints(g),
-        None => Ok(sampler),
-    }
 }
 
 /// The body of a trajectory as a stream of chunks: the head (CSV header

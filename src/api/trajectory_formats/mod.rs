@@ -168,6 +168,22 @@ pub enum FormatError {
     Write { format: &'static str, detail: String },
 }
 
+/// The sampler of a trajectory, with its joint space if asked for (every
+/// sample checked: a leg that cannot follow is an error before rendering).
+pub fn sampler(
+    model: &Model,
+    orbit: &OrbitVector,
+    sampling: &Sampling,
+    scaling: Option<&Scaling>,
+    geometry: Option<LegGeometry>,
+) -> Result<Sampler, TrajectoryError> {
+    let sampler = Sampler::new(model, orbit, sampling, scaling)?;
+    match geometry {
+        Some(g) => sampler.with_joints(g),
+        None => Ok(sampler),
+    }
+}
+
 /// The whole body of a trajectory in any `format`: the events for `ocs2`
 /// and `events.csv`, else the stride simulated once and every sample
 /// (with the joint space of `geometry` when given). The service streams
@@ -201,13 +217,9 @@ pub fn render(
         }
         Format::Json | Format::Csv | Format::Npz | Format::Amp | Format::Mcap => {}
     }
-    let sampler = Sampler::new(model, orbit, sampling, scaling)?;
     // With a leg geometry, the two-link joints (hip, knee) replace the
     // SLIP leg as the joints of every format (`JOINT_SOURCES`).
-    let sampler = match geometry {
-        Some(g) => sampler.with_joints(g)?,
-        None => sampler,
-    };
+    let sampler = sampler(model, orbit, sampling, scaling, geometry)?;
     if matches!(format, Format::Json | Format::Csv) {
         return Ok(super::trajectory_render::render(&sampler, format));
     }
