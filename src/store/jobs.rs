@@ -177,10 +177,12 @@ impl Store {
         Ok(())
     }
 
-    /// Marks a job running and counts the attempt; returns the count.
+    /// Marks a job running and counts the attempt; returns the count. A
+    /// job cancelled meanwhile (`Jobs::cancel` records it at once) stays
+    /// cancelled, so that a restart does not run it again.
     pub async fn start_job(&self, id: &str) -> Result<i64, StoreError> {
         Ok(sqlx::query_scalar(&format!(
-            "UPDATE jobs SET status = 'running', attempts = attempts + 1, updated_at = {NOW} WHERE id = ? RETURNING attempts"
+            "UPDATE jobs SET status = CASE WHEN status = 'cancelled' THEN status ELSE 'running' END, attempts = attempts + 1, updated_at = {NOW} WHERE id = ? RETURNING attempts"
         ))
         .bind(id)
         .fetch_one(&self.pool)
