@@ -30,6 +30,11 @@ info:
     /v1/models/{model_id}/loci`): a job like a gait's, cached by model and
     request.
 
+    A model's whole atlas can also be asked for by itself (`POST
+    /v1/models`, with the model as for a gait): the model at once when its
+    atlas is stored, else a job of kind `atlas` whose progress is the
+    atlas's, for a viewer that shows it.
+
     Every error is an RFC 9457 problem document (`application/problem+json`)
     whose `detail` names the offending field and the allowed values.
   license:
@@ -44,6 +49,39 @@ tags:
   - name: orbits
   - name: operations
 paths:
+  /:
+    get:
+      tags: [operations]
+      operationId: viewer
+      summary: "The browser viewer (HTML): bifurcation diagram, gait animation, footfalls and forces."
+      responses:
+        "200":
+          description: The page; its script and style sheet are compiled into the binary.
+          content:
+            text/html:
+              schema: { type: string }
+  /viewer/app.js:
+    get:
+      tags: [operations]
+      operationId: viewerScript
+      summary: The viewer's script (an ES module).
+      responses:
+        "200":
+          description: The script.
+          content:
+            text/javascript:
+              schema: { type: string }
+  /viewer/style.css:
+    get:
+      tags: [operations]
+      operationId: viewerStyle
+      summary: The viewer's style sheet.
+      responses:
+        "200":
+          description: The style sheet.
+          content:
+            text/css:
+              schema: { type: string }
   /healthz:
     get:
       tags: [operations]
@@ -271,17 +309,20 @@ paths:
       summary: A job's status, progress and result link.
       description: |
         A job is a gait job (`kind: gait`, from `POST /v1/gaits`; its
-        result is `result_orbit`) or a locus job (`kind: locus`, from `POST
-        /v1/models/{model_id}/loci`; its result is `result_locus`).
-        `links.result` leads to the result once the job succeeded.
+        result is `result_orbit`), a locus job (`kind: locus`, from `POST
+        /v1/models/{model_id}/loci`; its result is `result_locus`) or an
+        atlas job (`kind: atlas`, from `POST /v1/models`; no result member,
+        its result is the model). `links.result` leads to the result once
+        the job succeeded.
 
 
         With a scaling (`mass_kg` and `leg_length_m`, as in the `Location`
         of a robot's request) the job is shown in SI units: `si` gives its
         speed in m/s, the `self` and `result` links keep the scaling, and
         the problem of a job that found its gait absent gives the speeds in
-        m/s too (`intervals_m_per_s`, `field: speed_m_per_s`). A locus job
-        ignores a scaling.
+        m/s too (`intervals_m_per_s`, `field: speed_m_per_s`). An atlas
+        job has no `si`, but its `self` and `result` links keep the
+        scaling. A locus job ignores a scaling.
       parameters:
         - $ref: "#/components/parameters/MassKg"
         - $ref: "#/components/parameters/LegLengthM"
@@ -328,6 +369,106 @@ paths:
         "401": { $ref: "#/components/responses/Unauthorized" }
         "429": { $ref: "#/components/responses/RateLimited" }
         "500": { $ref: "#/components/responses/Internal" }
+  /v1/models:
+    post:
+      tags: [models]
+      operationId: computeAtlas
+      security: [{}, {bearer: []}]
+      summary: A model's whole atlas, computed as a job or found in the store.
+      description: |
+        The model is given as to `POST /v1/gaits`: `model` (dimensionless
+        parameters), `robot` (SI units), or neither (the reference model);
+        never `model` and `robot` together (422,
+        `/problems/conflicting-fields`, with `fields` naming them). Field
+        problems are those of `POST /v1/gaits`, named `model.NAME` or
+        `robot.NAME`.
+
+        200 with the model (as `GET /v1/models/{model_id}` gives it,
+        `atlas.status: ready`) when its whole atlas is in the store; for a
+        robot with its SI figures (`si`) and its scaling in the `self`
+        link, as `GET` with `mass_kg`, `leg_length_m` and `gravity` gives
+        it. Otherwise 202 with a job (`kind: atlas`, and a `Location`
+        header) that computes and stores the atlas (or takes the one
+        another request is computing); identical requests in flight share
+        one job. Once it succeeded the job's `links.result` is the model.
+        422 at once when the model's atlas could not be computed before.
+
+        With `Prefer: wait=N` (RFC 7240) a request that needs a job waits
+        up to N seconds (at most 10) for it: if the job ends by then, the
+        answer is what the same request gets afterwards (the 200 with the
+        model, or the 422 of a failed atlas), else the usual 202; both
+        carry `Preference-Applied: wait=N` (N capped).
+      parameters:
+        - name: Prefer
+          in: header
+          required: false
+          description: |
+            RFC 7240 preferences; `wait=N` (delta-seconds, capped at 10) is
+            honoured, others and invalid values are ignored.
+          schema: { type: string }
+          example: wait=5
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: "#/components/schemas/AtlasRequest" }
+            examples:
+              model:
+                summary: A model in its own units.
+                value: { model: { k: 10, lb: 0.5 } }
+              robot:
+                summary: A 12 kg robot with 0.3 m legs.
+                value:
+                  robot:
+                    mass_kg: 12
+                    leg_length_m: 0.3
+                    leg_stiffness_n_per_m: 3924
+                    pitch_inertia_kg_m2: 2.16
+                    com_from_hind_hip_m: 0.15
+                    swing_frequency_hz: 4.07
+      responses:
+        "200":
+          description: |
+            The model, its whole atlas in the store (also the answer of a
+            job that ended within a `Prefer: wait`).
+          headers:
+            Preference-Applied:
+              $ref: "#/components/headers/PreferenceApplied"
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Model" }
+        "202":
+          description: A job computes the model's atlas; poll the `Location`.
+          headers:
+            Location:
+              description: |
+                The job, `/v1/jobs/{id}`; for a robot with its scaling,
+                `/v1/jobs/{id}?mass_kg=..&leg_length_m=..&gravity=..`.
+              schema: { type: string }
+            Preference-Applied:
+              $ref: "#/components/headers/PreferenceApplied"
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Job" }
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "413": { $ref: "#/components/responses/TooLarge" }
+        "415": { $ref: "#/components/responses/UnsupportedMediaType" }
+        "422":
+          description: |
+            The model's atlas could not be computed
+            (`/problems/computation-failed`, the cause in `detail`: a
+            stored failure, or the job's within a `Prefer: wait`), fields were given that do not go together
+            (`/problems/conflicting-fields`), or a value is wrong given
+            the others (`/problems/inconsistent-input`: a model parameter
+            whose derived quantities are not finite; a robot whose fields
+            give no valid model).
+          content:
+            application/problem+json:
+              schema: { $ref: "#/components/schemas/Problem" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/RateLimited" }
+        "500": { $ref: "#/components/responses/Internal" }
+        "503": { $ref: "#/components/responses/Timeout" }
   /v1/models/{model_id}:
     parameters:
       - $ref: "#/components/parameters/ModelId"
@@ -429,8 +570,9 @@ paths:
         its points); before the atlas is known the job fails with that
         problem.
 
-        The model must exist: it is created by the first gait request on
-        it (`POST /v1/gaits`; its id is in the answer's `model_id`).
+        The model must exist: it is created by the first gait or atlas
+        request on it (`POST /v1/gaits`, `POST /v1/models`; its id is in
+        the answer's `model_id`).
       requestBody:
         required: true
         content:
@@ -1211,6 +1353,16 @@ components:
             model's units by sqrt(g L) (L the robot's torso length, g its
             gravity) and rounded to 12 significant digits, it must be in
             [0, 20]: the error then states the range in m/s for this robot.
+    AtlasRequest:
+      type: object
+      description: |
+        The model whose whole atlas is asked for: `model`, `robot`, or
+        neither (the reference model); not both.
+      additionalProperties: false
+      not: { required: [model, robot] }
+      properties:
+        model: { $ref: "#/components/schemas/ModelParams" }
+        robot: { $ref: "#/components/schemas/Robot" }
     Robot:
       type: object
       description: |
@@ -1231,12 +1383,12 @@ components:
           minimum: 0.0001
           maximum: 100
           description: Hip-to-shoulder distance, m; default the leg length.
-        gravity: { type: number, minimum: 0.1, maximum: 100, default: 9.81, description: "m/s^2" }
+        gravity: { type: [number, "null"], minimum: 0.1, maximum: 100, default: 9.81, description: "m/s^2; null is the default." }
         leg_stiffness_n_per_m: { type: number, minimum: 0.001, maximum: 1000000000, description: "Linear stiffness of one leg (mean of hind and front), N/m." }
         pitch_inertia_kg_m2: { type: number, minimum: 1.0e-15, maximum: 1000000000, description: "Torso pitch inertia about the COM, kg m^2." }
         com_from_hind_hip_m: { type: number, exclusiveMinimum: 0, description: "Hind hip to COM along the torso, m; less than the torso length." }
         swing_frequency_hz: { type: number, minimum: 0, maximum: 1000, description: "Natural frequency of a swinging leg, Hz." }
-        stiffness_ratio: { type: number, minimum: 0.001, maximum: 1000, default: 1, description: Hind/front leg stiffness ratio. }
+        stiffness_ratio: { type: [number, "null"], minimum: 0.001, maximum: 1000, default: 1, description: "Hind/front leg stiffness ratio; null is the default." }
     Scaling:
       type: object
       description: The SI size of a robot as trajectories use it (the query parameters of SI links).
@@ -1294,13 +1446,15 @@ components:
     Job:
       type: object
       description: |
-        A gait job (`kind: gait`: `gait`, `speed`, `result_orbit`) or a locus
-        job (`kind: locus`: `locus`, `result_locus`).
+        A gait job (`kind: gait`: `gait`, `speed`, `result_orbit`), a locus
+        job (`kind: locus`: `locus`, `result_locus`) or an atlas job
+        (`kind: atlas`: no other member of its own; once it succeeded
+        `links.result` is the model).
       required: [id, status, kind, model_id, progress, cancel_requested, created_at, updated_at, links]
       properties:
         id: { type: string }
         status: { type: string, enum: [queued, running, succeeded, failed, cancelled] }
-        kind: { type: string, enum: [gait, locus] }
+        kind: { type: string, enum: [gait, locus, atlas] }
         model_id: { type: string }
         gait: { $ref: "#/components/schemas/Gait", description: "Gait jobs." }
         speed: { type: number, description: "Gait jobs." }
@@ -1332,7 +1486,7 @@ components:
           properties:
             self: { type: string, description: "The job (with the scaling, if any)." }
             model: { type: string }
-            result: { type: string, description: "The orbit (with the scaling, if any) or the locus, once the job succeeded." }
+            result: { type: string, description: "The orbit (with the scaling, if any), the locus, or for an atlas job the model (with the scaling, if any), once the job succeeded." }
     Orbit:
       type: object
       required: [id, model_id, gait, speed, mean_speed, dphi, period, stable, spectral_radius, max_abs_residual, orbit, layout, links]
@@ -1597,12 +1751,13 @@ components:
               type: array
               items:
                 type: object
-                required: [id, gait, speed, dphi, period, stable]
+                required: [id, gait, speed, apex_height, dphi, period, stable]
                 properties:
                   id: { type: integer }
                   gait: { $ref: "#/components/schemas/Gait" }
                   speed: { type: number }
                   mean_speed: { type: number }
+                  apex_height: { type: number, description: "Torso COM height y at the apex (element 1 of the orbit vector), in model units (l0)." }
                   dphi: { type: number }
                   period: { type: number }
                   stable: { type: boolean }

@@ -81,6 +81,9 @@ pub enum Work {
     Gait { gait: Gait, speed: f64 },
     /// The locus of a bifurcation point over a model parameter.
     Locus { locus: LocusSpec },
+    /// The model's whole atlas, computed and stored (or found stored):
+    /// the job has no result of its own, the model is its result.
+    Atlas,
 }
 
 impl Work {
@@ -88,6 +91,7 @@ impl Work {
         match self {
             Work::Gait { .. } => "gait",
             Work::Locus { .. } => "locus",
+            Work::Atlas => "atlas",
         }
     }
 }
@@ -105,6 +109,7 @@ impl std::fmt::Display for Work {
                 locus.to,
                 locus.step
             ),
+            Work::Atlas => write!(f, "the whole atlas"),
         }
     }
 }

@@ -1,5 +1,6 @@
 //! `GET /v1/branches/{id}`: a branch of an atlas with its orbits in
-//! continuation order (speed, pitch rate, period, stability).
+//! continuation order (speed, apex height, pitch rate, period,
+//! stability), in the model's units (the route takes no scaling).
 
 use axum::extract::State;
 use axum::http::Method;
@@ -13,6 +14,7 @@ use super::models::{branch_ids, branch_summary, BranchSummary};
 use super::{links, AppState, Routes};
 use gaitd_core::gait::{Gait, Suspension};
 use gaitd_core::model::Leg;
+use gaitd_core::orbit::layout;
 
 pub fn routes() -> Routes {
     Routes::default().route(Method::GET, "/v1/branches/{id}", show)
@@ -33,6 +35,9 @@ struct BranchOrbitBody {
     gait: Gait,
     speed: f64,
     mean_speed: f64,
+    /// The torso COM height y at the apex (element `y` of the orbit
+    /// vector), in the model's length unit (l0).
+    apex_height: f64,
     dphi: f64,
     period: f64,
     stable: bool,
@@ -68,6 +73,7 @@ async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> Resul
                 gait: o.gait,
                 speed: o.speed,
                 mean_speed: o.mean_speed,
+                apex_height: o.orbit.as_array()[layout::Y],
                 dphi: o.dphi,
                 period: o.period,
                 stable: o.stable,

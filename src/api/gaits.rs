@@ -125,8 +125,71 @@ fn check_speed_m_per_s(speed_m_per_s: f64, units: &Units) -> Result<f64, ApiErro
     })
 }
 
+/// The model a request names, in the model's units: `model` (overrides
+/// of the reference parameters), `robot` (SI units), or neither (the
+/// reference model). [`request_model`] reads it for a request that names
+/// nothing else (`POST /v1/models`); `POST /v1/gaits` reads it with its
+/// speed, from the same parts.
+pub(super) struct RequestModel {
+    pub params: ModelParams,
+    /// With `robot`: the robot and the SI value of the model's units for
+    /// it.
+    pub robot: Option<(Robot, Units)>,
+}
+
+/// Reads `model` or `robot` (present members, whatever JSON they hold):
+/// refused together (422 naming both); every problem of their fields in
+/// one answer (400 for a value out of its own range), then what the
+/// fields give together (422: a derived model parameter out of range).
+pub(super) fn request_model(model: Option<Value>, robot: Option<Value>) -> Result<RequestModel, ApiError> {
+    model_or_robot(&model, &robot)?;
+    match robot {
+        None => Ok(RequestModel {
+            params: model_params(model.as_ref()).map_err(ApiError::several)?,
+            robot: None,
+        }),
+        Some(robot) => {
+            let robot = parse_robot(&robot).map_err(ApiError::several)?;
+            let (params, units) = robot_model(&robot)?;
+            Ok(RequestModel {
+                params,
+                robot: Some((robot, units)),
+            })
+        }
+    }
+}
+
+/// `model` and `robot` do not go together.
+pub(super) fn model_or_robot(model: &Option<Value>, robot: &Option<Value>) -> Result<(), ApiError> {
+    if model.is_some() && robot.is_some() {
+        return Err(ApiError::ConflictingFields {
+            fields: vec!["model", "robot"],
+            detail: "give either `model` (dimensionless parameters) or `robot` (SI units), not both".into(),
+        });
+    }
+    Ok(())
+}
+
+/// The parameters of the `model` member, or the reference model's
+/// without one; every problem ([`parse_model`]).
+pub(super) fn model_params(model: Option<&Value>) -> Result<ModelParams, Vec<ApiError>> {
+    match model {
+        None => Ok(ModelParams::default()),
+        Some(model) => parse_model(model),
+    }
+}
+
+/// The dimensionless model of a robot whose every field was in its range,
+/// and the SI value of its units; a model parameter derived from the
+/// fields together that is out of range is a 422 naming the field.
+pub(super) fn robot_model(robot: &Robot) -> Result<(ModelParams, Units), ApiError> {
+    let params = robot.to_params().map_err(robot_error)?;
+    let units = robot.units(&params);
+    Ok((params, units))
+}
+
 /// Reads the `robot` member: a JSON object of SI fields; every problem.
-fn parse_robot(value: &Value) -> Result<Robot, Vec<ApiError>> {
+pub(super) fn parse_robot(value: &Value) -> Result<Robot, Vec<ApiError>> {
     let names: Vec<&str> = robot::FIELDS.iter().map(|f| f.name).collect();
     let object = value.as_object().ok_or_else(|| {
         vec![ApiError::invalid(
@@ -196,12 +259,7 @@ fn resolve(request: GaitRequest) -> Result<Resolved, ApiError> {
         speed,
         speed_m_per_s,
     } = request;
-    if model.is_some() && robot.is_some() {
-        return Err(conflict(
-            vec!["model", "robot"],
-            "give either `model` (dimensionless parameters) or `robot` (SI units), not both",
-        ));
-    }
+    model_or_robot(&model, &robot)?;
     if speed.is_some() && speed_m_per_s.is_some() {
         return Err(conflict(
             vec!["speed", "speed_m_per_s"],
@@ -236,10 +294,7 @@ fn resolve(request: GaitRequest) -> Result<Resolved, ApiError> {
             .and_then(check_speed)
             .map_err(|e| errors.push(e))
             .ok();
-        let params = match &model {
-            None => Some(ModelParams::default()),
-            Some(model) => parse_model(model).map_err(|e| errors.extend(e)).ok(),
-        };
+        let params = model_params(model.as_ref()).map_err(|e| errors.extend(e)).ok();
         return match (gait, speed, params) {
             (Some(gait), Some(speed), Some(params)) => Ok(Resolved {
                 gait,
@@ -260,8 +315,7 @@ fn resolve(request: GaitRequest) -> Result<Resolved, ApiError> {
     };
     // Every field was in its range; a model parameter derived from them
     // together is not.
-    let params = robot.to_params().map_err(robot_error)?;
-    let units = robot.units(&params);
+    let (params, units) = robot_model(&robot)?;
     let speed = check_speed_m_per_s(speed_m_per_s, &units)?;
     Ok(Resolved {
         gait,

@@ -1,6 +1,7 @@
 //! Jobs: `GET /v1/jobs/{id}` (status, progress, result link) and
-//! `POST /v1/jobs/{id}/cancel`, for both kinds of job: a gait's orbit
-//! (`POST /v1/gaits`) and a locus (`POST /v1/models/{model_id}/loci`).
+//! `POST /v1/jobs/{id}/cancel`, for every kind of job: a gait's orbit
+//! (`POST /v1/gaits`), a locus (`POST /v1/models/{model_id}/loci`) and a
+//! model's whole atlas (`POST /v1/models`).
 //!
 //! Cancelling is a POST to a `cancel` action, not a DELETE of the job:
 //! the job stays, readable as `cancelled`, for every client that shares
@@ -12,7 +13,8 @@
 //! request gets a `Location` with the robot's scaling in the query
 //! (`mass_kg`, `leg_length_m`, `gravity`), and `GET` with a scaling shows
 //! the job in SI units ([`scaled_job_body`]); a locus job has no SI
-//! figures and ignores a scaling.
+//! figures and ignores a scaling; an atlas job has no SI figures either,
+//! but its `self` and `result` (the model) links keep the scaling.
 
 use axum::extract::State;
 use axum::http::{Method, StatusCode};
@@ -40,7 +42,8 @@ pub fn routes() -> Routes {
 
 /// The JSON of a job, with its links. The result is `result_orbit` for a
 /// gait job and `result_locus` for a locus job (null until it succeeded),
-/// and `links.result` leads to it.
+/// and `links.result` leads to it. An atlas job has no result member: once
+/// it succeeded, `links.result` leads to the model, whose atlas it is.
 #[derive(Debug, Serialize)]
 pub struct JobBody {
     id: String,
@@ -53,8 +56,9 @@ pub struct JobBody {
     cancel_requested: bool,
     /// The job's failure as a problem document (null unless it failed).
     error: Option<Problem>,
+    /// `None` for an atlas job: no member at all.
     #[serde(flatten)]
-    result: JobResult,
+    result: Option<JobResult>,
     created_at: String,
     updated_at: String,
     links: JobLinks,
@@ -78,7 +82,8 @@ struct JobLinks {
     #[serde(rename = "self")]
     this: String,
     model: String,
-    /// Only once the job has a result.
+    /// Only once the job has a result (for an atlas job, once it
+    /// succeeded: the model).
     #[serde(skip_serializing_if = "Option::is_none")]
     result: Option<String>,
 }
@@ -107,10 +112,15 @@ pub fn job_body(job: &JobView) -> JobBody {
 /// [`job_body`] with the job's failure rendered as `problem`.
 fn body_with(job: &JobView, problem: Option<Problem>) -> JobBody {
     let (result, link) = match job.work {
-        Work::Gait { .. } => (JobResult::Orbit(job.result), job.result.map(links::orbit)),
+        Work::Gait { .. } => (Some(JobResult::Orbit(job.result)), job.result.map(links::orbit)),
         Work::Locus { .. } => (
-            JobResult::Locus(job.result),
+            Some(JobResult::Locus(job.result)),
             job.result.map(|locus| links::locus(&job.model_id, locus)),
+        ),
+        // Its result is the model, once its atlas is stored.
+        Work::Atlas => (
+            None,
+            (job.status == JobStatus::Succeeded).then(|| links::model(&job.model_id)),
         ),
     };
     JobBody {
@@ -136,10 +146,22 @@ fn body_with(job: &JobView, problem: Option<Problem>) -> JobBody {
 /// [`job_body`] in a scaling's SI units (`params` are the job's model's):
 /// `si` gives the requested speed in m/s, the `self` and `result` links
 /// carry the scaling, and an absent gait's problem gives its speeds in
-/// m/s too (`intervals_m_per_s`).
+/// m/s too (`intervals_m_per_s`). An atlas job has no speed: only its
+/// links carry the scaling (the model then answers in m/s). A locus job
+/// ignores it.
 pub fn scaled_job_body(job: &JobView, params: &ModelParams, scaling: &Scaling) -> JobBody {
-    let Work::Gait { gait, speed } = job.work else {
-        return job_body(job);
+    let (gait, speed) = match job.work {
+        Work::Gait { gait, speed } => (gait, speed),
+        Work::Atlas => {
+            let mut body = job_body(job);
+            body.links.this = links::scaled(&links::job(&job.id), scaling);
+            body.links.result = body
+                .links
+                .result
+                .map(|_| links::scaled(&links::model(&job.model_id), scaling));
+            return body;
+        }
+        Work::Locus { .. } => return job_body(job),
     };
     let units = scaling.units_of(params);
     let problem = job.error.as_ref().map(|failure| match failure {

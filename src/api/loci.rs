@@ -57,8 +57,9 @@ struct LocusBody {
     from: f64,
     to: f64,
     /// Spacing of the points in the parameter; default 1/20 of the
-    /// interval.
-    #[serde(default)]
+    /// interval. May be left out, not given as `null` (the spec types it
+    /// as a number).
+    #[serde(default, deserialize_with = "super::extract::number_not_null")]
     step: Option<f64>,
 }
 

@@ -15,6 +15,7 @@
 //! POST   /v1/gaits                      200 cached orbit | 202 job | 422 absent
 //!                                       (model in its units, or a robot in SI)
 //! GET    /v1/jobs/{id}                  POST /v1/jobs/{id}/cancel
+//! POST   /v1/models                     200 model, atlas stored | 202 atlas job
 //! GET    /v1/models/{model_id}          .../branches, .../bifurcations
 //! POST   /v1/models/{model_id}/loci     200 cached locus | 202 job | 422 unknown point
 //! GET    /v1/models/{model_id}/loci     .../loci/{locus_id}
@@ -39,6 +40,7 @@ mod serve;
 pub mod trajectory_cache;
 pub mod trajectory_formats;
 pub mod trajectory_render;
+mod viewer;
 
 pub use orbits::MAX_SERVED_SAMPLES;
 
@@ -294,6 +296,7 @@ pub fn routes() -> Routes {
         .merge(branches::routes())
         .merge(orbits::routes())
         .merge(residual::routes())
+        .merge(viewer::routes())
 }
 
 /// The table of every route the server serves (method, path).
@@ -783,6 +786,8 @@ mod tests {
             || r.path == "/readyz"
             || r.path == "/metrics"
             || r.path == "/openapi.yaml"
+            || r.path == "/"
+            || r.path.starts_with("/viewer/")
             || r.path.starts_with("/v1/")));
     }
 

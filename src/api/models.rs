@@ -1,23 +1,37 @@
-//! Models: `GET /v1/models/{model_id}` (parameters and atlas status),
+//! Models: `POST /v1/models` (compute a model's whole atlas, or find it
+//! stored), `GET /v1/models/{model_id}` (parameters and atlas status),
 //! `GET /v1/models/{model_id}/branches` and
 //! `GET /v1/models/{model_id}/bifurcations` (its loci are in
 //! [`super::loci`]).
 //!
-//! A model is created by the first gait request that names it; its id is
-//! the content address of its parameters ([`crate::store::model_id`]).
+//! A model is created by the first gait or atlas request that names it;
+//! its id is the content address of its parameters
+//! ([`crate::store::model_id`]).
+//!
+//! `POST /v1/models` takes the model as `POST /v1/gaits` does (`model`,
+//! `robot` or neither, read by the same code: [`gaits::request_model`])
+//! and answers the model's document (200, as `GET` renders it, in SI
+//! units for a robot) once its whole atlas is stored, else a job
+//! ([`Work::Atlas`]: 202 + `Location`) that computes it, shared by
+//! identical requests in flight; an atlas that failed before is answered
+//! with its failure at once. `Prefer: wait=N` is honoured as by
+//! `POST /v1/gaits` ([`prefer`]).
 
 use std::collections::{BTreeMap, HashMap};
 
 use axum::extract::State;
-use axum::http::Method;
+use axum::http::{header, HeaderMap, Method, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
 
 use super::error::ApiError;
-use super::extract::{ApiPath, ApiQuery};
+use super::extract::{ApiJson, ApiPath, ApiQuery};
+use super::gaits::{self, RequestModel};
 use super::orbits::ScalingQuery;
-use super::{links, AppState, Routes};
+use super::{jobs, links, prefer, AppState, Routes};
+use crate::job::{JobStatus, Work};
 use crate::store::{AtlasStatus, BranchRow, ModelRow};
 use gaitd_core::atlas::CarriedSample;
 use gaitd_core::continuation::StopReason;
@@ -28,6 +42,7 @@ use gaitd_core::robot::{self, Scaling, Units};
 
 pub fn routes() -> Routes {
     Routes::default()
+        .route(Method::POST, "/v1/models", compute)
         .route(Method::GET, "/v1/models/{model_id}", show)
         .route(Method::GET, "/v1/models/{model_id}/branches", branches)
         .route(Method::GET, "/v1/models/{model_id}/bifurcations", bifurcations)
@@ -92,19 +107,25 @@ async fn show(
     ApiPath(id): ApiPath<String>,
     ApiQuery(query): ApiQuery<ScalingQuery>,
 ) -> Result<Response, ApiError> {
-    let scaling = query.scaling()?;
-    let model = find_model(&state, &id).await?;
+    model_response(&state, &id, query.scaling()?).await
+}
+
+/// The model's document ([`ModelBody`]), in SI units too with a scaling:
+/// the answer of `GET /v1/models/{model_id}`, and of `POST /v1/models`
+/// once the atlas is stored.
+async fn model_response(state: &AppState, id: &str, scaling: Option<Scaling>) -> Result<Response, ApiError> {
+    let model = find_model(state, id).await?;
     let status = match model.atlas_status {
         AtlasStatus::Ready => "ready",
-        _ if state.jobs.model_busy(&id) => "computing",
+        _ if state.jobs.model_busy(id) => "computing",
         AtlasStatus::Failed => "failed",
         AtlasStatus::None => "none",
     };
-    let branch_count = state.store.branches(&id).await?.len();
+    let branch_count = state.store.branches(id).await?.len();
     // Which gait at which apex speeds (null until the atlas is ready); with
     // a scaling, the same in m/s under `si`.
     let gaits = match model.atlas_status {
-        AtlasStatus::Ready => state.jobs.ready_atlas(&id).await?.map(|atlas| atlas.gait_intervals()),
+        AtlasStatus::Ready => state.jobs.ready_atlas(id).await?.map(|atlas| atlas.gait_intervals()),
         _ => None,
     };
     let mut links = ModelLinks {
@@ -147,6 +168,86 @@ async fn show(
         si,
     };
     Ok(Json(body).into_response())
+}
+
+/// `POST /v1/models`: the model, as `POST /v1/gaits` takes it.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AtlasRequest {
+    /// Overrides of the reference parameters; not with `robot`.
+    #[serde(default, deserialize_with = "super::extract::present")]
+    model: Option<Value>,
+    /// A robot in SI units; not with `model`.
+    #[serde(default, deserialize_with = "super::extract::present")]
+    robot: Option<Value>,
+}
+
+async fn compute(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    ApiJson(request): ApiJson<AtlasRequest>,
+) -> Result<Response, ApiError> {
+    let RequestModel { params, robot } = gaits::request_model(request.model, request.robot)?;
+    // A robot's answers are in its SI units, as `GET` with its scaling.
+    let scaling = robot.map(|(robot, _)| robot.scaling());
+    // A stored atlas (or its failure) needs no write, so it is served from
+    // a database that refuses writes.
+    let model_id = crate::store::model_id(&params);
+    if let Some(answer) = known_atlas(&state, &model_id, scaling).await? {
+        return Ok(answer);
+    }
+    // The job's row and its model's are written together by the submit;
+    // a request refused (queue full) writes neither.
+    let mut job = state.jobs.submit(&model_id, params, Work::Atlas).await?;
+    // `Prefer: wait=N`: the model itself if the job ends within N s (or
+    // the atlas's failure).
+    let wait = prefer::wait(&headers);
+    if let Some(wait) = wait {
+        if let Some(ended) = state.jobs.wait(&job.id, wait).await? {
+            if !matches!(ended.status, JobStatus::Queued | JobStatus::Running) {
+                let answer = match known_atlas(&state, &model_id, scaling).await {
+                    Ok(Some(answer)) => Some(answer),
+                    Err(e) => Some(e.into_response()),
+                    Ok(None) => ended
+                        .error
+                        .as_ref()
+                        .map(|failure| ApiError::from_failure(failure, &model_id).into_response()),
+                };
+                if let Some(mut answer) = answer {
+                    answer.headers_mut().extend([prefer::applied(wait)]);
+                    return Ok(answer);
+                }
+            }
+            job = ended;
+        }
+    }
+    let (location, body) = match &scaling {
+        None => (links::job(&job.id), jobs::job_body(&job)),
+        Some(scaling) => (
+            links::scaled(&links::job(&job.id), scaling),
+            jobs::scaled_job_body(&job, &params, scaling),
+        ),
+    };
+    let mut response = (StatusCode::ACCEPTED, [(header::LOCATION, location)], Json(body)).into_response();
+    response.headers_mut().extend(wait.map(prefer::applied));
+    Ok(response)
+}
+
+/// The answer the store has for the model's atlas now, without a job:
+/// the model's document (200) once its whole atlas is stored and reaches
+/// the service's least window, or the atlas's failure (this atlas
+/// version); `None` when it takes a job.
+async fn known_atlas(state: &AppState, model_id: &str, scaling: Option<Scaling>) -> Result<Option<Response>, ApiError> {
+    let window = state.jobs.atlas_window(&Work::Atlas);
+    if let Some(atlas) = state.jobs.ready_atlas(model_id).await? {
+        if atlas.covers(window) {
+            return model_response(state, model_id, scaling).await.map(Some);
+        }
+    }
+    if let Some(failure) = state.jobs.atlas_failure(model_id).await? {
+        return Err(ApiError::from_failure(&failure, model_id));
+    }
+    Ok(None)
 }
 
 /// Public branch ids by atlas index.

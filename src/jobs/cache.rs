@@ -8,12 +8,13 @@ impl Jobs {
     /// at speed V, [`gaitd_core::speed_window`]`(V)` (the rule of the
     /// command line and the library), at least
     /// [`JobsConfig::min_atlas_speed`]. An atlas that stops short of it
-    /// cannot say a gait is absent there.
+    /// cannot say a gait is absent there. A locus job's atlas and an
+    /// atlas job's reach the least window.
     pub fn atlas_window(&self, work: &Work) -> f64 {
         let least = self.inner.config.min_atlas_speed;
         match work {
             Work::Gait { speed, .. } => gaitd_core::speed_window(*speed).max(least),
-            Work::Locus { .. } => least,
+            Work::Locus { .. } | Work::Atlas => least,
         }
     }
 
@@ -104,8 +105,10 @@ impl Jobs {
             return Ok(Err(failed(failure)));
         }
         job.set_current("computing the atlas");
+        // The atlas is the whole of a gait job (its solve is quick) and of
+        // an atlas job; half of a locus job.
         let observer = match job.work {
-            Work::Gait { .. } => JobObserver::whole(job),
+            Work::Gait { .. } | Work::Atlas => JobObserver::whole(job),
             Work::Locus { .. } => JobObserver {
                 job: job.clone(),
                 span: (0.0, ATLAS_SHARE_OF_LOCUS),

@@ -1,9 +1,10 @@
-//! Background jobs: "the orbit of gait G at speed V on model M" and "the
-//! locus of bifurcation point P of model M over parameter X in [a, b]".
-//! Both need the model's atlas (computed once, stored, shared by all
-//! requests on the model); then a gait job solves on it and a locus job
-//! follows the point ([`gaitd_core::locus::follow`]). What a job computes is
-//! its [`Work`].
+//! Background jobs: "the orbit of gait G at speed V on model M", "the
+//! locus of bifurcation point P of model M over parameter X in [a, b]"
+//! and "the whole atlas of model M". Each needs the model's atlas
+//! (computed once, stored, shared by all requests on the model); then a
+//! gait job solves on it, a locus job follows the point
+//! ([`gaitd_core::locus::follow`]) and an atlas job is done. What a job
+//! computes is its [`Work`].
 //!
 //! The numerical work runs on `tokio::task::spawn_blocking`, never on the
 //! async runtime, at most `concurrency` jobs at a time (a semaphore; the
@@ -71,8 +72,9 @@ pub struct JobsConfig {
     /// row are deleted ([`Store::prune_abandoned_models`]).
     pub retention: Duration,
     /// The least top speed of every atlas computed (a locus job's atlas
-    /// is computed to it); a gait job at speed V needs one to
-    /// [`gaitd_core::speed_window`]`(V)` as well ([`Jobs::atlas_window`]).
+    /// and an atlas job's are computed to it); a gait job at speed V
+    /// needs one to [`gaitd_core::speed_window`]`(V)` as well
+    /// ([`Jobs::atlas_window`]).
     pub min_atlas_speed: f64,
 }
 
@@ -118,7 +120,8 @@ pub struct JobView {
     pub cancel_requested: bool,
     /// What the job made, when it succeeded: the solved orbit of a gait
     /// job, the cached locus of a locus job. The API names it by kind
-    /// (`result_orbit`, `result_locus`) and links it.
+    /// (`result_orbit`, `result_locus`) and links it. An atlas job has
+    /// none: what it made is the model's stored atlas.
     pub result: Option<i64>,
     /// Why the job failed, when it failed.
     pub error: Option<JobFailure>,
@@ -219,7 +222,11 @@ fn now() -> String {
 
 /// What a job ended with.
 enum Outcome {
+    /// Succeeded with its result (an orbit or a locus, by kind).
     Succeeded(i64),
+    /// Succeeded with no result of its own: an atlas job, whose model's
+    /// atlas is stored.
+    AtlasReady,
     Failed(Box<JobFailure>),
     Cancelled,
     /// Stopped by a shutdown: left queued for the next start.
@@ -245,6 +252,9 @@ enum Key {
         parameter: &'static str,
         interval: [u64; 3],
     },
+    Atlas {
+        model_id: String,
+    },
 }
 
 impl Key {
@@ -262,6 +272,7 @@ impl Key {
                 parameter: locus.parameter.name(),
                 interval: [locus.from.to_bits(), locus.to.to_bits(), locus.step.to_bits()],
             },
+            Work::Atlas => Key::Atlas { model_id },
         }
     }
 }

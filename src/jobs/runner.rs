@@ -1,6 +1,6 @@
 //! Running a job: waiting for a slot, the atlas, then the solve or the
-//! locus, and recording how it ended (succeeded, failed, cancelled, or
-//! interrupted by a shutdown).
+//! locus (nothing more for an atlas job), and recording how it ended
+//! (succeeded, failed, cancelled, or interrupted by a shutdown).
 
 use super::*;
 
@@ -69,6 +69,11 @@ impl Jobs {
                 progress.current = "done".into();
                 (JobStatus::Succeeded, Some(id), None, "succeeded")
             }
+            Outcome::AtlasReady => {
+                progress.fraction = 1.0;
+                progress.current = "done".into();
+                (JobStatus::Succeeded, None, None, "succeeded")
+            }
             Outcome::Failed(failure) => (JobStatus::Failed, None, Some(*failure), "failed"),
             Outcome::Cancelled => (JobStatus::Cancelled, None, None, "cancelled"),
             Outcome::Interrupted => (JobStatus::Queued, None, None, "interrupted"),
@@ -121,7 +126,7 @@ impl Jobs {
         }
     }
 
-    /// Atlas, then solve or follow.
+    /// Atlas, then solve or follow (an atlas job is done with its atlas).
     pub(super) async fn execute(&self, job: &Arc<JobState>) -> Result<Outcome, StoreError> {
         let model = match job.params.build() {
             Ok(m) => m,
@@ -149,14 +154,18 @@ impl Jobs {
                 }
             }
         }
+        // The whole atlas, cached, stored, or computed now; another job
+        // computing it meanwhile holds the model's lock, and this one then
+        // takes its result (`Jobs::atlas_for`).
         let atlas = match self.atlas_for(job, model).await? {
             Ok(a) => a,
             Err(outcome) => return Ok(outcome),
         };
-        if job.cancel.is_cancelled() {
-            return Ok(Outcome::Cancelled);
-        }
         match &job.work {
+            // Done: the atlas is stored, whether or not a cancel came
+            // meanwhile.
+            Work::Atlas => Ok(Outcome::AtlasReady),
+            _ if job.cancel.is_cancelled() => Ok(Outcome::Cancelled),
             Work::Gait { gait, speed } => self.solve(job, atlas, *gait, *speed, true).await,
             Work::Locus { locus } => self.follow(job, model, atlas, locus).await,
         }

@@ -13,7 +13,8 @@ pub struct JobRow {
     pub work: Work,
     pub status: JobStatus,
     pub progress: Option<Progress>,
-    /// The result: an orbit for a gait job, a locus for a locus job.
+    /// The result: an orbit for a gait job, a locus for a locus job;
+    /// always `None` for an atlas job (its result is the model's atlas).
     pub result: Option<i64>,
     pub error: Option<JobFailure>,
     /// How many times the job started running.
@@ -68,6 +69,7 @@ impl TryFrom<JobRecord> for JobRow {
                 let Json(locus) = r.locus.ok_or_else(|| corrupt(t, "a locus job without its request"))?;
                 (Work::Locus { locus }, r.result_locus)
             }
+            "atlas" => (Work::Atlas, None),
             other => return Err(corrupt(t, format!("kind `{other}`"))),
         };
         Ok(JobRow {
@@ -128,6 +130,7 @@ impl Store {
         let (gait, speed, locus) = match work {
             Work::Gait { gait, speed } => (Some(gait.name()), Some(*speed), None),
             Work::Locus { locus } => (None, None, Some(to_json(locus))),
+            Work::Atlas => (None, None, None),
         };
         let model_id = model_id(params);
         let mut tx = self.pool.begin().await?;
@@ -152,7 +155,8 @@ impl Store {
     }
 
     /// Updates a job's status and what it has to show for it; `result`
-    /// is an orbit or a locus, by the job's kind.
+    /// is an orbit or a locus, by the job's kind (an atlas job keeps
+    /// none).
     pub async fn update_job(
         &self,
         id: &str,

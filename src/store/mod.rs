@@ -315,6 +315,111 @@ mod tests {
         store.close().await;
     }
 
+    /// A database made by every migration before atlas jobs, with a gait
+    /// job and a locus job, keeps both (every column) through the
+    /// migration that rebuilds `jobs` for them, and then takes atlas jobs:
+    /// stored, left unfinished, ended with no result.
+    #[tokio::test]
+    async fn the_atlas_jobs_migration_keeps_every_job() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("old.db");
+        let before = dir.path().join("before");
+        std::fs::create_dir(&before).unwrap();
+        let migrations = Path::new(env!("CARGO_MANIFEST_DIR")).join("migrations");
+        for entry in std::fs::read_dir(&migrations).unwrap() {
+            let name = entry.unwrap().file_name();
+            if name.to_string_lossy().as_ref() < "20261219000000" {
+                std::fs::copy(migrations.join(&name), before.join(&name)).unwrap();
+            }
+        }
+        let model = model_id(&ModelParams::default());
+        {
+            let options = SqliteConnectOptions::new()
+                .filename(&path)
+                .create_if_missing(true)
+                .foreign_keys(true);
+            let pool = SqlitePoolOptions::new()
+                .max_connections(1)
+                .connect_with(options)
+                .await
+                .unwrap();
+            sqlx::migrate::Migrator::new(before.as_path())
+                .await
+                .unwrap()
+                .run(&pool)
+                .await
+                .unwrap();
+            sqlx::query("INSERT INTO models (id, params) VALUES (?, ?)")
+                .bind(&model)
+                .bind(canonical_params(&ModelParams::default()))
+                .execute(&pool)
+                .await
+                .unwrap();
+            sqlx::query(
+                "INSERT INTO jobs (id, model_id, kind, gait, speed, status, attempts, error) \
+                 VALUES ('gait', ?, 'gait', 'BG', 5.0, 'failed', 2, '{\"failure\":\"internal\"}')",
+            )
+            .bind(&model)
+            .execute(&pool)
+            .await
+            .unwrap();
+            sqlx::query(
+                "INSERT INTO jobs (id, model_id, kind, locus, status) VALUES ('locus', ?, 'locus', ?, 'queued')",
+            )
+            .bind(&model)
+            .bind(to_json(&spec(0.005)))
+            .execute(&pool)
+            .await
+            .unwrap();
+            pool.close().await;
+        }
+        let store = Store::open(&path).await.unwrap();
+        let gait = store.job("gait").await.unwrap().unwrap();
+        assert_eq!(
+            (gait.work, gait.status, gait.attempts, gait.error),
+            (
+                Work::Gait {
+                    gait: Gait::BG,
+                    speed: 5.0
+                },
+                JobStatus::Failed,
+                2,
+                Some(JobFailure::Internal)
+            )
+        );
+        let locus = store.job("locus").await.unwrap().unwrap();
+        assert_eq!(locus.work, Work::Locus { locus: spec(0.005) });
+
+        store
+            .insert_job("atlas", &ModelParams::default(), &Work::Atlas)
+            .await
+            .unwrap();
+        let unfinished: Vec<(String, Work)> = store
+            .unfinished_jobs()
+            .await
+            .unwrap()
+            .into_iter()
+            .map(|j| (j.id, j.work))
+            .collect();
+        assert_eq!(
+            unfinished,
+            [
+                ("locus".to_string(), Work::Locus { locus: spec(0.005) }),
+                ("atlas".to_string(), Work::Atlas)
+            ]
+        );
+        store
+            .update_job("atlas", JobStatus::Succeeded, None, Some(1), None)
+            .await
+            .unwrap();
+        let atlas = store.job("atlas").await.unwrap().unwrap();
+        assert_eq!(
+            (atlas.work, atlas.status, atlas.result),
+            (Work::Atlas, JobStatus::Succeeded, None)
+        );
+        store.close().await;
+    }
+
     /// A locus is cached once per request; a later insert for the same
     /// request keeps the first, another step is another locus.
     #[tokio::test]

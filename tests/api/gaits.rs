@@ -83,6 +83,8 @@ async fn a_solved_orbit_is_cached_stored_and_served() {
     let orbits = branch["orbits"].as_array().unwrap();
     assert_eq!(orbits.len(), 2);
     assert_eq!(orbits[0]["speed"].as_f64().unwrap(), PF_ORBIT[0]);
+    // The apex height is the orbit vector's y, in model units.
+    assert_eq!(orbits[0]["apex_height"].as_f64().unwrap(), PF_ORBIT[1]);
     let model_id = orbit["model_id"].as_str().unwrap().to_string();
     let model: Value = server
         .get(&format!("/v1/models/{model_id}"))

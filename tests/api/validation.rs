@@ -436,6 +436,14 @@ async fn bad_locus_requests_are_problems_naming_the_field() {
         assert!(allowed.contains(name), "{allowed}");
     }
     assert!(p["detail"].as_str().unwrap().contains("colour"), "{p}");
+    // A step given as null: the spec types it as a number (left out, it
+    // is the default).
+    let p = problem(
+        server.post(&path, &with("step", Value::Null)).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
+    assert!(p["detail"].as_str().unwrap().contains("null"), "{p}");
 
     // An interval that does not contain the model's lb = 0.5: the end to
     // move, both fields, and the range.
