@@ -417,7 +417,49 @@ async fn steps(page: &Page) {
     );
     page.check_errors("downloading the CSV").await;
 
-    // 7. Another model from the form: leg stiffness 12.
+    // 7. A bad parameter first: the page shows the API's problem, which
+    // names the field, and says it failed. The browser logs the refused
+    // POST (a 400) as a failed resource load: that one message is expected.
+    let stiffness = page.find("form#model-form input[name=leg_stiffness]").await;
+    page.cmd("clear leg_stiffness", stiffness.clear()).await;
+    page.cmd("type into leg_stiffness", stiffness.send_keys("-1")).await;
+    let compute = page.find("form#model-form button#compute").await;
+    page.click("#compute", &compute).await;
+    let deadline = Instant::now() + STEP;
+    let problem = loop {
+        let shown = page
+            .js("const p = document.querySelector('#problem');
+                 return document.body.dataset.state === 'failed' && p && !p.hidden ? p.textContent : null;")
+            .await;
+        if let Value::String(text) = shown {
+            break text;
+        }
+        if Instant::now() > deadline {
+            page.fail("data-state == failed and #problem shown after leg_stiffness = -1")
+                .await;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    if !problem.contains("leg_stiffness") {
+        page.fail(&format!("#problem does not name leg_stiffness: {problem}"))
+            .await;
+    }
+    let unexpected: Vec<String> = page
+        .console_errors()
+        .await
+        .into_iter()
+        .filter(|e| !(e.contains("/v1/models") && (e.contains("status of 400") || e.contains("status of 422"))))
+        .collect();
+    if !unexpected.is_empty() {
+        page.fail(&format!(
+            "console errors after a refused model:\n  {}",
+            unexpected.join("\n  ")
+        ))
+        .await;
+    }
+    eprintln!("viewer: a bad parameter is refused: {problem}");
+
+    // 7b. Another model from the form: leg stiffness 12.
     let stiffness = page.find("form#model-form input[name=leg_stiffness]").await;
     page.cmd("clear leg_stiffness", stiffness.clear()).await;
     page.cmd("type into leg_stiffness", stiffness.send_keys("12")).await;
