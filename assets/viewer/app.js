@@ -356,7 +356,11 @@ function renderDiagram() {
       if (p.y === null) return;
       const c = el("circle", {
         cx: sx(p.x).toFixed(2), cy: sy(p.y).toFixed(2), r: 3.2,
-        fill: COLOURS[p.o.gait] || "#888", "data-orbit-id": p.o.id, "data-gait": p.o.gait,
+        // Stable orbits filled, unstable ones open: stability shows even
+        // where the dots hide the dashes of the curve.
+        fill: p.o.stable ? COLOURS[p.o.gait] || "#888" : "#fff", stroke: COLOURS[p.o.gait] || "#888",
+        class: p.o.stable ? "stable" : "unstable",
+        "data-orbit-id": p.o.id, "data-gait": p.o.gait,
         tabindex: "-1", role: "button",
         "aria-label": `${p.o.gait} orbit at apex speed ${speedOf(p.o.speed).toFixed(3)}`,
       }, mg);
@@ -414,7 +418,7 @@ function renderLegend() {
   }
   const styles = document.createElement("span");
   styles.className = "item";
-  styles.innerHTML = `<svg width="60" height="10" aria-hidden="true"><line x1="0" y1="5" x2="25" y2="5" class="stable" stroke="#444"/><line x1="33" y1="5" x2="60" y2="5" class="unstable" stroke="#444"/></svg> stable / unstable`;
+  styles.innerHTML = `<svg width="84" height="12" aria-hidden="true"><line x1="0" y1="6" x2="30" y2="6" class="stable" stroke="#444"/><circle cx="15" cy="6" r="3.2" fill="#444"/><line x1="46" y1="6" x2="84" y2="6" class="unstable" stroke="#444"/><circle cx="65" cy="6" r="3.2" fill="#fff" stroke="#444" stroke-width="1.2"/></svg> stable / unstable`;
   legend.append(styles);
 }
 

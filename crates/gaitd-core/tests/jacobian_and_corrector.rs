@@ -119,3 +119,21 @@ fn corrector_brings_perturbed_orbits_back_to_their_branch() {
         }
     }
 }
+
+#[test]
+fn moving_an_orbit_to_a_speed_closer_than_the_least_step_lands_on_it() {
+    // It failed with "did not converge in 0 iterations" (a NaN residual)
+    // when the target was within the walk's least step (1e-6) of the start.
+    let Some(dir) = common::reference_dir() else { return };
+    let model = Model::default();
+    let corrector = Corrector::default();
+    let start = common::load(&dir, "BG").orbits[10];
+    let start = corrector.correct(&model, &start, &Constraint::Speed(start.speed())).unwrap().orbit;
+    for offset in [0.0, 1e-9, -3e-8, 5e-7] {
+        let target = start.speed() + offset;
+        let moved = corrector.correct_to_speed(&model, &start, target).unwrap();
+        assert!((moved.orbit.speed() - target).abs() <= 1e-12, "{offset}");
+        assert!(moved.max_abs_residual <= 1e-9, "{offset}: {}", moved.max_abs_residual);
+        assert!((moved.orbit.0 - start.0).norm() < 1e-4, "{offset}");
+    }
+}

@@ -441,8 +441,10 @@ impl Corrector {
         let mut previous: Option<OrbitVector> = None;
         // A speed step: grows by 1.5 (no cap) after a correction within 4
         // Newton iterations, halves on a failure; below 1e-6 the walk gives up.
+        // It starts at no less than that minimum: a target closer than it is
+        // reached in one step (each step is cut to the distance left).
         let mut control = StepControl {
-            step: (target - start.speed()).abs().min(0.25),
+            step: (target - start.speed()).abs().clamp(1e-6, 0.25),
             min: 1e-6,
             max: f64::INFINITY,
             grow: 1.5,
@@ -463,9 +465,8 @@ impl Corrector {
                     None => self.conclude(model, current, None, total_iterations),
                 };
             }
-            // Only a first step can be below the minimum here (the distance
-            // to a target within 1e-6); a failure that halves below it has
-            // returned already.
+            // A failure that halves the step below the minimum has returned
+            // already; this guards the control's invariant.
             if control.check().is_err() {
                 return Err(CorrectError::NotConverged {
                     iterations: total_iterations,
