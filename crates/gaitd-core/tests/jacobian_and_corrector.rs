@@ -128,7 +128,10 @@ fn moving_an_orbit_to_a_speed_closer_than_the_least_step_lands_on_it() {
     let model = Model::default();
     let corrector = Corrector::default();
     let start = common::load(&dir, "BG").orbits[10];
-    let start = corrector.correct(&model, &start, &Constraint::Speed(start.speed())).unwrap().orbit;
+    let start = corrector
+        .correct(&model, &start, &Constraint::Speed(start.speed()))
+        .unwrap()
+        .orbit;
     for offset in [0.0, 1e-9, -3e-8, 5e-7] {
         let target = start.speed() + offset;
         let moved = corrector.correct_to_speed(&model, &start, target).unwrap();
