@@ -87,9 +87,12 @@ impl Jobs {
         model_lock: &tokio::sync::Mutex<()>,
     ) -> Result<Result<Arc<Atlas>, Outcome>, StoreError> {
         job.set_current("waiting for the model's atlas");
+        // Biased: a job cancelled and then caught by a shutdown stays
+        // cancelled (an unbiased select could requeue it as interrupted).
         let _guard = tokio::select! {
-            g = model_lock.lock() => g,
+            biased;
             _ = job.cancel.cancelled() => return Ok(Err(Outcome::Cancelled)),
+            g = model_lock.lock() => g,
             _ = job.shutdown.cancelled() => return Ok(Err(Outcome::Interrupted)),
             _ = job.deadline.cancelled() => return Ok(Err(self.timed_out())),
         };

@@ -62,6 +62,12 @@ impl Jobs {
     }
 
     pub(super) async fn finish(&self, job: &Arc<JobState>, outcome: Outcome) {
+        // A cancel wins over a shutdown that came after it, on every path:
+        // the job is not requeued to run again at the next start.
+        let outcome = match outcome {
+            Outcome::Interrupted if job.cancel.is_cancelled() => Outcome::Cancelled,
+            other => other,
+        };
         let mut progress = lock(&job.progress).clone();
         let (status, result, error, label) = match outcome {
             Outcome::Succeeded(id) => {
