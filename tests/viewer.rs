@@ -262,16 +262,8 @@ async fn steps(page: &Page) {
     page.scroll_into_view("the first BG orbit's circle", keyed).await;
     page.cmd("press Enter on the first BG orbit", keyed.send_keys(&Key::Enter))
         .await;
-    page.wait_for(
-        &format!("#animation data-orbit == {keyed_orbit} after Enter on the orbit's circle"),
-        STEP,
-        &format!(
-            "const c = document.querySelector('canvas#animation');
-             return c && c.getAttribute('data-orbit') === {} ? true : null;",
-            json!(keyed_orbit)
-        ),
-    )
-    .await;
+    page.wait_for_shown_orbit(&keyed_orbit, "after Enter on the orbit's circle")
+        .await;
     let circle = &circles[circles.len() / 2];
     let orbit = page
         .cmd("read the orbit's data-orbit-id", circle.attr("data-orbit-id"))
@@ -279,16 +271,7 @@ async fn steps(page: &Page) {
         .unwrap_or_default();
     eprintln!("viewer: selecting BG orbit {orbit} ({} BG dots)", circles.len());
     page.click("the BG orbit's circle", circle).await;
-    page.wait_for(
-        &format!("#animation data-orbit == {orbit} after clicking the orbit"),
-        STEP,
-        &format!(
-            "const c = document.querySelector('canvas#animation');
-             return c && c.getAttribute('data-orbit') === {} ? true : null;",
-            json!(orbit)
-        ),
-    )
-    .await;
+    page.wait_for_shown_orbit(&orbit, "after clicking the orbit").await;
     page.check_errors("selecting an orbit").await;
 
     // 4. The animation plays (the canvas changes), and stops when paused.
@@ -515,16 +498,7 @@ async fn steps(page: &Page) {
         .await
         .unwrap_or_default();
     page.click("the new model's BG orbit", circle).await;
-    page.wait_for(
-        &format!("#animation data-orbit == {orbit} on the new model"),
-        STEP,
-        &format!(
-            "const c = document.querySelector('canvas#animation');
-             return c && c.getAttribute('data-orbit') === {} ? true : null;",
-            json!(orbit)
-        ),
-    )
-    .await;
+    page.wait_for_shown_orbit(&orbit, "on the new model").await;
 
     // 8. Pictures, and no console error at all.
     page.element_screenshot("svg#diagram", "diagram.png").await;
@@ -819,6 +793,21 @@ impl Page {
     /// than null, false or an object with `pending`; fails at `timeout`
     /// with `what`, the last value and the page's state, or as soon as the
     /// page reports `data-state == failed`.
+    /// Waits until the animation shows `orbit` (`#animation[data-orbit]`),
+    /// `after` saying what should have selected it.
+    async fn wait_for_shown_orbit(&self, orbit: &str, after: &str) {
+        self.wait_for(
+            &format!("#animation data-orbit == {orbit} {after}"),
+            STEP,
+            &format!(
+                "const c = document.querySelector('canvas#animation');
+                 return c && c.getAttribute('data-orbit') === {} ? true : null;",
+                json!(orbit)
+            ),
+        )
+        .await;
+    }
+
     async fn wait_for(&self, what: &str, timeout: Duration, script: &str) -> Value {
         let script = format!(
             "if (document.body && document.body.dataset.state === 'failed')

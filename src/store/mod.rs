@@ -229,6 +229,36 @@ mod tests {
         }
     }
 
+    /// A pool on a new database at `path` made by the migrations whose
+    /// names sort before `cutoff` only (copied into `dir`): the schema an
+    /// older gaitd left, for testing the migrations after it.
+    async fn migrated_before(path: &Path, dir: &Path, cutoff: &str) -> SqlitePool {
+        std::fs::create_dir(dir).unwrap();
+        let migrations = Path::new(env!("CARGO_MANIFEST_DIR")).join("migrations");
+        for entry in std::fs::read_dir(&migrations).unwrap() {
+            let name = entry.unwrap().file_name();
+            if name.to_string_lossy().as_ref() < cutoff {
+                std::fs::copy(migrations.join(&name), dir.join(&name)).unwrap();
+            }
+        }
+        let options = SqliteConnectOptions::new()
+            .filename(path)
+            .create_if_missing(true)
+            .foreign_keys(true);
+        let pool = SqlitePoolOptions::new()
+            .max_connections(1)
+            .connect_with(options)
+            .await
+            .unwrap();
+        sqlx::migrate::Migrator::new(dir)
+            .await
+            .unwrap()
+            .run(&pool)
+            .await
+            .unwrap();
+        pool
+    }
+
     /// A database made by the first schema, with a finished and an
     /// unfinished gait job, keeps both through the migration that gives
     /// jobs a kind, and then takes locus jobs and loci.
@@ -236,30 +266,8 @@ mod tests {
     async fn the_loci_migration_keeps_every_job() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("old.db");
-        let first = dir.path().join("first");
-        std::fs::create_dir(&first).unwrap();
-        let init = "20261212000000_init.sql";
-        std::fs::copy(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("migrations").join(init),
-            first.join(init),
-        )
-        .unwrap();
         {
-            let options = SqliteConnectOptions::new()
-                .filename(&path)
-                .create_if_missing(true)
-                .foreign_keys(true);
-            let pool = SqlitePoolOptions::new()
-                .max_connections(1)
-                .connect_with(options)
-                .await
-                .unwrap();
-            sqlx::migrate::Migrator::new(first.as_path())
-                .await
-                .unwrap()
-                .run(&pool)
-                .await
-                .unwrap();
+            let pool = migrated_before(&path, &dir.path().join("first"), "20261214000000").await;
             let params = ModelParams::default();
             sqlx::query("INSERT INTO models (id, params) VALUES (?, ?)")
                 .bind(model_id(&params))
@@ -323,32 +331,9 @@ mod tests {
     async fn the_atlas_jobs_migration_keeps_every_job() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("old.db");
-        let before = dir.path().join("before");
-        std::fs::create_dir(&before).unwrap();
-        let migrations = Path::new(env!("CARGO_MANIFEST_DIR")).join("migrations");
-        for entry in std::fs::read_dir(&migrations).unwrap() {
-            let name = entry.unwrap().file_name();
-            if name.to_string_lossy().as_ref() < "20261219000000" {
-                std::fs::copy(migrations.join(&name), before.join(&name)).unwrap();
-            }
-        }
         let model = model_id(&ModelParams::default());
         {
-            let options = SqliteConnectOptions::new()
-                .filename(&path)
-                .create_if_missing(true)
-                .foreign_keys(true);
-            let pool = SqlitePoolOptions::new()
-                .max_connections(1)
-                .connect_with(options)
-                .await
-                .unwrap();
-            sqlx::migrate::Migrator::new(before.as_path())
-                .await
-                .unwrap()
-                .run(&pool)
-                .await
-                .unwrap();
+            let pool = migrated_before(&path, &dir.path().join("before"), "20261219000000").await;
             sqlx::query("INSERT INTO models (id, params) VALUES (?, ?)")
                 .bind(&model)
                 .bind(canonical_params(&ModelParams::default()))
