@@ -315,10 +315,16 @@ fn atlas_of_an_off_centre_model_reports_its_homotopy_and_folds() {
             "{pf}"
         );
     }
-    let orbits: Vec<(&str, f64)> = branches
+    let orbits: Vec<(&str, f64, f64)> = branches
         .iter()
         .flat_map(|b| b["orbits"].as_array().unwrap())
-        .map(|o| (o["gait"].as_str().unwrap(), o["speed"].as_f64().unwrap()))
+        .map(|o| {
+            (
+                o["gait"].as_str().unwrap(),
+                o["speed"].as_f64().unwrap(),
+                o["dphi"].as_f64().unwrap(),
+            )
+        })
         .collect();
     for (gait, intervals) in gaits {
         let intervals: Vec<(f64, f64)> = intervals
@@ -328,7 +334,18 @@ fn atlas_of_an_off_centre_model_reports_its_homotopy_and_folds() {
             .map(|i| (i[0].as_f64().unwrap(), i[1].as_f64().unwrap()))
             .collect();
         assert!(intervals.windows(2).all(|w| w[0].1 < w[1].0), "{gait}: {intervals:?}");
-        let speeds: Vec<f64> = orbits.iter().filter(|(g, _)| g == gait).map(|&(_, v)| v).collect();
+        let speeds: Vec<f64> = orbits
+            .iter()
+            .filter(|(g, _, _)| g == gait)
+            .map(|&(_, v, _)| v)
+            .collect();
+        // A located gait switch (pitch rate zero, classified gathered)
+        // ends the intervals of both gaits it separates.
+        let switches: Vec<f64> = orbits
+            .iter()
+            .filter(|&&(_, _, dphi)| dphi.abs() <= 1e-10)
+            .map(|&(_, v, _)| v)
+            .collect();
         // The intervals are clipped to the forward window (speed >= 0).
         for &v in speeds.iter().filter(|&&v| v > 0.0) {
             assert!(
@@ -338,10 +355,8 @@ fn atlas_of_an_off_centre_model_reports_its_homotopy_and_folds() {
         }
         for &(a, b) in &intervals {
             assert!(a >= 0.0 && a < b, "{gait}: [{a}, {b}]");
-            assert!(
-                (a == 0.0 || speeds.contains(&a)) && speeds.contains(&b),
-                "{gait}: [{a}, {b}]"
-            );
+            let on_end = |v: f64| speeds.contains(&v) || switches.contains(&v);
+            assert!((a == 0.0 || on_end(a)) && on_end(b), "{gait}: [{a}, {b}]");
         }
     }
 }

@@ -1,9 +1,8 @@
 //! Pseudo-arclength continuation of a branch of orbits (Keller 1977;
 //! Allgower & Georg, *Numerical Continuation Methods*, ch. 2).
 //!
-//! The step length can adapt to the branch ([`Settings::adaptation`],
-//! [`crate::step::Adaptation`], [`ADAPTATION`]; off by default for now):
-//! after each accepted step the next is
+//! The step length adapts to the branch ([`Settings::adaptation`],
+//! [`crate::step::Adaptation`]): after each accepted step the next is
 //! `h * clamp(min(alpha*/alpha, sqrt(delta*/delta), sqrt(theta*/theta)),
 //! 1/4, 2)` from the turn `alpha` of the tangent over the step, the first
 //! Newton correction `delta` and Newton's contraction `theta`, so a branch
@@ -101,17 +100,12 @@ impl Default for Settings {
         Settings {
             initial_step: 0.05,
             min_step: 1e-4,
-            max_step: 0.35,
+            max_step: 1.0,
             min_speed: 0.0,
             max_speed: 10.0,
             max_points: 1500,
             min_tangent_cosine: 0.95,
-            // Off by default for now: with [`ADAPTATION`] (and a max step
-            // of 1.0) the atlases of lb = 0.4 / 0.6 have 40 % fewer orbits
-            // and the same bifurcation points, but two branches end
-            // where the corrections jump instead of at a located boundary
-            // point (tests/admissible.rs); see BENCHMARKS.md.
-            adaptation: None,
+            adaptation: Some(ADAPTATION),
         }
     }
 }
@@ -253,6 +247,10 @@ pub fn continue_branch(
         shrink: 0.5,
     };
     let mut max_distance: Vec<f64> = smaller.iter().map(|&s| distance_to(s, start.as_array())).collect();
+    // A point past which the corrections jump off the branch instead of
+    // leaving the admissible set continuously ([`Exit::Jump`]): a step
+    // across it is not searched for an exit again.
+    let mut obstacle: Option<OrbitVector> = None;
     // Distance of the last point from the nearest smaller subspace.
     let mut last_distance = max_distance.iter().copied().fold(f64::INFINITY, f64::min);
     let stop = loop {
@@ -282,6 +280,14 @@ pub fn continue_branch(
                 }),
             )),
             _ => None,
+        };
+        let crosses_obstacle = |ds: f64| {
+            obstacle.is_some_and(|o| {
+                let along: f64 = (0..ORBIT_DIM)
+                    .map(|i| last.tangent[i] * (o.0[i] - last.orbit.0[i]))
+                    .sum();
+                along > 0.0 && along <= ds * (1.0 + 1e-9)
+            })
         };
         match outcome {
             Ok(_) if !smallest && factor.is_some_and(|(a, f)| a.rejects(f)) => {
@@ -372,6 +378,22 @@ pub fn continue_branch(
                             }
                         }
                         last_distance = nearest;
+                        // Heading out of the speed window: no step past
+                        // a quarter beyond its edge (the speed is the
+                        // first number of the layout, so a step of s
+                        // changes it by at most s), so the branch ends
+                        // next to the edge, as with short steps.
+                        let last = points.last().expect("pushed");
+                        let rate = last.tangent[crate::orbit::layout::DX] * control.step.signum();
+                        let left = if rate > 0.0 {
+                            settings.max_speed + 0.25 - speed
+                        } else {
+                            speed - (settings.min_speed - 0.25)
+                        };
+                        let cap = left.max(0.05);
+                        if control.step.abs() > cap {
+                            control.step = cap * control.step.signum();
+                        }
                     }
                     None => control.accept(iterations <= 3),
                 }
@@ -384,16 +406,26 @@ pub fn continue_branch(
             Err(CorrectError::Inadmissible { check, orbit }) => {
                 // The step converged outside the admissible set: the branch
                 // leaves it within this step, unless the corrector jumped.
-                let exit = locate_exit(model, subspace, &corrector, last, ds, (*orbit, check));
+                let exit = if crosses_obstacle(ds) {
+                    Exit::NotFound
+                } else {
+                    locate_exit(model, subspace, &corrector, last, ds, (*orbit, check))
+                };
                 match exit {
                     Exit::Located(p, check) => {
                         points.push(*p);
                         break StopReason::Inadmissible(check);
                     }
                     Exit::AtLast(check) => break StopReason::Inadmissible(check),
+                    Exit::Jump(at) => {
+                        obstacle = Some(at);
+                        if control.reject().is_err() {
+                            break jumps_past_the_last(&check);
+                        }
+                    }
                     Exit::NotFound => {
                         if control.reject().is_err() {
-                            break StopReason::Inadmissible(check);
+                            break jumps_past_the_last(&check);
                         }
                     }
                 }
@@ -402,10 +434,14 @@ pub fn continue_branch(
                 // Newton was stopped from moving a stance across t = 0: the
                 // branch may leave the admissible set within this step.
                 // Let the iterates cross to see where it goes.
-                let crossed = relaxed_step(model, &corrector, last, ds).and_then(|c| {
-                    let check = c.admissibility.violation()?;
-                    Some((c.orbit, check))
-                });
+                let crossed = if crosses_obstacle(ds) {
+                    None
+                } else {
+                    relaxed_step(model, &corrector, last, ds).and_then(|c| {
+                        let check = c.admissibility.violation()?;
+                        Some((c.orbit, check))
+                    })
+                };
                 let exit = crossed.map(|failed| locate_exit(model, subspace, &corrector, last, ds, failed));
                 match exit {
                     Some(Exit::Located(p, check)) => {
@@ -413,6 +449,12 @@ pub fn continue_branch(
                         break StopReason::Inadmissible(check);
                     }
                     Some(Exit::AtLast(check)) => break StopReason::Inadmissible(check),
+                    Some(Exit::Jump(at)) => {
+                        obstacle = Some(at);
+                        if control.reject().is_err() {
+                            break StopReason::EventOrderChanged(message.to_string());
+                        }
+                    }
                     _ => {
                         if control.reject().is_err() {
                             break StopReason::EventOrderChanged(message.to_string());
@@ -431,7 +473,98 @@ pub fn continue_branch(
             }
         }
     };
+    if !matches!(stop, StopReason::Cancelled) {
+        insert_gait_switches(model, subspace, &corrector, &mut points);
+    }
     Trace { subspace, points, stop }
+}
+
+/// How close to zero the pitch rate of a located gait switch is.
+pub const GAIT_SWITCH_PITCH_RATE: f64 = 1e-10;
+
+/// Locates each place where the branch changes gait between two of its
+/// points (the apex pitch rate changes sign: gathered to extended, MODEL.md
+/// §3) and inserts the orbit there, with `|dphi| <= ` [`GAIT_SWITCH_PITCH_RATE`],
+/// so that a gait's speed interval ends at the switch, not at the last
+/// sample before it, however long the steps were. The switch is found by
+/// regula falsi (Illinois) on the pseudo-arclength from the earlier point,
+/// each trial a correction; a pair whose switch is not located keeps no
+/// point between.
+fn insert_gait_switches(model: &Model, subspace: Subspace, corrector: &Corrector, points: &mut Vec<Point>) {
+    if subspace == Subspace::Pronking || points.len() < 2 {
+        return;
+    }
+    let gathered = |p: &Point| p.orbit.pitch_rate() >= 0.0;
+    let mut out: Vec<Point> = Vec::with_capacity(points.len() + 4);
+    for p in points.drain(..) {
+        if let Some(last) = out.last() {
+            if gathered(last) != gathered(&p)
+                && last.orbit.pitch_rate().abs() > GAIT_SWITCH_PITCH_RATE
+                && p.orbit.pitch_rate().abs() > GAIT_SWITCH_PITCH_RATE
+            {
+                if let Some(q) = locate_gait_switch(model, subspace, corrector, last, &p) {
+                    out.push(q);
+                }
+            }
+        }
+        out.push(p);
+    }
+    *points = out;
+}
+
+fn locate_gait_switch(model: &Model, subspace: Subspace, corrector: &Corrector, a: &Point, b: &Point) -> Option<Point> {
+    let end: f64 = (0..ORBIT_DIM)
+        .map(|i| a.tangent[i] * (b.orbit.0[i] - a.orbit.0[i]))
+        .sum();
+    if !(end.abs() > 0.0) {
+        return None;
+    }
+    let at = |s: f64| -> Option<OrbitVector> {
+        let w = s / end;
+        let mut guess = a.orbit;
+        for i in 0..ORBIT_DIM {
+            guess.0[i] += w * (b.orbit.0[i] - a.orbit.0[i]);
+        }
+        let constraint = Constraint::Arclength {
+            tangent: a.tangent.clone(),
+            origin: *a.orbit.as_array(),
+            step: s,
+        };
+        corrector.correct(model, &guess, &constraint).ok().map(|c| c.orbit)
+    };
+    let (mut lo, mut hi) = ((0.0, a.orbit.pitch_rate()), (end, b.orbit.pitch_rate()));
+    let mut side = 0;
+    for _ in 0..40 {
+        let s = (lo.0 * hi.1 - hi.0 * lo.1) / (hi.1 - lo.1);
+        let s = if s.is_finite() && (s - lo.0) * (s - hi.0) < 0.0 {
+            s
+        } else {
+            0.5 * (lo.0 + hi.0)
+        };
+        let orbit = at(s)?;
+        let f = orbit.pitch_rate();
+        if f.abs() <= GAIT_SWITCH_PITCH_RATE {
+            return point(model, subspace, orbit, &a.tangent).ok();
+        }
+        // Illinois: halve the value kept twice on one side.
+        if (f >= 0.0) == (lo.1 >= 0.0) {
+            lo = (s, f);
+            if side == -1 {
+                hi.1 *= 0.5;
+            }
+            side = -1;
+        } else {
+            hi = (s, f);
+            if side == 1 {
+                lo.1 *= 0.5;
+            }
+            side = 1;
+        }
+        if (hi.0 - lo.0).abs() <= 1e-14 * end.abs() {
+            return None;
+        }
+    }
+    None
 }
 
 /// The corrector that reports admissibility instead of refusing and lets
@@ -452,6 +585,18 @@ fn relaxed_step(model: &Model, corrector: &Corrector, last: &Point, s: f64) -> O
     relaxed(corrector).correct(model, &guess, &constraint).ok()
 }
 
+/// The end of a branch whose every correction past its last orbit, down to
+/// the minimum step, converged outside the admissible set (`check`) with
+/// no boundary between: the last orbit is a gait, but not a located
+/// boundary point, so the branch does not claim
+/// [`StopReason::Inadmissible`].
+fn jumps_past_the_last(check: &Check) -> StopReason {
+    StopReason::StepBelowMinimum(format!(
+        "every correction past the last orbit converged outside the admissible set ({check}), \
+         with no boundary located in between"
+    ))
+}
+
 /// Where a branch leaves the admissible set within one step.
 enum Exit {
     /// The boundary point (admissible, its margin of the failing condition
@@ -462,6 +607,11 @@ enum Exit {
     /// No boundary within the step: the inadmissible orbit was a jump of
     /// the corrector, not the continuation of the branch.
     NotFound,
+    /// The search closed in on the arclength past which the corrections
+    /// jump off the branch (the orbit there, admissible, is given) instead
+    /// of crossing the boundary continuously: no exit either, and a later
+    /// step across that orbit finds the same.
+    Jump(OrbitVector),
 }
 
 /// Most corrections spent locating a boundary point.
@@ -511,7 +661,8 @@ fn locate_exit(
     let mut bisect = false;
     for _ in 0..MAX_EXIT_ITERATIONS {
         let width = hi - lo.0;
-        if lo.1 <= target || width <= 1e-13 * ds {
+        // Closed in, on the margin's zero or on a jump of the corrections.
+        if lo.1 <= target || width <= 1e-9 * ds {
             break;
         }
         let secant = previous.and_then(|(s0, g0)| {
@@ -557,7 +708,11 @@ fn locate_exit(
     // boundary orbit (|du| is about the arclength along the branch).
     let continuous = beyond.is_some_and(|(s, h)| (h.0 - best.orbit.0).norm() <= 4.0 * (s - lo.0) + 1e-6);
     if !continuous {
-        return Exit::NotFound;
+        return if lo.1 > target {
+            Exit::Jump(best.orbit)
+        } else {
+            Exit::NotFound
+        };
     }
     match point(model, subspace, best.orbit, &last.tangent) {
         Ok(p) => Exit::Located(Box::new(p), past),

@@ -37,6 +37,23 @@ pub enum Gait {
 }
 
 impl Gait {
+    /// The gait across a change of sign of the apex pitch rate (gathered
+    /// and extended, MODEL.md §3): BG and BE, HG and HE, FG and FE, GG and
+    /// GE; `None` for pronking.
+    pub fn across_pitch(self) -> Option<Gait> {
+        Some(match self {
+            Gait::PF => return None,
+            Gait::BG => Gait::BE,
+            Gait::BE => Gait::BG,
+            Gait::HG => Gait::HE,
+            Gait::HE => Gait::HG,
+            Gait::FG => Gait::FE,
+            Gait::FE => Gait::FG,
+            Gait::GG => Gait::GE,
+            Gait::GE => Gait::GG,
+        })
+    }
+
     /// The nine gaits in the order of the paper's table (MODEL.md §3), the order
     /// [`Atlas::gait_intervals`](crate::Atlas::gait_intervals) lists them in.
     pub const ALL: [Gait; 9] = [

@@ -4,7 +4,7 @@
 
 use gaitd_core::atlas::{compute, Atlas, AtlasOptions, Branch, BranchOrbit, CarryOutcome};
 use gaitd_core::bifurcation::{first_daughter_orbit, Breaking, DAUGHTER_STEPS};
-use gaitd_core::continuation::StopReason;
+use gaitd_core::continuation::{StopReason, GAIT_SWITCH_PITCH_RATE};
 use gaitd_core::gait::{time_reversed, Gait, Permutation, Subspace};
 use gaitd_core::homotopy::carry;
 use gaitd_core::model::{Leg, Model, ModelParams};
@@ -181,13 +181,28 @@ fn com_towards_the_front_legs_bounds_extended_above_2_5() {
         bg_max <= 2.5 + 0.2,
         "BG exists up to {bg_max} next to the carried orbits"
     );
-    // ... and covers every speed from there to 5: consecutive BE orbits
-    // of the segments leave no gap wider than 0.3 in speed.
+    // ... and covers every speed from there to 5: the speeds between two
+    // consecutive orbits of a segment that are both BE (or the located
+    // switch into BE, pitch rate zero) are BE, and they cover [2.7, 5].
+    let is_be = |o: &BranchOrbit| {
+        o.gait == Gait::BE || (o.gait == Gait::BG && o.orbit.pitch_rate().abs() <= GAIT_SWITCH_PITCH_RATE)
+    };
+    let mut covered: Vec<(f64, f64)> = segments
+        .iter()
+        .flat_map(|s| s.windows(2))
+        .filter(|w| is_be(&w[0]) && is_be(&w[1]))
+        .map(|w| (w[0].speed.min(w[1].speed), w[0].speed.max(w[1].speed)))
+        .collect();
+    covered.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut reach = 2.7;
+    for &(a, b) in &covered {
+        if a <= reach + 1e-9 {
+            reach = reach.max(b);
+        }
+    }
+    assert!(reach >= 5.0, "BE covers {covered:?} only up to {reach} from 2.7");
     let mut be: Vec<f64> = near.iter().filter(|o| o.gait == Gait::BE).map(|o| o.speed).collect();
     be.sort_by(f64::total_cmp);
-    for w in be.windows(2).filter(|w| w[1] >= 2.7 && w[0] <= 5.0) {
-        assert!(w[1] - w[0] <= 0.3, "BE is missing between speeds {} and {}", w[0], w[1]);
-    }
     assert!(
         be.first().is_some_and(|&v| v <= 2.7) && be_max >= 5.0,
         "BE spans {be:?}"
@@ -198,13 +213,14 @@ fn com_towards_the_front_legs_bounds_extended_above_2_5() {
     eprintln!(
         "lb = 0.6: next to the carried orbits BG up to {bg_max:.3}, BE up to {be_max:.3}; segments end at {ends:.3?}"
     );
-    // The whole atlas: BG only below 2.3 (the "BG at 4.41-6.16" of the
+    // The whole atlas: BG only up to 2.32 (where the branch's pitch rate
+    // changes sign, located; the "BG at 4.41-6.16" of the
     // code before admissibility checks was BE recorded from inside the hind
     // stance); BE up to a fold at 6.2, not the paper's "about 5": the
     // orbit at the fold is admissible and refereed independently.
     let orbits = all_orbits(&atlas);
     let bg_all = max_speed(orbits.iter().copied(), Gait::BG);
-    assert!(bg_all < 2.3, "BG exists up to {bg_all}");
+    assert!(bg_all < 2.33, "BG exists up to {bg_all}");
     let top = orbits
         .iter()
         .filter(|o| o.gait == Gait::BE)

@@ -10,7 +10,7 @@ use gaitd_core::atlas::{compute, Atlas, AtlasOptions, SolveError};
 use gaitd_core::gait::{symmetries, Gait};
 use gaitd_core::model::Model;
 use gaitd_core::observe::Silent;
-use gaitd_core::orbit::layout::PERIODIC_DIM;
+use gaitd_core::orbit::layout::{OrbitVector, PERIODIC_DIM};
 use gaitd_core::orbit::stride::{max_abs, residual};
 use gaitd_core::orbit::{Constraint, Corrector};
 
@@ -142,8 +142,37 @@ fn published_branches_are_orbits_of_the_computed_ones() {
                         .filter(|o| (o.speed - speed).abs() < 0.02)
                         .map(|o| o.orbit),
                 );
-                for guess in guesses {
-                    let Ok(out) = corrector.correct(&model, &guess, &Constraint::Speed(speed)) else {
+                // At a fold in speed the speed constraint is singular, and
+                // long chords around it interpolate badly: there, the point
+                // of each chord nearest the published orbit, corrected in
+                // the hyperplane through the published orbit normal to the
+                // chord (it lands on the published orbit if and only if the
+                // computed branch passes through it).
+                let mut constrained: Vec<_> = guesses.into_iter().map(|g| (g, Constraint::Speed(speed))).collect();
+                for pair in branch.orbits.windows(2) {
+                    let (a, b) = (&pair[0].orbit.0, &pair[1].orbit.0);
+                    let chord = b - a;
+                    let length = chord.norm();
+                    if !(length > 0.0) {
+                        continue;
+                    }
+                    let t = (published.0 - a).dot(&chord) / (length * length);
+                    let foot = a + chord * t.clamp(0.0, 1.0);
+                    if !(0.0..=1.0).contains(&t) || (published.0 - foot).norm() > 0.02 {
+                        continue;
+                    }
+                    let tangent = nalgebra::DVector::from_iterator(22, chord.iter().map(|c| c / length));
+                    constrained.push((
+                        OrbitVector(foot),
+                        Constraint::Arclength {
+                            tangent,
+                            origin: *published.as_array(),
+                            step: 0.0,
+                        },
+                    ));
+                }
+                for (guess, constraint) in constrained {
+                    let Ok(out) = corrector.correct(&model, &guess, &constraint) else {
                         continue;
                     };
                     let dist = (0..PERIODIC_DIM)

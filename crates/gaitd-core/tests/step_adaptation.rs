@@ -7,13 +7,6 @@
 //! On the reference model and on the two off-centre models of the paper's
 //! Fig. 4 (lb = 0.4 and 0.6). Every orbit of each atlas is periodic to
 //! 1e-9.
-//!
-//! Ignored while the adaptation is off by default
-//! ([`gaitd_core::continuation::Settings::adaptation`]): it is the check
-//! to run when it is switched on (with the location of the atlas's points
-//! at 1e-8 in speed); it passed so (BENCHMARKS.md, issue #12). With the
-//! default steps and the atlas's 1e-5 location it fails on point A,
-//! located 1e-4 off in speed.
 
 use gaitd_core::atlas::{compute, Atlas, AtlasOptions};
 use gaitd_core::bifurcation::scan;
@@ -151,13 +144,11 @@ fn check(params: ModelParams, label: &str) {
 }
 
 #[test]
-#[ignore = "run with the adaptive step switched on (Settings::adaptation)"]
 fn reference_model_same_bifurcation_points_as_small_steps() {
     check(ModelParams::default(), "reference");
 }
 
 #[test]
-#[ignore = "run with the adaptive step switched on (Settings::adaptation)"]
 fn com_at_0_4_same_bifurcation_points_as_small_steps() {
     check(
         ModelParams {
@@ -169,7 +160,6 @@ fn com_at_0_4_same_bifurcation_points_as_small_steps() {
 }
 
 #[test]
-#[ignore = "run with the adaptive step switched on (Settings::adaptation)"]
 fn com_at_0_6_same_bifurcation_points_as_small_steps() {
     check(
         ModelParams {

@@ -31,7 +31,7 @@ pub(super) fn run_task(
             .into_iter()
             .filter(|b| options.follows(b.into))
             .collect();
-        for located in bifurcation::scan_among(model, task.subspace, &trace.points, &breakings, joined, 1e-5, &|| {
+        for located in bifurcation::scan_among(model, task.subspace, &trace.points, &breakings, joined, 1e-8, &|| {
             observer.cancelled()
         }) {
             let speed = located.orbit.speed();

@@ -3,14 +3,32 @@
 
 use super::*;
 
-/// Whether `orbit` lies on the polyline through `curve` (within 1e-2).
+/// Whether `orbit` lies on the curve sampled by `curve`: within 1e-2 of
+/// a chord of the polyline, or within what the curve can bow away from
+/// that chord. An arc of chord `c` whose tangent turns by `alpha` bows
+/// `c tan(alpha / 4) / 2 ~ c alpha / 8` from its chord; the turn of each
+/// chord is estimated by the larger angle to its neighbours, and twice
+/// the bow is allowed (the adaptive steps of [`crate::continuation`] make
+/// chords long where the branch is straight, not where it bends).
 pub(super) fn lies_on(orbit: &OrbitVector, curve: &[OrbitVector]) -> bool {
     let o = &orbit.0;
-    curve.windows(2).any(|w| {
-        let (a, b) = (&w[0].0, &w[1].0);
-        let ab = b - a;
-        let t = ((o - a).dot(&ab) / ab.norm_squared().max(1e-300)).clamp(0.0, 1.0);
-        (o - a - ab * t).norm() < 1e-2
+    let chords: Vec<_> = curve.windows(2).map(|w| w[1].0 - w[0].0).collect();
+    let angle = |i: usize, j: usize| -> f64 {
+        let (u, v) = (&chords[i], &chords[j]);
+        let cos = u.dot(v) / (u.norm() * v.norm()).max(1e-300);
+        cos.clamp(-1.0, 1.0).acos()
+    };
+    (0..chords.len()).any(|k| {
+        let a = &curve[k].0;
+        let ab = &chords[k];
+        let t = ((o - a).dot(ab) / ab.norm_squared().max(1e-300)).clamp(0.0, 1.0);
+        let turn = match (k.checked_sub(1), (k + 1 < chords.len()).then_some(k + 1)) {
+            (Some(p), Some(n)) => angle(p, k).max(angle(k, n)),
+            (Some(p), None) => angle(p, k),
+            (None, Some(n)) => angle(k, n),
+            (None, None) => 0.0,
+        };
+        (o - a - ab * t).norm() < 1e-2 + ab.norm() * turn / 4.0
     })
 }
 

@@ -659,6 +659,12 @@ mod tests {
         let mut u = [0.0; ORBIT_DIM];
         u[0] = speed;
         u[ORBIT_DIM - 1] = 1.0;
+        // A pitch rate of the gait's sign (not a gait switch).
+        u[crate::orbit::layout::DPHI] = match gait {
+            Gait::PF => 0.0,
+            Gait::BE | Gait::HE | Gait::FE | Gait::GE => -0.1,
+            _ => 0.1,
+        };
         let mut o = BranchOrbit::new(OrbitVector::from(u), speed, Vec::new(), false, 0.0);
         o.gait = gait;
         o
@@ -723,6 +729,21 @@ mod tests {
         for gait in Gait::ALL {
             assert!(atlas.intervals(gait).iter().all(|&(a, b)| 0.0 <= a && a < b), "{gait}");
         }
+        // A located gait switch (pitch rate zero) ends the runs of both
+        // gaits it separates.
+        let mut switch = orbit_at(2.5, Gait::BG);
+        switch.orbit.0[crate::orbit::layout::DPHI] = 1e-12;
+        let atlas = Atlas {
+            branches: vec![branch(vec![
+                orbit_at(1.0, Gait::BE),
+                orbit_at(2.0, Gait::BE),
+                switch,
+                orbit_at(3.0, Gait::BG),
+            ])],
+            ..atlas
+        };
+        assert_eq!(atlas.intervals(Gait::BE), vec![(1.0, 2.5)]);
+        assert_eq!(atlas.intervals(Gait::BG), vec![(2.5, 3.0)]);
     }
 
     #[test]
@@ -738,19 +759,41 @@ mod tests {
     }
 
     #[test]
-    fn lies_on_is_within_a_hundredth_of_the_polyline() {
+    fn lies_on_is_within_a_hundredth_of_a_straight_polyline() {
         let at = |x: f64, y: f64| {
             let mut u = [0.0; ORBIT_DIM];
             u[0] = x;
             u[1] = y;
             OrbitVector::from(u)
         };
-        let curve = [at(0.0, 0.0), at(1.0, 0.0), at(1.0, 1.0)];
+        let curve = [at(0.0, 0.0), at(1.0, 0.0), at(2.0, 0.0)];
         assert!(lies_on(&at(0.5, 0.005), &curve));
-        assert!(lies_on(&at(1.005, 0.5), &curve));
+        assert!(lies_on(&at(1.5, -0.009), &curve));
         assert!(!lies_on(&at(0.5, 0.02), &curve));
         assert!(!lies_on(&at(-0.02, 0.0), &curve));
         assert!(!lies_on(&at(0.5, 0.0), &curve[..1]));
+    }
+
+    /// Long chords of a bending curve: the arc between two samples bows
+    /// away from their chord, by about chord * turn / 8.
+    #[test]
+    fn lies_on_allows_for_the_bow_of_an_arc_between_long_chords() {
+        let on_circle = |angle: f64| {
+            let mut u = [0.0; ORBIT_DIM];
+            u[0] = angle.cos();
+            u[1] = angle.sin();
+            OrbitVector::from(u)
+        };
+        // Samples 0.3 rad apart on the unit circle: chords of 0.3 that
+        // bow 0.011 from the circle between them.
+        let curve: Vec<_> = (0..6).map(|k| on_circle(0.3 * k as f64)).collect();
+        assert!(lies_on(&on_circle(0.45), &curve));
+        assert!(lies_on(&on_circle(1.25), &curve));
+        // Off the circle by 0.05 it is not on the curve.
+        let mut off = on_circle(0.45);
+        off.0[0] *= 1.05;
+        off.0[1] *= 1.05;
+        assert!(!lies_on(&off, &curve));
     }
 
     #[test]

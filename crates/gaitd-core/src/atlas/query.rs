@@ -56,7 +56,11 @@ impl Atlas {
             let mut run: Option<(f64, f64)> = None;
             let own = usize::from(branch.from_bifurcation.is_some());
             for o in &branch.orbits[own.min(branch.orbits.len())..] {
-                if o.gait == gait {
+                // A located gait switch (pitch rate zero) ends the runs of
+                // both gaits it separates.
+                let switch = o.orbit.pitch_rate().abs() <= crate::continuation::GAIT_SWITCH_PITCH_RATE
+                    && o.gait.across_pitch() == Some(gait);
+                if o.gait == gait || switch {
                     run = Some(match run {
                         None => (o.speed, o.speed),
                         Some((a, b)) => (a.min(o.speed), b.max(o.speed)),
@@ -77,11 +81,14 @@ impl Atlas {
                 _ => merged.push((a, b)),
             }
         }
-        // The forward window: no negative speeds, no zero-width entries.
+        // The forward window: no negative speeds, no entries of zero width
+        // (to the 1e-9 the runs are merged at: a run that only touches
+        // the window, such as one ending at a gait switch on the in-place
+        // hop, where time reversal makes the pitch rate zero).
         merged
             .into_iter()
             .map(|(a, b)| (a.max(0.0), b))
-            .filter(|&(a, b)| b > a)
+            .filter(|&(a, b)| b > a + 1e-9)
             .collect()
     }
 

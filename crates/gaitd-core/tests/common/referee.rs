@@ -21,20 +21,25 @@ use gaitd_core::orbit::admissible::assess;
 use gaitd_core::orbit::layout::{OrbitVector, PERIODIC_DIM};
 use gaitd_core::orbit::stride::{max_abs, simulate};
 
-/// RK4 steps per unit of time.
-const STEPS_PER_TIME: f64 = 4000.0;
+/// RK4 steps per unit of time: a first pass, and a pass four times finer
+/// (RK4's error 256 times smaller) for an orbit the first does not accept,
+/// so that a stiff model's truncation error is not taken for the orbit's.
+const STEPS_PER_TIME: [f64; 2] = [4000.0, 16000.0];
 
 fn rk4(
+    steps_per_time: f64,
     model: &Model,
     contact: Contact,
     y: &mut [f64; STATE_DIM],
     duration: f64,
     mut visit: impl FnMut(&[f64; STATE_DIM]),
 ) {
-    if duration <= 0.0 {
+    // A negative duration integrates backward (the approach to an event
+    // at the section t = 0).
+    if !(duration != 0.0) {
         return;
     }
-    let n = (duration * STEPS_PER_TIME).ceil().max(1.0) as usize;
+    let n = (duration.abs() * steps_per_time).ceil().max(1.0) as usize;
     let h = duration / n as f64;
     let f = model.phase(contact);
     let add = |a: &[f64; STATE_DIM], k: &[f64; STATE_DIM], s: f64| {
@@ -70,8 +75,15 @@ fn stance_length(model: &Model, leg: usize, y: &[f64; STATE_DIM]) -> f64 {
     hip(model, leg, y) / (y[state::alpha(leg)] + y[state::PHI]).cos()
 }
 
-/// Judges `orbit`; `Err` names the first failure.
+/// Judges `orbit`; `Err` names the first failure (of the finer pass).
 pub fn referee(model: &Model, orbit: &OrbitVector) -> Result<(), String> {
+    match judge(STEPS_PER_TIME[0], model, orbit) {
+        Ok(()) => Ok(()),
+        Err(_) => judge(STEPS_PER_TIME[1], model, orbit),
+    }
+}
+
+fn judge(steps_per_time: f64, model: &Model, orbit: &OrbitVector) -> Result<(), String> {
     let u = orbit.as_array();
     let period = orbit.period();
     let mut events: Vec<(f64, usize, bool)> = Vec::new();
@@ -90,14 +102,24 @@ pub fn referee(model: &Model, orbit: &OrbitVector) -> Result<(), String> {
     let l = model.params.leg_length;
     let mut t = 0.0;
     let mut failure: Option<String> = None;
-    let mut approach = ([0.0; STATE_DIM], [0.0; STATE_DIM], 1.0);
+    // The approach to an event at t = 0 (a stance that starts on the
+    // section, a boundary orbit): the motion just before the section, in
+    // flight, integrated backward from it.
+    let mut approach = {
+        let h = 1e-4 * period;
+        let mut early = y;
+        rk4(steps_per_time, model, contact, &mut early, -h, |_| {});
+        let mut earlier = early;
+        rk4(steps_per_time, model, contact, &mut earlier, -h, |_| {});
+        (earlier, early, h)
+    };
     for &(time, leg, touchdown) in events.iter().chain(std::iter::once(&(period, usize::MAX, false))) {
         // Stop two small steps short of the event for a second-order
         // one-sided difference quotient (error O(h^2)).
         let h = 1e-4 * period;
         let before_end = (time - t - 2.0 * h).max(0.0);
         let c = contact;
-        rk4(model, c, &mut y, before_end, |s| {
+        rk4(steps_per_time, model, c, &mut y, before_end, |s| {
             for k in 0..4 {
                 if hip(model, k, s) <= 0.0 && failure.is_none() {
                     failure = Some(format!("hip {k} below ground"));
@@ -113,9 +135,14 @@ pub fn referee(model: &Model, orbit: &OrbitVector) -> Result<(), String> {
         let gap = 0.5 * (time - t - before_end);
         if gap > 1e-9 * period {
             approach = (y, [0.0; STATE_DIM], gap);
-            rk4(model, c, &mut y, gap, |_| {});
+            rk4(steps_per_time, model, c, &mut y, gap, |_| {});
             approach.1 = y;
-            rk4(model, c, &mut y, gap, |_| {});
+            rk4(steps_per_time, model, c, &mut y, gap, |_| {});
+        } else {
+            // Events a hair apart (a nearly synchronised pair) keep the
+            // approach of the first, but the time between them is still
+            // integrated: skipping it leaves the stride 1e-7 off periodic.
+            rk4(steps_per_time, model, c, &mut y, 2.0 * gap, |_| {});
         }
         // Events at the same instant (a synchronised pair) share the
         // approach to it: the other leg's reset does not move this leg.
