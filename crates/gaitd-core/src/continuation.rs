@@ -323,11 +323,15 @@ pub fn continue_branch(
                         // parabola), so that needs to come close; another
                         // subspace it crosses transversally, where the distance
                         // falls linearly with arclength: within half a step
-                        // means the crossing is on this step.
+                        // means the crossing is on this step (0.6: a branch
+                        // that crosses at right angles, as a pitchfork's
+                        // daughter does at the other end of a loop, has its
+                        // two points next to a mid-step crossing at exactly
+                        // half a step from it).
                         let near = if Some(*s) == parent {
                             0.02
                         } else {
-                            0.02_f64.max(0.5 * ds)
+                            0.02_f64.max(0.6 * ds.abs())
                         };
                         (points.len() > 3 && d < 0.2 * *max && d < near).then_some(*s)
                     });
