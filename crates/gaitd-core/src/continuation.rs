@@ -478,7 +478,7 @@ pub fn continue_branch(
         }
     };
     if !matches!(stop, StopReason::Cancelled) {
-        insert_gait_switches(model, subspace, &corrector, &mut points);
+        insert_gait_switches(model, subspace, &corrector, &mut points, observer);
     }
     Trace { subspace, points, stop }
 }
@@ -494,7 +494,13 @@ pub const GAIT_SWITCH_PITCH_RATE: f64 = 1e-10;
 /// regula falsi (Illinois) on the pseudo-arclength from the earlier point,
 /// each trial a correction; a pair whose switch is not located keeps no
 /// point between.
-fn insert_gait_switches(model: &Model, subspace: Subspace, corrector: &Corrector, points: &mut Vec<Point>) {
+fn insert_gait_switches(
+    model: &Model,
+    subspace: Subspace,
+    corrector: &Corrector,
+    points: &mut Vec<Point>,
+    observer: &dyn Observer,
+) {
     if subspace == Subspace::Pronking || points.len() < 2 {
         return;
     }
@@ -505,6 +511,7 @@ fn insert_gait_switches(model: &Model, subspace: Subspace, corrector: &Corrector
             if gathered(last) != gathered(&p)
                 && last.orbit.pitch_rate().abs() > GAIT_SWITCH_PITCH_RATE
                 && p.orbit.pitch_rate().abs() > GAIT_SWITCH_PITCH_RATE
+                && !observer.cancelled()
             {
                 if let Some(q) = locate_gait_switch(model, subspace, corrector, last, &p) {
                     out.push(q);

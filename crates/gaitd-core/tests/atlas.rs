@@ -286,3 +286,44 @@ fn regression_schur_hang_on_a_one_ulp_perturbed_model() {
         .count();
     assert!(described > 300);
 }
+
+/// Where a branch changes gait (the apex pitch rate changes sign), the
+/// orbit of the switch is on it: no two consecutive orbits have pitch rates
+/// of opposite signs without a located switch (|dphi| <= 1e-10) between, so
+/// the gait intervals end at the switch whatever the step.
+#[test]
+fn every_gait_switch_on_a_branch_is_located() {
+    use gaitd_core::continuation::GAIT_SWITCH_PITCH_RATE;
+    let atlas = atlas();
+    let mut switches = 0;
+    for b in &atlas.branches {
+        let own = usize::from(b.from_bifurcation.is_some());
+        let orbits = &b.orbits[own.min(b.orbits.len())..];
+        for w in orbits.windows(2) {
+            let (p, q) = (w[0].orbit.pitch_rate(), w[1].orbit.pitch_rate());
+            if b.subspace == gaitd_core::gait::Subspace::Pronking {
+                continue;
+            }
+            assert!(
+                (p >= 0.0) == (q >= 0.0) || p.abs() <= GAIT_SWITCH_PITCH_RATE || q.abs() <= GAIT_SWITCH_PITCH_RATE,
+                "branch {}: pitch rate {p:e} then {q:e} at speeds {} and {} with no switch between",
+                b.id,
+                w[0].speed,
+                w[1].speed
+            );
+        }
+        switches += orbits
+            .iter()
+            .filter(|o| o.orbit.pitch_rate().abs() <= GAIT_SWITCH_PITCH_RATE)
+            .count();
+    }
+    // The gallop from F carries GG and, towards G, GE.
+    assert!(switches >= 1, "no gait switch located");
+    let gg = atlas.intervals(Gait::GG);
+    let ge = atlas.intervals(Gait::GE);
+    let ends = |i: &[(f64, f64)]| i.iter().flat_map(|&(a, b)| [a, b]).collect::<Vec<_>>();
+    assert!(
+        ends(&gg).iter().any(|v| ends(&ge).contains(v)),
+        "GG {gg:?} and GE {ge:?} do not meet at a switch"
+    );
+}
