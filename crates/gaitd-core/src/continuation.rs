@@ -483,8 +483,7 @@ pub fn continue_branch(
     Trace { subspace, points, stop }
 }
 
-/// How close to zero the pitch rate of a located gait switch is.
-pub const GAIT_SWITCH_PITCH_RATE: f64 = 1e-10;
+pub use crate::gait::GAIT_SWITCH_PITCH_RATE;
 
 /// Locates each place where the branch changes gait between two of its
 /// points (the apex pitch rate changes sign: gathered to extended, MODEL.md

@@ -178,6 +178,24 @@ pub fn synchronised(orbit: &OrbitVector, a: Leg, b: Leg) -> bool {
     circular_distance(td_a, td_b, t) <= SYNC_TOLERANCE * t && circular_distance(lo_a, lo_b, t) <= SYNC_TOLERANCE * t
 }
 
+/// How close to zero the apex pitch rate of a located gait switch is: an
+/// orbit with `|dphi|` at most this lies where gathered meets extended
+/// (BG and BE, HG and HE, ...), and counts as both ([`is_of`]).
+pub const GAIT_SWITCH_PITCH_RATE: f64 = 1e-10;
+
+/// Whether `orbit` is an orbit of `gait`: its own gait, or the gait across
+/// the pitch-rate sign when it is a gait switch (`|dphi| <=`
+/// [`GAIT_SWITCH_PITCH_RATE`]), which ends the intervals of both.
+pub fn is_of(orbit: &OrbitVector, gait: Gait) -> bool {
+    counts_as(classify(orbit), orbit.pitch_rate(), gait)
+}
+
+/// [`is_of`] for an orbit already classified as `own` with apex pitch
+/// rate `pitch_rate`.
+pub fn counts_as(own: Gait, pitch_rate: f64, gait: Gait) -> bool {
+    own == gait || (pitch_rate.abs() <= GAIT_SWITCH_PITCH_RATE && own.across_pitch() == Some(gait))
+}
+
 /// The gait of one orbit (MODEL.md §3 table).
 pub fn classify(orbit: &OrbitVector) -> Gait {
     let front = synchronised(orbit, Leg::FL, Leg::FR);

@@ -319,6 +319,33 @@ fn every_gait_switch_on_a_branch_is_located() {
     }
     // The gallop from F carries GG and, towards G, GE.
     assert!(switches >= 1, "no gait switch located");
+    // Between a switch and the next orbit the gait of that orbit is
+    // solved for on that branch (the switch counts for both gaits).
+    let mut solved = 0;
+    for b in &atlas.branches {
+        for w in b.orbits.windows(2) {
+            let (switch, next) = if w[0].orbit.pitch_rate().abs() <= GAIT_SWITCH_PITCH_RATE {
+                (&w[0], &w[1])
+            } else if w[1].orbit.pitch_rate().abs() <= GAIT_SWITCH_PITCH_RATE {
+                (&w[1], &w[0])
+            } else {
+                continue;
+            };
+            if next.orbit.pitch_rate().abs() <= GAIT_SWITCH_PITCH_RATE || (next.speed - switch.speed).abs() < 1e-6 {
+                continue;
+            }
+            let speed = 0.5 * (switch.speed + next.speed);
+            let all = atlas.solve_all(next.gait, speed).expect("solved next to a switch");
+            assert!(
+                all.iter().any(|s| s.branch == b.id && s.orbit.gait == next.gait),
+                "{} at {speed} not found on branch {} next to its switch",
+                next.gait,
+                b.id
+            );
+            solved += 1;
+        }
+    }
+    assert!(solved >= 1);
     let gg = atlas.intervals(Gait::GG);
     let ge = atlas.intervals(Gait::GE);
     let ends = |i: &[(f64, f64)]| i.iter().flat_map(|&(a, b)| [a, b]).collect::<Vec<_>>();

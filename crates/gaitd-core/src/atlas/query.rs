@@ -58,9 +58,7 @@ impl Atlas {
             for o in &branch.orbits[own.min(branch.orbits.len())..] {
                 // A located gait switch (pitch rate zero) ends the runs of
                 // both gaits it separates.
-                let switch = o.orbit.pitch_rate().abs() <= crate::continuation::GAIT_SWITCH_PITCH_RATE
-                    && o.gait.across_pitch() == Some(gait);
-                if o.gait == gait || switch {
+                if crate::gait::counts_as(o.gait, o.orbit.pitch_rate(), gait) {
                     run = Some(match run {
                         None => (o.speed, o.speed),
                         Some((a, b)) => (a.min(o.speed), b.max(o.speed)),
@@ -119,7 +117,8 @@ impl Atlas {
         for branch in &self.branches {
             for pair in branch.orbits.windows(2) {
                 let (a, b) = (&pair[0], &pair[1]);
-                if a.gait != gait || b.gait != gait {
+                let of = |o: &BranchOrbit| crate::gait::counts_as(o.gait, o.orbit.pitch_rate(), gait);
+                if !of(a) || !of(b) {
                     continue;
                 }
                 let (lo, hi) = if a.speed <= b.speed { (a, b) } else { (b, a) };
@@ -141,7 +140,7 @@ impl Atlas {
             let subspace = self.branches[branch_id].subspace;
             let corrector = Corrector::default().with_basis(Some(subspace.basis()));
             match corrector.correct(model, &guess, &Constraint::Speed(speed)) {
-                Ok(out) if crate::gait::classify(&out.orbit) == gait => {
+                Ok(out) if crate::gait::is_of(&out.orbit, gait) => {
                     let orbit = match describe(model, &out.orbit) {
                         Ok(o) => o,
                         Err(e) => {
