@@ -2,8 +2,10 @@
 # Cached trajectory GET under load (issue #12): builds the release binary,
 # starts `gaitd serve` on a temp database, solves one orbit (BG at apex
 # speed 5 on the reference model), then runs wrk with 200 connections for
-# 20 s on its trajectory (rate_hz=500, strides=2) as JSON and as CSV and
-# prints req/s and latency percentiles.
+# 20 s on its trajectory (rate_hz=500, strides=2) as JSON and as CSV,
+# each plain and with `Accept-Encoding: gzip` (what browsers, Go, Python
+# requests and curl --compressed send), and prints req/s and latency
+# percentiles.
 #
 #   benches/trajectory_load.sh                 # this tree
 #   OLD=50ea6ae benches/trajectory_load.sh     # and a commit before, side by side
@@ -47,18 +49,21 @@ run_one() {
     done
     [ -n "$orbit" ] || { echo "error: no orbit from $label" >&2; return 1; }
     for format in json csv; do
+      for coding in identity gzip; do
         local url="http://127.0.0.1:$port/v1/orbits/$orbit/trajectory?rate_hz=500&strides=2&format=$format"
-        local bytes; bytes="$(curl -s "$url" | wc -c)"
-        curl -s "$url" >/dev/null # the first render, outside the measurement
-        local out; out="$(wrk -t 2 -c "$connections" -d "$duration" --latency "$url")"
+        local accept="Accept-Encoding: $coding"
+        local bytes; bytes="$(curl -s -H "$accept" "$url" | wc -c)"
+        curl -s -H "$accept" "$url" >/dev/null # the first render, outside the measurement
+        local out; out="$(wrk -t 2 -c "$connections" -d "$duration" --latency -H "$accept" "$url")"
         local rps p50 p90 p99 errors
         rps="$(awk '/Requests\/sec/ {print $2}' <<<"$out")"
         p50="$(awk '$1 == "50%" {print $2}' <<<"$out")"
         p90="$(awk '$1 == "90%" {print $2}' <<<"$out")"
         p99="$(awk '$1 == "99%" {print $2}' <<<"$out")"
         errors="$(grep -E 'Non-2xx|Socket errors' <<<"$out" | tr -s ' ' | paste -sd ';' || true)"
-        printf '%-4s %-4s %9s B  %10s req/s  p50 %8s  p90 %8s  p99 %8s  %s\n' \
-            "$label" "$format" "$bytes" "$rps" "$p50" "$p90" "$p99" "${errors:-0 errors}"
+        printf '%-4s %-4s %-8s %9s B  %10s req/s  p50 %8s  p90 %8s  p99 %8s  %s\n' \
+            "$label" "$format" "$coding" "$bytes" "$rps" "$p50" "$p90" "$p99" "${errors:-0 errors}"
+      done
     done
     kill "$server" 2>/dev/null || true
     wait "$server" 2>/dev/null || true

@@ -524,7 +524,7 @@ async fn trajectory(
     if let Some(cached) = state.trajectories.get(&request.key()) {
         return Ok(match render::matching_tag(&headers, &cached.etag) {
             Some(tag) => render::not_modified(tag),
-            None => cached.response(),
+            None => cached.response_for(&headers).await,
         }
         .into_response());
     }
@@ -562,14 +562,14 @@ async fn trajectory(
             .get_or_render(request.key(), || async {
                 let events =
                     trajectory::events(&model, &orbit, &sampling, scaling.as_ref()).map_err(trajectory_error)?;
-                Ok::<_, ApiError>(Rendered {
+                Ok::<_, ApiError>(Rendered::new(
                     etag,
                     format,
-                    body: render::events_csv(&events, scaling.is_some()).into(),
-                })
+                    render::events_csv(&events, scaling.is_some()).into(),
+                ))
             })
             .await?;
-        return Ok(rendered.response().into_response());
+        return Ok(rendered.response_for(&headers).await.into_response());
     }
     if format.is_whole() || samples as f64 <= MAX_CACHED_SAMPLES {
         // npz, amp, mcap, ocs2, and JSON or CSV up to the cache's bound:
@@ -600,14 +600,10 @@ async fn trajectory(
                         formats::FormatError::Trajectory(e) => trajectory_error(e),
                         e @ formats::FormatError::Write { .. } => ApiError::Internal(e.into()),
                     })?;
-                Ok::<_, ApiError>(Rendered {
-                    etag,
-                    format,
-                    body: body.into(),
-                })
+                Ok::<_, ApiError>(Rendered::new(etag, format, body.into()))
             })
             .await?;
-        return Ok(rendered.response().into_response());
+        return Ok(rendered.response_for(&headers).await.into_response());
     }
     // A large trajectory: the stride is simulated on the blocking pool
     // (one evaluation slot); the samples are computed and formatted a

@@ -5,7 +5,10 @@
 //!
 //! A hit costs a lock and a reference count: no store read, no
 //! evaluation slot, no copy of the body (the cached [`Bytes`] is shared
-//! with every response that sends it). Only trajectories of at most
+//! with every response that sends it). The gzip coding is made once, on
+//! the first request that accepts it, and kept with the entry; each
+//! entry's weight reserves room for it (half the body), so the budget
+//! holds either way. Only trajectories of at most
 //! [`MAX_CACHED_SAMPLES`] samples are rendered whole and cached (a few
 //! MB each); larger ones, up to the service's limit, stay streamed a chunk
 //! at a time, so that a miss never holds tens of MB and a slow client
@@ -194,11 +197,11 @@ mod tests {
     }
 
     fn rendered(size: usize) -> Arc<Rendered> {
-        Arc::new(Rendered {
-            etag: HeaderValue::from_static("\"t\""),
-            format: Format::Csv,
-            body: vec![b'x'; size].into(),
-        })
+        Arc::new(Rendered::new(
+            HeaderValue::from_static("\"t\""),
+            Format::Csv,
+            vec![b'x'; size].into(),
+        ))
     }
 
     #[test]
@@ -218,17 +221,18 @@ mod tests {
         assert!(cache.get(&key(0)).is_some() && cache.get(&key(3)).is_some());
         // A large entry evicts as many as it needs: 0 and 3 were there, 0
         // the least recently used.
-        cache.insert(key(4), rendered(2 * weight));
+        cache.insert(key(4), rendered(2000));
         let (bytes, budget) = cache.usage();
         assert!(bytes <= budget, "{bytes} > {budget}");
-        assert_eq!(bytes, rendered(2 * weight).weight() + weight);
+        assert_eq!(bytes, rendered(2000).weight() + weight);
         assert!(cache.get(&key(0)).is_none() && cache.get(&key(3)).is_some());
         // One over the whole budget is not kept, and evicts nothing.
-        cache.insert(key(5), rendered(4 * weight));
+        assert!(rendered(5000).weight() > 3 * weight + weight / 2);
+        cache.insert(key(5), rendered(5000));
         assert!(cache.get(&key(5)).is_none());
         assert!(cache.get(&key(4)).is_some());
         // Replacing an entry counts it once.
-        cache.insert(key(4), rendered(2 * weight));
+        cache.insert(key(4), rendered(2000));
         assert_eq!(cache.usage().0, bytes);
         assert_eq!(cache.len(), 2);
         // A budget of nothing keeps nothing.
@@ -249,7 +253,7 @@ mod tests {
                     .get_or_render(key(1), || async {
                         renders.fetch_add(1, Ordering::SeqCst);
                         tokio::time::sleep(std::time::Duration::from_millis(100)).await;
-                        Ok::<_, ()>(Rendered::clone(&rendered(10)))
+                        Ok::<_, ()>(Arc::into_inner(rendered(10)).expect("sole owner"))
                     })
                     .await
                     .unwrap()
@@ -266,7 +270,9 @@ mod tests {
         assert_eq!(failed.unwrap_err(), "no");
         assert!(cache.lock().flights.is_empty() && cache.get(&key(2)).is_none());
         let again = cache
-            .get_or_render(key(2), || async { Ok::<_, ()>(Rendered::clone(&rendered(3))) })
+            .get_or_render(key(2), || async {
+                Ok::<_, ()>(Arc::into_inner(rendered(3)).expect("sole owner"))
+            })
             .await;
         assert_eq!(again.unwrap().body.len(), 3);
     }

@@ -237,18 +237,46 @@ impl TrajectoryRequest {
     }
 }
 
-/// A rendered trajectory body and what its response needs.
-#[derive(Clone, Debug)]
+/// A rendered trajectory body and what its response needs, with its gzip
+/// coding made once, the first time a client asks for it (most HTTP
+/// clients do): compressing 1-3 MB for every response would cost more
+/// than the render it saves.
+#[derive(Debug)]
 pub struct Rendered {
     pub etag: HeaderValue,
     pub format: Format,
     pub body: Bytes,
+    /// The gzip coding of `body`, once made; `None` inside when it is
+    /// larger than [`Rendered::gzip_reserve`] (then it is made for each
+    /// response by the compression layer instead).
+    gzip: tokio::sync::OnceCell<Option<Bytes>>,
 }
 
 impl Rendered {
-    /// Bytes this entry holds (the body, its tag, and the entry itself).
+    /// A rendered body (its gzip coding is made on first use).
+    pub fn new(etag: HeaderValue, format: Format, body: Bytes) -> Self {
+        Rendered {
+            etag,
+            format,
+            body,
+            gzip: tokio::sync::OnceCell::new(),
+        }
+    }
+
+    /// Room kept in the cache's budget for the gzip coding: half the body
+    /// (the numbers of a trajectory compress to 35-45 %).
+    fn gzip_reserve(&self) -> usize {
+        self.body.len() / 2
+    }
+
+    /// Bytes this entry holds or may hold (the body, the room for its gzip
+    /// coding, its tag, and the entry itself), fixed when it is made.
     pub fn weight(&self) -> usize {
-        self.body.len() + self.etag.len() + std::mem::size_of::<Self>() + std::mem::size_of::<TrajectoryKey>()
+        self.body.len()
+            + self.gzip_reserve()
+            + self.etag.len()
+            + std::mem::size_of::<Self>()
+            + std::mem::size_of::<TrajectoryKey>()
     }
 
     /// The 200 response, sharing the bytes (no copy).
@@ -257,6 +285,70 @@ impl Rendered {
         headers(response.headers_mut(), &self.etag, self.format);
         response
     }
+
+    /// The 200 response for a request with these headers: the gzip coding
+    /// (made once, on the blocking pool, and kept) when the client accepts
+    /// gzip, else the body as it is (which the compression layer may still
+    /// code, e.g. as br). The coded response's tag gets its `-gzip` suffix
+    /// from [`tag_encoding`].
+    pub async fn response_for(&self, request: &HeaderMap) -> Response<Body> {
+        if !accepts_gzip(request) {
+            return self.response();
+        }
+        let body = self.body.clone();
+        let reserve = self.gzip_reserve();
+        let coded = self
+            .gzip
+            .get_or_init(|| async move {
+                tokio::task::spawn_blocking(move || gzip(&body).filter(|z| z.len() <= reserve))
+                    .await
+                    .ok()
+                    .flatten()
+            })
+            .await;
+        let Some(coded) = coded else {
+            return self.response();
+        };
+        let mut response = Response::new(Body::from(coded.clone()));
+        let h = response.headers_mut();
+        headers(h, &self.etag, self.format);
+        h.insert(header::CONTENT_ENCODING, HeaderValue::from_static("gzip"));
+        h.insert(header::VARY, HeaderValue::from_static("accept-encoding"));
+        response
+    }
+}
+
+/// The gzip coding of `body` (default level), or `None` if writing failed.
+fn gzip(body: &[u8]) -> Option<Bytes> {
+    use std::io::Write;
+    let mut encoder = flate2::write::GzEncoder::new(Vec::with_capacity(body.len() / 3), flate2::Compression::default());
+    encoder.write_all(body).ok()?;
+    encoder.finish().ok().map(Bytes::from)
+}
+
+/// Whether `Accept-Encoding` allows gzip (RFC 9110 §12.5.3): `gzip` (or
+/// `x-gzip`) with a non-zero q, or `*` with a non-zero q and no `gzip` of
+/// q = 0. Written here because the compression layer's own negotiation is
+/// not public; the layer still codes every response this one does not.
+pub fn accepts_gzip(request: &HeaderMap) -> bool {
+    let mut star = false;
+    for value in request.get_all(header::ACCEPT_ENCODING) {
+        let Ok(value) = value.to_str() else { continue };
+        for item in value.split(',') {
+            let mut parts = item.split(';').map(str::trim);
+            let coding = parts.next().unwrap_or("").to_ascii_lowercase();
+            let q = parts
+                .find_map(|p| p.strip_prefix("q=").or_else(|| p.strip_prefix("Q=")))
+                .map_or(Some(1.0), |q| q.trim().parse::<f64>().ok())
+                .unwrap_or(0.0);
+            match coding.as_str() {
+                "gzip" | "x-gzip" => return q > 0.0,
+                "*" => star = q > 0.0,
+                _ => {}
+            }
+        }
+    }
+    star
 }
 
 /// The headers of a 200 trajectory response.
@@ -515,6 +607,74 @@ fn parse_exponent(text: &[u8]) -> i32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn accept(value: &str) -> HeaderMap {
+        let mut h = HeaderMap::new();
+        h.insert(header::ACCEPT_ENCODING, HeaderValue::from_str(value).unwrap());
+        h
+    }
+
+    #[test]
+    fn gzip_is_accepted_as_rfc_9110_says() {
+        for yes in [
+            "gzip",
+            "GZIP",
+            "x-gzip",
+            "br, gzip;q=0.5",
+            "gzip, deflate, br",
+            "*",
+            "br;q=1, *;q=0.1",
+        ] {
+            assert!(accepts_gzip(&accept(yes)), "{yes}");
+        }
+        for no in [
+            "br",
+            "identity",
+            "gzip;q=0",
+            "gzip; q=0.0, br",
+            "*;q=0",
+            "*, gzip;q=0",
+            "gzip;q=x",
+        ] {
+            assert!(!accepts_gzip(&accept(no)), "{no}");
+        }
+        assert!(!accepts_gzip(&HeaderMap::new()));
+    }
+
+    /// The gzip coding is made once and shared by every response: the same
+    /// bytes (not a copy) twice, decoding to the body, within the room the
+    /// entry's weight kept for it.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn the_gzip_coding_is_made_once_and_shared() {
+        let body: Vec<u8> = (0..20_000)
+            .flat_map(|i| format!("{},{}\n", i, f64::from(i).sqrt()).into_bytes())
+            .collect();
+        let rendered = Rendered::new(HeaderValue::from_static("\"t\""), Format::Csv, body.clone().into());
+        let weight = rendered.weight();
+        let first = rendered.response_for(&accept("gzip")).await;
+        let second = rendered.response_for(&accept("gzip, br")).await;
+        for r in [&first, &second] {
+            assert_eq!(r.headers()[header::CONTENT_ENCODING], "gzip");
+            assert_eq!(r.headers()[header::VARY], "accept-encoding");
+        }
+        let a = axum::body::to_bytes(first.into_body(), usize::MAX).await.unwrap();
+        let b = axum::body::to_bytes(second.into_body(), usize::MAX).await.unwrap();
+        assert_eq!(
+            a.as_ptr(),
+            b.as_ptr(),
+            "the second response copied or re-coded the body"
+        );
+        assert!(a.len() <= body.len() / 2);
+        assert_eq!(rendered.weight(), weight, "the weight changed after coding");
+        let mut decoded = Vec::new();
+        std::io::Read::read_to_end(&mut flate2::read::GzDecoder::new(&a[..]), &mut decoded).unwrap();
+        assert!(decoded == body);
+        // Without gzip: the body itself, uncoded.
+        let plain = rendered.response_for(&accept("br")).await;
+        assert!(!plain.headers().contains_key(header::CONTENT_ENCODING));
+        let p = axum::body::to_bytes(plain.into_body(), usize::MAX).await.unwrap();
+        assert_eq!(p.as_ptr(), rendered.body.as_ptr());
+    }
 
     fn display(v: f64) -> String {
         let mut out = Vec::new();
