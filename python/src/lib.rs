@@ -23,7 +23,7 @@ use pyo3::types::{PyDict, PyList};
 
 use gaitd_core::atlas::{self, AtlasOptions, BranchOrbit, SolveError, SOLVE_SPEED_RANGE};
 use gaitd_core::gait::Gait;
-use gaitd_core::joints::{GeometryField, KneeDirection, LegGeometry, DEFAULT_CLEARANCE_FRACTION};
+use gaitd_core::joints::{GeometryField, KneeDirection, LegGeometry};
 use gaitd_core::model::{ModelParams, PARAMETER_NAMES};
 use gaitd_core::observe::{Observer, Progress};
 use gaitd_core::orbit::layout::NAMES;
@@ -530,36 +530,14 @@ pub struct Orbit {
 }
 
 impl Orbit {
-    /// The orbit's fields as the command line's `solve` prints one orbit.
+    /// The orbit's fields as the command line's `solve` prints one orbit
+    /// ([`BranchOrbit::report`]), with its branch.
     fn json(&self) -> serde_json::Value {
-        let o = &self.orbit;
         let model = self.params.build().ok();
-        let si = self.robot.as_ref().map(|r| {
-            let units = r.units();
-            serde_json::json!({
-                "period_s": o.period * units.time,
-                "speed_m_per_s": o.speed * units.speed,
-                "mean_speed_m_per_s": o.mean_speed * units.speed,
-                "units": units,
-            })
-        });
-        serde_json::json!({
-            "si": si,
-            "gait": o.gait,
-            "orbit": o.orbit,
-            "speed": o.speed,
-            "mean_speed": o.mean_speed,
-            "period": o.period,
-            "dphi": o.dphi,
-            "max_abs_residual": o.max_abs_residual,
-            "multipliers": o.multipliers,
-            "stable": o.stable,
-            "spectral_radius": o.spectral_radius,
-            "footfalls": o.footfalls,
-            "suspension": o.suspension,
-            "symmetries": model.map(|m| serde_json::json!(gaitd_core::gait::symmetries(&m, &o.orbit))),
-            "branch": self.branch,
-        })
+        let units = self.robot.as_ref().map(|r| r.units());
+        let mut json = self.orbit.report(model.as_ref(), units);
+        json["branch"] = serde_json::json!(self.branch);
+        json
     }
 }
 
@@ -735,21 +713,9 @@ impl Orbit {
         let geometry = match (thigh, shank) {
             (None, None) => None,
             (Some(thigh), Some(shank)) => {
-                let geometry = LegGeometry {
-                    thigh: thigh / metres,
-                    shank: shank / metres,
-                    knee,
-                    clearance: clearance
-                        .map(|c| c / metres)
-                        .unwrap_or(DEFAULT_CLEARANCE_FRACTION * rest),
-                };
-                geometry.validate(rest).map_err(|e| {
+                let geometry = LegGeometry::from_lengths(thigh, shank, knee, clearance, metres, rest).map_err(|e| {
                     let unit = if scaling.is_some() { " m" } else { " leg lengths" };
-                    let name = match e.field {
-                        GeometryField::Thigh => "thigh",
-                        GeometryField::Shank | GeometryField::Reach => "shank",
-                        GeometryField::Clearance => "clearance",
-                    };
+                    let name = e.field.input();
                     match e.field {
                         GeometryField::Reach => PyValueError::new_err(format!(
                             "shank: thigh + shank = {} is too short: must reach {} (a straight knee is singular)",

@@ -28,7 +28,7 @@ use super::trajectory_render::{self as render, Format, JointQuery, Rendered, Tra
 use super::{links, AppState, Routes};
 use crate::store::OrbitRow;
 use gaitd_core::gait::{Gait, Suspension, Symmetries};
-use gaitd_core::joints::{GeometryError, GeometryField, KneeDirection, LegGeometry, DEFAULT_CLEARANCE_FRACTION};
+use gaitd_core::joints::{GeometryError, GeometryField, KneeDirection, LegGeometry};
 use gaitd_core::model::{Leg, Model, ModelParams};
 use gaitd_core::orbit::layout::{NAMES, ORBIT_DIM};
 use gaitd_core::robot::{Scaling, Units};
@@ -277,11 +277,7 @@ fn geometry_error(e: &GeometryError, si: bool, metres: f64) -> ApiError {
     } else {
         (1.0, " (model units, l0)")
     };
-    let field = match e.field {
-        GeometryField::Thigh => "thigh",
-        GeometryField::Shank | GeometryField::Reach => "shank",
-        GeometryField::Clearance => "clearance",
-    };
+    let field = e.field.input();
     let detail = match e.field {
         GeometryField::Reach => format!(
             "makes thigh{suffix} + shank{suffix} = {} too short: the leg must reach the rest leg length (a straight knee is singular)",
@@ -381,20 +377,15 @@ impl JointQuery {
     /// [`DEFAULT_CLEARANCE_FRACTION`] of the rest leg length.
     fn geometry(&self, model: &Model, metres: f64) -> Result<LegGeometry, ApiError> {
         let scale = if self.si { metres } else { 1.0 };
-        let rest = model.params.leg_length;
-        let geometry = LegGeometry {
-            thigh: self.thigh / scale,
-            shank: self.shank / scale,
-            knee: self.knee,
-            clearance: self
-                .clearance
-                .map(|c| c / scale)
-                .unwrap_or(DEFAULT_CLEARANCE_FRACTION * rest),
-        };
-        geometry
-            .validate(rest)
-            .map_err(|e| geometry_error(&e, self.si, metres))?;
-        Ok(geometry)
+        LegGeometry::from_lengths(
+            self.thigh,
+            self.shank,
+            self.knee,
+            self.clearance,
+            scale,
+            model.params.leg_length,
+        )
+        .map_err(|e| geometry_error(&e, self.si, metres))
     }
 }
 

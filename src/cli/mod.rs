@@ -344,33 +344,13 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             // Every orbit of the gait at the speed, most stable first; the
             // first one's fields also at the top level.
             let one = |solution: &answer::Answered| {
-                let o = &solution.orbit;
-                let si = units.map(|units| {
-                    serde_json::json!({
-                        "period_s": o.period * units.time,
-                        "speed_m_per_s": o.speed * units.speed,
-                        "mean_speed_m_per_s": o.mean_speed * units.speed,
-                        "units": units,
-                    })
-                });
-                serde_json::json!({
-                    "si": si,
-                    "gait": gait,
-                    "orbit": o.orbit,
-                    "speed": o.speed,
-                    "mean_speed": o.mean_speed,
-                    "period": o.period,
-                    "dphi": o.dphi,
-                    "max_abs_residual": o.max_abs_residual,
-                    "multipliers": o.multipliers,
-                    "stable": o.stable,
-                    "spectral_radius": o.spectral_radius,
-                    "footfalls": o.footfalls,
-                    "suspension": o.suspension,
-                    "symmetries": gaitd_core::gait::symmetries(model, &o.orbit),
-                    "branch": solution.branch,
-                    "orbit_id": solution.id,
-                })
+                let mut json = solution.orbit.report(Some(model), units);
+                // The gait asked for (a located gait switch counts as both
+                // gaits it separates).
+                json["gait"] = serde_json::json!(gait);
+                json["branch"] = serde_json::json!(solution.branch);
+                json["orbit_id"] = serde_json::json!(solution.id);
+                json
             };
             let all: Vec<serde_json::Value> = answer.orbits.iter().map(one).collect();
             let Some(first) = all.first() else {

@@ -11,7 +11,7 @@
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 
-use gaitd_core::joints::{GeometryField, KneeDirection, LegGeometry, DEFAULT_CLEARANCE_FRACTION};
+use gaitd_core::joints::{GeometryField, KneeDirection, LegGeometry};
 use gaitd_core::trajectory::{self, Grid, Sampling, TrajectoryError};
 
 use super::answer::{answer, RequestArgs};
@@ -110,35 +110,23 @@ pub fn run(args: &TrajectoryArgs) -> Result<(), CliError> {
     let rest = request.model.params.leg_length;
     let geometry = match (args.thigh, args.shank) {
         (Some(thigh), Some(shank)) => {
-            let geometry = LegGeometry {
-                thigh: thigh / metres,
-                shank: shank / metres,
-                knee,
-                clearance: args
-                    .clearance
-                    .map(|c| c / metres)
-                    .unwrap_or(DEFAULT_CLEARANCE_FRACTION * rest),
-            };
-            geometry.validate(rest).map_err(|e| {
-                let option = match e.field {
-                    GeometryField::Thigh => "--thigh",
-                    GeometryField::Shank | GeometryField::Reach => "--shank",
-                    GeometryField::Clearance => "--clearance",
-                };
-                let unit = if scaling.is_some() { " m" } else { " leg lengths" };
-                match e.field {
-                    GeometryField::Reach => CliError::Input(format!(
-                        "--shank: thigh + shank = {} is too short: must reach {} (a straight knee is singular)",
-                        e.value * metres,
-                        e.allowed(metres)
-                    )),
-                    _ => CliError::Input(format!(
-                        "{option} {} is out of range: must be {}{unit}",
-                        e.value * metres,
-                        e.allowed(metres)
-                    )),
-                }
-            })?;
+            let geometry =
+                LegGeometry::from_lengths(thigh, shank, knee, args.clearance, metres, rest).map_err(|e| {
+                    let option = format!("--{}", e.field.input());
+                    let unit = if scaling.is_some() { " m" } else { " leg lengths" };
+                    match e.field {
+                        GeometryField::Reach => CliError::Input(format!(
+                            "--shank: thigh + shank = {} is too short: must reach {} (a straight knee is singular)",
+                            e.value * metres,
+                            e.allowed(metres)
+                        )),
+                        _ => CliError::Input(format!(
+                            "{option} {} is out of range: must be {}{unit}",
+                            e.value * metres,
+                            e.allowed(metres)
+                        )),
+                    }
+                })?;
             Some(geometry)
         }
         _ => None,

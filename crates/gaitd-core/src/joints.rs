@@ -216,6 +216,17 @@ impl GeometryField {
             GeometryField::Reach => "thigh + shank",
         }
     }
+
+    /// The input an error about it is charged to: `thigh`, `shank` or
+    /// `clearance`; the reach rule (`thigh + shank` too short) is charged
+    /// to the shank.
+    pub fn input(self) -> &'static str {
+        match self {
+            GeometryField::Thigh => "thigh",
+            GeometryField::Shank | GeometryField::Reach => "shank",
+            GeometryField::Clearance => "clearance",
+        }
+    }
 }
 
 /// A rejected [`LegGeometry`]: the field, its value and the allowed
@@ -265,6 +276,31 @@ impl LegGeometry {
             knee,
             clearance: DEFAULT_CLEARANCE_FRACTION * rest_length,
         }
+    }
+
+    /// The geometry from lengths given in units of `unit` model lengths
+    /// (metres per l0 for a robot, 1 in model units), the clearance
+    /// defaulting to [`DEFAULT_CLEARANCE_FRACTION`] of `rest_length`,
+    /// validated ([`validate`](Self::validate)); the error's value and
+    /// bounds are in model units (times `unit` in the caller's).
+    pub fn from_lengths(
+        thigh: f64,
+        shank: f64,
+        knee: KneeDirection,
+        clearance: Option<f64>,
+        unit: f64,
+        rest_length: f64,
+    ) -> Result<Self, GeometryError> {
+        let geometry = LegGeometry {
+            thigh: thigh / unit,
+            shank: shank / unit,
+            knee,
+            clearance: clearance
+                .map(|c| c / unit)
+                .unwrap_or(DEFAULT_CLEARANCE_FRACTION * rest_length),
+        };
+        geometry.validate(rest_length)?;
+        Ok(geometry)
     }
 
     /// Checks the geometry for legs of rest length `rest_length` (> 0):
