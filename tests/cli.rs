@@ -343,7 +343,7 @@ fn atlas_of_an_off_centre_model_reports_its_homotopy_and_folds() {
         // ends the intervals of both gaits it separates.
         let switches: Vec<f64> = orbits
             .iter()
-            .filter(|&&(_, _, dphi)| dphi.abs() <= 1e-10)
+            .filter(|&&(_, _, dphi)| dphi.abs() <= gaitd_core::gait::GAIT_SWITCH_PITCH_RATE)
             .map(|&(_, v, _)| v)
             .collect();
         // The intervals are clipped to the forward window (speed >= 0).

@@ -4,8 +4,8 @@
 
 use gaitd_core::atlas::{compute, Atlas, AtlasOptions, Branch, BranchOrbit, CarryOutcome};
 use gaitd_core::bifurcation::{first_daughter_orbit, Breaking, DAUGHTER_STEPS};
-use gaitd_core::continuation::{StopReason, GAIT_SWITCH_PITCH_RATE};
-use gaitd_core::gait::{time_reversed, Gait, Permutation, Subspace};
+use gaitd_core::continuation::StopReason;
+use gaitd_core::gait::{counts_as, time_reversed, Gait, Permutation, Subspace};
 use gaitd_core::homotopy::carry;
 use gaitd_core::model::{Leg, Model, ModelParams};
 use gaitd_core::orbit::admissible::{evaluate, Condition};
@@ -184,9 +184,7 @@ fn com_towards_the_front_legs_bounds_extended_above_2_5() {
     // ... and covers every speed from there to 5: the speeds between two
     // consecutive orbits of a segment that are both BE (or the located
     // switch into BE, pitch rate zero) are BE, and they cover [2.7, 5].
-    let is_be = |o: &BranchOrbit| {
-        o.gait == Gait::BE || (o.gait == Gait::BG && o.orbit.pitch_rate().abs() <= GAIT_SWITCH_PITCH_RATE)
-    };
+    let is_be = |o: &BranchOrbit| counts_as(o.gait, o.orbit.pitch_rate(), Gait::BE);
     let mut covered: Vec<(f64, f64)> = segments
         .iter()
         .flat_map(|s| s.windows(2))
