@@ -426,6 +426,9 @@ impl Jobs {
         let key = Key::of(&job.model_id, &job.work);
         lock(&self.inner.active).insert(job.id.clone(), job.clone());
         lock(&self.inner.by_key).insert(key, job.id.clone());
+        // Waiting from now, not from when the task first runs: a client
+        // that was told `queued` sees it in the gauge.
+        metrics::gauge!(metric::QUEUE_DEPTH).increment(1.0);
         let this = self.clone();
         self.inner.tracker.spawn(async move { this.run(job).await });
     }

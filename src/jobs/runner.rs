@@ -27,8 +27,9 @@ pub fn solve_failure(e: SolveError) -> JobFailure {
 }
 
 impl Jobs {
+    /// Runs a job [`Jobs::launch`] counted as waiting in the queue-depth
+    /// gauge: it stops waiting once it has a worker or is stopped.
     pub(super) async fn run(&self, job: Arc<JobState>) {
-        metrics::gauge!(metric::QUEUE_DEPTH).increment(1.0);
         let permit = tokio::select! {
             p = self.inner.permits.clone().acquire_owned() => p.ok(),
             _ = job.cancel.cancelled() => None,
