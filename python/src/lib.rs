@@ -531,11 +531,11 @@ pub struct Orbit {
 
 impl Orbit {
     /// The orbit's fields as the command line's `solve` prints one orbit
-    /// ([`BranchOrbit::report`]), with its branch.
+    /// ([`gaitd_core::robot::orbit_report`]), with its branch.
     fn json(&self) -> serde_json::Value {
         let model = self.params.build().ok();
         let units = self.robot.as_ref().map(|r| r.units());
-        let mut json = self.orbit.report(model.as_ref(), units);
+        let mut json = gaitd_core::robot::orbit_report(&self.orbit, model.as_ref(), units);
         json["branch"] = serde_json::json!(self.branch);
         json
     }

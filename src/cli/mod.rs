@@ -344,7 +344,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             // Every orbit of the gait at the speed, most stable first; the
             // first one's fields also at the top level.
             let one = |solution: &answer::Answered| {
-                let mut json = solution.orbit.report(Some(model), units);
+                let mut json = gaitd_core::robot::orbit_report(&solution.orbit, Some(model), units);
                 // The gait asked for (a located gait switch counts as both
                 // gaits it separates).
                 json["gait"] = serde_json::json!(gait);

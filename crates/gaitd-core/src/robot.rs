@@ -634,6 +634,41 @@ impl Units {
     }
 }
 
+/// The orbit as `gaitd solve` prints it and the Python package's
+/// `Orbit.to_dict()` returns it: every field, its symmetries on
+/// `model` (`null` without one), and with `units` (a robot's) its
+/// period and speeds in SI under `si` (`null` without).
+pub fn orbit_report(
+    orbit: &crate::atlas::BranchOrbit,
+    model: Option<&crate::model::Model>,
+    units: Option<Units>,
+) -> serde_json::Value {
+    let si = units.map(|units| {
+        serde_json::json!({
+            "period_s": orbit.period * units.time,
+            "speed_m_per_s": orbit.speed * units.speed,
+            "mean_speed_m_per_s": orbit.mean_speed * units.speed,
+            "units": units,
+        })
+    });
+    serde_json::json!({
+        "si": si,
+        "gait": orbit.gait,
+        "orbit": orbit.orbit,
+        "speed": orbit.speed,
+        "mean_speed": orbit.mean_speed,
+        "period": orbit.period,
+        "dphi": orbit.dphi,
+        "max_abs_residual": orbit.max_abs_residual,
+        "multipliers": orbit.multipliers,
+        "stable": orbit.stable,
+        "spectral_radius": orbit.spectral_radius,
+        "footfalls": orbit.footfalls,
+        "suspension": orbit.suspension,
+        "symmetries": model.map(|m| crate::gait::symmetries(m, &orbit.orbit)),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

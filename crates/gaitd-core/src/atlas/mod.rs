@@ -176,39 +176,6 @@ impl BranchOrbit {
     }
 }
 
-impl BranchOrbit {
-    /// The orbit as `gaitd solve` prints it and the Python package's
-    /// `Orbit.to_dict()` returns it: every field, its symmetries on
-    /// `model` (`null` without one), and with `units` (a robot's) its
-    /// period and speeds in SI under `si` (`null` without).
-    pub fn report(&self, model: Option<&Model>, units: Option<crate::robot::Units>) -> serde_json::Value {
-        let si = units.map(|units| {
-            serde_json::json!({
-                "period_s": self.period * units.time,
-                "speed_m_per_s": self.speed * units.speed,
-                "mean_speed_m_per_s": self.mean_speed * units.speed,
-                "units": units,
-            })
-        });
-        serde_json::json!({
-            "si": si,
-            "gait": self.gait,
-            "orbit": self.orbit,
-            "speed": self.speed,
-            "mean_speed": self.mean_speed,
-            "period": self.period,
-            "dphi": self.dphi,
-            "max_abs_residual": self.max_abs_residual,
-            "multipliers": self.multipliers,
-            "stable": self.stable,
-            "spectral_radius": self.spectral_radius,
-            "footfalls": self.footfalls,
-            "suspension": self.suspension,
-            "symmetries": model.map(|m| crate::gait::symmetries(m, &self.orbit)),
-        })
-    }
-}
-
 /// Describes a converged orbit: speeds, gait, multipliers.
 pub fn describe(model: &Model, orbit: &OrbitVector) -> Result<BranchOrbit, StrideError> {
     let lin = linearize(model, &Dop853::default(), orbit.as_array())?;
