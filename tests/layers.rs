@@ -26,6 +26,7 @@ const CORE_LAYERS: &[&[&str]] = &[
     &["homotopy"],
     &["atlas"],
     &["locus", "robot"],
+    &["sensitivity"],
     &["trajectory"],
     &["front"],
 ];

@@ -21,6 +21,8 @@
 //! - [`seed`], [`homotopy`]: where an atlas starts (the in-place hop, or
 //!   orbits carried over from the fore-aft symmetric model);
 //! - [`locus`]: a bifurcation point followed over a model parameter;
+//! - [`sensitivity`]: how the ends of a gait's speed interval move with
+//!   each model parameter (exact derivatives);
 //! - [`robot`], [`trajectory`]: SI units and sampled reference trajectories;
 //! - [`joints`]: a SLIP leg as the hip and knee of a two-link leg, with a
 //!   swing-foot clearance profile.
@@ -41,6 +43,7 @@ pub mod orbit;
 pub mod robot;
 pub mod scalar;
 pub mod seed;
+pub mod sensitivity;
 pub mod step;
 pub mod trajectory;
 

@@ -7,6 +7,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use std::ops::{Add, Div, Mul};
+
 use crate::integrate::VectorField;
 use crate::scalar::Scalar;
 
@@ -458,6 +460,49 @@ pub struct Model {
     pub hip_offset: [f64; 4],
     /// Leg stiffness `k_i`: `2k/(1+1/kr)` hind, `2k/(1+kr)` front.
     pub stiffness: [f64; 4],
+    /// With [`Model::differentiated`]: the derivative of each coefficient
+    /// along a direction in parameter space, carried by the first
+    /// derivative part of a dual number through the stride.
+    slope: Option<Coefficients<f64>>,
+}
+
+/// The coefficients the equations of motion and the events read (MODEL.md
+/// §1), as numbers of type `C`: `f64` on the model's own path, or the
+/// scalar `S` of the stride when a coefficient carries its derivative with
+/// respect to a model parameter ([`Model::differentiated`]). Either way
+/// the equations below are written once, and on `f64` coefficients they
+/// run the operations they always did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Coefficients<C> {
+    /// `d_i`.
+    hip_offset: [C; 4],
+    /// `k_i`.
+    stiffness: [C; 4],
+    /// `l`.
+    leg_length: C,
+    /// `1 / l`.
+    inverse_leg_length: C,
+    /// `J`.
+    pitch_inertia: C,
+    /// `ks`.
+    swing_stiffness: C,
+}
+
+impl<C: Scalar> Coefficients<C> {
+    /// Each coefficient of `value` with the derivative part `slope` (the
+    /// derivative of `1/l` from that of `l`).
+    fn with_slope(value: &Coefficients<f64>, slope: &Coefficients<f64>) -> Self {
+        let at = |v: f64, d: f64| C::with_slope(v, d);
+        let l = value.leg_length;
+        Coefficients {
+            hip_offset: std::array::from_fn(|i| at(value.hip_offset[i], slope.hip_offset[i])),
+            stiffness: std::array::from_fn(|i| at(value.stiffness[i], slope.stiffness[i])),
+            leg_length: at(l, slope.leg_length),
+            inverse_leg_length: at(1.0 / l, -slope.leg_length / (l * l)),
+            pitch_inertia: at(value.pitch_inertia, slope.pitch_inertia),
+            swing_stiffness: at(value.swing_stiffness, slope.swing_stiffness),
+        }
+    }
 }
 
 impl Default for Model {
@@ -489,6 +534,53 @@ impl Model {
             params,
             hip_offset,
             stiffness,
+            slope: None,
+        }
+    }
+
+    /// The model's coefficients as plain numbers.
+    #[inline(always)]
+    fn coefficients(&self) -> Coefficients<f64> {
+        let p = &self.params;
+        Coefficients {
+            hip_offset: self.hip_offset,
+            stiffness: self.stiffness,
+            leg_length: p.leg_length,
+            inverse_leg_length: 1.0 / p.leg_length,
+            pitch_inertia: p.pitch_inertia,
+            swing_stiffness: p.swing_stiffness,
+        }
+    }
+
+    /// This model, whose stride on dual numbers carries in its first
+    /// derivative part the derivative along `direction` in parameter space
+    /// (`direction.leg_stiffness` is dk per unit of the direction, and so
+    /// on; the derived per-leg constants by the chain rule). The stride's
+    /// other derivative parts (those of the orbit's numbers) are unchanged,
+    /// and on `f64` it is the model itself. It gives the exact derivative
+    /// of the residual with respect to a parameter
+    /// ([`crate::orbit::jacobian::parameter_derivative`]).
+    pub(crate) fn differentiated(&self, direction: &ModelParams) -> Model {
+        let p = &self.params;
+        let (k, kr) = (p.leg_stiffness, p.stiffness_ratio);
+        let (dk, dkr) = (direction.leg_stiffness, direction.stiffness_ratio);
+        // k_hind = 2k/(1 + 1/kr) = 2k kr/(1 + kr), k_front = 2k/(1 + kr).
+        let dk_hind = 2.0 * dk / (1.0 + 1.0 / kr) + 2.0 * k * dkr / ((1.0 + kr) * (1.0 + kr));
+        let dk_front = 2.0 * dk / (1.0 + kr) - 2.0 * k * dkr / ((1.0 + kr) * (1.0 + kr));
+        let mut slope = Coefficients {
+            hip_offset: [-direction.com_from_hind_hip; 4],
+            stiffness: [0.0; 4],
+            leg_length: direction.leg_length,
+            inverse_leg_length: 0.0,
+            pitch_inertia: direction.pitch_inertia,
+            swing_stiffness: direction.swing_stiffness,
+        };
+        for leg in Leg::ALL {
+            slope.stiffness[leg.index()] = if leg.is_hind() { dk_hind } else { dk_front };
+        }
+        Model {
+            slope: Some(slope),
+            ..*self
         }
     }
 
@@ -500,15 +592,20 @@ impl Model {
     /// Height of leg `leg`'s hip: `y_h = y + d_i sin phi`.
     #[inline(always)]
     pub fn hip_height<S: Scalar>(&self, leg: usize, y: &[S; STATE_DIM]) -> S {
-        y[state::Y] + y[state::PHI].sin() * self.hip_offset[leg]
+        match &self.slope {
+            None => hip_height(&self.coefficients(), leg, y),
+            Some(slope) => hip_height(&Coefficients::<S>::with_slope(&self.coefficients(), slope), leg, y),
+        }
     }
 
     /// The ground event function of leg `leg`: `y_h - l cos(theta_i)`,
     /// zero where the unloaded leg just reaches the ground (TD and LO).
     #[inline(always)]
     pub fn ground_clearance<S: Scalar>(&self, leg: usize, y: &[S; STATE_DIM]) -> S {
-        let theta = y[state::alpha(leg)] + y[state::PHI];
-        self.hip_height(leg, y) - theta.cos() * self.params.leg_length
+        match &self.slope {
+            None => ground_clearance(&self.coefficients(), leg, y),
+            Some(slope) => ground_clearance(&Coefficients::<S>::with_slope(&self.coefficients(), slope), leg, y),
+        }
     }
 
     /// The leg angle rate that keeps the foot fixed on the ground,
@@ -516,15 +613,10 @@ impl Model {
     /// `dtheta = -(dx_h + dy_h tan theta) cos^2 theta / y_h`.
     #[inline(always)]
     pub fn fixed_foot_rate<S: Scalar>(&self, leg: usize, y: &[S; STATE_DIM]) -> S {
-        let (sin_phi, cos_phi) = y[state::PHI].sin_cos();
-        let d = self.hip_offset[leg];
-        let dphi = y[state::DPHI];
-        let (sin_theta, cos_theta) = (y[state::alpha(leg)] + y[state::PHI]).sin_cos();
-        let hip_y = y[state::Y] + sin_phi * d;
-        let hip_dx = y[state::DX] - sin_phi * dphi * d;
-        let hip_dy = y[state::DY] + cos_phi * dphi * d;
-        let dtheta = -(hip_dx * cos_theta + hip_dy * sin_theta) * cos_theta / hip_y;
-        dtheta - dphi
+        match &self.slope {
+            None => fixed_foot_rate(&self.coefficients(), leg, y),
+            Some(slope) => fixed_foot_rate(&Coefficients::<S>::with_slope(&self.coefficients(), slope), leg, y),
+        }
     }
 
     /// The reset at a touchdown or liftoff of leg `leg`: the leg rate jumps
@@ -584,6 +676,52 @@ impl Model {
     }
 }
 
+/// The bounds the equations put on a scalar `S` and a coefficient type
+/// `C` (`f64`, or `S` itself): `S` meets `C` in sums, differences,
+/// products and quotients, and coefficients combine among themselves.
+pub(crate) trait Coefficient<S>: Copy + Mul<Output = Self> + Div<Output = Self> {}
+impl<S, C: Copy + Mul<Output = C> + Div<Output = C>> Coefficient<S> for C {}
+
+/// `y_h = y + d_i sin phi` ([`Model::hip_height`]).
+#[inline(always)]
+fn hip_height<S, C>(c: &Coefficients<C>, leg: usize, y: &[S; STATE_DIM]) -> S
+where
+    S: Scalar + Mul<C, Output = S>,
+    C: Coefficient<S>,
+{
+    y[state::Y] + y[state::PHI].sin() * c.hip_offset[leg]
+}
+
+/// `y_h - l cos(theta_i)` ([`Model::ground_clearance`]).
+#[inline(always)]
+fn ground_clearance<S, C>(c: &Coefficients<C>, leg: usize, y: &[S; STATE_DIM]) -> S
+where
+    S: Scalar + Mul<C, Output = S>,
+    C: Coefficient<S>,
+{
+    let theta = y[state::alpha(leg)] + y[state::PHI];
+    hip_height(c, leg, y) - theta.cos() * c.leg_length
+}
+
+/// `dtheta - dphi` with `dtheta = -(dx_h + dy_h tan theta) cos^2 theta /
+/// y_h` ([`Model::fixed_foot_rate`]).
+#[inline(always)]
+fn fixed_foot_rate<S, C>(c: &Coefficients<C>, leg: usize, y: &[S; STATE_DIM]) -> S
+where
+    S: Scalar + Mul<C, Output = S>,
+    C: Coefficient<S>,
+{
+    let (sin_phi, cos_phi) = y[state::PHI].sin_cos();
+    let d = c.hip_offset[leg];
+    let dphi = y[state::DPHI];
+    let (sin_theta, cos_theta) = (y[state::alpha(leg)] + y[state::PHI]).sin_cos();
+    let hip_y = y[state::Y] + sin_phi * d;
+    let hip_dx = y[state::DX] - sin_phi * dphi * d;
+    let hip_dy = y[state::DY] + cos_phi * dphi * d;
+    let dtheta = -(hip_dx * cos_theta + hip_dy * sin_theta) * cos_theta / hip_y;
+    dtheta - dphi
+}
+
 /// The model's vector field with a fixed set of legs on the ground.
 #[derive(Clone, Copy, Debug)]
 pub struct Phase<'a> {
@@ -606,77 +744,94 @@ impl VectorField<STATE_DIM> for Phase<'_> {
     #[inline(always)]
     fn eval<S: Scalar>(&self, y: &[S; STATE_DIM], dydt: &mut [S; STATE_DIM]) {
         let m = self.model;
-        let p = &m.params;
-        let l = p.leg_length;
-        let (sin_phi, cos_phi) = y[state::PHI].sin_cos();
-        let dphi = y[state::DPHI];
-        let zero = S::cst(0.0);
-
-        let mut sin_theta = [zero; 4];
-        let mut cos_theta = [zero; 4];
-        let mut hip_y = [zero; 4];
-        let mut fx = zero;
-        let mut fy = zero;
-        let mut torque = zero;
-        for leg in 0..4 {
-            let (s, c) = (y[state::alpha(leg)] + y[state::PHI]).sin_cos();
-            sin_theta[leg] = s;
-            cos_theta[leg] = c;
-            if self.contact.contains(leg) {
-                let d = m.hip_offset[leg];
-                let yh = y[state::Y] + sin_phi * d;
-                hip_y[leg] = yh;
-                let force = (S::cst(l) - yh / c) * m.stiffness[leg];
-                fx -= force * s;
-                fy += force * c;
-                // cos(alpha) = cos(theta - phi)
-                let cos_alpha = c * cos_phi + s * sin_phi;
-                torque += force * cos_alpha * d;
-            }
+        match &m.slope {
+            None => equations_of_motion(&m.coefficients(), self.contact, y, dydt),
+            Some(slope) => equations_of_motion(
+                &Coefficients::<S>::with_slope(&m.coefficients(), slope),
+                self.contact,
+                y,
+                dydt,
+            ),
         }
-        let ddx = fx;
-        let ddy = fy - 1.0;
-        let ddphi = torque / p.pitch_inertia;
+    }
+}
 
-        dydt[state::X] = y[state::DX];
-        dydt[state::DX] = ddx;
-        dydt[state::Y] = y[state::DY];
-        dydt[state::DY] = ddy;
-        dydt[state::PHI] = dphi;
-        dydt[state::DPHI] = ddphi;
+/// The equations of motion of [`Phase`] (MODEL.md §1) on coefficients `c`.
+#[inline(always)]
+fn equations_of_motion<S, C>(c: &Coefficients<C>, contact: Contact, y: &[S; STATE_DIM], dydt: &mut [S; STATE_DIM])
+where
+    S: Scalar + Add<C, Output = S> + Mul<C, Output = S> + Div<C, Output = S>,
+    C: Coefficient<S>,
+{
+    let l = c.leg_length;
+    let (sin_phi, cos_phi) = y[state::PHI].sin_cos();
+    let dphi = y[state::DPHI];
+    let zero = S::cst(0.0);
 
-        let dphi2 = dphi * dphi;
-        for leg in 0..4 {
-            let d = m.hip_offset[leg];
-            let (s, c) = (sin_theta[leg], cos_theta[leg]);
-            if self.contact.contains(leg) {
-                let yh = hip_y[leg];
-                let hip_dx = y[state::DX] - sin_phi * dphi * d;
-                let hip_dy = y[state::DY] + cos_phi * dphi * d;
-                let hip_ddx = ddx - (cos_phi * dphi2 + sin_phi * ddphi) * d;
-                let hip_ddy = ddy - (sin_phi * dphi2 - cos_phi * ddphi) * d;
-                let inv_yh = yh.recip();
-                // dtheta = -(dx_h + dy_h tan) cos^2 / y_h
-                let dtheta = -(hip_dx * c + hip_dy * s) * c * inv_yh;
-                // ddtheta = -((ddx_h + ddy_h tan) cos^2 + 2 dy_h dtheta
-                //            + 2 y_h tan dtheta^2) / y_h
-                let ddtheta =
-                    -((hip_ddx * c + hip_ddy * s) * c + hip_dy * dtheta * 2.0 + yh * (s / c) * dtheta * dtheta * 2.0)
-                        * inv_yh;
-                dydt[state::alpha(leg)] = dtheta - dphi;
-                dydt[state::dalpha(leg)] = ddtheta - ddphi;
-            } else {
-                let alpha = y[state::alpha(leg)];
-                let sin_alpha = s * cos_phi - c * sin_phi;
-                let cos_alpha = c * cos_phi + s * sin_phi;
-                let dd = ddphi
-                    + ddphi * sin_alpha * (d / l)
-                    + (fx * c + fy * s) * (1.0 / l)
-                    + alpha * (p.swing_stiffness / (l * l))
-                    - dphi2 * cos_alpha * (d / l);
-                dydt[state::alpha(leg)] = y[state::dalpha(leg)];
-                dydt[state::dalpha(leg)] = -dd;
-            }
+    let mut sin_theta = [zero; 4];
+    let mut cos_theta = [zero; 4];
+    let mut hip_y = [zero; 4];
+    let mut fx = zero;
+    let mut fy = zero;
+    let mut torque = zero;
+    for leg in 0..4 {
+        let (s, co) = (y[state::alpha(leg)] + y[state::PHI]).sin_cos();
+        sin_theta[leg] = s;
+        cos_theta[leg] = co;
+        if contact.contains(leg) {
+            let d = c.hip_offset[leg];
+            let yh = y[state::Y] + sin_phi * d;
+            hip_y[leg] = yh;
+            let force = (-(yh / co) + l) * c.stiffness[leg];
+            fx -= force * s;
+            fy += force * co;
+            // cos(alpha) = cos(theta - phi)
+            let cos_alpha = co * cos_phi + s * sin_phi;
+            torque += force * cos_alpha * d;
+        }
+    }
+    let ddx = fx;
+    let ddy = fy - 1.0;
+    let ddphi = torque / c.pitch_inertia;
+
+    dydt[state::X] = y[state::DX];
+    dydt[state::DX] = ddx;
+    dydt[state::Y] = y[state::DY];
+    dydt[state::DY] = ddy;
+    dydt[state::PHI] = dphi;
+    dydt[state::DPHI] = ddphi;
+
+    let dphi2 = dphi * dphi;
+    for leg in 0..4 {
+        let d = c.hip_offset[leg];
+        let (s, co) = (sin_theta[leg], cos_theta[leg]);
+        if contact.contains(leg) {
+            let yh = hip_y[leg];
+            let hip_dx = y[state::DX] - sin_phi * dphi * d;
+            let hip_dy = y[state::DY] + cos_phi * dphi * d;
+            let hip_ddx = ddx - (cos_phi * dphi2 + sin_phi * ddphi) * d;
+            let hip_ddy = ddy - (sin_phi * dphi2 - cos_phi * ddphi) * d;
+            let inv_yh = yh.recip();
+            // dtheta = -(dx_h + dy_h tan) cos^2 / y_h
+            let dtheta = -(hip_dx * co + hip_dy * s) * co * inv_yh;
+            // ddtheta = -((ddx_h + ddy_h tan) cos^2 + 2 dy_h dtheta
+            //            + 2 y_h tan dtheta^2) / y_h
+            let ddtheta =
+                -((hip_ddx * co + hip_ddy * s) * co + hip_dy * dtheta * 2.0 + yh * (s / co) * dtheta * dtheta * 2.0)
+                    * inv_yh;
+            dydt[state::alpha(leg)] = dtheta - dphi;
+            dydt[state::dalpha(leg)] = ddtheta - ddphi;
+        } else {
+            let alpha = y[state::alpha(leg)];
+            let sin_alpha = s * cos_phi - co * sin_phi;
+            let cos_alpha = co * cos_phi + s * sin_phi;
+            let dd = ddphi
+                + ddphi * sin_alpha * (d / l)
+                + (fx * co + fy * s) * c.inverse_leg_length
+                + alpha * (c.swing_stiffness / (l * l))
+                - dphi2 * cos_alpha * (d / l);
+            dydt[state::alpha(leg)] = y[state::dalpha(leg)];
+            dydt[state::dalpha(leg)] = -dd;
         }
     }
 }

@@ -40,6 +40,10 @@ pub trait Scalar:
     fn cst(value: f64) -> Self;
     /// The real part.
     fn re(self) -> f64;
+    /// `value` whose derivative along the first direction is `slope` (a
+    /// model coefficient differentiated in a parameter); `f64` has no
+    /// derivative part and drops it.
+    fn with_slope(value: f64, slope: f64) -> Self;
     /// Sine and cosine at once (on a dual number, derivative parts by the chain rule).
     fn sin_cos(self) -> (Self, Self);
     /// Square root (on a dual number, derivative parts by the chain rule).
@@ -68,6 +72,10 @@ impl Scalar for f64 {
     #[inline(always)]
     fn re(self) -> f64 {
         self
+    }
+    #[inline(always)]
+    fn with_slope(value: f64, _slope: f64) -> Self {
+        value
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
@@ -251,6 +259,14 @@ impl<const N: usize> Scalar for Dual<N> {
     #[inline(always)]
     fn re(self) -> f64 {
         self.re
+    }
+    #[inline(always)]
+    fn with_slope(value: f64, slope: f64) -> Self {
+        let mut eps = [0.0; N];
+        if let Some(first) = eps.first_mut() {
+            *first = slope;
+        }
+        Dual { re: value, eps }
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {

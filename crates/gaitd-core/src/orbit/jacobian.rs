@@ -21,7 +21,7 @@
 use nalgebra::{DMatrix, DVector, SMatrix};
 
 use crate::integrate::{Dop853, Stats, StepMemory};
-use crate::model::{state, Model, STATE_DIM};
+use crate::model::{state, Model, ModelParams, STATE_DIM};
 use crate::scalar::Dual;
 
 use super::layout::{self, ORBIT_DIM, PERIODIC_DIM};
@@ -228,6 +228,23 @@ pub fn linearize_through_stride(
 /// Residual and the full 22 x 22 Jacobian.
 pub fn linearize(model: &Model, solver: &Dop853, u: &[f64; ORBIT_DIM]) -> Result<Linearization, StrideError> {
     linearize_in(model, solver, u, &DMatrix::identity(ORBIT_DIM, ORBIT_DIM))
+}
+
+/// The exact derivative of the 22 residuals at the orbit `u` (held fixed)
+/// along `direction` in parameter space (`direction.pitch_inertia = 1`:
+/// d residual / dJ), by a dual number whose one derivative part the
+/// model's coefficients carry ([`Model::differentiated`]) through the same
+/// stride, events and resets as the residual.
+pub fn parameter_derivative(
+    model: &Model,
+    solver: &Dop853,
+    u: &[f64; ORBIT_DIM],
+    direction: &ModelParams,
+) -> Result<DVector<f64>, StrideError> {
+    let differentiated = model.differentiated(direction);
+    let seeded = u.map(|v| Dual::<1>::new(v, [0.0]));
+    let (r, _) = residual_with(&differentiated, solver, &seeded, &mut Stats::default())?;
+    Ok(DVector::from_iterator(ORBIT_DIM, r.iter().map(|v| v.eps[0])))
 }
 
 /// Central finite differences of the residual (tests and checks only; the

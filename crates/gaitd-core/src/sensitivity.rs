@@ -1,0 +1,346 @@
+//! How the ends of a gait's speed interval move with the model's
+//! parameters: d(speed of the end)/d(parameter), exact, from the implicit
+//! function theorem on the orbit's defining equations (issue #16).
+//!
+//! A branch in a symmetry subspace with basis `E` (22 x m) is the curve
+//! `F(E z; p) = 0` of the 22 residuals; `J E` has rank m - 1 on it and its
+//! null vector is the tangent `t`. Changing a parameter by `dp` moves the
+//! curve by `dz` with `J E dz = -F_p dp` (`F_p` exact, by a dual number
+//! through the stride: [`parameter_derivative`]), up to a multiple of `t`.
+//! The ends this module differentiates:
+//! - **a fold in speed** (the tangent's speed component `t_v` is zero, the
+//!   slowest or fastest orbit of a stretch of branch): the fold's speed is
+//!   stationary along the curve, so to first order it moves with the curve,
+//!   `dv/dp = (E dz)_v` for the least-norm `dz`, whatever multiple of `t` is
+//!   added (MODEL.md §3 gives the speed as the layout's first number);
+//! - **a gait switch** (apex pitch rate `dphi = 0`, where gathered turns
+//!   extended, MODEL.md §3): `dz` solves `[J E; e_dphi^T E] dz = [-F_p; 0]`,
+//!   so the orbit stays a switch, and `dv/dp = (E dz)_v`.
+//!
+//! Both need only first derivatives. A parameter that breaks the
+//! subspace's symmetry (`lb` or `kr` on a pronking branch) leaves `F_p`
+//! outside the range of `J E`: the gait does not persist as such, and no
+//! derivative is reported for it. The ends at a symmetry-breaking
+//! bifurcation point (a test function's root, which needs the second
+//! derivatives of the residual) and at a branch's admissibility boundary
+//! are named but not differentiated yet.
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use crate::atlas::Atlas;
+use crate::continuation::{point, Point, StopReason};
+use crate::gait::{counts_as, Gait, Subspace, GAIT_SWITCH_PITCH_RATE};
+use crate::integrate::Dop853;
+use crate::locus::Parameter;
+use crate::model::{Model, ModelParams};
+use crate::orbit::jacobian::parameter_derivative;
+use crate::orbit::layout::{self, ORBIT_DIM};
+use crate::orbit::{Constraint, Corrector, OrbitVector};
+
+/// A fold is located where the tangent's speed component is below this.
+pub const FOLD_TANGENT_SPEED: f64 = 1e-12;
+
+/// A parameter breaks a subspace's symmetry when the part of `F_p` outside
+/// the range of `J E` is more than this fraction of it.
+const SYMMETRY_BROKEN: f64 = 1e-6;
+
+/// The accuracy of a residual's derivative under the integrator's default
+/// tolerance: parts of `F_p` below it are noise.
+const RESIDUAL_ACCURACY: f64 = 1e-9;
+
+/// What ends a gait's speed interval.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind", content = "detail")]
+pub enum EndKind {
+    /// A fold in speed of the branch (located, `|t_v| <=` [`FOLD_TANGENT_SPEED`]).
+    Fold,
+    /// A gait switch (`|dphi| <=` [`GAIT_SWITCH_PITCH_RATE`]) into the named gait.
+    GaitSwitch(Gait),
+    /// The bifurcation point (its label) a daughter branch starts at.
+    BifurcationPoint(String),
+    /// The end of the branch, and why it ended.
+    BranchEnd(StopReason),
+}
+
+/// One end of one of a gait's speed intervals, and how it moves.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct IntervalEnd {
+    /// The gait whose interval it ends.
+    pub gait: Gait,
+    /// The lower end of its interval (else the upper).
+    pub lower: bool,
+    /// The end's apex speed (the located fold's, for a fold).
+    pub speed: f64,
+    /// What the end is.
+    pub kind: EndKind,
+    /// The orbit at the end.
+    pub orbit: OrbitVector,
+    /// The subspace of the branch it is on.
+    pub subspace: Subspace,
+    /// `d speed / d parameter` for each of [`Parameter::ALL`], in model
+    /// units; `None` where this kind of end is not differentiated or the
+    /// parameter breaks the branch's symmetry.
+    pub derivatives: Vec<(Parameter, Option<f64>)>,
+}
+
+/// The unit direction of `parameter` in parameter space.
+pub fn direction(parameter: Parameter) -> ModelParams {
+    let zero = ModelParams {
+        leg_stiffness: 0.0,
+        swing_stiffness: 0.0,
+        pitch_inertia: 0.0,
+        leg_length: 0.0,
+        com_from_hind_hip: 0.0,
+        stiffness_ratio: 0.0,
+    };
+    parameter.set(&zero, 1.0)
+}
+
+/// `-F_p` and `J E` at `orbit`, or `None` if its stride fails.
+fn linear_system(
+    model: &Model,
+    subspace: Subspace,
+    orbit: &OrbitVector,
+    parameter: Parameter,
+) -> Option<(DMatrix<f64>, DVector<f64>, DMatrix<f64>)> {
+    let solver = Dop853::default();
+    let basis = subspace.basis();
+    let lin = crate::orbit::jacobian::linearize(model, &solver, orbit.as_array()).ok()?;
+    let fp = parameter_derivative(model, &solver, orbit.as_array(), &direction(parameter)).ok()?;
+    Some((&lin.jacobian * &basis, -fp, basis))
+}
+
+/// Least-squares `a x = b` by SVD, keeping the singular values above
+/// `1e-10` of the largest; with `drop_smallest` the smallest is dropped
+/// too (the branch's tangent). `None` if `b` is not in the range to
+/// [`SYMMETRY_BROKEN`].
+fn solve(a: DMatrix<f64>, b: &DVector<f64>, drop_smallest: bool) -> Option<DVector<f64>> {
+    let svd = a.clone().svd(true, true);
+    let (u, v_t) = (svd.u.as_ref()?, svd.v_t.as_ref()?);
+    let sigma = &svd.singular_values;
+    let max = sigma.max();
+    let least = crate::continuation::smallest(sigma);
+    let mut x = DVector::zeros(a.ncols());
+    for k in 0..sigma.len() {
+        if (drop_smallest && k == least) || !(sigma[k] > 1e-10 * max) {
+            continue;
+        }
+        let coefficient = u.column(k).dot(b) / sigma[k];
+        x += v_t.row(k).transpose() * coefficient;
+    }
+    let off = (&a * &x - b).norm();
+    // Relative to `b`, and to the residual's own accuracy where `b` is
+    // that small (a parameter the orbit does not feel: J on an orbit
+    // without pitching).
+    (off <= SYMMETRY_BROKEN * b.norm() + RESIDUAL_ACCURACY).then_some(x)
+}
+
+/// `d v / d parameter` at a fold of a branch in `subspace` (module doc).
+pub fn fold_speed_derivative(
+    model: &Model,
+    subspace: Subspace,
+    fold: &OrbitVector,
+    parameter: Parameter,
+) -> Option<f64> {
+    let (je, rhs, basis) = linear_system(model, subspace, fold, parameter)?;
+    let dz = solve(je, &rhs, true)?;
+    Some((basis * dz)[layout::DX])
+}
+
+/// `d v / d parameter` at a gait switch of a branch in `subspace` (module doc).
+pub fn switch_speed_derivative(
+    model: &Model,
+    subspace: Subspace,
+    switch: &OrbitVector,
+    parameter: Parameter,
+) -> Option<f64> {
+    let (je, rhs, basis) = linear_system(model, subspace, switch, parameter)?;
+    let m = je.ncols();
+    let mut a = DMatrix::zeros(ORBIT_DIM + 1, m);
+    a.view_mut((0, 0), (ORBIT_DIM, m)).copy_from(&je);
+    for j in 0..m {
+        a[(ORBIT_DIM, j)] = basis[(layout::DPHI, j)];
+    }
+    let mut b = DVector::zeros(ORBIT_DIM + 1);
+    b.rows_mut(0, ORBIT_DIM).copy_from(&rhs);
+    let dz = solve(a, &b, false)?;
+    Some((basis * dz)[layout::DX])
+}
+
+/// The fold of the branch in `subspace` between the orbits `a` and `c`,
+/// next to `b` (three consecutive orbits, `b` the slowest or fastest):
+/// the orbit where the tangent's speed component vanishes, by regula falsi
+/// (Illinois) on the pseudo-arclength from `b`, each trial a correction.
+pub fn locate_fold(
+    model: &Model,
+    subspace: Subspace,
+    a: &OrbitVector,
+    b: &OrbitVector,
+    c: &OrbitVector,
+) -> Option<OrbitVector> {
+    let along = DVector::from_iterator(ORBIT_DIM, (0..ORBIT_DIM).map(|i| c.0[i] - a.0[i]));
+    let mid = point(model, subspace, *b, &along).ok()?;
+    let corrector = Corrector::default().with_basis(Some(subspace.basis()));
+    let offset = |o: &OrbitVector| (0..ORBIT_DIM).map(|i| mid.tangent[i] * (o.0[i] - b.0[i])).sum::<f64>();
+    let at = |s: f64| -> Option<Point> {
+        let (guess, constraint) = step_from(&mid, s);
+        let c = corrector.correct(model, &guess, &constraint).ok()?;
+        point(model, subspace, c.orbit, &mid.tangent).ok()
+    };
+    let g = |p: &Point| p.tangent[layout::DX];
+    let g0 = g(&mid);
+    if g0.abs() <= FOLD_TANGENT_SPEED {
+        return Some(*b);
+    }
+    // The side of b the fold is on: where t_v has the other sign.
+    let (sa, sc) = (offset(a), offset(c));
+    let pa = point(model, subspace, *a, &mid.tangent).ok()?;
+    let pc = point(model, subspace, *c, &mid.tangent).ok()?;
+    let (mut lo, mut hi) = if (g(&pa) >= 0.0) != (g0 >= 0.0) {
+        ((sa, g(&pa)), (0.0, g0))
+    } else if (g(&pc) >= 0.0) != (g0 >= 0.0) {
+        ((0.0, g0), (sc, g(&pc)))
+    } else {
+        return None;
+    };
+    let width = (hi.0 - lo.0).abs();
+    let mut side = 0;
+    for _ in 0..60 {
+        let s = (lo.0 * hi.1 - hi.0 * lo.1) / (hi.1 - lo.1);
+        let s = if s.is_finite() && (s - lo.0) * (s - hi.0) < 0.0 {
+            s
+        } else {
+            0.5 * (lo.0 + hi.0)
+        };
+        let p = at(s)?;
+        let f = g(&p);
+        if f.abs() <= FOLD_TANGENT_SPEED {
+            return Some(p.orbit);
+        }
+        if (f >= 0.0) == (lo.1 >= 0.0) {
+            lo = (s, f);
+            if side == -1 {
+                hi.1 *= 0.5;
+            }
+            side = -1;
+        } else {
+            hi = (s, f);
+            if side == 1 {
+                lo.1 *= 0.5;
+            }
+            side = 1;
+        }
+        if (hi.0 - lo.0).abs() <= 1e-15 * width {
+            return Some(p.orbit);
+        }
+    }
+    None
+}
+
+/// The pseudo-arclength guess and constraint at `s` from `p`.
+fn step_from(p: &Point, s: f64) -> (OrbitVector, Constraint) {
+    let mut guess = p.orbit;
+    for i in 0..ORBIT_DIM {
+        guess.0[i] += s * p.tangent[i];
+    }
+    let constraint = Constraint::Arclength {
+        tangent: p.tangent.clone(),
+        origin: *p.orbit.as_array(),
+        step: s,
+    };
+    (guess, constraint)
+}
+
+/// The ends of each of `gait`'s speed intervals on the atlas
+/// ([`Atlas::intervals`]), what each is, and how its speed moves with each
+/// parameter. An end at the edge of the atlas's speed window is left out
+/// (it is the window's, not the gait's).
+pub fn interval_ends(atlas: &Atlas, gait: Gait) -> Vec<IntervalEnd> {
+    let model = &atlas.model;
+    let mut out = Vec::new();
+    for (lo, hi) in atlas.intervals(gait) {
+        for (speed, lower) in [(lo, true), (hi, false)] {
+            if let Some(end) = find_end(atlas, gait, speed, lower) {
+                out.push(end);
+            }
+        }
+    }
+    for end in &mut out {
+        end.derivatives = Parameter::ALL
+            .iter()
+            .map(|&p| {
+                let d = match end.kind {
+                    EndKind::Fold => fold_speed_derivative(model, end.subspace, &end.orbit, p),
+                    EndKind::GaitSwitch(_) => switch_speed_derivative(model, end.subspace, &end.orbit, p),
+                    _ => None,
+                };
+                (p, d)
+            })
+            .collect();
+    }
+    out
+}
+
+/// The orbit of `gait` at `speed` that ends an interval, classified (and
+/// a fold located).
+fn find_end(atlas: &Atlas, gait: Gait, speed: f64, lower: bool) -> Option<IntervalEnd> {
+    let model = &atlas.model;
+    for branch in &atlas.branches {
+        let orbits = &branch.orbits;
+        let Some(i) = orbits
+            .iter()
+            .position(|o| o.speed == speed && counts_as(o.gait, o.orbit.pitch_rate(), gait))
+        else {
+            continue;
+        };
+        let o = &orbits[i];
+        let end = |kind: EndKind, orbit: OrbitVector, speed: f64| IntervalEnd {
+            gait,
+            lower,
+            speed,
+            kind,
+            orbit,
+            subspace: branch.subspace,
+            derivatives: Vec::new(),
+        };
+        if o.dphi.abs() <= GAIT_SWITCH_PITCH_RATE && branch.subspace != Subspace::Pronking {
+            let other = [orbits.get(i.wrapping_sub(1)), orbits.get(i + 1)]
+                .into_iter()
+                .flatten()
+                .map(|n| n.gait)
+                .find(|&g| g != gait)
+                .unwrap_or(gait);
+            return Some(end(EndKind::GaitSwitch(other), o.orbit, o.speed));
+        }
+        if i > 0 && i + 1 < orbits.len() {
+            let (a, c) = (&orbits[i - 1], &orbits[i + 1]);
+            let beyond = |n: f64| if lower { n > speed } else { n < speed };
+            if beyond(a.speed) && beyond(c.speed) {
+                match locate_fold(model, branch.subspace, &a.orbit, &o.orbit, &c.orbit) {
+                    Some(fold) => return Some(end(EndKind::Fold, fold, fold.speed())),
+                    None => continue,
+                }
+            }
+        }
+        let own = usize::from(branch.from_bifurcation.is_some());
+        if i <= own {
+            if let Some(b) = branch
+                .from_bifurcation
+                .and_then(|id| atlas.bifurcations.iter().find(|b| b.id == id))
+            {
+                return Some(end(EndKind::BifurcationPoint(b.label.clone()), o.orbit, o.speed));
+            }
+        }
+        if i + 1 == orbits.len() {
+            if matches!(branch.stop_reason, StopReason::SpeedLimit) {
+                continue;
+            }
+            return Some(end(EndKind::BranchEnd(branch.stop_reason.clone()), o.orbit, o.speed));
+        }
+        // Otherwise the branch's first orbit with no bifurcation point (a
+        // root branch's start, pronking behind the in-place hop, or a
+        // branch grown from a carried orbit): another branch may say more.
+    }
+    None
+}
