@@ -29,6 +29,7 @@ const CORE_LAYERS: &[&[&str]] = &[
     &["sensitivity"],
     &["trajectory"],
     &["front"],
+    &["design"],
 ];
 
 /// The shell's modules from the bottom layer up.

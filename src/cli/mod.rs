@@ -1,6 +1,6 @@
 //! The command line: `gaitd residual`, `gaitd correct` (JSON on stdin and
 //! stdout), `gaitd atlas`, `gaitd solve`, `gaitd trajectory`
-//! ([`trajectory`]), `gaitd locus` and `gaitd serve`, so that other tools
+//! ([`trajectory`]), `gaitd locus`, `gaitd design` and `gaitd serve`, so that other tools
 //! and scripts can drive the core. `atlas`, `solve` and `trajectory` keep
 //! what they compute in a cache ([`cache`]); `solve` and `trajectory`
 //! answer from it ([`answer`]).
@@ -92,6 +92,26 @@ pub enum Command {
         #[arg(long)]
         model: Option<String>,
     },
+    /// The model (or robot) nearest to the given one on which a gait
+    /// exists at a speed, changing only the parameters set free, within
+    /// their bounds; verified by a plain solve on it (JSON on stdout,
+    /// progress on stderr). "None within these bounds" is an answer too:
+    /// `outcome` is `none` and `reason` names the bound that stopped it.
+    Design {
+        #[command(flatten)]
+        request: RequestArgs,
+        /// The parameters the design may change, with their bounds, as
+        /// JSON or @FILE: the robot's SI fields with --robot
+        /// ({"pitch_inertia_kg_m2": [0.05, 2.16]}; leg_stiffness_n_per_m,
+        /// pitch_inertia_kg_m2, com_from_hind_hip_m, swing_frequency_hz,
+        /// stiffness_ratio), else model parameters ({"pitch_inertia": [0.5, 2]}).
+        #[arg(long)]
+        free: String,
+        /// How far inside the gait's speed interval the speed must be on
+        /// the design (m/s with --robot; default 0: the nearest design).
+        #[arg(long)]
+        min_margin: Option<f64>,
+    },
     /// Run the HTTP service: the JSON API described in openapi.yaml.
     Serve(crate::api::ServeConfig),
 }
@@ -180,6 +200,136 @@ fn parse_model(arg: Option<&str>) -> Result<Model, CliError> {
 }
 
 /// Parses `--robot` (JSON, or @FILE); an error names the robot field.
+/// `gaitd design`: the request checked, the design computed with a
+/// progress bar, and the answer as JSON.
+fn design(request: &RequestArgs, free: &str, min_margin: Option<f64>) -> Result<(), CliError> {
+    use gaitd_core::design::{self, DesignOutcome, DesignRequest};
+    let request = request.resolve()?;
+    let text = match free.strip_prefix('@') {
+        Some(path) => {
+            std::fs::read_to_string(path).map_err(|e| CliError::Input(format!("--free: cannot read {path}: {e}")))?
+        }
+        None => free.to_string(),
+    };
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| CliError::Input(format!("--free: invalid JSON: {e}")))?;
+    let Some(free) = value.as_object() else {
+        return Err(CliError::Input("--free must be a JSON object".into()));
+    };
+    let bounds = match &request.robot {
+        Some(robot) => design::free_for_robot(robot, free),
+        None => design::free_for_model(free),
+    }
+    .map_err(|e| CliError::Input(format!("--free: {e}")))?;
+    let asked = DesignRequest {
+        params: request.model.params,
+        gait: request.gait,
+        speed: request.speed,
+        free: bounds,
+        min_margin: min_margin.unwrap_or(0.0) / request.units.map_or(1.0, |u| u.speed),
+    };
+    let observer = Bar(progress_bar());
+    let outcome = design::design(&asked, &observer).map_err(|e| match e {
+        design::DesignError::Request(e) => CliError::Input(e.to_string()),
+        other => CliError::Compute(other.to_string()),
+    });
+    observer.0.finish_and_clear();
+    let outcome = outcome?;
+    let speed_unit = request.units.map_or(1.0, |u| u.speed);
+    // The design as the user gave their own: a robot (free fields
+    // changed) or a model.
+    let as_given = |params: &ModelParams| -> serde_json::Value {
+        match &request.robot {
+            Some(robot) => serde_json::json!({ "robot": design::robot_of_design(robot, free, params) }),
+            None => serde_json::json!({ "model": params }),
+        }
+    };
+    let found = |d: &design::Design| -> Result<serde_json::Value, CliError> {
+        let mut out = as_given(&d.params);
+        // With a robot the model is the robot's own conversion, which the
+        // design's rounding makes the design's parameters.
+        let model = match &request.robot {
+            Some(robot) => design::robot_of_design(robot, free, &d.params)
+                .to_params()
+                .map_err(|e| CliError::Compute(format!("the designed robot: {e}")))?,
+            None => d.params,
+        };
+        out["parameters_used"] = serde_json::json!(model);
+        out["orbit"] = serde_json::json!(d.orbit.orbit.as_array().to_vec());
+        out["stable"] = serde_json::json!(d.orbit.stable);
+        out["spectral_radius"] = serde_json::json!(d.orbit.spectral_radius);
+        out["solution"] = gaitd_core::robot::orbit_report(&d.orbit, model.build().ok().as_ref(), request.units);
+        out["interval"] = serde_json::json!([d.interval.0 * speed_unit, d.interval.1 * speed_unit]);
+        out["margin"] = serde_json::json!(d.margin * speed_unit);
+        out["changes"] = serde_json::json!(d.changes);
+        out["relative_change"] = serde_json::json!(d.relative_change);
+        Ok(out)
+    };
+    let output = match &outcome {
+        DesignOutcome::AlreadyThere(d) => {
+            let mut out = found(d)?;
+            out["outcome"] = serde_json::json!("already_there");
+            out
+        }
+        DesignOutcome::Found {
+            design,
+            moved,
+            direction,
+            evaluations,
+        } => {
+            let mut out = found(design)?;
+            out["outcome"] = serde_json::json!("found");
+            out["moved_end"] = serde_json::json!(moved);
+            out["search"] = serde_json::json!(direction);
+            out["atlases"] = serde_json::json!(evaluations);
+            out
+        }
+        DesignOutcome::None {
+            none,
+            moved,
+            evaluations,
+        } => {
+            let mut out = as_given(&none.best);
+            out["outcome"] = serde_json::json!("none");
+            // The bounds reached, named and valued as the user gave them.
+            let reached: Vec<(String, f64)> = none
+                .bounds_reached
+                .iter()
+                .filter_map(|(parameter, value)| {
+                    let (name, bounds) = free.iter().find(|(name, _)| match &request.robot {
+                        Some(_) => design::ROBOT_FREE_FIELDS
+                            .iter()
+                            .any(|(f, p)| f == name && p == parameter),
+                        None => name.parse::<gaitd_core::locus::Parameter>().ok() == Some(*parameter),
+                    })?;
+                    let pair = bounds.as_array()?;
+                    let model_min = asked.free.iter().find(|f| f.parameter == *parameter)?.min;
+                    let user = if *value == model_min {
+                        pair[0].as_f64()?
+                    } else {
+                        pair[1].as_f64()?
+                    };
+                    Some((name.clone(), user))
+                })
+                .collect();
+            let names: Vec<String> = reached.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+            let reason = none.reason.split("; stopped").next().unwrap_or(&none.reason);
+            let reason = reason.split("; the search stopped").next().unwrap_or(reason);
+            let speeds = match &request.units {
+                Some(_) => format!("{reason} (speeds in the model's units; in m/s multiply by {speed_unit})"),
+                None => reason.to_string(),
+            };
+            out["reason"] = serde_json::json!(format!("{speeds}; {}", design::stopped_by(&names, *evaluations)));
+            out["bounds_reached"] = serde_json::json!(reached);
+            out["best_end_speed"] = serde_json::json!(none.best_end_speed.map(|v| v * speed_unit));
+            out["moved_end"] = serde_json::json!(moved);
+            out["atlases"] = serde_json::json!(evaluations);
+            out
+        }
+    };
+    print_json(&output)
+}
+
 fn parse_robot(text: &str) -> Result<Robot, CliError> {
     let text = match text.strip_prefix('@') {
         Some(path) => {
@@ -364,6 +514,11 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             output["orbits"] = serde_json::Value::Array(all);
             print_json(&output)
         }
+        Command::Design {
+            request,
+            free,
+            min_margin,
+        } => design(&request, &free, min_margin),
         Command::Locus {
             point,
             parameter,

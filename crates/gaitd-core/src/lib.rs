@@ -23,6 +23,8 @@
 //! - [`locus`]: a bifurcation point followed over a model parameter;
 //! - [`sensitivity`]: how the ends of a gait's speed interval move with
 //!   each model parameter (exact derivatives);
+//! - [`design`]: the model nearest to the user's on which a gait exists
+//!   at a speed, changing only the parameters set free;
 //! - [`robot`], [`trajectory`]: SI units and sampled reference trajectories;
 //! - [`joints`]: a SLIP leg as the hip and knee of a two-link leg, with a
 //!   swing-foot clearance profile.
@@ -31,6 +33,7 @@
 pub mod atlas;
 pub mod bifurcation;
 pub mod continuation;
+pub mod design;
 mod front;
 pub mod gait;
 pub mod homotopy;

@@ -72,6 +72,9 @@ pub struct IntervalEnd {
     pub lower: bool,
     /// The end's apex speed (the located fold's, for a fold).
     pub speed: f64,
+    /// The end as [`Atlas::intervals`] gives it (the slowest or fastest
+    /// sampled orbit, for a fold).
+    pub interval_speed: f64,
     /// What the end is.
     pub kind: EndKind,
     /// The orbit at the end.
@@ -295,10 +298,11 @@ fn find_end(atlas: &Atlas, gait: Gait, speed: f64, lower: bool) -> Option<Interv
             continue;
         };
         let o = &orbits[i];
-        let end = |kind: EndKind, orbit: OrbitVector, speed: f64| IntervalEnd {
+        let end = |kind: EndKind, orbit: OrbitVector, located: f64| IntervalEnd {
             gait,
             lower,
-            speed,
+            speed: located,
+            interval_speed: speed,
             kind,
             orbit,
             subspace: branch.subspace,

@@ -233,7 +233,7 @@ pub fn linearize(model: &Model, solver: &Dop853, u: &[f64; ORBIT_DIM]) -> Result
 /// The exact derivative of the 22 residuals at the orbit `u` (held fixed)
 /// along `direction` in parameter space (`direction.pitch_inertia = 1`:
 /// d residual / dJ), by a dual number whose one derivative part the
-/// model's coefficients carry ([`Model::differentiated`]) through the same
+/// model's coefficients carry (`Model::differentiated`) through the same
 /// stride, events and resets as the residual.
 pub fn parameter_derivative(
     model: &Model,
