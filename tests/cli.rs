@@ -612,3 +612,94 @@ fn trajectory_writes_joint_space_references_in_every_format_for_a_robot() {
         "{err}"
     );
 }
+
+#[test]
+fn design_gives_the_twelve_kg_robot_bounding_at_2_m_s_or_names_the_bound_that_stops_it() {
+    let robot = twelve_kg_robot().to_string();
+    // Swing frequency free: a slower swing.
+    let (code, out, err) = run(
+        &[
+            "design",
+            "--robot",
+            &robot,
+            "--gait",
+            "BG",
+            "--speed",
+            "2",
+            "--free",
+            r#"{"swing_frequency_hz": [0.5, 6]}"#,
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(j["outcome"], "found", "{j}");
+    let f = j["robot"]["swing_frequency_hz"].as_f64().unwrap();
+    assert!(f > 0.5 && f < 4.07, "{f}");
+    assert_eq!(
+        j["robot"]["pitch_inertia_kg_m2"],
+        twelve_kg_robot()["pitch_inertia_kg_m2"]
+    );
+    assert_eq!(j["orbit"].as_array().unwrap().len(), 22);
+    assert!(j["parameters_used"]["swing_stiffness"].as_f64().unwrap() < 20.0);
+    let interval = j["interval"].as_array().unwrap();
+    assert!(interval[0].as_f64().unwrap() <= 2.0 + 1e-9 && interval[1].as_f64().unwrap() >= 2.0);
+    // The designed robot solves to BG at 2 m/s.
+    let designed = j["robot"].to_string();
+    let (code, out, err) = run(&["solve", "--robot", &designed, "--gait", "BG", "--speed", "2"], "");
+    assert_eq!(code, 0, "{err}");
+    let solved: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let (a, b) = (solved["orbit"].as_array().unwrap(), j["orbit"].as_array().unwrap());
+    assert!(
+        a.iter()
+            .zip(b)
+            .all(|(x, y)| (x.as_f64().unwrap() - y.as_f64().unwrap()).abs() <= 1e-9),
+        "{solved}"
+    );
+
+    // Bounds that exclude every design: the answer says so, naming the bound.
+    let (code, out, err) = run(
+        &[
+            "design",
+            "--robot",
+            &robot,
+            "--gait",
+            "BG",
+            "--speed",
+            "2",
+            "--free",
+            r#"{"pitch_inertia_kg_m2": [1.9, 2.16]}"#,
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(j["outcome"], "none", "{j}");
+    assert!(
+        j["reason"]
+            .as_str()
+            .unwrap()
+            .contains("stopped by the bound pitch_inertia_kg_m2 = 1.9"),
+        "{j}"
+    );
+    assert_eq!(j["bounds_reached"], serde_json::json!([["pitch_inertia_kg_m2", 1.9]]));
+    assert_eq!(j["robot"]["pitch_inertia_kg_m2"], 1.9);
+
+    // A field a design cannot change is refused, naming it.
+    let (code, _, err) = run(
+        &[
+            "design",
+            "--robot",
+            &robot,
+            "--gait",
+            "BG",
+            "--speed",
+            "2",
+            "--free",
+            r#"{"mass_kg": [1, 20]}"#,
+        ],
+        "",
+    );
+    assert_eq!(code, 1);
+    assert!(err.contains("free.mass_kg") && err.lines().count() == 1, "{err}");
+}

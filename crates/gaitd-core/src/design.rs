@@ -939,8 +939,23 @@ pub fn robot_of_design(
             _ => continue,
         };
         // Not rounded: the robot's own conversion rounds the parameter it
-        // gives back to the design's (which the search rounded).
-        out = robot_with(&out, name, value);
+        // gives back to the design's (which the search rounded). A
+        // parameter at a bound is that bound as the user gave it.
+        let parameter = ROBOT_FREE_FIELDS.iter().find(|(f, _)| f == name).map(|(_, p)| *p);
+        let at_bound = free
+            .get(name)
+            .and_then(|b| bounds(name, b).ok())
+            .and_then(|(min, max)| {
+                let p = parameter?;
+                [min, max]
+                    .into_iter()
+                    .find(|&v| robot_with(robot, name, v).to_params().is_ok_and(|q| p.get(&q) == p.get(params)))
+            });
+        // A parameter the design left as it was keeps the user's value.
+        let unchanged = parameter.is_some_and(|p| robot.to_params().is_ok_and(|q| p.get(&q) == p.get(params)));
+        if !unchanged {
+            out = robot_with(&out, name, at_bound.unwrap_or(value));
+        }
     }
     out
 }
