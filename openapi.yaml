@@ -46,6 +46,7 @@ tags:
   - name: jobs
   - name: models
   - name: loci
+  - name: designs
   - name: orbits
   - name: operations
 paths:
@@ -312,7 +313,8 @@ paths:
         result is `result_orbit`), a locus job (`kind: locus`, from `POST
         /v1/models/{model_id}/loci`; its result is `result_locus`) or an
         atlas job (`kind: atlas`, from `POST /v1/models`; no result member,
-        its result is the model). `links.result` leads to the result once
+        its result is the model) or a design job (`kind: design`, from
+        `POST /v1/designs`; its result is `result_design`). `links.result` leads to the result once
         the job succeeded.
 
 
@@ -675,6 +677,110 @@ paths:
           content:
             application/json:
               schema: { $ref: "#/components/schemas/LocusResult" }
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "500": { $ref: "#/components/responses/Internal" }
+  /v1/designs:
+    post:
+      tags: [designs]
+      operationId: requestDesign
+      security: [{}, {bearer: []}]
+      summary: The model (or robot) nearest to the given one on which a gait exists at a speed.
+      description: |
+        "Which design has this gait at this speed": the model is given as
+        for `POST /v1/gaits` (`model` with `speed`, or `robot` with
+        `speed_m_per_s`), with `free`, the parameters the design may
+        change and their bounds (the robot's SI fields with a robot,
+        model parameters without). The design is the admissible one
+        nearest to the given model in the relative change of the free
+        parameters (the Euclidean norm of each change over its scale) on
+        which the gait exists at the speed, at least `min_margin` (or
+        `min_margin_m_per_s`) inside its speed interval; it is verified
+        by a plain solve on the returned model. When no design within the
+        bounds has the gait, the answer says so (`outcome: none`), with
+        the best design reached and the bound that stopped the search
+        (`reason`, `bounds_reached`, as given in the request).
+
+        200 with the design when it is in the store (the key is the model
+        and the normalised request). Otherwise 202 with a job (and a
+        `Location` header) whose progress counts the atlases computed;
+        identical requests in flight share one job, which `POST
+        /v1/jobs/{id}/cancel` cancels; once it succeeded its
+        `result_design` is the design's id. With `Prefer: wait=N` (at
+        most 10) the answer is the 200 if the job ends by then.
+      parameters:
+        - name: Prefer
+          in: header
+          required: false
+          description: RFC 7240 preferences; `wait=N` (capped at 10) is honoured.
+          schema: { type: string }
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: "#/components/schemas/DesignRequest" }
+            examples:
+              robot:
+                summary: The README's robot, bounding at 2 m/s, pitch inertia free.
+                value:
+                  robot:
+                    mass_kg: 12
+                    leg_length_m: 0.3
+                    leg_stiffness_n_per_m: 3924
+                    pitch_inertia_kg_m2: 2.16
+                    com_from_hind_hip_m: 0.15
+                    swing_frequency_hz: 4.07
+                  gait: BG
+                  speed_m_per_s: 2
+                  free: { pitch_inertia_kg_m2: [0.05, 2.16] }
+              model:
+                summary: A model, pitch inertia free.
+                value: { model: {}, gait: BG, speed: 3, free: { pitch_inertia: [0.5, 2] } }
+      responses:
+        "200":
+          description: "The design, from the store (or a job that ended within a `Prefer: wait`)."
+          headers:
+            Preference-Applied:
+              $ref: "#/components/headers/PreferenceApplied"
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/DesignResult" }
+        "202":
+          description: A job computes the design; poll the `Location`.
+          headers:
+            Location:
+              description: The job, `/v1/jobs/{id}`.
+              schema: { type: string }
+            Preference-Applied:
+              $ref: "#/components/headers/PreferenceApplied"
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Job" }
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "413": { $ref: "#/components/responses/TooLarge" }
+        "415": { $ref: "#/components/responses/UnsupportedMediaType" }
+        "422": { $ref: "#/components/responses/Inconsistent" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/RateLimited" }
+        "500": { $ref: "#/components/responses/Internal" }
+        "503": { $ref: "#/components/responses/Timeout" }
+  /v1/designs/{id}:
+    parameters:
+      - name: id
+        in: path
+        required: true
+        description: Design id (a design job's `result_design`).
+        schema: { type: integer, format: int64 }
+    get:
+      tags: [designs]
+      operationId: getDesign
+      summary: A cached design.
+      responses:
+        "200":
+          description: The design.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/DesignResult" }
         "400": { $ref: "#/components/responses/BadRequest" }
         "404": { $ref: "#/components/responses/NotFound" }
         "500": { $ref: "#/components/responses/Internal" }
@@ -1250,6 +1356,40 @@ components:
             items: { type: number }
             minItems: 2
             maxItems: 2
+        advice:
+          type: string
+          description: |
+            For an absent gait whose nearest interval ends at a fold or a
+            gait switch: how that end moves with each parameter, in words
+            (in m/s per unit of the robot's fields for a robot), e.g. "BG
+            starts at 7.2465 m/s here (the slowest orbit of its branch, a
+            fold); it starts lower with a smaller com_from_hind_hip_m (about
+            +73.338 m/s per m), or ...". `gaitd design` and the library's
+            `gaitd_core::design` find the nearest design that has the gait.
+        sensitivities:
+          type: object
+          description: |
+            The same as numbers (model units): the model (`params`), the
+            `gait`, the `speed` asked, the interval's `end` (located), whether
+            it is the `lower` end, its `kind` (`{"kind": "fold"}`,
+            `{"kind": "gait_switch", "detail": "BE"}`), and `derivatives`:
+            [parameter, d end / d parameter] for each parameter that moves it,
+            exact (implicit function theorem on the orbit's equations).
+          required: [params, gait, speed, end, lower, kind, derivatives]
+          properties:
+            params: { $ref: '#/components/schemas/ModelParams' }
+            gait: { type: string }
+            speed: { type: number }
+            end: { type: number }
+            lower: { type: boolean }
+            kind: { type: object }
+            derivatives:
+              type: array
+              items:
+                type: array
+                minItems: 2
+                maxItems: 2
+                items: {}
         labels:
           type: array
           description: For an unknown bifurcation point, the labels of the points the model's atlas has.
@@ -1447,14 +1587,15 @@ components:
       type: object
       description: |
         A gait job (`kind: gait`: `gait`, `speed`, `result_orbit`), a locus
-        job (`kind: locus`: `locus`, `result_locus`) or an atlas job
+        job (`kind: locus`: `locus`, `result_locus`), an atlas job
         (`kind: atlas`: no other member of its own; once it succeeded
-        `links.result` is the model).
+        `links.result` is the model) or a design job (`kind: design`:
+        `design`, `result_design`).
       required: [id, status, kind, model_id, progress, cancel_requested, created_at, updated_at, links]
       properties:
         id: { type: string }
         status: { type: string, enum: [queued, running, succeeded, failed, cancelled] }
-        kind: { type: string, enum: [gait, locus, atlas] }
+        kind: { type: string, enum: [gait, locus, atlas, design] }
         model_id: { type: string }
         gait: { $ref: "#/components/schemas/Gait", description: "Gait jobs." }
         speed: { type: number, description: "Gait jobs." }
@@ -1463,6 +1604,8 @@ components:
         cancel_requested: { type: boolean }
         result_orbit: { type: [integer, "null"], description: "Gait jobs: the solved orbit." }
         result_locus: { type: [integer, "null"], description: "Locus jobs: the cached locus." }
+        design: { $ref: "#/components/schemas/DesignSpec", description: "Design jobs: the normalised request." }
+        result_design: { type: [integer, "null"], description: "Design jobs: the cached design." }
         error:
           description: Why the job failed.
           oneOf:
@@ -1886,6 +2029,103 @@ components:
           type: object
           properties:
             self: { type: string }
+    DesignRequest:
+      type: object
+      description: |
+        As a GaitRequest: `model` (or neither) with `speed` and
+        `min_margin`, or `robot` with `speed_m_per_s` and
+        `min_margin_m_per_s`; and `free`.
+      required: [gait, free]
+      additionalProperties: false
+      oneOf:
+        - required: [speed]
+          not: { anyOf: [{ required: [robot] }, { required: [speed_m_per_s] }, { required: [min_margin_m_per_s] }] }
+        - required: [robot, speed_m_per_s]
+          not: { anyOf: [{ required: [model] }, { required: [speed] }, { required: [min_margin] }] }
+      properties:
+        model: { $ref: "#/components/schemas/ModelParams", description: "Overrides of the reference parameters; not with `robot`." }
+        robot: { $ref: "#/components/schemas/Robot", description: "A robot in SI units; not with `model`." }
+        gait: { $ref: "#/components/schemas/Gait" }
+        speed: { type: number, minimum: 0, maximum: 20, description: "Apex speed in the model's units (with `model`, or neither)." }
+        speed_m_per_s: { type: number, description: "Apex speed in m/s (with `robot`)." }
+        free:
+          type: object
+          minProperties: 1
+          maxProperties: 6
+          description: |
+            The parameters the design may change, each `[min, max]` with
+            the given model's value inside: with a robot its SI fields
+            (leg_stiffness_n_per_m, pitch_inertia_kg_m2,
+            com_from_hind_hip_m, swing_frequency_hz, stiffness_ratio),
+            without one model parameters by name or symbol. A name of the
+            other kind (a robot field without a robot), bounds with min >
+            max, bounds that do not contain the model's value or that make
+            the model invalid are a 422.
+          propertyNames:
+            enum: [leg_stiffness, k, swing_stiffness, ks, pitch_inertia, J, leg_length, l, com_from_hind_hip, lb,
+                   stiffness_ratio, kr, leg_stiffness_n_per_m, pitch_inertia_kg_m2, com_from_hind_hip_m,
+                   swing_frequency_hz]
+          additionalProperties:
+            type: array
+            minItems: 2
+            maxItems: 2
+            items: { type: number }
+        min_margin: { type: number, minimum: 0, description: "Least distance of the speed from the ends of the gait's interval on the design, in the model's units (not with `robot`); default 0." }
+        min_margin_m_per_s: { type: number, minimum: 0, description: "The same in m/s (with `robot`)." }
+    DesignSpec:
+      type: object
+      description: A design request as it is cached and run (normalised; the speed and margin in the model's units).
+      required: [gait, speed, free, min_margin]
+      properties:
+        gait: { $ref: "#/components/schemas/Gait" }
+        speed: { type: number }
+        robot: { $ref: "#/components/schemas/Robot" }
+        free: { type: object }
+        min_margin: { type: number }
+    DesignResult:
+      type: object
+      description: |
+        The answer of `gaitd::design::report`, in the request's units
+        (m/s with a robot), beside the request. `outcome`:
+        `already_there` (the given model has the gait at the speed),
+        `found` (a design) or `none` (no design within the bounds). With a
+        design: `robot` (with the free fields changed) or `model`,
+        `parameters_used` (its dimensionless model), `orbit` (22
+        numbers), `stable`, `spectral_radius`, `solution` (the orbit's
+        report), `interval` (the gait's speed interval on the design that
+        contains the speed), `margin`, `changes`, `relative_change`. With
+        none: the best design reached, `reason` (naming the bound that
+        stopped the search), `bounds_reached`, `best_end_speed`.
+      required: [id, model_id, request, outcome, created_at, links]
+      properties:
+        id: { type: integer }
+        model_id: { type: string, description: The given model's id. }
+        request: { $ref: "#/components/schemas/DesignSpec" }
+        outcome: { type: string, enum: [already_there, found, none] }
+        robot: { $ref: "#/components/schemas/Robot" }
+        model: { type: object }
+        parameters_used: { $ref: "#/components/schemas/CanonicalModelParams" }
+        orbit: { $ref: "#/components/schemas/OrbitVector" }
+        stable: { type: boolean }
+        spectral_radius: { type: number }
+        solution: { type: object }
+        interval: { type: array, items: { type: number }, minItems: 2, maxItems: 2 }
+        margin: { type: number }
+        changes: { type: array, items: { type: object } }
+        relative_change: { type: number }
+        moved_end: { type: [object, "null"] }
+        search: { type: string }
+        atlases: { type: integer }
+        reason: { type: string }
+        bounds_reached: { type: array, items: { type: array } }
+        best_end_speed: { type: [number, "null"] }
+        created_at: { type: string }
+        links:
+          type: object
+          required: [self, model]
+          properties:
+            self: { type: string }
+            model: { type: string }
     AmpMotion:
       description: "`format=amp`: an AMP motion file (the frame layout is in the `format` parameter)."
       type: object

@@ -72,6 +72,49 @@ impl LocusSpec {
     }
 }
 
+/// A design request as it is cached and run
+/// ([`gaitd_core::design::DesignRequest`] in the terms the client gave):
+/// the gait, the apex speed in model units, the robot if the request
+/// gave one (its free fields are then its SI fields), the free
+/// parameters with their bounds as named in the request (in key order),
+/// and the least margin in model units. The model is the job's.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DesignSpec {
+    pub gait: Gait,
+    pub speed: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<gaitd_core::robot::Robot>,
+    pub free: serde_json::Map<String, serde_json::Value>,
+    pub min_margin: f64,
+}
+
+impl DesignSpec {
+    /// The request of the numerical core, on the model `params`, and the
+    /// free parameters in model terms; an error names the field.
+    pub fn request(
+        &self,
+        params: &gaitd_core::model::ModelParams,
+    ) -> Result<gaitd_core::design::DesignRequest, gaitd_core::design::DesignRequestError> {
+        let free = match &self.robot {
+            Some(robot) => gaitd_core::design::free_for_robot(robot, &self.free)?,
+            None => gaitd_core::design::free_for_model(&self.free)?,
+        };
+        Ok(gaitd_core::design::DesignRequest {
+            params: *params,
+            gait: self.gait,
+            speed: self.speed,
+            free,
+            min_margin: self.min_margin,
+        })
+    }
+
+    /// The canonical JSON text of the request: the cache key beside the
+    /// model.
+    pub fn key(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+}
+
 /// What a job computes. As JSON (in a job's view) the kind is the `kind`
 /// member, next to the request's own members.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -84,6 +127,9 @@ pub enum Work {
     /// The model's whole atlas, computed and stored (or found stored):
     /// the job has no result of its own, the model is its result.
     Atlas,
+    /// The design nearest to the job's model on which a gait exists at a
+    /// speed ([`gaitd_core::design::design`]).
+    Design { design: DesignSpec },
 }
 
 impl Work {
@@ -92,6 +138,7 @@ impl Work {
             Work::Gait { .. } => "gait",
             Work::Locus { .. } => "locus",
             Work::Atlas => "atlas",
+            Work::Design { .. } => "design",
         }
     }
 }
@@ -110,6 +157,13 @@ impl std::fmt::Display for Work {
                 locus.step
             ),
             Work::Atlas => write!(f, "the whole atlas"),
+            Work::Design { design } => write!(
+                f,
+                "a design with {} at speed {} (free: {})",
+                design.gait,
+                design.speed,
+                design.free.keys().cloned().collect::<Vec<_>>().join(", ")
+            ),
         }
     }
 }
@@ -122,7 +176,14 @@ impl std::fmt::Display for Work {
 pub enum JobFailure {
     /// The gait does not exist at the requested speed: the apex speed
     /// intervals where it does.
-    GaitAbsent { detail: String, intervals: Vec<(f64, f64)> },
+    /// With `advice`: the end of the nearest interval and how it moves
+    /// with each parameter (`gaitd_core::sensitivity::advice`).
+    GaitAbsent {
+        detail: String,
+        intervals: Vec<(f64, f64)>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        advice: Option<gaitd_core::sensitivity::Advice>,
+    },
     /// The model's atlas has no bifurcation point `label`; it has
     /// `labels`.
     UnknownPoint { label: String, labels: Vec<String> },

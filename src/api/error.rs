@@ -49,6 +49,14 @@ pub struct Problem {
     /// For an absent gait of a robot: the same intervals in m/s.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub intervals_m_per_s: Option<Vec<[f64; 2]>>,
+    /// For an absent gait: what would move its nearest interval to the
+    /// speed, in words.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub advice: Option<String>,
+    /// The same as numbers: the interval's end, and d end / d parameter
+    /// for each parameter that moves it (model units).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub sensitivities: Option<gaitd_core::sensitivity::Advice>,
     /// For an unknown bifurcation point: the labels of the points the
     /// model's atlas has.
     #[serde(skip_serializing_if = "Option::is_none", default)]
@@ -116,6 +124,8 @@ impl Problem {
             allowed: None,
             intervals: None,
             intervals_m_per_s: None,
+            advice: None,
+            sensitivities: None,
             labels: None,
             errors: None,
             gaits: None,
@@ -168,6 +178,9 @@ pub enum ApiError {
         field: &'static str,
         intervals: Vec<(f64, f64)>,
         intervals_m_per_s: Option<Vec<(f64, f64)>>,
+        /// What would move the nearest interval to the speed, in words
+        /// (the request's units) and as numbers (model units).
+        advice: Option<Box<(String, gaitd_core::sensitivity::Advice)>>,
     },
     /// Several problems of one request, all reported in one answer
     /// (never fewer than two; see [`ApiError::several`]). A 400 when one
@@ -221,12 +234,17 @@ impl ApiError {
     }
 
     /// An absent gait, for a request in the model's units.
-    pub fn gait_absent(detail: String, intervals: Vec<(f64, f64)>) -> Self {
+    pub fn gait_absent(
+        detail: String,
+        intervals: Vec<(f64, f64)>,
+        advice: Option<&gaitd_core::sensitivity::Advice>,
+    ) -> Self {
         ApiError::GaitAbsent {
             detail,
             field: "speed",
             intervals,
             intervals_m_per_s: None,
+            advice: advice.map(|a| Box::new((a.text(None), a.clone()))),
         }
     }
 
@@ -394,11 +412,17 @@ impl ApiError {
                 field,
                 intervals,
                 intervals_m_per_s,
+                advice,
             } => {
                 let mut p = base("gait-absent", "Gait does not exist at this speed", detail.clone());
                 p.field = Some(field.to_string());
                 p.intervals = Some(pairs(intervals));
                 p.intervals_m_per_s = intervals_m_per_s.as_deref().map(pairs);
+                if let Some(pair) = advice {
+                    let (text, numbers) = &**pair;
+                    p.advice = Some(text.clone());
+                    p.sensitivities = Some(numbers.clone());
+                }
                 p
             }
             ApiError::UnknownPoint { detail, labels } => {
@@ -448,7 +472,11 @@ impl ApiError {
     /// How a job's failure is answered; `model_id` is the job's model.
     pub fn from_failure(failure: &JobFailure, model_id: &str) -> ApiError {
         match failure {
-            JobFailure::GaitAbsent { detail, intervals } => ApiError::gait_absent(detail.clone(), intervals.clone()),
+            JobFailure::GaitAbsent {
+                detail,
+                intervals,
+                advice,
+            } => ApiError::gait_absent(detail.clone(), intervals.clone(), advice.as_ref()),
             JobFailure::UnknownPoint { label, labels } => ApiError::unknown_point(model_id, label, labels.clone()),
             JobFailure::InvalidModel {
                 field,

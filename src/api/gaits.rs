@@ -44,40 +44,40 @@ pub fn routes() -> Routes {
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct GaitRequest {
+pub(super) struct GaitRequest {
     /// Overrides of the reference parameters; not with `robot`.
     /// Read by [`ModelParams::from_json`] so that every problem is
     /// reported at once, each naming the member as the client wrote it.
     #[serde(default, deserialize_with = "super::extract::present")]
-    model: Option<Value>,
+    pub(super) model: Option<Value>,
     /// A robot in SI units, read by [`Robot::from_json`] so that an error
     /// names the robot's field.
     #[serde(default, deserialize_with = "super::extract::present")]
-    robot: Option<Value>,
-    gait: String,
+    pub(super) robot: Option<Value>,
+    pub(super) gait: String,
     /// Apex speed in the model's units, sqrt(g L); not with `robot`.
     #[serde(default, deserialize_with = "super::extract::number_not_null")]
-    speed: Option<f64>,
+    pub(super) speed: Option<f64>,
     /// Apex speed in m/s; only with `robot`.
     #[serde(default, deserialize_with = "super::extract::number_not_null")]
-    speed_m_per_s: Option<f64>,
+    pub(super) speed_m_per_s: Option<f64>,
 }
 
 /// A robot's side of a request.
-struct RobotRequest {
-    robot: Robot,
+pub(super) struct RobotRequest {
+    pub(super) robot: Robot,
     /// The SI value of the model's units for this robot.
-    units: Units,
-    speed_m_per_s: f64,
+    pub(super) units: Units,
+    pub(super) speed_m_per_s: f64,
 }
 
 /// A request in the model's units.
-struct Resolved {
-    gait: Gait,
-    params: ModelParams,
+pub(super) struct Resolved {
+    pub(super) gait: Gait,
+    pub(super) params: ModelParams,
     /// Apex speed in the model's units.
-    speed: f64,
-    robot: Option<RobotRequest>,
+    pub(super) speed: f64,
+    pub(super) robot: Option<RobotRequest>,
 }
 
 /// Parses a gait name (case-insensitive).
@@ -247,7 +247,7 @@ fn robot_error(e: robot::RobotError) -> ApiError {
 
 /// Checks which fields were given together, then every value; the
 /// request in the model's units.
-fn resolve(request: GaitRequest) -> Result<Resolved, ApiError> {
+pub(super) fn resolve(request: GaitRequest) -> Result<Resolved, ApiError> {
     let conflict = |fields: Vec<&'static str>, detail: &str| ApiError::ConflictingFields {
         fields,
         detail: detail.into(),
@@ -435,7 +435,11 @@ async fn create(
 
 /// The 422 of a gait absent at the requested speed, with the intervals
 /// where it exists (and in m/s for a robot).
-fn absent_error(resolved: &Resolved, intervals: Vec<(f64, f64)>) -> ApiError {
+fn absent_error(
+    resolved: &Resolved,
+    intervals: Vec<(f64, f64)>,
+    advice: Option<&gaitd_core::sensitivity::Advice>,
+) -> ApiError {
     let (gait, speed) = (resolved.gait, resolved.speed);
     match &resolved.robot {
         None => {
@@ -445,13 +449,14 @@ fn absent_error(resolved: &Resolved, intervals: Vec<(f64, f64)>) -> ApiError {
                 intervals: intervals.clone(),
             }
             .to_string();
-            ApiError::gait_absent(detail, intervals)
+            ApiError::gait_absent(detail, intervals, advice)
         }
         Some(r) => ApiError::GaitAbsent {
             detail: robot::absent_message(gait, speed, &intervals, &r.units),
             field: "speed_m_per_s",
             intervals_m_per_s: Some(robot::intervals_m_per_s(&intervals, &r.units)),
             intervals,
+            advice: advice.map(|a| Box::new((a.text(Some(&r.robot)), a.clone()))),
         },
     }
 }
@@ -460,7 +465,7 @@ fn absent_error(resolved: &Resolved, intervals: Vec<(f64, f64)>) -> ApiError {
 /// [`absent_error`] words it, any other failure as the job records it.
 fn failure_error(failure: &JobFailure, model_id: &str, resolved: &Resolved) -> ApiError {
     match failure {
-        JobFailure::GaitAbsent { intervals, .. } => absent_error(resolved, intervals.clone()),
+        JobFailure::GaitAbsent { intervals, advice, .. } => absent_error(resolved, intervals.clone(), advice.as_ref()),
         other => ApiError::from_failure(other, model_id),
     }
 }
@@ -507,7 +512,13 @@ async fn known_answer(state: &AppState, model_id: &str, resolved: &Resolved) -> 
         let intervals = atlas.intervals(gait);
         let inside = intervals.iter().any(|&(a, b)| speed >= a - 1e-12 && speed <= b + 1e-12);
         if !inside {
-            return Err(absent_error(resolved, intervals));
+            // The advice takes a fold's location and a few Jacobians: on
+            // the blocking pool.
+            let advice = tokio::task::spawn_blocking(move || gaitd_core::sensitivity::advice(&atlas, gait, speed))
+                .await
+                .ok()
+                .flatten();
+            return Err(absent_error(resolved, intervals, advice.as_ref()));
         }
     }
     // The model's atlas failed before (this atlas version): the same

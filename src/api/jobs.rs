@@ -1,7 +1,7 @@
 //! Jobs: `GET /v1/jobs/{id}` (status, progress, result link) and
 //! `POST /v1/jobs/{id}/cancel`, for every kind of job: a gait's orbit
-//! (`POST /v1/gaits`), a locus (`POST /v1/models/{model_id}/loci`) and a
-//! model's whole atlas (`POST /v1/models`).
+//! (`POST /v1/gaits`), a locus (`POST /v1/models/{model_id}/loci`), a
+//! model's whole atlas (`POST /v1/models`) and a design (`POST /v1/designs`).
 //!
 //! Cancelling is a POST to a `cancel` action, not a DELETE of the job:
 //! the job stays, readable as `cancelled`, for every client that shares
@@ -41,7 +41,8 @@ pub fn routes() -> Routes {
 }
 
 /// The JSON of a job, with its links. The result is `result_orbit` for a
-/// gait job and `result_locus` for a locus job (null until it succeeded),
+/// gait job, `result_locus` for a locus job and `result_design` for a
+/// design job (null until it succeeded),
 /// and `links.result` leads to it. An atlas job has no result member: once
 /// it succeeded, `links.result` leads to the model, whose atlas it is.
 #[derive(Debug, Serialize)]
@@ -74,6 +75,8 @@ enum JobResult {
     Orbit(Option<i64>),
     #[serde(rename = "result_locus")]
     Locus(Option<i64>),
+    #[serde(rename = "result_design")]
+    Design(Option<i64>),
 }
 
 /// The links of a job; with a scaling, `self` and `result` carry it.
@@ -117,6 +120,7 @@ fn body_with(job: &JobView, problem: Option<Problem>) -> JobBody {
             Some(JobResult::Locus(job.result)),
             job.result.map(|locus| links::locus(&job.model_id, locus)),
         ),
+        Work::Design { .. } => (Some(JobResult::Design(job.result)), job.result.map(links::design)),
         // Its result is the model, once its atlas is stored.
         Work::Atlas => (
             None,
@@ -161,15 +165,21 @@ pub fn scaled_job_body(job: &JobView, params: &ModelParams, scaling: &Scaling) -
                 .map(|_| links::scaled(&links::model(&job.model_id), scaling));
             return body;
         }
-        Work::Locus { .. } => return job_body(job),
+        // A design's report is in the request's units already.
+        Work::Locus { .. } | Work::Design { .. } => return job_body(job),
     };
     let units = scaling.units_of(params);
     let problem = job.error.as_ref().map(|failure| match failure {
-        JobFailure::GaitAbsent { intervals, .. } => ApiError::GaitAbsent {
+        JobFailure::GaitAbsent { intervals, advice, .. } => ApiError::GaitAbsent {
             detail: gaitd_core::robot::absent_message(gait, speed, intervals, &units),
             field: "speed_m_per_s",
             intervals: intervals.clone(),
             intervals_m_per_s: Some(gaitd_core::robot::intervals_m_per_s(intervals, &units)),
+            advice: advice.as_ref().map(|a| {
+                let torso = scaling.leg_length_m / params.leg_length;
+                let robot = gaitd_core::robot::Robot::from_params(params, scaling.mass_kg, torso, scaling.gravity);
+                Box::new((a.text(Some(&robot)), a.clone()))
+            }),
         }
         .problem(),
         other => ApiError::from_failure(other, &job.model_id).problem(),

@@ -28,6 +28,7 @@ pub mod error;
 mod extract;
 
 mod branches;
+mod designs;
 mod gaits;
 mod health;
 mod jobs;
@@ -293,6 +294,7 @@ pub fn routes() -> Routes {
         .merge(jobs::routes())
         .merge(models::routes())
         .merge(loci::routes())
+        .merge(designs::routes())
         .merge(branches::routes())
         .merge(orbits::routes())
         .merge(residual::routes())
@@ -739,6 +741,9 @@ pub mod links {
     }
     pub fn locus(model_id: &str, id: i64) -> String {
         format!("/v1/models/{model_id}/loci/{id}")
+    }
+    pub fn design(id: i64) -> String {
+        format!("/v1/designs/{id}")
     }
     /// `path` with a scaling as its query, so that whoever follows the
     /// link gets SI units (f64 `Display` is the shortest text that reads

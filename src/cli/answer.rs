@@ -128,11 +128,20 @@ pub fn answer(request: &Request, cache: Option<&Cache>) -> Result<Answer, CliErr
             (compute_with_progress(model, &options)?, Source::Computed)
         }
     };
-    let solutions = atlas.solve_all(gait, speed).map_err(|e| match (&e, &request.units) {
-        (SolveError::GaitAbsent { gait, speed, intervals }, Some(units)) => {
-            CliError::Compute(gaitd_core::robot::absent_message(*gait, *speed, intervals, units))
+    let solutions = atlas.solve_all(gait, speed).map_err(|e| {
+        let message = match (&e, &request.units) {
+            (SolveError::GaitAbsent { gait, speed, intervals }, Some(units)) => {
+                gaitd_core::robot::absent_message(*gait, *speed, intervals, units)
+            }
+            _ => e.to_string(),
+        };
+        // What would move the gait's interval to the speed, if known.
+        match gaitd_core::sensitivity::advice(&atlas, gait, speed) {
+            Some(advice) if matches!(e, SolveError::GaitAbsent { .. }) => {
+                CliError::Compute(format!("{message}. {}", advice.text(request.robot.as_ref())))
+            }
+            _ => CliError::Compute(message),
         }
-        _ => CliError::Compute(e.to_string()),
     })?;
     // Only the cached atlas's branches are the model's branches.
     let on_cached_atlas = source == Source::CachedAtlas;

@@ -203,7 +203,7 @@ fn parse_model(arg: Option<&str>) -> Result<Model, CliError> {
 /// `gaitd design`: the request checked, the design computed with a
 /// progress bar, and the answer as JSON.
 fn design(request: &RequestArgs, free: &str, min_margin: Option<f64>) -> Result<(), CliError> {
-    use gaitd_core::design::{self, DesignOutcome, DesignRequest};
+    use gaitd_core::design::{self, DesignRequest};
     let request = request.resolve()?;
     let text = match free.strip_prefix('@') {
         Some(path) => {
@@ -235,98 +235,7 @@ fn design(request: &RequestArgs, free: &str, min_margin: Option<f64>) -> Result<
     });
     observer.0.finish_and_clear();
     let outcome = outcome?;
-    let speed_unit = request.units.map_or(1.0, |u| u.speed);
-    // The design as the user gave their own: a robot (free fields
-    // changed) or a model.
-    let as_given = |params: &ModelParams| -> serde_json::Value {
-        match &request.robot {
-            Some(robot) => serde_json::json!({ "robot": design::robot_of_design(robot, free, params) }),
-            None => serde_json::json!({ "model": params }),
-        }
-    };
-    let found = |d: &design::Design| -> Result<serde_json::Value, CliError> {
-        let mut out = as_given(&d.params);
-        // With a robot the model is the robot's own conversion, which the
-        // design's rounding makes the design's parameters.
-        let model = match &request.robot {
-            Some(robot) => design::robot_of_design(robot, free, &d.params)
-                .to_params()
-                .map_err(|e| CliError::Compute(format!("the designed robot: {e}")))?,
-            None => d.params,
-        };
-        out["parameters_used"] = serde_json::json!(model);
-        out["orbit"] = serde_json::json!(d.orbit.orbit.as_array().to_vec());
-        out["stable"] = serde_json::json!(d.orbit.stable);
-        out["spectral_radius"] = serde_json::json!(d.orbit.spectral_radius);
-        out["solution"] = gaitd_core::robot::orbit_report(&d.orbit, model.build().ok().as_ref(), request.units);
-        out["interval"] = serde_json::json!([d.interval.0 * speed_unit, d.interval.1 * speed_unit]);
-        out["margin"] = serde_json::json!(d.margin * speed_unit);
-        out["changes"] = serde_json::json!(d.changes);
-        out["relative_change"] = serde_json::json!(d.relative_change);
-        Ok(out)
-    };
-    let output = match &outcome {
-        DesignOutcome::AlreadyThere(d) => {
-            let mut out = found(d)?;
-            out["outcome"] = serde_json::json!("already_there");
-            out
-        }
-        DesignOutcome::Found {
-            design,
-            moved,
-            direction,
-            evaluations,
-        } => {
-            let mut out = found(design)?;
-            out["outcome"] = serde_json::json!("found");
-            out["moved_end"] = serde_json::json!(moved);
-            out["search"] = serde_json::json!(direction);
-            out["atlases"] = serde_json::json!(evaluations);
-            out
-        }
-        DesignOutcome::None {
-            none,
-            moved,
-            evaluations,
-        } => {
-            let mut out = as_given(&none.best);
-            out["outcome"] = serde_json::json!("none");
-            // The bounds reached, named and valued as the user gave them.
-            let reached: Vec<(String, f64)> = none
-                .bounds_reached
-                .iter()
-                .filter_map(|(parameter, value)| {
-                    let (name, bounds) = free.iter().find(|(name, _)| match &request.robot {
-                        Some(_) => design::ROBOT_FREE_FIELDS
-                            .iter()
-                            .any(|(f, p)| f == name && p == parameter),
-                        None => name.parse::<gaitd_core::locus::Parameter>().ok() == Some(*parameter),
-                    })?;
-                    let pair = bounds.as_array()?;
-                    let model_min = asked.free.iter().find(|f| f.parameter == *parameter)?.min;
-                    let user = if *value == model_min {
-                        pair[0].as_f64()?
-                    } else {
-                        pair[1].as_f64()?
-                    };
-                    Some((name.clone(), user))
-                })
-                .collect();
-            let names: Vec<String> = reached.iter().map(|(n, v)| format!("{n} = {v}")).collect();
-            let reason = none.reason.split("; stopped").next().unwrap_or(&none.reason);
-            let reason = reason.split("; the search stopped").next().unwrap_or(reason);
-            let speeds = match &request.units {
-                Some(_) => format!("{reason} (speeds in the model's units; in m/s multiply by {speed_unit})"),
-                None => reason.to_string(),
-            };
-            out["reason"] = serde_json::json!(format!("{speeds}; {}", design::stopped_by(&names, *evaluations)));
-            out["bounds_reached"] = serde_json::json!(reached);
-            out["best_end_speed"] = serde_json::json!(none.best_end_speed.map(|v| v * speed_unit));
-            out["moved_end"] = serde_json::json!(moved);
-            out["atlases"] = serde_json::json!(evaluations);
-            out
-        }
-    };
+    let output = design::report(&outcome, &asked, request.robot.as_ref(), free).map_err(CliError::Compute)?;
     print_json(&output)
 }
 

@@ -1,10 +1,12 @@
 //! Background jobs: "the orbit of gait G at speed V on model M", "the
-//! locus of bifurcation point P of model M over parameter X in [a, b]"
-//! and "the whole atlas of model M". Each needs the model's atlas
-//! (computed once, stored, shared by all requests on the model); then a
-//! gait job solves on it, a locus job follows the point
-//! ([`gaitd_core::locus::follow`]) and an atlas job is done. What a job
-//! computes is its [`Work`].
+//! locus of bifurcation point P of model M over parameter X in [a, b]",
+//! "the whole atlas of model M" and "the design nearest to M with gait G
+//! at speed V". Each but the design needs the model's atlas (computed
+//! once, stored, shared by all requests on the model); then a gait job
+//! solves on it, a locus job follows the point
+//! ([`gaitd_core::locus::follow`]) and an atlas job is done. A design job
+//! runs [`gaitd_core::design::design`], which computes the atlases of
+//! the designs it tries. What a job computes is its [`Work`].
 //!
 //! The numerical work runs on `tokio::task::spawn_blocking`, never on the
 //! async runtime, at most `concurrency` jobs at a time (a semaphore; the
@@ -33,7 +35,7 @@ use gaitd_core::locus::{Locus, LocusError, LocusRequest};
 use gaitd_core::model::{Model, ModelParams};
 use gaitd_core::observe::{Observer, Progress};
 
-use crate::job::{JobFailure, JobStatus, LocusSpec, Work};
+use crate::job::{DesignSpec, JobFailure, JobStatus, LocusSpec, Work};
 
 mod cache;
 mod engine;
@@ -52,6 +54,7 @@ pub mod metric {
     pub const SOLVE_SECONDS: &str = "gaitd_solve_seconds";
     pub const ATLAS_SECONDS: &str = "gaitd_atlas_seconds";
     pub const LOCUS_SECONDS: &str = "gaitd_locus_seconds";
+    pub const DESIGN_SECONDS: &str = "gaitd_design_seconds";
 }
 
 /// Settings of the job runner.
@@ -119,7 +122,8 @@ pub struct JobView {
     /// Set once a cancel was asked for a job still running.
     pub cancel_requested: bool,
     /// What the job made, when it succeeded: the solved orbit of a gait
-    /// job, the cached locus of a locus job. The API names it by kind
+    /// job, the cached locus of a locus job, the cached design of a
+    /// design job. The API names it by kind
     /// (`result_orbit`, `result_locus`) and links it. An atlas job has
     /// none: what it made is the model's stored atlas.
     pub result: Option<i64>,
@@ -255,6 +259,11 @@ enum Key {
     Atlas {
         model_id: String,
     },
+    Design {
+        model_id: String,
+        /// The request's canonical JSON ([`crate::job::DesignSpec::key`]).
+        request: String,
+    },
 }
 
 impl Key {
@@ -273,6 +282,10 @@ impl Key {
                 interval: [locus.from.to_bits(), locus.to.to_bits(), locus.step.to_bits()],
             },
             Work::Atlas => Key::Atlas { model_id },
+            Work::Design { design } => Key::Design {
+                model_id,
+                request: design.key(),
+            },
         }
     }
 }

@@ -1,5 +1,5 @@
 //! Running a job: waiting for a slot, the atlas, then the solve or the
-//! locus (nothing more for an atlas job), and recording how it ended
+//! locus (nothing more for an atlas job), or the design, and recording how it ended
 //! (succeeded, failed, cancelled, or interrupted by a shutdown).
 
 use super::*;
@@ -16,11 +16,12 @@ pub fn point_labels(atlas: &Atlas) -> Vec<String> {
 }
 
 /// The failure a failed solve is recorded as.
-pub fn solve_failure(e: SolveError) -> JobFailure {
+pub fn solve_failure(e: SolveError, advice: Option<gaitd_core::sensitivity::Advice>) -> JobFailure {
     match e {
         SolveError::GaitAbsent { ref intervals, .. } => JobFailure::GaitAbsent {
             detail: e.to_string(),
             intervals: intervals.clone(),
+            advice,
         },
         SolveError::Failed { .. } => JobFailure::Failed { detail: e.to_string() },
     }
@@ -153,6 +154,9 @@ impl Jobs {
                 return Ok(Outcome::Succeeded(row.id));
             }
         }
+        if let Work::Design { design } = &job.work {
+            return self.design(job, design).await;
+        }
         if let Work::Gait { gait, speed } = job.work {
             // The gait's subspace first, the whole atlas after.
             if let Some(scope) = gaitd_core::scope_of(gait) {
@@ -175,6 +179,8 @@ impl Jobs {
             _ if job.cancel.is_cancelled() => Ok(Outcome::Cancelled),
             Work::Gait { gait, speed } => self.solve(job, atlas, *gait, *speed, true).await,
             Work::Locus { locus } => self.follow(job, model, atlas, locus).await,
+            // Answered above.
+            Work::Design { design } => self.design(job, design).await,
         }
     }
 
@@ -192,7 +198,16 @@ impl Jobs {
         job.set_current(format!("solving {gait} at speed {speed}"));
         let engine = self.inner.engine.clone();
         let start = Instant::now();
-        let solved = tokio::task::spawn_blocking(move || engine.solve(&atlas, gait, speed)).await;
+        // An absent gait comes with what would move its interval there.
+        let solved = tokio::task::spawn_blocking(move || {
+            let solved = engine.solve(&atlas, gait, speed);
+            let advice = solved
+                .is_err()
+                .then(|| gaitd_core::sensitivity::advice(&atlas, gait, speed))
+                .flatten();
+            solved.map_err(|e| Box::new(solve_failure(e, advice)))
+        })
+        .await;
         metrics::histogram!(metric::SOLVE_SECONDS).record(start.elapsed().as_secs_f64());
         match solved {
             Ok(Ok(solutions)) => {
@@ -207,7 +222,7 @@ impl Jobs {
                     None => Ok(failed(JobFailure::Internal)),
                 }
             }
-            Ok(Err(e)) => Ok(failed(solve_failure(e))),
+            Ok(Err(failure)) => Ok(failed(*failure)),
             Err(join) => {
                 tracing::error!(job = %job.id, error = %join, "solve panicked");
                 Ok(failed(JobFailure::Internal))
@@ -257,6 +272,47 @@ impl Jobs {
             })),
             Err(join) => {
                 tracing::error!(job = %job.id, error = %join, "locus panicked");
+                Ok(failed(JobFailure::Internal))
+            }
+        }
+    }
+
+    /// The design a request asks for, reported in its terms and stored.
+    pub(super) async fn design(&self, job: &Arc<JobState>, spec: &DesignSpec) -> Result<Outcome, StoreError> {
+        // Cached meanwhile, by a job that finished after this one was
+        // submitted or before a restart.
+        if let Some(row) = self.inner.store.design(&job.model_id, spec).await? {
+            return Ok(Outcome::Succeeded(row.id));
+        }
+        let asked = match spec.request(&job.params) {
+            Ok(a) => a,
+            Err(e) => return Ok(failed(JobFailure::Failed { detail: e.to_string() })),
+        };
+        job.set_current(format!("designing for {} at speed {}", spec.gait, spec.speed));
+        let observer = JobObserver::whole(job);
+        let request = spec.clone();
+        let start = Instant::now();
+        let designed = tokio::task::spawn_blocking(move || {
+            let outcome = gaitd_core::design::design(&asked, &observer)?;
+            let report = gaitd_core::design::report(&outcome, &asked, request.robot.as_ref(), &request.free);
+            Ok::<_, gaitd_core::design::DesignError>(report)
+        })
+        .await;
+        metrics::histogram!(metric::DESIGN_SECONDS).record(start.elapsed().as_secs_f64());
+        let stopped = job.cancel.is_cancelled() || job.shutdown.is_cancelled() || job.deadline.is_cancelled();
+        match designed {
+            Ok(Ok(Ok(report))) => {
+                job.set_current("storing the design");
+                let id = self.inner.store.insert_design(&job.model_id, spec, &report).await?;
+                Ok(Outcome::Succeeded(id))
+            }
+            Ok(Err(_)) if stopped => Ok(self.stopped(job)),
+            Ok(Ok(Err(detail))) => Ok(failed(JobFailure::Failed { detail })),
+            Ok(Err(e)) => Ok(failed(JobFailure::Failed {
+                detail: format!("the design could not be computed: {e}"),
+            })),
+            Err(join) => {
+                tracing::error!(job = %job.id, error = %join, "design panicked");
                 Ok(failed(JobFailure::Internal))
             }
         }

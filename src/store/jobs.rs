@@ -13,7 +13,8 @@ pub struct JobRow {
     pub work: Work,
     pub status: JobStatus,
     pub progress: Option<Progress>,
-    /// The result: an orbit for a gait job, a locus for a locus job;
+    /// The result: an orbit for a gait job, a locus for a locus job, a
+    /// design for a design job;
     /// always `None` for an atlas job (its result is the model's atlas).
     pub result: Option<i64>,
     pub error: Option<JobFailure>,
@@ -24,8 +25,8 @@ pub struct JobRow {
 }
 
 pub(super) const JOB_SELECT: &str =
-    "SELECT id, model_id, kind, gait, speed, locus, status, progress, result_orbit, result_locus, error, \
-     attempts, created_at, updated_at FROM jobs";
+    "SELECT id, model_id, kind, gait, speed, locus, design, status, progress, result_orbit, result_locus, result_design, \
+     error, attempts, created_at, updated_at FROM jobs";
 
 /// A row of `jobs` as its columns decode; [`JobRow`] is what it means.
 #[derive(sqlx::FromRow)]
@@ -36,10 +37,12 @@ pub(super) struct JobRecord {
     gait: Option<String>,
     speed: Option<f64>,
     locus: Option<Json<LocusSpec>>,
+    design: Option<Json<DesignSpec>>,
     status: String,
     progress: Option<Json<Progress>>,
     result_orbit: Option<i64>,
     result_locus: Option<i64>,
+    result_design: Option<i64>,
     /// A [`JobFailure`], or a problem document in older rows
     /// ([`failure_from_json`]).
     error: Option<String>,
@@ -70,6 +73,10 @@ impl TryFrom<JobRecord> for JobRow {
                 (Work::Locus { locus }, r.result_locus)
             }
             "atlas" => (Work::Atlas, None),
+            "design" => {
+                let Json(design) = r.design.ok_or_else(|| corrupt(t, "a design job without its request"))?;
+                (Work::Design { design }, r.result_design)
+            }
             other => return Err(corrupt(t, format!("kind `{other}`"))),
         };
         Ok(JobRow {
@@ -110,6 +117,7 @@ pub(super) fn failure_from_json(text: &str) -> Result<JobFailure, StoreError> {
         "/problems/gait-absent" => JobFailure::GaitAbsent {
             detail: p.detail,
             intervals: p.intervals.unwrap_or_default(),
+            advice: None,
         },
         "/problems/unknown-point" => JobFailure::UnknownPoint {
             // The label is quoted in the detail: "... labelled `X`; ...".
@@ -127,10 +135,11 @@ impl Store {
     /// [`Store::prune_abandoned_models`] cannot delete the model in
     /// between).
     pub async fn insert_job(&self, id: &str, params: &ModelParams, work: &Work) -> Result<(), StoreError> {
-        let (gait, speed, locus) = match work {
-            Work::Gait { gait, speed } => (Some(gait.name()), Some(*speed), None),
-            Work::Locus { locus } => (None, None, Some(to_json(locus))),
-            Work::Atlas => (None, None, None),
+        let (gait, speed, locus, design) = match work {
+            Work::Gait { gait, speed } => (Some(gait.name()), Some(*speed), None, None),
+            Work::Locus { locus } => (None, None, Some(to_json(locus)), None),
+            Work::Atlas => (None, None, None, None),
+            Work::Design { design } => (None, None, None, Some(to_json(design))),
         };
         let model_id = model_id(params);
         let mut tx = self.pool.begin().await?;
@@ -140,7 +149,7 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         sqlx::query(
-            "INSERT INTO jobs (id, model_id, kind, gait, speed, locus, status) VALUES (?, ?, ?, ?, ?, ?, 'queued')",
+            "INSERT INTO jobs (id, model_id, kind, gait, speed, locus, design, status) VALUES (?, ?, ?, ?, ?, ?, ?, 'queued')",
         )
         .bind(id)
         .bind(&model_id)
@@ -148,6 +157,7 @@ impl Store {
         .bind(gait)
         .bind(speed)
         .bind(locus)
+        .bind(design)
         .execute(&mut *tx)
         .await?;
         tx.commit().await?;
@@ -168,10 +178,11 @@ impl Store {
         sqlx::query(&format!(
             "UPDATE jobs SET status = ?, progress = ?, \
              result_orbit = CASE WHEN kind = 'gait' THEN ? END, result_locus = CASE WHEN kind = 'locus' THEN ? END, \
-             error = ?, updated_at = {NOW} WHERE id = ?"
+             result_design = CASE WHEN kind = 'design' THEN ? END, error = ?, updated_at = {NOW} WHERE id = ?"
         ))
         .bind(status.as_str())
         .bind(progress.map(to_json))
+        .bind(result)
         .bind(result)
         .bind(result)
         .bind(error.map(to_json))

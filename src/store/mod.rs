@@ -1,7 +1,8 @@
 //! The service's persistent store: an embedded SQLite file (WAL mode)
 //! holding content-addressed models, their atlases (branches, orbits,
 //! bifurcations), the solved orbits that answer gait requests, the loci
-//! that answer locus requests, and the job log that lets an interrupted
+//! that answer locus requests, the designs that answer design requests,
+//! and the job log that lets an interrupted
 //! job be re-run after a restart.
 //!
 //! The schema is in `migrations/` and applied at open. Orbit vectors are
@@ -27,12 +28,13 @@ use gaitd_core::locus::Parameter;
 use gaitd_core::model::ModelParams;
 use gaitd_core::observe::Progress;
 
-use crate::job::{JobFailure, JobStatus, LocusSpec, Work};
+use crate::job::{DesignSpec, JobFailure, JobStatus, LocusSpec, Work};
 use gaitd_core::orbit::layout::ORBIT_DIM;
 use gaitd_core::orbit::OrbitVector;
 
 mod atlases;
 mod codec;
+mod designs;
 mod jobs;
 mod loci;
 mod models;
@@ -40,6 +42,7 @@ mod orbits;
 
 pub use atlases::{BifurcationRow, BranchRow};
 pub use codec::{canonical_params, model_id};
+pub use designs::DesignRow;
 pub use jobs::JobRow;
 pub use loci::{LocusRow, LocusSummary};
 pub use models::{AtlasStatus, ModelRow, LEGACY_WINDOW};
@@ -165,6 +168,7 @@ mod tests {
         let absent = JobFailure::GaitAbsent {
             detail: "gait HG does not exist".into(),
             intervals: vec![(4.6, 6.2)],
+            advice: None,
         };
         assert_eq!(failure_from_json(&to_json(&absent)).unwrap(), absent);
         let old = r#"{"type":"/problems/gait-absent","title":"Gait does not exist at this speed","status":422,"detail":"gait HG does not exist","field":"speed","intervals":[[4.6,6.2]]}"#;
@@ -402,6 +406,88 @@ mod tests {
             (atlas.work, atlas.status, atlas.result),
             (Work::Atlas, JobStatus::Succeeded, None)
         );
+        store.close().await;
+    }
+
+    /// The designs migration keeps every job (a gait job and an atlas job
+    /// written before it), then takes design jobs whose result is a
+    /// cached design; a design is cached once per request, and a model
+    /// with a design is not pruned as abandoned.
+    #[tokio::test]
+    async fn the_designs_migration_keeps_every_job_and_takes_design_jobs() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("old.db");
+        let model = model_id(&ModelParams::default());
+        {
+            let pool = migrated_before(&path, &dir.path().join("before"), "20261220000000").await;
+            sqlx::query("INSERT INTO models (id, params) VALUES (?, ?)")
+                .bind(&model)
+                .bind(canonical_params(&ModelParams::default()))
+                .execute(&pool)
+                .await
+                .unwrap();
+            sqlx::query(
+                "INSERT INTO jobs (id, model_id, kind, gait, speed, status, attempts) \
+                 VALUES ('gait', ?, 'gait', 'BG', 5.0, 'succeeded', 1)",
+            )
+            .bind(&model)
+            .execute(&pool)
+            .await
+            .unwrap();
+            sqlx::query("INSERT INTO jobs (id, model_id, kind, status) VALUES ('atlas', ?, 'atlas', 'queued')")
+                .bind(&model)
+                .execute(&pool)
+                .await
+                .unwrap();
+            pool.close().await;
+        }
+        let store = Store::open(&path).await.unwrap();
+        let gait = store.job("gait").await.unwrap().unwrap();
+        assert_eq!(
+            (gait.work, gait.status, gait.attempts),
+            (
+                Work::Gait {
+                    gait: Gait::BG,
+                    speed: 5.0
+                },
+                JobStatus::Succeeded,
+                1
+            )
+        );
+        assert_eq!(store.job("atlas").await.unwrap().unwrap().work, Work::Atlas);
+
+        let mut free = serde_json::Map::new();
+        free.insert("pitch_inertia".into(), serde_json::json!([0.5, 2.0]));
+        let spec = DesignSpec {
+            gait: Gait::BG,
+            speed: 3.0,
+            robot: None,
+            free,
+            min_margin: 0.0,
+        };
+        let work = Work::Design { design: spec.clone() };
+        store
+            .insert_job("design", &ModelParams::default(), &work)
+            .await
+            .unwrap();
+        let first = store
+            .insert_design(&model, &spec, &serde_json::json!({"outcome": "found"}))
+            .await
+            .unwrap();
+        let again = store
+            .insert_design(&model, &spec, &serde_json::json!({"outcome": "none"}))
+            .await
+            .unwrap();
+        assert_eq!(first, again, "a cached design is never replaced");
+        store
+            .update_job("design", JobStatus::Succeeded, None, Some(first), None)
+            .await
+            .unwrap();
+        let job = store.job("design").await.unwrap().unwrap();
+        assert_eq!((job.work, job.result), (work, Some(first)));
+        let row = store.design_by_id(first).await.unwrap().unwrap();
+        assert_eq!((row.spec, row.report), (spec, serde_json::json!({"outcome": "found"})));
+        assert_eq!(store.prune_abandoned_models(Duration::ZERO).await.unwrap(), 0);
         store.close().await;
     }
 

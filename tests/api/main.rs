@@ -7,6 +7,7 @@
 mod harness;
 
 mod connections;
+mod designs;
 mod fast;
 mod formats;
 mod gaits;

@@ -199,3 +199,53 @@ async fn an_absent_gait_of_a_robot_gets_the_speeds_where_it_exists_in_m_per_s() 
     assert!(detail.contains("m/s"), "{detail}");
     server.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_atlas_an_absent_bounding_of_a_robot_says_what_moves_it_there() {
+    // The README robot bounds from 7.25 m/s; asked at 2 m/s, the 422 says
+    // where BG starts (a fold) and which fields lower it, in m/s per unit
+    // of the robot's own fields, with the exact numbers in model units.
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    let body = json!({"robot": twelve_kg_robot(), "gait": "BG", "speed_m_per_s": 2.0});
+    let r = server.post("/v1/gaits", &body).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job = server
+        .wait_job(&location, Duration::from_secs(120), |j| status_of(j) == "failed")
+        .await;
+    // Asked again: once the model's whole atlas is stored (computed in the
+    // background after the targeted one), a 422 at once, from it.
+    let mut again = None;
+    for _ in 0..120 {
+        let r = server.post("/v1/gaits", &body).await;
+        if r.status() == StatusCode::UNPROCESSABLE_ENTITY {
+            again = Some(r.json::<Value>().await.unwrap());
+            break;
+        }
+        let location = r.headers()["location"].to_str().unwrap().to_string();
+        server
+            .wait_job(&location, Duration::from_secs(120), |j| status_of(j) == "failed")
+            .await;
+        tokio::time::sleep(Duration::from_millis(250)).await;
+    }
+    for p in [job["error"].clone(), again.expect("a 422")] {
+        assert_eq!(p["type"], "/problems/gait-absent", "{p}");
+        let advice = p["advice"].as_str().unwrap_or_else(|| panic!("no advice: {p}"));
+        assert!(
+            advice.starts_with("BG starts at 7.19"),
+            "the located fold, just below the slowest sample at 7.20: {advice}"
+        );
+        assert!(advice.contains("m/s per"), "{advice}");
+        let s = &p["sensitivities"];
+        assert_eq!(s["kind"]["kind"], "fold", "{s}");
+        assert_eq!(s["lower"], true);
+        let derivatives = s["derivatives"].as_array().unwrap();
+        let j = derivatives
+            .iter()
+            .find(|d| d[0] == "pitch_inertia")
+            .expect("pitch inertia moves it");
+        assert!(f(&j[1]) > 0.0, "a smaller pitch inertia lowers the fold: {s}");
+    }
+    server.stop().await;
+}

@@ -947,9 +947,11 @@ pub fn robot_of_design(
             .and_then(|b| bounds(name, b).ok())
             .and_then(|(min, max)| {
                 let p = parameter?;
-                [min, max]
-                    .into_iter()
-                    .find(|&v| robot_with(robot, name, v).to_params().is_ok_and(|q| p.get(&q) == p.get(params)))
+                [min, max].into_iter().find(|&v| {
+                    robot_with(robot, name, v)
+                        .to_params()
+                        .is_ok_and(|q| p.get(&q) == p.get(params))
+                })
             });
         // A parameter the design left as it was keeps the user's value.
         let unchanged = parameter.is_some_and(|p| robot.to_params().is_ok_and(|q| p.get(&q) == p.get(params)));
@@ -958,4 +960,114 @@ pub fn robot_of_design(
         }
     }
     out
+}
+
+/// The answer to a design request as JSON, in the terms of the request
+/// (what `gaitd design` prints and `GET /v1/designs/{id}` serves):
+/// `outcome` (`already_there`, `found`, `none`); for a design, the design
+/// as the user gave theirs (`robot` with the free fields changed, or
+/// `model`), its `parameters_used`, the `orbit` (22 numbers), `stable`,
+/// `spectral_radius`, the `solution` report, G's `interval` and the
+/// `margin` there (m/s with a robot), the `changes`, and how the search
+/// went; for none, the best design reached, the `reason` naming the bound
+/// that stopped it (as the user gave it), `bounds_reached` and
+/// `best_end_speed`. `robot` and `free` are the request's own (SI fields
+/// with a robot, model parameters without); `asked` is the request in
+/// model terms ([`free_for_robot`] / [`free_for_model`]).
+pub fn report(
+    outcome: &DesignOutcome,
+    asked: &DesignRequest,
+    robot: Option<&crate::robot::Robot>,
+    free: &serde_json::Map<String, serde_json::Value>,
+) -> Result<serde_json::Value, String> {
+    use serde_json::json;
+    let units = robot.map(|r| r.units(&asked.params));
+    let speed_unit = units.map_or(1.0, |u| u.speed);
+    // The design as the user gave their own: a robot (free fields
+    // changed) or a model.
+    let as_given = |params: &ModelParams| match robot {
+        Some(robot) => json!({ "robot": robot_of_design(robot, free, params) }),
+        None => json!({ "model": params }),
+    };
+    let found = |d: &Design| -> Result<serde_json::Value, String> {
+        let mut out = as_given(&d.params);
+        // With a robot the model is the robot's own conversion, which the
+        // design's rounding makes the design's parameters.
+        let model = match robot {
+            Some(robot) => robot_of_design(robot, free, &d.params)
+                .to_params()
+                .map_err(|e| format!("the designed robot: {e}"))?,
+            None => d.params,
+        };
+        out["parameters_used"] = json!(model);
+        out["orbit"] = json!(d.orbit.orbit.as_array().to_vec());
+        out["stable"] = json!(d.orbit.stable);
+        out["spectral_radius"] = json!(d.orbit.spectral_radius);
+        out["solution"] = crate::robot::orbit_report(&d.orbit, model.build().ok().as_ref(), units);
+        out["interval"] = json!([d.interval.0 * speed_unit, d.interval.1 * speed_unit]);
+        out["margin"] = json!(d.margin * speed_unit);
+        out["changes"] = json!(d.changes);
+        out["relative_change"] = json!(d.relative_change);
+        Ok(out)
+    };
+    Ok(match outcome {
+        DesignOutcome::AlreadyThere(d) => {
+            let mut out = found(d)?;
+            out["outcome"] = json!("already_there");
+            out
+        }
+        DesignOutcome::Found {
+            design,
+            moved,
+            direction,
+            evaluations,
+        } => {
+            let mut out = found(design)?;
+            out["outcome"] = json!("found");
+            out["moved_end"] = json!(moved);
+            out["search"] = json!(direction);
+            out["atlases"] = json!(evaluations);
+            out
+        }
+        DesignOutcome::None {
+            none,
+            moved,
+            evaluations,
+        } => {
+            let mut out = as_given(&none.best);
+            out["outcome"] = json!("none");
+            // The bounds reached, named and valued as the user gave them.
+            let reached: Vec<(String, f64)> = none
+                .bounds_reached
+                .iter()
+                .filter_map(|(parameter, value)| {
+                    let (name, bounds) = free.iter().find(|(name, _)| match robot {
+                        Some(_) => ROBOT_FREE_FIELDS.iter().any(|(f, p)| f == name && p == parameter),
+                        None => name.parse::<Parameter>().ok() == Some(*parameter),
+                    })?;
+                    let pair = bounds.as_array()?;
+                    let model_min = asked.free.iter().find(|f| f.parameter == *parameter)?.min;
+                    let user = if *value == model_min {
+                        pair[0].as_f64()?
+                    } else {
+                        pair[1].as_f64()?
+                    };
+                    Some((name.clone(), user))
+                })
+                .collect();
+            let names: Vec<String> = reached.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+            let reason = none.reason.split("; stopped").next().unwrap_or(&none.reason);
+            let reason = reason.split("; the search stopped").next().unwrap_or(reason);
+            let speeds = match units {
+                Some(_) => format!("{reason} (speeds in the model's units; in m/s multiply by {speed_unit})"),
+                None => reason.to_string(),
+            };
+            out["reason"] = json!(format!("{speeds}; {}", stopped_by(&names, *evaluations)));
+            out["bounds_reached"] = json!(reached);
+            out["best_end_speed"] = json!(none.best_end_speed.map(|v| v * speed_unit));
+            out["moved_end"] = json!(moved);
+            out["atlases"] = json!(evaluations);
+            out
+        }
+    })
 }

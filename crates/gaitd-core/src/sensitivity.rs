@@ -348,3 +348,156 @@ fn find_end(atlas: &Atlas, gait: Gait, speed: f64, lower: bool) -> Option<Interv
     }
     None
 }
+
+/// Plain advice for a gait absent at a speed: the end of its nearest
+/// interval that the speed lies beyond, and how that end moves with each
+/// parameter that moves it (model units: d apex speed / d parameter).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Advice {
+    /// The model it is about.
+    pub params: ModelParams,
+    /// The gait.
+    pub gait: Gait,
+    /// The speed asked for.
+    pub speed: f64,
+    /// The end's speed (located, for a fold).
+    pub end: f64,
+    /// The lower end of its interval (the speed is below it), else the upper.
+    pub lower: bool,
+    /// What the end is.
+    pub kind: EndKind,
+    /// `d end / d parameter`, for the parameters that move it.
+    pub derivatives: Vec<(Parameter, f64)>,
+}
+
+/// The advice for `gait` at `speed` on the atlas (`None` when the gait
+/// exists there, has no interval, or its nearest end is not one this
+/// module differentiates).
+pub fn advice(atlas: &Atlas, gait: Gait, speed: f64) -> Option<Advice> {
+    let intervals = atlas.intervals(gait);
+    if intervals.iter().any(|&(a, b)| a <= speed && speed <= b) {
+        return None;
+    }
+    let (end, lower) = intervals
+        .iter()
+        .map(|&(a, b)| {
+            if speed < a {
+                (a - speed, a, true)
+            } else {
+                (speed - b, b, false)
+            }
+        })
+        .min_by(|x, y| x.0.total_cmp(&y.0))
+        .map(|(_, e, l)| (e, l))?;
+    let found = find_end(atlas, gait, end, lower)?;
+    let derivatives: Vec<(Parameter, f64)> = Parameter::ALL
+        .iter()
+        .filter_map(|&p| {
+            let d = match found.kind {
+                EndKind::Fold => fold_speed_derivative(&atlas.model, found.subspace, &found.orbit, p),
+                EndKind::GaitSwitch(_) => switch_speed_derivative(&atlas.model, found.subspace, &found.orbit, p),
+                _ => None,
+            }?;
+            (d.abs() > 0.0).then_some((p, d))
+        })
+        .collect();
+    (!derivatives.is_empty()).then_some(Advice {
+        params: atlas.model.params,
+        gait,
+        speed,
+        end: found.speed,
+        lower,
+        kind: found.kind,
+        derivatives,
+    })
+}
+
+impl Advice {
+    /// The advice in words: in the model's units, or with `robot` (the
+    /// robot the model is made of) in m/s per unit of each of its fields.
+    /// The parameters are listed by how much a change of 10 % of each
+    /// moves the end, most first.
+    pub fn text(&self, robot: Option<&crate::robot::Robot>) -> String {
+        let params = &self.params;
+        let speed_unit = robot.map_or(1.0, |r| r.units(params).speed);
+        let what = match &self.kind {
+            EndKind::Fold if self.lower => "the slowest orbit of its branch, a fold".to_string(),
+            EndKind::Fold => "the fastest orbit of its branch, a fold".to_string(),
+            EndKind::GaitSwitch(g) => format!("where it turns into {}", g.name()),
+            EndKind::BifurcationPoint(l) => format!("bifurcation point {l}"),
+            EndKind::BranchEnd(_) => "the end of its branch".to_string(),
+        };
+        let unit = if robot.is_some() { " m/s" } else { "" };
+        // The effect of each parameter, per unit of what the user sets.
+        let mut effects: Vec<(String, f64, f64, String)> = self
+            .derivatives
+            .iter()
+            .filter_map(|&(p, d)| match robot {
+                Some(r) => {
+                    let (field, rate) = r.parameter_rate(p)?;
+                    let value = robot_field(r, field);
+                    let per = d * rate * speed_unit;
+                    Some((
+                        field.to_string(),
+                        per,
+                        (per * value * 0.1).abs(),
+                        robot_unit(field).to_string(),
+                    ))
+                }
+                None => Some((
+                    format!("{} ({})", p.name(), p.symbol()),
+                    d,
+                    (d * p.get(params) * 0.1).abs(),
+                    String::new(),
+                )),
+            })
+            .collect();
+        effects.sort_by(|a, b| b.2.total_cmp(&a.2));
+        let moves: Vec<String> = effects
+            .iter()
+            .take(3)
+            .map(|(name, per, _, per_unit)| {
+                // The end has to move toward the speed asked: down for a
+                // lower end, up for an upper end.
+                let toward = if self.lower { -1.0 } else { 1.0 };
+                let direction = if per * toward > 0.0 { "a larger" } else { "a smaller" };
+                let per_unit = if per_unit.is_empty() {
+                    String::new()
+                } else {
+                    format!(" per {per_unit}")
+                };
+                format!("{direction} {name} (about {per:+.3}{unit}{per_unit})")
+            })
+            .collect();
+        let at = self.end * speed_unit;
+        let starts = if self.lower { "starts" } else { "ends" };
+        let further = if self.lower { "lower" } else { "higher" };
+        format!(
+            "{} {starts} at {at:.4}{unit} here ({what}); it {starts} {further} with {}",
+            self.gait.name(),
+            moves.join(", or ")
+        )
+    }
+}
+
+/// The value of a robot's field named `field` (one of its SI fields).
+fn robot_field(r: &crate::robot::Robot, field: &str) -> f64 {
+    match field {
+        "leg_stiffness_n_per_m" => r.leg_stiffness_n_per_m,
+        "pitch_inertia_kg_m2" => r.pitch_inertia_kg_m2,
+        "com_from_hind_hip_m" => r.com_from_hind_hip_m,
+        "swing_frequency_hz" => r.swing_frequency_hz,
+        _ => r.stiffness_ratio,
+    }
+}
+
+/// The unit of a robot's field, as the advice words it.
+fn robot_unit(field: &str) -> &'static str {
+    match field {
+        "leg_stiffness_n_per_m" => "N/m",
+        "pitch_inertia_kg_m2" => "kg m^2",
+        "com_from_hind_hip_m" => "m",
+        "swing_frequency_hz" => "Hz",
+        _ => "unit of the ratio",
+    }
+}

@@ -1,0 +1,166 @@
+//! Designs: `POST /v1/designs` and `GET /v1/designs/{id}`: refusals that
+//! name the field, a design job on the README's robot (progress, result,
+//! cache), cancellation.
+
+use crate::harness::*;
+
+fn robot_design(free: Value) -> Value {
+    json!({"robot": twelve_kg_robot(), "gait": "BG", "speed_m_per_s": 2.0, "free": free})
+}
+
+#[tokio::test]
+async fn a_design_request_names_the_field_at_fault() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    let cases = [
+        (
+            robot_design(json!({"colour": [1, 2]})),
+            StatusCode::BAD_REQUEST,
+            "free.colour",
+        ),
+        (robot_design(json!({})), StatusCode::BAD_REQUEST, "free"),
+        (robot_design(json!([1, 2])), StatusCode::BAD_REQUEST, "free"),
+        (
+            robot_design(json!({"pitch_inertia_kg_m2": [1, "a"]})),
+            StatusCode::BAD_REQUEST,
+            "free.pitch_inertia_kg_m2",
+        ),
+        // The robot's 2.16 kg m^2 is outside.
+        (
+            robot_design(json!({"pitch_inertia_kg_m2": [0.05, 1.0]})),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "free.pitch_inertia_kg_m2",
+        ),
+        (
+            json!({"robot": twelve_kg_robot(), "gait": "BG", "free": {"pitch_inertia_kg_m2": [0.05, 2.16]}}),
+            StatusCode::BAD_REQUEST,
+            "speed_m_per_s",
+        ),
+        (
+            json!({"gait": "XX", "speed": 3, "free": {"pitch_inertia": [0.5, 2]}}),
+            StatusCode::BAD_REQUEST,
+            "gait",
+        ),
+        (
+            json!({"gait": "BG", "speed": 3, "free": {"pitch_inertia": [0.5, 2]}, "min_margin": -1}),
+            StatusCode::BAD_REQUEST,
+            "min_margin",
+        ),
+        // A model parameter's name with a robot: known, but not here.
+        (
+            robot_design(json!({"pitch_inertia": [0.5, 2]})),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "free.pitch_inertia",
+        ),
+        (
+            robot_design(json!({"pitch_inertia_kg_m2": [2.16, 0.05]})),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "free.pitch_inertia_kg_m2",
+        ),
+        // The reference model's J = 2 is outside.
+        (
+            json!({"gait": "BG", "speed": 3, "free": {"J": [0.5, 1.5]}}),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "free.pitch_inertia",
+        ),
+    ];
+    for (body, status, field) in cases {
+        let p = problem(server.post("/v1/designs", &body).await, status).await;
+        assert_eq!(p["field"], field, "{body}: {p}");
+        assert!(p["allowed"].is_string(), "{p}");
+    }
+    // Fields that do not go together.
+    let body = json!({"gait": "BG", "speed": 3, "free": {"J": [0.5, 2]}, "min_margin_m_per_s": 0.1});
+    let p = problem(
+        server.post("/v1/designs", &body).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    assert_eq!(p["type"], "/problems/conflicting-fields", "{p}");
+    // Nothing was queued by any of them.
+    let r = server.get("/v1/designs/1").await;
+    assert_eq!(r.status(), StatusCode::NOT_FOUND);
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_atlas_a_design_job_gives_the_twelve_kg_robot_bounding_at_2_m_s() {
+    // The README's robot bounds only from 7.2 m/s; with its pitch inertia
+    // free the design job finds the inertia that brings BG down to 2 m/s,
+    // and a plain gait request on the designed robot gets the orbit.
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    let body = robot_design(json!({"pitch_inertia_kg_m2": [0.05, 2.16]}));
+    let r = server.post("/v1/designs", &body).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job: Value = r.json().await.unwrap();
+    assert_eq!(job["kind"], "design", "{job}");
+    assert_eq!(job["design"]["gait"], "BG");
+    assert!(job["design"]["robot"].is_object(), "{job}");
+    // The same request while it runs shares the job.
+    let again: Value = server.post("/v1/designs", &body).await.json().await.unwrap();
+    assert_eq!(again["id"], job["id"]);
+    let job = server
+        .wait_job(&location, Duration::from_secs(300), |j| {
+            status_of(j) != "queued" && status_of(j) != "running"
+        })
+        .await;
+    assert_eq!(status_of(&job), "succeeded", "{job}");
+    assert_eq!(job["progress"]["fraction"], 1.0);
+    let id = job["result_design"].as_i64().expect("result_design");
+    assert_eq!(job["links"]["result"], format!("/v1/designs/{id}"));
+    let design: Value = server.get(&format!("/v1/designs/{id}")).await.json().await.unwrap();
+    assert_eq!(design["outcome"], "found", "{design}");
+    assert_eq!(design["id"], id);
+    let inertia = f(&design["robot"]["pitch_inertia_kg_m2"]);
+    assert!(inertia > 0.5 && inertia < 2.16, "{design}");
+    for field in ["mass_kg", "leg_length_m", "leg_stiffness_n_per_m", "swing_frequency_hz"] {
+        assert_eq!(
+            design["robot"][field],
+            twelve_kg_robot()[field],
+            "only the free field changes"
+        );
+    }
+    assert_eq!(design["orbit"].as_array().unwrap().len(), 22);
+    let (lo, hi) = (f(&design["interval"][0]), f(&design["interval"][1]));
+    assert!(lo <= 2.0 && 2.0 <= hi, "{design}");
+    // Cached: the same request answers 200 at once.
+    let r = server.post("/v1/designs", &body).await;
+    assert_eq!(r.status(), StatusCode::OK);
+    let cached: Value = r.json().await.unwrap();
+    assert_eq!(cached["id"], id);
+    assert_eq!(cached["orbit"], design["orbit"]);
+    // Verified independently: a plain request on the designed robot.
+    let solved = solve(
+        &server,
+        &json!({"robot": design["robot"], "gait": "BG", "speed_m_per_s": 2.0}),
+    )
+    .await;
+    assert_eq!(solved["gait"], "BG", "{solved}");
+    let ours = orbit_vector(&solved);
+    let theirs: Vec<f64> = design["orbit"].as_array().unwrap().iter().map(f).collect();
+    let gap = ours.iter().zip(&theirs).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(gap < 1e-6, "the solve's orbit and the design's differ by {gap}");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_design_job_can_be_cancelled() {
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    let body = robot_design(json!({"swing_frequency_hz": [0.5, 6.0]}));
+    let r = server.post("/v1/designs", &body).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    server
+        .wait_job(&location, Duration::from_secs(60), |j| status_of(j) == "running")
+        .await;
+    let r = server.cancel(&location).await;
+    assert!(r.status().is_success(), "{}", r.status());
+    let job = server
+        .wait_job(&location, Duration::from_secs(60), |j| status_of(j) == "cancelled")
+        .await;
+    assert!(job["result_design"].is_null(), "{job}");
+    server.stop().await;
+}
