@@ -1779,6 +1779,39 @@ components:
               oneOf:
                 - { $ref: "#/components/schemas/GaitIntervals" }
                 - { type: "null" }
+            ends:
+              description: >-
+                What ends each gait's intervals and how it moves
+                (`gaitd::sensitivity::interval_ends`): per gait, each end with
+                `lower` (the lower end of its interval, else the upper), its
+                apex `speed` (a fold's located speed, which can lie just
+                outside the sampled interval of `gaits`), its `kind` (`fold`,
+                `gait_switch` with the gait it turns into as `detail`,
+                `bifurcation_point` with the label, `branch_end` with the
+                reason) and `derivatives`: d speed / d parameter in the model's
+                units, exact (implicit function theorem on the orbit
+                equations, the residual differentiated by dual numbers),
+                per parameter; null where this kind of end is not
+                differentiated (a bifurcation point, a branch end) or the
+                parameter breaks the branch's symmetry. Null until the atlas is ready.
+              type: [object, "null"]
+              additionalProperties:
+                type: array
+                items:
+                  type: object
+                  required: [lower, speed, kind, derivatives]
+                  properties:
+                    lower: { type: boolean }
+                    speed: { type: number }
+                    kind:
+                      type: object
+                      required: [kind]
+                      properties:
+                        kind: { type: string, enum: [fold, gait_switch, bifurcation_point, branch_end] }
+                        detail: {}
+                    derivatives:
+                      type: object
+                      additionalProperties: { type: [number, "null"] }
         si:
           type: object
           description: Only with a scaling.
@@ -1789,6 +1822,23 @@ components:
               oneOf:
                 - { $ref: "#/components/schemas/GaitIntervals" }
                 - { type: "null" }
+            ends_m_per_s:
+              description: >-
+                `atlas.ends` for the robot of the scaling and the model: each
+                end's `speed_m_per_s`, and `derivatives` in m/s per unit of the
+                robot field that sets each parameter (`per` names the unit:
+                N/m, kg m^2, m, Hz); the leg length, which sets the unit of
+                length, has none.
+              type: [object, "null"]
+              additionalProperties:
+                type: array
+                items:
+                  type: object
+                  properties:
+                    lower: { type: boolean }
+                    speed_m_per_s: { type: number }
+                    derivatives: { type: object, additionalProperties: { type: [number, "null"] } }
+                    per: { type: object, additionalProperties: { type: string } }
             units: { $ref: "#/components/schemas/SiUnits" }
             scaling: { $ref: "#/components/schemas/Scaling" }
         links:

@@ -181,7 +181,13 @@ pub struct AppState {
     pub evaluations: Arc<Semaphore>,
     /// Rendered trajectories ([`trajectory_cache`]).
     pub trajectories: Arc<trajectory_cache::TrajectoryCache>,
+    /// The ends of the gaits' intervals of the most recently shown
+    /// models, with their sensitivities (`GET /v1/models/{id}`), by model.
+    pub interval_ends: Arc<std::sync::Mutex<lru::LruCache<String, Arc<Vec<gaitd_core::sensitivity::IntervalEnd>>>>>,
 }
+
+/// How many models' interval ends [`AppState::interval_ends`] keeps.
+pub const INTERVAL_ENDS_CACHE: usize = 64;
 
 impl AppState {
     pub fn new(store: Store, jobs: Jobs) -> Self {
@@ -193,6 +199,9 @@ impl AppState {
             trajectories: Arc::new(trajectory_cache::TrajectoryCache::with_megabytes(
                 trajectory_cache::DEFAULT_TRAJECTORY_CACHE_MB,
             )),
+            interval_ends: Arc::new(std::sync::Mutex::new(lru::LruCache::new(
+                std::num::NonZeroUsize::new(INTERVAL_ENDS_CACHE).unwrap_or(std::num::NonZeroUsize::MIN),
+            ))),
         }
     }
 

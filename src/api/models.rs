@@ -83,6 +83,36 @@ struct AtlasBody<'a> {
     homotopy_samples: Option<&'a [CarriedSample]>,
     /// Which gait at which apex speeds (null until the atlas is ready).
     gaits: Option<&'a BTreeMap<Gait, Vec<(f64, f64)>>>,
+    /// What ends each interval of each gait and how it moves with each
+    /// model parameter (null until the atlas is ready).
+    ends: Option<BTreeMap<Gait, Vec<EndBody<'a>>>>,
+}
+
+/// One end of a gait's interval, with its sensitivities
+/// ([`gaitd_core::sensitivity::IntervalEnd`]).
+#[derive(Debug, Serialize)]
+struct EndBody<'a> {
+    /// The lower end of its interval (else the upper).
+    lower: bool,
+    /// Its apex speed (a fold's located speed).
+    speed: f64,
+    /// What it is: `fold`, `gait_switch` (into `detail`),
+    /// `bifurcation_point` (`detail` its label), `branch_end`.
+    kind: &'a gaitd_core::sensitivity::EndKind,
+    /// d speed / d parameter in model units, by parameter name; null where
+    /// this kind of end is not differentiated.
+    derivatives: BTreeMap<&'static str, Option<f64>>,
+}
+
+/// One end of a gait's interval in a robot's SI terms.
+#[derive(Debug, Serialize)]
+struct EndSi {
+    lower: bool,
+    speed_m_per_s: f64,
+    /// d speed [m/s] / d field [its SI unit], by robot field.
+    derivatives: BTreeMap<&'static str, Option<f64>>,
+    /// The unit each derivative is per.
+    per: BTreeMap<&'static str, &'static str>,
 }
 
 #[derive(Debug, Serialize)]
@@ -98,6 +128,9 @@ struct ModelLinks {
 #[derive(Debug, Serialize)]
 struct ModelSi {
     gaits_m_per_s: Option<BTreeMap<Gait, Vec<(f64, f64)>>>,
+    /// The ends of `atlas.ends` in m/s, their derivatives per unit of the
+    /// robot's fields (the robot of the scaling and the model).
+    ends_m_per_s: Option<BTreeMap<Gait, Vec<EndSi>>>,
     units: Units,
     scaling: Scaling,
 }
@@ -124,9 +157,14 @@ async fn model_response(state: &AppState, id: &str, scaling: Option<Scaling>) ->
     let branch_count = state.store.branches(id).await?.len();
     // Which gait at which apex speeds (null until the atlas is ready); with
     // a scaling, the same in m/s under `si`.
-    let gaits = match model.atlas_status {
-        AtlasStatus::Ready => state.jobs.ready_atlas(id).await?.map(|atlas| atlas.gait_intervals()),
+    let atlas = match model.atlas_status {
+        AtlasStatus::Ready => state.jobs.ready_atlas(id).await?,
         _ => None,
+    };
+    let gaits = atlas.as_ref().map(|atlas| atlas.gait_intervals());
+    let ends = match atlas {
+        Some(atlas) => Some(interval_ends(state, id, atlas).await?),
+        None => None,
     };
     let mut links = ModelLinks {
         this: links::model(&model.id),
@@ -144,8 +182,24 @@ async fn model_response(state: &AppState, id: &str, scaling: Option<Scaling>) ->
                 .collect()
         });
         links.this = links::scaled(&links::model(&model.id), &scaling);
+        let torso = scaling.leg_length_m / model.params.leg_length;
+        let robot = robot::Robot::from_params(&model.params, scaling.mass_kg, torso, scaling.gravity);
+        let ends_m_per_s = ends.as_ref().map(|ends| {
+            let mut by_gait: BTreeMap<Gait, Vec<EndSi>> = BTreeMap::new();
+            for end in ends.iter() {
+                let si = gaitd_core::sensitivity::derivatives_si(&end.derivatives, &model.params, &robot);
+                by_gait.entry(end.gait).or_default().push(EndSi {
+                    lower: end.lower,
+                    speed_m_per_s: end.speed * units.speed,
+                    derivatives: si.iter().map(|&(f, d, _)| (f, d)).collect(),
+                    per: si.iter().map(|&(f, _, u)| (f, u)).collect(),
+                });
+            }
+            by_gait
+        });
         ModelSi {
             gaits_m_per_s,
+            ends_m_per_s,
             units,
             scaling,
         }
@@ -163,11 +217,58 @@ async fn model_response(state: &AppState, id: &str, scaling: Option<Scaling>) ->
             homotopy_from: seeding.and_then(|s| s.homotopy_from.as_ref()),
             homotopy_samples: seeding.map(|s| s.samples.as_slice()),
             gaits: gaits.as_ref(),
+            ends: ends.as_ref().map(|ends| {
+                let mut by_gait: BTreeMap<Gait, Vec<EndBody>> = BTreeMap::new();
+                for end in ends.iter() {
+                    by_gait.entry(end.gait).or_default().push(EndBody {
+                        lower: end.lower,
+                        speed: end.speed,
+                        kind: &end.kind,
+                        derivatives: end.derivatives.iter().map(|&(p, d)| (p.name(), d)).collect(),
+                    });
+                }
+                by_gait
+            }),
         },
         links,
         si,
     };
     Ok(Json(body).into_response())
+}
+
+/// The ends of every gait's intervals on a model's atlas, with their
+/// sensitivities: from the state's cache, or computed on an evaluation
+/// slot (a fold's location and a few Jacobians per end) and kept.
+async fn interval_ends(
+    state: &AppState,
+    id: &str,
+    atlas: std::sync::Arc<gaitd_core::Atlas>,
+) -> Result<std::sync::Arc<Vec<gaitd_core::sensitivity::IntervalEnd>>, ApiError> {
+    let cached = state
+        .interval_ends
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .get(id)
+        .cloned();
+    if let Some(ends) = cached {
+        return Ok(ends);
+    }
+    let ends = state
+        .evaluate(move || {
+            let gaits: Vec<Gait> = atlas.gait_intervals().into_keys().collect();
+            gaits
+                .into_iter()
+                .flat_map(|g| gaitd_core::sensitivity::interval_ends(&atlas, g))
+                .collect::<Vec<_>>()
+        })
+        .await?;
+    let ends = std::sync::Arc::new(ends);
+    state
+        .interval_ends
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .put(id.to_string(), ends.clone());
+    Ok(ends)
 }
 
 /// `POST /v1/models`: the model, as `POST /v1/gaits` takes it.

@@ -417,3 +417,71 @@ async fn a_new_atlas_job_past_the_queue_bound_is_refused_with_retry_after() {
     assert!(server.cancel(&location).await.status().is_success());
     server.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_atlas_the_model_says_how_each_gait_s_interval_ends_move() {
+    // GET /v1/models/{id} gives, for every gait's interval ends, what they
+    // are and their exact derivatives in each parameter: the same as the
+    // core's on its own atlas of the model, and in SI with a scaling.
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    let r = server.post("/v1/models", &json!({"robot": twelve_kg_robot()})).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let job: Value = r.json().await.unwrap();
+    let model_id = job["model_id"].as_str().unwrap().to_string();
+    let model = wait_for_atlas(&server, &model_id).await;
+    let ends = &model["atlas"]["ends"];
+    let bg = ends["BG"].as_array().unwrap_or_else(|| panic!("no BG ends: {model}"));
+    let fold = bg
+        .iter()
+        .find(|e| e["lower"] == true && e["kind"]["kind"] == "fold")
+        .unwrap_or_else(|| panic!("BG starts at a fold: {bg:?}"));
+
+    let core = gaitd_core::atlas::compute(
+        &gaitd_core::model::ModelParams::default().build().unwrap(),
+        &gaitd_core::AtlasOptions::default(),
+        &gaitd_core::Silent,
+    )
+    .unwrap();
+    let theirs = gaitd_core::sensitivity::interval_ends(&core, gaitd_core::Gait::BG);
+    let expected = theirs
+        .iter()
+        .find(|e| e.lower && e.kind == gaitd_core::sensitivity::EndKind::Fold)
+        .expect("the core's BG fold");
+    assert!(
+        (f(&fold["speed"]) - expected.speed).abs() < 1e-9,
+        "{fold} vs {}",
+        expected.speed
+    );
+    let dj = expected
+        .derivatives
+        .iter()
+        .find(|(p, _)| *p == gaitd_core::locus::Parameter::PitchInertia)
+        .and_then(|(_, d)| *d)
+        .expect("dJ");
+    assert!((f(&fold["derivatives"]["pitch_inertia"]) - dj).abs() <= 1e-9 * dj.abs().max(1.0));
+
+    // In SI: m/s per kg m^2 is the model's derivative times dJ/dI = 1/(M L^2)
+    // and the speed unit sqrt(g L).
+    let scaled: Value = server
+        .get(&format!(
+            "/v1/models/{model_id}?mass_kg=12&leg_length_m=0.3&gravity=9.81"
+        ))
+        .await
+        .json()
+        .await
+        .unwrap();
+    let si_bg = scaled["si"]["ends_m_per_s"]["BG"].as_array().unwrap();
+    let si_fold = si_bg
+        .iter()
+        .find(|e| e["lower"] == true && (f(&e["speed_m_per_s"]) - expected.speed * speed_unit()).abs() < 1e-9)
+        .unwrap_or_else(|| panic!("{si_bg:?}"));
+    let per_kg_m2 = dj / (12.0 * LEG * LEG) * speed_unit();
+    assert_relative(
+        f(&si_fold["derivatives"]["pitch_inertia_kg_m2"]),
+        per_kg_m2,
+        "m/s per kg m^2",
+    );
+    assert_eq!(si_fold["per"]["pitch_inertia_kg_m2"], "kg m^2");
+    server.stop().await;
+}

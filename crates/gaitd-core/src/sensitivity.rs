@@ -501,3 +501,22 @@ fn robot_unit(field: &str) -> &'static str {
         _ => "unit of the ratio",
     }
 }
+
+/// The derivatives of an end (model units, as [`IntervalEnd::derivatives`])
+/// in the terms of `robot`, the robot the model `params` is made of: for
+/// each parameter one of its fields sets, the field, `d speed / d field`
+/// in m/s per the field's SI unit, and that unit.
+pub fn derivatives_si(
+    derivatives: &[(Parameter, Option<f64>)],
+    params: &ModelParams,
+    robot: &crate::robot::Robot,
+) -> Vec<(&'static str, Option<f64>, &'static str)> {
+    let speed_unit = robot.units(params).speed;
+    derivatives
+        .iter()
+        .filter_map(|&(p, d)| {
+            let (field, rate) = robot.parameter_rate(p)?;
+            Some((field, d.map(|d| d * rate * speed_unit), robot_unit(field)))
+        })
+        .collect()
+}
