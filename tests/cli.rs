@@ -703,3 +703,89 @@ fn design_gives_the_twelve_kg_robot_bounding_at_2_m_s_or_names_the_bound_that_st
     assert_eq!(code, 1);
     assert!(err.contains("free.mass_kg") && err.lines().count() == 1, "{err}");
 }
+
+#[test]
+fn map_prints_each_gait_s_intervals_per_sample_as_json_or_csv() {
+    // Bounding alone (its targeted atlas), two samples of pitch inertia.
+    let args = ["map", "--over", r#"{"J": [1.9, 2.1, 2]}"#, "--gait", "BG"];
+    let (code, out, err) = run(&args, "");
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(j["axes"][0]["name"], "pitch_inertia");
+    assert_eq!(j["axes"][0]["values"], serde_json::json!([1.9, 2.1]));
+    assert_eq!(j["speed_unit"], "sqrt(g L)");
+    let points = j["points"].as_array().unwrap();
+    assert_eq!(points.len(), 2);
+    for p in points {
+        assert!(p["error"].is_null(), "{p}");
+        assert_eq!(p["gaits"][0]["gait"], "BG", "{p}");
+        let lower = &p["gaits"][0]["intervals"][0]["lower"];
+        assert_eq!(lower["kind"]["kind"], "fold", "{p}");
+        assert!(lower["speed"].as_f64().unwrap() > 4.0, "{p}");
+        assert!(lower["derivatives"]["pitch_inertia"].as_f64().unwrap() > 0.0, "{p}");
+    }
+    // The fold moves up with the inertia.
+    let fold = |i: usize| {
+        points[i]["gaits"][0]["intervals"][0]["lower"]["speed"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(fold(1) > fold(0));
+
+    let (code, csv, err) = run(&[&args[..], &["--format", "csv"]].concat(), "");
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        "pitch_inertia,gait,lower_speed,lower_kind,upper_speed,upper_kind,d_lower_d_pitch_inertia,d_upper_d_pitch_inertia,error"
+    );
+    let rows: usize = points
+        .iter()
+        .map(|p| p["gaits"][0]["intervals"].as_array().unwrap().len())
+        .sum();
+    assert_eq!(lines.len(), 1 + rows, "{csv}");
+    let first: Vec<&str> = lines[1].split(',').collect();
+    assert_eq!(first.len(), 9);
+    assert_eq!((first[0], first[1], first[3]), ("1.9", "BG", "fold"));
+    assert_eq!(first[2].parse::<f64>().unwrap(), fold(0), "the same digits as the JSON");
+
+    // A robot: its field, speeds in m/s.
+    let robot = twelve_kg_robot().to_string();
+    let (code, out, err) = run(
+        &[
+            "map",
+            "--robot",
+            &robot,
+            "--over",
+            r#"{"pitch_inertia_kg_m2": [2.052, 2.268, 2]}"#,
+            "--gait",
+            "BG",
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let r: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(r["speed_unit"], "m/s");
+    assert_eq!(r["axes"][0]["name"], "pitch_inertia_kg_m2");
+    let unit = (9.81_f64 * 0.3).sqrt();
+    let robot_fold = r["points"][0]["gaits"][0]["intervals"][0]["lower"]["speed"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (robot_fold - fold(0) * unit).abs() <= 1e-9,
+        "{robot_fold} vs {}",
+        fold(0) * unit
+    );
+
+    // Bad requests: one line naming the field.
+    for (over, field) in [
+        (r#"{"J": [2.1, 1.9, 3]}"#, "axes.pitch_inertia"),
+        (r#"{"J": [1.9, 2.1, 1]}"#, "axes.pitch_inertia.samples"),
+        (r#"{"mass": [1, 2, 3]}"#, "axes.mass"),
+        ("[1, 2]", "--over must be a JSON object"),
+    ] {
+        let (code, _, err) = run(&["map", "--over", over], "");
+        assert_eq!(code, 1, "{over}");
+        assert!(err.contains(field) && err.lines().count() == 1, "{over}: {err}");
+    }
+}

@@ -30,6 +30,7 @@ const CORE_LAYERS: &[&[&str]] = &[
     &["trajectory"],
     &["front"],
     &["design"],
+    &["map"],
 ];
 
 /// The shell's modules from the bottom layer up.

@@ -1,6 +1,6 @@
 //! The command line: `gaitd residual`, `gaitd correct` (JSON on stdin and
 //! stdout), `gaitd atlas`, `gaitd solve`, `gaitd trajectory`
-//! ([`trajectory`]), `gaitd locus`, `gaitd design` and `gaitd serve`, so that other tools
+//! ([`trajectory`]), `gaitd locus`, `gaitd design`, `gaitd map` and `gaitd serve`, so that other tools
 //! and scripts can drive the core. `atlas`, `solve` and `trajectory` keep
 //! what they compute in a cache ([`cache`]); `solve` and `trajectory`
 //! answer from it ([`answer`]).
@@ -112,8 +112,56 @@ pub enum Command {
         #[arg(long)]
         min_margin: Option<f64>,
     },
+    /// Where each gait exists over one or two model parameters: on a grid
+    /// of models sampled in them, each gait's apex speed intervals at each
+    /// sample, with what ends each interval and how it moves (JSON or CSV
+    /// on stdout, progress on stderr; one atlas per sample).
+    Map {
+        /// The parameters to vary, each [min, max, samples], as JSON or
+        /// @FILE: the robot's SI fields with --robot
+        /// ({"pitch_inertia_kg_m2": [0.5, 2.16, 8]}; leg_stiffness_n_per_m,
+        /// pitch_inertia_kg_m2, com_from_hind_hip_m, swing_frequency_hz,
+        /// stiffness_ratio), else model parameters ({"pitch_inertia": [0.5, 2, 8]}).
+        /// One or two of them, 2-64 samples each, at most 256 models.
+        #[arg(long)]
+        over: String,
+        /// Model parameters as JSON, or @FILE.
+        #[arg(long, conflicts_with = "robot")]
+        model: Option<String>,
+        /// The robot in SI units as JSON, or @FILE: the axes are its
+        /// fields and the speeds in m/s.
+        #[arg(long)]
+        robot: Option<String>,
+        /// Only this gait (PF, BG, ...): its targeted atlas, much quicker.
+        #[arg(long)]
+        gait: Option<String>,
+        /// Highest apex speed of each atlas (m/s with --robot; default the
+        /// atlas's default window, 10 in sqrt(g L)).
+        #[arg(long, allow_hyphen_values = true)]
+        max_speed: Option<f64>,
+        /// Output: json (default) or csv (one row per sample, gait and interval).
+        #[arg(long, default_value = "json")]
+        format: MapFormat,
+    },
     /// Run the HTTP service: the JSON API described in openapi.yaml.
     Serve(crate::api::ServeConfig),
+}
+
+/// The output of `gaitd map`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum MapFormat {
+    Json,
+    Csv,
+}
+
+/// The arguments of `gaitd map`.
+struct MapArgs<'a> {
+    over: &'a str,
+    model: Option<&'a str>,
+    robot: Option<&'a str>,
+    gait: Option<&'a str>,
+    max_speed: Option<f64>,
+    format: MapFormat,
 }
 
 /// The JSON input of `residual` and `correct`.
@@ -237,6 +285,83 @@ fn design(request: &RequestArgs, free: &str, min_margin: Option<f64>) -> Result<
     let outcome = outcome?;
     let output = design::report(&outcome, &asked, request.robot.as_ref(), free).map_err(CliError::Compute)?;
     print_json(&output)
+}
+
+/// `gaitd map`: the request checked, the map computed with a progress
+/// bar, and the map as JSON or CSV.
+fn map(args: &MapArgs) -> Result<(), CliError> {
+    use gaitd_core::map::{self, Base, MapError, MapRequest};
+    let text = match args.over.strip_prefix('@') {
+        Some(path) => {
+            std::fs::read_to_string(path).map_err(|e| CliError::Input(format!("--over: cannot read {path}: {e}")))?
+        }
+        None => args.over.to_string(),
+    };
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| CliError::Input(format!("--over: invalid JSON: {e}")))?;
+    let Some(over) = value.as_object() else {
+        return Err(CliError::Input("--over must be a JSON object".into()));
+    };
+    let gait = args
+        .gait
+        .map(|g| g.parse::<gaitd_core::Gait>())
+        .transpose()
+        .map_err(|e| CliError::Input(format!("--gait: {e}")))?;
+    let (base, axes, speed_unit) = match args.robot {
+        Some(text) => {
+            let robot = parse_robot(text)?;
+            let params = robot
+                .to_params()
+                .map_err(|e| CliError::Input(format!("--robot: {e}")))?;
+            let axes = map::axes_for_robot(over);
+            (Base::Robot(robot), axes, robot.units(&params).speed)
+        }
+        None => {
+            let model = parse_model(args.model)?;
+            (Base::Model(model.params), map::axes_for_model(over), 1.0)
+        }
+    };
+    let axes = axes.map_err(|e| CliError::Input(format!("--over: {e}")))?;
+    let max_speed = args
+        .max_speed
+        .map_or(gaitd_core::atlas::DEFAULT_MAX_SPEED, |v| v / speed_unit);
+    let request = MapRequest {
+        base,
+        axes,
+        max_speed,
+        gait,
+    };
+    // The request's fields as the command line names them.
+    let refused = |e: MapError| match &e {
+        MapError::Request { field, .. } if field.starts_with("axes") => CliError::Input(format!("--over: {e}")),
+        MapError::Request { field, problem } if field == "max_speed" => CliError::Input(match args.robot {
+            Some(_) => {
+                let (lo, hi) = gaitd_core::atlas::ATLAS_SPEED_RANGE;
+                format!(
+                    "--max-speed {} m/s is out of range for this robot: must be finite and in ({:.4}, {:.4}] m/s \
+                     (apex speed ({lo}, {hi}] in units of sqrt(g L) = {speed_unit:.4} m/s)",
+                    args.max_speed.unwrap_or(f64::NAN),
+                    lo * speed_unit,
+                    hi * speed_unit,
+                )
+            }
+            None => format!("--max-speed: {problem}"),
+        }),
+        MapError::Request { .. } => CliError::Input(e.to_string()),
+        MapError::Cancelled => CliError::Compute(e.to_string()),
+    };
+    map::check(&request).map_err(refused)?;
+    let observer = Bar(progress_bar());
+    let computed = map::map(&request, &observer);
+    observer.0.finish_and_clear();
+    let computed = computed.map_err(refused)?;
+    match args.format {
+        MapFormat::Json => print_json(&computed),
+        MapFormat::Csv => {
+            print!("{}", computed.to_csv());
+            Ok(())
+        }
+    }
 }
 
 fn parse_robot(text: &str) -> Result<Robot, CliError> {
@@ -428,6 +553,21 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             free,
             min_margin,
         } => design(&request, &free, min_margin),
+        Command::Map {
+            over,
+            model,
+            robot,
+            gait,
+            max_speed,
+            format,
+        } => map(&MapArgs {
+            over: &over,
+            model: model.as_deref(),
+            robot: robot.as_deref(),
+            gait: gait.as_deref(),
+            max_speed,
+            format,
+        }),
         Command::Locus {
             point,
             parameter,

@@ -25,6 +25,8 @@
 //!   each model parameter (exact derivatives);
 //! - [`design`]: the model nearest to the user's on which a gait exists
 //!   at a speed, changing only the parameters set free;
+//! - [`map`]: where each gait exists over one or two model parameters (a
+//!   sampled grid with each gait's exact speed intervals at every sample);
 //! - [`robot`], [`trajectory`]: SI units and sampled reference trajectories;
 //! - [`joints`]: a SLIP leg as the hip and knee of a two-link leg, with a
 //!   swing-foot clearance profile.
@@ -40,6 +42,7 @@ pub mod homotopy;
 pub mod integrate;
 pub mod joints;
 pub mod locus;
+pub mod map;
 pub mod model;
 pub mod observe;
 pub mod orbit;

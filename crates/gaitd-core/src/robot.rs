@@ -446,31 +446,6 @@ impl Robot {
         self.scaling().units_of(params)
     }
 
-    /// The field of this robot that sets the model parameter `parameter`
-    /// (its mass, lengths and gravity held), and d parameter / d field
-    /// there, from the conversions of [`Robot::to_params`]; `None` for the
-    /// leg length, which also sets the unit of length.
-    pub fn parameter_rate(&self, parameter: crate::locus::Parameter) -> Option<(&'static str, f64)> {
-        use crate::locus::Parameter;
-        let (m, g, torso) = (self.mass_kg, self.gravity, self.torso_length());
-        let l = self.leg_length_m / torso;
-        match parameter {
-            // k = K L / (M g)
-            Parameter::LegStiffness => Some(("leg_stiffness_n_per_m", torso / (m * g))),
-            // J = I / (M L^2)
-            Parameter::PitchInertia => Some(("pitch_inertia_kg_m2", 1.0 / (m * torso * torso))),
-            // lb = c / L
-            Parameter::ComFromHindHip => Some(("com_from_hind_hip_m", 1.0 / torso)),
-            // ks = (2 pi f sqrt(L/g) l)^2
-            Parameter::SwingStiffness => {
-                let a = 2.0 * std::f64::consts::PI * (torso / g).sqrt() * l;
-                Some(("swing_frequency_hz", 2.0 * a * a * self.swing_frequency_hz))
-            }
-            Parameter::StiffnessRatio => Some(("stiffness_ratio", 1.0)),
-            Parameter::LegLength => None,
-        }
-    }
-
     /// The robot of mass `mass_kg`, torso length `torso_length_m` and
     /// gravity `gravity` whose dimensionless parameters are `params`.
     pub fn from_params(params: &ModelParams, mass_kg: f64, torso_length_m: f64, gravity: f64) -> Robot {

@@ -434,7 +434,7 @@ impl Advice {
             .iter()
             .filter_map(|&(p, d)| match robot {
                 Some(r) => {
-                    let (field, rate) = r.parameter_rate(p)?;
+                    let (field, rate) = parameter_rate(r, p)?;
                     let value = robot_field(r, field);
                     let per = d * rate * speed_unit;
                     Some((
@@ -515,8 +515,32 @@ pub fn derivatives_si(
     derivatives
         .iter()
         .filter_map(|&(p, d)| {
-            let (field, rate) = robot.parameter_rate(p)?;
+            let (field, rate) = parameter_rate(robot, p)?;
             Some((field, d.map(|d| d * rate * speed_unit), robot_unit(field)))
         })
         .collect()
+}
+
+/// The field of `robot` that sets the model parameter `parameter`
+/// (its mass, lengths and gravity held), and d parameter / d field
+/// there, from the conversions of [`crate::robot::Robot::to_params`]; `None` for the
+/// leg length, which also sets the unit of length.
+pub fn parameter_rate(robot: &crate::robot::Robot, parameter: Parameter) -> Option<(&'static str, f64)> {
+    let (m, g, torso) = (robot.mass_kg, robot.gravity, robot.torso_length());
+    let l = robot.leg_length_m / torso;
+    match parameter {
+        // k = K L / (M g)
+        Parameter::LegStiffness => Some(("leg_stiffness_n_per_m", torso / (m * g))),
+        // J = I / (M L^2)
+        Parameter::PitchInertia => Some(("pitch_inertia_kg_m2", 1.0 / (m * torso * torso))),
+        // lb = c / L
+        Parameter::ComFromHindHip => Some(("com_from_hind_hip_m", 1.0 / torso)),
+        // ks = (2 pi f sqrt(L/g) l)^2
+        Parameter::SwingStiffness => {
+            let a = 2.0 * std::f64::consts::PI * (torso / g).sqrt() * l;
+            Some(("swing_frequency_hz", 2.0 * a * a * robot.swing_frequency_hz))
+        }
+        Parameter::StiffnessRatio => Some(("stiffness_ratio", 1.0)),
+        Parameter::LegLength => None,
+    }
 }
