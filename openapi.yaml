@@ -47,6 +47,7 @@ tags:
   - name: models
   - name: loci
   - name: designs
+  - name: maps
   - name: orbits
   - name: operations
 paths:
@@ -781,6 +782,100 @@ paths:
           content:
             application/json:
               schema: { $ref: "#/components/schemas/DesignResult" }
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "500": { $ref: "#/components/responses/Internal" }
+  /v1/maps:
+    post:
+      tags: [maps]
+      operationId: requestMap
+      security: [{}, {bearer: []}]
+      summary: Where each gait exists as one or two parameters of a model (or robot) vary.
+      description: |
+        The existence map: the model is given as for `POST /v1/models`
+        (`model`, `robot` or neither); `axes` samples one or two of its
+        parameters on a grid (`[min, max, samples]`, 2-64 samples an
+        axis, at most 256 models; the robot's SI fields with a robot,
+        model parameters without). Each grid point's atlas gives every
+        gait's apex speed intervals (in m/s with a robot), each end
+        located (a fold's speed, not the slowest sampled orbit), what it
+        is, and its exact derivative in each axis where that end is
+        differentiated (`gaitd::map`). `gait` maps one gait alone, on its
+        targeted atlases (much cheaper). A grid point whose model is
+        invalid or whose atlas fails keeps its `error`.
+
+        200 with the map when it is in the store; otherwise 202 with a job
+        (and a `Location`) whose progress counts the grid points; once it
+        succeeded its `result_map` is the map's id. `Prefer: wait=N` (at
+        most 10) answers the 200 if the job ends by then.
+      parameters:
+        - name: Prefer
+          in: header
+          required: false
+          description: RFC 7240 preferences; `wait=N` (capped at 10) is honoured.
+          schema: { type: string }
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: "#/components/schemas/MapRequest" }
+            example: { model: {}, axes: { pitch_inertia: [1.9, 2.1, 3] } }
+      responses:
+        "200":
+          description: "The map, from the store (or a job that ended within a `Prefer: wait`)."
+          headers:
+            Preference-Applied:
+              $ref: "#/components/headers/PreferenceApplied"
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/MapResult" }
+        "202":
+          description: A job computes the map; poll the `Location`.
+          headers:
+            Location:
+              description: The job, `/v1/jobs/{id}`.
+              schema: { type: string }
+            Preference-Applied:
+              $ref: "#/components/headers/PreferenceApplied"
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Job" }
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "413": { $ref: "#/components/responses/TooLarge" }
+        "415": { $ref: "#/components/responses/UnsupportedMediaType" }
+        "422": { $ref: "#/components/responses/Inconsistent" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/RateLimited" }
+        "500": { $ref: "#/components/responses/Internal" }
+        "503": { $ref: "#/components/responses/Timeout" }
+  /v1/maps/{id}:
+    parameters:
+      - name: id
+        in: path
+        required: true
+        description: Map id (a map job's `result_map`).
+        schema: { type: integer, format: int64 }
+    get:
+      tags: [maps]
+      operationId: getMap
+      summary: A cached map, as JSON or CSV.
+      parameters:
+        - name: format
+          in: query
+          required: false
+          description: |
+            `json` (default) or `csv`: one row per (grid point, gait,
+            interval): the axis values, gait, lower_speed, lower_kind,
+            upper_speed, upper_kind, d_lower_d_AXIS, d_upper_d_AXIS, error.
+          schema: { type: string, enum: [json, csv] }
+      responses:
+        "200":
+          description: The map.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/MapResult" }
+            text/csv:
+              schema: { type: string }
         "400": { $ref: "#/components/responses/BadRequest" }
         "404": { $ref: "#/components/responses/NotFound" }
         "500": { $ref: "#/components/responses/Internal" }
@@ -1590,12 +1685,13 @@ components:
         job (`kind: locus`: `locus`, `result_locus`), an atlas job
         (`kind: atlas`: no other member of its own; once it succeeded
         `links.result` is the model) or a design job (`kind: design`:
-        `design`, `result_design`).
+        `design`, `result_design`) or a map job (`kind: map`: `map`,
+        `result_map`).
       required: [id, status, kind, model_id, progress, cancel_requested, created_at, updated_at, links]
       properties:
         id: { type: string }
         status: { type: string, enum: [queued, running, succeeded, failed, cancelled] }
-        kind: { type: string, enum: [gait, locus, atlas, design] }
+        kind: { type: string, enum: [gait, locus, atlas, design, map] }
         model_id: { type: string }
         gait: { $ref: "#/components/schemas/Gait", description: "Gait jobs." }
         speed: { type: number, description: "Gait jobs." }
@@ -1606,6 +1702,8 @@ components:
         result_locus: { type: [integer, "null"], description: "Locus jobs: the cached locus." }
         design: { $ref: "#/components/schemas/DesignSpec", description: "Design jobs: the normalised request." }
         result_design: { type: [integer, "null"], description: "Design jobs: the cached design." }
+        map: { type: object, description: "Map jobs: the normalised request." }
+        result_map: { type: [integer, "null"], description: "Map jobs: the cached map." }
         error:
           description: Why the job failed.
           oneOf:
@@ -2175,6 +2273,65 @@ components:
           required: [self, model]
           properties:
             self: { type: string }
+            model: { type: string }
+    MapRequest:
+      type: object
+      required: [axes]
+      additionalProperties: false
+      description: "`model` (or neither) with `max_speed`, or `robot` with `max_speed_m_per_s`; and `axes`."
+      not:
+        anyOf:
+          - { required: [robot, max_speed] }
+          - { required: [model, robot] }
+          - { required: [max_speed_m_per_s], not: { required: [robot] } }
+      properties:
+        model: { $ref: "#/components/schemas/ModelParams" }
+        robot: { $ref: "#/components/schemas/Robot" }
+        axes:
+          type: object
+          minProperties: 1
+          maxProperties: 2
+          description: |
+            One or two parameters, each `[min, max, samples]` (min < max,
+            2 <= samples <= 64, at most 256 models in all): with a robot
+            its SI fields (leg_stiffness_n_per_m, pitch_inertia_kg_m2,
+            com_from_hind_hip_m, swing_frequency_hz, stiffness_ratio),
+            without one model parameters by name or symbol. Values the
+            model cannot take, or a name of the other kind, are a 422.
+          propertyNames:
+            enum: [leg_stiffness, k, swing_stiffness, ks, pitch_inertia, J, leg_length, l, com_from_hind_hip, lb,
+                   stiffness_ratio, kr, leg_stiffness_n_per_m, pitch_inertia_kg_m2, com_from_hind_hip_m,
+                   swing_frequency_hz]
+          additionalProperties:
+            type: array
+            minItems: 3
+            maxItems: 3
+            items: { type: number }
+        gait: { $ref: "#/components/schemas/Gait" }
+        max_speed: { type: number, description: "Top apex speed of each atlas, in the model's units, in (0, 20]; default 10." }
+        max_speed_m_per_s: { type: number, description: "The same in m/s (with `robot`)." }
+    MapResult:
+      type: object
+      required: [id, model_id, request, map, created_at, links]
+      properties:
+        id: { type: integer }
+        model_id: { type: string }
+        request: { type: object, description: "The normalised request (`gaitd::map::MapRequest`)." }
+        map:
+          type: object
+          description: |
+            `gaitd::map::ExistenceMap`: `axes`, `speed_unit`, `max_speed`,
+            `gait`, and `points`, one per grid point: `values` (by axis
+            name), `params` (its model), `gaits` (each gait's `intervals`,
+            each with `lower` and `upper` ends: `speed`, `interval_speed`,
+            `kind`, `derivatives` by axis name) and `error`.
+        created_at: { type: string }
+        links:
+          type: object
+          required: [self, csv, model]
+          properties:
+            self: { type: string }
+            csv: { type: string }
             model: { type: string }
     AmpMotion:
       description: "`format=amp`: an AMP motion file (the frame layout is in the `format` parameter)."

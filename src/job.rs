@@ -130,6 +130,15 @@ pub enum Work {
     /// The design nearest to the job's model on which a gait exists at a
     /// speed ([`gaitd_core::design::design`]).
     Design { design: DesignSpec },
+    /// Each gait's speed intervals over a grid of one or two parameters
+    /// around the job's model ([`gaitd_core::map::map`]).
+    Map { map: gaitd_core::map::MapRequest },
+}
+
+/// The canonical JSON text of a map request: the cache key beside the
+/// model.
+pub fn map_key(map: &gaitd_core::map::MapRequest) -> String {
+    serde_json::to_string(map).unwrap_or_default()
 }
 
 impl Work {
@@ -139,6 +148,7 @@ impl Work {
             Work::Locus { .. } => "locus",
             Work::Atlas => "atlas",
             Work::Design { .. } => "design",
+            Work::Map { .. } => "map",
         }
     }
 }
@@ -157,6 +167,21 @@ impl std::fmt::Display for Work {
                 locus.step
             ),
             Work::Atlas => write!(f, "the whole atlas"),
+            Work::Map { map } => write!(
+                f,
+                "a map over {}",
+                map.axes
+                    .iter()
+                    .map(|a| format!(
+                        "{} in [{}, {}] ({} values)",
+                        a.parameter.name(),
+                        a.min,
+                        a.max,
+                        a.samples
+                    ))
+                    .collect::<Vec<_>>()
+                    .join(" and ")
+            ),
             Work::Design { design } => write!(
                 f,
                 "a design with {} at speed {} (free: {})",

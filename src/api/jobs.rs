@@ -77,6 +77,8 @@ enum JobResult {
     Locus(Option<i64>),
     #[serde(rename = "result_design")]
     Design(Option<i64>),
+    #[serde(rename = "result_map")]
+    Map(Option<i64>),
 }
 
 /// The links of a job; with a scaling, `self` and `result` carry it.
@@ -121,6 +123,7 @@ fn body_with(job: &JobView, problem: Option<Problem>) -> JobBody {
             job.result.map(|locus| links::locus(&job.model_id, locus)),
         ),
         Work::Design { .. } => (Some(JobResult::Design(job.result)), job.result.map(links::design)),
+        Work::Map { .. } => (Some(JobResult::Map(job.result)), job.result.map(links::map)),
         // Its result is the model, once its atlas is stored.
         Work::Atlas => (
             None,
@@ -166,7 +169,7 @@ pub fn scaled_job_body(job: &JobView, params: &ModelParams, scaling: &Scaling) -
             return body;
         }
         // A design's report is in the request's units already.
-        Work::Locus { .. } | Work::Design { .. } => return job_body(job),
+        Work::Locus { .. } | Work::Design { .. } | Work::Map { .. } => return job_body(job),
     };
     let units = scaling.units_of(params);
     let problem = job.error.as_ref().map(|failure| match failure {

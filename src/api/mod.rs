@@ -33,6 +33,7 @@ mod gaits;
 mod health;
 mod jobs;
 mod loci;
+mod maps;
 mod models;
 mod orbits;
 mod prefer;
@@ -304,6 +305,7 @@ pub fn routes() -> Routes {
         .merge(models::routes())
         .merge(loci::routes())
         .merge(designs::routes())
+        .merge(maps::routes())
         .merge(branches::routes())
         .merge(orbits::routes())
         .merge(residual::routes())
@@ -753,6 +755,9 @@ pub mod links {
     }
     pub fn design(id: i64) -> String {
         format!("/v1/designs/{id}")
+    }
+    pub fn map(id: i64) -> String {
+        format!("/v1/maps/{id}")
     }
     /// `path` with a scaling as its query, so that whoever follows the
     /// link gets SI units (f64 `Display` is the shortest text that reads

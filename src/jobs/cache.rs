@@ -14,7 +14,7 @@ impl Jobs {
         let least = self.inner.config.min_atlas_speed;
         match work {
             Work::Gait { speed, .. } => gaitd_core::speed_window(*speed).max(least),
-            Work::Locus { .. } | Work::Atlas | Work::Design { .. } => least,
+            Work::Locus { .. } | Work::Atlas | Work::Design { .. } | Work::Map { .. } => least,
         }
     }
 
@@ -111,7 +111,7 @@ impl Jobs {
         // The atlas is the whole of a gait job (its solve is quick) and of
         // an atlas job; half of a locus job.
         let observer = match job.work {
-            Work::Gait { .. } | Work::Atlas | Work::Design { .. } => JobObserver::whole(job),
+            Work::Gait { .. } | Work::Atlas | Work::Design { .. } | Work::Map { .. } => JobObserver::whole(job),
             Work::Locus { .. } => JobObserver {
                 job: job.clone(),
                 span: (0.0, ATLAS_SHARE_OF_LOCUS),

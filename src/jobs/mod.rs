@@ -1,12 +1,14 @@
 //! Background jobs: "the orbit of gait G at speed V on model M", "the
 //! locus of bifurcation point P of model M over parameter X in [a, b]",
-//! "the whole atlas of model M" and "the design nearest to M with gait G
-//! at speed V". Each but the design needs the model's atlas (computed
+//! "the whole atlas of model M", "the design nearest to M with gait G
+//! at speed V" and "where each gait exists around M over parameters X
+//! (and Y)". Each but the design and the map needs the model's atlas (computed
 //! once, stored, shared by all requests on the model); then a gait job
 //! solves on it, a locus job follows the point
 //! ([`gaitd_core::locus::follow`]) and an atlas job is done. A design job
 //! runs [`gaitd_core::design::design`], which computes the atlases of
-//! the designs it tries. What a job computes is its [`Work`].
+//! the designs it tries, and a map job [`gaitd_core::map::map`], an
+//! atlas per grid point. What a job computes is its [`Work`].
 //!
 //! The numerical work runs on `tokio::task::spawn_blocking`, never on the
 //! async runtime, at most `concurrency` jobs at a time (a semaphore; the
@@ -55,6 +57,7 @@ pub mod metric {
     pub const ATLAS_SECONDS: &str = "gaitd_atlas_seconds";
     pub const LOCUS_SECONDS: &str = "gaitd_locus_seconds";
     pub const DESIGN_SECONDS: &str = "gaitd_design_seconds";
+    pub const MAP_SECONDS: &str = "gaitd_map_seconds";
 }
 
 /// Settings of the job runner.
@@ -264,6 +267,11 @@ enum Key {
         /// The request's canonical JSON ([`crate::job::DesignSpec::key`]).
         request: String,
     },
+    Map {
+        model_id: String,
+        /// The request's canonical JSON ([`crate::job::map_key`]).
+        request: String,
+    },
 }
 
 impl Key {
@@ -285,6 +293,10 @@ impl Key {
             Work::Design { design } => Key::Design {
                 model_id,
                 request: design.key(),
+            },
+            Work::Map { map } => Key::Map {
+                model_id,
+                request: crate::job::map_key(map),
             },
         }
     }

@@ -157,6 +157,9 @@ impl Jobs {
         if let Work::Design { design } = &job.work {
             return self.design(job, design).await;
         }
+        if let Work::Map { map } = &job.work {
+            return self.map(job, map).await;
+        }
         if let Work::Gait { gait, speed } = job.work {
             // The gait's subspace first, the whole atlas after.
             if let Some(scope) = gaitd_core::scope_of(gait) {
@@ -181,6 +184,7 @@ impl Jobs {
             Work::Locus { locus } => self.follow(job, model, atlas, locus).await,
             // Answered above.
             Work::Design { design } => self.design(job, design).await,
+            Work::Map { map } => self.map(job, map).await,
         }
     }
 
@@ -313,6 +317,45 @@ impl Jobs {
             })),
             Err(join) => {
                 tracing::error!(job = %job.id, error = %join, "design panicked");
+                Ok(failed(JobFailure::Internal))
+            }
+        }
+    }
+
+    /// The existence map a request asks for, stored as JSON and CSV.
+    pub(super) async fn map(
+        &self,
+        job: &Arc<JobState>,
+        request: &gaitd_core::map::MapRequest,
+    ) -> Result<Outcome, StoreError> {
+        if let Some(row) = self.inner.store.map(&job.model_id, request).await? {
+            return Ok(Outcome::Succeeded(row.id));
+        }
+        job.set_current("mapping");
+        let observer = JobObserver::whole(job);
+        let asked = request.clone();
+        let start = Instant::now();
+        let mapped = tokio::task::spawn_blocking(move || {
+            gaitd_core::map::map(&asked, &observer).map(|m| (serde_json::to_value(&m), m.to_csv()))
+        })
+        .await;
+        metrics::histogram!(metric::MAP_SECONDS).record(start.elapsed().as_secs_f64());
+        match mapped {
+            Ok(Ok((Ok(json), csv))) => {
+                job.set_current("storing the map");
+                let id = self.inner.store.insert_map(&job.model_id, request, &json, &csv).await?;
+                Ok(Outcome::Succeeded(id))
+            }
+            Ok(Ok((Err(e), _))) => {
+                tracing::error!(job = %job.id, error = %e, "a map could not be written as JSON");
+                Ok(failed(JobFailure::Internal))
+            }
+            Ok(Err(gaitd_core::map::MapError::Cancelled)) => Ok(self.stopped(job)),
+            Ok(Err(e)) => Ok(failed(JobFailure::Failed {
+                detail: format!("the map could not be computed: {e}"),
+            })),
+            Err(join) => {
+                tracing::error!(job = %job.id, error = %join, "map panicked");
                 Ok(failed(JobFailure::Internal))
             }
         }

@@ -14,7 +14,7 @@ pub struct JobRow {
     pub status: JobStatus,
     pub progress: Option<Progress>,
     /// The result: an orbit for a gait job, a locus for a locus job, a
-    /// design for a design job;
+    /// design for a design job, a map for a map job;
     /// always `None` for an atlas job (its result is the model's atlas).
     pub result: Option<i64>,
     pub error: Option<JobFailure>,
@@ -25,8 +25,8 @@ pub struct JobRow {
 }
 
 pub(super) const JOB_SELECT: &str =
-    "SELECT id, model_id, kind, gait, speed, locus, design, status, progress, result_orbit, result_locus, result_design, \
-     error, attempts, created_at, updated_at FROM jobs";
+    "SELECT id, model_id, kind, gait, speed, locus, design, map, status, progress, result_orbit, result_locus, result_design, \
+     result_map, error, attempts, created_at, updated_at FROM jobs";
 
 /// A row of `jobs` as its columns decode; [`JobRow`] is what it means.
 #[derive(sqlx::FromRow)]
@@ -38,11 +38,13 @@ pub(super) struct JobRecord {
     speed: Option<f64>,
     locus: Option<Json<LocusSpec>>,
     design: Option<Json<DesignSpec>>,
+    map: Option<Json<gaitd_core::map::MapRequest>>,
     status: String,
     progress: Option<Json<Progress>>,
     result_orbit: Option<i64>,
     result_locus: Option<i64>,
     result_design: Option<i64>,
+    result_map: Option<i64>,
     /// A [`JobFailure`], or a problem document in older rows
     /// ([`failure_from_json`]).
     error: Option<String>,
@@ -76,6 +78,10 @@ impl TryFrom<JobRecord> for JobRow {
             "design" => {
                 let Json(design) = r.design.ok_or_else(|| corrupt(t, "a design job without its request"))?;
                 (Work::Design { design }, r.result_design)
+            }
+            "map" => {
+                let Json(map) = r.map.ok_or_else(|| corrupt(t, "a map job without its request"))?;
+                (Work::Map { map }, r.result_map)
             }
             other => return Err(corrupt(t, format!("kind `{other}`"))),
         };
@@ -135,11 +141,12 @@ impl Store {
     /// [`Store::prune_abandoned_models`] cannot delete the model in
     /// between).
     pub async fn insert_job(&self, id: &str, params: &ModelParams, work: &Work) -> Result<(), StoreError> {
-        let (gait, speed, locus, design) = match work {
-            Work::Gait { gait, speed } => (Some(gait.name()), Some(*speed), None, None),
-            Work::Locus { locus } => (None, None, Some(to_json(locus)), None),
-            Work::Atlas => (None, None, None, None),
-            Work::Design { design } => (None, None, None, Some(to_json(design))),
+        let (gait, speed, locus, design, map) = match work {
+            Work::Gait { gait, speed } => (Some(gait.name()), Some(*speed), None, None, None),
+            Work::Locus { locus } => (None, None, Some(to_json(locus)), None, None),
+            Work::Atlas => (None, None, None, None, None),
+            Work::Design { design } => (None, None, None, Some(to_json(design)), None),
+            Work::Map { map } => (None, None, None, None, Some(to_json(map))),
         };
         let model_id = model_id(params);
         let mut tx = self.pool.begin().await?;
@@ -149,7 +156,7 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         sqlx::query(
-            "INSERT INTO jobs (id, model_id, kind, gait, speed, locus, design, status) VALUES (?, ?, ?, ?, ?, ?, ?, 'queued')",
+            "INSERT INTO jobs (id, model_id, kind, gait, speed, locus, design, map, status) VALUES (?, ?, ?, ?, ?, ?, ?, ?, 'queued')",
         )
         .bind(id)
         .bind(&model_id)
@@ -158,6 +165,7 @@ impl Store {
         .bind(speed)
         .bind(locus)
         .bind(design)
+        .bind(map)
         .execute(&mut *tx)
         .await?;
         tx.commit().await?;
@@ -178,10 +186,11 @@ impl Store {
         sqlx::query(&format!(
             "UPDATE jobs SET status = ?, progress = ?, \
              result_orbit = CASE WHEN kind = 'gait' THEN ? END, result_locus = CASE WHEN kind = 'locus' THEN ? END, \
-             result_design = CASE WHEN kind = 'design' THEN ? END, error = ?, updated_at = {NOW} WHERE id = ?"
+             result_design = CASE WHEN kind = 'design' THEN ? END, result_map = CASE WHEN kind = 'map' THEN ? END, error = ?, updated_at = {NOW} WHERE id = ?"
         ))
         .bind(status.as_str())
         .bind(progress.map(to_json))
+        .bind(result)
         .bind(result)
         .bind(result)
         .bind(result)

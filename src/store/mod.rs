@@ -1,7 +1,8 @@
 //! The service's persistent store: an embedded SQLite file (WAL mode)
 //! holding content-addressed models, their atlases (branches, orbits,
 //! bifurcations), the solved orbits that answer gait requests, the loci
-//! that answer locus requests, the designs that answer design requests,
+//! that answer locus requests, the designs and maps that answer design
+//! and map requests,
 //! and the job log that lets an interrupted
 //! job be re-run after a restart.
 //!
@@ -37,6 +38,7 @@ mod codec;
 mod designs;
 mod jobs;
 mod loci;
+mod maps;
 mod models;
 mod orbits;
 
@@ -45,6 +47,7 @@ pub use codec::{canonical_params, model_id};
 pub use designs::DesignRow;
 pub use jobs::JobRow;
 pub use loci::{LocusRow, LocusSummary};
+pub use maps::MapRow;
 pub use models::{AtlasStatus, ModelRow, LEGACY_WINDOW};
 pub use orbits::OrbitRow;
 

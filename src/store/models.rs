@@ -89,7 +89,7 @@ impl TryFrom<ModelRecord> for ModelRow {
 impl Store {
     /// Deletes the models that never got an atlas and that nothing needs
     /// any more: no queued or running job, no job that ended within
-    /// `retention`, no orbit, no locus, no design, created more than `retention` ago.
+    /// `retention`, no orbit, no locus, no design, no map, created more than `retention` ago.
     /// Their ended jobs (cancelled ones, mostly) go with them. A model
     /// whose atlas failed keeps its row: it is the remembered failure.
     /// Returns how many models were deleted.
@@ -102,7 +102,8 @@ impl Store {
                  AND (j.status IN ('queued', 'running') OR j.updated_at >= {AGO})) \
              AND NOT EXISTS (SELECT 1 FROM orbits o WHERE o.model_id = models.id) \
              AND NOT EXISTS (SELECT 1 FROM loci l WHERE l.model_id = models.id) \
-             AND NOT EXISTS (SELECT 1 FROM designs d WHERE d.model_id = models.id)"
+             AND NOT EXISTS (SELECT 1 FROM designs d WHERE d.model_id = models.id) \
+             AND NOT EXISTS (SELECT 1 FROM maps p WHERE p.model_id = models.id)"
         );
         let done = sqlx::query(&sql).bind(cutoff).execute(&self.pool).await?;
         Ok(done.rows_affected())

@@ -13,6 +13,7 @@ mod formats;
 mod gaits;
 mod jobs;
 mod loci;
+mod maps;
 mod models;
 mod openapi;
 mod orbits;

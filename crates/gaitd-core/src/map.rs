@@ -42,7 +42,7 @@ pub const MAX_SAMPLES: usize = 64;
 pub const MAX_MODELS: usize = 256;
 
 /// What the map is drawn around: a model, or a robot in SI units.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Base {
     /// A model; the axes are its parameters, in model units.
@@ -84,7 +84,7 @@ impl Axis {
 }
 
 /// What to map.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MapRequest {
     /// The model or robot whose other parameters stay as they are.
     pub base: Base,
