@@ -2186,16 +2186,43 @@ components:
       required: [gait, free]
       additionalProperties: false
       oneOf:
-        - required: [speed]
-          not: { anyOf: [{ required: [robot] }, { required: [speed_m_per_s] }, { required: [min_margin_m_per_s] }] }
-        - required: [robot, speed_m_per_s]
-          not: { anyOf: [{ required: [model] }, { required: [speed] }, { required: [min_margin] }] }
+        - oneOf: [{ required: [speed] }, { required: [speed_interval] }]
+          not:
+            anyOf:
+              - { required: [robot] }
+              - { required: [speed_m_per_s] }
+              - { required: [speed_interval_m_per_s] }
+              - { required: [min_margin_m_per_s] }
+        - required: [robot]
+          oneOf: [{ required: [speed_m_per_s] }, { required: [speed_interval_m_per_s] }]
+          not:
+            anyOf:
+              - { required: [model] }
+              - { required: [speed] }
+              - { required: [speed_interval] }
+              - { required: [min_margin] }
       properties:
         model: { $ref: "#/components/schemas/ModelParams", description: "Overrides of the reference parameters; not with `robot`." }
         robot: { $ref: "#/components/schemas/Robot", description: "A robot in SI units; not with `model`." }
         gait: { $ref: "#/components/schemas/Gait" }
         speed: { type: number, minimum: 0, maximum: 20, description: "Apex speed in the model's units (with `model`, or neither)." }
         speed_m_per_s: { type: number, description: "Apex speed in m/s (with `robot`)." }
+        speed_interval:
+          type: array
+          minItems: 2
+          maxItems: 2
+          items: { type: number, minimum: 0, maximum: 20 }
+          description: |
+            Instead of `speed`: [lo, hi], apex speeds the gait's interval
+            must cover (lo <= hi, else a 422). The design is then asked for
+            at their middle, at least half their width inside
+            (`gaitd::design::covering`).
+        speed_interval_m_per_s:
+          type: array
+          minItems: 2
+          maxItems: 2
+          items: { type: number }
+          description: "Instead of `speed_m_per_s`, with `robot`: the same in m/s."
         free:
           type: object
           minProperties: 1
@@ -2225,6 +2252,7 @@ components:
       description: A design request as it is cached and run (normalised; the speed and margin in the model's units).
       required: [gait, speed, free, min_margin]
       properties:
+        covering: { type: array, items: { type: number }, description: "The speed interval asked to be covered (model units), if one was." }
         gait: { $ref: "#/components/schemas/Gait" }
         speed: { type: number }
         robot: { $ref: "#/components/schemas/Robot" }

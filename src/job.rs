@@ -86,6 +86,11 @@ pub struct DesignSpec {
     pub robot: Option<gaitd_core::robot::Robot>,
     pub free: serde_json::Map<String, serde_json::Value>,
     pub min_margin: f64,
+    /// The speeds `[lo, hi]` (model units) the request asked G's interval
+    /// to cover, if it did: `speed` is then their middle and `min_margin`
+    /// at least half their width ([`gaitd_core::design::covering`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub covering: Option<(f64, f64)>,
 }
 
 impl DesignSpec {

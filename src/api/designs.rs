@@ -48,6 +48,13 @@ struct DesignBody {
     speed: Option<f64>,
     #[serde(default, deserialize_with = "super::extract::number_not_null")]
     speed_m_per_s: Option<f64>,
+    /// Instead of `speed`: `[lo, hi]`, the speeds the gait's interval
+    /// must cover (model units).
+    #[serde(default)]
+    speed_interval: Option<[f64; 2]>,
+    /// Instead of `speed_m_per_s`: the same in m/s, with `robot`.
+    #[serde(default)]
+    speed_interval_m_per_s: Option<[f64; 2]>,
     /// The parameters the design may change: `{"name": [min, max]}`.
     free: Value,
     /// In the model's speed units; not with `robot`.
@@ -104,6 +111,38 @@ fn request_problem(e: DesignRequestError, together: bool) -> ApiError {
     }
 }
 
+/// A problem of the speed that a speed interval's low end stood for, as
+/// one of the interval (`name`).
+fn named_interval(e: ApiError, name: &'static str) -> ApiError {
+    let rename = |field: String| {
+        if field == "speed" || field == "speed_m_per_s" {
+            format!("{name}[0]")
+        } else {
+            field
+        }
+    };
+    match e {
+        ApiError::InvalidInput { field, detail, allowed } => ApiError::InvalidInput {
+            field: rename(field),
+            detail,
+            allowed,
+        },
+        ApiError::InvalidTogether {
+            field,
+            fields,
+            detail,
+            allowed,
+        } => ApiError::InvalidTogether {
+            field: field.map(rename),
+            fields: fields.into_iter().map(rename).collect(),
+            detail,
+            allowed,
+        },
+        ApiError::Several(errors) => ApiError::Several(errors.into_iter().map(|e| named_interval(e, name)).collect()),
+        other => other,
+    }
+}
+
 /// Checks the request and normalises it: the job's model and the spec.
 fn resolve_design(body: DesignBody) -> Result<(gaitd_core::model::ModelParams, DesignSpec), ApiError> {
     let DesignBody {
@@ -115,8 +154,36 @@ fn resolve_design(body: DesignBody) -> Result<(gaitd_core::model::ModelParams, D
         free,
         min_margin,
         min_margin_m_per_s,
+        speed_interval,
+        speed_interval_m_per_s,
     } = body;
     let has_robot = robot.is_some();
+    // A speed interval stands for its low end in the checks of a speed
+    // (the given fields must not mix), then for its middle.
+    let interval = match (speed_interval, speed_interval_m_per_s) {
+        (Some(_), Some(_)) => {
+            return Err(ApiError::ConflictingFields {
+                fields: vec!["speed_interval", "speed_interval_m_per_s"],
+                detail: "give the speed interval once".into(),
+            })
+        }
+        (Some(i), None) => Some(("speed_interval", i)),
+        (None, Some(i)) => Some(("speed_interval_m_per_s", i)),
+        (None, None) => None,
+    };
+    if let Some((field, _)) = interval {
+        if speed.is_some() || speed_m_per_s.is_some() {
+            return Err(ApiError::ConflictingFields {
+                fields: vec![field, if speed.is_some() { "speed" } else { "speed_m_per_s" }],
+                detail: "give either one speed or a speed interval to cover".into(),
+            });
+        }
+    }
+    let (speed, speed_m_per_s) = match interval {
+        Some(("speed_interval", [lo, _])) => (Some(lo), None),
+        Some((_, [lo, _])) => (None, Some(lo)),
+        None => (speed, speed_m_per_s),
+    };
     if has_robot && min_margin.is_some() {
         return Err(ApiError::ConflictingFields {
             fields: vec!["robot", "min_margin"],
@@ -135,6 +202,10 @@ fn resolve_design(body: DesignBody) -> Result<(gaitd_core::model::ModelParams, D
         gait,
         speed,
         speed_m_per_s,
+    })
+    .map_err(|e| match interval {
+        Some((name, _)) => named_interval(e, name),
+        None => e,
     })?;
     let Some(free) = free.as_object().filter(|f| !f.is_empty() && f.len() <= MAX_FREE) else {
         return Err(ApiError::invalid(
@@ -154,12 +225,31 @@ fn resolve_design(body: DesignBody) -> Result<(gaitd_core::model::ModelParams, D
             "a finite number >= 0 (default 0)",
         ));
     }
+    // The interval's middle, at least half its width inside.
+    let (speed, margin, covering) = match interval {
+        None => (resolved.speed, margin, None),
+        Some((field, [lo, hi])) => {
+            let unit = resolved.robot.as_ref().map_or(1.0, |r| r.units.speed);
+            let hi_model = gaitd_core::robot::round_significant(hi / unit);
+            let top = gaitd_core::atlas::SOLVE_SPEED_RANGE.1;
+            if !(hi_model >= resolved.speed && hi_model <= top) {
+                return Err(ApiError::inconsistent(
+                    field,
+                    format!("= [{lo:?}, {hi:?}] is not an interval [lo, hi] of speeds with lo <= hi in range"),
+                    format!("lo <= hi <= {} (apex speed {top})", top * unit),
+                ));
+            }
+            let (mid, half) = gaitd_core::design::covering(resolved.speed, hi_model);
+            (mid, margin.max(half), Some((resolved.speed, hi_model)))
+        }
+    };
     let spec = DesignSpec {
         gait: resolved.gait,
-        speed: resolved.speed,
+        speed,
         robot: resolved.robot.as_ref().map(|r| r.robot),
         free: free.clone(),
         min_margin: if margin == 0.0 { 0.0 } else { margin },
+        covering,
     };
     // A robot's bounds must hold its own value, checked in its SI terms
     // (the core checks the model's, in model units).

@@ -111,6 +111,10 @@ pub enum Command {
         /// the design (m/s with --robot; default 0: the nearest design).
         #[arg(long)]
         min_margin: Option<f64>,
+        /// The gait must exist over the whole speed interval [--speed,
+        /// --speed-to] (m/s with --robot), not at one speed.
+        #[arg(long, allow_hyphen_values = true)]
+        speed_to: Option<f64>,
     },
     /// Where each gait exists over one or two model parameters: on a grid
     /// of models sampled in them, each gait's apex speed intervals at each
@@ -250,7 +254,7 @@ fn parse_model(arg: Option<&str>) -> Result<Model, CliError> {
 /// Parses `--robot` (JSON, or @FILE); an error names the robot field.
 /// `gaitd design`: the request checked, the design computed with a
 /// progress bar, and the answer as JSON.
-fn design(request: &RequestArgs, free: &str, min_margin: Option<f64>) -> Result<(), CliError> {
+fn design(request: &RequestArgs, free: &str, min_margin: Option<f64>, speed_to: Option<f64>) -> Result<(), CliError> {
     use gaitd_core::design::{self, DesignRequest};
     let request = request.resolve()?;
     let text = match free.strip_prefix('@') {
@@ -269,12 +273,30 @@ fn design(request: &RequestArgs, free: &str, min_margin: Option<f64>) -> Result<
         None => design::free_for_model(free),
     }
     .map_err(|e| CliError::Input(format!("--free: {e}")))?;
+    let speed_unit = request.units.map_or(1.0, |u| u.speed);
+    let margin = min_margin.unwrap_or(0.0) / speed_unit;
+    // A speed interval to cover: its middle, at least half its width inside.
+    let (speed, margin) = match speed_to {
+        None => (request.speed, margin),
+        Some(to) => {
+            let to_model = gaitd_core::robot::round_significant(to / speed_unit);
+            if !(to_model >= request.speed && to_model <= gaitd_core::atlas::SOLVE_SPEED_RANGE.1) {
+                return Err(CliError::Input(format!(
+                    "--speed-to {to} must be at least --speed and at most apex speed {} ({:.4} m/s with --robot)",
+                    gaitd_core::atlas::SOLVE_SPEED_RANGE.1,
+                    gaitd_core::atlas::SOLVE_SPEED_RANGE.1 * speed_unit
+                )));
+            }
+            let (mid, half) = design::covering(request.speed, to_model);
+            (mid, margin.max(half))
+        }
+    };
     let asked = DesignRequest {
         params: request.model.params,
         gait: request.gait,
-        speed: request.speed,
+        speed,
         free: bounds,
-        min_margin: min_margin.unwrap_or(0.0) / request.units.map_or(1.0, |u| u.speed),
+        min_margin: margin,
     };
     let observer = Bar(progress_bar());
     let outcome = design::design(&asked, &observer).map_err(|e| match e {
@@ -552,7 +574,8 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             request,
             free,
             min_margin,
-        } => design(&request, &free, min_margin),
+            speed_to,
+        } => design(&request, &free, min_margin, speed_to),
         Command::Map {
             over,
             model,

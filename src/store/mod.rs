@@ -467,6 +467,7 @@ mod tests {
             robot: None,
             free,
             min_margin: 0.0,
+            covering: None,
         };
         let work = Work::Design { design: spec.clone() };
         store

@@ -164,3 +164,64 @@ async fn a_design_job_can_be_cancelled() {
     assert!(job["result_design"].is_null(), "{job}");
     server.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_atlas_a_design_covers_a_speed_interval() {
+    // BG over all of [2, 3] m/s on the README's robot, pitch inertia free:
+    // the design's interval contains both ends.
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    let free = json!({"pitch_inertia_kg_m2": [0.05, 2.16]});
+    // Refused: an interval upside down, or given with a speed.
+    let upside_down =
+        json!({"robot": twelve_kg_robot(), "gait": "BG", "speed_interval_m_per_s": [3.0, 2.0], "free": free});
+    let p = problem(
+        server.post("/v1/designs", &upside_down).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    assert_eq!(p["field"], "speed_interval_m_per_s", "{p}");
+    let both = json!({"robot": twelve_kg_robot(), "gait": "BG", "speed_m_per_s": 2.0,
+                      "speed_interval_m_per_s": [2.0, 3.0], "free": free});
+    let p = problem(
+        server.post("/v1/designs", &both).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    assert_eq!(p["type"], "/problems/conflicting-fields", "{p}");
+
+    let body = json!({"robot": twelve_kg_robot(), "gait": "BG", "speed_interval_m_per_s": [2.0, 3.0], "free": free});
+    let r = server.post("/v1/designs", &body).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job = server
+        .wait_job(&location, Duration::from_secs(300), |j| {
+            status_of(j) != "queued" && status_of(j) != "running"
+        })
+        .await;
+    assert_eq!(status_of(&job), "succeeded", "{job}");
+    let design: Value = server
+        .get(job["links"]["result"].as_str().unwrap())
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(design["outcome"], "found", "{design}");
+    let covering = &design["request"]["covering"];
+    assert_relative(f(&covering[0]), 2.0 / speed_unit(), "covering lo");
+    let (lo, hi) = (f(&design["interval"][0]), f(&design["interval"][1]));
+    assert!(
+        lo <= 2.0 + 1e-9 && hi >= 3.0 - 1e-9,
+        "BG on [{lo}, {hi}] m/s must cover [2, 3]: {design}"
+    );
+    // Both ends are bounding on the designed robot, by plain requests.
+    for speed in [2.0, 3.0] {
+        let solved = solve(
+            &server,
+            &json!({"robot": design["robot"], "gait": "BG", "speed_m_per_s": speed}),
+        )
+        .await;
+        assert_eq!(solved["gait"], "BG", "{solved}");
+    }
+    server.stop().await;
+}

@@ -200,6 +200,15 @@ pub enum DesignOutcome {
     },
 }
 
+/// The speed and least margin of a request that G's interval must cover
+/// the speeds `[lo, hi]`: their middle, and half their width. An interval
+/// holds the middle at least half the width inside from both its ends
+/// exactly when it covers `[lo, hi]`, so such a request is a
+/// [`DesignRequest`] with this `speed` and `min_margin` (or a larger one).
+pub fn covering(lo: f64, hi: f64) -> (f64, f64) {
+    (0.5 * (lo + hi), 0.5 * (hi - lo))
+}
+
 /// Checks the request: a valid model, a speed in range, at least one free
 /// parameter, each named once, with `min <= value <= max` and valid models
 /// at both bounds.
