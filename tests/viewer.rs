@@ -4,7 +4,10 @@
 //! page computes the reference model's atlas on load; the test checks the
 //! bifurcation diagram's gaits and labelled points, selects a BG orbit,
 //! plays and pauses its animation, reads the footfall plot, downloads the
-//! trajectory CSV, then computes a second model from the form.
+//! trajectory CSV, then computes a second model from the form. A second
+//! test posts a small existence map (`POST /v1/maps`), opens `/?map=ID`
+//! and checks its chart (one BG region, labelled axes), then the map id
+//! input (an unknown id refused, the map shown again).
 //!
 //! The page is read only through its stable hooks (`data-state`,
 //! `data-model-id`, `#status`, `#problem`, the `data-*` attributes of the
@@ -24,7 +27,9 @@
 //! Artefacts, kept after the run, under `<target>/test-artifacts/viewer/`:
 //! `page.png`, `diagram.png`, `animation.png` (an orbit of the second model, at the end),
 //! `selected-orbit.png` (the paused BG orbit), `failure.png` (the page when
-//! a check failed), `server.log`, `chromedriver.log`, `console.log`.
+//! a check failed), `server.log`, `chromedriver.log`, `console.log`; the
+//! map test's in `map/` under it: `map.png` (the map panel), `failure.png`,
+//! `server.log`, `chromedriver.log`, `console.log`.
 
 use std::fs::File;
 use std::future::Future;
@@ -110,6 +115,23 @@ async fn viewer_end_to_end_in_headless_chromium() {
     }
 }
 
+/// The existence map at `/?map=ID`: a one-axis BG map of the reference
+/// model over the pitch inertia (three atlases of one gait, about 2 s).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn viewer_draws_an_existence_map() {
+    let Some((chromedriver, chromium)) = browser_tools() else {
+        return;
+    };
+    let started = Instant::now();
+    match tokio::time::timeout(WHOLE, run_map(&chromedriver, &chromium)).await {
+        Ok(()) => eprintln!("viewer map: passed in {:.1} s", started.elapsed().as_secs_f64()),
+        Err(_) => panic!(
+            "the viewer's map test did not end within {WHOLE:?}; see {}",
+            artifacts_dir().join("map").display()
+        ),
+    }
+}
+
 /// chromedriver and Chromium, or `None` (with a "skipped" line) where one
 /// is missing outside CI.
 fn browser_tools() -> Option<(PathBuf, PathBuf)> {
@@ -181,6 +203,191 @@ async fn run(chromedriver: &Path, chromium: &Path) {
     drop(harness);
     if let Err(panic) = outcome {
         std::panic::resume_unwind(panic);
+    }
+}
+
+/// The map test's own server and browser (its artefacts in `map/`, apart
+/// from the other test's, which runs at the same time).
+async fn run_map(chromedriver: &Path, chromium: &Path) {
+    let artifacts = artifacts_dir().join("map");
+    std::fs::create_dir_all(&artifacts).unwrap();
+    for stale in ["map.png", "failure.png", "console.log"] {
+        let _ = std::fs::remove_file(artifacts.join(stale));
+    }
+    let mut harness = Harness::start(chromedriver, &artifacts).await;
+    let map = post_map(&harness.base, &artifacts).await;
+    let page = Page::connect(&mut harness, chromium, &artifacts).await;
+    let outcome = AssertUnwindSafe(map_steps(&page, map)).catch_unwind().await;
+    page.close().await;
+    drop(harness);
+    if let Err(panic) = outcome {
+        std::panic::resume_unwind(panic);
+    }
+}
+
+/// The map the page is to show: `POST /v1/maps`, then its job followed
+/// to the end; its id.
+async fn post_map(base: &str, artifacts: &Path) -> i64 {
+    let client = reqwest::Client::builder().timeout(COMMAND).no_proxy().build().unwrap();
+    let request = json!({"model": {}, "axes": {"pitch_inertia": [1.9, 2.1, 3]}, "gait": "BG"});
+    let answer = client
+        .post(format!("{base}/v1/maps"))
+        .json(&request)
+        .send()
+        .await
+        .expect("POST /v1/maps");
+    let status = answer.status().as_u16();
+    let location = answer
+        .headers()
+        .get("location")
+        .and_then(|v| v.to_str().ok())
+        .map(str::to_string);
+    let body: Value = answer.json().await.expect("POST /v1/maps: a JSON answer");
+    match (status, location) {
+        (200, _) => body["id"]
+            .as_i64()
+            .unwrap_or_else(|| panic!("a map without an id: {body}")),
+        (202, Some(job)) => {
+            let deadline = Instant::now() + ATLAS;
+            loop {
+                let body: Value = client
+                    .get(format!("{base}{job}"))
+                    .send()
+                    .await
+                    .and_then(|r| r.error_for_status())
+                    .unwrap_or_else(|e| panic!("GET {job}: {e}"))
+                    .json()
+                    .await
+                    .unwrap_or_else(|e| panic!("GET {job}: {e}"));
+                match body["status"].as_str() {
+                    Some("succeeded") => {
+                        let id = body["result_map"].as_i64();
+                        break id.unwrap_or_else(|| panic!("{job} succeeded without a result_map: {body}"));
+                    }
+                    Some("failed" | "cancelled") => panic!(
+                        "the map job {job} ended: {body}; server log ({}):\n{}",
+                        artifacts.join("server.log").display(),
+                        tail(&artifacts.join("server.log"))
+                    ),
+                    _ if Instant::now() > deadline => {
+                        panic!("the map job {job} did not end within {ATLAS:?} (last: {body})")
+                    }
+                    _ => tokio::time::sleep(Duration::from_millis(200)).await,
+                }
+            }
+        }
+        (status, location) => panic!("POST /v1/maps: status {status}, Location {location:?}: {body}"),
+    }
+}
+
+/// What the map panel shows, for the checks below (a function body).
+const MAP_SHOWN: &str = "const panel = document.querySelector('#map-panel');
+     const charts = [...document.querySelectorAll('#map-charts svg.map-chart')];
+     const text = (e) => e ? e.textContent : null;
+     return {
+         state: panel.dataset.mapState, mapId: panel.dataset.mapId || null,
+         problem: document.querySelector('#map-problem').hidden ? null
+             : document.querySelector('#map-problem').textContent,
+         search: location.search, bodyState: document.body.dataset.state,
+         charts: charts.length,
+         gaits: charts.map(c => [...c.querySelectorAll('g.map-gait[data-gait]')]
+             .map(g => g.getAttribute('data-gait'))),
+         shapes: charts.map(c => [...c.querySelectorAll('g.map-gait[data-gait=\"BG\"]')]
+             .map(g => g.querySelectorAll('polygon, rect').length)),
+         x: charts.map(c => text(c.querySelector('text[data-axis=\"x\"]'))),
+         y: charts.map(c => text(c.querySelector('text[data-axis=\"y\"]'))),
+         legend: [...document.querySelectorAll('#map-legend [data-gait]')]
+             .map(e => e.getAttribute('data-gait')),
+     };";
+
+/// The map test's steps: the map from the address, then from the input.
+async fn map_steps(page: &Page, map: i64) {
+    // 1. `/?map=ID`: the chart of a one-axis map, and no atlas computed.
+    page.goto(&format!("/?map={map}")).await;
+    let shown = page
+        .wait_for(
+            "#map-panel data-map-state == ready (or failed)",
+            STEP,
+            &format!(
+                "const r = (function () {{ {MAP_SHOWN} }})();
+                 return r.state === 'ready' || r.state === 'failed' ? r : {{pending: true, r}};"
+            ),
+        )
+        .await;
+    eprintln!("viewer map: map {map} shown: {shown}");
+    let expected = json!({
+        "state": "ready",
+        "mapId": map.to_string(),
+        "problem": null,
+        "charts": 1,
+        "gaits": [["BG"]],
+        "shapes": [[1]],
+        "legend": ["BG"],
+    });
+    let differs: Vec<&String> = expected
+        .as_object()
+        .unwrap()
+        .iter()
+        .filter(|(k, v)| shown[k.as_str()] != **v)
+        .map(|(k, _)| k)
+        .collect();
+    if !differs.is_empty() {
+        page.fail(&format!(
+            "map {map}: expected {expected} (one chart, one BG region, a BG legend), got {shown} \
+             (differs in {differs:?})"
+        ))
+        .await;
+    }
+    let x = shown["x"][0].as_str().unwrap_or_default();
+    let y = shown["y"][0].as_str().unwrap_or_default();
+    if !x.contains("pitch_inertia") || !y.contains("apex speed") {
+        page.fail(&format!(
+            "the map's axis labels: x `{x}` should name pitch_inertia, y `{y}` the apex speed"
+        ))
+        .await;
+    }
+    if shown["bodyState"] == json!("computing") || shown["bodyState"] == json!("ready") {
+        page.fail("with ?map= alone the page should not compute the reference atlas")
+            .await;
+    }
+    page.element_screenshot("#map-panel", "map.png").await;
+    page.check_errors("showing the map from ?map=").await;
+
+    // 2. The map id input: an unknown map is refused (the panel says so;
+    // the browser logs the 404, the one error expected), then the map is
+    // shown again and the address follows.
+    for (id, state) in [(map + 1000, "failed"), (map, "ready")] {
+        let input = page.find("form#map-form input#map-id").await;
+        page.cmd("clear #map-id", input.clear()).await;
+        page.cmd("type into #map-id", input.send_keys(&id.to_string())).await;
+        let show = page.find("form#map-form button#map-show").await;
+        page.click("#map-show", &show).await;
+        let shown = page
+            .wait_for(
+                &format!("#map-panel data-map-state == {state} for map {id}"),
+                STEP,
+                &format!(
+                    "const r = (function () {{ {MAP_SHOWN} }})();
+                     return r.state === {state:?} && r.search === '?map={id}'
+                         && (r.state === 'failed' ? r.problem !== null : r.mapId === '{id}')
+                         ? r : {{pending: true, r}};"
+                ),
+            )
+            .await;
+        eprintln!("viewer map: map {id} from the input: {}", shown["state"]);
+    }
+    let unexpected: Vec<String> = page
+        .console_errors()
+        .await
+        .into_iter()
+        .filter(|e| !(e.contains(&format!("/v1/maps/{}", map + 1000)) && e.contains("404")))
+        .collect();
+    if !unexpected.is_empty() {
+        page.fail(&format!(
+            "console errors while using the map id input:\n  {}",
+            unexpected.join("\n  ")
+        ))
+        .await;
     }
 }
 

@@ -819,6 +819,176 @@ function fromPermalink() {
   return { mode, values, orbit: params.get("orbit"), time: params.get("t") };
 }
 
+// ---------------------------------------------------------------- existence map
+
+// The unit of each axis a map may have: the model's parameters (as the
+// form gives them), and the robot's SI fields (their names end in it).
+const AXIS_UNITS = {
+  leg_stiffness: "M g/l₀", k: "M g/l₀", swing_stiffness: "M g l₀/rad", ks: "M g l₀/rad",
+  pitch_inertia: "M l₀²", J: "M l₀²", leg_length: "torso lengths", l: "torso lengths",
+  com_from_hind_hip: "torso lengths", lb: "torso lengths", stiffness_ratio: "hind/front", kr: "hind/front",
+  leg_stiffness_n_per_m: "N/m", pitch_inertia_kg_m2: "kg m²", com_from_hind_hip_m: "m",
+  swing_frequency_hz: "Hz", mass_kg: "kg", leg_length_m: "m", torso_length_m: "m",
+};
+const MAP_CHART = { left: 64, right: 16, top: 16, bottom: 44, width: 1000, height: 360 };
+const MAP_SMALL = { left: 56, right: 12, top: 12, bottom: 44, width: 480, height: 300 };
+
+let mapRequest = 0; // generation of the current map request
+
+function axisLabel(axis) {
+  const unit = AXIS_UNITS[axis.name];
+  return unit ? `${axis.name} [${unit}]` : axis.name;
+}
+
+function speedUnit(map) {
+  return String(map.speed_unit || "").replace(/sqrt\((.*)\)/, "√($1)");
+}
+
+function setMapState(name, message) {
+  $("#map-panel").dataset.mapState = name;
+  if (message !== undefined) $("#map-status").textContent = message;
+}
+
+/** Fetches map `id` and draws it; `scroll` brings the panel into view. */
+async function showMap(id, scroll) {
+  const generation = ++mapRequest;
+  const problem = $("#map-problem");
+  problem.hidden = true; problem.textContent = "";
+  $("#map-id").value = id;
+  setMapState("loading", `Loading map ${id}…`);
+  try {
+    if (!/^[0-9]+$/.test(String(id))) throw new Problem(400, { detail: `"${id}" is not a map id (a positive integer)` });
+    const { body } = await api(`/v1/maps/${id}`);
+    if (generation !== mapRequest) return;
+    renderMap(body);
+    const m = body.map;
+    const failed = m.points.filter((p) => p.error).length;
+    const over = m.axes.map((a) => `${a.name} (${a.values.length} samples)`).join(" × ");
+    $("#map-panel").dataset.mapId = String(body.id);
+    document.body.dataset.view = "map";
+    setMapState("ready", `Map ${body.id} of model ${body.model_id} over ${over}${m.gait ? `, ${m.gait} only` : ""}: ${m.points.length} models${failed ? `, ${failed} without an atlas (marked in red)` : ""}.`);
+  } catch (error) {
+    if (generation !== mapRequest) return;
+    $("#map-charts").textContent = "";
+    $("#map-legend").textContent = "";
+    setMapState("failed", `Map ${id}: failed.`);
+    problem.textContent = error.message;
+    problem.hidden = false;
+  }
+  if (scroll) $("#map-panel").scrollIntoView({ block: "start" });
+}
+
+/** One chart per value of the second axis (one chart for a 1-axis map). */
+function renderMap(answer) {
+  const m = answer.map;
+  const box = $("#map-charts");
+  box.textContent = "";
+  const [first, second] = m.axes;
+  const n1 = second ? second.values.length : 1;
+  const series = (j) => first.values.map((v, i) => ({ x: v, point: m.points[i * n1 + j] }));
+  // One speed scale for all the charts, so that they compare.
+  let top = 0;
+  for (const p of m.points) for (const g of p.gaits || []) for (const iv of g.intervals) top = Math.max(top, iv.lower.speed, iv.upper.speed);
+  const ys = [0, (top || m.max_speed || 1) * 1.04];
+  const xs0 = [Math.min(...first.values), Math.max(...first.values)];
+  const d = (xs0[1] - xs0[0]) * 0.04 || 0.5;
+  const xs = [xs0[0] - d, xs0[1] + d];
+  box.classList.toggle("single", !second);
+  const present = new Set();
+  for (let j = 0; j < n1; j++) {
+    const figure = document.createElement("figure");
+    const frame = second ? MAP_SMALL : MAP_CHART;
+    if (second) {
+      const caption = document.createElement("figcaption");
+      caption.textContent = `${axisLabel(second).replace(/ \[.*\]$/, "")} = ${+second.values[j].toPrecision(6)}${AXIS_UNITS[second.name] ? " " + AXIS_UNITS[second.name] : ""}`;
+      figure.append(caption);
+    }
+    const svg = el("svg", {
+      class: "map-chart", viewBox: `0 0 ${frame.width} ${frame.height}`, role: "img", "data-chart": j,
+      "aria-label": `apex speed intervals of each gait against ${first.name}${second ? `, at ${second.name} = ${second.values[j]}` : ""}`,
+    });
+    if (second) svg.dataset.secondValue = String(second.values[j]);
+    figure.append(svg);
+    box.append(figure);
+    for (const g of drawMapChart(svg, frame, series(j), xs, ys, first, m)) present.add(g);
+  }
+  const legend = $("#map-legend");
+  legend.textContent = "";
+  for (const g of GAITS) {
+    if (!present.has(g)) continue;
+    const item = document.createElement("span");
+    item.className = "item";
+    item.dataset.gait = g;
+    item.innerHTML = `<span class="swatch" style="background:${COLOURS[g]}"></span>${g}`;
+    item.title = GAIT_NAMES[g];
+    legend.append(item);
+  }
+  if (!present.size) legend.textContent = m.gait ? `${m.gait} exists at none of the samples.` : "No gait exists at any of the samples.";
+}
+
+/** Draws one (parameter, speed) chart; returns the gaits it shows. */
+function drawMapChart(svg, frame, samples, xs, ys, axis, m) {
+  const unit = speedUnit(m);
+  const { sx, sy } = axes(svg, xs, ys, axisLabel(axis), `apex speed [${unit}]`, frame);
+  const [xLabel, yLabel] = svg.querySelectorAll(".axes text.label");
+  xLabel.dataset.axis = "x"; yLabel.dataset.axis = "y";
+  const fmt = (v) => +Number(v).toPrecision(4);
+  // Samples without an atlas: a red dashed line, with the reason.
+  const errors = el("g", { class: "map-error" }, svg);
+  for (const s of samples) {
+    if (!s.point || !s.point.error) continue;
+    const line = el("line", { x1: sx(s.x), x2: sx(s.x), y1: frame.top, y2: frame.height - frame.bottom, "data-error": "" }, errors);
+    el("title", {}, line).textContent = `${axis.name} = ${s.x}: ${s.point.error}`;
+  }
+  const shown = [];
+  // The spacing of the samples, for the width of a lone sample's bar.
+  const gap = samples.length > 1 ? Math.abs(sx(samples[1].x) - sx(samples[0].x)) : 40;
+  const barWidth = Math.max(3, Math.min(14, gap * 0.3));
+  for (const gait of GAITS) {
+    const per = samples.map((s) => {
+      const entry = s.point && !s.point.error ? (s.point.gaits || []).find((g) => g.gait === gait) : null;
+      return { x: s.x, intervals: entry ? entry.intervals : [] };
+    });
+    if (!per.some((s) => s.intervals.length)) continue;
+    shown.push(gait);
+    const colour = COLOURS[gait] || "#888";
+    const g = el("g", { class: "map-gait", "data-gait": gait, fill: colour, stroke: colour }, svg);
+    el("title", {}, g).textContent = `${gait}: ${GAIT_NAMES[gait] || ""}`;
+    // Runs of consecutive samples with the same number of intervals: a
+    // polygon per interval (the lower ends out, the upper ends back);
+    // a lone sample, a bar per interval.
+    let start = 0;
+    for (let i = 1; i <= per.length; i++) {
+      if (i < per.length && per[i].intervals.length === per[start].intervals.length) continue;
+      const run = per.slice(start, i);
+      const count = run[0].intervals.length;
+      for (let k = 0; k < count && run.length > 1; k++) {
+        const lower = run.map((s) => `${sx(s.x).toFixed(2)},${sy(s.intervals[k].lower.speed).toFixed(2)}`);
+        const upper = run.map((s) => `${sx(s.x).toFixed(2)},${sy(s.intervals[k].upper.speed).toFixed(2)}`).reverse();
+        const polygon = el("polygon", { points: [...lower, ...upper].join(" "), "data-interval": k, "data-from": run[0].x, "data-to": run[run.length - 1].x }, g);
+        el("title", {}, polygon).textContent = `${gait}, interval ${k + 1}, ${axis.name} ${run[0].x} to ${run[run.length - 1].x}`;
+      }
+      if (run.length === 1) {
+        for (const [k, iv] of count ? run[0].intervals.entries() : []) {
+          const y0 = sy(iv.upper.speed); const y1 = sy(iv.lower.speed);
+          const bar = el("rect", { class: "map-bar", x: (sx(run[0].x) - barWidth / 2).toFixed(2), y: y0.toFixed(2), width: barWidth.toFixed(2), height: Math.max(1, y1 - y0).toFixed(2), "data-interval": k, "data-at": run[0].x }, g);
+          el("title", {}, bar).textContent = `${gait} at ${axis.name} = ${run[0].x}: speeds ${fmt(iv.lower.speed)}–${fmt(iv.upper.speed)} ${unit}`;
+        }
+      }
+      start = i;
+    }
+    // Each interval's ends, with what ends it (a fold: open dots).
+    for (const s of per) for (const iv of s.intervals) for (const [side, end] of [["lower", iv.lower], ["upper", iv.upper]]) {
+      const kind = end.kind && end.kind.kind ? end.kind.kind : "?";
+      const dot = el("circle", { cx: sx(s.x).toFixed(2), cy: sy(end.speed).toFixed(2), r: 2.6, class: kind, "data-end": side }, g);
+      const detail = end.kind ? Object.entries(end.kind).filter(([key]) => key !== "kind").map(([key, v]) => `${key} ${typeof v === "object" ? JSON.stringify(v) : v}`).join(", ") : "";
+      el("title", {}, dot).textContent = `${gait} ${side} end at ${axis.name} = ${s.x}: speed ${fmt(end.speed)} ${unit} (${kind.replace(/_/g, " ")}${detail ? ": " + detail : ""})`;
+    }
+  }
+  if (!shown.length) el("text", { x: frame.width / 2, y: frame.height / 2, "text-anchor": "middle" }, svg).textContent = "No gait here.";
+  return shown;
+}
+
 // ---------------------------------------------------------------- start
 
 function start() {
@@ -847,10 +1017,24 @@ function start() {
     writeForm(link.mode, link.values);
     computeAtlas({ ...readForm(), orbit: link.orbit, time: link.time });
   });
+  $("#map-form").addEventListener("submit", (e) => {
+    e.preventDefault();
+    const id = $("#map-id").value.trim();
+    if (!id) return;
+    const url = new URL(location.href);
+    url.searchParams.set("map", id);
+    history.replaceState(null, "", url);
+    showMap(id, true);
+  });
   const link = fromPermalink();
   writeForm(link.mode, link.values);
   drawFrame();
-  computeAtlas({ ...readForm(), orbit: link.orbit, time: link.time });
+  // `?map=ID` shows that existence map; the atlas is then computed only
+  // from a permalink's model (or from the form), not the reference one.
+  const mapId = new URLSearchParams(location.search).get("map");
+  if (mapId !== null) showMap(mapId.trim(), false);
+  if (mapId === null || location.hash.length > 1) computeAtlas({ ...readForm(), orbit: link.orbit, time: link.time });
+  else setState("idle", "Showing an existence map: compute an atlas from the form to see the gaits' orbits.", 0);
 }
 
 start();
