@@ -765,9 +765,9 @@ paths:
         "429": { $ref: "#/components/responses/RateLimited" }
         "500": { $ref: "#/components/responses/Internal" }
         "503": { $ref: "#/components/responses/Timeout" }
-  /v1/designs/{id}:
+  /v1/designs/{design_id}:
     parameters:
-      - name: id
+      - name: design_id
         in: path
         required: true
         description: Design id (a design job's `result_design`).
@@ -848,9 +848,9 @@ paths:
         "429": { $ref: "#/components/responses/RateLimited" }
         "500": { $ref: "#/components/responses/Internal" }
         "503": { $ref: "#/components/responses/Timeout" }
-  /v1/maps/{id}:
+  /v1/maps/{map_id}:
     parameters:
-      - name: id
+      - name: map_id
         in: path
         required: true
         description: Map id (a map job's `result_map`).
@@ -1385,7 +1385,11 @@ components:
       description: |
         This client (by IP address) has made more POSTs in the last minute
         than the server allows (`--posts-per-minute`, off by default;
-        `/problems/rate-limited`); retry after `Retry-After` seconds.
+        `/problems/rate-limited`), or, for `POST /v1/designs` and `POST
+        /v1/maps`, the most design and map jobs (4) are queued or running
+        already (`/problems/studies-busy`; they run one at a time and do
+        not count in the job queue, so gait requests are still taken);
+        retry after `Retry-After` seconds.
       headers:
         Retry-After:
           description: Seconds to wait before retrying.

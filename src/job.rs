@@ -147,6 +147,13 @@ pub fn map_key(map: &gaitd_core::map::MapRequest) -> String {
 }
 
 impl Work {
+    /// A design or a map: a study of many models, each an atlas, that
+    /// takes seconds to minutes. Studies have their own bound and run
+    /// one at a time (`jobs`), so that they never hold up gait answers.
+    pub fn is_study(&self) -> bool {
+        matches!(self, Work::Design { .. } | Work::Map { .. })
+    }
+
     pub fn kind(&self) -> &'static str {
         match self {
             Work::Gait { .. } => "gait",

@@ -33,7 +33,7 @@ use gaitd_core::design::DesignRequestError;
 pub fn routes() -> Routes {
     Routes::default()
         .route(Method::POST, "/v1/designs", create)
-        .route(Method::GET, "/v1/designs/{id}", show)
+        .route(Method::GET, "/v1/designs/{design_id}", show)
 }
 
 #[derive(Debug, Deserialize)]
@@ -50,10 +50,10 @@ struct DesignBody {
     speed_m_per_s: Option<f64>,
     /// Instead of `speed`: `[lo, hi]`, the speeds the gait's interval
     /// must cover (model units).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::extract::not_null")]
     speed_interval: Option<[f64; 2]>,
     /// Instead of `speed_m_per_s`: the same in m/s, with `robot`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::extract::not_null")]
     speed_interval_m_per_s: Option<[f64; 2]>,
     /// The parameters the design may change: `{"name": [min, max]}`.
     free: Value,

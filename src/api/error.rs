@@ -202,6 +202,10 @@ pub enum ApiError {
     /// client may retry after `Retry-After` seconds.
     #[error("{0}")]
     Overloaded(String),
+    /// The most designs and maps are queued or running already (429, with
+    /// `Retry-After`): other requests are still taken.
+    #[error("{0}")]
+    StudiesBusy(String),
     /// A failure of the server, not of the request, whose detail is safe
     /// to show (a job interrupted by crashes too often).
     #[error("{0}")]
@@ -311,6 +315,7 @@ impl ApiError {
             ApiError::NotFound { .. } => StatusCode::NOT_FOUND,
             ApiError::Conflict(_) => StatusCode::CONFLICT,
             ApiError::Overloaded(_) => StatusCode::SERVICE_UNAVAILABLE,
+            ApiError::StudiesBusy(_) => StatusCode::TOO_MANY_REQUESTS,
             ApiError::ServerFailure(_) | ApiError::Database(_) | ApiError::Internal(_) => {
                 StatusCode::INTERNAL_SERVER_ERROR
             }
@@ -440,6 +445,7 @@ impl ApiError {
             ApiError::Conflict(detail) => base("conflict", "Conflict", detail.clone()),
             ApiError::Unprocessable(detail) => base("computation-failed", "Computation failed", detail.clone()),
             ApiError::Overloaded(detail) => base("overloaded", "Server busy", detail.clone()),
+            ApiError::StudiesBusy(detail) => base("studies-busy", "Too many designs and maps", detail.clone()),
             ApiError::ServerFailure(detail) => base("server-failure", "Server failure", detail.clone()),
             ApiError::Database(_) | ApiError::Internal(_) => base(
                 "internal",
@@ -464,6 +470,7 @@ impl From<SubmitError> for ApiError {
         match e {
             SubmitError::Store(e) => e.into(),
             full @ SubmitError::Full { .. } => ApiError::Overloaded(full.to_string()),
+            busy @ SubmitError::StudiesFull { .. } => ApiError::StudiesBusy(busy.to_string()),
         }
     }
 }
@@ -505,7 +512,7 @@ impl ApiError {
 /// job queue is full or a request ran over its time limit.
 pub const RETRY_AFTER_SECS: u64 = 5;
 
-/// Renders a problem with its status and media type; a 503 carries
+/// Renders a problem with its status and media type; a 503 or 429 carries
 /// `Retry-After`.
 pub fn problem_response(problem: &Problem) -> Response {
     let status = StatusCode::from_u16(problem.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
@@ -514,7 +521,7 @@ pub fn problem_response(problem: &Problem) -> Response {
     response
         .headers_mut()
         .insert(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
-    if status == StatusCode::SERVICE_UNAVAILABLE {
+    if status == StatusCode::SERVICE_UNAVAILABLE || status == StatusCode::TOO_MANY_REQUESTS {
         response
             .headers_mut()
             .insert(header::RETRY_AFTER, HeaderValue::from(RETRY_AFTER_SECS));

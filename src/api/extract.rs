@@ -77,3 +77,14 @@ where
     use serde::Deserialize;
     f64::deserialize(deserializer).map(Some)
 }
+
+/// An optional value of any type that may be left out but not given as
+/// `null` (the spec types these fields without null; with
+/// `#[serde(default)]`).
+pub fn not_null<'de, D, T>(deserializer: D) -> Result<Option<T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: serde::Deserialize<'de>,
+{
+    T::deserialize(deserializer).map(Some)
+}

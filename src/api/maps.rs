@@ -30,7 +30,7 @@ use gaitd_core::map::{Base, MapError, MapRequest};
 pub fn routes() -> Routes {
     Routes::default()
         .route(Method::POST, "/v1/maps", create)
-        .route(Method::GET, "/v1/maps/{id}", show)
+        .route(Method::GET, "/v1/maps/{map_id}", show)
 }
 
 #[derive(Debug, Deserialize)]
@@ -42,7 +42,7 @@ struct MapBody {
     robot: Option<Value>,
     /// `{"name": [min, max, samples]}`, one or two entries.
     axes: Value,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::extract::not_null")]
     gait: Option<String>,
     /// In the model's speed units; not with `robot`.
     #[serde(default, deserialize_with = "super::extract::number_not_null")]

@@ -111,7 +111,14 @@ pub enum SubmitError {
     /// The queue holds `limit` jobs already.
     #[error("the job queue is full ({limit} jobs queued or running); try again later")]
     Full { limit: usize },
+    /// [`MAX_PENDING_STUDIES`] designs and maps are queued or running already.
+    #[error("{limit} design and map jobs are queued or running already, the most at once; try again later")]
+    StudiesFull { limit: usize },
 }
+
+/// Most design and map jobs ([`Work::is_study`]) queued or running at
+/// once; they do not count in [`JobsConfig::max_pending`].
+pub const MAX_PENDING_STUDIES: usize = 4;
 
 /// A job as the API shows it (the API renders it as JSON).
 #[derive(Clone, Debug)]
@@ -327,6 +334,8 @@ struct Inner {
     background: Mutex<HashSet<String>>,
     /// The one slot of background atlases.
     background_permits: Arc<Semaphore>,
+    /// The one slot of studies (designs and maps), taken before a worker.
+    study_permits: Arc<Semaphore>,
     shutdown: CancellationToken,
     tracker: TaskTracker,
 }
@@ -376,6 +385,7 @@ impl Jobs {
             )),
             background: Mutex::new(HashSet::new()),
             background_permits: Arc::new(Semaphore::new(1)),
+            study_permits: Arc::new(Semaphore::new(1)),
             shutdown: CancellationToken::new(),
             tracker: TaskTracker::new(),
         };
@@ -474,9 +484,18 @@ impl Jobs {
                 }
             }
         }
-        let limit = self.inner.config.max_pending.max(1);
-        if lock(&self.inner.active).len() >= limit {
-            return Err(SubmitError::Full { limit });
+        if work.is_study() {
+            let studies = lock(&self.inner.active).values().filter(|j| j.work.is_study()).count();
+            if studies >= MAX_PENDING_STUDIES {
+                return Err(SubmitError::StudiesFull {
+                    limit: MAX_PENDING_STUDIES,
+                });
+            }
+        } else {
+            let limit = self.inner.config.max_pending.max(1);
+            if self.pending().0 >= limit {
+                return Err(SubmitError::Full { limit });
+            }
         }
         let id = uuid::Uuid::new_v4().simple().to_string();
         debug_assert_eq!(crate::store::model_id(&params), model_id);
@@ -555,9 +574,11 @@ impl Jobs {
             || lock(&self.inner.background).contains(model_id)
     }
 
-    /// Jobs queued or running now, and the bound.
+    /// Jobs queued or running now but studies ([`Work::is_study`]), and
+    /// their bound.
     pub fn pending(&self) -> (usize, usize) {
-        (lock(&self.inner.active).len(), self.inner.config.max_pending)
+        let studies = lock(&self.inner.active).values().filter(|j| j.work.is_study()).count();
+        (lock(&self.inner.active).len() - studies, self.inner.config.max_pending)
     }
 
     /// Whether the runner takes jobs (it stops at shutdown).

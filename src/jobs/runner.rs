@@ -31,10 +31,23 @@ impl Jobs {
     /// Runs a job [`Jobs::launch`] counted as waiting in the queue-depth
     /// gauge: it stops waiting once it has a worker or is stopped.
     pub(super) async fn run(&self, job: Arc<JobState>) {
-        let permit = tokio::select! {
-            p = self.inner.permits.clone().acquire_owned() => p.ok(),
-            _ = job.cancel.cancelled() => None,
-            _ = job.shutdown.cancelled() => None,
+        // A study waits for the studies' slot first, then for a worker.
+        let study = match job.work.is_study() {
+            false => None,
+            true => tokio::select! {
+                p = self.inner.study_permits.clone().acquire_owned() => p.ok(),
+                _ = job.cancel.cancelled() => None,
+                _ = job.shutdown.cancelled() => None,
+            },
+        };
+        let permit = if job.work.is_study() && study.is_none() {
+            None
+        } else {
+            tokio::select! {
+                p = self.inner.permits.clone().acquire_owned() => p.ok(),
+                _ = job.cancel.cancelled() => None,
+                _ = job.shutdown.cancelled() => None,
+            }
         };
         metrics::gauge!(metric::QUEUE_DEPTH).decrement(1.0);
         let outcome = match permit {

@@ -69,6 +69,14 @@ async fn a_design_request_names_the_field_at_fault() {
         assert_eq!(p["field"], field, "{body}: {p}");
         assert!(p["allowed"].is_string(), "{p}");
     }
+    // A member the spec types without null, given as null.
+    let mut null_interval = robot_design(json!({"pitch_inertia_kg_m2": [0.05, 2.16]}));
+    null_interval["speed_interval_m_per_s"] = Value::Null;
+    problem(
+        server.post("/v1/designs", &null_interval).await,
+        StatusCode::BAD_REQUEST,
+    )
+    .await;
     // Fields that do not go together.
     let body = json!({"gait": "BG", "speed": 3, "free": {"J": [0.5, 2]}, "min_margin_m_per_s": 0.1});
     let p = problem(
@@ -222,6 +230,38 @@ async fn real_atlas_a_design_covers_a_speed_interval() {
         )
         .await;
         assert_eq!(solved["gait"], "BG", "{solved}");
+    }
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn designs_and_maps_have_their_own_bound_and_never_fill_the_job_queue() {
+    // Past MAX_PENDING_STUDIES designs and maps in flight a new one is a
+    // 429 with Retry-After; a gait request is still taken, and it does
+    // not wait for the studies (they run one at a time).
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    let limit = gaitd::jobs::MAX_PENDING_STUDIES;
+    let mut locations = Vec::new();
+    for i in 0..limit {
+        let high = 2.16 + 0.01 * i as f64;
+        let robot = with_robot_field("pitch_inertia_kg_m2", json!(2.16));
+        let body = json!({"robot": robot, "gait": "BG", "speed_m_per_s": 2.0,
+                          "free": {"pitch_inertia_kg_m2": [0.05, high]}});
+        let r = server.post("/v1/designs", &body).await;
+        assert_eq!(r.status(), StatusCode::ACCEPTED, "design {i}");
+        locations.push(r.headers()["location"].to_str().unwrap().to_string());
+    }
+    let map = json!({"model": {}, "axes": {"pitch_inertia": [1.9, 2.1, 3]}});
+    let r = server.post("/v1/maps", &map).await;
+    assert_eq!(r.headers()["retry-after"], "5");
+    let p = problem(r, StatusCode::TOO_MANY_REQUESTS).await;
+    assert_eq!(p["type"], "/problems/studies-busy", "{p}");
+    // A gait is answered meanwhile.
+    let gait = solve(&server, &json!({"gait": "PF", "speed": 0.5})).await;
+    assert_eq!(gait["gait"], "PF", "{gait}");
+    for location in &locations {
+        server.cancel(location).await;
     }
     server.stop().await;
 }

@@ -47,6 +47,9 @@ async fn a_map_request_names_the_field_at_fault() {
         let p = problem(r, status).await;
         assert!(p["field"].as_str().is_some_and(|f| f.starts_with(field)), "{body}: {p}");
     }
+    // A member the spec types without null, given as null.
+    let null_gait = json!({"axes": {"J": [1.9, 2.1, 3]}, "gait": null});
+    problem(server.post("/v1/maps", &null_gait).await, StatusCode::BAD_REQUEST).await;
     let r = server.get("/v1/maps/1").await;
     assert_eq!(r.status(), StatusCode::NOT_FOUND);
     server.stop().await;
