@@ -770,8 +770,8 @@ paths:
       - name: design_id
         in: path
         required: true
-        description: Design id (a design job's `result_design`).
-        schema: { type: integer, format: int64 }
+        description: "Design id (a design job's `result_design`); any other text is not found (404)."
+        schema: { type: string }
     get:
       tags: [designs]
       operationId: getDesign
@@ -853,8 +853,8 @@ paths:
       - name: map_id
         in: path
         required: true
-        description: Map id (a map job's `result_map`).
-        schema: { type: integer, format: int64 }
+        description: "Map id (a map job's `result_map`); any other text is not found (404)."
+        schema: { type: string }
     get:
       tags: [maps]
       operationId: getMap

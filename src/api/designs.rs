@@ -364,7 +364,9 @@ async fn create(
     Ok(response)
 }
 
-async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> Result<Response, ApiError> {
+async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Result<Response, ApiError> {
+    // An id is opaque in the URL: one that is not a design's is not found.
+    let id: i64 = id.parse().map_err(|_| ApiError::not_found("design", &id))?;
     let row = state
         .store
         .design_by_id(id)

@@ -237,9 +237,11 @@ async fn create(
 
 async fn show(
     State(state): State<AppState>,
-    ApiPath(id): ApiPath<i64>,
+    ApiPath(id): ApiPath<String>,
     ApiQuery(query): ApiQuery<MapQuery>,
 ) -> Result<Response, ApiError> {
+    // An id is opaque in the URL: one that is not a map's is not found.
+    let id: i64 = id.parse().map_err(|_| ApiError::not_found("map", &id))?;
     let csv = match query.format.as_deref() {
         None | Some("json") => false,
         Some("csv") => true,
