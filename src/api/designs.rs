@@ -16,7 +16,7 @@
 //! request's units, beside the request, the model's id and links.
 
 use axum::extract::State;
-use axum::http::{header, Method, StatusCode};
+use axum::http::{Method, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::{Deserialize, Serialize};
@@ -354,14 +354,7 @@ async fn create(
             job = ended;
         }
     }
-    let mut response = (
-        StatusCode::ACCEPTED,
-        [(header::LOCATION, links::job(&job.id))],
-        Json(jobs::job_body(&job)),
-    )
-        .into_response();
-    response.headers_mut().extend(wait.map(prefer::applied));
-    Ok(response)
+    Ok(jobs::accepted(&job, wait))
 }
 
 async fn show(State(state): State<AppState>, ApiPath(id): ApiPath<String>) -> Result<Response, ApiError> {

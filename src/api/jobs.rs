@@ -105,6 +105,19 @@ pub struct JobSi {
     scaling: Scaling,
 }
 
+/// The 202 of a request answered by a job: the job, its `Location`, and
+/// `Preference-Applied` if the request waited (`Prefer: wait`).
+pub fn accepted(job: &JobView, wait: Option<std::time::Duration>) -> Response {
+    let mut response = (
+        StatusCode::ACCEPTED,
+        [(axum::http::header::LOCATION, links::job(&job.id))],
+        Json(job_body(job)),
+    )
+        .into_response();
+    response.headers_mut().extend(wait.map(super::prefer::applied));
+    response
+}
+
 /// The JSON of a job ([`JobBody`]).
 pub fn job_body(job: &JobView) -> JobBody {
     let problem = job

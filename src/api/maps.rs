@@ -225,14 +225,7 @@ async fn create(
             job = ended;
         }
     }
-    let mut response = (
-        StatusCode::ACCEPTED,
-        [(header::LOCATION, links::job(&job.id))],
-        Json(jobs::job_body(&job)),
-    )
-        .into_response();
-    response.headers_mut().extend(wait.map(prefer::applied));
-    Ok(response)
+    Ok(jobs::accepted(&job, wait))
 }
 
 async fn show(
