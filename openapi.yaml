@@ -701,6 +701,8 @@ paths:
         bounds has the gait, the answer says so (`outcome: none`), with
         the best design reached and the bound that stopped the search
         (`reason`, `bounds_reached`, as given in the request).
+        `objective` asks for the nearest stable design or the smallest
+        spectral radius instead.
 
         200 with the design when it is in the store (the key is the model
         and the normalised request). Otherwise 202 with a job (and a
@@ -1892,10 +1894,14 @@ components:
                 `bifurcation_point` with the label, `branch_end` with the
                 reason) and `derivatives`: d speed / d parameter in the model's
                 units, exact (implicit function theorem on the orbit
-                equations, the residual differentiated by dual numbers),
-                per parameter; null where this kind of end is not
-                differentiated (a bifurcation point, a branch end) or the
-                parameter breaks the branch's symmetry. Null until the atlas is ready.
+                equations, the residual differentiated by dual numbers; at
+                a bifurcation point, A-G, by its mixed second derivatives
+                on hyper-dual numbers), per parameter; null where this kind
+                of end is not differentiated (a branch's own end at an
+                admissibility boundary) or the parameter breaks the
+                branch's symmetry. A branch that returns into a smaller
+                subspace at a located point ends there (`bifurcation_point`).
+                Null until the atlas is ready.
               type: [object, "null"]
               additionalProperties:
                 type: array
@@ -2251,6 +2257,21 @@ components:
             items: { type: number }
         min_margin: { type: number, minimum: 0, description: "Least distance of the speed from the ends of the gait's interval on the design, in the model's units (not with `robot`); default 0." }
         min_margin_m_per_s: { type: number, minimum: 0, description: "The same in m/s (with `robot`)." }
+        objective:
+          type: string
+          enum: [nearest, stable, smallest_spectral_radius]
+          default: nearest
+          description: |
+            What the design optimises besides the gait existing at the
+            speed: `nearest` (the least relative change), `stable` (the
+            nearest design found, along each free parameter from the
+            nearest design with the gait, whose orbit of the gait at the
+            speed is stable: every non-trivial Floquet multiplier on or
+            inside the unit circle; the boundary located by bisection), or
+            `smallest_spectral_radius` (a compass search from the nearest
+            design with the gait: a local minimum of the orbit's spectral
+            radius). Each trial is a targeted atlas; the answer is verified
+            by a plain solve.
     DesignSpec:
       type: object
       description: A design request as it is cached and run (normalised; the speed and margin in the model's units).
@@ -2262,6 +2283,7 @@ components:
         robot: { $ref: "#/components/schemas/Robot" }
         free: { type: object }
         min_margin: { type: number }
+        objective: { type: string, enum: [stable, smallest_spectral_radius], description: "Left out for `nearest`." }
     DesignResult:
       type: object
       description: |
@@ -2275,7 +2297,11 @@ components:
         report), `interval` (the gait's speed interval on the design that
         contains the speed), `margin`, `changes`, `relative_change`. With
         none: the best design reached, `reason` (naming the bound that
-        stopped the search), `bounds_reached`, `best_end_speed`.
+        stopped the search), `bounds_reached`, `best_end_speed`. With a
+        stability `objective`: `objective`, and for a design `start` (the
+        nearest design with the gait, where the search started, as
+        `robot` or `model`) and `start_spectral_radius`; for none
+        `best_spectral_radius` (the smallest of the designs tried).
       required: [id, model_id, request, outcome, created_at, links]
       properties:
         id: { type: integer }
@@ -2287,9 +2313,13 @@ components:
         parameters_used: { $ref: "#/components/schemas/CanonicalModelParams" }
         orbit: { $ref: "#/components/schemas/OrbitVector" }
         stable: { type: boolean }
-        spectral_radius: { type: number }
+        spectral_radius: { type: [number, "null"] }
         solution: { type: object }
         interval: { type: array, items: { type: number }, minItems: 2, maxItems: 2 }
+        objective: { type: string, enum: [nearest, stable, smallest_spectral_radius] }
+        start: { type: object }
+        start_spectral_radius: { type: [number, "null"] }
+        best_spectral_radius: { type: [number, "null"] }
         margin: { type: number }
         changes: { type: array, items: { type: object } }
         relative_change: { type: number }

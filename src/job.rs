@@ -91,6 +91,15 @@ pub struct DesignSpec {
     /// at least half their width ([`gaitd_core::design::covering`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub covering: Option<(f64, f64)>,
+    /// What the design optimises besides existing; the default (the
+    /// nearest design) is left out of the JSON, so that requests cached
+    /// before the objective existed keep their key.
+    #[serde(default, skip_serializing_if = "is_nearest")]
+    pub objective: gaitd_core::design::Objective,
+}
+
+fn is_nearest(objective: &gaitd_core::design::Objective) -> bool {
+    *objective == gaitd_core::design::Objective::Nearest
 }
 
 impl DesignSpec {
@@ -110,6 +119,7 @@ impl DesignSpec {
             speed: self.speed,
             free,
             min_margin: self.min_margin,
+            objective: self.objective,
         })
     }
 

@@ -789,3 +789,50 @@ fn map_prints_each_gait_s_intervals_per_sample_as_json_or_csv() {
         assert!(err.contains(field) && err.lines().count() == 1, "{over}: {err}");
     }
 }
+
+#[test]
+fn design_objective_asks_for_a_stable_orbit_or_names_the_least_spectral_radius_tried() {
+    // BG at 5 on the reference model is unstable (spectral radius ~3.7),
+    // and no pitch inertia in [1.8, 2.2] makes it stable.
+    let (code, out, err) = run(
+        &[
+            "design",
+            "--model",
+            "{}",
+            "--gait",
+            "BG",
+            "--speed",
+            "5",
+            "--free",
+            r#"{"pitch_inertia": [1.8, 2.2]}"#,
+            "--objective",
+            "stable",
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(j["outcome"], "none", "{j}");
+    assert_eq!(j["objective"], "stable", "{j}");
+    assert!(j["best_spectral_radius"].as_f64().unwrap() > 1.0, "{j}");
+    assert!(j["reason"].as_str().unwrap().contains("stable BG"), "{j}");
+    // An objective that does not exist is refused, naming the flag.
+    let (code, _, err) = run(
+        &[
+            "design",
+            "--model",
+            "{}",
+            "--gait",
+            "BG",
+            "--speed",
+            "5",
+            "--free",
+            r#"{"pitch_inertia": [1.8, 2.2]}"#,
+            "--objective",
+            "fastest",
+        ],
+        "",
+    );
+    assert_ne!(code, 0);
+    assert!(err.contains("--objective"), "{err}");
+}

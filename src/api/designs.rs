@@ -63,6 +63,27 @@ struct DesignBody {
     /// In m/s; only with `robot`.
     #[serde(default, deserialize_with = "super::extract::number_not_null")]
     min_margin_m_per_s: Option<f64>,
+    /// `nearest` (default), `stable` or `smallest_spectral_radius`.
+    #[serde(default, deserialize_with = "super::extract::not_null")]
+    objective: Option<Value>,
+}
+
+/// `objective` of a request: its name, or the refusal naming the field.
+fn objective(value: Option<Value>) -> Result<gaitd_core::design::Objective, ApiError> {
+    use gaitd_core::design::Objective;
+    let Some(value) = value else {
+        return Ok(Objective::Nearest);
+    };
+    [Objective::Nearest, Objective::Stable, Objective::SmallestSpectralRadius]
+        .into_iter()
+        .find(|o| value.as_str() == Some(o.name()))
+        .ok_or_else(|| {
+            ApiError::invalid(
+                "objective",
+                format!("= {value} is not an objective"),
+                "\"nearest\" (default), \"stable\" or \"smallest_spectral_radius\"",
+            )
+        })
 }
 
 /// Most free parameters a request may name (every parameter a design can
@@ -156,7 +177,9 @@ fn resolve_design(body: DesignBody) -> Result<(gaitd_core::model::ModelParams, D
         min_margin_m_per_s,
         speed_interval,
         speed_interval_m_per_s,
+        objective: asked_objective,
     } = body;
+    let objective = objective(asked_objective)?;
     let has_robot = robot.is_some();
     // A speed interval stands for its low end in the checks of a speed
     // (the given fields must not mix), then for its middle.
@@ -250,6 +273,7 @@ fn resolve_design(body: DesignBody) -> Result<(gaitd_core::model::ModelParams, D
         free: free.clone(),
         min_margin: if margin == 0.0 { 0.0 } else { margin },
         covering,
+        objective,
     };
     // A robot's bounds must hold its own value, checked in its SI terms
     // (the core checks the model's, in model units).

@@ -115,6 +115,11 @@ pub enum Command {
         /// --speed-to] (m/s with --robot), not at one speed.
         #[arg(long, allow_hyphen_values = true)]
         speed_to: Option<f64>,
+        /// What to optimise besides the gait existing: the nearest design,
+        /// the nearest whose orbit is stable, or the one whose orbit has
+        /// the smallest spectral radius.
+        #[arg(long, value_enum, default_value_t = ObjectiveArg::Nearest)]
+        objective: ObjectiveArg,
     },
     /// Where each gait exists over one or two model parameters: on a grid
     /// of models sampled in them, each gait's apex speed intervals at each
@@ -254,7 +259,13 @@ fn parse_model(arg: Option<&str>) -> Result<Model, CliError> {
 /// Parses `--robot` (JSON, or @FILE); an error names the robot field.
 /// `gaitd design`: the request checked, the design computed with a
 /// progress bar, and the answer as JSON.
-fn design(request: &RequestArgs, free: &str, min_margin: Option<f64>, speed_to: Option<f64>) -> Result<(), CliError> {
+fn design(
+    request: &RequestArgs,
+    free: &str,
+    min_margin: Option<f64>,
+    speed_to: Option<f64>,
+    objective: gaitd_core::design::Objective,
+) -> Result<(), CliError> {
     use gaitd_core::design::{self, DesignRequest};
     let request = request.resolve()?;
     let text = match free.strip_prefix('@') {
@@ -297,6 +308,7 @@ fn design(request: &RequestArgs, free: &str, min_margin: Option<f64>, speed_to: 
         speed,
         free: bounds,
         min_margin: margin,
+        objective,
     };
     let observer = Bar(progress_bar());
     let outcome = design::design(&asked, &observer).map_err(|e| match e {
@@ -307,6 +319,27 @@ fn design(request: &RequestArgs, free: &str, min_margin: Option<f64>, speed_to: 
     let outcome = outcome?;
     let output = design::report(&outcome, &asked, request.robot.as_ref(), free).map_err(CliError::Compute)?;
     print_json(&output)
+}
+
+/// `--objective` of `gaitd design` ([`gaitd_core::design::Objective`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ObjectiveArg {
+    /// The nearest design with the gait at the speed.
+    Nearest,
+    /// The nearest design whose orbit of the gait at the speed is stable.
+    Stable,
+    /// The design whose orbit has the smallest spectral radius.
+    SmallestSpectralRadius,
+}
+
+impl From<ObjectiveArg> for gaitd_core::design::Objective {
+    fn from(o: ObjectiveArg) -> Self {
+        match o {
+            ObjectiveArg::Nearest => gaitd_core::design::Objective::Nearest,
+            ObjectiveArg::Stable => gaitd_core::design::Objective::Stable,
+            ObjectiveArg::SmallestSpectralRadius => gaitd_core::design::Objective::SmallestSpectralRadius,
+        }
+    }
 }
 
 /// `gaitd map`: the request checked, the map computed with a progress
@@ -575,7 +608,8 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             free,
             min_margin,
             speed_to,
-        } => design(&request, &free, min_margin, speed_to),
+            objective,
+        } => design(&request, &free, min_margin, speed_to, objective.into()),
         Command::Map {
             over,
             model,

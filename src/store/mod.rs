@@ -468,6 +468,7 @@ mod tests {
             free,
             min_margin: 0.0,
             covering: None,
+            objective: gaitd_core::design::Objective::Nearest,
         };
         let work = Work::Design { design: spec.clone() };
         store

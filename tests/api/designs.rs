@@ -46,6 +46,11 @@ async fn a_design_request_names_the_field_at_fault() {
             StatusCode::BAD_REQUEST,
             "min_margin",
         ),
+        (
+            json!({"gait": "BG", "speed": 3, "free": {"pitch_inertia": [0.5, 2]}, "objective": "fastest"}),
+            StatusCode::BAD_REQUEST,
+            "objective",
+        ),
         // A model parameter's name with a robot: known, but not here.
         (
             robot_design(json!({"pitch_inertia": [0.5, 2]})),
@@ -263,5 +268,64 @@ async fn designs_and_maps_have_their_own_bound_and_never_fill_the_job_queue() {
     for location in &locations {
         server.cancel(location).await;
     }
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_atlas_a_stable_design_job_gives_a_model_whose_orbit_a_plain_request_finds_stable() {
+    // PF at apex speed 0.5 with ks = 10 is unstable; the stable design
+    // raises ks, and a plain POST /v1/gaits on it answers a stable orbit.
+    let (_dir, db) = temp_db();
+    let server = Server::start(&db, real_engine()).await;
+    let model = json!({"ks": 10.0});
+    let body = json!({"model": model, "gait": "PF", "speed": 0.5,
+                      "free": {"swing_stiffness": [5.0, 30.0]}, "objective": "stable"});
+    let r = server.post("/v1/designs", &body).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job = server
+        .wait_job(&location, Duration::from_secs(300), |j| {
+            status_of(j) != "queued" && status_of(j) != "running"
+        })
+        .await;
+    assert_eq!(status_of(&job), "succeeded", "{job}");
+    let design: Value = server
+        .get(job["links"]["result"].as_str().unwrap())
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(design["outcome"], "found", "{design}");
+    assert_eq!(design["objective"], "stable", "{design}");
+    assert_eq!(design["request"]["objective"], "stable", "{design}");
+    assert_eq!(design["stable"], true, "{design}");
+    assert!(f(&design["start_spectral_radius"]) > 1.0, "{design}");
+    let ks = f(&design["model"]["swing_stiffness"]);
+    assert!(ks > 10.0 && ks <= 15.0, "{design}");
+    let solved = solve(&server, &json!({"model": design["model"], "gait": "PF", "speed": 0.5})).await;
+    assert_eq!(solved["stable"], true, "{solved}");
+    assert_relative(
+        f(&solved["spectral_radius"]),
+        f(&design["spectral_radius"]),
+        "spectral radius",
+    );
+    // The nearest design (no objective) is another request: the user's own model.
+    let nearest = json!({"model": model, "gait": "PF", "speed": 0.5, "free": {"swing_stiffness": [5.0, 30.0]}});
+    let r = server.post("/v1/designs", &nearest).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let job = server
+        .wait_job(&location, Duration::from_secs(300), |j| {
+            status_of(j) != "queued" && status_of(j) != "running"
+        })
+        .await;
+    assert_eq!(status_of(&job), "succeeded", "{job}");
+    let plain: Value = server
+        .get(job["links"]["result"].as_str().unwrap())
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(plain["outcome"], "already_there", "{plain}");
     server.stop().await;
 }

@@ -293,6 +293,194 @@ impl<const N: usize> Scalar for Dual<N> {
     }
 }
 
+/// A hyper-dual number `re + e1 ε1 + e2 ε2 + e12 ε1ε2` with `ε1² = ε2² = 0`
+/// (Fike & Alonso 2011): arithmetic on it carries the first derivatives
+/// along two directions and the exact mixed second derivative `e12`
+/// (no truncation, no cancellation). The second derivatives of the
+/// residual a bifurcation point's sensitivity needs
+/// ([`crate::orbit::jacobian::mixed_second_derivative`]) come from one
+/// stride on these; the solvers never use them.
+///
+/// Why not nested [`Dual`]s: `Dual` keeps its derivative parts as `f64`
+/// so that the Jacobian's inner loop stays plain arithmetic; a hyper-dual
+/// is the one extra type that second derivatives need.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HyperDual {
+    /// The value, the real part: what every decision is taken on.
+    pub re: f64,
+    /// The derivative along the first direction (the one a model's
+    /// coefficients carry with [`Scalar::with_slope`]).
+    pub e1: f64,
+    /// The derivative along the second direction.
+    pub e2: f64,
+    /// The mixed second derivative along both directions.
+    pub e12: f64,
+}
+
+impl HyperDual {
+    /// `re` with first derivatives `e1`, `e2` and no mixed part.
+    pub fn new(re: f64, e1: f64, e2: f64) -> Self {
+        HyperDual { re, e1, e2, e12: 0.0 }
+    }
+
+    /// `f(self)` from `f`, `f'` and `f''` at the real part.
+    #[inline(always)]
+    fn chain(self, value: f64, first: f64, second: f64) -> Self {
+        HyperDual {
+            re: value,
+            e1: first * self.e1,
+            e2: first * self.e2,
+            e12: first * self.e12 + second * self.e1 * self.e2,
+        }
+    }
+}
+
+impl Add for HyperDual {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, b: Self) -> Self {
+        HyperDual {
+            re: self.re + b.re,
+            e1: self.e1 + b.e1,
+            e2: self.e2 + b.e2,
+            e12: self.e12 + b.e12,
+        }
+    }
+}
+
+impl Sub for HyperDual {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, b: Self) -> Self {
+        HyperDual {
+            re: self.re - b.re,
+            e1: self.e1 - b.e1,
+            e2: self.e2 - b.e2,
+            e12: self.e12 - b.e12,
+        }
+    }
+}
+
+impl Mul for HyperDual {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, b: Self) -> Self {
+        HyperDual {
+            re: self.re * b.re,
+            e1: self.re * b.e1 + self.e1 * b.re,
+            e2: self.re * b.e2 + self.e2 * b.re,
+            e12: self.re * b.e12 + self.e1 * b.e2 + self.e2 * b.e1 + self.e12 * b.re,
+        }
+    }
+}
+
+impl Div for HyperDual {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, b: Self) -> Self {
+        // Times the reciprocal, whose second derivative `recip` carries.
+        Mul::mul(self, b.recip())
+    }
+}
+
+impl Neg for HyperDual {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        self * -1.0
+    }
+}
+
+impl Add<f64> for HyperDual {
+    type Output = Self;
+    #[inline(always)]
+    fn add(mut self, b: f64) -> Self {
+        self.re += b;
+        self
+    }
+}
+
+impl Sub<f64> for HyperDual {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(mut self, b: f64) -> Self {
+        self.re -= b;
+        self
+    }
+}
+
+impl Mul<f64> for HyperDual {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, b: f64) -> Self {
+        HyperDual {
+            re: self.re * b,
+            e1: self.e1 * b,
+            e2: self.e2 * b,
+            e12: self.e12 * b,
+        }
+    }
+}
+
+impl Div<f64> for HyperDual {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, b: f64) -> Self {
+        self * (1.0 / b)
+    }
+}
+
+impl AddAssign for HyperDual {
+    #[inline(always)]
+    fn add_assign(&mut self, b: Self) {
+        *self = *self + b;
+    }
+}
+
+impl SubAssign for HyperDual {
+    #[inline(always)]
+    fn sub_assign(&mut self, b: Self) {
+        *self = *self - b;
+    }
+}
+
+impl MulAssign<f64> for HyperDual {
+    #[inline(always)]
+    fn mul_assign(&mut self, b: f64) {
+        *self = *self * b;
+    }
+}
+
+impl Scalar for HyperDual {
+    #[inline(always)]
+    fn cst(value: f64) -> Self {
+        HyperDual::new(value, 0.0, 0.0)
+    }
+    #[inline(always)]
+    fn re(self) -> f64 {
+        self.re
+    }
+    #[inline(always)]
+    fn with_slope(value: f64, slope: f64) -> Self {
+        HyperDual::new(value, slope, 0.0)
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = self.re.sin_cos();
+        (self.chain(s, c, -s), self.chain(c, -s, -c))
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        let r = self.re.sqrt();
+        self.chain(r, 0.5 / r, -0.25 / (r * r * r))
+    }
+    #[inline(always)]
+    fn recip(self) -> Self {
+        let inv = 1.0 / self.re;
+        self.chain(inv, -inv * inv, 2.0 * inv * inv * inv)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -307,5 +495,26 @@ mod tests {
         let dfdy = (xr * yr).cos() * xr - xr / (yr * yr) + 1.0 / yr.sqrt();
         assert!((f.eps[0] - dfdx).abs() < 1e-14);
         assert!((f.eps[1] - dfdy).abs() < 1e-14);
+    }
+
+    #[test]
+    fn hyper_dual_mixed_second_derivatives_match_calculus() {
+        // f(x, y) = sin(x y) + x / y + 2 sqrt(y) - 1/x + cos(x) y, with
+        // ε1 along x and ε2 along y: e12 = d²f/dx dy.
+        let (xr, yr) = (0.7_f64, 1.3_f64);
+        let x = HyperDual::new(xr, 1.0, 0.0);
+        let y = HyperDual::new(yr, 0.0, 1.0);
+        let f = (x * y).sin() + x / y + y.sqrt() * 2.0 - x.recip() + x.cos() * y;
+        let dfdx = (xr * yr).cos() * yr + 1.0 / yr + 1.0 / (xr * xr) - xr.sin() * yr;
+        let dfdy = (xr * yr).cos() * xr - xr / (yr * yr) + 1.0 / yr.sqrt() + xr.cos();
+        let dfdxdy = -(xr * yr).sin() * xr * yr + (xr * yr).cos() - 1.0 / (yr * yr) - xr.sin();
+        assert!((f.e1 - dfdx).abs() < 1e-14);
+        assert!((f.e2 - dfdy).abs() < 1e-14);
+        assert!((f.e12 - dfdxdy).abs() < 1e-14, "{} vs {dfdxdy}", f.e12);
+        // Both directions along x: e12 = d²f/dx² (recip's and sqrt's second derivatives).
+        let x = HyperDual::new(xr, 1.0, 1.0);
+        let g = x.recip() + x.sqrt() * x;
+        let d2 = 2.0 / (xr * xr * xr) + 0.75 / xr.sqrt();
+        assert!((g.e12 - d2).abs() < 1e-13, "{} vs {d2}", g.e12);
     }
 }

@@ -17,24 +17,48 @@
 //!   extended, MODEL.md §3): `dz` solves `[J E; e_dphi^T E] dz = [-F_p; 0]`,
 //!   so the orbit stays a switch, and `dv/dp = (E dz)_v`.
 //!
-//! Both need only first derivatives. A parameter that breaks the
-//! subspace's symmetry (`lb` or `kr` on a pronking branch) leaves `F_p`
+//! - **a symmetry-breaking bifurcation point** by a leg swap (B-G: a
+//!   branch in `P` whose daughters live in `C`, `W` the breaking
+//!   directions): the block `W^T J W` is singular there, with left and
+//!   right null vectors `l`, `r` (lifted to the layout by `W`). Along the
+//!   mother branch at speed `v`, `u(v, p)` with `[J E; e_v^T E] du =
+//!   [-F_p dp; dv]`, the test `g(v, p) = l^T J(u(v, p); p) r` vanishes at
+//!   the point, so `dv/dp = -g_p / g_v`, where `g_p = l^T (D²F[du_p, r] +
+//!   D_p DF[r])` and `g_v = l^T D²F[du_v, r]`: mixed second derivatives of
+//!   the residual, exact, from one stride on hyper-dual numbers
+//!   ([`mixed_second_derivative`]).
+//!
+//! - **point A** (pronking into bounding, `C` the bounding basis): hind =
+//!   front is not the fixed space of a leg swap, so there is no block
+//!   structure; instead `J_C = C^T J C` has a second null vector there
+//!   besides the tangent. `r` is the null vector orthogonal to the
+//!   tangent; the left null vector `w` that persists along the branch
+//!   drops out (`w^T dJ_C r = -dw^T J_C r = 0`), so `l` is any other left
+//!   null vector, and `dv/dp = -g_p / g_v` as above.
+//!
+//! A branch that ran back into a smaller subspace next to a located point
+//! (the gallop loop from F returns at G; the half-bound loops of the
+//! reference model return into bounding at A) ends at that point, and
+//! moves with it.
+//!
+//! Folds and switches need only first derivatives. A parameter that breaks
+//! the subspace's symmetry (`lb` or `kr` on a pronking branch) leaves `F_p`
 //! outside the range of `J E`: the gait does not persist as such, and no
-//! derivative is reported for it. The ends at a symmetry-breaking
-//! bifurcation point (a test function's root, which needs the second
-//! derivatives of the residual) and at a branch's admissibility boundary
-//! are named but not differentiated yet.
+//! derivative is reported for it. Not differentiated (named, with `None`):
+//! a branch's own end at an admissibility boundary, or where it returns
+//! into a subspace away from any located point.
 
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use crate::atlas::Atlas;
+use crate::bifurcation::Breaking;
 use crate::continuation::{point, Point, StopReason};
 use crate::gait::{counts_as, Gait, Subspace, GAIT_SWITCH_PITCH_RATE};
 use crate::integrate::Dop853;
 use crate::locus::Parameter;
 use crate::model::{Model, ModelParams};
-use crate::orbit::jacobian::parameter_derivative;
+use crate::orbit::jacobian::{mixed_second_derivative, parameter_derivative};
 use crate::orbit::layout::{self, ORBIT_DIM};
 use crate::orbit::{Constraint, Corrector, OrbitVector};
 
@@ -48,6 +72,20 @@ const SYMMETRY_BROKEN: f64 = 1e-6;
 /// The accuracy of a residual's derivative under the integrator's default
 /// tolerance: parts of `F_p` below it are noise.
 const RESIDUAL_ACCURACY: f64 = 1e-9;
+
+/// A branch that ran back into a smaller subspace ends at a located
+/// bifurcation point in that subspace within this of its last orbit (in
+/// the 22-number layout; a branch ends its walk back within 0.02 of the
+/// subspace, `continuation`).
+const JOINED_NEAR_POINT: f64 = 0.05;
+
+/// An orbit this close to a subspace lies in it.
+const IN_SUBSPACE: f64 = 1e-9;
+
+/// At point A the second smallest singular value of the Jacobian in the
+/// bounding subspace is below this fraction of the largest (it is located
+/// to 1e-8 in speed); else it is not taken for a branch point.
+const BRANCH_POINT_SINGULAR: f64 = 1e-6;
 
 /// What ends a gait's speed interval.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -171,6 +209,92 @@ pub fn switch_speed_derivative(
     Some((basis * dz)[layout::DX])
 }
 
+/// `d v / d parameter` at a symmetry-breaking bifurcation point on a branch
+/// in `from` whose daughters live in `into` (module doc): a breaking by a
+/// leg swap (points B-G and their kin, [`Breaking::mirror`]) or pronking
+/// into bounding (point A); `None` at a fold of the mother branch, or
+/// where the parameter breaks `from`'s symmetry.
+pub fn bifurcation_speed_derivative(
+    model: &Model,
+    from: Subspace,
+    into: Subspace,
+    point: &OrbitVector,
+    parameter: Parameter,
+) -> Option<f64> {
+    let breaking = Breaking { from, into };
+    if breaking.mirror().is_none() && (from, into) != (Subspace::Pronking, Subspace::Bounding) {
+        return None;
+    }
+    let solver = Dop853::default();
+    let (je, rhs, basis) = linear_system(model, from, point, parameter)?;
+    let lin = crate::orbit::jacobian::linearize(model, &solver, point.as_array()).ok()?;
+    // The mother branch through the point at fixed speed: how it moves
+    // with the parameter (`du_p`) and along the speed (`du_v`).
+    let m = je.ncols();
+    let mut bordered = DMatrix::zeros(ORBIT_DIM + 1, m);
+    bordered.view_mut((0, 0), (ORBIT_DIM, m)).copy_from(&je);
+    for j in 0..m {
+        bordered[(ORBIT_DIM, j)] = basis[(layout::DX, j)];
+    }
+    let mut b_p = DVector::zeros(ORBIT_DIM + 1);
+    b_p.rows_mut(0, ORBIT_DIM).copy_from(&rhs);
+    let mut b_v = DVector::zeros(ORBIT_DIM + 1);
+    b_v[ORBIT_DIM] = 1.0;
+    let du_p = &basis * solve(bordered.clone(), &b_p, false)?;
+    let du_v = &basis * solve(bordered, &b_v, false)?;
+    let array = |v: &DVector<f64>| -> [f64; ORBIT_DIM] { std::array::from_fn(|i| v[i]) };
+    let second = |du: &DVector<f64>, dp: Option<&ModelParams>, right: &DVector<f64>| {
+        mixed_second_derivative(model, &solver, point.as_array(), &array(du), dp, &array(right)).ok()
+    };
+    let (left, right) = if breaking.mirror().is_some() {
+        // The breaking block W^T J W is singular at the point: its left
+        // and right null vectors, in the 22-number layout.
+        let w = from.breaking_directions(into);
+        let block = w.transpose() * &lin.jacobian * &w;
+        let svd = block.svd(true, true);
+        let k = crate::continuation::smallest(&svd.singular_values);
+        (
+            &w * svd.u.as_ref()?.column(k),
+            &w * svd.v_t.as_ref()?.row(k).transpose(),
+        )
+    } else {
+        // Point A: J restricted to C (basis `c`) has a second null vector
+        // there besides the branch's tangent. `right`: the null vector
+        // orthogonal to the tangent. `left`: a left null vector; the one
+        // that persists along the branch (`w`, with `w^T J_C = 0` on it)
+        // contributes nothing, since `w^T dJ_C right = -dw^T J_C right =
+        // 0`, so any other gives the same ratio; the combination that
+        // sees the most of `g_v` is taken.
+        let c = into.basis();
+        let block = c.transpose() * &lin.jacobian * &c;
+        let svd = block.svd(true, true);
+        let sigma = &svd.singular_values;
+        let mut order: Vec<usize> = (0..sigma.len()).collect();
+        order.sort_by(|a, b| sigma[*a].total_cmp(&sigma[*b]));
+        let (i, j) = (order[0], order[1]);
+        if !(sigma[j] <= BRANCH_POINT_SINGULAR * sigma.max()) {
+            return None;
+        }
+        let (u, v_t) = (svd.u.as_ref()?, svd.v_t.as_ref()?);
+        let tangent = c.transpose() * &du_v;
+        let (ki, kj) = (v_t.row(i).transpose(), v_t.row(j).transpose());
+        let (qi, qj) = (ki.dot(&tangent), kj.dot(&tangent));
+        let right = &c * (&ki * -qj + &kj * qi);
+        let right = &right / right.norm();
+        let d_v = c.transpose() * second(&du_v, None, &right)?;
+        let (li, lj) = (u.column(i).into_owned(), u.column(j).into_owned());
+        let left = &c * (&li * li.dot(&d_v) + &lj * lj.dot(&d_v));
+        (&left / left.norm(), right)
+    };
+    // g(v, p) = left^T J(u(v, p); p) right vanishes at the point, and on
+    // the mother branch it vanishes where the point moves to:
+    // dv/dp = -g_p / g_v.
+    let g_p = left.dot(&second(&du_p, Some(&direction(parameter)), &right)?);
+    let g_v = left.dot(&second(&du_v, None, &right)?);
+    let d = -g_p / g_v;
+    d.is_finite().then_some(d)
+}
+
 /// The fold of the branch in `subspace` between the orbits `a` and `c`,
 /// next to `b` (three consecutive orbits, `b` the slowest or fastest):
 /// the orbit where the tangent's speed component vanishes, by regula falsi
@@ -260,7 +384,6 @@ fn step_from(p: &Point, s: f64) -> (OrbitVector, Constraint) {
 /// parameter. An end at the edge of the atlas's speed window is left out
 /// (it is the window's, not the gait's).
 pub fn interval_ends(atlas: &Atlas, gait: Gait) -> Vec<IntervalEnd> {
-    let model = &atlas.model;
     let mut out = Vec::new();
     for (lo, hi) in atlas.intervals(gait) {
         for (speed, lower) in [(lo, true), (hi, false)] {
@@ -272,17 +395,27 @@ pub fn interval_ends(atlas: &Atlas, gait: Gait) -> Vec<IntervalEnd> {
     for end in &mut out {
         end.derivatives = Parameter::ALL
             .iter()
-            .map(|&p| {
-                let d = match end.kind {
-                    EndKind::Fold => fold_speed_derivative(model, end.subspace, &end.orbit, p),
-                    EndKind::GaitSwitch(_) => switch_speed_derivative(model, end.subspace, &end.orbit, p),
-                    _ => None,
-                };
-                (p, d)
-            })
+            .map(|&p| (p, end_speed_derivative(atlas, end, p)))
             .collect();
     }
     out
+}
+
+/// `d speed / d parameter` of an end of the atlas, by its kind; `None`
+/// where the kind is not differentiated (a branch's own end) or the
+/// parameter breaks the symmetry that defines it.
+fn end_speed_derivative(atlas: &Atlas, end: &IntervalEnd, parameter: Parameter) -> Option<f64> {
+    let model = &atlas.model;
+    match &end.kind {
+        EndKind::Fold => fold_speed_derivative(model, end.subspace, &end.orbit, parameter),
+        EndKind::GaitSwitch(_) => switch_speed_derivative(model, end.subspace, &end.orbit, parameter),
+        EndKind::BifurcationPoint(label) => {
+            let b = atlas.bifurcations.iter().find(|b| &b.label == label)?;
+            let from = atlas.branches.get(b.on_branch)?.subspace;
+            bifurcation_speed_derivative(model, from, b.into, &b.orbit, parameter)
+        }
+        EndKind::BranchEnd(_) => None,
+    }
 }
 
 /// The orbit of `gait` at `speed` that ends an interval, classified (and
@@ -333,12 +466,35 @@ fn find_end(atlas: &Atlas, gait: Gait, speed: f64, lower: bool) -> Option<Interv
                 .from_bifurcation
                 .and_then(|id| atlas.bifurcations.iter().find(|b| b.id == id))
             {
-                return Some(end(EndKind::BifurcationPoint(b.label.clone()), o.orbit, o.speed));
+                return Some(end(EndKind::BifurcationPoint(b.label.clone()), o.orbit, b.speed));
             }
         }
         if i + 1 == orbits.len() {
             if matches!(branch.stop_reason, StopReason::SpeedLimit) {
                 continue;
+            }
+            // A branch that ran back into a more symmetric subspace at a
+            // bifurcation point the atlas located from that side (the
+            // gallop loop from F returns at G; on the reference model the
+            // half-bound loops return into bounding at A) ends at that point.
+            if matches!(branch.stop_reason, StopReason::JoinedParent(_)) {
+                let distance = |s: Subspace| crate::continuation::distance_to(s, o.orbit.as_array());
+                let returned = crate::continuation::smaller_subspaces(branch.subspace)
+                    .iter()
+                    .copied()
+                    .min_by(|x, y| distance(*x).total_cmp(&distance(*y)));
+                let point = returned.and_then(|s| {
+                    atlas
+                        .bifurcations
+                        .iter()
+                        .filter(|b| crate::continuation::distance_to(s, b.orbit.as_array()) <= IN_SUBSPACE)
+                        .map(|b| ((b.orbit.0 - o.orbit.0).norm(), b))
+                        .filter(|(d, _)| *d <= JOINED_NEAR_POINT)
+                        .min_by(|x, y| x.0.total_cmp(&y.0))
+                });
+                if let Some((_, b)) = point {
+                    return Some(end(EndKind::BifurcationPoint(b.label.clone()), o.orbit, b.speed));
+                }
             }
             return Some(end(EndKind::BranchEnd(branch.stop_reason.clone()), o.orbit, o.speed));
         }
@@ -393,11 +549,7 @@ pub fn advice(atlas: &Atlas, gait: Gait, speed: f64) -> Option<Advice> {
     let derivatives: Vec<(Parameter, f64)> = Parameter::ALL
         .iter()
         .filter_map(|&p| {
-            let d = match found.kind {
-                EndKind::Fold => fold_speed_derivative(&atlas.model, found.subspace, &found.orbit, p),
-                EndKind::GaitSwitch(_) => switch_speed_derivative(&atlas.model, found.subspace, &found.orbit, p),
-                _ => None,
-            }?;
+            let d = end_speed_derivative(atlas, &found, p)?;
             (d.abs() > 0.0).then_some((p, d))
         })
         .collect();

@@ -42,6 +42,7 @@ fn bounding_at_2_m_s(free: serde_json::Value) -> Robot {
         speed,
         free: free_for_robot(&robot, &free).unwrap(),
         min_margin: 0.0,
+        objective: Default::default(),
     };
     let outcome = design(&request, &Silent).unwrap();
     let DesignOutcome::Found { design, .. } = outcome else {
@@ -116,6 +117,7 @@ fn bounds_that_exclude_every_design_are_named() {
             speed,
             free: bounds,
             min_margin: 0.0,
+            objective: Objective::Nearest,
         },
         &Silent,
     )
@@ -159,6 +161,7 @@ fn a_request_is_refused_naming_the_field() {
                     speed: 1.0,
                     free: bounds,
                     min_margin: 0.0,
+                    objective: Objective::Nearest,
                 },
                 &Silent,
             ) {
@@ -167,5 +170,149 @@ fn a_request_is_refused_naming_the_field() {
             },
         };
         assert_eq!(e, field, "{free}");
+    }
+}
+
+/// A model request with one free parameter and an objective.
+fn request_on(
+    params: gaitd_core::ModelParams,
+    gait: Gait,
+    speed: f64,
+    free: Vec<gaitd_core::design::Free>,
+    objective: Objective,
+) -> DesignRequest {
+    DesignRequest {
+        params,
+        gait,
+        speed,
+        free,
+        min_margin: 0.0,
+        objective,
+    }
+}
+
+use gaitd_core::design::{Free, Objective, BOUNDARY_TOLERANCE, MAX_RELATIVE_STEP};
+
+#[test]
+fn a_stable_design_is_the_nearest_on_its_line_and_stable_on_a_plain_solve() {
+    // PF at apex speed 0.5 on the reference model with a softer swing
+    // spring (ks = 10) is unstable (spectral radius about 1.86); with
+    // ks = 15 or more it is stable.
+    let params = gaitd_core::ModelParams {
+        swing_stiffness: 10.0,
+        ..Default::default()
+    };
+    let before = gaitd_core::solve(&params, Gait::PF, 0.5, &Silent).unwrap();
+    assert!(!before.orbit.stable, "{:?}", before.orbit.spectral_radius);
+    let free = vec![Free {
+        parameter: Parameter::SwingStiffness,
+        min: 5.0,
+        max: 30.0,
+    }];
+    let outcome = design(&request_on(params, Gait::PF, 0.5, free, Objective::Stable), &Silent).unwrap();
+    let DesignOutcome::Stabilised {
+        design,
+        objective,
+        start,
+        start_spectral_radius,
+        ..
+    } = outcome
+    else {
+        panic!("no stable design: {outcome:?}");
+    };
+    assert_eq!(objective, Objective::Stable);
+    assert_eq!(
+        start, params,
+        "PF exists at 0.5 already: the search starts at the user's model"
+    );
+    assert_eq!(start_spectral_radius, before.orbit.spectral_radius);
+    let ks = design.params.swing_stiffness;
+    assert!(ks > 10.0 && ks <= 15.0, "ks = {ks}");
+    // Verified: a plain solve on the design is stable, periodic, at 0.5,
+    // and an independent referee accepts its orbit.
+    let solution = gaitd_core::solve(&design.params, Gait::PF, 0.5, &Silent).unwrap();
+    assert!(solution.orbit.stable && solution.orbit.spectral_radius.unwrap() <= 1.0 + 1e-6);
+    assert!((solution.orbit.speed - 0.5).abs() <= 1e-9 && solution.orbit.max_abs_residual <= 1e-9);
+    assert_eq!(design.orbit.orbit, solution.orbit.orbit);
+    common::referee::referee(&design.params.build().unwrap(), &solution.orbit.orbit).unwrap();
+    // Nearest on the line to the bisection's width: a little less change is unstable.
+    let closer = ks - 1.5 * BOUNDARY_TOLERANCE * MAX_RELATIVE_STEP * 10.0;
+    let less = gaitd_core::ModelParams {
+        swing_stiffness: closer,
+        ..params
+    };
+    let there = gaitd_core::solve(&less, Gait::PF, 0.5, &Silent).unwrap();
+    assert!(
+        !there.orbit.stable,
+        "ks = {closer} is stable too ({:?})",
+        there.orbit.spectral_radius
+    );
+}
+
+#[test]
+fn no_stable_bounding_within_narrow_bounds_is_an_answer_with_the_least_spectral_radius() {
+    // BG at 5 on the reference model has spectral radius about 3.7; no
+    // pitch inertia in [1.8, 2.2] makes it stable.
+    let params = gaitd_core::ModelParams::default();
+    let free = vec![Free {
+        parameter: Parameter::PitchInertia,
+        min: 1.8,
+        max: 2.2,
+    }];
+    let outcome = design(&request_on(params, Gait::BG, 5.0, free, Objective::Stable), &Silent).unwrap();
+    let DesignOutcome::None { none, .. } = outcome else {
+        panic!("a stable BG: {outcome:?}");
+    };
+    assert!(none.reason.contains("stable BG"), "{}", none.reason);
+    let least = none
+        .best_spectral_radius
+        .expect("the designs tried have a spectral radius");
+    assert!(least > 1.0 + 1e-6 && least < 10.0, "{least}");
+}
+
+#[test]
+fn the_smallest_spectral_radius_design_is_a_local_minimum_verified_by_a_plain_solve() {
+    // BG at 5 on the reference model: spectral radius 3.70 at ks = 20,
+    // about 2.45 at ks = 10 and 4.8 at ks = 5.
+    let params = gaitd_core::ModelParams::default();
+    let free = vec![Free {
+        parameter: Parameter::SwingStiffness,
+        min: 5.0,
+        max: 20.0,
+    }];
+    let outcome = design(
+        &request_on(params, Gait::BG, 5.0, free, Objective::SmallestSpectralRadius),
+        &Silent,
+    )
+    .unwrap();
+    let DesignOutcome::Stabilised {
+        design,
+        start_spectral_radius,
+        ..
+    } = outcome
+    else {
+        panic!("no design: {outcome:?}");
+    };
+    let rho = design.orbit.spectral_radius.unwrap();
+    let start = start_spectral_radius.unwrap();
+    assert!(rho < 2.5 && rho < start, "{rho} (from {start})");
+    let solution = gaitd_core::solve(&design.params, Gait::BG, 5.0, &Silent).unwrap();
+    assert_eq!(solution.orbit.spectral_radius, Some(rho));
+    assert!((solution.orbit.speed - 5.0).abs() <= 1e-9 && solution.orbit.max_abs_residual <= 1e-9);
+    // A local minimum at the search's last step: neither neighbour is lower.
+    let ks = design.params.swing_stiffness;
+    let step = BOUNDARY_TOLERANCE * MAX_RELATIVE_STEP * 20.0;
+    for k in [ks - step, ks + step] {
+        let p = gaitd_core::ModelParams {
+            swing_stiffness: k.clamp(5.0, 20.0),
+            ..params
+        };
+        if let Ok(s) = gaitd_core::solve(&p, Gait::BG, 5.0, &Silent) {
+            assert!(
+                s.orbit.spectral_radius.unwrap() >= rho - 1e-9,
+                "ks = {k}: {:?} < {rho}",
+                s.orbit.spectral_radius
+            );
+        }
     }
 }

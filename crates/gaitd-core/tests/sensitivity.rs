@@ -1,7 +1,8 @@
 //! The exact sensitivities of the ends of gaits' speed intervals
 //! (`gaitd_core::sensitivity`, issue #16) against finite differences: of
 //! the residual in each parameter, and of the located interval ends of
-//! atlases computed on models a small step either side.
+//! atlases computed on models a small step either side; the residual's
+//! mixed second derivative against differences of its Jacobian.
 
 use gaitd_core::atlas::{compute, Atlas, AtlasOptions};
 use gaitd_core::gait::Gait;
@@ -137,4 +138,175 @@ fn the_gait_switch_that_ends_bounding_off_centre_moves_as_finite_differences_of_
             "{parameter:?}: exact {exact} vs central difference {fd}"
         );
     }
+}
+
+#[test]
+fn the_residual_s_mixed_second_derivative_matches_central_differences_of_its_jacobian() {
+    // D²F[a, b] + D_p DF[dp, b] on hyper-dual numbers against
+    // (J(u + h a; p + h dp) - J(u - h a; p - h dp)) b / 2h, on a bounding
+    // orbit of the reference model and of an off-centre one, with and
+    // without a parameter direction.
+    use gaitd_core::orbit::jacobian::{linearize, mixed_second_derivative};
+    let reference = atlas(ModelParams::default());
+    let bounding = reference.branches.iter().find(|b| b.gait == Gait::BG).expect("BG");
+    let u = bounding.orbits[bounding.orbits.len() / 2].orbit;
+    let solver = Dop853::default();
+    // `a` inside the bounding subspace: a bounding orbit's paired legs
+    // touch down together, and off the subspace their order flips with
+    // the side of a step, so the flow (C^1: the leg force starts from
+    // zero) has one-sided second derivatives across it. A bifurcation
+    // point's sensitivity moves the orbit inside its subspace only.
+    let e = gaitd_core::gait::Subspace::Bounding.basis();
+    let raw = nalgebra::DVector::from_fn(22, |i, _| ((i as f64) * 0.37).sin() * 0.5);
+    let inside = &e * (e.transpose() * raw);
+    let a: [f64; 22] = std::array::from_fn(|i| inside[i]);
+    let b: [f64; 22] = std::array::from_fn(|i| ((i as f64) * 0.91 + 0.3).cos());
+    for params in [
+        ModelParams::default(),
+        ModelParams {
+            com_from_hind_hip: 0.43,
+            ..ModelParams::default()
+        },
+    ] {
+        let model = params.build().unwrap();
+        for parameter in [None, Some(Parameter::PitchInertia), Some(Parameter::ComFromHindHip)] {
+            let dp = parameter.map(direction);
+            let exact = mixed_second_derivative(&model, &solver, u.as_array(), &a, dp.as_ref(), &b).unwrap();
+            let h = 1e-5;
+            let jb = |sign: f64| {
+                let m = match parameter {
+                    Some(p) => p.set(&params, p.get(&params) + sign * h).build().unwrap(),
+                    None => model,
+                };
+                let moved: [f64; 22] = std::array::from_fn(|i| u.0[i] + sign * h * a[i]);
+                let j = linearize(&m, &solver, &moved).unwrap().jacobian;
+                j * nalgebra::DVector::from_row_slice(&b)
+            };
+            let fd = (jb(1.0) - jb(-1.0)) / (2.0 * h);
+            let scale = exact.amax().max(1.0);
+            assert!(
+                exact.amax() > 1e-3,
+                "{parameter:?}: a second derivative that vanishes tests nothing"
+            );
+            for i in 0..22 {
+                assert!(
+                    (exact[i] - fd[i]).abs() <= 1e-5 * scale,
+                    "{parameter:?} row {i}: exact {} vs central difference {}",
+                    exact[i],
+                    fd[i]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_bifurcation_points_that_end_half_bounds_and_gallops_move_as_finite_differences_of_atlases_say() {
+    // Every pitchfork by a leg swap of the reference tree (B-G), located on
+    // atlases a small step either side; an end at one of them (HG at B,
+    // FE at E, GG at F, GE at G) carries its derivatives.
+    use gaitd_core::sensitivity::bifurcation_speed_derivative;
+    let base = ModelParams::default();
+    let reference = atlas(base);
+    let ends: Vec<(Gait, bool, &str)> = vec![
+        (Gait::HG, false, "B"),
+        (Gait::FE, false, "E"),
+        (Gait::GG, false, "F"),
+        (Gait::GE, false, "G"),
+    ];
+    for (gait, lower, label) in &ends {
+        let end = end_of(&reference, *gait, *lower, |k| matches!(k, EndKind::BifurcationPoint(_)));
+        assert_eq!(end.kind, EndKind::BifurcationPoint(label.to_string()), "{gait:?}");
+        let point = reference.bifurcations.iter().find(|b| b.label == *label).unwrap();
+        assert_eq!(end.speed, point.speed, "{gait:?} ends at {label}'s located speed");
+        assert!(
+            end.derivatives.iter().all(|(_, d)| d.is_some()),
+            "{gait:?}: {:?}",
+            end.derivatives
+        );
+    }
+    // The point of `label` on `atlas`: the one into the same subspace
+    // nearest in speed (off centre the letters are given in another order).
+    let located = |atlas: &Atlas, like: &gaitd_core::atlas::Bifurcation| -> f64 {
+        atlas
+            .bifurcations
+            .iter()
+            .filter(|b| b.into == like.into)
+            .min_by(|x, y| (x.speed - like.speed).abs().total_cmp(&(y.speed - like.speed).abs()))
+            .map(|b| b.speed)
+            .unwrap()
+    };
+    let cases: Vec<(Parameter, Vec<&str>)> = vec![
+        (Parameter::PitchInertia, vec!["B", "C", "D", "E", "F", "G"]),
+        (Parameter::SwingStiffness, vec!["B", "C", "D", "E", "F", "G"]),
+        (Parameter::LegStiffness, vec!["B", "C", "D", "E", "F", "G"]),
+        (Parameter::ComFromHindHip, vec!["B", "F"]),
+        (Parameter::StiffnessRatio, vec!["B", "D"]),
+    ];
+    for (parameter, labels) in cases {
+        let h = 1e-3 * parameter.get(&base);
+        let plus = atlas(parameter.set(&base, parameter.get(&base) + h));
+        let minus = atlas(parameter.set(&base, parameter.get(&base) - h));
+        for label in labels {
+            let point = reference.bifurcations.iter().find(|b| b.label == label).unwrap();
+            let from = reference.branches[point.on_branch].subspace;
+            let exact = bifurcation_speed_derivative(&reference.model, from, point.into, &point.orbit, parameter)
+                .unwrap_or_else(|| panic!("{label}: no derivative in {parameter:?}"));
+            let fd = (located(&plus, point) - located(&minus, point)) / (2.0 * h);
+            let tolerance = if matches!(parameter, Parameter::ComFromHindHip | Parameter::StiffnessRatio) {
+                // Off centre the points are located on other branches of a
+                // tree grown by homotopy: 1e-4 as well, of a larger rate.
+                1e-4
+            } else {
+                2e-5
+            };
+            assert!(
+                (exact - fd).abs() <= tolerance * exact.abs(),
+                "{label}, {parameter:?}: exact {exact} vs central difference {fd}"
+            );
+        }
+    }
+}
+
+#[test]
+fn point_a_and_the_half_bounds_that_return_to_it_move_as_finite_differences_of_atlases_say() {
+    // A (pronking into bounding) is not a leg swap's pitchfork: the
+    // Jacobian in the bounding subspace gains a second null vector there.
+    // The half-bound loops HE and FG of the reference model return into
+    // bounding at A, so their lower ends are A and move with it.
+    use gaitd_core::sensitivity::bifurcation_speed_derivative;
+    let base = ModelParams::default();
+    let reference = atlas(base);
+    let a = reference.bifurcations.iter().find(|b| b.label == "A").unwrap().clone();
+    let from = reference.branches[a.on_branch].subspace;
+    for gait in [Gait::HE, Gait::FG] {
+        let end = end_of(&reference, gait, true, |k| matches!(k, EndKind::BifurcationPoint(_)));
+        assert_eq!(end.kind, EndKind::BifurcationPoint("A".into()), "{gait:?}");
+        assert_eq!(end.speed, a.speed);
+        assert!(end.interval_speed > a.speed && end.interval_speed < a.speed + 0.01);
+    }
+    let speed_of_a = |atlas: &Atlas| atlas.bifurcations.iter().find(|b| b.label == "A").unwrap().speed;
+    for parameter in [Parameter::SwingStiffness, Parameter::LegStiffness, Parameter::LegLength] {
+        let exact = bifurcation_speed_derivative(&reference.model, from, a.into, &a.orbit, parameter).unwrap();
+        let h = 1e-3 * parameter.get(&base);
+        let plus = speed_of_a(&atlas(parameter.set(&base, parameter.get(&base) + h)));
+        let minus = speed_of_a(&atlas(parameter.set(&base, parameter.get(&base) - h)));
+        let fd = (plus - minus) / (2.0 * h);
+        assert!(
+            (exact - fd).abs() <= 1e-5 * exact.abs(),
+            "A, {parameter:?}: exact {exact} vs central difference {fd}"
+        );
+        let he = end_of(&reference, Gait::HE, true, |k| {
+            matches!(k, EndKind::BifurcationPoint(_))
+        });
+        assert_eq!(derivative(&he, parameter), exact);
+    }
+    // A pronking orbit does not pitch: J does not move A.
+    let dj = bifurcation_speed_derivative(&reference.model, from, a.into, &a.orbit, Parameter::PitchInertia).unwrap();
+    assert!(dj.abs() < 1e-8, "{dj}");
+    // lb breaks pronking's symmetry: no derivative.
+    assert_eq!(
+        bifurcation_speed_derivative(&reference.model, from, a.into, &a.orbit, Parameter::ComFromHindHip),
+        None
+    );
 }

@@ -22,7 +22,7 @@ use nalgebra::{DMatrix, DVector, SMatrix};
 
 use crate::integrate::{Dop853, Stats, StepMemory};
 use crate::model::{state, Model, ModelParams, STATE_DIM};
-use crate::scalar::Dual;
+use crate::scalar::{Dual, HyperDual};
 
 use super::layout::{self, ORBIT_DIM, PERIODIC_DIM};
 use super::stride::{check_stance, event_schedule, initial_state, residual_with, EventKind, StrideError};
@@ -245,6 +245,29 @@ pub fn parameter_derivative(
     let seeded = u.map(|v| Dual::<1>::new(v, [0.0]));
     let (r, _) = residual_with(&differentiated, solver, &seeded, &mut Stats::default())?;
     Ok(DVector::from_iterator(ORBIT_DIM, r.iter().map(|v| v.eps[0])))
+}
+
+/// The exact mixed second derivative of the 22 residuals at the orbit `u`:
+/// `d/de1 d/de2 F(u + e1 a + e2 b; p + e1 dp)`, that is
+/// `D²F[a, b] + D_p D F[dp, b]` (`dp` = `direction` in parameter space, or
+/// none): how the Jacobian along `b` changes when the orbit moves along
+/// `a` and the model along `direction`. One stride on hyper-dual numbers
+/// ([`HyperDual`]), the parameter carried by the model's coefficients as
+/// in [`parameter_derivative`]. A bifurcation point's sensitivity needs it
+/// ([`crate::sensitivity`]); the solvers do not.
+pub fn mixed_second_derivative(
+    model: &Model,
+    solver: &Dop853,
+    u: &[f64; ORBIT_DIM],
+    a: &[f64; ORBIT_DIM],
+    direction: Option<&ModelParams>,
+    b: &[f64; ORBIT_DIM],
+) -> Result<DVector<f64>, StrideError> {
+    let differentiated = direction.map(|d| model.differentiated(d));
+    let model = differentiated.as_ref().unwrap_or(model);
+    let seeded: [HyperDual; ORBIT_DIM] = std::array::from_fn(|i| HyperDual::new(u[i], a[i], b[i]));
+    let (r, _) = residual_with(model, solver, &seeded, &mut Stats::default())?;
+    Ok(DVector::from_iterator(ORBIT_DIM, r.iter().map(|v| v.e12)))
 }
 
 /// Central finite differences of the residual (tests and checks only; the

@@ -22,13 +22,18 @@
 //! crossing on that parameter's line); with several, the nearest to first
 //! order at the user's model.
 //!
-//! If the end cannot be differentiated there (a bifurcation point, a
-//! branch's end), the line is the one toward the bound of each free
+//! If the end cannot be differentiated there (a branch's own end at an
+//! admissibility boundary), the line is the one toward the bound of each free
 //! parameter that the user's design is farthest from, relative to its
 //! interval, and said so. Where G does not exist at V even at the end of
 //! the line, the answer is that no design within the bounds has it, with
 //! the best reached (the end's speed there) and the bounds that stopped
 //! the line.
+//!
+//! With a stability objective ([`Objective::Stable`], [`Objective::SmallestSpectralRadius`])
+//! the search goes on from that nearest design with G at V over the
+//! designs that keep it (the private module `stability`, whose doc
+//! gives the method; [`Objective`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -39,6 +44,9 @@ use crate::locus::Parameter;
 use crate::model::ModelParams;
 use crate::observe::{Observer, Progress, Silent, Stage};
 use crate::sensitivity::interval_ends;
+
+mod stability;
+pub use stability::{Objective, BOUNDARY_TOLERANCE};
 
 /// The crossing is located to this width of the line's parameter
 /// (relative to the line's length).
@@ -88,6 +96,10 @@ pub struct DesignRequest {
     /// end moves continuously).
     #[serde(default)]
     pub min_margin: f64,
+    /// What to optimise besides existing: the nearest design (default),
+    /// the nearest stable one, or the smallest spectral radius.
+    #[serde(default)]
+    pub objective: Objective,
 }
 
 /// A request the design refuses, naming the field.
@@ -168,8 +180,12 @@ pub struct NoDesign {
     /// The best design reached (the end of the line).
     pub best: ModelParams,
     /// The speed of the end that had to pass V, there (`None`: G has no
-    /// interval there at all).
+    /// interval there at all, or the search was for stability).
     pub best_end_speed: Option<f64>,
+    /// With [`Objective::Stable`]: the smallest spectral radius of the
+    /// designs tried.
+    #[serde(default)]
+    pub best_spectral_radius: Option<f64>,
 }
 
 /// The answer to a design request.
@@ -186,6 +202,21 @@ pub enum DesignOutcome {
         moved: MovedEnd,
         /// How the search line was chosen.
         direction: String,
+        /// Atlases computed.
+        evaluations: usize,
+    },
+    /// The design found for a stability objective.
+    Stabilised {
+        /// The design.
+        design: Box<Design>,
+        /// The objective it meets.
+        objective: Objective,
+        /// The nearest design with G at V, where the search started.
+        start: ModelParams,
+        /// The spectral radius of G's orbit at V there.
+        start_spectral_radius: Option<f64>,
+        /// How the search went.
+        search: String,
         /// Atlases computed.
         evaluations: usize,
     },
@@ -567,6 +598,15 @@ impl Search<'_> {
 /// The design for the request (module doc).
 pub fn design(request: &DesignRequest, observer: &dyn Observer) -> Result<DesignOutcome, DesignError> {
     check(request)?;
+    let existence = nearest(request, observer)?;
+    match request.objective {
+        Objective::Nearest => Ok(existence),
+        _ => stability::optimise(request, existence, observer),
+    }
+}
+
+/// The nearest design with G at V (module doc).
+fn nearest(request: &DesignRequest, observer: &dyn Observer) -> Result<DesignOutcome, DesignError> {
     let (p0, gait, v) = (request.params, request.gait, request.speed);
     let first = Stage {
         whole: observer,
@@ -598,6 +638,7 @@ pub fn design(request: &DesignRequest, observer: &dyn Observer) -> Result<Design
                     bounds_reached: Vec::new(),
                     best: p0,
                     best_end_speed: None,
+                    best_spectral_radius: None,
                 }),
                 moved: None,
                 evaluations: 1,
@@ -758,6 +799,7 @@ pub fn design(request: &DesignRequest, observer: &dyn Observer) -> Result<Design
                     bounds_reached,
                     best,
                     best_end_speed: last_end,
+                    best_spectral_radius: None,
                 }),
                 moved,
                 evaluations,
@@ -1038,6 +1080,23 @@ pub fn report(
             out["atlases"] = json!(evaluations);
             out
         }
+        DesignOutcome::Stabilised {
+            design,
+            objective,
+            start,
+            start_spectral_radius,
+            search,
+            evaluations,
+        } => {
+            let mut out = found(design)?;
+            out["outcome"] = json!("found");
+            out["objective"] = json!(objective);
+            out["start"] = as_given(start);
+            out["start_spectral_radius"] = json!(start_spectral_radius);
+            out["search"] = json!(search);
+            out["atlases"] = json!(evaluations);
+            out
+        }
         DesignOutcome::None {
             none,
             moved,
@@ -1074,6 +1133,8 @@ pub fn report(
             out["reason"] = json!(format!("{speeds}; {}", stopped_by(&names, *evaluations)));
             out["bounds_reached"] = json!(reached);
             out["best_end_speed"] = json!(none.best_end_speed.map(|v| v * speed_unit));
+            out["best_spectral_radius"] = json!(none.best_spectral_radius);
+            out["objective"] = json!(asked.objective);
             out["moved_end"] = json!(moved);
             out["atlases"] = json!(evaluations);
             out
