@@ -1896,11 +1896,15 @@ components:
                 units, exact (implicit function theorem on the orbit
                 equations, the residual differentiated by dual numbers; at
                 a bifurcation point, A-G, by its mixed second derivatives
-                on hyper-dual numbers), per parameter; null where this kind
-                of end is not differentiated (a branch's own end at an
-                admissibility boundary) or the parameter breaks the
-                branch's symmetry. A branch that returns into a smaller
-                subspace at a located point ends there (`bifurcation_point`).
+                on hyper-dual numbers; at an admissibility boundary,
+                `branch_end` with `inadmissible`, through the condition's
+                margin on dual numbers), per parameter; null where this
+                kind of end is not differentiated (a branch that ends for
+                another reason: a step below the minimum, the event order,
+                a return into a subspace away from any located point) or
+                the parameter breaks the branch's symmetry. A branch that
+                returns into a smaller subspace at a located point ends
+                there (`bifurcation_point`).
                 Null until the atlas is ready.
               type: [object, "null"]
               additionalProperties:

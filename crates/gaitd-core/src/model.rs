@@ -631,32 +631,38 @@ impl Model {
     /// and `dtheta_i = dalpha_i + dphi`, at the state's own leg rate (the
     /// swing rate just before a touchdown). Negative: the foot comes down
     /// (MODEL.md §2, admissible touchdown).
-    pub fn ground_clearance_rate(&self, leg: usize, y: &[f64; STATE_DIM]) -> f64 {
-        let cos_phi = y[state::PHI].cos();
-        let d = self.hip_offset[leg];
-        let theta = y[state::alpha(leg)] + y[state::PHI];
-        let hip_dy = y[state::DY] + cos_phi * y[state::DPHI] * d;
-        hip_dy + self.params.leg_length * theta.sin() * (y[state::dalpha(leg)] + y[state::DPHI])
+    pub fn ground_clearance_rate<S: Scalar>(&self, leg: usize, y: &[S; STATE_DIM]) -> S {
+        match &self.slope {
+            None => ground_clearance_rate(&self.coefficients(), leg, y),
+            Some(slope) => ground_clearance_rate(&Coefficients::<S>::with_slope(&self.coefficients(), slope), leg, y),
+        }
     }
 
     /// Rate of a stance leg's length, `d/dt (y_h / cos theta_i) =
     /// (dy_h cos theta_i + y_h sin theta_i dtheta_i) / cos^2 theta_i`.
     /// Positive at liftoff: the leg lengthens off the ground (MODEL.md §2,
     /// admissible liftoff).
-    pub fn stance_leg_length_rate(&self, leg: usize, y: &[f64; STATE_DIM]) -> f64 {
-        let (sin_phi, cos_phi) = y[state::PHI].sin_cos();
-        let d = self.hip_offset[leg];
-        let (sin_theta, cos_theta) = (y[state::alpha(leg)] + y[state::PHI]).sin_cos();
-        let hip_y = y[state::Y] + sin_phi * d;
-        let hip_dy = y[state::DY] + cos_phi * y[state::DPHI] * d;
-        let dtheta = y[state::dalpha(leg)] + y[state::DPHI];
-        (hip_dy * cos_theta + hip_y * sin_theta * dtheta) / (cos_theta * cos_theta)
+    pub fn stance_leg_length_rate<S: Scalar>(&self, leg: usize, y: &[S; STATE_DIM]) -> S {
+        match &self.slope {
+            None => stance_leg_length_rate(&self.coefficients(), leg, y),
+            Some(slope) => stance_leg_length_rate(&Coefficients::<S>::with_slope(&self.coefficients(), slope), leg, y),
+        }
     }
 
     /// Compressed leg length of a stance leg: `L_i = y_h / cos theta_i`.
-    pub fn stance_leg_length(&self, leg: usize, y: &[f64; STATE_DIM]) -> f64 {
+    pub fn stance_leg_length<S: Scalar>(&self, leg: usize, y: &[S; STATE_DIM]) -> S {
         let theta = y[state::alpha(leg)] + y[state::PHI];
         self.hip_height(leg, y) / theta.cos()
+    }
+
+    /// The rest length `l` as a number of the stride's type: with
+    /// [`Model::differentiated`] it carries its derivative.
+    pub(crate) fn leg_length_as<S: Scalar>(&self) -> S {
+        let l = self.params.leg_length;
+        match &self.slope {
+            None => S::cst(l),
+            Some(slope) => S::with_slope(l, slope.leg_length),
+        }
     }
 
     /// Total mechanical energy (kinetic + gravitational + leg springs in
@@ -701,6 +707,37 @@ where
 {
     let theta = y[state::alpha(leg)] + y[state::PHI];
     hip_height(c, leg, y) - theta.cos() * c.leg_length
+}
+
+/// `dy_h + l sin theta_i dtheta_i` ([`Model::ground_clearance_rate`]).
+#[inline(always)]
+fn ground_clearance_rate<S, C>(c: &Coefficients<C>, leg: usize, y: &[S; STATE_DIM]) -> S
+where
+    S: Scalar + Mul<C, Output = S>,
+    C: Coefficient<S>,
+{
+    let cos_phi = y[state::PHI].cos();
+    let d = c.hip_offset[leg];
+    let theta = y[state::alpha(leg)] + y[state::PHI];
+    let hip_dy = y[state::DY] + cos_phi * y[state::DPHI] * d;
+    hip_dy + theta.sin() * c.leg_length * (y[state::dalpha(leg)] + y[state::DPHI])
+}
+
+/// `(dy_h cos theta_i + y_h sin theta_i dtheta_i) / cos^2 theta_i`
+/// ([`Model::stance_leg_length_rate`]).
+#[inline(always)]
+fn stance_leg_length_rate<S, C>(c: &Coefficients<C>, leg: usize, y: &[S; STATE_DIM]) -> S
+where
+    S: Scalar + Mul<C, Output = S>,
+    C: Coefficient<S>,
+{
+    let (sin_phi, cos_phi) = y[state::PHI].sin_cos();
+    let d = c.hip_offset[leg];
+    let (sin_theta, cos_theta) = (y[state::alpha(leg)] + y[state::PHI]).sin_cos();
+    let hip_y = y[state::Y] + sin_phi * d;
+    let hip_dy = y[state::DY] + cos_phi * y[state::DPHI] * d;
+    let dtheta = y[state::dalpha(leg)] + y[state::DPHI];
+    (hip_dy * cos_theta + hip_y * sin_theta * dtheta) / (cos_theta * cos_theta)
 }
 
 /// `dtheta - dphi` with `dtheta = -(dx_h + dy_h tan theta) cos^2 theta /

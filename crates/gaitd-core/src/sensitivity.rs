@@ -44,9 +44,18 @@
 //! Folds and switches need only first derivatives. A parameter that breaks
 //! the subspace's symmetry (`lb` or `kr` on a pronking branch) leaves `F_p`
 //! outside the range of `J E`: the gait does not persist as such, and no
-//! derivative is reported for it. Not differentiated (named, with `None`):
-//! a branch's own end at an admissibility boundary, or where it returns
-//! into a subspace away from any located point.
+//! derivative is reported for it.
+//!
+//! - **an admissibility boundary** (the branch's last orbit, located where
+//!   a condition of MODEL.md §2 reaches zero margin): the margin `m` of
+//!   that condition, at the same leg and event or time
+//!   ([`margin_of`]), is differentiated on dual numbers through the
+//!   stride; `[J E; (dm/du)^T E] dz = [-F_p; -m_p]` keeps it a boundary
+//!   orbit, and `dv/dp = (E dz)_v`, as at a gait switch.
+//!
+//! Not differentiated (named, with `None`): a branch that returns into a
+//! subspace away from any located point, or that ends for another reason
+//! (a step below the minimum, the event order).
 
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -58,9 +67,11 @@ use crate::gait::{counts_as, Gait, Subspace, GAIT_SWITCH_PITCH_RATE};
 use crate::integrate::Dop853;
 use crate::locus::Parameter;
 use crate::model::{Model, ModelParams};
+use crate::orbit::admissible::margin_of;
 use crate::orbit::jacobian::{mixed_second_derivative, parameter_derivative};
 use crate::orbit::layout::{self, ORBIT_DIM};
-use crate::orbit::{Constraint, Corrector, OrbitVector};
+use crate::orbit::{Check, Constraint, Corrector, OrbitVector};
+use crate::scalar::Dual;
 
 /// A fold is located where the tangent's speed component is below this.
 pub const FOLD_TANGENT_SPEED: f64 = 1e-12;
@@ -86,6 +97,10 @@ const IN_SUBSPACE: f64 = 1e-9;
 /// bounding subspace is below this fraction of the largest (it is located
 /// to 1e-8 in speed); else it is not taken for a branch point.
 const BRANCH_POINT_SINGULAR: f64 = 1e-6;
+
+/// A branch's last orbit is a located admissibility boundary where the
+/// condition's margin is within this of zero.
+const BOUNDARY_MARGIN: f64 = 1e-6;
 
 /// What ends a gait's speed interval.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -295,6 +310,53 @@ pub fn bifurcation_speed_derivative(
     d.is_finite().then_some(d)
 }
 
+/// `d v / d parameter` where a branch in `subspace` leaves the admissible
+/// set (module doc): its located boundary orbit, where `check`'s margin
+/// `m` is zero ([`margin_of`]), stays one, `[J E; (dm/du)^T E] dz =
+/// [-F_p; -m_p]`, and `dv/dp = (E dz)_v`.
+pub fn boundary_speed_derivative(
+    model: &Model,
+    subspace: Subspace,
+    boundary: &OrbitVector,
+    check: &Check,
+    parameter: Parameter,
+) -> Option<f64> {
+    let (je, rhs, basis) = linear_system(model, subspace, boundary, parameter)?;
+    let solver = Dop853::default();
+    // The condition's worst case on the boundary orbit itself (the stop
+    // reason's is that of the step that failed past it), at zero margin.
+    let (_, admissibility) = crate::orbit::admissible::evaluate(model, boundary.as_array()).ok()?;
+    let check = admissibility.check(check.condition);
+    if !(check.margin.abs() <= BOUNDARY_MARGIN) {
+        return None;
+    }
+    let check = &check;
+    let m = je.ncols();
+    // dm/du along the basis columns (one dual direction each), and dm/dp.
+    let seeded: [Dual<ORBIT_DIM>; ORBIT_DIM] = std::array::from_fn(|i| {
+        let mut eps = [0.0; ORBIT_DIM];
+        for j in 0..m {
+            eps[j] = basis[(i, j)];
+        }
+        Dual::new(boundary.0[i], eps)
+    });
+    let along = margin_of(model, &solver, &seeded, check)?.ok()?;
+    let differentiated = model.differentiated(&direction(parameter));
+    let plain = boundary.0.map(|v| Dual::<1>::new(v, [0.0]));
+    let fixed: [Dual<1>; ORBIT_DIM] = std::array::from_fn(|i| plain[i]);
+    let m_p = margin_of(&differentiated, &solver, &fixed, check)?.ok()?.eps[0];
+    let mut a = DMatrix::zeros(ORBIT_DIM + 1, m);
+    a.view_mut((0, 0), (ORBIT_DIM, m)).copy_from(&je);
+    for j in 0..m {
+        a[(ORBIT_DIM, j)] = along.eps[j];
+    }
+    let mut b = DVector::zeros(ORBIT_DIM + 1);
+    b.rows_mut(0, ORBIT_DIM).copy_from(&rhs);
+    b[ORBIT_DIM] = -m_p;
+    let dz = solve(a, &b, false)?;
+    Some((basis * dz)[layout::DX])
+}
+
 /// The fold of the branch in `subspace` between the orbits `a` and `c`,
 /// next to `b` (three consecutive orbits, `b` the slowest or fastest):
 /// the orbit where the tangent's speed component vanishes, by regula falsi
@@ -413,6 +475,9 @@ fn end_speed_derivative(atlas: &Atlas, end: &IntervalEnd, parameter: Parameter) 
             let b = atlas.bifurcations.iter().find(|b| &b.label == label)?;
             let from = atlas.branches.get(b.on_branch)?.subspace;
             bifurcation_speed_derivative(model, from, b.into, &b.orbit, parameter)
+        }
+        EndKind::BranchEnd(StopReason::Inadmissible(check)) => {
+            boundary_speed_derivative(model, end.subspace, &end.orbit, check, parameter)
         }
         EndKind::BranchEnd(_) => None,
     }

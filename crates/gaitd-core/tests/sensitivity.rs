@@ -18,7 +18,7 @@ fn atlas(params: ModelParams) -> Atlas {
     compute(&params.build().expect("valid"), &AtlasOptions::default(), &Silent).expect("atlas")
 }
 
-fn end_of(atlas: &Atlas, gait: Gait, lower: bool, kind: fn(&EndKind) -> bool) -> IntervalEnd {
+fn end_of(atlas: &Atlas, gait: Gait, lower: bool, kind: impl Fn(&EndKind) -> bool) -> IntervalEnd {
     interval_ends(atlas, gait)
         .into_iter()
         .find(|e| e.lower == lower && kind(&e.kind))
@@ -309,4 +309,123 @@ fn point_a_and_the_half_bounds_that_return_to_it_move_as_finite_differences_of_a
         bifurcation_speed_derivative(&reference.model, from, a.into, &a.orbit, Parameter::ComFromHindHip),
         None
     );
+}
+
+#[test]
+fn a_condition_s_margin_on_dual_numbers_is_assess_s_and_its_derivatives_are_central_differences() {
+    // margin_of, the margin of a condition at its leg and event or time,
+    // on f64 equals assess's worst case; on dual numbers its derivatives
+    // in the orbit's numbers match central differences of it.
+    use gaitd_core::orbit::admissible::{evaluate, margin_of, Condition};
+    use gaitd_core::scalar::Dual;
+    let reference = atlas(ModelParams::default());
+    let solver = Dop853::default();
+    let bounding = reference.branches.iter().find(|b| b.gait == Gait::BG).expect("BG");
+    let gallop = reference.branches.iter().find(|b| b.gait == Gait::GG).expect("GG");
+    let model = reference.model;
+    for orbit in [
+        &bounding.orbits[bounding.orbits.len() / 3].orbit,
+        &gallop.orbits[gallop.orbits.len() / 2].orbit,
+    ] {
+        let (_, admissibility) = evaluate(&model, orbit.as_array()).unwrap();
+        for condition in Condition::ALL {
+            let check = admissibility.check(condition);
+            let plain = margin_of(&model, &solver, orbit.as_array(), &check).unwrap().unwrap();
+            assert!(
+                (plain - check.margin).abs() <= 1e-8,
+                "{condition:?}: {plain} vs assess {}",
+                check.margin
+            );
+            // Derivatives: a lowest stance length or hip height is
+            // differentiated at its fixed time, which must lie inside a
+            // stance (at a touchdown the leg is at rest length, and its
+            // length has one-sided derivatives in the event times there):
+            // the leg's mid-stance.
+            let check = match condition {
+                Condition::CompressedStance | Condition::TorsoAboveGround => {
+                    let leg = check.leg.unwrap().index();
+                    let (td, lo) = orbit.stance_times(leg);
+                    let period = orbit.period();
+                    let mid = if td <= lo {
+                        0.5 * (td + lo)
+                    } else {
+                        (0.5 * (td + lo + period)) % period
+                    };
+                    gaitd_core::orbit::Check { time: mid, ..check }
+                }
+                _ => check,
+            };
+            let plain = margin_of(&model, &solver, orbit.as_array(), &check).unwrap().unwrap();
+            let seeded: [Dual<22>; 22] = std::array::from_fn(|i| Dual::variable(orbit.0[i], i));
+            let exact = margin_of(&model, &solver, &seeded, &check).unwrap().unwrap();
+            assert!(
+                (exact.re - plain).abs() <= 1e-12,
+                "{condition:?}: {} vs {plain}",
+                exact.re
+            );
+            for i in 0..22 {
+                let h = 1e-6;
+                let at = |d: f64| {
+                    let mut u = *orbit.as_array();
+                    u[i] += d;
+                    margin_of(&model, &solver, &u, &check).unwrap().unwrap()
+                };
+                let fd = (at(h) - at(-h)) / (2.0 * h);
+                assert!(
+                    (exact.eps[i] - fd).abs() <= 1e-5 * exact.eps.iter().fold(1.0_f64, |m, e| m.max(e.abs())),
+                    "{condition:?}, number {i}: exact {} vs central difference {fd}",
+                    exact.eps[i]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn admissibility_boundaries_that_end_bounding_off_centre_move_as_finite_differences_of_atlases_say() {
+    // On lb = 0.4 BG starts where a front leg's stance reaches the apex
+    // section (flight apex); on lb = 0.6 BE ends where a front touchdown
+    // stops coming down. Both are located boundary orbits, differentiated
+    // through their condition's margin.
+    use gaitd_core::orbit::Condition;
+    let targeted = |params: ModelParams, gait: Gait| {
+        let options = AtlasOptions {
+            scope: gaitd_core::scope_of(gait),
+            ..AtlasOptions::default()
+        };
+        compute(&params.build().expect("valid"), &options, &Silent).expect("atlas")
+    };
+    let cases = [
+        (0.4, Gait::BG, true, Condition::FlightApex),
+        (0.6, Gait::BE, false, Condition::DownwardTouchdown),
+    ];
+    for (lb, gait, lower, condition) in cases {
+        let base = ModelParams {
+            com_from_hind_hip: lb,
+            ..ModelParams::default()
+        };
+        let pick = move |a: &Atlas| {
+            end_of(
+                a,
+                gait,
+                lower,
+                |k| matches!(k, EndKind::BranchEnd(gaitd_core::continuation::StopReason::Inadmissible(c)) if c.condition == condition),
+            )
+        };
+        let end = pick(&targeted(base, gait));
+        for parameter in [
+            Parameter::PitchInertia,
+            Parameter::SwingStiffness,
+            Parameter::ComFromHindHip,
+        ] {
+            let exact = derivative(&end, parameter);
+            let h = 1e-3 * parameter.get(&base);
+            let v = |d: f64| pick(&targeted(parameter.set(&base, parameter.get(&base) + d), gait)).speed;
+            let fd = (v(h) - v(-h)) / (2.0 * h);
+            assert!(
+                (exact - fd).abs() <= 1e-4 * exact.abs(),
+                "lb = {lb} {gait:?} {condition:?}, {parameter:?}: exact {exact} vs central difference {fd}"
+            );
+        }
+    }
 }

@@ -22,7 +22,8 @@
 //! crossing on that parameter's line); with several, the nearest to first
 //! order at the user's model.
 //!
-//! If the end cannot be differentiated there (a branch's own end at an
+//! If the end cannot be differentiated there (a branch that ends for
+//! another reason than a fold, a switch, a bifurcation point or an
 //! admissibility boundary), the line is the one toward the bound of each free
 //! parameter that the user's design is farthest from, relative to its
 //! interval, and said so. Where G does not exist at V even at the end of

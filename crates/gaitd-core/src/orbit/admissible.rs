@@ -29,6 +29,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::model::{Leg, Model};
+use crate::scalar::Scalar;
 
 use super::layout::{OrbitVector, ORBIT_DIM};
 use super::stride::{event_schedule, EventKind, StrideError, StrideRecord};
@@ -286,6 +287,95 @@ pub fn assess(model: &Model, orbit: &[f64; ORBIT_DIM], record: &StrideRecord) ->
         }
     }
     Admissibility { checks }
+}
+
+/// The margin of `check`'s condition at its leg and place, as a function
+/// of the orbit `u` on any scalar (on dual numbers, with its derivatives
+/// in the orbit's numbers and, on a model differentiated in a parameter, in that
+/// parameter): the same formula [`assess`] takes the worst case of, at
+/// the same leg, and at the same event (touchdown, liftoff) or at the
+/// same absolute time (a stance length, a hip height: where the margin is
+/// least its rate in time vanishes, so to first order it moves as its
+/// value at that fixed time does), or from the orbit's own stance times
+/// (the section). A located boundary of the admissible set is where this
+/// is zero ([`crate::sensitivity`] differentiates it). `None` where the
+/// check has no leg.
+pub fn margin_of<S: Scalar>(
+    model: &Model,
+    solver: &crate::integrate::Dop853,
+    u: &[S; ORBIT_DIM],
+    check: &Check,
+) -> Option<Result<S, StrideError>> {
+    let leg = check.leg?.index();
+    let period = u[super::layout::PERIOD];
+    if check.condition == Condition::FlightApex {
+        let wrap = |t: S| {
+            if t.re() < 0.0 {
+                t + period
+            } else if t.re() > period.re() {
+                t - period
+            } else {
+                t
+            }
+        };
+        let td = wrap(u[super::layout::touchdown(leg)]);
+        let lo = wrap(u[super::layout::liftoff(leg)]);
+        let min = |a: S, b: S| if a.re() <= b.re() { a } else { b };
+        let m = if td.re() <= lo.re() {
+            min(td, period - lo) / period
+        } else {
+            -min(period - td, lo) / period
+        };
+        return Some(Ok(m));
+    }
+    let mut memory = crate::integrate::StepMemory::default();
+    let mut stats = crate::integrate::Stats::default();
+    let (_, events) = match event_schedule(u) {
+        Ok(e) => e,
+        Err(e) => return Some(Err(e)),
+    };
+    let mut ends: Vec<[S; crate::model::STATE_DIM]> = Vec::new();
+    let mut at_time: Option<[S; crate::model::STATE_DIM]> = None;
+    let t_star = check.time;
+    let run = super::stride::run_stride(model, u, |contact, t0, duration, y0| {
+        let field = model.phase(contact);
+        if at_time.is_none() && t0.re() <= t_star && t_star <= t0.re() + duration.re() {
+            let part = S::cst(t_star) - t0;
+            at_time = Some(solver.integrate(&field, y0, part, &mut memory, &mut stats)?);
+        }
+        let y = solver.integrate(&field, y0, duration, &mut memory, &mut stats)?;
+        ends.push(y);
+        Ok(y)
+    });
+    if let Err(e) = run {
+        return Some(Err(e));
+    }
+    let wanted = match check.condition {
+        Condition::DownwardTouchdown => Some(EventKind::Touchdown),
+        Condition::UpwardLiftoff => Some(EventKind::Liftoff),
+        _ => None,
+    };
+    let m = match wanted {
+        Some(kind) => {
+            let at = events.iter().position(|e| e.leg == leg && e.kind == kind)?;
+            let y = ends.get(at)?;
+            match kind {
+                EventKind::Touchdown => -model.ground_clearance_rate(leg, y),
+                EventKind::Liftoff => model.stance_leg_length_rate(leg, y),
+            }
+        }
+        None => {
+            let y = at_time?;
+            match check.condition {
+                Condition::CompressedStance => {
+                    let l: S = model.leg_length_as();
+                    (l - model.stance_leg_length(leg, &y)) / l
+                }
+                _ => model.hip_height(leg, &y),
+            }
+        }
+    };
+    Some(Ok(m))
 }
 
 /// Simulates `orbit` at the default tolerances and assesses it: its
