@@ -836,3 +836,46 @@ fn design_objective_asks_for_a_stable_orbit_or_names_the_least_spectral_radius_t
     assert_ne!(code, 0);
     assert!(err.contains("--objective"), "{err}");
 }
+
+#[test]
+fn sweep_tabulates_each_model_s_gaits_as_csv_and_names_the_flag_it_refuses() {
+    let (code, out, err) = run(
+        &[
+            "sweep",
+            "--grid",
+            r#"{"J": [1.5, 2.0, 2]}"#,
+            "--max-speed",
+            "6",
+            "--format",
+            "csv",
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let mut lines = out.lines();
+    assert!(lines.next().unwrap().starts_with("point,k,ks,J,l,lb,kr,gait,"));
+    let rows: Vec<&str> = lines.collect();
+    // Both points, each with pronking and bounding at least.
+    for (point, j) in [("0", "1.5"), ("1", "2")] {
+        for gait in ["PF", "BG"] {
+            assert!(
+                rows.iter().any(|r| {
+                    let f: Vec<&str> = r.split(',').collect();
+                    f[0] == point && f[3] == j && f[7] == gait
+                }),
+                "point {point} {gait}: {out}"
+            );
+        }
+    }
+    let (code, out, err) = run(&["sweep", "--points", r#"[{}, {"J": 1.5}]"#, "--max-speed", "6"], "");
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(j["rows"].as_array().unwrap().len(), 2);
+    assert_eq!(j["rows"][1]["params"]["pitch_inertia"], 1.5);
+    let (code, _, err) = run(&["sweep", "--grid", r#"{"k": [15, 5, 3]}"#], "");
+    assert_ne!(code, 0);
+    assert!(err.contains("--grid") && err.contains("grid.k"), "{err}");
+    let (code, _, err) = run(&["sweep", "--points", r#"[{"zz": 1}]"#], "");
+    assert_ne!(code, 0);
+    assert!(err.contains("points[0].zz"), "{err}");
+}

@@ -31,6 +31,7 @@ const CORE_LAYERS: &[&[&str]] = &[
     &["front"],
     &["design"],
     &["map"],
+    &["sweep"],
 ];
 
 /// The shell's modules from the bottom layer up.

@@ -152,6 +152,34 @@ pub enum Command {
         #[arg(long, default_value = "json")]
         format: MapFormat,
     },
+    /// The atlases of many models around one: a grid over any of its
+    /// parameters or a list of points, as one table (JSON or CSV on
+    /// stdout, progress on stderr): per model, each gait's apex speed
+    /// intervals, the speeds where it is stable, its least spectral radius,
+    /// and the bifurcation points' speeds. One atlas per point, at most
+    /// 4096 points.
+    Sweep {
+        /// The base model's parameters as JSON, or @FILE (default: the
+        /// reference model).
+        #[arg(long)]
+        model: Option<String>,
+        /// A grid: parameters (by name or symbol) each [min, max, samples],
+        /// as JSON or @FILE ({"k": [5, 15, 3], "J": [1, 3, 2]}); every
+        /// combination.
+        #[arg(long, conflicts_with = "points", required_unless_present = "points")]
+        grid: Option<String>,
+        /// An explicit list of points, each an object of parameters that
+        /// replace the base model's, as JSON or @FILE ([{"k": 7}, {"lb": 0.45}]).
+        #[arg(long)]
+        points: Option<String>,
+        /// Highest apex speed of each atlas (default the atlas's default
+        /// window, 10 in sqrt(g L)).
+        #[arg(long, allow_hyphen_values = true)]
+        max_speed: Option<f64>,
+        /// Output: json (default) or csv (one row per point, gait and interval).
+        #[arg(long, default_value = "json")]
+        format: MapFormat,
+    },
     /// Run the HTTP service: the JSON API described in openapi.yaml.
     Serve(crate::api::ServeConfig),
 }
@@ -419,6 +447,66 @@ fn map(args: &MapArgs) -> Result<(), CliError> {
     }
 }
 
+/// `gaitd sweep`: the points built and checked, the atlases computed with
+/// a progress bar, and the table as JSON or CSV.
+fn sweep(
+    model: Option<&str>,
+    grid: Option<&str>,
+    points: Option<&str>,
+    max_speed: Option<f64>,
+    format: MapFormat,
+) -> Result<(), CliError> {
+    use gaitd_core::sweep::{self, SweepError, SweepRequest};
+    let base = parse_model(model)?.params;
+    let read = |flag: &str, text: &str| -> Result<serde_json::Value, CliError> {
+        let text = match text.strip_prefix('@') {
+            Some(path) => std::fs::read_to_string(path)
+                .map_err(|e| CliError::Input(format!("{flag}: cannot read {path}: {e}")))?,
+            None => text.to_string(),
+        };
+        serde_json::from_str(&text).map_err(|e| CliError::Input(format!("{flag}: invalid JSON: {e}")))
+    };
+    let refused = |flag: &'static str| move |e: SweepError| CliError::Input(format!("{flag}: {e}"));
+    let models = match (grid, points) {
+        (Some(g), _) => {
+            let value = read("--grid", g)?;
+            let Some(over) = value.as_object() else {
+                return Err(CliError::Input(
+                    "--grid must be a JSON object of [min, max, samples]".into(),
+                ));
+            };
+            sweep::grid(&base, over).map_err(refused("--grid"))?
+        }
+        (None, Some(p)) => {
+            let value = read("--points", p)?;
+            let Some(list) = value.as_array() else {
+                return Err(CliError::Input("--points must be a JSON array of objects".into()));
+            };
+            sweep::list(&base, list).map_err(refused("--points"))?
+        }
+        (None, None) => return Err(CliError::Input("give --grid or --points".into())),
+    };
+    let request = SweepRequest {
+        points: models,
+        max_speed: max_speed.unwrap_or(gaitd_core::atlas::DEFAULT_MAX_SPEED),
+    };
+    let observer = Bar(progress_bar());
+    let computed = sweep::sweep(&request, &observer);
+    observer.0.finish_and_clear();
+    let computed = computed.map_err(|e| match e {
+        SweepError::Request { ref field, .. } if field == "max_speed" => CliError::Input(format!("--max-speed: {e}")),
+        SweepError::Request { .. } => CliError::Input(e.to_string()),
+        SweepError::Cancelled => CliError::Compute(e.to_string()),
+    })?;
+    match format {
+        MapFormat::Json => print_json(&computed),
+        MapFormat::Csv => {
+            print!("{}", computed.to_csv());
+            Ok(())
+        }
+    }
+}
+
 fn parse_robot(text: &str) -> Result<Robot, CliError> {
     let text = match text.strip_prefix('@') {
         Some(path) => {
@@ -625,6 +713,13 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             max_speed,
             format,
         }),
+        Command::Sweep {
+            model,
+            grid,
+            points,
+            max_speed,
+            format,
+        } => sweep(model.as_deref(), grid.as_deref(), points.as_deref(), max_speed, format),
         Command::Locus {
             point,
             parameter,

@@ -27,6 +27,8 @@
 //!   at a speed, changing only the parameters set free;
 //! - [`map`]: where each gait exists over one or two model parameters (a
 //!   sampled grid with each gait's exact speed intervals at every sample);
+//! - [`sweep`]: the atlases of many models (a grid over any parameters or
+//!   a list of points) as one table of gaits, stability and bifurcations;
 //! - [`robot`], [`trajectory`]: SI units and sampled reference trajectories;
 //! - [`joints`]: a SLIP leg as the hip and knee of a two-link leg, with a
 //!   swing-foot clearance profile.
@@ -51,6 +53,7 @@ pub mod scalar;
 pub mod seed;
 pub mod sensitivity;
 pub mod step;
+pub mod sweep;
 pub mod trajectory;
 
 pub use atlas::{Atlas, AtlasError, AtlasOptions, BranchOrbit, Solution, SolveError, WindowError};
