@@ -260,18 +260,23 @@ fn print_json<T: Serialize>(value: &T) -> Result<(), CliError> {
     Ok(())
 }
 
+/// The JSON of a flag given as text or as @FILE; an error names the flag.
+fn json_arg(flag: &str, text: &str) -> Result<serde_json::Value, CliError> {
+    let text = match text.strip_prefix('@') {
+        Some(path) => {
+            std::fs::read_to_string(path).map_err(|e| CliError::Input(format!("{flag}: cannot read {path}: {e}")))?
+        }
+        None => text.to_string(),
+    };
+    serde_json::from_str(&text).map_err(|e| CliError::Input(format!("{flag}: invalid JSON: {e}")))
+}
+
 /// Parses `--model` (JSON, or @FILE) into a validated model.
 fn parse_model(arg: Option<&str>) -> Result<Model, CliError> {
     let params = match arg {
         None => ModelParams::default(),
         Some(text) => {
-            let text = match text.strip_prefix('@') {
-                Some(path) => std::fs::read_to_string(path)
-                    .map_err(|e| CliError::Input(format!("--model: cannot read {path}: {e}")))?,
-                None => text.to_string(),
-            };
-            let value: serde_json::Value =
-                serde_json::from_str(&text).map_err(|e| CliError::Input(format!("--model: invalid JSON: {e}")))?;
+            let value = json_arg("--model", text)?;
             // serde would also take a positional array; only a named object is clear.
             if !value.is_object() {
                 return Err(CliError::Input(
@@ -296,14 +301,7 @@ fn design(
 ) -> Result<(), CliError> {
     use gaitd_core::design::{self, DesignRequest};
     let request = request.resolve()?;
-    let text = match free.strip_prefix('@') {
-        Some(path) => {
-            std::fs::read_to_string(path).map_err(|e| CliError::Input(format!("--free: cannot read {path}: {e}")))?
-        }
-        None => free.to_string(),
-    };
-    let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| CliError::Input(format!("--free: invalid JSON: {e}")))?;
+    let value = json_arg("--free", free)?;
     let Some(free) = value.as_object() else {
         return Err(CliError::Input("--free must be a JSON object".into()));
     };
@@ -374,14 +372,7 @@ impl From<ObjectiveArg> for gaitd_core::design::Objective {
 /// bar, and the map as JSON or CSV.
 fn map(args: &MapArgs) -> Result<(), CliError> {
     use gaitd_core::map::{self, Base, MapError, MapRequest};
-    let text = match args.over.strip_prefix('@') {
-        Some(path) => {
-            std::fs::read_to_string(path).map_err(|e| CliError::Input(format!("--over: cannot read {path}: {e}")))?
-        }
-        None => args.over.to_string(),
-    };
-    let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| CliError::Input(format!("--over: invalid JSON: {e}")))?;
+    let value = json_arg("--over", args.over)?;
     let Some(over) = value.as_object() else {
         return Err(CliError::Input("--over must be a JSON object".into()));
     };
@@ -458,18 +449,10 @@ fn sweep(
 ) -> Result<(), CliError> {
     use gaitd_core::sweep::{self, SweepError, SweepRequest};
     let base = parse_model(model)?.params;
-    let read = |flag: &str, text: &str| -> Result<serde_json::Value, CliError> {
-        let text = match text.strip_prefix('@') {
-            Some(path) => std::fs::read_to_string(path)
-                .map_err(|e| CliError::Input(format!("{flag}: cannot read {path}: {e}")))?,
-            None => text.to_string(),
-        };
-        serde_json::from_str(&text).map_err(|e| CliError::Input(format!("{flag}: invalid JSON: {e}")))
-    };
     let refused = |flag: &'static str| move |e: SweepError| CliError::Input(format!("{flag}: {e}"));
     let models = match (grid, points) {
         (Some(g), _) => {
-            let value = read("--grid", g)?;
+            let value = json_arg("--grid", g)?;
             let Some(over) = value.as_object() else {
                 return Err(CliError::Input(
                     "--grid must be a JSON object of [min, max, samples]".into(),
@@ -478,7 +461,7 @@ fn sweep(
             sweep::grid(&base, over).map_err(refused("--grid"))?
         }
         (None, Some(p)) => {
-            let value = read("--points", p)?;
+            let value = json_arg("--points", p)?;
             let Some(list) = value.as_array() else {
                 return Err(CliError::Input("--points must be a JSON array of objects".into()));
             };
@@ -508,14 +491,7 @@ fn sweep(
 }
 
 fn parse_robot(text: &str) -> Result<Robot, CliError> {
-    let text = match text.strip_prefix('@') {
-        Some(path) => {
-            std::fs::read_to_string(path).map_err(|e| CliError::Input(format!("--robot: cannot read {path}: {e}")))?
-        }
-        None => text.to_string(),
-    };
-    let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| CliError::Input(format!("--robot: invalid JSON: {e}")))?;
+    let value = json_arg("--robot", text)?;
     let Some(object) = value.as_object() else {
         return Err(CliError::Input("--robot must be a JSON object".into()));
     };
