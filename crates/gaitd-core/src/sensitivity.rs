@@ -153,18 +153,45 @@ pub fn direction(parameter: Parameter) -> ModelParams {
     parameter.set(&zero, 1.0)
 }
 
-/// `-F_p` and `J E` at `orbit`, or `None` if its stride fails.
-fn linear_system(
-    model: &Model,
-    subspace: Subspace,
-    orbit: &OrbitVector,
-    parameter: Parameter,
-) -> Option<(DMatrix<f64>, DVector<f64>, DMatrix<f64>)> {
+/// The linear system at `orbit`: the full Jacobian `J`, `J E`, `-F_p` and
+/// the basis `E`, or `None` if its stride fails.
+struct LinearSystem {
+    jacobian: DMatrix<f64>,
+    je: DMatrix<f64>,
+    rhs: DVector<f64>,
+    basis: DMatrix<f64>,
+}
+
+fn linear_system(model: &Model, subspace: Subspace, orbit: &OrbitVector, parameter: Parameter) -> Option<LinearSystem> {
     let solver = Dop853::default();
     let basis = subspace.basis();
     let lin = crate::orbit::jacobian::linearize(model, &solver, orbit.as_array()).ok()?;
     let fp = parameter_derivative(model, &solver, orbit.as_array(), &direction(parameter)).ok()?;
-    Some((&lin.jacobian * &basis, -fp, basis))
+    Some(LinearSystem {
+        je: &lin.jacobian * &basis,
+        jacobian: lin.jacobian,
+        rhs: -fp,
+        basis,
+    })
+}
+
+/// `[J E; row^T]`: `J E` with one more row, `row(j)` in column `j`.
+fn bordered(je: &DMatrix<f64>, row: impl Fn(usize) -> f64) -> DMatrix<f64> {
+    let m = je.ncols();
+    let mut a = DMatrix::zeros(ORBIT_DIM + 1, m);
+    a.view_mut((0, 0), (ORBIT_DIM, m)).copy_from(je);
+    for j in 0..m {
+        a[(ORBIT_DIM, j)] = row(j);
+    }
+    a
+}
+
+/// `[rhs; last]`.
+fn with_last(rhs: &DVector<f64>, last: f64) -> DVector<f64> {
+    let mut b = DVector::zeros(ORBIT_DIM + 1);
+    b.rows_mut(0, ORBIT_DIM).copy_from(rhs);
+    b[ORBIT_DIM] = last;
+    b
 }
 
 /// Least-squares `a x = b` by SVD, keeping the singular values above
@@ -199,7 +226,7 @@ pub fn fold_speed_derivative(
     fold: &OrbitVector,
     parameter: Parameter,
 ) -> Option<f64> {
-    let (je, rhs, basis) = linear_system(model, subspace, fold, parameter)?;
+    let LinearSystem { je, rhs, basis, .. } = linear_system(model, subspace, fold, parameter)?;
     let dz = solve(je, &rhs, true)?;
     Some((basis * dz)[layout::DX])
 }
@@ -211,16 +238,9 @@ pub fn switch_speed_derivative(
     switch: &OrbitVector,
     parameter: Parameter,
 ) -> Option<f64> {
-    let (je, rhs, basis) = linear_system(model, subspace, switch, parameter)?;
-    let m = je.ncols();
-    let mut a = DMatrix::zeros(ORBIT_DIM + 1, m);
-    a.view_mut((0, 0), (ORBIT_DIM, m)).copy_from(&je);
-    for j in 0..m {
-        a[(ORBIT_DIM, j)] = basis[(layout::DPHI, j)];
-    }
-    let mut b = DVector::zeros(ORBIT_DIM + 1);
-    b.rows_mut(0, ORBIT_DIM).copy_from(&rhs);
-    let dz = solve(a, &b, false)?;
+    let LinearSystem { je, rhs, basis, .. } = linear_system(model, subspace, switch, parameter)?;
+    let a = bordered(&je, |j| basis[(layout::DPHI, j)]);
+    let dz = solve(a, &with_last(&rhs, 0.0), false)?;
     Some((basis * dz)[layout::DX])
 }
 
@@ -241,22 +261,17 @@ pub fn bifurcation_speed_derivative(
         return None;
     }
     let solver = Dop853::default();
-    let (je, rhs, basis) = linear_system(model, from, point, parameter)?;
-    let lin = crate::orbit::jacobian::linearize(model, &solver, point.as_array()).ok()?;
+    let LinearSystem {
+        jacobian,
+        je,
+        rhs,
+        basis,
+    } = linear_system(model, from, point, parameter)?;
     // The mother branch through the point at fixed speed: how it moves
     // with the parameter (`du_p`) and along the speed (`du_v`).
-    let m = je.ncols();
-    let mut bordered = DMatrix::zeros(ORBIT_DIM + 1, m);
-    bordered.view_mut((0, 0), (ORBIT_DIM, m)).copy_from(&je);
-    for j in 0..m {
-        bordered[(ORBIT_DIM, j)] = basis[(layout::DX, j)];
-    }
-    let mut b_p = DVector::zeros(ORBIT_DIM + 1);
-    b_p.rows_mut(0, ORBIT_DIM).copy_from(&rhs);
-    let mut b_v = DVector::zeros(ORBIT_DIM + 1);
-    b_v[ORBIT_DIM] = 1.0;
-    let du_p = &basis * solve(bordered.clone(), &b_p, false)?;
-    let du_v = &basis * solve(bordered, &b_v, false)?;
+    let a = bordered(&je, |j| basis[(layout::DX, j)]);
+    let du_p = &basis * solve(a.clone(), &with_last(&rhs, 0.0), false)?;
+    let du_v = &basis * solve(a, &with_last(&DVector::zeros(ORBIT_DIM), 1.0), false)?;
     let array = |v: &DVector<f64>| -> [f64; ORBIT_DIM] { std::array::from_fn(|i| v[i]) };
     let second = |du: &DVector<f64>, dp: Option<&ModelParams>, right: &DVector<f64>| {
         mixed_second_derivative(model, &solver, point.as_array(), &array(du), dp, &array(right)).ok()
@@ -265,7 +280,7 @@ pub fn bifurcation_speed_derivative(
         // The breaking block W^T J W is singular at the point: its left
         // and right null vectors, in the 22-number layout.
         let w = from.breaking_directions(into);
-        let block = w.transpose() * &lin.jacobian * &w;
+        let block = w.transpose() * &jacobian * &w;
         let svd = block.svd(true, true);
         let k = crate::continuation::smallest(&svd.singular_values);
         (
@@ -281,7 +296,7 @@ pub fn bifurcation_speed_derivative(
         // 0`, so any other gives the same ratio; the combination that
         // sees the most of `g_v` is taken.
         let c = into.basis();
-        let block = c.transpose() * &lin.jacobian * &c;
+        let block = c.transpose() * &jacobian * &c;
         let svd = block.svd(true, true);
         let sigma = &svd.singular_values;
         let mut order: Vec<usize> = (0..sigma.len()).collect();
@@ -321,7 +336,7 @@ pub fn boundary_speed_derivative(
     check: &Check,
     parameter: Parameter,
 ) -> Option<f64> {
-    let (je, rhs, basis) = linear_system(model, subspace, boundary, parameter)?;
+    let LinearSystem { je, rhs, basis, .. } = linear_system(model, subspace, boundary, parameter)?;
     let solver = Dop853::default();
     // The condition's worst case on the boundary orbit itself (the stop
     // reason's is that of the step that failed past it), at zero margin.
@@ -342,18 +357,10 @@ pub fn boundary_speed_derivative(
     });
     let along = margin_of(model, &solver, &seeded, check)?.ok()?;
     let differentiated = model.differentiated(&direction(parameter));
-    let plain = boundary.0.map(|v| Dual::<1>::new(v, [0.0]));
-    let fixed: [Dual<1>; ORBIT_DIM] = std::array::from_fn(|i| plain[i]);
+    let fixed: [Dual<1>; ORBIT_DIM] = std::array::from_fn(|i| Dual::new(boundary.0[i], [0.0]));
     let m_p = margin_of(&differentiated, &solver, &fixed, check)?.ok()?.eps[0];
-    let mut a = DMatrix::zeros(ORBIT_DIM + 1, m);
-    a.view_mut((0, 0), (ORBIT_DIM, m)).copy_from(&je);
-    for j in 0..m {
-        a[(ORBIT_DIM, j)] = along.eps[j];
-    }
-    let mut b = DVector::zeros(ORBIT_DIM + 1);
-    b.rows_mut(0, ORBIT_DIM).copy_from(&rhs);
-    b[ORBIT_DIM] = -m_p;
-    let dz = solve(a, &b, false)?;
+    let a = bordered(&je, |j| along.eps[j]);
+    let dz = solve(a, &with_last(&rhs, -m_p), false)?;
     Some((basis * dz)[layout::DX])
 }
 

@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 use crate::model::{Leg, Model};
 use crate::scalar::Scalar;
 
-use super::layout::{OrbitVector, ORBIT_DIM};
+use super::layout::{wrap_time, OrbitVector, ORBIT_DIM};
 use super::stride::{event_schedule, EventKind, StrideError, StrideRecord};
 
 /// One condition of MODEL.md §2.
@@ -208,12 +208,25 @@ fn worst(slot: &mut Check, leg: usize, time: f64, margin: f64) {
     }
 }
 
-/// The signed section margin of one leg (module doc), as a fraction of T.
-fn section_margin(td: f64, lo: f64, period: f64) -> f64 {
-    if td <= lo {
-        td.min(period - lo) / period
+/// The signed section margin of one leg (module doc), as a fraction of T,
+/// from its wrapped stance times.
+fn section_margin<S: Scalar>(td: S, lo: S, period: S) -> S {
+    // `f64::min`, on the real parts: the other where one is NaN.
+    let min = |a: S, b: S| if a.re() <= b.re() || b.re().is_nan() { a } else { b };
+    if td.re() <= lo.re() {
+        min(td, period - lo) / period
     } else {
-        -(period - td).min(lo) / period
+        -min(period - td, lo) / period
+    }
+}
+
+/// The compressed-stance margin of a stance leg of length `length`
+/// (module doc); a length that is not positive fails.
+fn compressed_margin<S: Scalar>(rest: S, length: S) -> S {
+    if length.re() > 0.0 {
+        (rest - length) / rest
+    } else {
+        S::cst(-1.0)
     }
 }
 
@@ -269,9 +282,12 @@ pub fn assess(model: &Model, orbit: &[f64; ORBIT_DIM], record: &StrideRecord) ->
                     // Both hips of a side are the torso's ends.
                     worst(above, leg, t, model.hip_height(leg, &y));
                     if piece.contact.contains(leg) {
-                        let length = model.stance_leg_length(leg, &y);
-                        let margin = if length > 0.0 { (l - length) / l } else { -1.0 };
-                        worst(compressed, leg, t, margin);
+                        worst(
+                            compressed,
+                            leg,
+                            t,
+                            compressed_margin(l, model.stance_leg_length(leg, &y)),
+                        );
                     }
                 }
             }
@@ -309,24 +325,9 @@ pub fn margin_of<S: Scalar>(
     let leg = check.leg?.index();
     let period = u[super::layout::PERIOD];
     if check.condition == Condition::FlightApex {
-        let wrap = |t: S| {
-            if t.re() < 0.0 {
-                t + period
-            } else if t.re() > period.re() {
-                t - period
-            } else {
-                t
-            }
-        };
-        let td = wrap(u[super::layout::touchdown(leg)]);
-        let lo = wrap(u[super::layout::liftoff(leg)]);
-        let min = |a: S, b: S| if a.re() <= b.re() { a } else { b };
-        let m = if td.re() <= lo.re() {
-            min(td, period - lo) / period
-        } else {
-            -min(period - td, lo) / period
-        };
-        return Some(Ok(m));
+        let td = wrap_time(u[super::layout::touchdown(leg)], period);
+        let lo = wrap_time(u[super::layout::liftoff(leg)], period);
+        return Some(Ok(section_margin(td, lo, period)));
     }
     let mut memory = crate::integrate::StepMemory::default();
     let mut stats = crate::integrate::Stats::default();
@@ -368,8 +369,7 @@ pub fn margin_of<S: Scalar>(
             let y = at_time?;
             match check.condition {
                 Condition::CompressedStance => {
-                    let l: S = model.leg_length_as();
-                    (l - model.stance_leg_length(leg, &y)) / l
+                    compressed_margin(model.leg_length_as(), model.stance_leg_length(leg, &y))
                 }
                 _ => model.hip_height(leg, &y),
             }

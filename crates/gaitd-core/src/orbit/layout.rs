@@ -162,10 +162,10 @@ pub enum OrbitInputError {
 
 /// Takes an event time modulo the period: a time below 0 or above `period`
 /// is shifted by one period (once).
-pub fn wrap_time(t: f64, period: f64) -> f64 {
-    if t < 0.0 {
+pub fn wrap_time<S: crate::scalar::Scalar>(t: S, period: S) -> S {
+    if t.re() < 0.0 {
         t + period
-    } else if t > period {
+    } else if t.re() > period.re() {
         t - period
     } else {
         t
