@@ -204,21 +204,8 @@ async fn real_atlas_a_design_covers_a_speed_interval() {
     assert_eq!(p["type"], "/problems/conflicting-fields", "{p}");
 
     let body = json!({"robot": twelve_kg_robot(), "gait": "BG", "speed_interval_m_per_s": [2.0, 3.0], "free": free});
-    let r = server.post("/v1/designs", &body).await;
-    assert_eq!(r.status(), StatusCode::ACCEPTED);
-    let location = r.headers()["location"].to_str().unwrap().to_string();
-    let job = server
-        .wait_job(&location, Duration::from_secs(300), |j| {
-            status_of(j) != "queued" && status_of(j) != "running"
-        })
-        .await;
-    assert_eq!(status_of(&job), "succeeded", "{job}");
-    let design: Value = server
-        .get(job["links"]["result"].as_str().unwrap())
-        .await
-        .json()
-        .await
-        .unwrap();
+    let location = post_job(&server, "/v1/designs", &body).await;
+    let design = job_result(&server, &location, Duration::from_secs(300)).await;
     assert_eq!(design["outcome"], "found", "{design}");
     let covering = &design["request"]["covering"];
     assert_relative(f(&covering[0]), 2.0 / speed_unit(), "covering lo");
@@ -280,21 +267,8 @@ async fn real_atlas_a_stable_design_job_gives_a_model_whose_orbit_a_plain_reques
     let model = json!({"ks": 10.0});
     let body = json!({"model": model, "gait": "PF", "speed": 0.5,
                       "free": {"swing_stiffness": [5.0, 30.0]}, "objective": "stable"});
-    let r = server.post("/v1/designs", &body).await;
-    assert_eq!(r.status(), StatusCode::ACCEPTED);
-    let location = r.headers()["location"].to_str().unwrap().to_string();
-    let job = server
-        .wait_job(&location, Duration::from_secs(300), |j| {
-            status_of(j) != "queued" && status_of(j) != "running"
-        })
-        .await;
-    assert_eq!(status_of(&job), "succeeded", "{job}");
-    let design: Value = server
-        .get(job["links"]["result"].as_str().unwrap())
-        .await
-        .json()
-        .await
-        .unwrap();
+    let location = post_job(&server, "/v1/designs", &body).await;
+    let design = job_result(&server, &location, Duration::from_secs(300)).await;
     assert_eq!(design["outcome"], "found", "{design}");
     assert_eq!(design["objective"], "stable", "{design}");
     assert_eq!(design["request"]["objective"], "stable", "{design}");
@@ -311,21 +285,8 @@ async fn real_atlas_a_stable_design_job_gives_a_model_whose_orbit_a_plain_reques
     );
     // The nearest design (no objective) is another request: the user's own model.
     let nearest = json!({"model": model, "gait": "PF", "speed": 0.5, "free": {"swing_stiffness": [5.0, 30.0]}});
-    let r = server.post("/v1/designs", &nearest).await;
-    assert_eq!(r.status(), StatusCode::ACCEPTED);
-    let location = r.headers()["location"].to_str().unwrap().to_string();
-    let job = server
-        .wait_job(&location, Duration::from_secs(300), |j| {
-            status_of(j) != "queued" && status_of(j) != "running"
-        })
-        .await;
-    assert_eq!(status_of(&job), "succeeded", "{job}");
-    let plain: Value = server
-        .get(job["links"]["result"].as_str().unwrap())
-        .await
-        .json()
-        .await
-        .unwrap();
+    let location = post_job(&server, "/v1/designs", &nearest).await;
+    let plain = job_result(&server, &location, Duration::from_secs(300)).await;
     assert_eq!(plain["outcome"], "already_there", "{plain}");
     server.stop().await;
 }

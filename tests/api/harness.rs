@@ -524,8 +524,21 @@ pub async fn solve(server: &Server, body: &Value) -> Value {
     }
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let location = r.headers()["location"].to_str().unwrap().to_string();
+    job_result(server, &location, Duration::from_secs(600)).await
+}
+
+/// POSTs `body` to `path`, which must answer 202 with a job; its `Location`.
+pub async fn post_job(server: &Server, path: &str, body: &Value) -> String {
+    let r = server.post(path, body).await;
+    assert_eq!(r.status(), StatusCode::ACCEPTED);
+    r.headers()["location"].to_str().unwrap().to_string()
+}
+
+/// Waits (at most `timeout`) for the job at `location` to end, which must
+/// be a success, and returns its result (`links.result`).
+pub async fn job_result(server: &Server, location: &str, timeout: Duration) -> Value {
     let job = server
-        .wait_job(&location, Duration::from_secs(600), |j| {
+        .wait_job(location, timeout, |j| {
             status_of(j) != "queued" && status_of(j) != "running"
         })
         .await;
