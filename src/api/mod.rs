@@ -48,7 +48,6 @@ pub use orbits::MAX_SERVED_SAMPLES;
 
 use std::future::Future;
 use std::net::SocketAddr;
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
@@ -71,8 +70,12 @@ use tower_http::trace::{DefaultMakeSpan, DefaultOnResponse, TraceLayer};
 use tracing::Level;
 
 use crate::jobs::{metric, CoreEngine, Engine, Jobs, JobsConfig};
-use crate::store::Store;
+use crate::store::{Database, Store};
 use gaitd_core::atlas::AtlasOptions;
+
+/// The database of `gaitd serve` when none is named: a SQLite file in the
+/// working directory.
+pub const DEFAULT_DATABASE: &str = "gaitd.db";
 
 /// Settings of `gaitd serve`; each can also be set from the environment.
 #[derive(Clone, Debug, clap::Args)]
@@ -80,9 +83,13 @@ pub struct ServeConfig {
     /// Address and port to listen on.
     #[arg(long, env = "GAITD_ADDR", default_value = "127.0.0.1:8080")]
     pub addr: SocketAddr,
-    /// SQLite database file; created (with its schema) on first start.
-    #[arg(long, env = "GAITD_DB", default_value = "gaitd.db")]
-    pub db: PathBuf,
+    /// The database: a SQLite file (a path or `sqlite://PATH`, created
+    /// with its schema on first start), or a PostgreSQL database that
+    /// several replicas may share (`postgres://user@host:port/db`, its
+    /// tables made on first start). Unset: `DATABASE_URL` if set, else
+    /// `gaitd.db`.
+    #[arg(long, env = "GAITD_DB")]
+    pub db: Option<Database>,
     /// How many jobs compute at the same time (an atlas uses every core).
     #[arg(long, env = "GAITD_JOBS", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=16))]
     pub jobs: u16,
@@ -138,11 +145,12 @@ pub struct ServeConfig {
 }
 
 impl ServeConfig {
-    /// The defaults, listening on `addr` with the database at `db`.
-    pub fn new(addr: SocketAddr, db: PathBuf) -> Self {
+    /// The defaults, listening on `addr` with the database `db` (a
+    /// SQLite path, or a [`Database`]).
+    pub fn new(addr: SocketAddr, db: impl Into<Database>) -> Self {
         ServeConfig {
             addr,
-            db,
+            db: Some(db.into()),
             jobs: 1,
             request_timeout_secs: 30,
             body_limit: 64 * 1024,
@@ -159,6 +167,14 @@ impl ServeConfig {
     }
 
     /// The atlas settings of the numerical core for this service.
+    /// The database to open: `--db` (or `GAITD_DB`), else `DATABASE_URL`,
+    /// else the SQLite file `gaitd.db`.
+    pub fn database(&self) -> Database {
+        self.db.clone().unwrap_or_else(|| {
+            Database::parse(&std::env::var("DATABASE_URL").unwrap_or_else(|_| DEFAULT_DATABASE.to_string()))
+        })
+    }
+
     pub fn atlas_options(&self) -> anyhow::Result<AtlasOptions> {
         let options = AtlasOptions {
             max_speed: self.atlas_max_speed,
@@ -590,9 +606,10 @@ impl App {
     /// Opens the database at `config.db` (creating it and its schema),
     /// starts the job runner on `engine` and builds the router.
     pub async fn start(config: &ServeConfig, engine: Arc<dyn Engine>) -> anyhow::Result<App> {
-        let store = Store::open(&config.db)
+        let database = config.database();
+        let store = Store::connect(&database)
             .await
-            .with_context(|| format!("cannot open the database {}", config.db.display()))?;
+            .with_context(|| format!("cannot open the database {database}"))?;
         let atlas_options = config.atlas_options()?;
         let jobs_config = JobsConfig {
             min_atlas_speed: atlas_options.max_speed,
@@ -682,7 +699,7 @@ pub async fn run(
             "listening on a non-loopback address without an API token: anyone who can reach it may start and cancel jobs; set --api-token or GAITD_API_TOKEN"
         );
     }
-    tracing::info!(%addr, db = %config.db.display(), resumed = app.resumed, "gaitd listening");
+    tracing::info!(%addr, db = %config.database(), resumed = app.resumed, "gaitd listening");
     let connections = serve::ConnectionLimits {
         header_read_timeout: Duration::from_secs(config.header_read_timeout_secs),
         max_connections: config.max_connections as usize,

@@ -127,19 +127,19 @@ impl Store {
         // Solved orbits outlive the atlas they were solved on (a wider one
         // replaces it): they keep their rows and ids, not the link to a
         // branch that is gone.
-        sqlx::query("UPDATE orbits SET branch_id = NULL WHERE model_id = ? AND solved = 1")
+        sqlx::query("UPDATE orbits SET branch_id = NULL WHERE model_id = $1 AND solved = 1")
             .bind(model_id)
             .execute(&mut *tx)
             .await?;
-        sqlx::query("DELETE FROM orbits WHERE model_id = ? AND solved = 0")
+        sqlx::query("DELETE FROM orbits WHERE model_id = $1 AND solved = 0")
             .bind(model_id)
             .execute(&mut *tx)
             .await?;
-        sqlx::query("DELETE FROM bifurcations WHERE model_id = ?")
+        sqlx::query("DELETE FROM bifurcations WHERE model_id = $1")
             .bind(model_id)
             .execute(&mut *tx)
             .await?;
-        sqlx::query("DELETE FROM branches WHERE model_id = ?")
+        sqlx::query("DELETE FROM branches WHERE model_id = $1")
             .bind(model_id)
             .execute(&mut *tx)
             .await?;
@@ -148,7 +148,7 @@ impl Store {
             sqlx::query(
                 "INSERT INTO branches (id, model_id, idx, gait, gaits, subspace, parent_idx, from_bifurcation, \
                  mirror_of_idx, permutation, speed_min, speed_max, stop_reason) \
-                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13)",
             )
             .bind(branch_id)
             .bind(model_id)
@@ -172,7 +172,7 @@ impl Store {
         for b in &atlas.bifurcations {
             sqlx::query(
                 "INSERT INTO bifurcations (model_id, idx, label, speed, on_branch_idx, into_subspace, daughters, orbit) \
-                 VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8)",
             )
             .bind(model_id)
             .bind(b.id as i64)
@@ -187,8 +187,8 @@ impl Store {
         }
         for &(id, index) in links {
             sqlx::query(
-                "UPDATE orbits SET branch_id = (SELECT id FROM branches WHERE model_id = ? AND idx = ?) \
-                 WHERE id = ? AND model_id = ? AND solved = 1",
+                "UPDATE orbits SET branch_id = (SELECT id FROM branches WHERE model_id = $1 AND idx = $2) \
+                 WHERE id = $3 AND model_id = $4 AND solved = 1",
             )
             .bind(model_id)
             .bind(index as i64)
@@ -197,9 +197,10 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         }
+        let now = self.dialect.now();
         sqlx::query(&format!(
-            "UPDATE models SET atlas_status = 'ready', atlas_error = NULL, atlas_at = {NOW}, atlas_seeding = ?, \
-             atlas_version = ?, atlas_window = ? WHERE id = ?"
+            "UPDATE models SET atlas_status = 'ready', atlas_error = NULL, atlas_at = {now}, atlas_seeding = $1, \
+             atlas_version = $2, atlas_window = $3 WHERE id = $4"
         ))
         .bind(to_json(&atlas.seeding))
         .bind(ATLAS_VERSION)
@@ -249,7 +250,7 @@ impl Store {
 
     /// The branches of a model, in atlas order.
     pub async fn branches(&self, model_id: &str) -> Result<Vec<BranchRow>, StoreError> {
-        sqlx::query_as::<_, BranchRecord>(&format!("{BRANCH_SELECT} WHERE b.model_id = ? ORDER BY b.idx"))
+        sqlx::query_as::<_, BranchRecord>(&format!("{BRANCH_SELECT} WHERE b.model_id = $1 ORDER BY b.idx"))
             .bind(model_id)
             .fetch_all(&self.pool)
             .await?
@@ -259,7 +260,7 @@ impl Store {
     }
 
     pub async fn branch(&self, id: i64) -> Result<Option<BranchRow>, StoreError> {
-        sqlx::query_as::<_, BranchRecord>(&format!("{BRANCH_SELECT} WHERE b.id = ?"))
+        sqlx::query_as::<_, BranchRecord>(&format!("{BRANCH_SELECT} WHERE b.id = $1"))
             .bind(id)
             .fetch_optional(&self.pool)
             .await?
@@ -270,7 +271,7 @@ impl Store {
     /// The public id of branch `index` of a model's atlas.
     pub async fn branch_id(&self, model_id: &str, index: usize) -> Result<Option<i64>, StoreError> {
         Ok(
-            sqlx::query_scalar("SELECT id FROM branches WHERE model_id = ? AND idx = ?")
+            sqlx::query_scalar("SELECT id FROM branches WHERE model_id = $1 AND idx = $2")
                 .bind(model_id)
                 .bind(index as i64)
                 .fetch_optional(&self.pool)
@@ -280,14 +281,14 @@ impl Store {
 
     /// The atlas orbits of a branch, in continuation order.
     pub async fn branch_orbits(&self, branch_id: i64) -> Result<Vec<OrbitRow>, StoreError> {
-        let sql = format!("{ORBIT_SELECT} WHERE branch_id = ? AND solved = 0 ORDER BY seq");
+        let sql = format!("{ORBIT_SELECT} WHERE branch_id = $1 AND solved = 0 ORDER BY seq");
         fetch_orbits(sqlx::query_as(&sql).bind(branch_id), &self.pool).await
     }
 
     pub async fn bifurcations(&self, model_id: &str) -> Result<Vec<BifurcationRow>, StoreError> {
         sqlx::query_as::<_, BifurcationRecord>(
             "SELECT id, model_id, idx, label, speed, on_branch_idx, into_subspace, daughters, orbit \
-             FROM bifurcations WHERE model_id = ? ORDER BY idx",
+             FROM bifurcations WHERE model_id = $1 ORDER BY idx",
         )
         .bind(model_id)
         .fetch_all(&self.pool)

@@ -2,7 +2,32 @@
 //! orbit vectors as little-endian `f64` blobs, gaits, subspaces and JSON
 //! members, and the `corrupt` error for a row that does not decode.
 
+use sqlx::any::{AnyTypeInfo, AnyValueRef};
+use sqlx::error::BoxDynError;
+
 use super::*;
+
+/// A column holding `T` as JSON text. sqlx's own `Json` does not decode
+/// through the `Any` driver (it is a per-database type), so this one reads
+/// the column as text and parses it.
+pub(super) struct Json<T>(pub T);
+
+impl<T> sqlx::Type<sqlx::Any> for Json<T> {
+    fn type_info() -> AnyTypeInfo {
+        <String as sqlx::Type<sqlx::Any>>::type_info()
+    }
+
+    fn compatible(ty: &AnyTypeInfo) -> bool {
+        <String as sqlx::Type<sqlx::Any>>::compatible(ty)
+    }
+}
+
+impl<'r, T: serde::de::DeserializeOwned> sqlx::Decode<'r, sqlx::Any> for Json<T> {
+    fn decode(value: AnyValueRef<'r>) -> Result<Self, BoxDynError> {
+        let text = <String as sqlx::Decode<'r, sqlx::Any>>::decode(value)?;
+        Ok(Json(serde_json::from_str(&text)?))
+    }
+}
 
 pub(super) fn corrupt(table: &'static str, detail: impl ToString) -> StoreError {
     StoreError::Corrupt {

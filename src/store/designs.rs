@@ -44,7 +44,7 @@ impl Store {
     /// The cached design for a request on a model.
     pub async fn design(&self, model_id: &str, spec: &DesignSpec) -> Result<Option<DesignRow>, StoreError> {
         Ok(
-            sqlx::query_as::<_, DesignRecord>(&format!("{DESIGN_SELECT} WHERE model_id = ? AND request = ?"))
+            sqlx::query_as::<_, DesignRecord>(&format!("{DESIGN_SELECT} WHERE model_id = $1 AND request = $2"))
                 .bind(model_id)
                 .bind(spec.key())
                 .fetch_optional(&self.pool)
@@ -56,7 +56,7 @@ impl Store {
     /// A cached design by its id.
     pub async fn design_by_id(&self, id: i64) -> Result<Option<DesignRow>, StoreError> {
         Ok(
-            sqlx::query_as::<_, DesignRecord>(&format!("{DESIGN_SELECT} WHERE id = ?"))
+            sqlx::query_as::<_, DesignRecord>(&format!("{DESIGN_SELECT} WHERE id = $1"))
                 .bind(id)
                 .fetch_optional(&self.pool)
                 .await?
@@ -74,7 +74,7 @@ impl Store {
         report: &serde_json::Value,
     ) -> Result<i64, StoreError> {
         sqlx::query(
-            "INSERT INTO designs (model_id, request, report) VALUES (?, ?, ?) \
+            "INSERT INTO designs (model_id, request, report) VALUES ($1, $2, $3) \
              ON CONFLICT (model_id, request) DO NOTHING",
         )
         .bind(model_id)

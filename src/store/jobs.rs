@@ -150,13 +150,13 @@ impl Store {
         };
         let model_id = model_id(params);
         let mut tx = self.pool.begin().await?;
-        sqlx::query("INSERT OR IGNORE INTO models (id, params) VALUES (?, ?)")
+        sqlx::query("INSERT INTO models (id, params) VALUES ($1, $2) ON CONFLICT (id) DO NOTHING")
             .bind(&model_id)
             .bind(canonical_params(params))
             .execute(&mut *tx)
             .await?;
         sqlx::query(
-            "INSERT INTO jobs (id, model_id, kind, gait, speed, locus, design, map, status) VALUES (?, ?, ?, ?, ?, ?, ?, ?, 'queued')",
+            "INSERT INTO jobs (id, model_id, kind, gait, speed, locus, design, map, status) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, 'queued')",
         )
         .bind(id)
         .bind(&model_id)
@@ -183,10 +183,11 @@ impl Store {
         result: Option<i64>,
         error: Option<&JobFailure>,
     ) -> Result<(), StoreError> {
+        let now = self.dialect.now();
         sqlx::query(&format!(
-            "UPDATE jobs SET status = ?, progress = ?, \
-             result_orbit = CASE WHEN kind = 'gait' THEN ? END, result_locus = CASE WHEN kind = 'locus' THEN ? END, \
-             result_design = CASE WHEN kind = 'design' THEN ? END, result_map = CASE WHEN kind = 'map' THEN ? END, error = ?, updated_at = {NOW} WHERE id = ?"
+            "UPDATE jobs SET status = $1, progress = $2, \
+             result_orbit = CASE WHEN kind = 'gait' THEN $3 END, result_locus = CASE WHEN kind = 'locus' THEN $4 END, \
+             result_design = CASE WHEN kind = 'design' THEN $5 END, result_map = CASE WHEN kind = 'map' THEN $6 END, error = $7, updated_at = {now} WHERE id = $8"
         ))
         .bind(status.as_str())
         .bind(progress.map(to_json))
@@ -205,8 +206,9 @@ impl Store {
     /// job cancelled meanwhile (`Jobs::cancel` records it at once) stays
     /// cancelled, so that a restart does not run it again.
     pub async fn start_job(&self, id: &str) -> Result<i64, StoreError> {
+        let now = self.dialect.now();
         Ok(sqlx::query_scalar(&format!(
-            "UPDATE jobs SET status = CASE WHEN status = 'cancelled' THEN status ELSE 'running' END, attempts = attempts + 1, updated_at = {NOW} WHERE id = ? RETURNING attempts"
+            "UPDATE jobs SET status = CASE WHEN status = 'cancelled' THEN status ELSE 'running' END, attempts = attempts + 1, updated_at = {now} WHERE id = $1 RETURNING attempts"
         ))
         .bind(id)
         .fetch_one(&self.pool)
@@ -216,9 +218,10 @@ impl Store {
     /// Puts a job that a shutdown stopped cleanly back in the queue; a
     /// clean stop does not count as an attempt.
     pub async fn requeue_job(&self, id: &str, started: bool) -> Result<(), StoreError> {
+        let now = self.dialect.now();
         sqlx::query(&format!(
             "UPDATE jobs SET status = 'queued', progress = NULL, \
-             attempts = CASE WHEN ? AND attempts > 0 THEN attempts - 1 ELSE attempts END, updated_at = {NOW} WHERE id = ?"
+             attempts = CASE WHEN $1 AND attempts > 0 THEN attempts - 1 ELSE attempts END, updated_at = {now} WHERE id = $2"
         ))
         .bind(started)
         .bind(id)
@@ -228,7 +231,7 @@ impl Store {
     }
 
     pub async fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
-        sqlx::query_as::<_, JobRecord>(&format!("{JOB_SELECT} WHERE id = ?"))
+        sqlx::query_as::<_, JobRecord>(&format!("{JOB_SELECT} WHERE id = $1"))
             .bind(id)
             .fetch_optional(&self.pool)
             .await?
@@ -238,8 +241,9 @@ impl Store {
 
     /// Jobs left queued or running (by a crash or a restart), oldest first.
     pub async fn unfinished_jobs(&self) -> Result<Vec<JobRow>, StoreError> {
+        let order = self.dialect.insertion_order();
         sqlx::query_as::<_, JobRecord>(&format!(
-            "{JOB_SELECT} WHERE status IN ('queued', 'running') ORDER BY created_at, rowid"
+            "{JOB_SELECT} WHERE status IN ('queued', 'running') ORDER BY created_at, {order}"
         ))
         .fetch_all(&self.pool)
         .await?

@@ -106,7 +106,7 @@ impl Store {
     /// The cached locus for a request on a model.
     pub async fn locus(&self, model_id: &str, spec: &LocusSpec) -> Result<Option<LocusRow>, StoreError> {
         sqlx::query_as::<_, LocusRecord>(&format!(
-            "{LOCUS_SELECT} WHERE model_id = ? AND label = ? AND parameter = ? AND from_value = ? AND to_value = ? AND step = ?"
+            "{LOCUS_SELECT} WHERE model_id = $1 AND label = $2 AND parameter = $3 AND from_value = $4 AND to_value = $5 AND step = $6"
         ))
         .bind(model_id)
         .bind(&spec.point)
@@ -122,7 +122,7 @@ impl Store {
 
     /// A cached locus of a model by its id.
     pub async fn locus_by_id(&self, model_id: &str, id: i64) -> Result<Option<LocusRow>, StoreError> {
-        sqlx::query_as::<_, LocusRecord>(&format!("{LOCUS_SELECT} WHERE model_id = ? AND id = ?"))
+        sqlx::query_as::<_, LocusRecord>(&format!("{LOCUS_SELECT} WHERE model_id = $1 AND id = $2"))
             .bind(model_id)
             .bind(id)
             .fetch_optional(&self.pool)
@@ -135,7 +135,7 @@ impl Store {
     pub async fn loci(&self, model_id: &str) -> Result<Vec<LocusSummary>, StoreError> {
         sqlx::query_as::<_, SummaryRecord>(
             "SELECT id, model_id, label, parameter, from_value, to_value, step, created_at FROM loci \
-             WHERE model_id = ? ORDER BY id",
+             WHERE model_id = $1 ORDER BY id",
         )
         .bind(model_id)
         .fetch_all(&self.pool)
@@ -155,7 +155,7 @@ impl Store {
         loci: &serde_json::Value,
     ) -> Result<i64, StoreError> {
         sqlx::query(
-            "INSERT INTO loci (model_id, label, parameter, from_value, to_value, step, loci) VALUES (?, ?, ?, ?, ?, ?, ?) \
+            "INSERT INTO loci (model_id, label, parameter, from_value, to_value, step, loci) VALUES ($1, $2, $3, $4, $5, $6, $7) \
              ON CONFLICT (model_id, label, parameter, from_value, to_value, step) DO NOTHING",
         )
         .bind(model_id)

@@ -49,7 +49,7 @@ impl Store {
     /// The cached map for a request on a model.
     pub async fn map(&self, model_id: &str, request: &MapRequest) -> Result<Option<MapRow>, StoreError> {
         Ok(
-            sqlx::query_as::<_, MapRecord>(&format!("{MAP_SELECT} WHERE model_id = ? AND request = ?"))
+            sqlx::query_as::<_, MapRecord>(&format!("{MAP_SELECT} WHERE model_id = $1 AND request = $2"))
                 .bind(model_id)
                 .bind(crate::job::map_key(request))
                 .fetch_optional(&self.pool)
@@ -60,7 +60,7 @@ impl Store {
 
     /// A cached map by its id.
     pub async fn map_by_id(&self, id: i64) -> Result<Option<MapRow>, StoreError> {
-        Ok(sqlx::query_as::<_, MapRecord>(&format!("{MAP_SELECT} WHERE id = ?"))
+        Ok(sqlx::query_as::<_, MapRecord>(&format!("{MAP_SELECT} WHERE id = $1"))
             .bind(id)
             .fetch_optional(&self.pool)
             .await?
@@ -77,7 +77,7 @@ impl Store {
         csv: &str,
     ) -> Result<i64, StoreError> {
         sqlx::query(
-            "INSERT INTO maps (model_id, request, map, csv) VALUES (?, ?, ?, ?) \
+            "INSERT INTO maps (model_id, request, map, csv) VALUES ($1, $2, $3, $4) \
              ON CONFLICT (model_id, request) DO NOTHING",
         )
         .bind(model_id)

@@ -1,26 +1,28 @@
-//! The service's persistent store: an embedded SQLite file (WAL mode)
-//! holding content-addressed models, their atlases (branches, orbits,
-//! bifurcations), the solved orbits that answer gait requests, the loci
-//! that answer locus requests, the designs and maps that answer design
-//! and map requests,
-//! and the job log that lets an interrupted
-//! job be re-run after a restart.
+//! The service's persistent store: content-addressed models, their
+//! atlases (branches, orbits, bifurcations), the solved orbits that
+//! answer gait requests, the loci that answer locus requests, the
+//! designs and maps that answer design and map requests, and the job log
+//! that lets an interrupted job be re-run after a restart.
 //!
-//! The schema is in `migrations/` and applied at open. Orbit vectors are
-//! stored as little-endian `f64` blobs so that a cached orbit reads back
-//! bit for bit (a JSON text round trip is not guaranteed to). A locus is
-//! stored as the JSON of the library's result, opaque to the store; its
-//! key is the model and the normalised request ([`LocusSpec`]).
+//! One store on either database ([`Database`]): an embedded SQLite file
+//! (WAL mode, the default) or a PostgreSQL server that several replicas
+//! share. Every query is written once, through sqlx's `Any` driver; what
+//! differs between the two is in [`database`]. The schema is in
+//! `migrations/sqlite` and `migrations/postgres` (the same tables in each
+//! dialect) and applied at open. Orbit vectors are stored as
+//! little-endian `f64` blobs so that a cached orbit reads back bit for
+//! bit (a JSON text round trip is not guaranteed to). A locus is stored
+//! as the JSON of the library's result, opaque to the store; its key is
+//! the model and the normalised request ([`LocusSpec`]).
 
 use std::path::Path;
 use std::str::FromStr;
-use std::time::Duration;
+use std::sync::Once;
 
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
-use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
-use sqlx::types::Json;
-use sqlx::SqlitePool;
+use sqlx::any::AnyPoolOptions;
+use sqlx::{AnyPool, Executor};
 
 use gaitd_core::atlas::{Atlas, Bifurcation, Branch, BranchOrbit};
 use gaitd_core::continuation::StopReason;
@@ -35,6 +37,7 @@ use gaitd_core::orbit::OrbitVector;
 
 mod atlases;
 mod codec;
+pub mod database;
 mod designs;
 mod jobs;
 mod loci;
@@ -42,8 +45,11 @@ mod maps;
 mod models;
 mod orbits;
 
+use database::Dialect;
+
 pub use atlases::{BifurcationRow, BranchRow};
 pub use codec::{canonical_params, model_id};
+pub use database::Database;
 pub use designs::DesignRow;
 pub use jobs::JobRow;
 pub use loci::{LocusRow, LocusSummary};
@@ -58,6 +64,15 @@ pub use orbits::OrbitRow;
 /// gaits only (MODEL.md §2), every symmetry image, every orbit at a speed.
 pub const ATLAS_VERSION: i64 = 1;
 
+/// Connections of the pool on a SQLite file (one writer at a time in
+/// any case).
+const SQLITE_CONNECTIONS: u32 = 4;
+/// Connections of the pool on a PostgreSQL server, per replica.
+const POSTGRES_CONNECTIONS: u32 = 8;
+/// How long a query waits for a SQLite file another connection is
+/// writing, in milliseconds.
+const SQLITE_BUSY_TIMEOUT_MS: u32 = 10_000;
+
 /// Why a store operation failed.
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
@@ -65,6 +80,9 @@ pub enum StoreError {
     Database(#[from] sqlx::Error),
     #[error("migration failed: {0}")]
     Migrate(#[from] sqlx::migrate::MigrateError),
+    /// A database path or URL that cannot be opened as given.
+    #[error("{0}")]
+    Location(String),
     /// A targeted atlas ([`gaitd_core::AtlasOptions::scope`]) offered as a
     /// model's atlas.
     #[error("a targeted atlas (scope {0:?}) is not stored as a model's atlas")]
@@ -76,22 +94,9 @@ pub enum StoreError {
 /// A handle on the database; cheap to clone.
 #[derive(Clone, Debug)]
 pub struct Store {
-    pool: SqlitePool,
+    pool: AnyPool,
+    dialect: Dialect,
 }
-
-/// The one timestamp format of every table (`2026-12-17T12:00:00.000Z`),
-/// as an SQLite `strftime` format literal.
-macro_rules! timestamp_format {
-    () => {
-        "'%Y-%m-%dT%H:%M:%fZ'"
-    };
-}
-
-/// Now, in the timestamp format.
-const NOW: &str = concat!("strftime(", timestamp_format!(), ", 'now')");
-/// Now minus the interval bound as `?1` (`-N seconds`), in the timestamp
-/// format.
-const AGO: &str = concat!("strftime(", timestamp_format!(), ", 'now', ?1)");
 
 /// A table whose ids are public and never handed out twice.
 #[derive(Clone, Copy, Debug)]
@@ -103,7 +108,7 @@ pub(super) enum IdSequence {
 /// The next id of `sequence`, never one handed out before (even if its
 /// row was deleted since): the `id_sequences` table keeps the last one.
 pub(super) async fn next_id(
-    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
+    tx: &mut sqlx::Transaction<'_, sqlx::Any>,
     sequence: IdSequence,
 ) -> Result<i64, StoreError> {
     let name = match sequence {
@@ -111,7 +116,7 @@ pub(super) async fn next_id(
         IdSequence::Branches => "branches",
     };
     Ok(
-        sqlx::query_scalar("UPDATE id_sequences SET last = last + 1 WHERE name = ? RETURNING last")
+        sqlx::query_scalar("UPDATE id_sequences SET last = last + 1 WHERE name = $1 RETURNING last")
             .bind(name)
             .fetch_one(&mut **tx)
             .await?,
@@ -122,19 +127,47 @@ impl Store {
     /// Opens (creating it if missing) the SQLite file at `path`, in WAL
     /// mode with foreign keys on, and applies the migrations.
     pub async fn open(path: &Path) -> Result<Self, StoreError> {
-        let options = SqliteConnectOptions::new()
-            .filename(path)
-            .create_if_missing(true)
-            .journal_mode(SqliteJournalMode::Wal)
-            .synchronous(SqliteSynchronous::Normal)
-            .foreign_keys(true)
-            .busy_timeout(Duration::from_secs(10));
-        let pool = SqlitePoolOptions::new()
-            .max_connections(4)
-            .connect_with(options)
-            .await?;
-        sqlx::migrate!().run(&pool).await?;
-        Ok(Store { pool })
+        Store::connect(&Database::Sqlite(path.to_path_buf())).await
+    }
+
+    /// Opens the store on `database` and applies its migrations: a SQLite
+    /// file is created if missing (WAL mode, foreign keys on); a
+    /// PostgreSQL database must exist, and its tables are made on first
+    /// use. Several replicas may open one PostgreSQL database at once.
+    pub async fn connect(database: &Database) -> Result<Self, StoreError> {
+        static DRIVERS: Once = Once::new();
+        DRIVERS.call_once(sqlx::any::install_default_drivers);
+        let dialect = database.dialect();
+        let url = database.url().map_err(StoreError::Location)?;
+        let options = match dialect {
+            Dialect::Sqlite => AnyPoolOptions::new()
+                .max_connections(SQLITE_CONNECTIONS)
+                .after_connect(|conn, _| {
+                    Box::pin(async move {
+                        conn.execute(
+                            format!(
+                                "PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL; \
+                                 PRAGMA foreign_keys = ON; PRAGMA busy_timeout = {SQLITE_BUSY_TIMEOUT_MS};"
+                            )
+                            .as_str(),
+                        )
+                        .await?;
+                        Ok(())
+                    })
+                }),
+            Dialect::Postgres => AnyPoolOptions::new().max_connections(POSTGRES_CONNECTIONS),
+        };
+        let pool = options.connect(&url).await?;
+        match dialect {
+            Dialect::Sqlite => sqlx::migrate!("./migrations/sqlite").run(&pool).await?,
+            Dialect::Postgres => sqlx::migrate!("./migrations/postgres").run(&pool).await?,
+        }
+        Ok(Store { pool, dialect })
+    }
+
+    /// Which database the store is on.
+    pub fn is_postgres(&self) -> bool {
+        self.dialect == Dialect::Postgres
     }
 
     /// A trivial query: the database answers.
@@ -143,15 +176,17 @@ impl Store {
         Ok(())
     }
 
-    /// Closes the pool (checkpointing the WAL).
+    /// Closes the pool (checkpointing a SQLite file's WAL).
     pub async fn close(&self) {
         self.pool.close().await;
     }
 
     /// Whether the database takes writes: one row of `health` rewritten.
     pub async fn check_writable(&self) -> Result<(), StoreError> {
+        let now = self.dialect.now();
         sqlx::query(&format!(
-            "INSERT OR REPLACE INTO health (id, checked_at) VALUES (1, {NOW})"
+            "INSERT INTO health (id, checked_at) VALUES (1, {now}) \
+             ON CONFLICT (id) DO UPDATE SET checked_at = excluded.checked_at"
         ))
         .execute(&self.pool)
         .await?;
@@ -195,6 +230,9 @@ mod tests {
     }
 
     use super::*;
+    use sqlx::sqlite::{SqliteConnectOptions, SqlitePoolOptions};
+    use sqlx::SqlitePool;
+    use std::time::Duration;
 
     #[test]
     fn model_id_ignores_spelling_and_negative_zero() {
@@ -241,7 +279,7 @@ mod tests {
     /// older gaitd left, for testing the migrations after it.
     async fn migrated_before(path: &Path, dir: &Path, cutoff: &str) -> SqlitePool {
         std::fs::create_dir(dir).unwrap();
-        let migrations = Path::new(env!("CARGO_MANIFEST_DIR")).join("migrations");
+        let migrations = Path::new(env!("CARGO_MANIFEST_DIR")).join("migrations").join("sqlite");
         for entry in std::fs::read_dir(&migrations).unwrap() {
             let name = entry.unwrap().file_name();
             if name.to_string_lossy().as_ref() < cutoff {

@@ -94,24 +94,27 @@ impl Store {
     /// whose atlas failed keeps its row: it is the remembered failure.
     /// Returns how many models were deleted.
     pub async fn prune_abandoned_models(&self, retention: std::time::Duration) -> Result<u64, StoreError> {
-        let cutoff = format!("-{} seconds", retention.as_secs());
+        let ago = self.dialect.ago();
         let sql = format!(
             "DELETE FROM models WHERE atlas_status = 'none' \
-             AND created_at < {AGO} \
+             AND created_at < {ago} \
              AND NOT EXISTS (SELECT 1 FROM jobs j WHERE j.model_id = models.id \
-                 AND (j.status IN ('queued', 'running') OR j.updated_at >= {AGO})) \
+                 AND (j.status IN ('queued', 'running') OR j.updated_at >= {ago})) \
              AND NOT EXISTS (SELECT 1 FROM orbits o WHERE o.model_id = models.id) \
              AND NOT EXISTS (SELECT 1 FROM loci l WHERE l.model_id = models.id) \
              AND NOT EXISTS (SELECT 1 FROM designs d WHERE d.model_id = models.id) \
              AND NOT EXISTS (SELECT 1 FROM maps p WHERE p.model_id = models.id)"
         );
-        let done = sqlx::query(&sql).bind(cutoff).execute(&self.pool).await?;
+        let done = sqlx::query(&sql)
+            .bind(i64::try_from(retention.as_secs()).unwrap_or(i64::MAX))
+            .execute(&self.pool)
+            .await?;
         Ok(done.rows_affected())
     }
 
     pub async fn upsert_model(&self, params: &ModelParams) -> Result<String, StoreError> {
         let id = model_id(params);
-        sqlx::query("INSERT OR IGNORE INTO models (id, params) VALUES (?, ?)")
+        sqlx::query("INSERT INTO models (id, params) VALUES ($1, $2) ON CONFLICT (id) DO NOTHING")
             .bind(&id)
             .bind(canonical_params(params))
             .execute(&self.pool)
@@ -122,7 +125,7 @@ impl Store {
     pub async fn model(&self, id: &str) -> Result<Option<ModelRow>, StoreError> {
         sqlx::query_as::<_, ModelRecord>(
             "SELECT id, params, atlas_status, atlas_error, created_at, atlas_at, atlas_seeding, atlas_version, atlas_window \
-             FROM models WHERE id = ?",
+             FROM models WHERE id = $1",
         )
         .bind(id)
         .fetch_optional(&self.pool)
@@ -133,8 +136,9 @@ impl Store {
 
     /// Records that the atlas of a model could not be computed.
     pub async fn set_atlas_failed(&self, model_id: &str, error: &str) -> Result<(), StoreError> {
+        let now = self.dialect.now();
         sqlx::query(&format!(
-            "UPDATE models SET atlas_status = 'failed', atlas_error = ?, atlas_at = {NOW}, atlas_version = ? WHERE id = ?"
+            "UPDATE models SET atlas_status = 'failed', atlas_error = $1, atlas_at = {now}, atlas_version = $2 WHERE id = $3"
         ))
         .bind(error)
         .bind(ATLAS_VERSION)

@@ -23,7 +23,7 @@ pub(super) const ORBIT_SELECT: &str =
      stable, max_abs_residual, orbit, multipliers FROM orbits";
 
 pub(super) async fn insert_orbit(
-    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
+    tx: &mut sqlx::Transaction<'_, sqlx::Any>,
     model_id: &str,
     branch_id: Option<i64>,
     seq: Option<i64>,
@@ -35,7 +35,7 @@ pub(super) async fn insert_orbit(
     sqlx::query(
         "INSERT INTO orbits (id, model_id, branch_id, seq, solved, request_speed, gait, speed, dphi, period, \
          mean_speed, stable, max_abs_residual, orbit, multipliers, rank, atlas_version) \
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+         VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15, $16, $17)",
     )
     .bind(id)
     .bind(model_id)
@@ -71,7 +71,8 @@ pub(super) struct OrbitRecord {
     seq: Option<i64>,
     request_speed: Option<f64>,
     mean_speed: f64,
-    stable: bool,
+    /// 0 or 1.
+    stable: i64,
     max_abs_residual: f64,
     /// 22 little-endian `f64`.
     orbit: Vec<u8>,
@@ -98,7 +99,7 @@ impl TryFrom<OrbitRecord> for OrbitRow {
                 blob_to_orbit(t, &r.orbit)?,
                 r.mean_speed,
                 multipliers.chunks_exact(2).map(|c| [c[0], c[1]]).collect(),
-                r.stable,
+                r.stable != 0,
                 r.max_abs_residual,
             ),
         })
@@ -107,8 +108,8 @@ impl TryFrom<OrbitRecord> for OrbitRow {
 
 /// The orbits a query of [`ORBIT_SELECT`] finds, in its order.
 pub(super) async fn fetch_orbits<'q>(
-    query: sqlx::query::QueryAs<'q, sqlx::Sqlite, OrbitRecord, sqlx::sqlite::SqliteArguments<'q>>,
-    pool: &SqlitePool,
+    query: sqlx::query::QueryAs<'q, sqlx::Any, OrbitRecord, sqlx::any::AnyArguments<'q>>,
+    pool: &AnyPool,
 ) -> Result<Vec<OrbitRow>, StoreError> {
     query
         .fetch_all(pool)
@@ -129,8 +130,8 @@ impl Store {
     /// (empty when the request was not answered by this atlas version).
     pub async fn solved_orbits(&self, model_id: &str, gait: Gait, speed: f64) -> Result<Vec<OrbitRow>, StoreError> {
         let sql = format!(
-            "{ORBIT_SELECT} WHERE model_id = ? AND solved = 1 AND gait = ? AND request_speed = ? \
-             AND atlas_version = ? ORDER BY rank"
+            "{ORBIT_SELECT} WHERE model_id = $1 AND solved = 1 AND gait = $2 AND request_speed = $3 \
+             AND atlas_version = $4 ORDER BY rank"
         );
         let query = sqlx::query_as(&sql)
             .bind(model_id)
@@ -189,12 +190,12 @@ impl Store {
     /// first: the orbits a new atlas links to its branches
     /// ([`Store::write_atlas`]).
     pub async fn solved_of_model(&self, model_id: &str) -> Result<Vec<OrbitRow>, StoreError> {
-        let sql = format!("{ORBIT_SELECT} WHERE model_id = ? AND solved = 1 AND atlas_version = ? ORDER BY id");
+        let sql = format!("{ORBIT_SELECT} WHERE model_id = $1 AND solved = 1 AND atlas_version = $2 ORDER BY id");
         fetch_orbits(sqlx::query_as(&sql).bind(model_id).bind(ATLAS_VERSION), &self.pool).await
     }
 
     pub async fn orbit(&self, id: i64) -> Result<Option<OrbitRow>, StoreError> {
-        sqlx::query_as::<_, OrbitRecord>(&format!("{ORBIT_SELECT} WHERE id = ?"))
+        sqlx::query_as::<_, OrbitRecord>(&format!("{ORBIT_SELECT} WHERE id = $1"))
             .bind(id)
             .fetch_optional(&self.pool)
             .await?

@@ -109,7 +109,7 @@ impl Server {
     /// The application in-process, with settings changed by `configure`
     /// (the listener's own are not used).
     pub async fn start_with(db: &Path, engine: Arc<dyn Engine>, configure: impl FnOnce(&mut ServeConfig)) -> Server {
-        let mut config = ServeConfig::new(SocketAddr::from(([127, 0, 0, 1], 0)), db.to_path_buf());
+        let mut config = ServeConfig::new(SocketAddr::from(([127, 0, 0, 1], 0)), database(db).await);
         configure(&mut config);
         let app = api::App::start(&config, engine).await.expect("the service starts");
         Server {
@@ -126,7 +126,7 @@ impl Server {
     pub async fn live_with(db: &Path, engine: Arc<dyn Engine>, configure: impl FnOnce(&mut ServeConfig)) -> Server {
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let addr: SocketAddr = listener.local_addr().unwrap();
-        let mut config = ServeConfig::new(addr, db.to_path_buf());
+        let mut config = ServeConfig::new(addr, database(db).await);
         configure(&mut config);
         let (tx, rx) = oneshot::channel::<()>();
         let task = tokio::spawn(async move {
@@ -384,10 +384,75 @@ impl Engine for GateEngine {
     }
 }
 
+/// A new temporary directory and the name of a database in it: a SQLite
+/// file, or (on PostgreSQL, [`database`]) the key of a database of its
+/// own.
 pub fn temp_db() -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("gaitd.db");
     (dir, db)
+}
+
+/// The PostgreSQL server the suite runs on instead of SQLite files
+/// (`GAITD_TEST_DATABASE=postgres`, the server's URL in
+/// `GAITD_TEST_POSTGRES`: `.ci/run` runs the suite a second time so),
+/// or `None` for SQLite.
+pub fn postgres_server() -> Option<String> {
+    match std::env::var("GAITD_TEST_DATABASE").as_deref() {
+        Ok("postgres") => Some(
+            std::env::var("GAITD_TEST_POSTGRES")
+                .expect("GAITD_TEST_DATABASE=postgres needs the server's URL in GAITD_TEST_POSTGRES"),
+        ),
+        Ok("sqlite") | Err(_) => None,
+        Ok(other) => panic!("GAITD_TEST_DATABASE={other}: expected sqlite or postgres"),
+    }
+}
+
+/// The database a test's `db` names: the SQLite file itself, or on
+/// PostgreSQL ([`postgres_server`]) a database of its own, named after
+/// the path and created on first use, so that a test that restarts the
+/// service on the same `db` finds what it left.
+pub async fn database(db: &Path) -> gaitd::store::Database {
+    use sha2::Digest;
+    use sqlx::Connection;
+
+    let Some(server) = postgres_server() else {
+        return gaitd::store::Database::Sqlite(db.to_path_buf());
+    };
+    let digest = sha2::Sha256::digest(db.to_string_lossy().as_bytes());
+    let name: String = std::iter::once("gaitd_t_".to_string())
+        .chain(digest.iter().take(10).map(|b| format!("{b:02x}")))
+        .collect();
+    let mut admin = sqlx::PgConnection::connect(&server)
+        .await
+        .expect("the test PostgreSQL server");
+    let exists: Option<i32> = sqlx::query_scalar("SELECT 1 FROM pg_database WHERE datname = $1")
+        .bind(&name)
+        .fetch_optional(&mut admin)
+        .await
+        .unwrap();
+    if exists.is_none() {
+        sqlx::query(&format!("CREATE DATABASE {name}"))
+            .execute(&mut admin)
+            .await
+            .unwrap();
+    }
+    admin.close().await.unwrap();
+    let mut url = url::Url::parse(&server).expect("a PostgreSQL URL");
+    url.set_path(&name);
+    gaitd::store::Database::Postgres(url.to_string())
+}
+
+/// A plain connection pool on the database of `db` ([`database`]), for a
+/// test that reads or changes rows behind the service's back; its
+/// queries must be SQL both databases take.
+pub async fn raw_pool(db: &Path) -> sqlx::AnyPool {
+    sqlx::any::install_default_drivers();
+    let url = match database(db).await {
+        gaitd::store::Database::Sqlite(path) => format!("sqlite://{}", path.display()),
+        gaitd::store::Database::Postgres(url) => url,
+    };
+    sqlx::AnyPool::connect(&url).await.unwrap()
 }
 
 /// Asserts a problem+json response and returns the problem.
@@ -697,7 +762,7 @@ pub async fn store_with_a_cached_orbit(db: &Path) -> Value {
 /// The store at `db` with [`PF_ORBIT`] solved on the reference model; the
 /// orbit's id (`/v1/orbits/{id}`).
 pub async fn store_the_reference_orbit(db: &Path) -> i64 {
-    let store = gaitd::store::Store::open(db).await.unwrap();
+    let store = gaitd::store::Store::connect(&database(db).await).await.unwrap();
     let params = gaitd_core::model::ModelParams::default();
     let id = store.upsert_model(&params).await.unwrap();
     let orbit = reference_orbit(&params.build().unwrap());

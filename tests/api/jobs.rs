@@ -250,9 +250,7 @@ async fn a_job_that_keeps_crashing_the_server_is_not_resumed_forever() {
     server.wait_job(&location, Duration::from_secs(30), computing).await;
     // A clean shutdown does not count against the job...
     server.stop().await;
-    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", db.display()))
-        .await
-        .unwrap();
+    let pool = raw_pool(&db).await;
     let (status, attempts): (String, i64) = sqlx::query_as("SELECT status, attempts FROM jobs")
         .fetch_one(&pool)
         .await

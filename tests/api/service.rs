@@ -11,7 +11,17 @@ async fn healthz_answers_and_creates_the_database() {
     assert_eq!(r.status(), StatusCode::OK);
     let body: Value = r.json().await.unwrap();
     assert_eq!(body["status"], "ok");
-    assert!(db.exists(), "the SQLite file is created on first start");
+    if postgres_server().is_none() {
+        assert!(db.exists(), "the SQLite file is created on first start");
+    } else {
+        let pool = raw_pool(&db).await;
+        let tables: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM models")
+            .fetch_one(&pool)
+            .await
+            .unwrap();
+        assert_eq!(tables, 0, "the schema is made on first start");
+        pool.close().await;
+    }
     server.stop().await;
 }
 
@@ -53,16 +63,25 @@ async fn readiness_fails_on_a_database_that_refuses_writes_while_liveness_and_ca
     assert_eq!(ready["database_writable"], true);
     // The tests run as root, whom file modes do not stop, so the database
     // is made to refuse writes from inside: every insert fails.
-    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", db.display()))
-        .await
-        .unwrap();
-    for table in ["health", "models", "jobs", "orbits"] {
-        sqlx::query(&format!(
-            "CREATE TRIGGER refuse_{table} BEFORE INSERT ON {table} BEGIN SELECT RAISE(ABORT, 'attempt to write a readonly database'); END"
-        ))
+    let pool = raw_pool(&db).await;
+    if postgres_server().is_some() {
+        sqlx::query(
+            "CREATE FUNCTION refuse() RETURNS trigger AS $$ BEGIN \
+             RAISE EXCEPTION 'attempt to write a readonly database'; END $$ LANGUAGE plpgsql",
+        )
         .execute(&pool)
         .await
         .unwrap();
+    }
+    for table in ["health", "models", "jobs", "orbits"] {
+        let trigger = if postgres_server().is_some() {
+            format!("CREATE TRIGGER refuse_{table} BEFORE INSERT OR UPDATE ON {table} FOR EACH ROW EXECUTE FUNCTION refuse()")
+        } else {
+            format!(
+                "CREATE TRIGGER refuse_{table} BEFORE INSERT ON {table} BEGIN SELECT RAISE(ABORT, 'attempt to write a readonly database'); END"
+            )
+        };
+        sqlx::query(&trigger).execute(&pool).await.unwrap();
     }
     pool.close().await;
     let r = server.get("/readyz").await;

@@ -534,9 +534,7 @@ async fn bad_locus_requests_are_problems_naming_the_field() {
     // None of them made a job or a locus.
     let list: Value = server.get(&path).await.json().await.unwrap();
     assert_eq!(list, json!({"model_id": model_id, "loci": []}));
-    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", db.display()))
-        .await
-        .unwrap();
+    let pool = raw_pool(&db).await;
     let (jobs,): (i64,) = sqlx::query_as("SELECT COUNT(*) FROM jobs")
         .fetch_one(&pool)
         .await
