@@ -3,8 +3,11 @@
 #   docker build -t gaitd .
 #   docker run -p 8080:8080 -v gaitd-data:/data gaitd
 #
-# The SQLite database lives on the /data volume; the binary runs as an
-# unprivileged user.
+# The SQLite database lives on the /data volume (`gaitd.db` in the working
+# directory, the default); the binary runs as an unprivileged user. Every
+# setting comes from the environment: GAITD_DB=postgres://... (or
+# DATABASE_URL) puts the store on PostgreSQL, where several replicas share
+# one job queue (compose.yaml runs three).
 
 FROM rust:1-bookworm AS builder
 WORKDIR /src
@@ -48,10 +51,10 @@ ENV RUST_LOG=gaitd=info,tower_http=info
 # only its holders may POST (start and cancel jobs; reads stay open), e.g.
 #   docker run -e GAITD_API_TOKEN=$(openssl rand -hex 32) -p 8080:8080 gaitd
 # Without one, gaitd prints a warning at start. Other settings:
-# GAITD_JOBS, GAITD_MAX_PENDING_JOBS, GAITD_JOB_TIMEOUT,
+# GAITD_DB, GAITD_REPLICA_ID, GAITD_LEASE_SECS, GAITD_JOBS, GAITD_MAX_PENDING_JOBS, GAITD_JOB_TIMEOUT,
 # GAITD_REQUEST_TIMEOUT, GAITD_BODY_LIMIT, GAITD_HEADER_TIMEOUT,
 # GAITD_MAX_CONNECTIONS, GAITD_JOB_RETENTION_HOURS, GAITD_POSTS_PER_MINUTE
 # (see `gaitd serve --help`).
 # tini forwards SIGTERM to gaitd, which shuts down gracefully.
 ENTRYPOINT ["/usr/bin/tini", "--", "gaitd"]
-CMD ["serve", "--addr", "0.0.0.0:8080", "--db", "/data/gaitd.db"]
+CMD ["serve", "--addr", "0.0.0.0:8080"]

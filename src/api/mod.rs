@@ -69,7 +69,7 @@ use tower_http::timeout::TimeoutLayer;
 use tower_http::trace::{DefaultMakeSpan, DefaultOnResponse, TraceLayer};
 use tracing::Level;
 
-use crate::jobs::{metric, CoreEngine, Engine, Jobs, JobsConfig};
+use crate::jobs::{metric, replica_name, CoreEngine, Engine, Jobs, JobsConfig, SharedQueue, DEFAULT_POLL};
 use crate::store::{Database, Store};
 use gaitd_core::atlas::AtlasOptions;
 
@@ -90,6 +90,17 @@ pub struct ServeConfig {
     /// `gaitd.db`.
     #[arg(long, env = "GAITD_DB")]
     pub db: Option<Database>,
+    /// On PostgreSQL, where replicas share one job queue: this replica's
+    /// name in it (unique among them) [default: host name, process id and
+    /// a random suffix].
+    #[arg(long, env = "GAITD_REPLICA_ID")]
+    pub replica_id: Option<String>,
+    /// On PostgreSQL: seconds a replica's claim on a job holds without
+    /// renewal (renewed every third of it). A replica that dies loses its
+    /// jobs to the others this long after its last renewal.
+    #[arg(long, env = "GAITD_LEASE_SECS", default_value_t = crate::jobs::DEFAULT_LEASE.as_secs(),
+          value_parser = clap::value_parser!(u64).range(1..=3600))]
+    pub lease_secs: u64,
     /// How many jobs compute at the same time (an atlas uses every core).
     #[arg(long, env = "GAITD_JOBS", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=16))]
     pub jobs: u16,
@@ -151,6 +162,8 @@ impl ServeConfig {
         ServeConfig {
             addr,
             db: Some(db.into()),
+            replica_id: None,
+            lease_secs: crate::jobs::DEFAULT_LEASE.as_secs(),
             jobs: 1,
             request_timeout_secs: 30,
             body_limit: 64 * 1024,
@@ -619,7 +632,17 @@ impl App {
             retention: Duration::from_secs(u64::from(config.job_retention_hours) * 3600),
             ..JobsConfig::default()
         };
-        let jobs = Jobs::new(store.clone(), engine, jobs_config);
+        // Replicas on one PostgreSQL database share its job queue; a
+        // SQLite file has one process, whose runner queues in memory.
+        let queue = store.is_postgres().then(|| SharedQueue {
+            owner: config.replica_id.clone().unwrap_or_else(replica_name),
+            lease: Duration::from_secs(config.lease_secs),
+            poll: DEFAULT_POLL,
+        });
+        if let Some(queue) = &queue {
+            tracing::info!(replica = %queue.owner, lease_s = config.lease_secs, "on the shared job queue");
+        }
+        let jobs = Jobs::with_queue(store.clone(), engine, jobs_config, queue);
         let state = AppState::new(store.clone(), jobs.clone()).with_trajectory_cache_mb(config.trajectory_cache_mb);
         metrics::gauge!(metric::ORBITS_CACHED).set(store.count_orbits().await? as f64);
         metrics::gauge!(metric::QUEUE_DEPTH).increment(0.0);

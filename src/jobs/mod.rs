@@ -42,9 +42,11 @@ use crate::job::{DesignSpec, JobFailure, JobStatus, LocusSpec, Work};
 mod cache;
 mod engine;
 mod runner;
+mod shared;
 
 pub use engine::{CoreEngine, Engine, ANCHOR_CACHE};
 pub use runner::{point_labels, solve_failure};
+pub use shared::{replica_name, SharedQueue, DEFAULT_LEASE, DEFAULT_POLL};
 
 /// Metric names, kept in one place for the exporter's bucket settings and
 /// the tests.
@@ -158,6 +160,9 @@ struct JobState {
     /// Cancelled when the job has ended and its end is recorded
     /// ([`Jobs::wait`]).
     ended: CancellationToken,
+    /// Set when another replica of the shared queue took the job (this
+    /// one's lease ran out): it stops, and records nothing.
+    lost: std::sync::atomic::AtomicBool,
     created_at: String,
     updated_at: Mutex<String>,
 }
@@ -338,6 +343,12 @@ struct Inner {
     study_permits: Arc<Semaphore>,
     shutdown: CancellationToken,
     tracker: TaskTracker,
+    /// The shared queue this replica takes jobs from, if it is on one.
+    queue: Option<SharedQueue>,
+    /// Wakes the claim loop when this replica queues a job.
+    wake: tokio::sync::Notify,
+    /// The shared queue's unfinished jobs but studies, as last counted.
+    shared_pending: std::sync::atomic::AtomicUsize,
 }
 
 /// How many atlases are kept in memory (whole ones, and targeted ones
@@ -368,6 +379,12 @@ pub enum Cancel {
 impl Jobs {
     /// A runner of at most `config.concurrency` jobs at a time.
     pub fn new(store: Store, engine: Arc<dyn Engine>, config: JobsConfig) -> Self {
+        Jobs::with_queue(store, engine, config, None)
+    }
+
+    /// A runner on the shared queue of a PostgreSQL store (`queue`), with
+    /// other replicas on the same database, or in-process (`None`).
+    pub fn with_queue(store: Store, engine: Arc<dyn Engine>, config: JobsConfig, queue: Option<SharedQueue>) -> Self {
         let inner = Inner {
             store,
             engine,
@@ -388,14 +405,25 @@ impl Jobs {
             study_permits: Arc::new(Semaphore::new(1)),
             shutdown: CancellationToken::new(),
             tracker: TaskTracker::new(),
+            queue,
+            wake: tokio::sync::Notify::new(),
+            shared_pending: std::sync::atomic::AtomicUsize::new(0),
         };
         Jobs { inner: Arc::new(inner) }
     }
 
     /// Re-runs the jobs a crash or a shutdown left queued or running.
-    /// Returns how many.
+    /// Returns how many. On the shared queue, starts claiming instead:
+    /// a job left unfinished is claimed like any other once its lease has
+    /// run out, by whichever replica is free (returns 0).
     pub async fn resume(&self) -> Result<usize, StoreError> {
         self.prune().await;
+        if self.inner.queue.is_some() {
+            self.fail_exhausted().await?;
+            self.count_queue().await;
+            self.start_claiming();
+            return Ok(0);
+        }
         let rows = self.inner.store.unfinished_jobs().await?;
         let mut n = 0;
         for row in rows {
@@ -452,6 +480,7 @@ impl Jobs {
             shutdown: self.inner.shutdown.clone(),
             deadline: CancellationToken::new(),
             ended: CancellationToken::new(),
+            lost: std::sync::atomic::AtomicBool::new(false),
             updated_at: Mutex::new(created_at.clone()),
             created_at,
         })
@@ -474,6 +503,9 @@ impl Jobs {
     /// Past [`JobsConfig::max_pending`] jobs in flight a new one is
     /// refused; a request that joins a job in flight always is answered.
     pub async fn submit(&self, model_id: &str, params: ModelParams, work: Work) -> Result<JobView, SubmitError> {
+        if self.inner.queue.is_some() {
+            return self.submit_shared(model_id, params, work).await;
+        }
         let _guard = self.inner.submit.lock().await;
         let key = Key::of(model_id, &work);
         let existing = lock(&self.inner.by_key).get(&key).cloned();
@@ -520,6 +552,8 @@ impl Jobs {
         let job = lock(&self.inner.active).get(id).cloned();
         if let Some(job) = job {
             let _ = tokio::time::timeout(limit, job.ended.cancelled()).await;
+        } else if let Some(queue) = &self.inner.queue {
+            return self.wait_shared(id, limit, queue.poll).await;
         }
         self.get(id).await
     }
@@ -561,6 +595,9 @@ impl Jobs {
                 }
             });
         }
+        if self.inner.queue.is_some() {
+            return self.cancel_shared(id).await;
+        }
         match self.inner.store.job(id).await? {
             None => Ok(Cancel::NotFound),
             Some(row) => Ok(Cancel::Finished(view_of_row(row))),
@@ -577,6 +614,10 @@ impl Jobs {
     /// Jobs queued or running now but studies ([`Work::is_study`]), and
     /// their bound.
     pub fn pending(&self) -> (usize, usize) {
+        if self.inner.queue.is_some() {
+            let pending = self.inner.shared_pending.load(std::sync::atomic::Ordering::Relaxed);
+            return (pending, self.inner.config.max_pending);
+        }
         let studies = lock(&self.inner.active).values().filter(|j| j.work.is_study()).count();
         (lock(&self.inner.active).len() - studies, self.inner.config.max_pending)
     }

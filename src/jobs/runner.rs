@@ -101,13 +101,16 @@ impl Jobs {
         };
         metrics::counter!(metric::JOBS_TOTAL, "outcome" => label).increment(1);
         tracing::info!(job = %job.id, outcome = label, "job finished");
-        let saved = if status == JobStatus::Queued {
+        let saved = if job.lost.load(std::sync::atomic::Ordering::SeqCst) {
+            // Another replica runs it now.
+            Ok(())
+        } else if status == JobStatus::Queued {
             let started = *lock(&job.status) == JobStatus::Running;
-            self.inner.store.requeue_job(&job.id, started).await
+            self.inner.store.requeue_job(&job.id, self.owner(), started).await
         } else {
             self.inner
                 .store
-                .update_job(&job.id, status, Some(&progress), result, error.as_ref())
+                .end_job(&job.id, self.owner(), status, Some(&progress), result, error.as_ref())
                 .await
         };
         if let Err(e) = saved {

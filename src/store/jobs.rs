@@ -135,12 +135,40 @@ pub(super) fn failure_from_json(text: &str) -> Result<JobFailure, StoreError> {
     })
 }
 
+/// The SQL that ends a shared-queue lease (`SET` items) and keeps an
+/// update to the owner's job (`WHERE` condition, the owner bound as
+/// `$param`); both empty without an owner. The owner's name stays: the
+/// replica that ran the job last.
+fn lease_guard(owner: Option<&str>, param: usize) -> (String, String) {
+    match owner {
+        None => (String::new(), String::new()),
+        Some(_) => (
+            ", lease_until = NULL".to_string(),
+            format!(" AND lease_owner = ${param}"),
+        ),
+    }
+}
+
 impl Store {
     /// Records a new queued job on the model of `params`, and the model's
     /// row if it has none, in one transaction (so that
     /// [`Store::prune_abandoned_models`] cannot delete the model in
     /// between).
     pub async fn insert_job(&self, id: &str, params: &ModelParams, work: &Work) -> Result<(), StoreError> {
+        self.insert_job_keyed(id, params, work, None).await?;
+        Ok(())
+    }
+
+    /// [`Store::insert_job`], and on the shared queue ([`Store::enqueue_job`])
+    /// under `key`, unless an unfinished job has that key: returns whether
+    /// the job was recorded.
+    pub(super) async fn insert_job_keyed(
+        &self,
+        id: &str,
+        params: &ModelParams,
+        work: &Work,
+        key: Option<&str>,
+    ) -> Result<bool, StoreError> {
         let (gait, speed, locus, design, map) = match work {
             Work::Gait { gait, speed } => (Some(gait.name()), Some(*speed), None, None, None),
             Work::Locus { locus } => (None, None, Some(to_json(locus)), None, None),
@@ -155,21 +183,32 @@ impl Store {
             .bind(canonical_params(params))
             .execute(&mut *tx)
             .await?;
-        sqlx::query(
-            "INSERT INTO jobs (id, model_id, kind, gait, speed, locus, design, map, status) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, 'queued')",
-        )
-        .bind(id)
-        .bind(&model_id)
-        .bind(work.kind())
-        .bind(gait)
-        .bind(speed)
-        .bind(locus)
-        .bind(design)
-        .bind(map)
-        .execute(&mut *tx)
-        .await?;
+        let sql = match key {
+            None => {
+                "INSERT INTO jobs (id, model_id, kind, gait, speed, locus, design, map, status) \
+                     VALUES ($1, $2, $3, $4, $5, $6, $7, $8, 'queued')"
+            }
+            Some(_) => {
+                "INSERT INTO jobs (id, model_id, kind, gait, speed, locus, design, map, status, dedup_key) \
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, 'queued', $9) \
+                 ON CONFLICT (dedup_key) WHERE status IN ('queued', 'running') DO NOTHING"
+            }
+        };
+        let mut query = sqlx::query(sql)
+            .bind(id)
+            .bind(&model_id)
+            .bind(work.kind())
+            .bind(gait)
+            .bind(speed)
+            .bind(locus)
+            .bind(design)
+            .bind(map);
+        if let Some(key) = key {
+            query = query.bind(key);
+        }
+        let inserted = query.execute(&mut *tx).await?.rows_affected() == 1;
         tx.commit().await?;
-        Ok(())
+        Ok(inserted)
     }
 
     /// Updates a job's status and what it has to show for it; `result`
@@ -183,22 +222,42 @@ impl Store {
         result: Option<i64>,
         error: Option<&JobFailure>,
     ) -> Result<(), StoreError> {
+        self.end_job(id, None, status, progress, result, error).await
+    }
+
+    /// [`Store::update_job`]; with an `owner`, on the shared queue, only
+    /// if the job is still that replica's, and its lease then ends.
+    pub async fn end_job(
+        &self,
+        id: &str,
+        owner: Option<&str>,
+        status: JobStatus,
+        progress: Option<&Progress>,
+        result: Option<i64>,
+        error: Option<&JobFailure>,
+    ) -> Result<(), StoreError> {
         let now = self.dialect.now();
-        sqlx::query(&format!(
+        let lease = lease_guard(owner, 9);
+        let sql = format!(
             "UPDATE jobs SET status = $1, progress = $2, \
              result_orbit = CASE WHEN kind = 'gait' THEN $3 END, result_locus = CASE WHEN kind = 'locus' THEN $4 END, \
-             result_design = CASE WHEN kind = 'design' THEN $5 END, result_map = CASE WHEN kind = 'map' THEN $6 END, error = $7, updated_at = {now} WHERE id = $8"
-        ))
-        .bind(status.as_str())
-        .bind(progress.map(to_json))
-        .bind(result)
-        .bind(result)
-        .bind(result)
-        .bind(result)
-        .bind(error.map(to_json))
-        .bind(id)
-        .execute(&self.pool)
-        .await?;
+             result_design = CASE WHEN kind = 'design' THEN $5 END, result_map = CASE WHEN kind = 'map' THEN $6 END, error = $7, \
+             updated_at = {now}{} WHERE id = $8{}",
+            lease.0, lease.1
+        );
+        let mut query = sqlx::query(&sql)
+            .bind(status.as_str())
+            .bind(progress.map(to_json))
+            .bind(result)
+            .bind(result)
+            .bind(result)
+            .bind(result)
+            .bind(error.map(to_json))
+            .bind(id);
+        if let Some(owner) = owner {
+            query = query.bind(owner);
+        }
+        query.execute(&self.pool).await?;
         Ok(())
     }
 
@@ -217,16 +276,22 @@ impl Store {
 
     /// Puts a job that a shutdown stopped cleanly back in the queue; a
     /// clean stop does not count as an attempt.
-    pub async fn requeue_job(&self, id: &str, started: bool) -> Result<(), StoreError> {
+    /// With an `owner`, on the shared queue, only if the job is still that
+    /// replica's; its lease then ends, and another replica may take it.
+    pub async fn requeue_job(&self, id: &str, owner: Option<&str>, started: bool) -> Result<(), StoreError> {
         let now = self.dialect.now();
-        sqlx::query(&format!(
+        let lease = lease_guard(owner, 3);
+        let sql = format!(
             "UPDATE jobs SET status = 'queued', progress = NULL, \
-             attempts = CASE WHEN $1 AND attempts > 0 THEN attempts - 1 ELSE attempts END, updated_at = {now} WHERE id = $2"
-        ))
-        .bind(started)
-        .bind(id)
-        .execute(&self.pool)
-        .await?;
+             attempts = CASE WHEN $1 AND attempts > 0 THEN attempts - 1 ELSE attempts END, updated_at = {now}{} \
+             WHERE id = $2{}",
+            lease.0, lease.1
+        );
+        let mut query = sqlx::query(&sql).bind(started).bind(id);
+        if let Some(owner) = owner {
+            query = query.bind(owner);
+        }
+        query.execute(&self.pool).await?;
         Ok(())
     }
 

@@ -44,6 +44,7 @@ mod loci;
 mod maps;
 mod models;
 mod orbits;
+mod queue;
 
 use database::Dialect;
 

@@ -1,0 +1,350 @@
+//! The runner on the shared queue ([`SharedQueue`], a PostgreSQL store that
+//! several replicas use at once): a job is recorded in the table once per
+//! request, whichever replica was asked, and computed by whichever replica
+//! claims it ([`crate::store::Store::claim_job`]).
+//!
+//! Each replica runs one claim loop: while it has a free worker it claims
+//! the oldest job no replica holds, and runs it as the in-process runner
+//! runs its own ([`Jobs::execute`], [`Jobs::finish`]), renewing its lease
+//! and storing the job's progress every third of the lease. A cancel
+//! recorded by any replica is seen at the next renewal; a replica that
+//! dies stops renewing, and once its lease runs out another replica claims
+//! the job and runs it again (counted as an attempt; past
+//! [`JobsConfig::max_attempts`] it fails). A replica that finds its lease
+//! taken stops the job without recording anything.
+
+use std::sync::atomic::Ordering;
+
+use super::*;
+
+/// Settings of the shared queue.
+#[derive(Clone, Debug)]
+pub struct SharedQueue {
+    /// This replica's name in the table (`lease_owner`), unique among the
+    /// replicas on the database.
+    pub owner: String,
+    /// How long a claim holds without renewal; renewed every third of it.
+    pub lease: Duration,
+    /// How often an idle replica looks for work another replica queued
+    /// (work queued here wakes it at once).
+    pub poll: Duration,
+}
+
+/// Default of [`SharedQueue::lease`].
+pub const DEFAULT_LEASE: Duration = Duration::from_secs(30);
+/// Default of [`SharedQueue::poll`].
+pub const DEFAULT_POLL: Duration = Duration::from_millis(200);
+
+impl SharedQueue {
+    /// A queue with the default lease and polling, as `owner`.
+    pub fn new(owner: impl Into<String>) -> Self {
+        SharedQueue {
+            owner: owner.into(),
+            lease: DEFAULT_LEASE,
+            poll: DEFAULT_POLL,
+        }
+    }
+}
+
+/// A name for this replica: the host's name (`HOSTNAME`), the process id
+/// and a random suffix.
+pub fn replica_name() -> String {
+    let host = std::env::var("HOSTNAME").unwrap_or_else(|_| "gaitd".into());
+    let random = uuid::Uuid::new_v4().simple().to_string();
+    format!("{host}-{}-{}", std::process::id(), &random[..8])
+}
+
+/// The dedup key of a job: the SHA-256 of the model and the normalised
+/// request ([`Key`]), in hex.
+pub(super) fn dedup_key(model_id: &str, work: &Work) -> String {
+    use sha2::{Digest, Sha256};
+    let text = match Key::of(model_id, work) {
+        Key::Gait { model_id, gait, speed } => format!("gait|{model_id}|{gait}|{speed:016x}"),
+        Key::Locus {
+            model_id,
+            point,
+            parameter,
+            interval,
+        } => format!(
+            "locus|{model_id}|{point}|{parameter}|{:016x}|{:016x}|{:016x}",
+            interval[0], interval[1], interval[2]
+        ),
+        Key::Atlas { model_id } => format!("atlas|{model_id}"),
+        Key::Design { model_id, request } => format!("design|{model_id}|{request}"),
+        Key::Map { model_id, request } => format!("map|{model_id}|{request}"),
+    };
+    Sha256::digest(text.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+impl Jobs {
+    /// The replica's name on the shared queue, if it is on one.
+    pub(super) fn owner(&self) -> Option<&str> {
+        self.inner.queue.as_ref().map(|q| q.owner.as_str())
+    }
+
+    /// `submit` on the shared queue: the unfinished job of the same
+    /// request, whichever replica recorded it, or a new one in the table
+    /// for whichever replica claims it first.
+    pub(super) async fn submit_shared(
+        &self,
+        model_id: &str,
+        params: ModelParams,
+        work: Work,
+    ) -> Result<JobView, SubmitError> {
+        let store = &self.inner.store;
+        let key = dedup_key(model_id, &work);
+        if let Some(row) = store.unfinished_job_by_key(&key).await? {
+            return Ok(self.view_of(row));
+        }
+        let study = work.is_study();
+        let pending = usize::try_from(store.count_unfinished_jobs(study).await?).unwrap_or(usize::MAX);
+        if study && pending >= MAX_PENDING_STUDIES {
+            return Err(SubmitError::StudiesFull {
+                limit: MAX_PENDING_STUDIES,
+            });
+        }
+        let limit = self.inner.config.max_pending.max(1);
+        if !study && pending >= limit {
+            return Err(SubmitError::Full { limit });
+        }
+        let id = uuid::Uuid::new_v4().simple().to_string();
+        let row = store.enqueue_job(&id, &params, &work, &key).await?;
+        self.inner.wake.notify_one();
+        self.count_queue().await;
+        Ok(self.view_of(row))
+    }
+
+    /// Reads the whole queue's counts into the queue-depth gauge and
+    /// [`Jobs::pending`].
+    pub(super) async fn count_queue(&self) {
+        match self.inner.store.queue_counts().await {
+            Ok((queued, pending)) => {
+                metrics::gauge!(metric::QUEUE_DEPTH).set(queued as f64);
+                self.inner.shared_pending.store(
+                    usize::try_from(pending).unwrap_or(0),
+                    std::sync::atomic::Ordering::Relaxed,
+                );
+            }
+            Err(e) => tracing::warn!(error = %e, "could not count the shared queue"),
+        }
+    }
+
+    /// At the start on the shared queue: fails the jobs left running
+    /// [`JobsConfig::max_attempts`] times (as the in-process runner's
+    /// resume does); the claim loop takes every other unfinished job.
+    pub(super) async fn fail_exhausted(&self) -> Result<(), StoreError> {
+        let max = self.inner.config.max_attempts;
+        for (id, attempts) in self.inner.store.exhausted_jobs(max).await? {
+            tracing::warn!(job = %id, attempts, "not resuming a job that was interrupted too often");
+            let failure = JobFailure::Interrupted { attempts };
+            self.inner
+                .store
+                .end_job(&id, None, JobStatus::Failed, None, None, Some(&failure))
+                .await?;
+        }
+        Ok(())
+    }
+
+    /// A row of the table as the API shows it; a job this replica runs
+    /// shows its live state.
+    pub(super) fn view_of(&self, row: JobRow) -> JobView {
+        match lock(&self.inner.active).get(&row.id) {
+            Some(job) => job.view(),
+            None => view_of_row(row),
+        }
+    }
+
+    /// `wait` for a job another replica may run: the table, read every
+    /// [`SharedQueue::poll`] until the job ends or `limit` passes.
+    pub(super) async fn wait_shared(
+        &self,
+        id: &str,
+        limit: Duration,
+        poll: Duration,
+    ) -> Result<Option<JobView>, StoreError> {
+        let until = Instant::now() + limit;
+        loop {
+            let job = self.get(id).await?;
+            let ended = match &job {
+                None => true,
+                Some(j) => !matches!(j.status, JobStatus::Queued | JobStatus::Running),
+            };
+            if ended || Instant::now() >= until {
+                return Ok(job);
+            }
+            tokio::time::sleep(poll.min(until - Instant::now())).await;
+        }
+    }
+
+    /// `cancel` of a job this replica does not run: recorded in the
+    /// table; the replica that runs it sees it at its next renewal.
+    pub(super) async fn cancel_shared(&self, id: &str) -> Result<Cancel, StoreError> {
+        let store = &self.inner.store;
+        let was = store.cancel_unfinished_job(id).await?;
+        let Some(row) = store.job(id).await? else {
+            return Ok(Cancel::NotFound);
+        };
+        let mut view = view_of_row(row);
+        Ok(match was {
+            Some(JobStatus::Running) => {
+                view.cancel_requested = true;
+                Cancel::Stopping(view)
+            }
+            Some(_) => {
+                // It ended here, without a result.
+                self.count_queue().await;
+                self.prune().await;
+                Cancel::Cancelled(view)
+            }
+            None => Cancel::Finished(view),
+        })
+    }
+
+    /// Starts the claim loop (once, at the start of the service).
+    pub(super) fn start_claiming(&self) {
+        let this = self.clone();
+        self.inner.tracker.spawn(async move { this.claim_loop().await });
+    }
+
+    async fn claim_loop(&self) {
+        let Some(queue) = self.inner.queue.clone() else {
+            return;
+        };
+        let shutdown = self.inner.shutdown.clone();
+        loop {
+            let permit = tokio::select! {
+                p = self.inner.permits.clone().acquire_owned() => match p {
+                    Ok(p) => p,
+                    Err(_) => return,
+                },
+                _ = shutdown.cancelled() => return,
+            };
+            let study = self.inner.study_permits.clone().try_acquire_owned().ok();
+            match self
+                .inner
+                .store
+                .claim_job(&queue.owner, queue.lease, study.is_some())
+                .await
+            {
+                Ok(Some(row)) => {
+                    let study = study.filter(|_| row.work.is_study());
+                    let (this, queue) = (self.clone(), queue.clone());
+                    self.inner.tracker.spawn(async move {
+                        this.run_claimed(row, &queue, (permit, study)).await;
+                    });
+                    continue;
+                }
+                Ok(None) => {}
+                Err(e) => tracing::warn!(error = %e, "could not claim a job from the shared queue"),
+            }
+            drop((permit, study));
+            self.count_queue().await;
+            tokio::select! {
+                _ = self.inner.wake.notified() => {}
+                _ = tokio::time::sleep(queue.poll) => {}
+                _ = shutdown.cancelled() => return,
+            }
+        }
+    }
+
+    /// Runs a job this replica claimed, holding its worker (and, for a
+    /// study, the studies' slot) until it ends.
+    async fn run_claimed(
+        &self,
+        row: JobRow,
+        queue: &SharedQueue,
+        _permits: (
+            tokio::sync::OwnedSemaphorePermit,
+            Option<tokio::sync::OwnedSemaphorePermit>,
+        ),
+    ) {
+        let store = &self.inner.store;
+        let params = match store.model(&row.model_id).await {
+            Ok(Some(model)) => model.params,
+            Ok(None) => {
+                tracing::error!(job = %row.id, "a claimed job's model is gone");
+                let _ = store
+                    .end_job(
+                        &row.id,
+                        Some(&queue.owner),
+                        JobStatus::Failed,
+                        None,
+                        None,
+                        Some(&JobFailure::Internal),
+                    )
+                    .await;
+                return;
+            }
+            Err(e) => {
+                tracing::error!(job = %row.id, error = %e, "could not read a claimed job's model");
+                let _ = store.requeue_job(&row.id, Some(&queue.owner), true).await;
+                return;
+            }
+        };
+        if row.attempts > self.inner.config.max_attempts {
+            tracing::warn!(job = %row.id, attempts = row.attempts, "not running a job that was interrupted too often");
+            let failure = JobFailure::Interrupted {
+                attempts: row.attempts - 1,
+            };
+            let _ = store
+                .end_job(
+                    &row.id,
+                    Some(&queue.owner),
+                    JobStatus::Failed,
+                    row.progress.as_ref(),
+                    None,
+                    Some(&failure),
+                )
+                .await;
+            return;
+        }
+        tracing::info!(job = %row.id, model = %row.model_id, work = %row.work, attempt = row.attempts, "claimed job");
+        let job = self.state(row.id.clone(), row.model_id.clone(), params, row.work, row.created_at);
+        lock(&self.inner.active).insert(job.id.clone(), job.clone());
+        job.set_status(JobStatus::Running);
+        job.set_current("starting");
+        metrics::gauge!(metric::JOBS_RUNNING).increment(1.0);
+        let heartbeat = self.renew_while_running(&job, queue);
+        let timer = self.start_deadline(&job.deadline);
+        let outcome = match self.execute(&job).await {
+            Ok(o) => o,
+            Err(e) => {
+                tracing::error!(job = %job.id, error = %e, "job failed on the store");
+                failed(JobFailure::Internal)
+            }
+        };
+        timer.abort();
+        heartbeat.abort();
+        metrics::gauge!(metric::JOBS_RUNNING).decrement(1.0);
+        self.finish(&job, outcome).await;
+    }
+
+    /// Renews the job's lease and stores its progress every third of the
+    /// lease; a cancel recorded meanwhile cancels the job, and a lease
+    /// found taken stops it as lost.
+    fn renew_while_running(&self, job: &Arc<JobState>, queue: &SharedQueue) -> tokio::task::JoinHandle<()> {
+        let (job, queue, store) = (job.clone(), queue.clone(), self.inner.store.clone());
+        tokio::spawn(async move {
+            let mut tick = tokio::time::interval(queue.lease / 3);
+            tick.tick().await;
+            loop {
+                tick.tick().await;
+                let progress = lock(&job.progress).clone();
+                match store.renew_lease(&job.id, &queue.owner, queue.lease, &progress).await {
+                    Ok(Some(JobStatus::Cancelled)) => job.cancel.cancel(),
+                    Ok(Some(_)) => {}
+                    Ok(None) => {
+                        tracing::warn!(job = %job.id, "lost the job's lease to another replica; stopping it here");
+                        job.lost.store(true, Ordering::SeqCst);
+                        job.cancel.cancel();
+                        return;
+                    }
+                    Err(e) => tracing::warn!(job = %job.id, error = %e, "could not renew the job's lease"),
+                }
+            }
+        })
+    }
+}

@@ -1,0 +1,171 @@
+//! The shared job queue on PostgreSQL, in the `jobs` table: several
+//! replicas on one database take jobs from it. A job is recorded once per
+//! request (`dedup_key`, unique among unfinished jobs), claimed by one
+//! replica with `SELECT ... FOR UPDATE SKIP LOCKED` under a lease that
+//! the replica renews while it computes (the heartbeat also stores the
+//! job's progress, so every replica shows it), and claimed again by
+//! another once a lease runs out (its replica died). A cancel is recorded
+//! in the row; the heartbeat of the replica running the job sees it.
+//!
+//! The SQL here is PostgreSQL's (`FOR UPDATE SKIP LOCKED`, `timestamptz`
+//! leases): a SQLite store has one process, whose runner queues in memory.
+
+use std::time::Duration;
+
+use super::codec::*;
+use super::jobs::{JobRecord, JOB_SELECT};
+use super::*;
+
+/// Whether a kind of job is a study (a design or a map), as SQL.
+const IS_STUDY: &str = "kind IN ('design', 'map')";
+
+impl Store {
+    /// The unfinished job (queued or running) recorded under `key`, if any.
+    pub async fn unfinished_job_by_key(&self, key: &str) -> Result<Option<JobRow>, StoreError> {
+        sqlx::query_as::<_, JobRecord>(&format!(
+            "{JOB_SELECT} WHERE dedup_key = $1 AND status IN ('queued', 'running')"
+        ))
+        .bind(key)
+        .fetch_optional(&self.pool)
+        .await?
+        .map(JobRow::try_from)
+        .transpose()
+    }
+
+    /// Unfinished jobs in the whole queue: studies (designs and maps) if
+    /// `studies`, else all others.
+    pub async fn count_unfinished_jobs(&self, studies: bool) -> Result<i64, StoreError> {
+        let filter = if studies {
+            IS_STUDY.to_string()
+        } else {
+            format!("NOT ({IS_STUDY})")
+        };
+        Ok(sqlx::query_scalar(&format!(
+            "SELECT COUNT(*) FROM jobs WHERE status IN ('queued', 'running') AND {filter}"
+        ))
+        .fetch_one(&self.pool)
+        .await?)
+    }
+
+    /// The whole queue's jobs waiting for a replica, and its unfinished
+    /// jobs but studies (the ones [`crate::jobs::JobsConfig::max_pending`]
+    /// bounds).
+    pub async fn queue_counts(&self) -> Result<(i64, i64), StoreError> {
+        Ok(sqlx::query_as(&format!(
+            "SELECT COUNT(*) FILTER (WHERE status = 'queued'), \
+             COUNT(*) FILTER (WHERE status IN ('queued', 'running') AND NOT ({IS_STUDY})) FROM jobs"
+        ))
+        .fetch_one(&self.pool)
+        .await?)
+    }
+
+    /// Jobs a replica left running (its lease ran out, or it never had
+    /// one) after `max_attempts` attempts: they are failed, not claimed
+    /// again. Returns each one's id and attempts.
+    pub async fn exhausted_jobs(&self, max_attempts: i64) -> Result<Vec<(String, i64)>, StoreError> {
+        Ok(sqlx::query_as(
+            "SELECT id, attempts FROM jobs WHERE status = 'running' \
+             AND (lease_until IS NULL OR lease_until < clock_timestamp()) AND attempts >= $1 ORDER BY seq",
+        )
+        .bind(max_attempts)
+        .fetch_all(&self.pool)
+        .await?)
+    }
+
+    /// Records a queued job `id` for `work` on the model of `params` under
+    /// `key`, unless an unfinished job has that key already: returns the
+    /// job that computes the request, the new one or the one before.
+    pub async fn enqueue_job(
+        &self,
+        id: &str,
+        params: &ModelParams,
+        work: &Work,
+        key: &str,
+    ) -> Result<JobRow, StoreError> {
+        // Twice at most: the job found under the key may end between the
+        // insert that conflicted with it and the read that looks for it.
+        for _ in 0..2 {
+            if self.insert_job_keyed(id, params, work, Some(key)).await? {
+                break;
+            }
+            if let Some(row) = self.unfinished_job_by_key(key).await? {
+                return Ok(row);
+            }
+        }
+        self.job(id)
+            .await?
+            .ok_or_else(|| corrupt("jobs", "a job just queued cannot be read back"))
+    }
+
+    /// Claims the oldest job no replica holds (queued, or running under a
+    /// lease that ran out) for `owner`, under a lease of `lease`, counting
+    /// the attempt; studies only if `studies`. Two replicas never claim
+    /// the same job.
+    pub async fn claim_job(&self, owner: &str, lease: Duration, studies: bool) -> Result<Option<JobRow>, StoreError> {
+        let now = self.dialect.now();
+        let kinds = if studies {
+            String::new()
+        } else {
+            format!("AND NOT ({IS_STUDY})")
+        };
+        let claimed: Option<String> = sqlx::query_scalar(&format!(
+            "UPDATE jobs SET status = 'running', attempts = attempts + 1, lease_owner = $1, \
+             lease_until = clock_timestamp() + make_interval(secs => $2), updated_at = {now} \
+             WHERE id = (SELECT id FROM jobs \
+                 WHERE (status = 'queued' OR (status = 'running' AND (lease_until IS NULL OR lease_until < clock_timestamp()))) \
+                 {kinds} ORDER BY seq FOR UPDATE SKIP LOCKED LIMIT 1) \
+             RETURNING id"
+        ))
+        .bind(owner)
+        .bind(lease.as_secs_f64())
+        .fetch_optional(&self.pool)
+        .await?;
+        match claimed {
+            Some(id) => self.job(&id).await,
+            None => Ok(None),
+        }
+    }
+
+    /// Renews `owner`'s lease on a job it runs and records its progress;
+    /// returns the job's status (`cancelled` once a cancel was recorded),
+    /// or `None` if the job is no longer `owner`'s (the lease ran out and
+    /// another replica claimed it).
+    pub async fn renew_lease(
+        &self,
+        id: &str,
+        owner: &str,
+        lease: Duration,
+        progress: &Progress,
+    ) -> Result<Option<JobStatus>, StoreError> {
+        let status: Option<String> = sqlx::query_scalar(
+            "UPDATE jobs SET lease_until = clock_timestamp() + make_interval(secs => $3), progress = $4 \
+             WHERE id = $1 AND lease_owner = $2 RETURNING status",
+        )
+        .bind(id)
+        .bind(owner)
+        .bind(lease.as_secs_f64())
+        .bind(to_json(progress))
+        .fetch_optional(&self.pool)
+        .await?;
+        status
+            .map(|s| JobStatus::parse(&s).ok_or_else(|| corrupt("jobs", format!("status `{s}`"))))
+            .transpose()
+    }
+
+    /// Records a cancel of an unfinished job, whichever replica runs it;
+    /// returns its status before (`queued` or `running`), or `None` if it
+    /// had ended.
+    pub async fn cancel_unfinished_job(&self, id: &str) -> Result<Option<JobStatus>, StoreError> {
+        let now = self.dialect.now();
+        let was: Option<String> = sqlx::query_scalar(&format!(
+            "WITH old AS (SELECT id, status FROM jobs WHERE id = $1 FOR UPDATE) \
+             UPDATE jobs SET status = 'cancelled', updated_at = {now} FROM old \
+             WHERE jobs.id = old.id AND old.status IN ('queued', 'running') RETURNING old.status"
+        ))
+        .bind(id)
+        .fetch_optional(&self.pool)
+        .await?;
+        was.map(|s| JobStatus::parse(&s).ok_or_else(|| corrupt("jobs", format!("status `{s}`"))))
+            .transpose()
+    }
+}

@@ -1,0 +1,292 @@
+//! Several `gaitd serve` replicas on one PostgreSQL database (issue #17):
+//! the real binary, three processes, the real numerical core, and the
+//! table read behind their backs to see who ran what.
+//!
+//! Needs a PostgreSQL server: its URL in `GAITD_TEST_POSTGRES` (`.ci/run`
+//! starts one with `.ci/postgres`); each test makes a database of its own
+//! on it. Without it the tests say so and pass, but under `CI=true` they
+//! fail.
+
+use std::net::TcpListener;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::{json, Value};
+use sqlx::{Connection, PgPool};
+
+/// The test server's URL, or `None` (then the test is skipped, outside CI).
+fn postgres_server() -> Option<String> {
+    match std::env::var("GAITD_TEST_POSTGRES") {
+        Ok(url) => Some(url),
+        Err(_) if std::env::var("CI").as_deref() == Ok("true") => {
+            panic!("GAITD_TEST_POSTGRES is not set: the replica tests need a PostgreSQL server under CI")
+        }
+        Err(_) => {
+            eprintln!("skipped: GAITD_TEST_POSTGRES is not set (`.ci/postgres start DIR` starts a server)");
+            None
+        }
+    }
+}
+
+/// A new database on the server; its URL.
+async fn fresh_database(server: &str) -> String {
+    let name = format!("gaitd_r_{}", uuid::Uuid::new_v4().simple());
+    let mut admin = sqlx::PgConnection::connect(server).await.unwrap();
+    sqlx::query(&format!("CREATE DATABASE {name}"))
+        .execute(&mut admin)
+        .await
+        .unwrap();
+    admin.close().await.unwrap();
+    let mut url = url::Url::parse(server).unwrap();
+    url.set_path(&name);
+    url.to_string()
+}
+
+/// One `gaitd serve` process.
+struct Replica {
+    name: String,
+    base: String,
+    child: Child,
+}
+
+impl Replica {
+    /// Starts replica `name` on `database` with a lease of `lease_secs`,
+    /// one worker, and waits until it answers; its log goes to `logs`.
+    async fn start(name: &str, database: &str, lease_secs: u64, logs: &Path) -> Replica {
+        let port = {
+            let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+            listener.local_addr().unwrap().port()
+        };
+        let log = std::fs::File::create(logs.join(format!("{name}.log"))).unwrap();
+        let child = Command::new(env!("CARGO_BIN_EXE_gaitd"))
+            .args(["serve", "--addr", &format!("127.0.0.1:{port}")])
+            .env("GAITD_DB", database)
+            .env("GAITD_REPLICA_ID", name)
+            .env("GAITD_LEASE_SECS", lease_secs.to_string())
+            .env("GAITD_JOBS", "1")
+            .env("RUST_LOG", "gaitd=info")
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .unwrap();
+        let replica = Replica {
+            name: name.to_string(),
+            base: format!("http://127.0.0.1:{port}"),
+            child,
+        };
+        let client = reqwest::Client::new();
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while client
+            .get(format!("{}/healthz", replica.base))
+            .send()
+            .await
+            .map_or(true, |r| !r.status().is_success())
+        {
+            assert!(Instant::now() < deadline, "replica {name} did not start");
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        replica
+    }
+
+    fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+}
+
+impl Drop for Replica {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Polls `GET /v1/jobs/{id}` on `replica` until the job has ended; the
+/// job.
+async fn ended(client: &reqwest::Client, replica: &Replica, id: &str, limit: Duration) -> Value {
+    let deadline = Instant::now() + limit;
+    loop {
+        let job: Value = client
+            .get(replica.url(&format!("/v1/jobs/{id}")))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        if !matches!(job["status"].as_str(), Some("queued" | "running")) {
+            return job;
+        }
+        assert!(Instant::now() < deadline, "job {id} has not ended: {job}");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+/// 30 distinct models POSTed round-robin to three replicas: each is
+/// computed exactly once (one job per request, one attempt each, in the
+/// table), all three replicas take part, an identical request sent to
+/// all three at once is one job, and a cached orbit is served the same by
+/// every replica.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn three_replicas_share_one_queue_and_compute_each_request_once() {
+    let Some(server) = postgres_server() else { return };
+    let database = fresh_database(&server).await;
+    let logs = tempfile::tempdir().unwrap();
+    let mut replicas = Vec::new();
+    for name in ["r1", "r2", "r3"] {
+        replicas.push(Replica::start(name, &database, 30, logs.path()).await);
+    }
+    let client = reqwest::Client::new();
+
+    let mut jobs = Vec::new();
+    for i in 0..30 {
+        let replica = &replicas[i % 3];
+        let body = json!({"model": {"k": 10.0 + 0.05 * i as f64}, "gait": "PF", "speed": 1.0});
+        let r = client.post(replica.url("/v1/gaits")).json(&body).send().await.unwrap();
+        assert_eq!(r.status(), 202, "request {i} to {}", replica.name);
+        let job: Value = r.json().await.unwrap();
+        jobs.push(job["id"].as_str().unwrap().to_string());
+    }
+    // The same new request to all three at once: one job.
+    let same = json!({"model": {"k": 9.5}, "gait": "PF", "speed": 1.0});
+    let posts = replicas
+        .iter()
+        .map(|r| client.post(r.url("/v1/gaits")).json(&same).send());
+    let mut same_ids = Vec::new();
+    for r in futures_util::future::join_all(posts).await {
+        let job: Value = r.unwrap().json().await.unwrap();
+        same_ids.push(job["id"].as_str().unwrap().to_string());
+    }
+    assert!(same_ids.iter().all(|id| *id == same_ids[0]), "{same_ids:?}");
+    jobs.push(same_ids[0].clone());
+
+    let mut orbits = Vec::new();
+    for (i, id) in jobs.iter().enumerate() {
+        let job = ended(&client, &replicas[(i + 1) % 3], id, Duration::from_secs(120)).await;
+        assert_eq!(job["status"], "succeeded", "{job}");
+        orbits.push(job["result_orbit"].as_i64().unwrap());
+    }
+
+    let pool = PgPool::connect(&database).await.unwrap();
+    let (count, min_attempts, max_attempts, owners): (i64, i64, i64, i64) = sqlx::query_as(
+        "SELECT COUNT(*), MIN(attempts), MAX(attempts), COUNT(DISTINCT lease_owner) FROM jobs WHERE kind = 'gait'",
+    )
+    .fetch_one(&pool)
+    .await
+    .unwrap();
+    assert_eq!(count, 31, "one job per request");
+    assert_eq!((min_attempts, max_attempts), (1, 1), "no job ran twice");
+    assert_eq!(owners, 3, "every replica took part");
+    let distinct: i64 = sqlx::query_scalar("SELECT COUNT(DISTINCT model_id) FROM jobs")
+        .fetch_one(&pool)
+        .await
+        .unwrap();
+    assert_eq!(distinct, 31);
+
+    // A cached orbit reads the same from every replica, and the request
+    // that made it is answered from the cache by each.
+    let first = &orbits[0];
+    let mut bodies = Vec::new();
+    for replica in &replicas {
+        let r = client
+            .get(replica.url(&format!("/v1/orbits/{first}")))
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), 200);
+        bodies.push(r.bytes().await.unwrap());
+        let body = json!({"model": {"k": 10.0}, "gait": "PF", "speed": 1.0});
+        let r = client.post(replica.url("/v1/gaits")).json(&body).send().await.unwrap();
+        assert_eq!(r.status(), 200, "{} answers from the cache", replica.name);
+        let answer: Value = r.json().await.unwrap();
+        assert_eq!(answer["id"].as_i64(), Some(*first), "{answer}");
+    }
+    assert!(bodies.iter().all(|b| *b == bodies[0]));
+    pool.close().await;
+}
+
+/// kill -9 of the replica running a job: another replica claims it once
+/// the lease has run out, runs it again, and the answer arrives.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_of_a_killed_replica_is_taken_over_after_its_lease() {
+    let Some(server) = postgres_server() else { return };
+    let database = fresh_database(&server).await;
+    let logs = tempfile::tempdir().unwrap();
+    let lease = 2;
+    let mut replicas = Vec::new();
+    for name in ["r1", "r2", "r3"] {
+        replicas.push(Replica::start(name, &database, lease, logs.path()).await);
+    }
+    let client = reqwest::Client::new();
+    let pool = PgPool::connect(&database).await.unwrap();
+
+    // A whole off-centre atlas: seconds of work.
+    let r = client
+        .post(replicas[0].url("/v1/models"))
+        .json(&json!({"model": {"lb": 0.4}}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 202);
+    let job: Value = r.json().await.unwrap();
+    let id = job["id"].as_str().unwrap().to_string();
+
+    // Who runs it, once it computes.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let owner = loop {
+        let row: Option<(String, Option<String>)> =
+            sqlx::query_as("SELECT status, lease_owner FROM jobs WHERE id = $1")
+                .bind(&id)
+                .fetch_optional(&pool)
+                .await
+                .unwrap();
+        if let Some((status, Some(owner))) = row {
+            if status == "running" {
+                break owner;
+            }
+        }
+        assert!(Instant::now() < deadline, "nobody claimed the job");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let victim = replicas.iter().position(|r| r.name == owner).unwrap();
+    replicas[victim].child.kill().unwrap();
+    replicas[victim].child.wait().unwrap();
+    let killed = Instant::now();
+
+    // Another replica takes it within the lease (and a poll).
+    let deadline = killed + Duration::from_secs(lease + 5);
+    let taker = loop {
+        let (owner_now, attempts): (Option<String>, i64) =
+            sqlx::query_as("SELECT lease_owner, attempts FROM jobs WHERE id = $1")
+                .bind(&id)
+                .fetch_one(&pool)
+                .await
+                .unwrap();
+        if attempts == 2 {
+            break owner_now.unwrap();
+        }
+        assert!(Instant::now() < deadline, "the job was not taken over");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    let taken_after = killed.elapsed();
+    assert_ne!(taker, owner);
+    assert!(
+        taken_after <= Duration::from_secs(lease + 2),
+        "taken over after {taken_after:?}"
+    );
+    let survivor = &replicas[(victim + 1) % 3];
+    let job = ended(&client, survivor, &id, Duration::from_secs(120)).await;
+    assert_eq!(job["status"], "succeeded", "{job}");
+    let model: Value = client
+        .get(survivor.url(job["links"]["model"].as_str().unwrap()))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(model["atlas"]["status"], "ready", "{model}");
+    eprintln!("job taken over by {taker} {taken_after:?} after {owner} was killed");
+    pool.close().await;
+}
