@@ -205,6 +205,95 @@ async fn three_replicas_share_one_queue_and_compute_each_request_once() {
     pool.close().await;
 }
 
+/// The replica running `id`, once the job computes.
+async fn running_owner(pool: &PgPool, id: &str) -> String {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let row: Option<(String, Option<String>)> =
+            sqlx::query_as("SELECT status, lease_owner FROM jobs WHERE id = $1")
+                .bind(id)
+                .fetch_optional(pool)
+                .await
+                .unwrap();
+        if let Some((status, Some(owner))) = row {
+            if status == "running" {
+                return owner;
+            }
+        }
+        assert!(Instant::now() < deadline, "nobody claimed job {id}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+/// A cancel sent to a replica that does not run the job stops it on the
+/// one that does, at that one's next lease renewal.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_cancel_sent_to_any_replica_stops_the_job_where_it_runs() {
+    let Some(server) = postgres_server() else { return };
+    let database = fresh_database(&server).await;
+    let logs = tempfile::tempdir().unwrap();
+    let lease = 3;
+    let mut replicas = Vec::new();
+    for name in ["r1", "r2", "r3"] {
+        replicas.push(Replica::start(name, &database, lease, logs.path()).await);
+    }
+    let client = reqwest::Client::new();
+    let pool = PgPool::connect(&database).await.unwrap();
+    let r = client
+        .post(replicas[0].url("/v1/models"))
+        .json(&json!({"model": {"lb": 0.4}}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 202);
+    let id = r.json::<Value>().await.unwrap()["id"].as_str().unwrap().to_string();
+    let owner = running_owner(&pool, &id).await;
+    let other = replicas.iter().find(|r| r.name != owner).unwrap();
+    let asked = Instant::now();
+    let r = client
+        .post(other.url(&format!("/v1/jobs/{id}/cancel")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 202, "a running job is asked to stop");
+    // The owner sees it within a renewal (a third of the lease) and stops;
+    // its end is recorded as cancelled, with no atlas stored.
+    let deadline = asked + Duration::from_secs(lease);
+    loop {
+        let (status, lease_until): (String, Option<String>) =
+            sqlx::query_as("SELECT status, lease_until::text FROM jobs WHERE id = $1")
+                .bind(&id)
+                .fetch_one(&pool)
+                .await
+                .unwrap();
+        assert_eq!(status, "cancelled");
+        if lease_until.is_none() {
+            break;
+        }
+        assert!(Instant::now() < deadline, "the owner {owner} did not stop");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let stopped_after = asked.elapsed();
+    let log = std::fs::read_to_string(logs.path().join(format!("{owner}.log"))).unwrap();
+    assert!(
+        log.lines()
+            .any(|l| l.contains("job finished") && l.contains("cancelled")),
+        "{log}"
+    );
+    let atlas: String =
+        sqlx::query_scalar("SELECT atlas_status FROM models WHERE id = (SELECT model_id FROM jobs WHERE id = $1)")
+            .bind(&id)
+            .fetch_one(&pool)
+            .await
+            .unwrap();
+    assert_eq!(atlas, "none");
+    eprintln!(
+        "{owner} stopped the job {stopped_after:?} after {} was asked",
+        other.name
+    );
+    pool.close().await;
+}
+
 /// kill -9 of the replica running a job: another replica claims it once
 /// the lease has run out, runs it again, and the answer arrives.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -232,22 +321,7 @@ async fn a_job_of_a_killed_replica_is_taken_over_after_its_lease() {
     let id = job["id"].as_str().unwrap().to_string();
 
     // Who runs it, once it computes.
-    let deadline = Instant::now() + Duration::from_secs(30);
-    let owner = loop {
-        let row: Option<(String, Option<String>)> =
-            sqlx::query_as("SELECT status, lease_owner FROM jobs WHERE id = $1")
-                .bind(&id)
-                .fetch_optional(&pool)
-                .await
-                .unwrap();
-        if let Some((status, Some(owner))) = row {
-            if status == "running" {
-                break owner;
-            }
-        }
-        assert!(Instant::now() < deadline, "nobody claimed the job");
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    };
+    let owner = running_owner(&pool, &id).await;
     tokio::time::sleep(Duration::from_millis(300)).await;
     let victim = replicas.iter().position(|r| r.name == owner).unwrap();
     replicas[victim].child.kill().unwrap();
