@@ -1,0 +1,163 @@
+#!/usr/bin/env bash
+# Replicas on one PostgreSQL database (issue #17): the wall time of 100
+# whole atlases (100 distinct models, one `POST /v1/models` each, sent
+# round-robin) with 1, 2 and 3 `gaitd serve` replicas (one worker each),
+# and the shared queue's claim latency (from a job's row being written to
+# a replica logging that it claimed it, and the claim statement alone).
+#
+#   benches/replicas.sh            # MODELS=100 ROUNDS=1 by default
+#   SCALING=0 benches/replicas.sh  # the claim latency only
+#
+# Starts its own PostgreSQL server (.ci/postgres, on a free port) and a
+# fresh database per run. The machine has 2 cores and an atlas uses both,
+# so past two replicas the wall time cannot drop: that is the point to
+# read off it.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+models="${MODELS:-100}"
+rounds="${ROUNDS:-1}"
+
+cargo build --release --bin gaitd >&2
+pgdir="$(mktemp -d)"
+server="$(.ci/postgres start "$pgdir")"
+pids=()
+cleanup() {
+    for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null || true; done
+    .ci/postgres stop "$pgdir" 2>/dev/null || true
+}
+trap cleanup EXIT
+
+run() {
+    local n="$1" round="$2"
+    local db="gaitd_bench_${n}_${round}"
+    psql -q "$server" -c "CREATE DATABASE $db" >/dev/null
+    local url="${server%/postgres}/$db"
+    local logs; logs="$(mktemp -d)"
+    pids=()
+    for i in $(seq 1 "$n"); do
+        GAITD_DB="$url" GAITD_REPLICA_ID="r$i" GAITD_JOBS=1 GAITD_MAX_PENDING_JOBS=1000 RUST_LOG=gaitd=info \
+            target/release/gaitd serve --addr "127.0.0.1:$((18300 + i))" >"$logs/r$i.log" 2>&1 &
+        pids+=($!)
+    done
+    for i in $(seq 1 "$n"); do
+        for _ in $(seq 1 200); do
+            curl -fsS "http://127.0.0.1:$((18300 + i))/healthz" >/dev/null 2>&1 && break
+            sleep 0.05
+        done
+    done
+    local start; start=$(date +%s.%N)
+    for j in $(seq 0 $((models - 1))); do
+        local port=$((18301 + j % n))
+        local k; k=$(python3 -c "print(8.0 + 0.04 * $j)")
+        curl -fsS -o /dev/null -X POST "http://127.0.0.1:$port/v1/models" \
+            -H 'content-type: application/json' -d "{\"model\": {\"k\": $k}}"
+    done
+    while [ "$(psql -tA "$url" -c "SELECT COUNT(*) FROM jobs WHERE status IN ('queued', 'running')")" != 0 ]; do
+        sleep 0.1
+    done
+    local end; end=$(date +%s.%N)
+    local failed; failed=$(psql -tA "$url" -c "SELECT COUNT(*) FROM jobs WHERE status <> 'succeeded'")
+    local per; per=$(psql -tA "$url" -c "SELECT string_agg(lease_owner || ':' || n, ' ') FROM (SELECT lease_owner, COUNT(*) AS n FROM jobs GROUP BY 1 ORDER BY 1) t")
+    local again; again=$(psql -tA "$url" -c "SELECT COUNT(*) FROM jobs WHERE attempts <> 1")
+    # Claim latency: the job row's created_at to the replica's log line.
+    psql -tA -F ' ' "$url" -c "SELECT id, created_at FROM jobs" >"$logs/created.txt"
+    local latency; latency=$(python3 - "$logs" <<'EOF'
+import datetime, glob, re, sys
+logs = sys.argv[1]
+created = {}
+for line in open(f"{logs}/created.txt"):
+    job, at = line.split()
+    created[job] = datetime.datetime.strptime(at, "%Y-%m-%dT%H:%M:%S.%fZ")
+delays = []
+for path in glob.glob(f"{logs}/r*.log"):
+    for line in open(path):
+        if "claimed job" not in line:
+            continue
+        line = re.sub(r"\x1b\[[0-9;]*m", "", line)
+        stamp = datetime.datetime.strptime(line.split()[0][:26], "%Y-%m-%dT%H:%M:%S.%f")
+        job = re.search(r"job=(\w+)", line).group(1)
+        delays.append((stamp - created[job]).total_seconds())
+delays.sort()
+first = [d for d in delays if d < 1.0]
+print(f"claim after the row: p50 {delays[len(delays) // 2] * 1000:.0f} ms, "
+      f"min {delays[0] * 1000:.0f} ms (a free replica); {len(delays)} claims")
+EOF
+)
+    printf '%d replica(s), round %d: %d atlases in %.1f s; not succeeded: %s, run twice: %s; per replica: %s; %s\n' \
+        "$n" "$round" "$models" "$(python3 -c "print($end - $start)")" "$failed" "$again" "$per" "$latency"
+    for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null || true; done
+    for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+    pids=()
+}
+
+# SCALING=0 skips the scaling runs (only the claim latency).
+if [ "${SCALING:-1}" = 1 ]; then
+    for round in $(seq 1 "$rounds"); do
+        for n in 1 2 3; do
+            run "$n" "$round"
+        done
+    done
+fi
+
+# Claim latency with free replicas: 20 cheap jobs (PF at 1 on new
+# models), one at a time, each POSTed to the next of three idle replicas;
+# from the job's row to the replica's "claimed job" log line.
+db=gaitd_bench_idle
+psql -q "$server" -c "CREATE DATABASE $db" >/dev/null
+url="${server%/postgres}/$db"
+logs="$(mktemp -d)"
+pids=()
+for i in 1 2 3; do
+    GAITD_DB="$url" GAITD_REPLICA_ID="r$i" GAITD_JOBS=1 RUST_LOG=gaitd=info \
+        target/release/gaitd serve --addr "127.0.0.1:$((18400 + i))" >"$logs/r$i.log" 2>&1 &
+    pids+=($!)
+done
+for i in 1 2 3; do
+    for _ in $(seq 1 200); do curl -fsS "http://127.0.0.1:$((18400 + i))/healthz" >/dev/null 2>&1 && break; sleep 0.05; done
+done
+for j in $(seq 0 19); do
+    curl -fsS -o /dev/null -X POST "http://127.0.0.1:$((18401 + j % 3))/v1/gaits" -H 'content-type: application/json' \
+        -d "{\"model\": {\"J\": $(python3 -c "print(1.5 + 0.01 * $j)")}, \"gait\": \"PF\", \"speed\": 1.0}"
+    while [ "$(psql -tA "$url" -c "SELECT COUNT(*) FROM jobs WHERE status IN ('queued', 'running')")" != 0 ]; do
+        sleep 0.05
+    done
+done
+psql -tA -F ' ' "$url" -c "SELECT id, created_at FROM jobs" >"$logs/created.txt"
+python3 - "$logs" <<'EOF2'
+import datetime, glob, re, sys
+logs = sys.argv[1]
+created = {}
+for line in open(f"{logs}/created.txt"):
+    job, at = line.split()
+    created[job] = datetime.datetime.strptime(at, "%Y-%m-%dT%H:%M:%S.%fZ")
+delays = []
+for path in glob.glob(f"{logs}/r*.log"):
+    for line in open(path):
+        line = re.sub(r"\x1b\[[0-9;]*m", "", line)
+        if "claimed job" not in line:
+            continue
+        stamp = datetime.datetime.strptime(line.split()[0][:26], "%Y-%m-%dT%H:%M:%S.%f")
+        delays.append((stamp - created[re.search(r"job=(\w+)", line).group(1)]).total_seconds() * 1000)
+delays.sort()
+print(f"claim latency, free replicas: p50 {delays[len(delays) // 2]:.1f} ms, max {delays[-1]:.1f} ms over {len(delays)} jobs")
+EOF2
+for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null || true; done
+for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+pids=()
+
+# The claim statement alone, on a queue of 1000 waiting jobs: pgbench,
+# one client, 500 claims each rolled back (so the queue stays full).
+psql -q "$url" -c "INSERT INTO models (id, params) VALUES ('m', '{}');
+    INSERT INTO jobs (id, model_id, kind, status, dedup_key)
+    SELECT 'j' || g, 'm', 'atlas', 'queued', 'k' || g FROM generate_series(1, 1000) g;"
+cat >"$logs/claim.sql" <<'EOF2'
+BEGIN;
+UPDATE jobs SET status = 'running', attempts = attempts + 1, lease_owner = 'bench',
+    lease_until = clock_timestamp() + make_interval(secs => 30)
+    WHERE id = (SELECT id FROM jobs WHERE (status = 'queued' OR (status = 'running' AND (lease_until IS NULL
+        OR lease_until < clock_timestamp()))) ORDER BY seq FOR UPDATE SKIP LOCKED LIMIT 1) RETURNING id;
+ROLLBACK;
+EOF2
+pgbench="$(ls -d /usr/lib/postgresql/*/bin | sort -V | tail -n 1)/pgbench"
+"$pgbench" -n -c 1 -t 500 -f "$logs/claim.sql" "$url" 2>/dev/null | grep -E "latency average" |
+    sed 's/^/claim statement on 1000 waiting jobs (pgbench, BEGIN + claim + ROLLBACK): /'
