@@ -184,6 +184,11 @@ impl Jobs {
     pub(super) async fn cancel_shared(&self, id: &str) -> Result<Cancel, StoreError> {
         let store = &self.inner.store;
         let was = store.cancel_unfinished_job(id).await?;
+        // Claimed here meanwhile (after `cancel` looked for it): stop it
+        // now rather than at the next renewal.
+        if let Some(job) = lock(&self.inner.active).get(id).cloned() {
+            job.cancel.cancel();
+        }
         let Some(row) = store.job(id).await? else {
             return Ok(Cancel::NotFound);
         };

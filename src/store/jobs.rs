@@ -276,13 +276,16 @@ impl Store {
 
     /// Puts a job that a shutdown stopped cleanly back in the queue; a
     /// clean stop does not count as an attempt.
-    /// With an `owner`, on the shared queue, only if the job is still that
-    /// replica's; its lease then ends, and another replica may take it.
+    /// A job cancelled meanwhile stays cancelled (on the shared queue the
+    /// cancel may come through another replica, or land between a claim and
+    /// the job's start here). With an `owner`, on the shared queue, only if
+    /// the job is still that replica's; its lease then ends, and another
+    /// replica may take it.
     pub async fn requeue_job(&self, id: &str, owner: Option<&str>, started: bool) -> Result<(), StoreError> {
         let now = self.dialect.now();
         let lease = lease_guard(owner, 3);
         let sql = format!(
-            "UPDATE jobs SET status = 'queued', progress = NULL, \
+            "UPDATE jobs SET status = CASE WHEN status = 'cancelled' THEN status ELSE 'queued' END, progress = NULL, \
              attempts = CASE WHEN $1 AND attempts > 0 THEN attempts - 1 ELSE attempts END, updated_at = {now}{} \
              WHERE id = $2{}",
             lease.0, lease.1
