@@ -420,7 +420,7 @@ impl Jobs {
         self.prune().await;
         if self.inner.queue.is_some() {
             self.fail_exhausted().await?;
-            self.count_queue().await;
+            self.recount().await;
             self.start_claiming();
             return Ok(0);
         }

@@ -16,6 +16,7 @@
 use std::sync::atomic::Ordering;
 
 use super::*;
+use crate::store::QueueCounts;
 
 /// Settings of the shared queue.
 #[derive(Clone, Debug)]
@@ -34,17 +35,6 @@ pub struct SharedQueue {
 pub const DEFAULT_LEASE: Duration = Duration::from_secs(30);
 /// Default of [`SharedQueue::poll`].
 pub const DEFAULT_POLL: Duration = Duration::from_millis(200);
-
-impl SharedQueue {
-    /// A queue with the default lease and polling, as `owner`.
-    pub fn new(owner: impl Into<String>) -> Self {
-        SharedQueue {
-            owner: owner.into(),
-            lease: DEFAULT_LEASE,
-            poll: DEFAULT_POLL,
-        }
-    }
-}
 
 /// A name for this replica: the host's name (`HOSTNAME`), the process id
 /// and a random suffix.
@@ -99,36 +89,39 @@ impl Jobs {
         if let Some(row) = store.unfinished_job_by_key(&key).await? {
             return Ok(self.view_of(row));
         }
-        let study = work.is_study();
-        let pending = usize::try_from(store.count_unfinished_jobs(study).await?).unwrap_or(usize::MAX);
-        if study && pending >= MAX_PENDING_STUDIES {
-            return Err(SubmitError::StudiesFull {
-                limit: MAX_PENDING_STUDIES,
-            });
-        }
-        let limit = self.inner.config.max_pending.max(1);
-        if !study && pending >= limit {
-            return Err(SubmitError::Full { limit });
+        let counts = self.count_queue().await?;
+        if work.is_study() {
+            if counts.studies >= MAX_PENDING_STUDIES {
+                return Err(SubmitError::StudiesFull {
+                    limit: MAX_PENDING_STUDIES,
+                });
+            }
+        } else {
+            let limit = self.inner.config.max_pending.max(1);
+            if counts.pending >= limit {
+                return Err(SubmitError::Full { limit });
+            }
         }
         let id = uuid::Uuid::new_v4().simple().to_string();
         let row = store.enqueue_job(&id, &params, &work, &key).await?;
         self.inner.wake.notify_one();
-        self.count_queue().await;
+        self.recount().await;
         Ok(self.view_of(row))
     }
 
     /// Reads the whole queue's counts into the queue-depth gauge and
-    /// [`Jobs::pending`].
-    pub(super) async fn count_queue(&self) {
-        match self.inner.store.queue_counts().await {
-            Ok((queued, pending)) => {
-                metrics::gauge!(metric::QUEUE_DEPTH).set(queued as f64);
-                self.inner.shared_pending.store(
-                    usize::try_from(pending).unwrap_or(0),
-                    std::sync::atomic::Ordering::Relaxed,
-                );
-            }
-            Err(e) => tracing::warn!(error = %e, "could not count the shared queue"),
+    /// [`Jobs::pending`], and returns them.
+    async fn count_queue(&self) -> Result<QueueCounts, StoreError> {
+        let counts = self.inner.store.queue_counts().await?;
+        metrics::gauge!(metric::QUEUE_DEPTH).set(counts.queued as f64);
+        self.inner.shared_pending.store(counts.pending, Ordering::Relaxed);
+        Ok(counts)
+    }
+
+    /// [`Jobs::count_queue`] where a failure only means stale counts.
+    pub(super) async fn recount(&self) {
+        if let Err(e) = self.count_queue().await {
+            tracing::warn!(error = %e, "could not count the shared queue");
         }
     }
 
@@ -200,7 +193,7 @@ impl Jobs {
             }
             Some(_) => {
                 // It ended here, without a result.
-                self.count_queue().await;
+                self.recount().await;
                 self.prune().await;
                 Cancel::Cancelled(view)
             }
@@ -246,7 +239,7 @@ impl Jobs {
                 Err(e) => tracing::warn!(error = %e, "could not claim a job from the shared queue"),
             }
             drop((permit, study));
-            self.count_queue().await;
+            self.recount().await;
             tokio::select! {
                 _ = self.inner.wake.notified() => {}
                 _ = tokio::time::sleep(queue.poll) => {}

@@ -57,6 +57,7 @@ pub use loci::{LocusRow, LocusSummary};
 pub use maps::MapRow;
 pub use models::{AtlasStatus, ModelRow, LEGACY_WINDOW};
 pub use orbits::OrbitRow;
+pub use queue::QueueCounts;
 
 /// The version of the atlas algorithm whose atlases and solved orbits the
 /// store serves. Bump it when a change makes stored atlases wrong or

@@ -19,6 +19,18 @@ use super::*;
 /// Whether a kind of job is a study (a design or a map), as SQL.
 const IS_STUDY: &str = "kind IN ('design', 'map')";
 
+/// How many jobs the shared queue holds.
+#[derive(Clone, Copy, Debug)]
+pub struct QueueCounts {
+    /// Waiting for a replica.
+    pub queued: usize,
+    /// Queued or running, but studies (the ones
+    /// [`crate::jobs::JobsConfig::max_pending`] bounds).
+    pub pending: usize,
+    /// Studies (designs and maps) queued or running.
+    pub studies: usize,
+}
+
 impl Store {
     /// The unfinished job (queued or running) recorded under `key`, if any.
     pub async fn unfinished_job_by_key(&self, key: &str) -> Result<Option<JobRow>, StoreError> {
@@ -32,31 +44,21 @@ impl Store {
         .transpose()
     }
 
-    /// Unfinished jobs in the whole queue: studies (designs and maps) if
-    /// `studies`, else all others.
-    pub async fn count_unfinished_jobs(&self, studies: bool) -> Result<i64, StoreError> {
-        let filter = if studies {
-            IS_STUDY.to_string()
-        } else {
-            format!("NOT ({IS_STUDY})")
-        };
-        Ok(sqlx::query_scalar(&format!(
-            "SELECT COUNT(*) FROM jobs WHERE status IN ('queued', 'running') AND {filter}"
-        ))
-        .fetch_one(&self.pool)
-        .await?)
-    }
-
-    /// The whole queue's jobs waiting for a replica, and its unfinished
-    /// jobs but studies (the ones [`crate::jobs::JobsConfig::max_pending`]
-    /// bounds).
-    pub async fn queue_counts(&self) -> Result<(i64, i64), StoreError> {
-        Ok(sqlx::query_as(&format!(
+    /// The whole queue's counts, in one read.
+    pub async fn queue_counts(&self) -> Result<QueueCounts, StoreError> {
+        let (queued, pending, studies): (i64, i64, i64) = sqlx::query_as(&format!(
             "SELECT COUNT(*) FILTER (WHERE status = 'queued'), \
-             COUNT(*) FILTER (WHERE status IN ('queued', 'running') AND NOT ({IS_STUDY})) FROM jobs"
+             COUNT(*) FILTER (WHERE status IN ('queued', 'running') AND NOT ({IS_STUDY})), \
+             COUNT(*) FILTER (WHERE status IN ('queued', 'running') AND {IS_STUDY}) FROM jobs"
         ))
         .fetch_one(&self.pool)
-        .await?)
+        .await?;
+        let count = |n: i64| usize::try_from(n).unwrap_or(0);
+        Ok(QueueCounts {
+            queued: count(queued),
+            pending: count(pending),
+            studies: count(studies),
+        })
     }
 
     /// Jobs a replica left running (its lease ran out, or it never had
