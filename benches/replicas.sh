@@ -27,103 +27,13 @@ cleanup() {
 }
 trap cleanup EXIT
 
-run() {
-    local n="$1" round="$2"
-    local db="gaitd_bench_${n}_${round}"
-    psql -q "$server" -c "CREATE DATABASE $db" >/dev/null
-    local url="${server%/postgres}/$db"
-    local logs; logs="$(mktemp -d)"
-    pids=()
-    for i in $(seq 1 "$n"); do
-        GAITD_DB="$url" GAITD_REPLICA_ID="r$i" GAITD_JOBS=1 GAITD_MAX_PENDING_JOBS=1000 RUST_LOG=gaitd=info \
-            target/release/gaitd serve --addr "127.0.0.1:$((18300 + i))" >"$logs/r$i.log" 2>&1 &
-        pids+=($!)
-    done
-    for i in $(seq 1 "$n"); do
-        for _ in $(seq 1 200); do
-            curl -fsS "http://127.0.0.1:$((18300 + i))/healthz" >/dev/null 2>&1 && break
-            sleep 0.05
-        done
-    done
-    local start; start=$(date +%s.%N)
-    for j in $(seq 0 $((models - 1))); do
-        local port=$((18301 + j % n))
-        local k; k=$(python3 -c "print(8.0 + 0.04 * $j)")
-        curl -fsS -o /dev/null -X POST "http://127.0.0.1:$port/v1/models" \
-            -H 'content-type: application/json' -d "{\"model\": {\"k\": $k}}"
-    done
-    while [ "$(psql -tA "$url" -c "SELECT COUNT(*) FROM jobs WHERE status IN ('queued', 'running')")" != 0 ]; do
-        sleep 0.1
-    done
-    local end; end=$(date +%s.%N)
-    local failed; failed=$(psql -tA "$url" -c "SELECT COUNT(*) FROM jobs WHERE status <> 'succeeded'")
-    local per; per=$(psql -tA "$url" -c "SELECT string_agg(lease_owner || ':' || n, ' ') FROM (SELECT lease_owner, COUNT(*) AS n FROM jobs GROUP BY 1 ORDER BY 1) t")
-    local again; again=$(psql -tA "$url" -c "SELECT COUNT(*) FROM jobs WHERE attempts <> 1")
-    # Claim latency: the job row's created_at to the replica's log line.
+# The claim delays of the jobs in database $2 whose replicas logged to
+# directory $1: from each job's row (its created_at) to the replica's
+# "claimed job" line.
+claim_delays() {
+    local logs="$1" url="$2"
     psql -tA -F ' ' "$url" -c "SELECT id, created_at FROM jobs" >"$logs/created.txt"
-    local latency; latency=$(python3 - "$logs" <<'EOF'
-import datetime, glob, re, sys
-logs = sys.argv[1]
-created = {}
-for line in open(f"{logs}/created.txt"):
-    job, at = line.split()
-    created[job] = datetime.datetime.strptime(at, "%Y-%m-%dT%H:%M:%S.%fZ")
-delays = []
-for path in glob.glob(f"{logs}/r*.log"):
-    for line in open(path):
-        if "claimed job" not in line:
-            continue
-        line = re.sub(r"\x1b\[[0-9;]*m", "", line)
-        stamp = datetime.datetime.strptime(line.split()[0][:26], "%Y-%m-%dT%H:%M:%S.%f")
-        job = re.search(r"job=(\w+)", line).group(1)
-        delays.append((stamp - created[job]).total_seconds())
-delays.sort()
-first = [d for d in delays if d < 1.0]
-print(f"claim after the row: p50 {delays[len(delays) // 2] * 1000:.0f} ms, "
-      f"min {delays[0] * 1000:.0f} ms (a free replica); {len(delays)} claims")
-EOF
-)
-    printf '%d replica(s), round %d: %d atlases in %.1f s; not succeeded: %s, run twice: %s; per replica: %s; %s\n' \
-        "$n" "$round" "$models" "$(python3 -c "print($end - $start)")" "$failed" "$again" "$per" "$latency"
-    for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null || true; done
-    for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
-    pids=()
-}
-
-# SCALING=0 skips the scaling runs (only the claim latency).
-if [ "${SCALING:-1}" = 1 ]; then
-    for round in $(seq 1 "$rounds"); do
-        for n in 1 2 3; do
-            run "$n" "$round"
-        done
-    done
-fi
-
-# Claim latency with free replicas: 20 cheap jobs (PF at 1 on new
-# models), one at a time, each POSTed to the next of three idle replicas;
-# from the job's row to the replica's "claimed job" log line.
-db=gaitd_bench_idle
-psql -q "$server" -c "CREATE DATABASE $db" >/dev/null
-url="${server%/postgres}/$db"
-logs="$(mktemp -d)"
-pids=()
-for i in 1 2 3; do
-    GAITD_DB="$url" GAITD_REPLICA_ID="r$i" GAITD_JOBS=1 RUST_LOG=gaitd=info \
-        target/release/gaitd serve --addr "127.0.0.1:$((18400 + i))" >"$logs/r$i.log" 2>&1 &
-    pids+=($!)
-done
-for i in 1 2 3; do
-    for _ in $(seq 1 200); do curl -fsS "http://127.0.0.1:$((18400 + i))/healthz" >/dev/null 2>&1 && break; sleep 0.05; done
-done
-for j in $(seq 0 19); do
-    curl -fsS -o /dev/null -X POST "http://127.0.0.1:$((18401 + j % 3))/v1/gaits" -H 'content-type: application/json' \
-        -d "{\"model\": {\"J\": $(python3 -c "print(1.5 + 0.01 * $j)")}, \"gait\": \"PF\", \"speed\": 1.0}"
-    while [ "$(psql -tA "$url" -c "SELECT COUNT(*) FROM jobs WHERE status IN ('queued', 'running')")" != 0 ]; do
-        sleep 0.05
-    done
-done
-psql -tA -F ' ' "$url" -c "SELECT id, created_at FROM jobs" >"$logs/created.txt"
-python3 - "$logs" <<'EOF2'
+    python3 - "$logs" <<'EOF'
 import datetime, glob, re, sys
 logs = sys.argv[1]
 created = {}
@@ -139,13 +49,97 @@ for path in glob.glob(f"{logs}/r*.log"):
         stamp = datetime.datetime.strptime(line.split()[0][:26], "%Y-%m-%dT%H:%M:%S.%f")
         delays.append((stamp - created[re.search(r"job=(\w+)", line).group(1)]).total_seconds() * 1000)
 delays.sort()
-print(f"claim latency, free replicas: p50 {delays[len(delays) // 2]:.1f} ms, max {delays[-1]:.1f} ms over {len(delays)} jobs")
-EOF2
-for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null || true; done
-for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
-pids=()
+print(f"claim after the row: p50 {delays[len(delays) // 2]:.1f} ms, min {delays[0]:.1f} ms, "
+      f"max {delays[-1]:.1f} ms over {len(delays)} claims")
+EOF
+}
 
-# The claim statement alone, on a queue of 1000 waiting jobs: pgbench,
+# A new database $1 on the server; its URL.
+new_database() {
+    psql -q "$server" -c "CREATE DATABASE $1" >/dev/null
+    echo "${server%/postgres}/$1"
+}
+
+# Starts $1 replicas r1..rN on database $2, logging to directory $3, on
+# ports $4+1.., with one worker each and the environment's other
+# settings; waits until each answers.
+start_replicas() {
+    local n="$1" url="$2" logs="$3" base="$4"
+    pids=()
+    for i in $(seq 1 "$n"); do
+        GAITD_DB="$url" GAITD_REPLICA_ID="r$i" GAITD_JOBS=1 RUST_LOG=gaitd=info \
+            target/release/gaitd serve --addr "127.0.0.1:$((base + i))" >"$logs/r$i.log" 2>&1 &
+        pids+=($!)
+    done
+    for i in $(seq 1 "$n"); do
+        for _ in $(seq 1 200); do
+            curl -fsS "http://127.0.0.1:$((base + i))/healthz" >/dev/null 2>&1 && break
+            sleep 0.05
+        done
+    done
+}
+
+stop_replicas() {
+    for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null || true; done
+    for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+    pids=()
+}
+
+# Waits until database $1 has no unfinished job, reading it every $2 s.
+drain() {
+    while [ "$(psql -tA "$1" -c "SELECT COUNT(*) FROM jobs WHERE status IN ('queued', 'running')")" != 0 ]; do
+        sleep "$2"
+    done
+}
+
+run() {
+    local n="$1" round="$2"
+    local url; url="$(new_database "gaitd_bench_${n}_${round}")"
+    local logs; logs="$(mktemp -d)"
+    GAITD_MAX_PENDING_JOBS=1000 start_replicas "$n" "$url" "$logs" 18300
+    local start; start=$(date +%s.%N)
+    for j in $(seq 0 $((models - 1))); do
+        local port=$((18301 + j % n))
+        local k; k=$(python3 -c "print(8.0 + 0.04 * $j)")
+        curl -fsS -o /dev/null -X POST "http://127.0.0.1:$port/v1/models" \
+            -H 'content-type: application/json' -d "{\"model\": {\"k\": $k}}"
+    done
+    drain "$url" 0.1
+    local end; end=$(date +%s.%N)
+    local failed; failed=$(psql -tA "$url" -c "SELECT COUNT(*) FROM jobs WHERE status <> 'succeeded'")
+    local per; per=$(psql -tA "$url" -c "SELECT string_agg(lease_owner || ':' || n, ' ') FROM (SELECT lease_owner, COUNT(*) AS n FROM jobs GROUP BY 1 ORDER BY 1) t")
+    local again; again=$(psql -tA "$url" -c "SELECT COUNT(*) FROM jobs WHERE attempts <> 1")
+    # Here mostly the time a job waits for a busy replica.
+    local latency; latency="$(claim_delays "$logs" "$url")"
+    printf '%d replica(s), round %d: %d atlases in %.1f s; not succeeded: %s, run twice: %s; per replica: %s; %s\n' \
+        "$n" "$round" "$models" "$(python3 -c "print($end - $start)")" "$failed" "$again" "$per" "$latency"
+    stop_replicas
+}
+
+# SCALING=0 skips the scaling runs (only the claim latency).
+if [ "${SCALING:-1}" = 1 ]; then
+    for round in $(seq 1 "$rounds"); do
+        for n in 1 2 3; do
+            run "$n" "$round"
+        done
+    done
+fi
+
+# Claim latency with free replicas: 20 cheap jobs (PF at 1 on new
+# models), one at a time, each POSTed to the next of three idle replicas;
+# from the job's row to the replica's "claimed job" log line.
+url="$(new_database gaitd_bench_idle)"
+logs="$(mktemp -d)"
+start_replicas 3 "$url" "$logs" 18400
+for j in $(seq 0 19); do
+    curl -fsS -o /dev/null -X POST "http://127.0.0.1:$((18401 + j % 3))/v1/gaits" -H 'content-type: application/json' \
+        -d "{\"model\": {\"J\": $(python3 -c "print(1.5 + 0.01 * $j)")}, \"gait\": \"PF\", \"speed\": 1.0}"
+    drain "$url" 0.05
+done
+echo "free replicas: $(claim_delays "$logs" "$url")"
+stop_replicas
+
+# The claim statement alone (Store::claim_job's), on a queue of 1000 waiting jobs: pgbench,
 # one client, 500 claims each rolled back (so the queue stays full).
 psql -q "$url" -c "INSERT INTO models (id, params) VALUES ('m', '{}');
     INSERT INTO jobs (id, model_id, kind, status, dedup_key)

@@ -13,7 +13,10 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use serde_json::{json, Value};
-use sqlx::{Connection, PgPool};
+use sqlx::PgPool;
+
+#[path = "common/postgres.rs"]
+mod postgres;
 
 /// The test server's URL, or `None` (then the test is skipped, outside CI).
 fn postgres_server() -> Option<String> {
@@ -29,18 +32,46 @@ fn postgres_server() -> Option<String> {
     }
 }
 
-/// A new database on the server; its URL.
-async fn fresh_database(server: &str) -> String {
-    let name = format!("gaitd_r_{}", uuid::Uuid::new_v4().simple());
-    let mut admin = sqlx::PgConnection::connect(server).await.unwrap();
-    sqlx::query(&format!("CREATE DATABASE {name}"))
-        .execute(&mut admin)
-        .await
-        .unwrap();
-    admin.close().await.unwrap();
-    let mut url = url::Url::parse(server).unwrap();
-    url.set_path(&name);
-    url.to_string()
+/// Three replicas (`r1`, `r2`, `r3`) on a new database of the server, a
+/// client for them, a pool on the database, and their logs.
+struct Cluster {
+    replicas: Vec<Replica>,
+    client: reqwest::Client,
+    pool: PgPool,
+    logs: tempfile::TempDir,
+}
+
+impl Cluster {
+    /// Starts the three with a lease of `lease_secs`.
+    async fn start(server: &str, lease_secs: u64) -> Cluster {
+        let name = format!("gaitd_r_{}", uuid::Uuid::new_v4().simple());
+        let database = postgres::database_on(server, &name).await;
+        let logs = tempfile::tempdir().unwrap();
+        let mut replicas = Vec::new();
+        for name in ["r1", "r2", "r3"] {
+            replicas.push(Replica::start(name, &database, lease_secs, logs.path()).await);
+        }
+        Cluster {
+            replicas,
+            client: reqwest::Client::new(),
+            pool: PgPool::connect(&database).await.unwrap(),
+            logs,
+        }
+    }
+
+    /// Asks the first replica for a whole off-centre atlas (lb = 0.4:
+    /// seconds of work); the job's id.
+    async fn slow_atlas_job(&self) -> String {
+        let r = self
+            .client
+            .post(self.replicas[0].url("/v1/models"))
+            .json(&json!({"model": {"lb": 0.4}}))
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), 202);
+        r.json::<Value>().await.unwrap()["id"].as_str().unwrap().to_string()
+    }
 }
 
 /// One `gaitd serve` process.
@@ -130,13 +161,8 @@ async fn ended(client: &reqwest::Client, replica: &Replica, id: &str, limit: Dur
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn three_replicas_share_one_queue_and_compute_each_request_once() {
     let Some(server) = postgres_server() else { return };
-    let database = fresh_database(&server).await;
-    let logs = tempfile::tempdir().unwrap();
-    let mut replicas = Vec::new();
-    for name in ["r1", "r2", "r3"] {
-        replicas.push(Replica::start(name, &database, 30, logs.path()).await);
-    }
-    let client = reqwest::Client::new();
+    let cluster = Cluster::start(&server, 30).await;
+    let (replicas, client, pool) = (&cluster.replicas, &cluster.client, &cluster.pool);
 
     let mut jobs = Vec::new();
     for i in 0..30 {
@@ -162,23 +188,22 @@ async fn three_replicas_share_one_queue_and_compute_each_request_once() {
 
     let mut orbits = Vec::new();
     for (i, id) in jobs.iter().enumerate() {
-        let job = ended(&client, &replicas[(i + 1) % 3], id, Duration::from_secs(120)).await;
+        let job = ended(client, &replicas[(i + 1) % 3], id, Duration::from_secs(120)).await;
         assert_eq!(job["status"], "succeeded", "{job}");
         orbits.push(job["result_orbit"].as_i64().unwrap());
     }
 
-    let pool = PgPool::connect(&database).await.unwrap();
     let (count, min_attempts, max_attempts, owners): (i64, i64, i64, i64) = sqlx::query_as(
         "SELECT COUNT(*), MIN(attempts), MAX(attempts), COUNT(DISTINCT lease_owner) FROM jobs WHERE kind = 'gait'",
     )
-    .fetch_one(&pool)
+    .fetch_one(pool)
     .await
     .unwrap();
     assert_eq!(count, 31, "one job per request");
     assert_eq!((min_attempts, max_attempts), (1, 1), "no job ran twice");
     assert_eq!(owners, 3, "every replica took part");
     let distinct: i64 = sqlx::query_scalar("SELECT COUNT(DISTINCT model_id) FROM jobs")
-        .fetch_one(&pool)
+        .fetch_one(pool)
         .await
         .unwrap();
     assert_eq!(distinct, 31);
@@ -187,7 +212,7 @@ async fn three_replicas_share_one_queue_and_compute_each_request_once() {
     // that made it is answered from the cache by each.
     let first = &orbits[0];
     let mut bodies = Vec::new();
-    for replica in &replicas {
+    for replica in replicas {
         let r = client
             .get(replica.url(&format!("/v1/orbits/{first}")))
             .send()
@@ -202,7 +227,6 @@ async fn three_replicas_share_one_queue_and_compute_each_request_once() {
         assert_eq!(answer["id"].as_i64(), Some(*first), "{answer}");
     }
     assert!(bodies.iter().all(|b| *b == bodies[0]));
-    pool.close().await;
 }
 
 /// The replica running `id`, once the job computes.
@@ -230,24 +254,11 @@ async fn running_owner(pool: &PgPool, id: &str) -> String {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_cancel_sent_to_any_replica_stops_the_job_where_it_runs() {
     let Some(server) = postgres_server() else { return };
-    let database = fresh_database(&server).await;
-    let logs = tempfile::tempdir().unwrap();
     let lease = 3;
-    let mut replicas = Vec::new();
-    for name in ["r1", "r2", "r3"] {
-        replicas.push(Replica::start(name, &database, lease, logs.path()).await);
-    }
-    let client = reqwest::Client::new();
-    let pool = PgPool::connect(&database).await.unwrap();
-    let r = client
-        .post(replicas[0].url("/v1/models"))
-        .json(&json!({"model": {"lb": 0.4}}))
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status(), 202);
-    let id = r.json::<Value>().await.unwrap()["id"].as_str().unwrap().to_string();
-    let owner = running_owner(&pool, &id).await;
+    let cluster = Cluster::start(&server, lease).await;
+    let (replicas, client, pool) = (&cluster.replicas, &cluster.client, &cluster.pool);
+    let id = cluster.slow_atlas_job().await;
+    let owner = running_owner(pool, &id).await;
     let other = replicas.iter().find(|r| r.name != owner).unwrap();
     let asked = Instant::now();
     let r = client
@@ -263,7 +274,7 @@ async fn a_cancel_sent_to_any_replica_stops_the_job_where_it_runs() {
         let (status, lease_until): (String, Option<String>) =
             sqlx::query_as("SELECT status, lease_until::text FROM jobs WHERE id = $1")
                 .bind(&id)
-                .fetch_one(&pool)
+                .fetch_one(pool)
                 .await
                 .unwrap();
         assert_eq!(status, "cancelled");
@@ -274,7 +285,7 @@ async fn a_cancel_sent_to_any_replica_stops_the_job_where_it_runs() {
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
     let stopped_after = asked.elapsed();
-    let log = std::fs::read_to_string(logs.path().join(format!("{owner}.log"))).unwrap();
+    let log = std::fs::read_to_string(cluster.logs.path().join(format!("{owner}.log"))).unwrap();
     assert!(
         log.lines()
             .any(|l| l.contains("job finished") && l.contains("cancelled")),
@@ -283,7 +294,7 @@ async fn a_cancel_sent_to_any_replica_stops_the_job_where_it_runs() {
     let atlas: String =
         sqlx::query_scalar("SELECT atlas_status FROM models WHERE id = (SELECT model_id FROM jobs WHERE id = $1)")
             .bind(&id)
-            .fetch_one(&pool)
+            .fetch_one(pool)
             .await
             .unwrap();
     assert_eq!(atlas, "none");
@@ -291,7 +302,6 @@ async fn a_cancel_sent_to_any_replica_stops_the_job_where_it_runs() {
         "{owner} stopped the job {stopped_after:?} after {} was asked",
         other.name
     );
-    pool.close().await;
 }
 
 /// kill -9 of the replica running a job: another replica claims it once
@@ -299,34 +309,18 @@ async fn a_cancel_sent_to_any_replica_stops_the_job_where_it_runs() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_job_of_a_killed_replica_is_taken_over_after_its_lease() {
     let Some(server) = postgres_server() else { return };
-    let database = fresh_database(&server).await;
-    let logs = tempfile::tempdir().unwrap();
     let lease = 2;
-    let mut replicas = Vec::new();
-    for name in ["r1", "r2", "r3"] {
-        replicas.push(Replica::start(name, &database, lease, logs.path()).await);
-    }
-    let client = reqwest::Client::new();
-    let pool = PgPool::connect(&database).await.unwrap();
-
-    // A whole off-centre atlas: seconds of work.
-    let r = client
-        .post(replicas[0].url("/v1/models"))
-        .json(&json!({"model": {"lb": 0.4}}))
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(r.status(), 202);
-    let job: Value = r.json().await.unwrap();
-    let id = job["id"].as_str().unwrap().to_string();
+    let mut cluster = Cluster::start(&server, lease).await;
+    let id = cluster.slow_atlas_job().await;
 
     // Who runs it, once it computes.
-    let owner = running_owner(&pool, &id).await;
+    let owner = running_owner(&cluster.pool, &id).await;
     tokio::time::sleep(Duration::from_millis(300)).await;
-    let victim = replicas.iter().position(|r| r.name == owner).unwrap();
-    replicas[victim].child.kill().unwrap();
-    replicas[victim].child.wait().unwrap();
+    let victim = cluster.replicas.iter().position(|r| r.name == owner).unwrap();
+    cluster.replicas[victim].child.kill().unwrap();
+    cluster.replicas[victim].child.wait().unwrap();
     let killed = Instant::now();
+    let (replicas, client, pool) = (&cluster.replicas, &cluster.client, &cluster.pool);
 
     // Another replica takes it within the lease (and a poll).
     let deadline = killed + Duration::from_secs(lease + 5);
@@ -334,7 +328,7 @@ async fn a_job_of_a_killed_replica_is_taken_over_after_its_lease() {
         let (owner_now, attempts): (Option<String>, i64) =
             sqlx::query_as("SELECT lease_owner, attempts FROM jobs WHERE id = $1")
                 .bind(&id)
-                .fetch_one(&pool)
+                .fetch_one(pool)
                 .await
                 .unwrap();
         if attempts == 2 {
@@ -350,7 +344,7 @@ async fn a_job_of_a_killed_replica_is_taken_over_after_its_lease() {
         "taken over after {taken_after:?}"
     );
     let survivor = &replicas[(victim + 1) % 3];
-    let job = ended(&client, survivor, &id, Duration::from_secs(120)).await;
+    let job = ended(client, survivor, &id, Duration::from_secs(120)).await;
     assert_eq!(job["status"], "succeeded", "{job}");
     let model: Value = client
         .get(survivor.url(job["links"]["model"].as_str().unwrap()))
@@ -362,5 +356,4 @@ async fn a_job_of_a_killed_replica_is_taken_over_after_its_lease() {
         .unwrap();
     assert_eq!(model["atlas"]["status"], "ready", "{model}");
     eprintln!("job taken over by {taker} {taken_after:?} after {owner} was killed");
-    pool.close().await;
 }

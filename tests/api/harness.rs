@@ -33,6 +33,9 @@ pub use gaitd_core::observe::{Observer, Progress};
 pub use reqwest::{Client, StatusCode};
 pub use serde_json::{json, Value};
 
+#[path = "../common/postgres.rs"]
+mod postgres;
+
 use axum::body::{Body, Bytes};
 use axum::http::{HeaderMap, Method, Request};
 use tokio::sync::oneshot;
@@ -414,7 +417,6 @@ pub fn postgres_server() -> Option<String> {
 /// service on the same `db` finds what it left.
 pub async fn database(db: &Path) -> gaitd::store::Database {
     use sha2::Digest;
-    use sqlx::Connection;
 
     let Some(server) = postgres_server() else {
         return gaitd::store::Database::Sqlite(db.to_path_buf());
@@ -423,24 +425,7 @@ pub async fn database(db: &Path) -> gaitd::store::Database {
     let name: String = std::iter::once("gaitd_t_".to_string())
         .chain(digest.iter().take(10).map(|b| format!("{b:02x}")))
         .collect();
-    let mut admin = sqlx::PgConnection::connect(&server)
-        .await
-        .expect("the test PostgreSQL server");
-    let exists: Option<i32> = sqlx::query_scalar("SELECT 1 FROM pg_database WHERE datname = $1")
-        .bind(&name)
-        .fetch_optional(&mut admin)
-        .await
-        .unwrap();
-    if exists.is_none() {
-        sqlx::query(&format!("CREATE DATABASE {name}"))
-            .execute(&mut admin)
-            .await
-            .unwrap();
-    }
-    admin.close().await.unwrap();
-    let mut url = url::Url::parse(&server).expect("a PostgreSQL URL");
-    url.set_path(&name);
-    gaitd::store::Database::Postgres(url.to_string())
+    gaitd::store::Database::Postgres(postgres::database_on(&server, &name).await)
 }
 
 /// A plain connection pool on the database of `db` ([`database`]), for a
