@@ -48,6 +48,7 @@ tags:
   - name: loci
   - name: designs
   - name: maps
+  - name: sweeps
   - name: orbits
   - name: operations
 paths:
@@ -881,6 +882,123 @@ paths:
         "400": { $ref: "#/components/responses/BadRequest" }
         "404": { $ref: "#/components/responses/NotFound" }
         "500": { $ref: "#/components/responses/Internal" }
+  /v1/sweeps:
+    post:
+      tags: [sweeps]
+      operationId: requestSweep
+      security: [{}, {bearer: []}]
+      summary: The atlases of many models around a base model, as one table.
+      description: |
+        A design sweep: the base model is given as for `POST /v1/models`
+        (`model`, or the reference model without one), and the points
+        either as a `grid` (`{"name": [min, max, samples]}` over any model
+        parameters by name or symbol, every combination; one sample is
+        `min`) or as a list of `points` (objects of parameters that
+        replace the base's). At most 4096 points, each a valid model (a
+        refusal names the field, e.g. `grid (point 3).leg_stiffness`).
+
+        Each point is an atlas job on the job queue (on PostgreSQL, the
+        queue every replica takes work from); a model whose row is kept
+        from an earlier atlas job or sweep needs none. Sweep points do not
+        count in the job queue's bound: at most 8192 are queued or running
+        at once (`/problems/sweeps-busy`, 429), one per replica computes
+        at a time, and they wait behind every other job.
+
+        The same points again (by a grid or a list) are the same sweep:
+        the answer shows it, and queues again its points that have no row
+        and no job (cancelled ones). 202 with `Location` while a point is
+        queued or running, else 200.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: "#/components/schemas/SweepRequest" }
+            example: { model: {}, grid: { pitch_inertia: [1.9, 2.1, 3] } }
+      responses:
+        "200":
+          description: The sweep, every point finished.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Sweep" }
+        "202":
+          description: The sweep, some points still queued or running; poll the `Location`.
+          headers:
+            Location:
+              description: The sweep, `/v1/sweeps/{id}`.
+              schema: { type: string }
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Sweep" }
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "409": { $ref: "#/components/responses/Conflict" }
+        "413": { $ref: "#/components/responses/TooLarge" }
+        "415": { $ref: "#/components/responses/UnsupportedMediaType" }
+        "422": { $ref: "#/components/responses/Inconsistent" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "429": { $ref: "#/components/responses/RateLimited" }
+        "500": { $ref: "#/components/responses/Internal" }
+        "503": { $ref: "#/components/responses/Timeout" }
+  /v1/sweeps/{sweep_id}:
+    parameters:
+      - name: sweep_id
+        in: path
+        required: true
+        description: "Sweep id (from `POST /v1/sweeps`); any other text is not found (404)."
+        schema: { type: string }
+    get:
+      tags: [sweeps]
+      operationId: getSweep
+      summary: A sweep's progress and its table so far, as JSON or CSV.
+      parameters:
+        - name: format
+          in: query
+          required: false
+          description: |
+            `json` (default) or `csv`: one row per (finished point, gait,
+            interval): point, k, ks, J, l, lb, kr, gait, speed_lo,
+            speed_hi, stable_speeds (`lo-hi` runs joined by `;`),
+            least_spectral_radius, bifurcations (`label:speed` joined by
+            `;`), error. A point with no gait (or a failed one) has one row
+            with the gait empty.
+          schema: { type: string, enum: [json, csv] }
+      responses:
+        "200":
+          description: The sweep.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Sweep" }
+            text/csv:
+              schema: { type: string }
+        "400": { $ref: "#/components/responses/BadRequest" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "500": { $ref: "#/components/responses/Internal" }
+  /v1/sweeps/{sweep_id}/cancel:
+    parameters:
+      - name: sweep_id
+        in: path
+        required: true
+        description: "Sweep id; any other text is not found (404)."
+        schema: { type: string }
+    post:
+      tags: [sweeps]
+      operationId: cancelSweep
+      security: [{}, {bearer: []}]
+      summary: Cancels every point of the sweep still queued or running.
+      description: |
+        A point that another sweep shares (the same model, its job in
+        flight) is cancelled for both. Finished points keep their rows;
+        `POST /v1/sweeps` with the same points queues the cancelled ones
+        again.
+      responses:
+        "200":
+          description: The sweep after the cancel.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Sweep" }
+        "401": { $ref: "#/components/responses/Unauthorized" }
+        "404": { $ref: "#/components/responses/NotFound" }
+        "429": { $ref: "#/components/responses/RateLimited" }
+        "500": { $ref: "#/components/responses/Internal" }
   /v1/branches/{id}:
     parameters:
       - name: id
@@ -1390,8 +1508,10 @@ components:
         `/problems/rate-limited`), or, for `POST /v1/designs` and `POST
         /v1/maps`, the most design and map jobs (4) are queued or running
         already (`/problems/studies-busy`; they run one at a time and do
-        not count in the job queue, so gait requests are still taken);
-        retry after `Retry-After` seconds.
+        not count in the job queue, so gait requests are still taken),
+        or, for `POST /v1/sweeps`, the sweep would take the sweep points
+        queued or running past 8192 (`/problems/sweeps-busy`); retry after
+        `Retry-After` seconds.
       headers:
         Retry-After:
           description: Seconds to wait before retrying.
@@ -2398,6 +2518,116 @@ components:
           properties:
             self: { type: string }
             csv: { type: string }
+            model: { type: string }
+    SweepRequest:
+      type: object
+      additionalProperties: false
+      description: "`model` (or neither), and exactly one of `grid` and `points`."
+      oneOf:
+        - { required: [grid], not: { required: [points] } }
+        - { required: [points], not: { required: [grid] } }
+      properties:
+        model: { $ref: "#/components/schemas/ModelParams" }
+        grid:
+          type: object
+          minProperties: 1
+          description: |
+            Parameters of the model by name or symbol, each `[min, max,
+            samples]` (min <= max, samples >= 1, one sample where min =
+            max); every combination, the first parameter in name order
+            varying slowest; at most 4096 models. Values the model cannot
+            take are a 422.
+          propertyNames:
+            enum: [leg_stiffness, k, swing_stiffness, ks, pitch_inertia, J, leg_length, l, com_from_hind_hip, lb,
+                   stiffness_ratio, kr]
+          additionalProperties:
+            type: array
+            minItems: 3
+            maxItems: 3
+            items: { type: number }
+        points:
+          type: array
+          minItems: 1
+          maxItems: 4096
+          description: Each point's parameters that replace the base model's (by name or symbol).
+          items:
+            type: object
+            propertyNames:
+              enum: [leg_stiffness, k, swing_stiffness, ks, pitch_inertia, J, leg_length, l, com_from_hind_hip, lb,
+                     stiffness_ratio, kr]
+            additionalProperties: { type: number }
+    SweepPoint:
+      type: object
+      required: [point, model_id, params, status, links]
+      properties:
+        point: { type: integer, description: "Its position in the sweep (0-based)." }
+        model_id: { type: string }
+        params: { $ref: "#/components/schemas/CanonicalModelParams" }
+        status:
+          type: string
+          enum: [queued, running, succeeded, failed, cancelled, not_queued]
+          description: "`not_queued`: no job computes it (its row is of an older atlas version); post the sweep again."
+        job_id: { type: string, description: "The atlas job of this point, if one was queued." }
+        gaits:
+          type: array
+          description: |
+            Every gait of its atlas (succeeded points): `gait`, `intervals`
+            (apex speed intervals), `stable` (apex speeds where its
+            orbits are stable), `least_spectral_radius`.
+          items:
+            type: object
+            required: [gait, intervals, stable]
+            properties:
+              gait: { $ref: "#/components/schemas/Gait" }
+              intervals: { type: array, items: { type: array, items: { type: number }, minItems: 2, maxItems: 2 } }
+              stable: { type: array, items: { type: array, items: { type: number }, minItems: 2, maxItems: 2 } }
+              least_spectral_radius: { type: [number, "null"] }
+        bifurcations:
+          type: array
+          description: "Each bifurcation point of its atlas: `[label, apex speed]`."
+          items: { type: array, minItems: 2, maxItems: 2 }
+        error: { type: string, description: "Why its atlas failed (failed points)." }
+        links:
+          type: object
+          required: [model]
+          properties:
+            model: { type: string }
+            job: { type: string }
+    Sweep:
+      type: object
+      required: [id, status, model_id, request, created_at, progress, table, links]
+      properties:
+        id: { type: string }
+        status:
+          type: string
+          enum: [running, succeeded, incomplete]
+          description: "`running` while a point is queued or running; then `succeeded`, or `incomplete` where a point was cancelled or is not queued."
+        model_id: { type: string, description: The base model. }
+        request: { type: object, description: "The request's `grid` or `points`, as given." }
+        created_at: { type: string }
+        progress:
+          type: object
+          required: [fraction, points, queued, running, succeeded, failed, cancelled, not_queued]
+          properties:
+            fraction: { type: number, minimum: 0, maximum: 1, description: "Finished points whole, running ones by their progress." }
+            points: { type: integer }
+            queued: { type: integer }
+            running: { type: integer }
+            succeeded: { type: integer }
+            failed: { type: integer }
+            cancelled: { type: integer }
+            not_queued: { type: integer }
+        table:
+          type: array
+          description: One row per point, in the request's order.
+          items: { $ref: "#/components/schemas/SweepPoint" }
+        links:
+          type: object
+          required: [self, csv, cancel, model]
+          properties:
+            self: { type: string }
+            csv: { type: string }
+            cancel: { type: string }
             model: { type: string }
     AmpMotion:
       description: "`format=amp`: an AMP motion file (the frame layout is in the `format` parameter)."

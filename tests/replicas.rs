@@ -357,3 +357,67 @@ async fn a_job_of_a_killed_replica_is_taken_over_after_its_lease() {
     assert_eq!(model["atlas"]["status"], "ready", "{model}");
     eprintln!("job taken over by {taker} {taken_after:?} after {owner} was killed");
 }
+
+/// A sweep of 50 models posted to one replica: every point an atlas job
+/// computed once, by all three replicas, and the same table from each.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_sweep_of_fifty_models_is_shared_by_all_three_replicas() {
+    let Some(server) = postgres_server() else { return };
+    let cluster = Cluster::start(&server, 30).await;
+    let (replicas, client, pool) = (&cluster.replicas, &cluster.client, &cluster.pool);
+    let body = json!({"grid": {"k": [9.0, 11.0, 50]}});
+    let r = client
+        .post(replicas[0].url("/v1/sweeps"))
+        .json(&body)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 202);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let deadline = Instant::now() + Duration::from_secs(600);
+    let sweep = loop {
+        let sweep: Value = client
+            .get(replicas[1].url(&location))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        if sweep["status"] != "running" {
+            break sweep;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the sweep did not finish: {}",
+            sweep["progress"]
+        );
+        tokio::time::sleep(Duration::from_millis(250)).await;
+    };
+    assert_eq!(sweep["status"], "succeeded", "{}", sweep["progress"]);
+    assert_eq!(sweep["progress"]["succeeded"], 50, "{}", sweep["progress"]);
+
+    let (count, min_attempts, max_attempts, owners): (i64, i64, i64, i64) = sqlx::query_as(
+        "SELECT COUNT(*), MIN(attempts), MAX(attempts), COUNT(DISTINCT lease_owner) FROM jobs WHERE sweep_id IS NOT NULL",
+    )
+    .fetch_one(pool)
+    .await
+    .unwrap();
+    assert_eq!(count, 50, "one job per point");
+    assert_eq!((min_attempts, max_attempts), (1, 1), "no point ran twice");
+    assert_eq!(owners, 3, "every replica took part");
+
+    // The same table from every replica.
+    let mut tables = Vec::new();
+    for replica in replicas {
+        let r = client
+            .get(replica.url(&format!("{location}?format=csv")))
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), 200);
+        tables.push(r.text().await.unwrap());
+    }
+    assert!(tables.iter().all(|t| *t == tables[0]));
+    assert!(tables[0].lines().count() > 50, "{}", tables[0]);
+}

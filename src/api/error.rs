@@ -206,6 +206,10 @@ pub enum ApiError {
     /// `Retry-After`): other requests are still taken.
     #[error("{0}")]
     StudiesBusy(String),
+    /// The most sweep points are queued or running already (429, with
+    /// `Retry-After`): other requests are still taken.
+    #[error("{0}")]
+    SweepsBusy(String),
     /// A failure of the server, not of the request, whose detail is safe
     /// to show (a job interrupted by crashes too often).
     #[error("{0}")]
@@ -315,7 +319,7 @@ impl ApiError {
             ApiError::NotFound { .. } => StatusCode::NOT_FOUND,
             ApiError::Conflict(_) => StatusCode::CONFLICT,
             ApiError::Overloaded(_) => StatusCode::SERVICE_UNAVAILABLE,
-            ApiError::StudiesBusy(_) => StatusCode::TOO_MANY_REQUESTS,
+            ApiError::StudiesBusy(_) | ApiError::SweepsBusy(_) => StatusCode::TOO_MANY_REQUESTS,
             ApiError::ServerFailure(_) | ApiError::Database(_) | ApiError::Internal(_) => {
                 StatusCode::INTERNAL_SERVER_ERROR
             }
@@ -446,6 +450,7 @@ impl ApiError {
             ApiError::Unprocessable(detail) => base("computation-failed", "Computation failed", detail.clone()),
             ApiError::Overloaded(detail) => base("overloaded", "Server busy", detail.clone()),
             ApiError::StudiesBusy(detail) => base("studies-busy", "Too many designs and maps", detail.clone()),
+            ApiError::SweepsBusy(detail) => base("sweeps-busy", "Too many sweep points", detail.clone()),
             ApiError::ServerFailure(detail) => base("server-failure", "Server failure", detail.clone()),
             ApiError::Database(_) | ApiError::Internal(_) => base(
                 "internal",
@@ -471,6 +476,7 @@ impl From<SubmitError> for ApiError {
             SubmitError::Store(e) => e.into(),
             full @ SubmitError::Full { .. } => ApiError::Overloaded(full.to_string()),
             busy @ SubmitError::StudiesFull { .. } => ApiError::StudiesBusy(busy.to_string()),
+            busy @ SubmitError::SweepsFull { .. } => ApiError::SweepsBusy(busy.to_string()),
         }
     }
 }

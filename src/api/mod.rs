@@ -39,6 +39,7 @@ mod orbits;
 mod prefer;
 mod residual;
 mod serve;
+mod sweeps;
 pub mod trajectory_cache;
 pub mod trajectory_formats;
 pub mod trajectory_render;
@@ -335,6 +336,7 @@ pub fn routes() -> Routes {
         .merge(loci::routes())
         .merge(designs::routes())
         .merge(maps::routes())
+        .merge(sweeps::routes())
         .merge(branches::routes())
         .merge(orbits::routes())
         .merge(residual::routes())
@@ -798,6 +800,9 @@ pub mod links {
     }
     pub fn map(id: i64) -> String {
         format!("/v1/maps/{id}")
+    }
+    pub fn sweep(id: &str) -> String {
+        format!("/v1/sweeps/{id}")
     }
     /// `path` with a scaling as its query, so that whoever follows the
     /// link gets SI units (f64 `Display` is the shortest text that reads

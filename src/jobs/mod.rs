@@ -43,10 +43,12 @@ mod cache;
 mod engine;
 mod runner;
 mod shared;
+mod sweeps;
 
 pub use engine::{CoreEngine, Engine, ANCHOR_CACHE};
 pub use runner::{point_labels, solve_failure};
 pub use shared::{replica_name, SharedQueue, DEFAULT_LEASE, DEFAULT_POLL};
+pub use sweeps::{PointStatus, SweepPoint, SweepView, MAX_PENDING_SWEEP_POINTS};
 
 /// Metric names, kept in one place for the exporter's bucket settings and
 /// the tests.
@@ -116,6 +118,10 @@ pub enum SubmitError {
     /// [`MAX_PENDING_STUDIES`] designs and maps are queued or running already.
     #[error("{limit} design and map jobs are queued or running already, the most at once; try again later")]
     StudiesFull { limit: usize },
+    /// The sweep would take the sweep points queued or running past
+    /// [`MAX_PENDING_SWEEP_POINTS`].
+    #[error("{pending} sweep points are queued or running and this sweep needs {asked} more, past the most at once ({limit}); try again later")]
+    SweepsFull { pending: usize, asked: usize, limit: usize },
 }
 
 /// Most design and map jobs ([`Work::is_study`]) queued or running at
@@ -163,6 +169,10 @@ struct JobState {
     /// Set when another replica of the shared queue took the job (this
     /// one's lease ran out): it stops, and records nothing.
     lost: std::sync::atomic::AtomicBool,
+    /// The sweep that queued it, for an atlas job of a sweep's point: it
+    /// takes the sweeps' slot, has its own bound, and waits behind every
+    /// other job.
+    sweep: Option<String>,
     created_at: String,
     updated_at: Mutex<String>,
 }
@@ -284,9 +294,24 @@ enum Key {
         /// The request's canonical JSON ([`crate::job::map_key`]).
         request: String,
     },
+    /// The atlas of a sweep's point: apart from a plain atlas job, so
+    /// that a request for the model's atlas does not wait behind a sweep.
+    SweepAtlas {
+        model_id: String,
+    },
 }
 
 impl Key {
+    /// The key of a job in flight.
+    fn of_job(job: &JobState) -> Key {
+        match job.sweep {
+            Some(_) => Key::SweepAtlas {
+                model_id: job.model_id.clone(),
+            },
+            None => Key::of(&job.model_id, &job.work),
+        }
+    }
+
     fn of(model_id: &str, work: &Work) -> Key {
         let model_id = model_id.to_string();
         match work {
@@ -341,6 +366,8 @@ struct Inner {
     background_permits: Arc<Semaphore>,
     /// The one slot of studies (designs and maps), taken before a worker.
     study_permits: Arc<Semaphore>,
+    /// The one slot of sweep points, taken before a worker.
+    sweep_permits: Arc<Semaphore>,
     shutdown: CancellationToken,
     tracker: TaskTracker,
     /// The shared queue this replica takes jobs from, if it is on one.
@@ -403,6 +430,7 @@ impl Jobs {
             background: Mutex::new(HashSet::new()),
             background_permits: Arc::new(Semaphore::new(1)),
             study_permits: Arc::new(Semaphore::new(1)),
+            sweep_permits: Arc::new(Semaphore::new(1)),
             shutdown: CancellationToken::new(),
             tracker: TaskTracker::new(),
             queue,
@@ -449,6 +477,7 @@ impl Jobs {
                 row.model_id.clone(),
                 model.params,
                 row.work,
+                row.sweep,
                 row.created_at,
             );
             self.launch(job);
@@ -463,6 +492,7 @@ impl Jobs {
         model_id: String,
         params: ModelParams,
         work: Work,
+        sweep: Option<String>,
         created_at: String,
     ) -> Arc<JobState> {
         Arc::new(JobState {
@@ -481,13 +511,14 @@ impl Jobs {
             deadline: CancellationToken::new(),
             ended: CancellationToken::new(),
             lost: std::sync::atomic::AtomicBool::new(false),
+            sweep,
             updated_at: Mutex::new(created_at.clone()),
             created_at,
         })
     }
 
     fn launch(&self, job: Arc<JobState>) {
-        let key = Key::of(&job.model_id, &job.work);
+        let key = Key::of_job(&job);
         lock(&self.inner.active).insert(job.id.clone(), job.clone());
         lock(&self.inner.by_key).insert(key, job.id.clone());
         // Waiting from now, not from when the task first runs: a client
@@ -539,7 +570,7 @@ impl Jobs {
             .await?
             .map(|j| j.created_at)
             .unwrap_or_else(now);
-        let job = self.state(id, model_id.to_string(), params, work, created_at);
+        let job = self.state(id, model_id.to_string(), params, work, None, created_at);
         let view = job.view();
         self.launch(job);
         Ok(view)
@@ -611,15 +642,18 @@ impl Jobs {
             || lock(&self.inner.background).contains(model_id)
     }
 
-    /// Jobs queued or running now but studies ([`Work::is_study`]), and
-    /// their bound.
+    /// Jobs queued or running now but studies ([`Work::is_study`]) and
+    /// sweep points, and their bound.
     pub fn pending(&self) -> (usize, usize) {
         if self.inner.queue.is_some() {
             let pending = self.inner.shared_pending.load(std::sync::atomic::Ordering::Relaxed);
             return (pending, self.inner.config.max_pending);
         }
-        let studies = lock(&self.inner.active).values().filter(|j| j.work.is_study()).count();
-        (lock(&self.inner.active).len() - studies, self.inner.config.max_pending)
+        let pending = lock(&self.inner.active)
+            .values()
+            .filter(|j| !j.work.is_study() && j.sweep.is_none())
+            .count();
+        (pending, self.inner.config.max_pending)
     }
 
     /// Whether the runner takes jobs (it stops at shutdown).

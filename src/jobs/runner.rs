@@ -31,16 +31,22 @@ impl Jobs {
     /// Runs a job [`Jobs::launch`] counted as waiting in the queue-depth
     /// gauge: it stops waiting once it has a worker or is stopped.
     pub(super) async fn run(&self, job: Arc<JobState>) {
-        // A study waits for the studies' slot first, then for a worker.
-        let study = match job.work.is_study() {
-            false => None,
-            true => tokio::select! {
-                p = self.inner.study_permits.clone().acquire_owned() => p.ok(),
+        // A study waits for the studies' slot first, a sweep's point for
+        // the sweeps' slot, then for a worker.
+        let slot = match (job.work.is_study(), &job.sweep) {
+            (true, _) => Some(&self.inner.study_permits),
+            (false, Some(_)) => Some(&self.inner.sweep_permits),
+            (false, None) => None,
+        };
+        let study = match slot {
+            None => None,
+            Some(slot) => tokio::select! {
+                p = slot.clone().acquire_owned() => p.ok(),
                 _ = job.cancel.cancelled() => None,
                 _ = job.shutdown.cancelled() => None,
             },
         };
-        let permit = if job.work.is_study() && study.is_none() {
+        let permit = if slot.is_some() && study.is_none() {
             None
         } else {
             tokio::select! {
@@ -119,7 +125,7 @@ impl Jobs {
         // Leave the in-memory maps before the state shows the end, so
         // that whoever sees the final status in memory or in the table
         // also sees the job gone from the maps.
-        let key = Key::of(&job.model_id, &job.work);
+        let key = Key::of_job(job);
         {
             let mut by_key = lock(&self.inner.by_key);
             if by_key.get(&key) == Some(&job.id) {
@@ -193,8 +199,11 @@ impl Jobs {
         };
         match &job.work {
             // Done: the atlas is stored, whether or not a cancel came
-            // meanwhile.
-            Work::Atlas => Ok(Outcome::AtlasReady),
+            // meanwhile; its row of a sweep table is kept with it.
+            Work::Atlas => {
+                self.keep_summary(job, atlas).await?;
+                Ok(Outcome::AtlasReady)
+            }
             _ if job.cancel.is_cancelled() => Ok(Outcome::Cancelled),
             Work::Gait { gait, speed } => self.solve(job, atlas, *gait, *speed, true).await,
             Work::Locus { locus } => self.follow(job, model, atlas, locus).await,

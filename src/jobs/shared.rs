@@ -46,9 +46,9 @@ pub fn replica_name() -> String {
 
 /// The dedup key of a job: the SHA-256 of the model and the normalised
 /// request ([`Key`]), in hex.
-pub(super) fn dedup_key(model_id: &str, work: &Work) -> String {
+pub(super) fn dedup_key(key: Key) -> String {
     use sha2::{Digest, Sha256};
-    let text = match Key::of(model_id, work) {
+    let text = match key {
         Key::Gait { model_id, gait, speed } => format!("gait|{model_id}|{gait}|{speed:016x}"),
         Key::Locus {
             model_id,
@@ -62,6 +62,7 @@ pub(super) fn dedup_key(model_id: &str, work: &Work) -> String {
         Key::Atlas { model_id } => format!("atlas|{model_id}"),
         Key::Design { model_id, request } => format!("design|{model_id}|{request}"),
         Key::Map { model_id, request } => format!("map|{model_id}|{request}"),
+        Key::SweepAtlas { model_id } => format!("sweep-atlas|{model_id}"),
     };
     Sha256::digest(text.as_bytes())
         .iter()
@@ -85,7 +86,7 @@ impl Jobs {
         work: Work,
     ) -> Result<JobView, SubmitError> {
         let store = &self.inner.store;
-        let key = dedup_key(model_id, &work);
+        let key = dedup_key(Key::of(model_id, &work));
         if let Some(row) = store.unfinished_job_by_key(&key).await? {
             return Ok(self.view_of(row));
         }
@@ -221,14 +222,20 @@ impl Jobs {
                 _ = shutdown.cancelled() => return,
             };
             let study = self.inner.study_permits.clone().try_acquire_owned().ok();
+            let sweep = self.inner.sweep_permits.clone().try_acquire_owned().ok();
             match self
                 .inner
                 .store
-                .claim_job(&queue.owner, queue.lease, study.is_some())
+                .claim_job(&queue.owner, queue.lease, study.is_some(), sweep.is_some())
                 .await
             {
                 Ok(Some(row)) => {
-                    let study = study.filter(|_| row.work.is_study());
+                    // The slot of the job's class, if it has one.
+                    let study = match (row.work.is_study(), &row.sweep) {
+                        (true, _) => study,
+                        (false, Some(_)) => sweep,
+                        (false, None) => None,
+                    };
                     let (this, queue) = (self.clone(), queue.clone());
                     self.inner.tracker.spawn(async move {
                         this.run_claimed(row, &queue, (permit, study)).await;
@@ -238,7 +245,7 @@ impl Jobs {
                 Ok(None) => {}
                 Err(e) => tracing::warn!(error = %e, "could not claim a job from the shared queue"),
             }
-            drop((permit, study));
+            drop((permit, study, sweep));
             self.recount().await;
             tokio::select! {
                 _ = self.inner.wake.notified() => {}
@@ -249,7 +256,7 @@ impl Jobs {
     }
 
     /// Runs a job this replica claimed, holding its worker (and, for a
-    /// study, the studies' slot) until it ends.
+    /// study or a sweep's point, its slot) until it ends.
     async fn run_claimed(
         &self,
         row: JobRow,
@@ -300,7 +307,14 @@ impl Jobs {
             return;
         }
         tracing::info!(job = %row.id, model = %row.model_id, work = %row.work, attempt = row.attempts, "claimed job");
-        let job = self.state(row.id.clone(), row.model_id.clone(), params, row.work, row.created_at);
+        let job = self.state(
+            row.id.clone(),
+            row.model_id.clone(),
+            params,
+            row.work,
+            row.sweep,
+            row.created_at,
+        );
         lock(&self.inner.active).insert(job.id.clone(), job.clone());
         job.set_status(JobStatus::Running);
         job.set_current("starting");

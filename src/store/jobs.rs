@@ -20,13 +20,15 @@ pub struct JobRow {
     pub error: Option<JobFailure>,
     /// How many times the job started running.
     pub attempts: i64,
+    /// The sweep that queued it (an atlas job of a sweep's point).
+    pub sweep: Option<String>,
     pub created_at: String,
     pub updated_at: String,
 }
 
 pub(super) const JOB_SELECT: &str =
     "SELECT id, model_id, kind, gait, speed, locus, design, map, status, progress, result_orbit, result_locus, result_design, \
-     result_map, error, attempts, created_at, updated_at FROM jobs";
+     result_map, error, attempts, sweep_id, created_at, updated_at FROM jobs";
 
 /// A row of `jobs` as its columns decode; [`JobRow`] is what it means.
 #[derive(sqlx::FromRow)]
@@ -49,6 +51,7 @@ pub(super) struct JobRecord {
     /// ([`failure_from_json`]).
     error: Option<String>,
     attempts: i64,
+    sweep_id: Option<String>,
     created_at: String,
     updated_at: String,
 }
@@ -94,6 +97,7 @@ impl TryFrom<JobRecord> for JobRow {
             result,
             error: r.error.as_deref().map(failure_from_json).transpose()?,
             attempts: r.attempts,
+            sweep: r.sweep_id,
             created_at: r.created_at,
             updated_at: r.updated_at,
         })

@@ -15,6 +15,7 @@
 //! as the JSON of the library's result, opaque to the store; its key is
 //! the model and the normalised request ([`LocusSpec`]).
 
+use std::collections::HashMap;
 use std::path::Path;
 use std::str::FromStr;
 use std::sync::Once;
@@ -45,6 +46,7 @@ mod maps;
 mod models;
 mod orbits;
 mod queue;
+mod sweeps;
 
 use database::Dialect;
 
@@ -58,6 +60,7 @@ pub use maps::MapRow;
 pub use models::{AtlasStatus, ModelRow, LEGACY_WINDOW};
 pub use orbits::OrbitRow;
 pub use queue::QueueCounts;
+pub use sweeps::{SweepJob, SweepPointRow, SweepRecordRow};
 
 /// The version of the atlas algorithm whose atlases and solved orbits the
 /// store serves. Bump it when a change makes stored atlases wrong or

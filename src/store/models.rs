@@ -89,7 +89,7 @@ impl TryFrom<ModelRecord> for ModelRow {
 impl Store {
     /// Deletes the models that never got an atlas and that nothing needs
     /// any more: no queued or running job, no job that ended within
-    /// `retention`, no orbit, no locus, no design, no map, created more than `retention` ago.
+    /// `retention`, no orbit, no locus, no design, no map, no sweep, created more than `retention` ago.
     /// Their ended jobs (cancelled ones, mostly) go with them. A model
     /// whose atlas failed keeps its row: it is the remembered failure.
     /// Returns how many models were deleted.
@@ -103,7 +103,9 @@ impl Store {
              AND NOT EXISTS (SELECT 1 FROM orbits o WHERE o.model_id = models.id) \
              AND NOT EXISTS (SELECT 1 FROM loci l WHERE l.model_id = models.id) \
              AND NOT EXISTS (SELECT 1 FROM designs d WHERE d.model_id = models.id) \
-             AND NOT EXISTS (SELECT 1 FROM maps p WHERE p.model_id = models.id)"
+             AND NOT EXISTS (SELECT 1 FROM maps p WHERE p.model_id = models.id) \
+             AND NOT EXISTS (SELECT 1 FROM sweeps s WHERE s.model_id = models.id) \
+             AND NOT EXISTS (SELECT 1 FROM sweep_points s WHERE s.model_id = models.id)"
         );
         let done = sqlx::query(&sql)
             .bind(i64::try_from(retention.as_secs()).unwrap_or(i64::MAX))

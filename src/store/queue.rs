@@ -18,17 +18,21 @@ use super::*;
 
 /// Whether a kind of job is a study (a design or a map), as SQL.
 const IS_STUDY: &str = "kind IN ('design', 'map')";
+/// Whether a job is a sweep's point, as SQL.
+const IS_SWEEP: &str = "sweep_id IS NOT NULL";
 
 /// How many jobs the shared queue holds.
 #[derive(Clone, Copy, Debug)]
 pub struct QueueCounts {
     /// Waiting for a replica.
     pub queued: usize,
-    /// Queued or running, but studies (the ones
+    /// Queued or running, but studies and sweep points (the ones
     /// [`crate::jobs::JobsConfig::max_pending`] bounds).
     pub pending: usize,
     /// Studies (designs and maps) queued or running.
     pub studies: usize,
+    /// Sweep points queued or running.
+    pub sweeps: usize,
 }
 
 impl Store {
@@ -46,10 +50,11 @@ impl Store {
 
     /// The whole queue's counts, in one read.
     pub async fn queue_counts(&self) -> Result<QueueCounts, StoreError> {
-        let (queued, pending, studies): (i64, i64, i64) = sqlx::query_as(&format!(
+        let (queued, pending, studies, sweeps): (i64, i64, i64, i64) = sqlx::query_as(&format!(
             "SELECT COUNT(*) FILTER (WHERE status = 'queued'), \
-             COUNT(*) FILTER (WHERE status IN ('queued', 'running') AND NOT ({IS_STUDY})), \
-             COUNT(*) FILTER (WHERE status IN ('queued', 'running') AND {IS_STUDY}) FROM jobs"
+             COUNT(*) FILTER (WHERE status IN ('queued', 'running') AND NOT ({IS_STUDY}) AND NOT ({IS_SWEEP})), \
+             COUNT(*) FILTER (WHERE status IN ('queued', 'running') AND {IS_STUDY}), \
+             COUNT(*) FILTER (WHERE status IN ('queued', 'running') AND {IS_SWEEP}) FROM jobs"
         ))
         .fetch_one(&self.pool)
         .await?;
@@ -58,6 +63,7 @@ impl Store {
             queued: count(queued),
             pending: count(pending),
             studies: count(studies),
+            sweeps: count(sweeps),
         })
     }
 
@@ -101,21 +107,30 @@ impl Store {
 
     /// Claims the oldest job no replica holds (queued, or running under a
     /// lease that ran out) for `owner`, under a lease of `lease`, counting
-    /// the attempt; studies only if `studies`. Two replicas never claim
-    /// the same job.
-    pub async fn claim_job(&self, owner: &str, lease: Duration, studies: bool) -> Result<Option<JobRow>, StoreError> {
+    /// the attempt; studies only if `studies`, sweep points only if
+    /// `sweeps`, and those only when no other job waits. Two replicas
+    /// never claim the same job.
+    pub async fn claim_job(
+        &self,
+        owner: &str,
+        lease: Duration,
+        studies: bool,
+        sweeps: bool,
+    ) -> Result<Option<JobRow>, StoreError> {
         let now = self.dialect.now();
-        let kinds = if studies {
-            String::new()
-        } else {
-            format!("AND NOT ({IS_STUDY})")
-        };
+        let mut kinds = String::new();
+        if !studies {
+            kinds.push_str(&format!("AND NOT ({IS_STUDY}) "));
+        }
+        if !sweeps {
+            kinds.push_str(&format!("AND NOT ({IS_SWEEP}) "));
+        }
         let claimed: Option<String> = sqlx::query_scalar(&format!(
             "UPDATE jobs SET status = 'running', attempts = attempts + 1, lease_owner = $1, \
              lease_until = clock_timestamp() + make_interval(secs => $2), updated_at = {now} \
              WHERE id = (SELECT id FROM jobs \
                  WHERE (status = 'queued' OR (status = 'running' AND (lease_until IS NULL OR lease_until < clock_timestamp()))) \
-                 {kinds} ORDER BY seq FOR UPDATE SKIP LOCKED LIMIT 1) \
+                 {kinds}ORDER BY ({IS_SWEEP}), seq FOR UPDATE SKIP LOCKED LIMIT 1) \
              RETURNING id"
         ))
         .bind(owner)

@@ -20,4 +20,5 @@ mod openapi;
 mod orbits;
 mod robots;
 mod service;
+mod sweeps;
 mod validation;

@@ -181,6 +181,28 @@ pub struct SweepRow {
     pub error: Option<String>,
 }
 
+impl SweepRow {
+    /// The row of `params` from its model's atlas.
+    pub fn of(params: &ModelParams, atlas: &Atlas) -> SweepRow {
+        SweepRow {
+            params: *params,
+            gaits: Gait::ALL.iter().filter_map(|&g| summary(atlas, g)).collect(),
+            bifurcations: atlas.bifurcations.iter().map(|b| (b.label.clone(), b.speed)).collect(),
+            error: None,
+        }
+    }
+
+    /// The row of a point with no atlas, and why.
+    pub fn failed(params: &ModelParams, error: impl Into<String>) -> SweepRow {
+        SweepRow {
+            params: *params,
+            gaits: Vec::new(),
+            bifurcations: Vec::new(),
+            error: Some(error.into()),
+        }
+    }
+}
+
 /// A sweep's table.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sweep {
@@ -268,12 +290,7 @@ pub fn sweep(request: &SweepRequest, observer: &dyn Observer) -> Result<Sweep, S
             span: (i as f64 / n as f64, (i + 1) as f64 / n as f64),
             prefix: "sweep: ",
         };
-        let failed = |error: String| SweepRow {
-            params: *params,
-            gaits: Vec::new(),
-            bifurcations: Vec::new(),
-            error: Some(error),
-        };
+        let failed = |error: String| SweepRow::failed(params, error);
         let row = match params.build() {
             Err(e) => failed(e.to_string()),
             Ok(model) => {
@@ -284,12 +301,7 @@ pub fn sweep(request: &SweepRequest, observer: &dyn Observer) -> Result<Sweep, S
                 match atlas::compute(&model, &options, &stage) {
                     Err(atlas::AtlasError::Cancelled) => return Err(SweepError::Cancelled),
                     Err(e) => failed(format!("the atlas failed: {e}")),
-                    Ok(a) => SweepRow {
-                        params: *params,
-                        gaits: Gait::ALL.iter().filter_map(|&g| summary(&a, g)).collect(),
-                        bifurcations: a.bifurcations.iter().map(|b| (b.label.clone(), b.speed)).collect(),
-                        error: None,
-                    },
+                    Ok(a) => SweepRow::of(params, &a),
                 }
             }
         };
@@ -306,45 +318,46 @@ impl Sweep {
     /// joined by `;`); a point with no gait has one row with the gait
     /// empty, and its error if it failed.
     pub fn to_csv(&self) -> String {
-        let mut out = String::from(
-            "point,k,ks,J,l,lb,kr,gait,speed_lo,speed_hi,stable_speeds,least_spectral_radius,bifurcations,error\n",
+        csv_of(self.rows.iter().enumerate())
+    }
+}
+
+/// [`Sweep::to_csv`] of some of a sweep's rows, each with its point's
+/// position in the sweep (a table of the points finished so far).
+pub fn csv_of<'a>(rows: impl IntoIterator<Item = (usize, &'a SweepRow)>) -> String {
+    let mut out = String::from(
+        "point,k,ks,J,l,lb,kr,gait,speed_lo,speed_hi,stable_speeds,least_spectral_radius,bifurcations,error\n",
+    );
+    for (i, row) in rows {
+        let p = &row.params;
+        let head = format!(
+            "{i},{},{},{},{},{},{}",
+            p.leg_stiffness, p.swing_stiffness, p.pitch_inertia, p.leg_length, p.com_from_hind_hip, p.stiffness_ratio
         );
-        for (i, row) in self.rows.iter().enumerate() {
-            let p = &row.params;
-            let head = format!(
-                "{i},{},{},{},{},{},{}",
-                p.leg_stiffness,
-                p.swing_stiffness,
-                p.pitch_inertia,
-                p.leg_length,
-                p.com_from_hind_hip,
-                p.stiffness_ratio
-            );
-            let bifurcations: Vec<String> = row.bifurcations.iter().map(|(l, v)| format!("{l}:{v}")).collect();
-            let bifurcations = bifurcations.join(";");
-            let error = row.error.as_deref().map(csv_text).unwrap_or_default();
-            if row.gaits.is_empty() {
-                out.push_str(&format!("{head},,,,,,{bifurcations},{error}\n"));
-            }
-            for g in &row.gaits {
-                for &(lo, hi) in &g.intervals {
-                    let stable: Vec<String> = g
-                        .stable
-                        .iter()
-                        .filter(|(a, b)| *b >= lo && *a <= hi)
-                        .map(|(a, b)| format!("{}-{}", a.max(lo), b.min(hi)))
-                        .collect();
-                    let least = g.least_spectral_radius.map(|r| r.to_string()).unwrap_or_default();
-                    out.push_str(&format!(
-                        "{head},{},{lo},{hi},{},{least},{bifurcations},{error}\n",
-                        g.gait.name(),
-                        stable.join(";")
-                    ));
-                }
+        let bifurcations: Vec<String> = row.bifurcations.iter().map(|(l, v)| format!("{l}:{v}")).collect();
+        let bifurcations = bifurcations.join(";");
+        let error = row.error.as_deref().map(csv_text).unwrap_or_default();
+        if row.gaits.is_empty() {
+            out.push_str(&format!("{head},,,,,,{bifurcations},{error}\n"));
+        }
+        for g in &row.gaits {
+            for &(lo, hi) in &g.intervals {
+                let stable: Vec<String> = g
+                    .stable
+                    .iter()
+                    .filter(|(a, b)| *b >= lo && *a <= hi)
+                    .map(|(a, b)| format!("{}-{}", a.max(lo), b.min(hi)))
+                    .collect();
+                let least = g.least_spectral_radius.map(|r| r.to_string()).unwrap_or_default();
+                out.push_str(&format!(
+                    "{head},{},{lo},{hi},{},{least},{bifurcations},{error}\n",
+                    g.gait.name(),
+                    stable.join(";")
+                ));
             }
         }
-        out
     }
+    out
 }
 
 /// A text field of a CSV row, quoted.
