@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
-# Replicas on one PostgreSQL database (issue #17): the wall time of 100
-# whole atlases (100 distinct models, one `POST /v1/models` each, sent
-# round-robin) with 1, 2 and 3 `gaitd serve` replicas (one worker each),
-# and the shared queue's claim latency (from a job's row being written to
-# a replica logging that it claimed it, and the claim statement alone).
+# Replicas on one PostgreSQL database (issue #17): the wall time of a
+# sweep of 100 models (one `POST /v1/sweeps` to the first replica, a grid
+# of k in [8, 11.96]: 100 atlas jobs) with 1, 2 and 3 `gaitd serve`
+# replicas (one worker each), the POST of the largest sweep (4096
+# points), and the shared queue's claim latency (from a job's row being
+# written to a replica logging that it claimed it, and the claim statement
+# alone).
 #
-#   benches/replicas.sh            # MODELS=100 ROUNDS=1 by default
-#   SCALING=0 benches/replicas.sh  # the claim latency only
+#   benches/replicas.sh             # MODELS=100 ROUNDS=1 by default
+#   ATLASES=1 benches/replicas.sh   # 100 separate POST /v1/models instead of a sweep
+#   SCALING=0 benches/replicas.sh   # the sweep POST and the claim latency only
 #
 # Starts its own PostgreSQL server (.ci/postgres, on a free port) and a
 # fresh database per run. The machine has 2 cores and an atlas uses both,
@@ -98,12 +101,18 @@ run() {
     local logs; logs="$(mktemp -d)"
     GAITD_MAX_PENDING_JOBS=1000 start_replicas "$n" "$url" "$logs" 18300
     local start; start=$(date +%s.%N)
-    for j in $(seq 0 $((models - 1))); do
-        local port=$((18301 + j % n))
-        local k; k=$(python3 -c "print(8.0 + 0.04 * $j)")
-        curl -fsS -o /dev/null -X POST "http://127.0.0.1:$port/v1/models" \
-            -H 'content-type: application/json' -d "{\"model\": {\"k\": $k}}"
-    done
+    if [ "${ATLASES:-0}" = 1 ]; then
+        for j in $(seq 0 $((models - 1))); do
+            local port=$((18301 + j % n))
+            local k; k=$(python3 -c "print(8.0 + 0.04 * $j)")
+            curl -fsS -o /dev/null -X POST "http://127.0.0.1:$port/v1/models" \
+                -H 'content-type: application/json' -d "{\"model\": {\"k\": $k}}"
+        done
+    else
+        local top; top=$(python3 -c "print(8.0 + 0.04 * ($models - 1))")
+        curl -fsS -o /dev/null -X POST "http://127.0.0.1:18301/v1/sweeps" \
+            -H 'content-type: application/json' -d "{\"grid\": {\"k\": [8.0, $top, $models]}}"
+    fi
     drain "$url" 0.1
     local end; end=$(date +%s.%N)
     local failed; failed=$(psql -tA "$url" -c "SELECT COUNT(*) FROM jobs WHERE status <> 'succeeded'")
@@ -111,8 +120,9 @@ run() {
     local again; again=$(psql -tA "$url" -c "SELECT COUNT(*) FROM jobs WHERE attempts <> 1")
     # Here mostly the time a job waits for a busy replica.
     local latency; latency="$(claim_delays "$logs" "$url")"
-    printf '%d replica(s), round %d: %d atlases in %.1f s; not succeeded: %s, run twice: %s; per replica: %s; %s\n' \
-        "$n" "$round" "$models" "$(python3 -c "print($end - $start)")" "$failed" "$again" "$per" "$latency"
+    local what; what=$([ "${ATLASES:-0}" = 1 ] && echo "atlases (POST /v1/models each)" || echo "atlases (one sweep)")
+    printf '%d replica(s), round %d: %d %s in %.1f s; not succeeded: %s, run twice: %s; per replica: %s; %s\n' \
+        "$n" "$round" "$models" "$what" "$(python3 -c "print($end - $start)")" "$failed" "$again" "$per" "$latency"
     stop_replicas
 }
 
@@ -139,8 +149,23 @@ done
 echo "free replicas: $(claim_delays "$logs" "$url")"
 stop_replicas
 
-# The claim statement alone (Store::claim_job's), on a queue of 1000 waiting jobs: pgbench,
-# one client, 500 claims each rolled back (so the queue stays full).
+# The largest sweep (4096 points, a 64 x 64 grid) POSTed to an idle
+# replica: the wall time of the POST, which records the sweep, its points
+# and their 4096 jobs in one transaction (the replica is stopped after).
+big="$(new_database gaitd_bench_big)"
+start_replicas 1 "$big" "$logs" 18500
+t0=$(date +%s.%N)
+curl -fsS -o /dev/null -X POST "http://127.0.0.1:18501/v1/sweeps" -H 'content-type: application/json' \
+    -d '{"grid": {"k": [8.0, 12.0, 64], "J": [1.5, 2.5, 64]}}'
+t1=$(date +%s.%N)
+stop_replicas
+echo "POST of a 4096-point sweep: $(python3 -c "print(f'{$t1 - $t0:.2f}')") s"
+
+# The claim statement alone (a copy of Store::claim_job's, sweep points
+# allowed, so that it can be timed apart), on a queue of 1000 waiting
+# jobs, and then with the 4096 sweep points of the largest sweep waiting
+# behind them as well: pgbench, one client, 500 claims each rolled back
+# (so the queue stays full).
 psql -q "$url" -c "INSERT INTO models (id, params) VALUES ('m', '{}');
     INSERT INTO jobs (id, model_id, kind, status, dedup_key)
     SELECT 'j' || g, 'm', 'atlas', 'queued', 'k' || g FROM generate_series(1, 1000) g;"
@@ -149,9 +174,14 @@ BEGIN;
 UPDATE jobs SET status = 'running', attempts = attempts + 1, lease_owner = 'bench',
     lease_until = clock_timestamp() + make_interval(secs => 30)
     WHERE id = (SELECT id FROM jobs WHERE (status = 'queued' OR (status = 'running' AND (lease_until IS NULL
-        OR lease_until < clock_timestamp()))) ORDER BY seq FOR UPDATE SKIP LOCKED LIMIT 1) RETURNING id;
+        OR lease_until < clock_timestamp()))) ORDER BY (sweep_id IS NOT NULL), seq FOR UPDATE SKIP LOCKED LIMIT 1)
+    RETURNING id;
 ROLLBACK;
 EOF2
 pgbench="$(ls -d /usr/lib/postgresql/*/bin | sort -V | tail -n 1)/pgbench"
 "$pgbench" -n -c 1 -t 500 -f "$logs/claim.sql" "$url" 2>/dev/null | grep -E "latency average" |
     sed 's/^/claim statement on 1000 waiting jobs (pgbench, BEGIN + claim + ROLLBACK): /'
+psql -q "$url" -c "INSERT INTO jobs (id, model_id, kind, status, dedup_key, sweep_id)
+    SELECT 's' || g, 'm', 'atlas', 'queued', 's' || g, 'bench' FROM generate_series(1, 4096) g;"
+"$pgbench" -n -c 1 -t 500 -f "$logs/claim.sql" "$url" 2>/dev/null | grep -E "latency average" |
+    sed 's/^/claim statement on 1000 waiting jobs and 4096 sweep points (pgbench): /'

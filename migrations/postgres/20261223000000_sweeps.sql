@@ -28,3 +28,6 @@ CREATE TABLE model_summaries (
 );
 
 ALTER TABLE jobs ADD COLUMN sweep_id TEXT;
+-- The claim's order (every other job first, then sweep points, each by
+-- seq), so that a claim does not sort thousands of waiting sweep points.
+CREATE INDEX jobs_claim_order ON jobs ((sweep_id IS NOT NULL), seq) WHERE status IN ('queued', 'running');
