@@ -421,3 +421,60 @@ async fn a_sweep_of_fifty_models_is_shared_by_all_three_replicas() {
     assert!(tables.iter().all(|t| *t == tables[0]));
     assert!(tables[0].lines().count() > 50, "{}", tables[0]);
 }
+
+/// How many atlases `replica` computed (its `gaitd_atlas_seconds` count).
+async fn atlases_computed(client: &reqwest::Client, replica: &Replica) -> u64 {
+    let text = client
+        .get(replica.url("/metrics"))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    text.lines()
+        .find(|l| l.starts_with("gaitd_atlas_seconds_count"))
+        .and_then(|l| l.split_whitespace().last())
+        .map_or(0, |n| n.parse().unwrap())
+}
+
+/// Two different jobs on one new model (its atlas, and a sweep through
+/// it) sent to two replicas at once: each replica claims one, and the
+/// model's atlas is computed once, the other job taking it from the table.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn two_jobs_on_one_new_model_on_two_replicas_compute_its_atlas_once() {
+    let Some(server) = postgres_server() else { return };
+    let cluster = Cluster::start(&server, 30).await;
+    let (replicas, client, pool) = (&cluster.replicas, &cluster.client, &cluster.pool);
+    let model = json!({"lb": 0.45});
+    let (atlas, sweep) = futures_util::future::join(
+        client
+            .post(replicas[0].url("/v1/models"))
+            .json(&json!({ "model": model }))
+            .send(),
+        client
+            .post(replicas[1].url("/v1/sweeps"))
+            .json(&json!({ "model": model, "points": [{}] }))
+            .send(),
+    )
+    .await;
+    let atlas: Value = atlas.unwrap().json().await.unwrap();
+    let sweep: Value = sweep.unwrap().json().await.unwrap();
+    let sweep_job = sweep["table"][0]["job_id"].as_str().unwrap().to_string();
+    let atlas_job = atlas["id"].as_str().unwrap().to_string();
+    assert_ne!(atlas_job, sweep_job);
+    for id in [&atlas_job, &sweep_job] {
+        let job = ended(client, &replicas[2], id, Duration::from_secs(120)).await;
+        assert_eq!(job["status"], "succeeded", "{job}");
+    }
+    let owners: i64 = sqlx::query_scalar("SELECT COUNT(DISTINCT lease_owner) FROM jobs")
+        .fetch_one(pool)
+        .await
+        .unwrap();
+    assert_eq!(owners, 2, "each job ran on the replica it was sent to");
+    let mut computed = 0;
+    for replica in replicas {
+        computed += atlases_computed(client, replica).await;
+    }
+    assert_eq!(computed, 1, "the atlas was computed once");
+}

@@ -107,6 +107,57 @@ impl Jobs {
         if let Some(failure) = self.atlas_failure(&job.model_id).await? {
             return Ok(Err(failed(failure)));
         }
+        // On the shared queue another replica may compute it for another
+        // job: one at a time across replicas, and its result is taken.
+        let shared = match &self.inner.queue {
+            None => None,
+            Some(queue) => loop {
+                if let Some(taken) = self.inner.store.try_lock_atlas(&job.model_id).await? {
+                    break Some(taken);
+                }
+                job.set_current("waiting for another replica's atlas of the model");
+                tokio::select! {
+                    biased;
+                    _ = job.cancel.cancelled() => return Ok(Err(Outcome::Cancelled)),
+                    _ = tokio::time::sleep(queue.poll) => {}
+                    _ = job.shutdown.cancelled() => return Ok(Err(Outcome::Interrupted)),
+                    _ = job.deadline.cancelled() => return Ok(Err(self.timed_out())),
+                }
+            },
+        };
+        if shared.is_some() {
+            // Stored meanwhile by the replica that held the lock.
+            if let Some(atlas) = self.inner.store.load_atlas(&job.model_id).await? {
+                let atlas = Arc::new(atlas);
+                if atlas.covers(max_speed) {
+                    self.remember_atlas(&job.model_id, atlas.clone());
+                    if let Some(l) = shared {
+                        l.release().await;
+                    }
+                    return Ok(Ok(atlas));
+                }
+            }
+            if let Some(failure) = self.atlas_failure(&job.model_id).await? {
+                if let Some(l) = shared {
+                    l.release().await;
+                }
+                return Ok(Err(failed(failure)));
+            }
+        }
+        let outcome = self.compute_under(job, model, max_speed).await;
+        if let Some(l) = shared {
+            l.release().await;
+        }
+        outcome
+    }
+
+    /// [`Jobs::compute_atlas`] for a job, with its progress and its ending.
+    async fn compute_under(
+        &self,
+        job: &Arc<JobState>,
+        model: Model,
+        max_speed: f64,
+    ) -> Result<Result<Arc<Atlas>, Outcome>, StoreError> {
         job.set_current("computing the atlas");
         // The atlas is the whole of a gait job (its solve is quick) and of
         // an atlas job; half of a locus job.
@@ -325,6 +376,22 @@ impl Jobs {
             if self.atlas_failure(model_id).await?.is_some() {
                 return Ok(());
             }
+            // On the shared queue: not while another replica computes it
+            // (it stores it), and not if one stored it meanwhile.
+            let shared = match self.inner.queue {
+                None => None,
+                Some(_) => match self.inner.store.try_lock_atlas(model_id).await? {
+                    None => return Ok(()),
+                    Some(taken) => {
+                        let stored = self.inner.store.load_atlas(model_id).await?;
+                        if stored.is_some_and(|a| a.covers(max_speed)) {
+                            taken.release().await;
+                            return Ok(());
+                        }
+                        Some(taken)
+                    }
+                },
+            };
             let deadline = CancellationToken::new();
             let timer = self.start_deadline(&deadline);
             let observer = BackgroundObserver {
@@ -333,6 +400,9 @@ impl Jobs {
             };
             let run = self.compute_atlas(model_id, model, max_speed, observer).await;
             timer.abort();
+            if let Some(taken) = shared {
+                taken.release().await;
+            }
             if let AtlasRun::Ready(atlas) = run? {
                 tracing::info!(model = %model_id, branches = atlas.branches.len(), "background atlas stored");
             }

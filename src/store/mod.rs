@@ -59,7 +59,7 @@ pub use loci::{LocusRow, LocusSummary};
 pub use maps::MapRow;
 pub use models::{AtlasStatus, ModelRow, LEGACY_WINDOW};
 pub use orbits::OrbitRow;
-pub use queue::QueueCounts;
+pub use queue::{AtlasLock, QueueCounts};
 pub use sweeps::{SweepJob, SweepPointRow, SweepRecordRow};
 
 /// The version of the atlas algorithm whose atlases and solved orbits the
@@ -72,8 +72,12 @@ pub const ATLAS_VERSION: i64 = 1;
 /// Connections of the pool on a SQLite file (one writer at a time in
 /// any case).
 const SQLITE_CONNECTIONS: u32 = 4;
-/// Connections of the pool on a PostgreSQL server, per replica.
-const POSTGRES_CONNECTIONS: u32 = 8;
+/// Connections of the pool on a PostgreSQL server, per replica (opened
+/// as needed). Each atlas computing holds one for its [`AtlasLock`]:
+/// up to 16 workers (`--jobs`) and the background atlas, with 7 left for
+/// the queries, so that a store of an atlas never waits for a
+/// connection that only a computing atlas could give back.
+const POSTGRES_CONNECTIONS: u32 = 24;
 /// How long a query waits for a SQLite file another connection is
 /// writing, in milliseconds.
 const SQLITE_BUSY_TIMEOUT_MS: u32 = 10_000;

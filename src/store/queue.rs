@@ -35,7 +35,62 @@ pub struct QueueCounts {
     pub sweeps: usize,
 }
 
+/// A PostgreSQL advisory lock on one model's atlas, across replicas: held
+/// by a connection of its own while the atlas computes, so that two
+/// replicas running different jobs on one new model compute its atlas
+/// once. Give it back with [`AtlasLock::release`]; dropped otherwise,
+/// its connection is closed, which ends the session and the lock with it
+/// (as a replica that dies does).
+pub struct AtlasLock {
+    conn: Option<sqlx::pool::PoolConnection<sqlx::Any>>,
+    key: i64,
+}
+
+impl AtlasLock {
+    pub async fn release(mut self) {
+        if let Some(mut conn) = self.conn.take() {
+            let unlocked = sqlx::query("SELECT pg_advisory_unlock($1)")
+                .bind(self.key)
+                .execute(&mut *conn)
+                .await;
+            if unlocked.is_err() {
+                drop(conn.detach());
+            }
+        }
+    }
+}
+
+impl Drop for AtlasLock {
+    fn drop(&mut self) {
+        if let Some(conn) = self.conn.take() {
+            drop(conn.detach());
+        }
+    }
+}
+
+/// The advisory lock key of a model: its id (16 hex digits) as a number.
+fn atlas_lock_key(model_id: &str) -> i64 {
+    let bits = u64::from_str_radix(model_id.get(..16).unwrap_or(model_id), 16).unwrap_or_else(|_| {
+        use sha2::{Digest, Sha256};
+        let digest = Sha256::digest(model_id.as_bytes());
+        u64::from_le_bytes(digest[..8].try_into().expect("8 bytes"))
+    });
+    i64::from_ne_bytes(bits.to_ne_bytes())
+}
+
 impl Store {
+    /// Takes the lock on `model_id`'s atlas across replicas if no other
+    /// session holds it ([`AtlasLock`]); `None` if one does.
+    pub async fn try_lock_atlas(&self, model_id: &str) -> Result<Option<AtlasLock>, StoreError> {
+        let key = atlas_lock_key(model_id);
+        let mut conn = self.pool.acquire().await?;
+        let taken: bool = sqlx::query_scalar("SELECT pg_try_advisory_lock($1)")
+            .bind(key)
+            .fetch_one(&mut *conn)
+            .await?;
+        Ok(taken.then_some(AtlasLock { conn: Some(conn), key }))
+    }
+
     /// The unfinished job (queued or running) recorded under `key`, if any.
     pub async fn unfinished_job_by_key(&self, key: &str) -> Result<Option<JobRow>, StoreError> {
         sqlx::query_as::<_, JobRecord>(&format!(
