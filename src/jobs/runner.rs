@@ -112,7 +112,13 @@ impl Jobs {
             Ok(())
         } else if status == JobStatus::Queued {
             let started = *lock(&job.status) == JobStatus::Running;
-            self.inner.store.requeue_job(&job.id, self.owner(), started).await
+            if !started && self.owner().is_none() {
+                // Never started: its row is queued already (a shutdown
+                // with thousands of sweep points waiting writes none).
+                Ok(())
+            } else {
+                self.inner.store.requeue_job(&job.id, self.owner(), started).await
+            }
         } else {
             self.inner
                 .store
