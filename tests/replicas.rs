@@ -153,6 +153,17 @@ async fn ended(client: &reqwest::Client, replica: &Replica, id: &str, limit: Dur
     }
 }
 
+/// The jobs that match `filter` (SQL) in the table: how many, their
+/// least and most attempts, and how many replicas ran them.
+async fn job_runs(pool: &PgPool, filter: &str) -> (i64, i64, i64, i64) {
+    sqlx::query_as(&format!(
+        "SELECT COUNT(*), MIN(attempts), MAX(attempts), COUNT(DISTINCT lease_owner) FROM jobs WHERE {filter}"
+    ))
+    .fetch_one(pool)
+    .await
+    .unwrap()
+}
+
 /// 30 distinct models POSTed round-robin to three replicas: each is
 /// computed exactly once (one job per request, one attempt each, in the
 /// table), all three replicas take part, an identical request sent to
@@ -193,12 +204,7 @@ async fn three_replicas_share_one_queue_and_compute_each_request_once() {
         orbits.push(job["result_orbit"].as_i64().unwrap());
     }
 
-    let (count, min_attempts, max_attempts, owners): (i64, i64, i64, i64) = sqlx::query_as(
-        "SELECT COUNT(*), MIN(attempts), MAX(attempts), COUNT(DISTINCT lease_owner) FROM jobs WHERE kind = 'gait'",
-    )
-    .fetch_one(pool)
-    .await
-    .unwrap();
+    let (count, min_attempts, max_attempts, owners) = job_runs(pool, "kind = 'gait'").await;
     assert_eq!(count, 31, "one job per request");
     assert_eq!((min_attempts, max_attempts), (1, 1), "no job ran twice");
     assert_eq!(owners, 3, "every replica took part");
@@ -397,12 +403,7 @@ async fn a_sweep_of_fifty_models_is_shared_by_all_three_replicas() {
     assert_eq!(sweep["status"], "succeeded", "{}", sweep["progress"]);
     assert_eq!(sweep["progress"]["succeeded"], 50, "{}", sweep["progress"]);
 
-    let (count, min_attempts, max_attempts, owners): (i64, i64, i64, i64) = sqlx::query_as(
-        "SELECT COUNT(*), MIN(attempts), MAX(attempts), COUNT(DISTINCT lease_owner) FROM jobs WHERE sweep_id IS NOT NULL",
-    )
-    .fetch_one(pool)
-    .await
-    .unwrap();
+    let (count, min_attempts, max_attempts, owners) = job_runs(pool, "sweep_id IS NOT NULL").await;
     assert_eq!(count, 50, "one job per point");
     assert_eq!((min_attempts, max_attempts), (1, 1), "no point ran twice");
     assert_eq!(owners, 3, "every replica took part");

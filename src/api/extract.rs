@@ -88,3 +88,35 @@ where
 {
     T::deserialize(deserializer).map(Some)
 }
+
+/// The query of a resource served as JSON or as a CSV table (`GET
+/// /v1/maps/{id}`, `GET /v1/sweeps/{id}`): `format=json` (default) or
+/// `format=csv`.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TableQuery {
+    #[serde(default)]
+    format: Option<String>,
+}
+
+impl TableQuery {
+    /// Whether the CSV table is asked for; another format is a 400 that
+    /// names `format` (`what`: the resource, "map" or "sweep").
+    pub fn csv(&self, what: &str) -> Result<bool, ApiError> {
+        match self.format.as_deref() {
+            None | Some("json") => Ok(false),
+            Some("csv") => Ok(true),
+            Some(other) => Err(ApiError::invalid(
+                "format",
+                format!("= `{other}` is not a {what} format"),
+                "json (default) or csv",
+            )),
+        }
+    }
+}
+
+/// A CSV table as a response.
+pub fn csv_response(table: String) -> axum::response::Response {
+    use axum::response::IntoResponse;
+    ([(axum::http::header::CONTENT_TYPE, "text/csv; charset=utf-8")], table).into_response()
+}

@@ -13,14 +13,14 @@
 //! with progress and cancellation; `Prefer: wait=N` is honoured.
 
 use axum::extract::State;
-use axum::http::{header, Method, StatusCode};
+use axum::http::{Method, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::error::ApiError;
-use super::extract::{ApiJson, ApiPath, ApiQuery};
+use super::extract::{csv_response, ApiJson, ApiPath, ApiQuery, TableQuery};
 use super::gaits::{parse_gait, request_model};
 use super::{jobs, links, prefer, AppState, Routes};
 use crate::job::{JobStatus, Work};
@@ -155,14 +155,6 @@ fn resolve(body: MapBody) -> Result<(gaitd_core::model::ModelParams, MapRequest)
     Ok((resolved.params, request))
 }
 
-/// `format` of `GET /v1/maps/{id}`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct MapQuery {
-    #[serde(default)]
-    format: Option<String>,
-}
-
 /// The JSON of a cached map: the request, the model's id, the map, links.
 #[derive(Debug, Serialize)]
 struct MapAnswer<'a> {
@@ -231,28 +223,18 @@ async fn create(
 async fn show(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,
-    ApiQuery(query): ApiQuery<MapQuery>,
+    ApiQuery(query): ApiQuery<TableQuery>,
 ) -> Result<Response, ApiError> {
     // An id is opaque in the URL: one that is not a map's is not found.
     let id: i64 = id.parse().map_err(|_| ApiError::not_found("map", &id))?;
-    let csv = match query.format.as_deref() {
-        None | Some("json") => false,
-        Some("csv") => true,
-        Some(other) => {
-            return Err(ApiError::invalid(
-                "format",
-                format!("= `{other}` is not a map format"),
-                "json (default) or csv",
-            ))
-        }
-    };
+    let csv = query.csv("map")?;
     let row = state
         .store
         .map_by_id(id)
         .await?
         .ok_or_else(|| ApiError::not_found("map", id))?;
     if csv {
-        return Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], row.csv.clone()).into_response());
+        return Ok(csv_response(row.csv.clone()));
     }
     Ok(map_response(&row, StatusCode::OK))
 }

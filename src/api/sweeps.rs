@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::error::ApiError;
-use super::extract::{ApiJson, ApiPath, ApiQuery};
+use super::extract::{csv_response, ApiJson, ApiPath, ApiQuery, TableQuery};
 use super::gaits::model_params;
 use super::{links, AppState, Routes};
 use crate::jobs::{SweepPoint, SweepView};
@@ -137,14 +137,6 @@ fn resolve(
             Ok((base, points, serde_json::json!({ "points": list })))
         }
     }
-}
-
-/// `format` of `GET /v1/sweeps/{id}`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SweepQuery {
-    #[serde(default)]
-    format: Option<String>,
 }
 
 #[derive(Debug, Serialize)]
@@ -286,26 +278,16 @@ async fn create(State(state): State<AppState>, ApiJson(body): ApiJson<SweepBody>
 async fn show(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<String>,
-    ApiQuery(query): ApiQuery<SweepQuery>,
+    ApiQuery(query): ApiQuery<TableQuery>,
 ) -> Result<Response, ApiError> {
-    let csv = match query.format.as_deref() {
-        None | Some("json") => false,
-        Some("csv") => true,
-        Some(other) => {
-            return Err(ApiError::invalid(
-                "format",
-                format!("= `{other}` is not a sweep format"),
-                "json (default) or csv",
-            ))
-        }
-    };
+    let csv = query.csv("sweep")?;
     let view = state
         .jobs
         .sweep(&id)
         .await?
         .ok_or_else(|| ApiError::not_found("sweep", &id))?;
     if csv {
-        return Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], view.csv()).into_response());
+        return Ok(csv_response(view.csv()));
     }
     Ok(sweep_response(&view, StatusCode::OK))
 }

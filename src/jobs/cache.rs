@@ -87,68 +87,84 @@ impl Jobs {
         model_lock: &tokio::sync::Mutex<()>,
     ) -> Result<Result<Arc<Atlas>, Outcome>, StoreError> {
         job.set_current("waiting for the model's atlas");
-        // Biased: a job cancelled and then caught by a shutdown stays
-        // cancelled (an unbiased select could requeue it as interrupted).
-        let _guard = tokio::select! {
-            biased;
-            _ = job.cancel.cancelled() => return Ok(Err(Outcome::Cancelled)),
-            g = model_lock.lock() => g,
-            _ = job.shutdown.cancelled() => return Ok(Err(Outcome::Interrupted)),
-            _ = job.deadline.cancelled() => return Ok(Err(self.timed_out())),
+        let _guard = match self.unless_stopped(job, model_lock.lock()).await {
+            Ok(g) => g,
+            Err(stopped) => return Ok(Err(stopped)),
         };
         let max_speed = self.atlas_window(&job.work);
-        if let Some(atlas) = self.ready_atlas(&job.model_id).await? {
-            if atlas.covers(max_speed) {
-                return Ok(Ok(atlas));
-            }
-        }
-        // A failure of this atlas version is remembered: answer it again
-        // rather than computing it again.
-        if let Some(failure) = self.atlas_failure(&job.model_id).await? {
-            return Ok(Err(failed(failure)));
+        let model_id = &job.model_id;
+        if let Some(answer) = self
+            .settled(model_id, max_speed, self.ready_atlas(model_id).await?)
+            .await?
+        {
+            return Ok(answer);
         }
         // On the shared queue another replica may compute it for another
         // job: one at a time across replicas, and its result is taken.
         let shared = match &self.inner.queue {
             None => None,
             Some(queue) => loop {
-                if let Some(taken) = self.inner.store.try_lock_atlas(&job.model_id).await? {
+                if let Some(taken) = self.inner.store.try_lock_atlas(model_id).await? {
                     break Some(taken);
                 }
                 job.set_current("waiting for another replica's atlas of the model");
-                tokio::select! {
-                    biased;
-                    _ = job.cancel.cancelled() => return Ok(Err(Outcome::Cancelled)),
-                    _ = tokio::time::sleep(queue.poll) => {}
-                    _ = job.shutdown.cancelled() => return Ok(Err(Outcome::Interrupted)),
-                    _ = job.deadline.cancelled() => return Ok(Err(self.timed_out())),
+                if let Err(stopped) = self.unless_stopped(job, tokio::time::sleep(queue.poll)).await {
+                    return Ok(Err(stopped));
                 }
             },
         };
-        if shared.is_some() {
-            // Stored meanwhile by the replica that held the lock.
-            if let Some(atlas) = self.inner.store.load_atlas(&job.model_id).await? {
-                let atlas = Arc::new(atlas);
-                if atlas.covers(max_speed) {
-                    self.remember_atlas(&job.model_id, atlas.clone());
-                    if let Some(l) = shared {
-                        l.release().await;
-                    }
-                    return Ok(Ok(atlas));
+        let locked = shared.is_some();
+        let outcome = async {
+            if locked {
+                // Stored meanwhile by the replica that held the lock.
+                let stored = self.inner.store.load_atlas(model_id).await?.map(Arc::new);
+                if let Some(atlas) = stored.as_ref().filter(|a| a.covers(max_speed)) {
+                    self.remember_atlas(model_id, atlas.clone());
+                }
+                if let Some(answer) = self.settled(model_id, max_speed, stored).await? {
+                    return Ok(answer);
                 }
             }
-            if let Some(failure) = self.atlas_failure(&job.model_id).await? {
-                if let Some(l) = shared {
-                    l.release().await;
-                }
-                return Ok(Err(failed(failure)));
-            }
+            self.compute_under(job, model, max_speed).await
         }
-        let outcome = self.compute_under(job, model, max_speed).await;
+        .await;
         if let Some(l) = shared {
             l.release().await;
         }
         outcome
+    }
+
+    /// `wait`, unless the job is cancelled, shut down or past its time
+    /// limit first: then how it stopped. Biased: a job cancelled and then
+    /// caught by a shutdown stays cancelled (an unbiased select could
+    /// requeue it as interrupted).
+    async fn unless_stopped<T>(
+        &self,
+        job: &JobState,
+        wait: impl std::future::Future<Output = T>,
+    ) -> Result<T, Outcome> {
+        tokio::select! {
+            biased;
+            _ = job.cancel.cancelled() => Err(Outcome::Cancelled),
+            v = wait => Ok(v),
+            _ = job.shutdown.cancelled() => Err(Outcome::Interrupted),
+            _ = job.deadline.cancelled() => Err(self.timed_out()),
+        }
+    }
+
+    /// What needs no computation: `atlas` if it reaches `max_speed`, or
+    /// the model's failure of this atlas version (remembered: answered
+    /// again rather than computed again).
+    async fn settled(
+        &self,
+        model_id: &str,
+        max_speed: f64,
+        atlas: Option<Arc<Atlas>>,
+    ) -> Result<Option<Result<Arc<Atlas>, Outcome>>, StoreError> {
+        if let Some(atlas) = atlas.filter(|a| a.covers(max_speed)) {
+            return Ok(Some(Ok(atlas)));
+        }
+        Ok(self.atlas_failure(model_id).await?.map(|f| Err(failed(f))))
     }
 
     /// [`Jobs::compute_atlas`] for a job, with its progress and its ending.
@@ -368,12 +384,11 @@ impl Jobs {
                 g = model_lock.lock() => g,
                 _ = shutdown.cancelled() => return Ok(()),
             };
-            if let Some(atlas) = self.ready_atlas(model_id).await? {
-                if atlas.covers(max_speed) {
-                    return Ok(());
-                }
-            }
-            if self.atlas_failure(model_id).await?.is_some() {
+            if self
+                .settled(model_id, max_speed, self.ready_atlas(model_id).await?)
+                .await?
+                .is_some()
+            {
                 return Ok(());
             }
             // On the shared queue: not while another replica computes it

@@ -128,6 +128,27 @@ pub enum SubmitError {
 /// once; they do not count in [`JobsConfig::max_pending`].
 pub const MAX_PENDING_STUDIES: usize = 4;
 
+/// The one-at-a-time slot a job takes before a worker, by its class.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Slot {
+    /// A design or a map ([`Work::is_study`]).
+    Study,
+    /// An atlas job of a sweep's point.
+    Sweep,
+}
+
+impl Slot {
+    /// The slot of a job doing `work`, queued by a sweep or not; `None`
+    /// for every other job (it takes a worker only).
+    fn of(work: &Work, sweep: bool) -> Option<Slot> {
+        match (work.is_study(), sweep) {
+            (true, _) => Some(Slot::Study),
+            (false, true) => Some(Slot::Sweep),
+            (false, false) => None,
+        }
+    }
+}
+
 /// A job as the API shows it (the API renders it as JSON).
 #[derive(Clone, Debug)]
 pub struct JobView {

@@ -33,11 +33,10 @@ impl Jobs {
     pub(super) async fn run(&self, job: Arc<JobState>) {
         // A study waits for the studies' slot first, a sweep's point for
         // the sweeps' slot, then for a worker.
-        let slot = match (job.work.is_study(), &job.sweep) {
-            (true, _) => Some(&self.inner.study_permits),
-            (false, Some(_)) => Some(&self.inner.sweep_permits),
-            (false, None) => None,
-        };
+        let slot = Slot::of(&job.work, job.sweep.is_some()).map(|s| match s {
+            Slot::Study => &self.inner.study_permits,
+            Slot::Sweep => &self.inner.sweep_permits,
+        });
         let study = match slot {
             None => None,
             Some(slot) => tokio::select! {

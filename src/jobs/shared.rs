@@ -47,7 +47,6 @@ pub fn replica_name() -> String {
 /// The dedup key of a job: the SHA-256 of the model and the normalised
 /// request ([`Key`]), in hex.
 pub(super) fn dedup_key(key: Key) -> String {
-    use sha2::{Digest, Sha256};
     let text = match key {
         Key::Gait { model_id, gait, speed } => format!("gait|{model_id}|{gait}|{speed:016x}"),
         Key::Locus {
@@ -64,6 +63,12 @@ pub(super) fn dedup_key(key: Key) -> String {
         Key::Map { model_id, request } => format!("map|{model_id}|{request}"),
         Key::SweepAtlas { model_id } => format!("sweep-atlas|{model_id}"),
     };
+    hex_sha256(&text)
+}
+
+/// The SHA-256 of `text`, in hex: the key of a job or of a sweep.
+pub(super) fn hex_sha256(text: &str) -> String {
+    use sha2::{Digest, Sha256};
     Sha256::digest(text.as_bytes())
         .iter()
         .map(|b| format!("{b:02x}"))
@@ -231,10 +236,10 @@ impl Jobs {
             {
                 Ok(Some(row)) => {
                     // The slot of the job's class, if it has one.
-                    let study = match (row.work.is_study(), &row.sweep) {
-                        (true, _) => study,
-                        (false, Some(_)) => sweep,
-                        (false, None) => None,
+                    let study = match Slot::of(&row.work, row.sweep.is_some()) {
+                        Some(Slot::Study) => study,
+                        Some(Slot::Sweep) => sweep,
+                        None => None,
                     };
                     let (this, queue) = (self.clone(), queue.clone());
                     self.inner.tracker.spawn(async move {

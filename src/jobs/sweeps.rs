@@ -115,16 +115,12 @@ fn failure_text(failure: Option<&JobFailure>) -> String {
 /// model ids in order, in hex (requests that name the same models the
 /// same way, by a grid or a list, are one sweep).
 fn sweep_key(base: &ModelParams, points: &[ModelParams]) -> String {
-    use sha2::{Digest, Sha256};
     let mut text = format!("sweep|{}", crate::store::model_id(base));
     for p in points {
         text.push('|');
         text.push_str(&crate::store::model_id(p));
     }
-    Sha256::digest(text.as_bytes())
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
+    shared::hex_sha256(&text)
 }
 
 impl Jobs {

@@ -68,14 +68,11 @@ impl Drop for AtlasLock {
     }
 }
 
-/// The advisory lock key of a model: its id (16 hex digits) as a number.
+/// The advisory lock key of a model: the first 8 bytes of the SHA-256
+/// of its id.
 fn atlas_lock_key(model_id: &str) -> i64 {
-    let bits = u64::from_str_radix(model_id.get(..16).unwrap_or(model_id), 16).unwrap_or_else(|_| {
-        use sha2::{Digest, Sha256};
-        let digest = Sha256::digest(model_id.as_bytes());
-        u64::from_le_bytes(digest[..8].try_into().expect("8 bytes"))
-    });
-    i64::from_ne_bytes(bits.to_ne_bytes())
+    let digest = Sha256::digest(model_id.as_bytes());
+    i64::from_le_bytes(digest[..8].try_into().expect("8 bytes"))
 }
 
 impl Store {

@@ -72,6 +72,22 @@ fn placeholders(rows: usize, width: usize) -> String {
         .join(", ")
 }
 
+/// Links the point at `position` of a sweep to job `job`.
+async fn link_point(
+    conn: &mut sqlx::AnyConnection,
+    sweep_id: &str,
+    position: usize,
+    job: &str,
+) -> Result<(), StoreError> {
+    sqlx::query("UPDATE sweep_points SET job_id = $1 WHERE sweep_id = $2 AND position = $3")
+        .bind(job)
+        .bind(sweep_id)
+        .bind(i64::try_from(position).unwrap_or(i64::MAX))
+        .execute(conn)
+        .await?;
+    Ok(())
+}
+
 impl Store {
     /// Records the sweep `id` under `key` over the models of `points` on
     /// the base model `base` (each model stored if new), in one
@@ -154,12 +170,7 @@ impl Store {
         }
         let mut tx = self.pool.begin().await?;
         for (position, job) in links {
-            sqlx::query("UPDATE sweep_points SET job_id = $1 WHERE sweep_id = $2 AND position = $3")
-                .bind(job)
-                .bind(sweep_id)
-                .bind(i64::try_from(*position).unwrap_or(i64::MAX))
-                .execute(&mut *tx)
-                .await?;
+            link_point(&mut tx, sweep_id, *position, job).await?;
         }
         tx.commit().await?;
         Ok(())
@@ -254,12 +265,7 @@ impl Store {
                     .await?
                     .ok_or_else(|| corrupt("jobs", "a sweep job's key has no job"))?
             };
-            sqlx::query("UPDATE sweep_points SET job_id = $1 WHERE sweep_id = $2 AND position = $3")
-                .bind(&id)
-                .bind(sweep_id)
-                .bind(i64::try_from(job.position).unwrap_or(i64::MAX))
-                .execute(&mut *tx)
-                .await?;
+            link_point(&mut tx, sweep_id, job.position, &id).await?;
             out.push((job.position, id, inserted));
         }
         tx.commit().await?;

@@ -50,6 +50,17 @@ async fn a_sweep_request_names_the_field_at_fault() {
             StatusCode::UNPROCESSABLE_ENTITY,
             "points[1].com_from_hind_hip",
         ),
+        // Valid numbers the model cannot take, at the extremes.
+        (
+            json!({"grid": {"k": [1e308, 1e308, 1]}}),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "grid (point 0).leg_stiffness",
+        ),
+        (
+            json!({"points": [{"k": 1e308}]}),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "points[0].leg_stiffness",
+        ),
         (
             json!({"grid": {"k": [5, 15, 3]}, "points": [{}]}),
             StatusCode::UNPROCESSABLE_ENTITY,
