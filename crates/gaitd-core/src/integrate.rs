@@ -24,7 +24,8 @@ use crate::scalar::Scalar;
 
 /// An autonomous vector field `dy/dt = f(y)` on `D` states.
 pub trait VectorField<const D: usize> {
-    /// Writes `f(y)` into `dydt`.
+    /// Writes `f(y)` into `dydt`, every component (the integrator hands
+    /// over a buffer holding an earlier stage, not zeros).
     fn eval<S: Scalar>(&self, y: &[S; D], dydt: &mut [S; D]);
 }
 
@@ -210,86 +211,111 @@ impl Dop853 {
         duration: S,
         memory: &mut StepMemory,
         stats: &mut Stats,
-        mut on_accept: H,
+        on_accept: H,
     ) -> Result<[S; D], IntegrateError>
     where
         H: FnMut(f64, f64, &Stages<S, D>, (&[S; D], &[S; D])),
     {
-        let length = duration.re();
-        if !(length >= 0.0) {
-            return Err(IntegrateError::NegativeDuration(length));
-        }
-        let tol = self.tolerances;
-        let mut y = y0;
-        let mut stages = Stages::<S, D>::new();
-        eval_scaled(field, &y, duration, &mut stages.k[0]);
-        stats.evaluations += 1;
+        run_piece(self, field, y0, duration, memory, stats, on_accept)
+    }
+}
 
-        if length == 0.0 {
-            // One unit step: the real part stays, the derivative with
-            // respect to the duration becomes f(y0) exactly.
-            let y1 = stages.step(field, &y, duration, 1.0);
-            stats.evaluations += 11;
-            return Ok(y1);
-        }
+/// The step loop of [`Dop853`] over one piece. Compiled twice, for any
+/// x86-64 and for one with AVX2 and FMA, and the second chosen at run time
+/// where the processor has them (`multiversion`): the dual-number
+/// arithmetic of the Jacobians vectorises four wide instead of two, about
+/// a quarter off an atlas, and one binary still runs everywhere. Both
+/// give the same numbers bit for bit (nothing is contracted into fused
+/// multiply-adds that the code does not ask for).
+#[multiversion::multiversion(targets("x86_64+avx+avx2+fma"))]
+// The arguments are those of `Dop853::run`, with the integrator first.
+#[allow(clippy::too_many_arguments)]
+fn run_piece<S: Scalar, F: VectorField<D>, const D: usize, H>(
+    integrator: &Dop853,
+    field: &F,
+    y0: [S; D],
+    duration: S,
+    memory: &mut StepMemory,
+    stats: &mut Stats,
+    mut on_accept: H,
+) -> Result<[S; D], IntegrateError>
+where
+    H: FnMut(f64, f64, &Stages<S, D>, (&[S; D], &[S; D])),
+{
+    let length = duration.re();
+    if !(length >= 0.0) {
+        return Err(IntegrateError::NegativeDuration(length));
+    }
+    let tol = integrator.tolerances;
+    let mut y = y0;
+    let mut stages = Stages::<S, D>::new();
+    eval_scaled(field, &y, duration, &mut stages.k[0]);
+    stats.evaluations += 1;
 
-        let mut s = 0.0_f64;
-        let mut h = memory.h / length;
-        let mut last_rejected = false;
-        let mut steps = 0usize;
-        loop {
-            if steps >= self.max_steps {
-                return Err(IntegrateError::TooManySteps(self.max_steps));
+    if length == 0.0 {
+        // One unit step: the real part stays, the derivative with
+        // respect to the duration becomes f(y0) exactly.
+        let y1 = stages.step(field, &y, duration, 1.0);
+        stats.evaluations += 11;
+        return Ok(y1);
+    }
+
+    let mut s = 0.0_f64;
+    let mut h = memory.h / length;
+    let mut last_rejected = false;
+    let mut steps = 0usize;
+    loop {
+        if steps >= integrator.max_steps {
+            return Err(IntegrateError::TooManySteps(integrator.max_steps));
+        }
+        let last = s + h >= 1.0 - 1e-14;
+        // The step the controller wanted, before the end of the piece
+        // cut it short: the next piece starts from it.
+        let planned = h * length;
+        if last {
+            h = 1.0 - s;
+        }
+        if h < 1e-15 * s.abs().max(1.0) && !last {
+            return Err(IntegrateError::StepSizeUnderflow(s));
+        }
+        let y1 = stages.step(field, &y, duration, h);
+        stats.evaluations += 11;
+        steps += 1;
+        let err = stages.error_norm(&y, &y1, h, tol);
+        if !err.is_finite() {
+            if h < 1e-12 {
+                return Err(IntegrateError::NonFinite);
             }
-            let last = s + h >= 1.0 - 1e-14;
-            // The step the controller wanted, before the end of the piece
-            // cut it short: the next piece starts from it.
-            let planned = h * length;
-            if last {
-                h = 1.0 - s;
+            h *= 0.25;
+            last_rejected = true;
+            stats.rejected_steps += 1;
+            continue;
+        }
+        // Hairer's controller: safety 0.9, exponent 1/8, factor in [1/3, 6].
+        let fac = (err.powf(0.125) / 0.9).clamp(1.0 / 6.0, 3.0);
+        let mut h_new = h / fac;
+        if err <= 1.0 {
+            stats.accepted_steps += 1;
+            // k13 = f(y1) is the next step's first stage.
+            eval_scaled(field, &y1, duration, &mut stages.k[12]);
+            stats.evaluations += 1;
+            on_accept(s, h, &stages, (&y, &y1));
+            stages.k[0] = stages.k[12];
+            s += h;
+            y = y1;
+            if last_rejected {
+                h_new = h_new.min(h);
             }
-            if h < 1e-15 * s.abs().max(1.0) && !last {
-                return Err(IntegrateError::StepSizeUnderflow(s));
+            last_rejected = false;
+            if last || s >= 1.0 {
+                memory.h = (h_new * length).max(planned);
+                return Ok(y);
             }
-            let y1 = stages.step(field, &y, duration, h);
-            stats.evaluations += 11;
-            steps += 1;
-            let err = stages.error_norm(&y, &y1, h, tol);
-            if !err.is_finite() {
-                if h < 1e-12 {
-                    return Err(IntegrateError::NonFinite);
-                }
-                h *= 0.25;
-                last_rejected = true;
-                stats.rejected_steps += 1;
-                continue;
-            }
-            // Hairer's controller: safety 0.9, exponent 1/8, factor in [1/3, 6].
-            let fac = (err.powf(0.125) / 0.9).clamp(1.0 / 6.0, 3.0);
-            let mut h_new = h / fac;
-            if err <= 1.0 {
-                stats.accepted_steps += 1;
-                // k13 = f(y1) is the next step's first stage.
-                eval_scaled(field, &y1, duration, &mut stages.k[12]);
-                stats.evaluations += 1;
-                on_accept(s, h, &stages, (&y, &y1));
-                stages.k[0] = stages.k[12];
-                s += h;
-                y = y1;
-                if last_rejected {
-                    h_new = h_new.min(h);
-                }
-                last_rejected = false;
-                if last || s >= 1.0 {
-                    memory.h = (h_new * length).max(planned);
-                    return Ok(y);
-                }
-                h = h_new;
-            } else {
-                stats.rejected_steps += 1;
-                last_rejected = true;
-                h = h_new;
-            }
+            h = h_new;
+        } else {
+            stats.rejected_steps += 1;
+            last_rejected = true;
+            h = h_new;
         }
     }
 }
@@ -310,6 +336,7 @@ struct Stages<S, const D: usize> {
 }
 
 impl<S: Scalar, const D: usize> Stages<S, D> {
+    #[inline(always)]
     fn new() -> Self {
         Stages {
             k: [[S::cst(0.0); D]; 13],
@@ -332,18 +359,20 @@ impl<S: Scalar, const D: usize> Stages<S, D> {
 
     /// One DOP853 step of size `h` from `y` (stage `k[0] = f(y)` given);
     /// fills stages 2..12 and returns the 8th-order solution.
+    // Inlined into each compiled version of `run_piece`.
+    #[inline(always)]
     fn step<F: VectorField<D>>(&mut self, field: &F, y: &[S; D], duration: S, h: f64) -> [S; D] {
         for (stage, terms) in coefficients::A.iter().enumerate() {
             let ys = self.combine(y, h, terms);
-            let mut k = [S::cst(0.0); D];
-            eval_scaled(field, &ys, duration, &mut k);
-            self.k[stage + 1] = k;
+            // Straight into its slot: a vector field writes every component.
+            eval_scaled(field, &ys, duration, &mut self.k[stage + 1]);
         }
         self.combine(y, h, &coefficients::B)
     }
 
     /// Hairer's combined 5th/3rd-order error estimate, scaled by the
     /// tolerances (accept when `<= 1`). Real parts only.
+    #[inline(always)]
     fn error_norm(&self, y: &[S; D], y1: &[S; D], h: f64, tol: Tolerances) -> f64 {
         let mut err5 = 0.0;
         let mut err3 = 0.0;
