@@ -106,13 +106,20 @@ async fn identical_concurrent_requests_share_one_job() {
         )
         .await;
     assert_eq!(status_of(&other), "queued");
-    let metrics = server.get("/metrics").await.text().await.unwrap();
-    assert!(
-        metrics
-            .lines()
-            .any(|l| l.starts_with("gaitd_job_queue_depth ") && !l.ends_with(" 0")),
-        "{metrics}"
-    );
+    // The gauge is the process's, shared by every server of this suite. On
+    // SQLite each server only adds and takes away its own jobs, so this one's
+    // waiting job keeps it above 0. On PostgreSQL each server sets it to the
+    // count of its own database (the shared queue's depth), every idle claim
+    // loop every 200 ms, so here it is whichever server set it last.
+    if postgres_server().is_none() {
+        let metrics = server.get("/metrics").await.text().await.unwrap();
+        assert!(
+            metrics
+                .lines()
+                .any(|l| l.starts_with("gaitd_job_queue_depth ") && !l.ends_with(" 0")),
+            "{metrics}"
+        );
+    }
 
     engine.release.store(true, Ordering::SeqCst);
     let server = Arc::try_unwrap(server).ok().unwrap();
