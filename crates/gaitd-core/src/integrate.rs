@@ -171,7 +171,7 @@ impl Dop853 {
         memory: &mut StepMemory,
         stats: &mut Stats,
     ) -> Result<[S; D], IntegrateError> {
-        self.run(field, y0, duration, memory, stats, |_, _, _, _| {})
+        run_piece(self, field, y0, duration, memory, stats, |_, _, _, _| {})
     }
 
     /// Like [`integrate`](Self::integrate) on `f64`, also handing every
@@ -192,7 +192,7 @@ impl Dop853 {
     ) -> Result<[f64; D], IntegrateError> {
         let scale = duration;
         let mut extra_evals = 0;
-        let result = self.run(field, y0, duration, memory, stats, |s0, hs, k, (y, y1)| {
+        let result = run_piece(self, field, y0, duration, memory, stats, |s0, hs, k, (y, y1)| {
             let mut step = dense_step(field, scale, y, y1, k, hs);
             extra_evals += 3;
             // Convert the interpolant from normalised time to physical time.
@@ -202,21 +202,6 @@ impl Dop853 {
         });
         stats.evaluations += extra_evals;
         result
-    }
-
-    fn run<S: Scalar, F: VectorField<D>, const D: usize, H>(
-        &self,
-        field: &F,
-        y0: [S; D],
-        duration: S,
-        memory: &mut StepMemory,
-        stats: &mut Stats,
-        on_accept: H,
-    ) -> Result<[S; D], IntegrateError>
-    where
-        H: FnMut(f64, f64, &Stages<S, D>, (&[S; D], &[S; D])),
-    {
-        run_piece(self, field, y0, duration, memory, stats, on_accept)
     }
 }
 
@@ -228,7 +213,8 @@ impl Dop853 {
 /// give the same numbers bit for bit (nothing is contracted into fused
 /// multiply-adds that the code does not ask for).
 #[multiversion::multiversion(targets("x86_64+avx+avx2+fma"))]
-// The arguments are those of `Dop853::run`, with the integrator first.
+// The arguments are those of `Dop853::integrate`, with the integrator
+// first and the accepted-step callback last.
 #[allow(clippy::too_many_arguments)]
 fn run_piece<S: Scalar, F: VectorField<D>, const D: usize, H>(
     integrator: &Dop853,
