@@ -79,7 +79,7 @@ impl Scalar for f64 {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        f64::sin_cos(self)
+        libm::sincos(self)
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -270,7 +270,7 @@ impl<const N: usize> Scalar for Dual<N> {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        let (s, c) = self.re.sin_cos();
+        let (s, c) = libm::sincos(self.re);
         (self.chain(s, c), self.chain(c, -s))
     }
     #[inline(always)]
@@ -466,7 +466,7 @@ impl Scalar for HyperDual {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        let (s, c) = self.re.sin_cos();
+        let (s, c) = libm::sincos(self.re);
         (self.chain(s, c, -s), self.chain(c, -s, -c))
     }
     #[inline(always)]

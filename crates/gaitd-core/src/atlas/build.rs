@@ -95,12 +95,18 @@ pub(super) fn gaits_along(orbits: &[BranchOrbit]) -> Vec<Gait> {
     out
 }
 
-pub(super) fn branch_from(model: &Model, id: usize, task: &Task, trace: &Trace, mirror_of: Option<usize>) -> Branch {
+/// The branch a task walked, its orbits described on `threads` workers.
+pub(super) fn branch_from(
+    model: &Model,
+    id: usize,
+    task: &Task,
+    trace: &Trace,
+    mirror_of: Option<usize>,
+    threads: usize,
+) -> Branch {
     let origin = task.origin.and_then(|o| describe(model, &o).ok());
-    let orbits: Vec<BranchOrbit> = origin
-        .into_iter()
-        .chain(trace.points.iter().map(|p| describe_with(&p.orbit, &p.linearization)))
-        .collect();
+    let described = parallel_map(&trace.points, threads, |p| describe_with(&p.orbit, &p.linearization));
+    let orbits: Vec<BranchOrbit> = origin.into_iter().chain(described).collect();
     finish_branch(
         id,
         task.subspace,
@@ -301,7 +307,7 @@ pub(super) fn grow_tree(
                 if task.group > 0 {
                     roots.push((task.group, RootOutcome::Branch(id)));
                 }
-                let branch = branch_from(model, id, task, &result.trace, None);
+                let branch = branch_from(model, id, task, &result.trace, None, options.threads);
                 orbit_count += branch.orbits.len();
                 let gait = branch.gait;
                 curves.push(Curve::of(&branch, task.group));
@@ -316,8 +322,15 @@ pub(super) fn grow_tree(
                     .mirror()
                     {
                         let mirror_id = branches.len();
-                        let mirror =
-                            mirror_branch(model, mirror_id, &branches[id], swap, branches[id].parent, Some(bif));
+                        let mirror = mirror_branch(
+                            model,
+                            mirror_id,
+                            &branches[id],
+                            swap,
+                            branches[id].parent,
+                            Some(bif),
+                            options.threads,
+                        );
                         orbit_count += mirror.orbits.len();
                         curves.push(Curve::of(&mirror, 0));
                         branches.push(mirror);

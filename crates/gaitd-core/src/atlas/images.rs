@@ -7,7 +7,8 @@ use super::*;
 
 /// The image of a branch under a leg swap: every orbit permuted and kept
 /// only if it is periodic (1e-9) and admissible. A leg permutation keeps
-/// the gait label (which pairs are synchronised, the sign of dphi).
+/// the gait label (which pairs are synchronised, the sign of dphi). The
+/// orbits are checked on `threads` workers.
 pub(super) fn mirror_branch(
     model: &Model,
     id: usize,
@@ -15,18 +16,18 @@ pub(super) fn mirror_branch(
     swap: Permutation,
     parent: Option<usize>,
     from_bifurcation: Option<usize>,
+    threads: usize,
 ) -> Branch {
-    let orbits: Vec<BranchOrbit> = of
-        .orbits
-        .iter()
-        .filter_map(|o| {
-            let image = swap.apply(&o.orbit);
-            let (record, admissibility) = crate::orbit::admissible::evaluate(model, image.as_array()).ok()?;
-            let max = crate::orbit::stride::max_abs(&record.residual);
-            (max <= 1e-9 && admissibility.is_admissible())
-                .then(|| BranchOrbit::new(image, o.mean_speed, o.multipliers.clone(), o.stable, max))
-        })
-        .collect();
+    let orbits: Vec<BranchOrbit> = parallel_map(&of.orbits, threads, |o| {
+        let image = swap.apply(&o.orbit);
+        let (record, admissibility) = crate::orbit::admissible::evaluate(model, image.as_array()).ok()?;
+        let max = crate::orbit::stride::max_abs(&record.residual);
+        (max <= 1e-9 && admissibility.is_admissible())
+            .then(|| BranchOrbit::new(image, o.mean_speed, o.multipliers.clone(), o.stable, max))
+    })
+    .into_iter()
+    .flatten()
+    .collect();
     Branch {
         id,
         gait: of.gait,
@@ -83,7 +84,8 @@ pub(super) fn add_images(model: &Model, branches: &mut Vec<Branch>, threads: usi
         .collect();
     let images = parallel_map(&originals, threads, |&(id, p)| {
         let of = &branches[id];
-        mirror_branch(model, 0, of, p, of.parent, None)
+        // One thread an image: the images already run in parallel.
+        mirror_branch(model, 0, of, p, of.parent, None, 1)
     });
     for mut image in images {
         if image.orbits.is_empty() || branches.len() >= MAX_BRANCHES + MAX_IMAGES {

@@ -60,8 +60,14 @@ pub fn multipliers(jacobian: &DMatrix<f64>) -> Option<Floquet> {
         return None;
     }
     // `complex_eigenvalues()` iterates the Schur QR sweeps without a bound
-    // and can spin forever on a nearly defective matrix; bound them.
-    let schur = nalgebra::linalg::Schur::try_new(dp, f64::EPSILON, 10_000)?;
+    // and can spin forever on a nearly defective matrix; bound them. At a
+    // bifurcation point (the trivial multiplier doubled, a Jordan block)
+    // the sweeps may not settle to machine precision within the bound: a
+    // looser threshold then (a subdiagonal of 1e-13 relative moves the
+    // double multiplier by its square root, 3e-7 at most).
+    let schur = [1.0, 64.0, 512.0]
+        .iter()
+        .find_map(|&factor| nalgebra::linalg::Schur::try_new(dp.clone(), factor * f64::EPSILON, 10_000))?;
     let eig = schur.complex_eigenvalues();
     let mut values: Vec<Complex<f64>> = eig.iter().copied().collect();
     if values.iter().any(|v| !v.re.is_finite() || !v.im.is_finite()) {
