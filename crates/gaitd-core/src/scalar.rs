@@ -79,6 +79,8 @@ impl Scalar for f64 {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
+        // libm, not `f64::sin_cos`: glibc saves and restores the rounding
+        // mode around each call. The dual numbers take theirs from here.
         libm::sincos(self)
     }
     #[inline(always)]
@@ -270,7 +272,7 @@ impl<const N: usize> Scalar for Dual<N> {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        let (s, c) = libm::sincos(self.re);
+        let (s, c) = Scalar::sin_cos(self.re);
         (self.chain(s, c), self.chain(c, -s))
     }
     #[inline(always)]
@@ -466,7 +468,7 @@ impl Scalar for HyperDual {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        let (s, c) = libm::sincos(self.re);
+        let (s, c) = Scalar::sin_cos(self.re);
         (self.chain(s, c, -s), self.chain(c, -s, -c))
     }
     #[inline(always)]

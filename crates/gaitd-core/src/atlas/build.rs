@@ -215,6 +215,10 @@ pub(super) fn build(
 
 /// Maps `f` over `items` on `threads` workers, keeping the order.
 pub(super) fn parallel_map<T: Sync, R: Send, F: Fn(&T) -> R + Sync>(items: &[T], threads: usize, f: F) -> Vec<R> {
+    // One worker or one item: on this thread, without spawning one.
+    if threads <= 1 || items.len() <= 1 {
+        return items.iter().map(f).collect();
+    }
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<R>>> = Mutex::new((0..items.len()).map(|_| None).collect());
     std::thread::scope(|scope| {

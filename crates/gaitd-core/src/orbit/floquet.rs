@@ -64,7 +64,7 @@ pub fn multipliers(jacobian: &DMatrix<f64>) -> Option<Floquet> {
     // bifurcation point (the trivial multiplier doubled, a Jordan block)
     // the sweeps may not settle to machine precision within the bound: a
     // looser threshold then (a subdiagonal of 1e-13 relative moves the
-    // double multiplier by its square root, 3e-7 at most).
+    // double multiplier by about its square root, 3.4e-7).
     let schur = [1.0, 64.0, 512.0]
         .iter()
         .find_map(|&factor| nalgebra::linalg::Schur::try_new(dp.clone(), factor * f64::EPSILON, 10_000))?;
