@@ -489,10 +489,8 @@ pub use crate::gait::GAIT_SWITCH_PITCH_RATE;
 /// points (the apex pitch rate changes sign: gathered to extended, MODEL.md
 /// §3) and inserts the orbit there, with `|dphi| <= ` [`GAIT_SWITCH_PITCH_RATE`],
 /// so that a gait's speed interval ends at the switch, not at the last
-/// sample before it, however long the steps were. The switch is found by
-/// regula falsi (Illinois) on the pseudo-arclength from the earlier point,
-/// each trial a correction; a pair whose switch is not located keeps no
-/// point between.
+/// sample before it, however long the steps were ([`locate_gait_switch`]);
+/// a pair whose switch is not located keeps no point between.
 fn insert_gait_switches(
     model: &Model,
     subspace: Subspace,
@@ -512,7 +510,7 @@ fn insert_gait_switches(
                 && p.orbit.pitch_rate().abs() > GAIT_SWITCH_PITCH_RATE
                 && !observer.cancelled()
             {
-                if let Some(q) = locate_gait_switch(model, subspace, corrector, last, &p) {
+                if let Some(q) = locate_gait_switch(model, corrector, last, &p) {
                     out.push(q);
                 }
             }
@@ -522,60 +520,111 @@ fn insert_gait_switches(
     *points = out;
 }
 
-fn locate_gait_switch(model: &Model, subspace: Subspace, corrector: &Corrector, a: &Point, b: &Point) -> Option<Point> {
-    let end: f64 = (0..ORBIT_DIM)
-        .map(|i| a.tangent[i] * (b.orbit.0[i] - a.orbit.0[i]))
-        .sum();
-    if !(end.abs() > 0.0) {
+/// The orbit between `a` and `b` (apex pitch rates of opposite signs) where
+/// their branch's pitch rate is zero.
+///
+/// Not as the orbit with dphi = 0 on a pseudo-arclength hyperplane between
+/// them: where a branch changes gait it can cross a family of orbits with
+/// dphi = 0 throughout (the reference model's galloping loop does, at
+/// v = 4.93974), where the Jacobian inside the subspace has a second null
+/// direction, and a correction near the crossing can converge onto that
+/// family instead (a regula falsi on dphi took an orbit 6.7e-4 off the
+/// loop). The pitch rate is the parameter instead, which no orbit of such a
+/// family meets: the branch's orbits at dphi = +-c and +-c/10
+/// ([`SWITCH_NODE_FRACTION`]), each corrected from the cubic Hermite
+/// predictor in dphi through `a` and `b` (their tangents give du/d(dphi)),
+/// and the switch is the cubic through the four at dphi = 0. It is kept
+/// only if it is periodic to the corrector's tolerance, |dphi| <=
+/// [`GAIT_SWITCH_PITCH_RATE`], and admissible when the corrector requires
+/// it; `None` otherwise.
+fn locate_gait_switch(model: &Model, corrector: &Corrector, a: &Point, b: &Point) -> Option<Point> {
+    use crate::orbit::layout::DPHI;
+    let (fa, fb) = (a.orbit.pitch_rate(), b.orbit.pitch_rate());
+    if !(fa * fb < 0.0 && a.tangent[DPHI].abs() > 0.0 && b.tangent[DPHI].abs() > 0.0) {
         return None;
     }
-    let at = |s: f64| -> Option<OrbitVector> {
-        let w = s / end;
-        let mut guess = a.orbit;
-        for i in 0..ORBIT_DIM {
-            guess.0[i] += w * (b.orbit.0[i] - a.orbit.0[i]);
-        }
-        let constraint = Constraint::Arclength {
-            tangent: a.tangent.clone(),
-            origin: *a.orbit.as_array(),
-            step: s,
-        };
-        corrector.correct(model, &guess, &constraint).ok().map(|c| c.orbit)
+    // du/d(dphi) at both ends, and the cubic Hermite predictor in dphi.
+    let slope = |p: &Point| -> [f64; ORBIT_DIM] { std::array::from_fn(|i| p.tangent[i] / p.tangent[DPHI]) };
+    let (ma, mb) = (slope(a), slope(b));
+    let span = fb - fa;
+    let predict = |c: f64| -> OrbitVector {
+        let t = (c - fa) / span;
+        let (t2, t3) = (t * t, t * t * t);
+        let (h00, h10, h01, h11) = (
+            2.0 * t3 - 3.0 * t2 + 1.0,
+            t3 - 2.0 * t2 + t,
+            3.0 * t2 - 2.0 * t3,
+            t3 - t2,
+        );
+        OrbitVector::from(std::array::from_fn(|i| {
+            h00 * a.orbit.0[i] + h10 * span * ma[i] + h01 * b.orbit.0[i] + h11 * span * mb[i]
+        }))
     };
-    let (mut lo, mut hi) = ((0.0, a.orbit.pitch_rate()), (end, b.orbit.pitch_rate()));
-    let mut side = 0;
-    for _ in 0..40 {
-        let s = (lo.0 * hi.1 - hi.0 * lo.1) / (hi.1 - lo.1);
-        let s = if s.is_finite() && (s - lo.0) * (s - hi.0) < 0.0 {
-            s
-        } else {
-            0.5 * (lo.0 + hi.0)
-        };
-        let orbit = at(s)?;
-        let f = orbit.pitch_rate();
-        if f.abs() <= GAIT_SWITCH_PITCH_RATE {
-            return point(model, subspace, orbit, &a.tangent).ok();
-        }
-        // Illinois: halve the value kept twice on one side.
-        if (f >= 0.0) == (lo.1 >= 0.0) {
-            lo = (s, f);
-            if side == -1 {
-                hi.1 *= 0.5;
-            }
-            side = -1;
-        } else {
-            hi = (s, f);
-            if side == 1 {
-                lo.1 *= 0.5;
-            }
-            side = 1;
-        }
-        if (hi.0 - lo.0).abs() <= 1e-14 * end.abs() {
+    let step_length = (0..ORBIT_DIM)
+        .map(|i| (b.orbit.0[i] - a.orbit.0[i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let outer = SWITCH_NODE_FRACTION * fa.abs().min(fb.abs());
+    let nodes = [-outer, -0.1 * outer, 0.1 * outer, outer];
+    let mut orbits = [OrbitVector::from([0.0; ORBIT_DIM]); 4];
+    for (orbit, &c) in orbits.iter_mut().zip(&nodes) {
+        let guess = predict(c);
+        let corrected = corrector.correct(model, &guess, &Constraint::PitchRate(c)).ok()?;
+        // Far from its predictor, the correction found another family.
+        let moved = (0..ORBIT_DIM)
+            .map(|i| (corrected.orbit.0[i] - guess.0[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if !(moved <= 0.25 * step_length) {
             return None;
         }
+        *orbit = corrected.orbit;
     }
-    None
+    // The cubic through the four orbits, at dphi = 0 (Lagrange weights).
+    let weights: [f64; 4] = std::array::from_fn(|i| {
+        (0..4)
+            .filter(|&j| j != i)
+            .map(|j| nodes[j] / (nodes[j] - nodes[i]))
+            .product()
+    });
+    let switch = OrbitVector::from(std::array::from_fn(|k| {
+        (0..4).map(|i| weights[i] * orbits[i].0[k]).sum()
+    }));
+    let record = simulate(model, &corrector.solver, switch.as_array()).ok()?;
+    let periodic = record.residual.iter().all(|r| r.abs() <= corrector.tolerance);
+    if !periodic
+        || !(switch.pitch_rate().abs() <= GAIT_SWITCH_PITCH_RATE)
+        || (corrector.require_admissible && !assess(model, switch.as_array(), &record).is_admissible())
+    {
+        return None;
+    }
+    // At a crossing the Jacobian's null space is two-dimensional, so the
+    // tangent is the branch's chord through the inner nodes.
+    let (near_a, near_b) = if fa > 0.0 {
+        (orbits[2], orbits[1])
+    } else {
+        (orbits[1], orbits[2])
+    };
+    let mut tangent = DVector::from_fn(ORBIT_DIM, |i, _| near_b.0[i] - near_a.0[i]);
+    let norm = tangent.norm();
+    if !(norm > 0.0) {
+        return None;
+    }
+    tangent /= norm;
+    let linearization = linearize(model, &Dop853::default(), switch.as_array()).ok()?;
+    Some(Point {
+        orbit: switch,
+        linearization,
+        tangent,
+    })
 }
+
+/// The outer pitch-rate nodes of a gait switch's location, as a fraction
+/// of the smaller |dphi| of the two orbits around it (the inner nodes are a
+/// tenth of that): near enough for the cubic through the four to be exact
+/// to rounding, far enough from a crossing family (whose second null
+/// direction closes like |dphi|) for each correction to be regular.
+const SWITCH_NODE_FRACTION: f64 = 1e-2;
 
 /// The corrector that reports admissibility instead of refusing and lets
 /// Newton's iterates carry a stance across t = 0: for finding and

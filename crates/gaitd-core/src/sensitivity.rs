@@ -15,7 +15,15 @@
 //!   added (MODEL.md §3 gives the speed as the layout's first number);
 //! - **a gait switch** (apex pitch rate `dphi = 0`, where gathered turns
 //!   extended, MODEL.md §3): `dz` solves `[J E; e_dphi^T E] dz = [-F_p; 0]`,
-//!   so the orbit stays a switch, and `dv/dp = (E dz)_v`.
+//!   so the orbit stays a switch, and `dv/dp = (E dz)_v`. Not where the
+//!   branch crosses a family of orbits with dphi = 0 throughout (the
+//!   reference gallop loop crosses the pacing family, left legs together
+//!   and right legs together with phi = dphi = 0, at its GG/GE switch):
+//!   that family's tangent keeps dphi = 0, so the bordered system is
+//!   singular, and the switch moves as a bifurcation point of that family,
+//!   which is not differentiated here (`None`; a least-norm solution gave
+//!   +0.029 per unit of leg stiffness where atlases either side move the
+//!   switch by -0.063).
 //!
 //! - **a symmetry-breaking bifurcation point** by a leg swap (B-G: a
 //!   branch in `P` whose daughters live in `C`, `W` the breaking
@@ -219,6 +227,12 @@ fn solve(a: DMatrix<f64>, b: &DVector<f64>, drop_smallest: bool) -> Option<DVect
     (off <= SYMMETRY_BROKEN * b.norm() + RESIDUAL_ACCURACY).then_some(x)
 }
 
+/// Below this smallest singular value relative to the largest, the
+/// bordered system of a gait switch is singular: the switch is a crossing
+/// (module doc). About 2e-15 at the reference gallop loop's; 5e-6 to 4e-4
+/// at the 18 switches of the models with lb = 0.4, 0.45, 0.55 and 0.6.
+const CROSSING: f64 = 1e-8;
+
 /// `d v / d parameter` at a fold of a branch in `subspace` (module doc).
 pub fn fold_speed_derivative(
     model: &Model,
@@ -231,7 +245,9 @@ pub fn fold_speed_derivative(
     Some((basis * dz)[layout::DX])
 }
 
-/// `d v / d parameter` at a gait switch of a branch in `subspace` (module doc).
+/// `d v / d parameter` at a gait switch of a branch in `subspace` (module
+/// doc); `None` at a switch where the branch crosses a family of orbits
+/// with dphi = 0 throughout (module doc).
 pub fn switch_speed_derivative(
     model: &Model,
     subspace: Subspace,
@@ -240,6 +256,10 @@ pub fn switch_speed_derivative(
 ) -> Option<f64> {
     let LinearSystem { je, rhs, basis, .. } = linear_system(model, subspace, switch, parameter)?;
     let a = bordered(&je, |j| basis[(layout::DPHI, j)]);
+    let sigma = a.singular_values();
+    if !(sigma.min() > CROSSING * sigma.max()) {
+        return None;
+    }
     let dz = solve(a, &with_last(&rhs, 0.0), false)?;
     Some((basis * dz)[layout::DX])
 }

@@ -354,3 +354,18 @@ fn every_gait_switch_on_a_branch_is_located() {
         "GG {gg:?} and GE {ge:?} do not meet at a switch"
     );
 }
+
+/// The reference gallop loop changes gait (GG to GE) where it crosses a
+/// family of orbits with dphi = 0 throughout (a second null direction of
+/// the Jacobian inside the full space), the corner where a switch was once
+/// located off the loop ([`common::switches`]); every switch of the atlas
+/// is where a walk along its branch crosses dphi = 0.
+#[test]
+fn each_gait_switch_lies_on_its_branch() {
+    let seen = common::switches::assert_on_their_branches(&Model::default(), atlas());
+    assert!(seen.checked >= 1, "no gait switch checked");
+    assert!(
+        seen.crossings >= 1,
+        "no gait switch at a crossing with a dphi = 0 family"
+    );
+}

@@ -141,6 +141,26 @@ fn the_gait_switch_that_ends_bounding_off_centre_moves_as_finite_differences_of_
 }
 
 #[test]
+fn the_gallop_switch_at_a_crossing_is_not_differentiated() {
+    // The reference gallop loop turns GG into GE where it crosses the
+    // pacing family (dphi = 0 throughout, tests/common/switches.rs): the
+    // bordered system of a switch is singular there, and its least-norm
+    // solution gave +0.029 per unit of leg stiffness where atlases either
+    // side move the switch by -0.063. No derivative is reported instead.
+    let reference = atlas(ModelParams::default());
+    let switch = end_of(&reference, Gait::GG, true, |k| {
+        matches!(k, EndKind::GaitSwitch(Gait::GE))
+    });
+    assert!((switch.speed - 4.93974).abs() < 1e-5, "GG starts at {}", switch.speed);
+    assert!(!switch.derivatives.is_empty());
+    assert!(
+        switch.derivatives.iter().all(|(_, d)| d.is_none()),
+        "{:?}",
+        switch.derivatives
+    );
+}
+
+#[test]
 fn the_residual_s_mixed_second_derivative_matches_central_differences_of_its_jacobian() {
     // D²F[a, b] + D_p DF[dp, b] on hyper-dual numbers against
     // (J(u + h a; p + h dp) - J(u - h a; p - h dp)) b / 2h, on a bounding

@@ -36,6 +36,8 @@ pub enum Constraint {
     None,
     /// Apex forward speed equal to the value.
     Speed(f64),
+    /// Apex pitch rate equal to the value.
+    PitchRate(f64),
     /// Pseudo-arclength: `tangent . (u - origin) = step`.
     Arclength {
         /// Unit tangent of the branch at `origin` (22 numbers).
@@ -55,6 +57,11 @@ impl Constraint {
                 let mut g = DVector::zeros(ORBIT_DIM);
                 g[layout::DX] = 1.0;
                 Some((u[layout::DX] - v, g))
+            }
+            Constraint::PitchRate(w) => {
+                let mut g = DVector::zeros(ORBIT_DIM);
+                g[layout::DPHI] = 1.0;
+                Some((u[layout::DPHI] - w, g))
             }
             Constraint::Arclength { tangent, origin, step } => {
                 let mut c = -step;

@@ -5,6 +5,7 @@
 
 pub mod random;
 pub mod referee;
+pub mod switches;
 pub mod targeted;
 
 use std::path::PathBuf;

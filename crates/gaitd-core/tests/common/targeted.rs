@@ -81,16 +81,28 @@ pub fn assert_targeted_matches(model: &Model, full: &Atlas, extra_speeds: &[f64]
                 match (full.solve_all(gait, speed), targeted.solve_all(gait, speed)) {
                     (Ok(want), Ok(got)) => {
                         assert_eq!(want.len(), got.len(), "{case}: {gait} at {speed}: orbit counts");
-                        for (w, g) in want.iter().zip(&got) {
-                            let d = w
-                                .orbit
-                                .orbit
-                                .0
+                        // Paired by distance, each once: the answers are
+                        // sorted by spectral radius, on which an orbit and
+                        // its leg-swap image tie to rounding.
+                        let mut unused: Vec<&gaitd_core::Solution> = got.iter().collect();
+                        for w in &want {
+                            let distance = |g: &gaitd_core::Solution| {
+                                w.orbit
+                                    .orbit
+                                    .0
+                                    .iter()
+                                    .zip(g.orbit.orbit.0.iter())
+                                    .map(|(a, b)| (a - b).abs())
+                                    .fold(0.0, f64::max)
+                            };
+                            let (k, d) = unused
                                 .iter()
-                                .zip(g.orbit.orbit.0.iter())
-                                .map(|(a, b)| (a - b).abs())
-                                .fold(0.0, f64::max);
+                                .enumerate()
+                                .map(|(k, g)| (k, distance(g)))
+                                .min_by(|a, b| a.1.total_cmp(&b.1))
+                                .expect("as many as wanted");
                             assert!(d <= 1e-9, "{case}: {gait} at {speed}: orbits differ by {d:e}");
+                            let g = unused.swap_remove(k);
                             assert_eq!(w.orbit.stable, g.orbit.stable, "{case}: {gait} at {speed}");
                         }
                     }
