@@ -346,8 +346,11 @@ fn atlas_of_an_off_centre_model_reports_its_homotopy_and_folds() {
             .filter(|&&(_, _, dphi)| dphi.abs() <= gaitd_core::gait::GAIT_SWITCH_PITCH_RATE)
             .map(|&(_, v, _)| v)
             .collect();
-        // The intervals are clipped to the forward window (speed >= 0).
-        for &v in speeds.iter().filter(|&&v| v > 0.0) {
+        // The intervals are clipped to the forward window (speed >= 0) and
+        // leave out runs of zero width to 1e-9 (`Atlas::intervals`), such
+        // as one that only touches the window at a gait switch on the
+        // in-place hop (lb = 0.45 has one at speed 2.5e-11).
+        for &v in speeds.iter().filter(|&&v| v > 1e-9) {
             assert!(
                 intervals.iter().any(|&(a, b)| a <= v && v <= b),
                 "{gait} at {v} outside {intervals:?}"

@@ -249,8 +249,12 @@ async fn a_failed_point_keeps_its_error_in_the_table() {
     let r = server
         .post("/v1/sweeps", &json!({"points": [{"k": 9}, {"k": 11}]}))
         .await;
-    assert_eq!(r.status(), StatusCode::ACCEPTED);
-    let location = r.headers()["location"].to_str().unwrap().to_string();
+    // 202, or 200 when both points had already failed by the time the
+    // answer was written (the engine fails at once).
+    let status = r.status();
+    assert!(matches!(status, StatusCode::ACCEPTED | StatusCode::OK), "{status}");
+    let answer: Value = r.json().await.unwrap();
+    let location = answer["links"]["self"].as_str().unwrap().to_string();
     let sweep = wait_sweep(&server, &location, Duration::from_secs(30)).await;
     assert_eq!(sweep["status"], "succeeded", "{sweep}");
     assert_eq!(sweep["progress"]["failed"], 2, "{sweep}");
