@@ -356,9 +356,21 @@ fn atlas_of_an_off_centre_model_reports_its_homotopy_and_folds() {
                 "{gait} at {v} outside {intervals:?}"
             );
         }
+        // A junction (an orbit of a more symmetric gait: a bifurcation
+        // point, or where the branch returns into its parent) ends the runs
+        // beside it too.
+        let own: gaitd_core::gait::Gait = gait.parse().unwrap();
+        let junctions: Vec<f64> = orbits
+            .iter()
+            .filter(|(g, _, _)| {
+                let at = g.parse::<gaitd_core::gait::Gait>().unwrap().subspace();
+                at != own.subspace() && own.subspace().contains(at)
+            })
+            .map(|&(_, v, _)| v)
+            .collect();
         for &(a, b) in &intervals {
             assert!(a >= 0.0 && a < b, "{gait}: [{a}, {b}]");
-            let on_end = |v: f64| speeds.contains(&v) || switches.contains(&v);
+            let on_end = |v: f64| speeds.contains(&v) || switches.contains(&v) || junctions.contains(&v);
             assert!((a == 0.0 || on_end(a)) && on_end(b), "{gait}: [{a}, {b}]");
         }
     }

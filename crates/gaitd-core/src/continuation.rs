@@ -27,6 +27,8 @@ use crate::orbit::stride::StrideError;
 use crate::orbit::{Check, Constraint, CorrectError, Corrected, Corrector, OrbitVector};
 use crate::step::{Adaptation, Observed, StepControl};
 
+mod fold;
+
 /// Why a branch ended.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "kind", content = "detail")]
@@ -478,7 +480,12 @@ pub fn continue_branch(
         }
     };
     if !matches!(stop, StopReason::Cancelled) {
+        // Switches first: a switch is located from the two samples about
+        // it, and a fold beside it (the reference gallop loop turns in
+        // speed at dphi = 2.8e-4, just before its switch) would bring the
+        // pitch-rate nodes too near the crossing family there.
         insert_gait_switches(model, subspace, &corrector, &mut points, observer);
+        fold::insert_speed_folds(model, subspace, &corrector, &mut points, observer);
     }
     Trace { subspace, points, stop }
 }

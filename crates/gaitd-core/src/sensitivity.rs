@@ -68,7 +68,7 @@
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use crate::atlas::Atlas;
+use crate::atlas::{Atlas, BranchOrbit};
 use crate::bifurcation::Breaking;
 use crate::continuation::{point, Point, StopReason};
 use crate::gait::{counts_as, Gait, Subspace, GAIT_SWITCH_PITCH_RATE};
@@ -516,10 +516,19 @@ fn find_end(atlas: &Atlas, gait: Gait, speed: f64, lower: bool) -> Option<Interv
     let model = &atlas.model;
     for branch in &atlas.branches {
         let orbits = &branch.orbits;
-        let Some(i) = orbits
-            .iter()
-            .position(|o| o.speed == speed && counts_as(o.gait, o.orbit.pitch_rate(), gait))
-        else {
+        let of = |o: &BranchOrbit| counts_as(o.gait, o.orbit.pitch_rate(), gait);
+        // The orbit at the end: of the gait, or a junction beside a run of
+        // it (where `Atlas::intervals` ends the run).
+        let Some(i) = (0..orbits.len()).find(|&i| {
+            let o = &orbits[i];
+            o.speed == speed
+                && (of(o)
+                    || (branch.is_junction(o)
+                        && [orbits.get(i.wrapping_sub(1)), orbits.get(i + 1)]
+                            .into_iter()
+                            .flatten()
+                            .any(of)))
+        }) else {
             continue;
         };
         let o = &orbits[i];
@@ -542,6 +551,34 @@ fn find_end(atlas: &Atlas, gait: Gait, speed: f64, lower: bool) -> Option<Interv
                 .unwrap_or(gait);
             return Some(end(EndKind::GaitSwitch(other), o.orbit, o.speed));
         }
+        // A daughter's first orbit is its bifurcation point (a junction,
+        // where `Atlas::intervals` starts its runs).
+        if i == 0 {
+            if let Some(b) = branch
+                .from_bifurcation
+                .and_then(|id| atlas.bifurcations.iter().find(|b| b.id == id))
+            {
+                return Some(end(EndKind::BifurcationPoint(b.label.clone()), o.orbit, b.speed));
+            }
+        }
+        // A junction elsewhere (where the branch returns into its parent, at
+        // a speed extremum of the daughter, or crosses another subspace):
+        // the bifurcation point the atlas located there from the other
+        // side, if any.
+        if branch.is_junction(o) {
+            let at = o.gait.subspace();
+            let point = atlas
+                .bifurcations
+                .iter()
+                .filter(|b| crate::continuation::distance_to(at, b.orbit.as_array()) <= IN_SUBSPACE)
+                .map(|b| ((b.orbit.0 - o.orbit.0).norm(), b))
+                .filter(|(d, _)| *d <= JOINED_NEAR_POINT)
+                .min_by(|x, y| x.0.total_cmp(&y.0));
+            return Some(match point {
+                Some((_, b)) => end(EndKind::BifurcationPoint(b.label.clone()), o.orbit, b.speed),
+                None => end(EndKind::BranchEnd(branch.stop_reason.clone()), o.orbit, o.speed),
+            });
+        }
         if i > 0 && i + 1 < orbits.len() {
             let (a, c) = (&orbits[i - 1], &orbits[i + 1]);
             let beyond = |n: f64| if lower { n > speed } else { n < speed };
@@ -550,15 +587,6 @@ fn find_end(atlas: &Atlas, gait: Gait, speed: f64, lower: bool) -> Option<Interv
                     Some(fold) => return Some(end(EndKind::Fold, fold, fold.speed())),
                     None => continue,
                 }
-            }
-        }
-        let own = usize::from(branch.from_bifurcation.is_some());
-        if i <= own {
-            if let Some(b) = branch
-                .from_bifurcation
-                .and_then(|id| atlas.bifurcations.iter().find(|b| b.id == id))
-            {
-                return Some(end(EndKind::BifurcationPoint(b.label.clone()), o.orbit, b.speed));
             }
         }
         if i + 1 == orbits.len() {

@@ -129,6 +129,10 @@ fn com_towards_the_hind_legs_bounds_extended_when_slow_and_gathered_when_fast() 
     check_periodic_and_no_pronking(&model, &atlas);
     let switches = common::switches::assert_on_their_branches(&model, &atlas);
     assert!(switches.checked >= 1, "no gait switch located");
+    assert!(
+        common::folds::assert_located(&model, &atlas) >= 1,
+        "no speed fold checked"
+    );
     let orbits = all_orbits(&atlas);
     // BE at lower speeds, BG the only bounding gait above 3.2 (+- 0.2).
     let be_max = max_speed(orbits.iter().copied(), Gait::BE);
@@ -175,6 +179,10 @@ fn com_towards_the_front_legs_bounds_extended_above_2_5() {
     check_periodic_and_no_pronking(&model, &atlas);
     let switches = common::switches::assert_on_their_branches(&model, &atlas);
     assert!(switches.checked >= 1, "no gait switch located");
+    assert!(
+        common::folds::assert_located(&model, &atlas) >= 1,
+        "no speed fold checked"
+    );
     let segments = seed_segments(&atlas);
     assert!(!segments.is_empty(), "no bounding branch was carried to lb = 0.6");
     let near: Vec<&BranchOrbit> = segments.iter().flat_map(|s| s.iter()).collect();

@@ -348,11 +348,59 @@ fn every_gait_switch_on_a_branch_is_located() {
     assert!(solved >= 1);
     let gg = atlas.intervals(Gait::GG);
     let ge = atlas.intervals(Gait::GE);
+    // GE starts at the loop's switch, which GG reaches (GG goes on a
+    // little below it, to the loop's fold at 4.93934, just before the
+    // switch at 4.93974).
     let ends = |i: &[(f64, f64)]| i.iter().flat_map(|&(a, b)| [a, b]).collect::<Vec<_>>();
+    let switch_speeds: Vec<f64> = atlas
+        .branches
+        .iter()
+        .flat_map(|b| b.orbits.iter())
+        .filter(|o| o.speed > 1e-9 && o.orbit.pitch_rate().abs() <= GAIT_SWITCH_PITCH_RATE)
+        .map(|o| o.speed)
+        .collect();
     assert!(
-        ends(&gg).iter().any(|v| ends(&ge).contains(v)),
-        "GG {gg:?} and GE {ge:?} do not meet at a switch"
+        switch_speeds
+            .iter()
+            .any(|v| ends(&ge).contains(v) && gg.iter().any(|&(lo, hi)| lo <= *v && *v <= hi)),
+        "GG {gg:?} and GE {ge:?} do not meet at a switch ({switch_speeds:?})"
     );
+}
+
+/// Every turn of a branch in speed is a located orbit (the walk along the
+/// branch turns there, to 1e-7: [`common::folds`]), so a gait's interval
+/// ends at the fold; and between a fold and the sample beside it the
+/// gait is solved for (before folds were located, BG at 4.195 was
+/// "absent": the reference bounding branch's fold was the sample at
+/// 4.19847, where it turns at 4.19180).
+#[test]
+fn each_speed_fold_is_located_and_solved_beside() {
+    let atlas = atlas();
+    let checked = common::folds::assert_located(&Model::default(), atlas);
+    assert!(checked >= 5, "{checked} folds checked");
+    let mut solved = 0;
+    for b in atlas.branches.iter().filter(|b| b.mirror_of.is_none()) {
+        for fold in b.speed_folds() {
+            let (before, at) = (&b.orbits[fold.index - 1], &b.orbits[fold.index]);
+            if before.gait != at.gait || (before.speed - at.speed).abs() < 1e-6 {
+                continue;
+            }
+            let speed = 0.5 * (before.speed + at.speed);
+            let all = atlas.solve_all(at.gait, speed).expect("solved beside a fold");
+            assert!(all.iter().all(|s| s.orbit.gait == at.gait));
+            assert!(
+                atlas
+                    .intervals(at.gait)
+                    .iter()
+                    .any(|&(lo, hi)| lo <= at.speed && at.speed <= hi),
+                "{} intervals do not reach the fold at {}",
+                at.gait,
+                at.speed
+            );
+            solved += 1;
+        }
+    }
+    assert!(solved >= 3, "{solved} solved beside a fold");
 }
 
 /// The reference gallop loop changes gait (GG to GE) where it crosses a

@@ -147,11 +147,15 @@ fn the_gallop_switch_at_a_crossing_is_not_differentiated() {
     // bordered system of a switch is singular there, and its least-norm
     // solution gave +0.029 per unit of leg stiffness where atlases either
     // side move the switch by -0.063. No derivative is reported instead.
+    // (GE starts at the switch; GG goes on a little below it, to the
+    // loop's fold at 4.93934.)
     let reference = atlas(ModelParams::default());
-    let switch = end_of(&reference, Gait::GG, true, |k| {
-        matches!(k, EndKind::GaitSwitch(Gait::GE))
+    let switch = end_of(&reference, Gait::GE, true, |k| {
+        matches!(k, EndKind::GaitSwitch(Gait::GG))
     });
-    assert!((switch.speed - 4.93974).abs() < 1e-5, "GG starts at {}", switch.speed);
+    assert!((switch.speed - 4.93974).abs() < 1e-5, "GE starts at {}", switch.speed);
+    let fold = end_of(&reference, Gait::GG, true, |k| *k == EndKind::Fold);
+    assert!((fold.speed - 4.93934).abs() < 1e-5, "GG starts at {}", fold.speed);
     assert!(!switch.derivatives.is_empty());
     assert!(
         switch.derivatives.iter().all(|(_, d)| d.is_none()),

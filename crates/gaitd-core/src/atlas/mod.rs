@@ -278,6 +278,16 @@ impl Branch {
         }
         folds
     }
+
+    /// Whether `o` (an orbit of this branch) is a junction: an orbit of a
+    /// gait whose subspace lies strictly inside the branch's (its
+    /// bifurcation point on the parent, the orbit where it returns into
+    /// the parent, or a located crossing of another subspace), where the
+    /// branch's own gaits end ([`Atlas::intervals`]).
+    pub fn is_junction(&self, o: &BranchOrbit) -> bool {
+        let at = o.gait.subspace();
+        at != self.subspace && self.subspace.contains(at)
+    }
 }
 
 /// A bifurcation point on a branch.
@@ -713,14 +723,16 @@ mod tests {
                 run(&[(1.0, Gait::BG), (2.0, Gait::BG), (3.0, Gait::BE), (4.0, Gait::BG)]),
                 run(&[(1.5, Gait::BG), (2.5, Gait::BG)]),
                 run(&[(6.0, Gait::BG), (5.0, Gait::BG)]),
-                run(&[(-0.2, Gait::PF), (-0.1, Gait::PF), (0.5, Gait::PF), (0.7, Gait::BE)]),
+                run(&[(-0.2, Gait::PF), (-0.1, Gait::PF), (0.5, Gait::PF), (0.5, Gait::BE)]),
                 run(&[(-0.3, Gait::HG), (-0.1, Gait::HG)]),
             ],
             bifurcations: Vec::new(),
             seeding: Seeding::default(),
         };
-        // A run of one orbit has no width and is left out; a run below 0
-        // is clipped to the forward window (or left out when it lies below).
+        // A run of one orbit has no width and is left out (BE's at 0.5
+        // even though a junction with PF starts it there, on the fourth
+        // branch); a run below 0 is clipped to the forward window (or left
+        // out when it lies below).
         assert_eq!(atlas.intervals(Gait::BG), vec![(1.0, 2.5), (5.0, 6.0)]);
         assert!(atlas.intervals(Gait::BE).is_empty());
         assert_eq!(atlas.intervals(Gait::PF), vec![(0.0, 0.5)]);
@@ -744,6 +756,27 @@ mod tests {
         };
         assert_eq!(atlas.intervals(Gait::BE), vec![(1.0, 2.5)]);
         assert_eq!(atlas.intervals(Gait::BG), vec![(2.5, 3.0)]);
+        // A junction (an orbit of a more symmetric gait: pronking on a
+        // bounding branch) ends the runs beside it at its speed, on both
+        // sides, as a pitchfork's daughter's speed is extremal there; a
+        // sample of another gait of the branch's own subspace does not.
+        let atlas = Atlas {
+            branches: vec![branch(vec![
+                orbit_at(4.4, Gait::PF),
+                orbit_at(4.3, Gait::BG),
+                orbit_at(4.2, Gait::BG),
+                orbit_at(4.35, Gait::BG),
+                orbit_at(4.45, Gait::PF),
+                orbit_at(4.41, Gait::BG),
+                orbit_at(4.3, Gait::BG),
+                orbit_at(4.0, Gait::BE),
+                orbit_at(3.9, Gait::BE),
+            ])],
+            ..atlas
+        };
+        assert_eq!(atlas.intervals(Gait::BG), vec![(4.2, 4.45)]);
+        assert_eq!(atlas.intervals(Gait::BE), vec![(3.9, 4.0)]);
+        assert_eq!(atlas.intervals(Gait::PF), Vec::<(f64, f64)>::new());
     }
 
     #[test]

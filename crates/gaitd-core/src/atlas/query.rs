@@ -16,10 +16,15 @@ impl Atlas {
     }
 
     /// The speed intervals (merged, ascending) where `gait` exists: the
-    /// runs of consecutive orbits of the gait along each branch. A
-    /// daughter's first orbit is its bifurcation point, an orbit of the
-    /// parent branch (of the parent's gait): it counts there, not as a
-    /// run of one orbit on the daughter.
+    /// runs of consecutive orbits of the gait along each branch. A run
+    /// next to a junction of its branch (an orbit of a more symmetric gait:
+    /// the daughter's bifurcation point, where it returns into its parent
+    /// or crosses another subspace, [`Branch::is_junction`]) reaches the junction's
+    /// speed, as a run next to a located gait switch reaches the switch's:
+    /// a pitchfork's daughters are even in the symmetry they break, so
+    /// their speed is extremal there and the interval ends at it, not at
+    /// the first sample beside it. Speed folds are located orbits too
+    /// (`continuation`), so no end of an interval is a sample's.
     ///
     /// Each run gives the interval from its lowest to its highest apex
     /// speed; intervals of all branches that overlap (to 1e-9) are
@@ -54,17 +59,22 @@ impl Atlas {
         let mut raw = Vec::new();
         for branch in &self.branches {
             let mut run: Option<(f64, f64)> = None;
-            let own = usize::from(branch.from_bifurcation.is_some());
-            for o in &branch.orbits[own.min(branch.orbits.len())..] {
+            // The speed of a junction just passed, where a run may start.
+            let mut junction: Option<f64> = None;
+            let widen = |(a, b): (f64, f64), v: f64| (a.min(v), b.max(v));
+            for o in &branch.orbits {
                 // A located gait switch (pitch rate zero) ends the runs of
                 // both gaits it separates.
                 if crate::gait::counts_as(o.gait, o.orbit.pitch_rate(), gait) {
-                    run = Some(match run {
-                        None => (o.speed, o.speed),
-                        Some((a, b)) => (a.min(o.speed), b.max(o.speed)),
-                    });
-                } else if let Some(r) = run.take() {
-                    raw.push(r);
+                    let start = run.or(junction.map(|v| (v, v)));
+                    run = Some(start.map_or((o.speed, o.speed), |r| widen(r, o.speed)));
+                    junction = None;
+                } else {
+                    let at_junction = branch.is_junction(o);
+                    if let Some(r) = run.take() {
+                        raw.push(if at_junction { widen(r, o.speed) } else { r });
+                    }
+                    junction = at_junction.then_some(o.speed);
                 }
             }
             if let Some(r) = run {
@@ -115,10 +125,22 @@ impl Atlas {
         };
         let mut candidates: Vec<(usize, OrbitVector)> = Vec::new();
         for branch in &self.branches {
-            for pair in branch.orbits.windows(2) {
-                let (a, b) = (&pair[0], &pair[1]);
+            let orbits = &branch.orbits;
+            // Whether orbit `k` is a turn of the branch in speed (both
+            // neighbours on one side of it).
+            let turn = |k: usize| -> bool {
+                k > 0
+                    && k + 1 < orbits.len()
+                    && (orbits[k - 1].speed - orbits[k].speed) * (orbits[k + 1].speed - orbits[k].speed) > 0.0
+            };
+            for k in 0..orbits.len().saturating_sub(1) {
+                let (a, b) = (&orbits[k], &orbits[k + 1]);
                 let of = |o: &BranchOrbit| crate::gait::counts_as(o.gait, o.orbit.pitch_rate(), gait);
-                if !of(a) || !of(b) {
+                // A junction bounds the gait's interval (`intervals`), so
+                // a pair of one orbit of the gait and a junction brackets
+                // speeds of the gait too.
+                let bounds = |o: &BranchOrbit| of(o) || branch.is_junction(o);
+                if !(of(a) || of(b)) || !bounds(a) || !bounds(b) {
                     continue;
                 }
                 let (lo, hi) = if a.speed <= b.speed { (a, b) } else { (b, a) };
@@ -127,7 +149,24 @@ impl Atlas {
                 }
                 let span = hi.speed - lo.speed;
                 let w = if span > 0.0 { (speed - lo.speed) / span } else { 0.0 };
-                let guess = OrbitVector(lo.orbit.0 * (1.0 - w) + hi.orbit.0 * w);
+                // Beside a fold the speed is quadratic in arclength, so
+                // the orbit is a square root of the speed away from it
+                // (linear weights put the guess on the fold, where the
+                // speed-constrained Jacobian is singular).
+                let fold_at = [(k, a), (k + 1, b)].into_iter().find(|&(i, _)| turn(i)).map(|(_, o)| o);
+                let guess = match fold_at {
+                    Some(f) => {
+                        let other = if std::ptr::eq(f, a) { b } else { a };
+                        let reach = other.speed - f.speed;
+                        let w = if reach != 0.0 {
+                            ((speed - f.speed) / reach).clamp(0.0, 1.0).sqrt()
+                        } else {
+                            0.0
+                        };
+                        OrbitVector(f.orbit.0 * (1.0 - w) + other.orbit.0 * w)
+                    }
+                    None => OrbitVector(lo.orbit.0 * (1.0 - w) + hi.orbit.0 * w),
+                };
                 candidates.push((branch.id, guess));
             }
         }

@@ -3,10 +3,12 @@
 
 #![allow(dead_code)]
 
+pub mod folds;
 pub mod random;
 pub mod referee;
 pub mod switches;
 pub mod targeted;
+pub mod walk;
 
 use std::path::PathBuf;
 

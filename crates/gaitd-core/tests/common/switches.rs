@@ -13,12 +13,13 @@
 //! family).
 
 use gaitd_core::atlas::Atlas;
-use gaitd_core::continuation::{point, GAIT_SWITCH_PITCH_RATE};
+use gaitd_core::continuation::GAIT_SWITCH_PITCH_RATE;
 use gaitd_core::gait::Subspace;
 use gaitd_core::integrate::Dop853;
 use gaitd_core::model::Model;
 use gaitd_core::orbit::jacobian::linearize;
-use gaitd_core::orbit::{Constraint, Corrector};
+
+use super::walk::walk_until;
 
 /// What [`assert_on_their_branches`] looked at.
 pub struct Seen {
@@ -28,9 +29,6 @@ pub struct Seen {
     /// has a second singular value below 1e-8 (a crossing).
     pub crossings: usize,
 }
-
-/// Walk step (Euclidean, 22 numbers).
-const STEP: f64 = 0.004;
 
 /// Asserts that every located switch on a continued (not mirrored) branch
 /// of `atlas` is, to 1e-7 in speed, where the walk along the branch from
@@ -45,51 +43,31 @@ pub fn assert_on_their_branches(model: &Model, atlas: &Atlas) -> Seen {
         .iter()
         .filter(|b| b.mirror_of.is_none() && b.subspace != Subspace::Pronking)
     {
-        let corrector = Corrector::default().with_basis(Some(b.subspace.basis()));
         for k in 1..b.orbits.len() {
             let (before, switch) = (&b.orbits[k - 1], &b.orbits[k]);
             if switch.dphi.abs() > GAIT_SWITCH_PITCH_RATE || before.dphi.abs() <= GAIT_SWITCH_PITCH_RATE {
                 continue;
             }
-            let toward = nalgebra::DVector::from_fn(22, |i, _| switch.orbit.0[i] - before.orbit.0[i]);
-            let mut last = point(model, b.subspace, before.orbit, &toward).expect("linearized");
-            let mut earlier = None;
-            let mut walked = None;
-            for _ in 0..1000 {
-                let mut guess = last.orbit;
-                for i in 0..22 {
-                    guess.0[i] += STEP * last.tangent[i];
-                }
-                let constraint = Constraint::Arclength {
-                    tangent: last.tangent.clone(),
-                    origin: *last.orbit.as_array(),
-                    step: STEP,
-                };
-                let next = corrector.correct(model, &guess, &constraint).expect("walk step").orbit;
-                let (p, q) = (last.orbit.pitch_rate(), next.pitch_rate());
+            let walked = walk_until(model, b.subspace, &before.orbit, &switch.orbit, |nodes| {
                 assert!(
-                    q.abs() > 1e-12,
+                    nodes[2].pitch_rate().abs() > 1e-12,
                     "branch {}: the walk itself landed on a dphi = 0 family",
                     b.id
                 );
-                if (p > 0.0) != (q > 0.0) {
-                    // The speed at dphi = 0 by the parabola in dphi through
-                    // the last three orbits (a chord is off by ~1e-6 on the
-                    // reference gallop loop).
-                    let earlier = earlier.expect("the switch is more than one walk step away");
-                    let nodes = [earlier, last.orbit, next];
-                    let weight = |i: usize| -> f64 {
-                        (0..3)
-                            .filter(|&j| j != i)
-                            .map(|j| nodes[j].pitch_rate() / (nodes[j].pitch_rate() - nodes[i].pitch_rate()))
-                            .product()
-                    };
-                    walked = Some((0..3).map(|i| weight(i) * nodes[i].speed()).sum::<f64>());
-                    break;
+                if (nodes[1].pitch_rate() > 0.0) == (nodes[2].pitch_rate() > 0.0) {
+                    return None;
                 }
-                earlier = Some(last.orbit);
-                last = point(model, b.subspace, next, &last.tangent).expect("linearized");
-            }
+                // The speed at dphi = 0 by the parabola in dphi through
+                // the last three orbits (a chord is off by ~1e-6 on the
+                // reference gallop loop).
+                let weight = |i: usize| -> f64 {
+                    (0..3)
+                        .filter(|&j| j != i)
+                        .map(|j| nodes[j].pitch_rate() / (nodes[j].pitch_rate() - nodes[i].pitch_rate()))
+                        .product()
+                };
+                Some((0..3).map(|i| weight(i) * nodes[i].speed()).sum::<f64>())
+            });
             let walked = walked.unwrap_or_else(|| panic!("branch {}: the walk did not reach the switch", b.id));
             assert!(
                 (walked - switch.speed).abs() <= 1e-7,

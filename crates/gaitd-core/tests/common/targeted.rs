@@ -9,16 +9,34 @@ use gaitd_core::observe::Silent;
 
 /// Speeds tried for each gait: fixed ones across the window, and the
 /// middle and both ends (just inside) of each interval where it exists.
-fn speeds_for(atlas: &Atlas, gait: Gait, extra: &[f64]) -> Vec<f64> {
-    let mut speeds: Vec<f64> = vec![0.5, 1.5, 2.5, 3.5, 5.0, 7.0, 9.0];
-    speeds.extend_from_slice(extra);
+fn speeds_for(atlas: &Atlas, gait: Gait, extra: &[f64]) -> Vec<(f64, f64)> {
+    let mut speeds: Vec<(f64, f64)> = [0.5, 1.5, 2.5, 3.5, 5.0, 7.0, 9.0]
+        .iter()
+        .chain(extra)
+        .map(|&v| (v, ORBIT_TOLERANCE))
+        .collect();
     for (a, b) in atlas.intervals(gait) {
         let inset = 1e-3 * (b - a);
-        speeds.extend([a + inset, 0.5 * (a + b), b - inset]);
+        speeds.extend([
+            (a + inset, NEAR_END_TOLERANCE),
+            (0.5 * (a + b), ORBIT_TOLERANCE),
+            (b - inset, NEAR_END_TOLERANCE),
+        ]);
     }
-    speeds.retain(|s| (0.0..=10.0).contains(s));
+    speeds.retain(|s| (0.0..=10.0).contains(&s.0));
     speeds
 }
+
+/// Largest difference of two answers (any of the 22 numbers).
+const ORBIT_TOLERANCE: f64 = 1e-9;
+
+/// The same, a thousandth of the interval's width from its end. An end
+/// may be a located fold, beside which the orbit at a given speed is a
+/// square root of the speed difference away from it and as ill
+/// conditioned: the correction's tolerance (1e-12 in residual) leaves
+/// ~1e-8 in the orbit there (FE 3e-3 from its fold on a random model:
+/// 8.4e-9 between the two atlases' answers).
+const NEAR_END_TOLERANCE: f64 = 1e-7;
 
 /// Compares, for each scope that is not the whole space, the targeted
 /// atlas of `model` with `full` (its whole atlas at default options);
@@ -73,7 +91,7 @@ pub fn assert_targeted_matches(model: &Model, full: &Atlas, extra_speeds: &[f64]
                 }
             }
             let in_sliver = |v: f64| slivers.iter().any(|&(a, b)| v >= a - 1e-9 && v <= b + 1e-9);
-            for speed in speeds_for(full, gait, extra_speeds) {
+            for (speed, tolerance) in speeds_for(full, gait, extra_speeds) {
                 if in_sliver(speed) {
                     continue;
                 }
@@ -101,7 +119,7 @@ pub fn assert_targeted_matches(model: &Model, full: &Atlas, extra_speeds: &[f64]
                                 .map(|(k, g)| (k, distance(g)))
                                 .min_by(|a, b| a.1.total_cmp(&b.1))
                                 .expect("as many as wanted");
-                            assert!(d <= 1e-9, "{case}: {gait} at {speed}: orbits differ by {d:e}");
+                            assert!(d <= tolerance, "{case}: {gait} at {speed}: orbits differ by {d:e}");
                             let g = unused.swap_remove(k);
                             assert_eq!(w.orbit.stable, g.orbit.stable, "{case}: {gait} at {speed}");
                         }
