@@ -554,19 +554,7 @@ fn locate_gait_switch(model: &Model, corrector: &Corrector, a: &Point, b: &Point
     let slope = |p: &Point| -> [f64; ORBIT_DIM] { std::array::from_fn(|i| p.tangent[i] / p.tangent[DPHI]) };
     let (ma, mb) = (slope(a), slope(b));
     let span = fb - fa;
-    let predict = |c: f64| -> OrbitVector {
-        let t = (c - fa) / span;
-        let (t2, t3) = (t * t, t * t * t);
-        let (h00, h10, h01, h11) = (
-            2.0 * t3 - 3.0 * t2 + 1.0,
-            t3 - 2.0 * t2 + t,
-            3.0 * t2 - 2.0 * t3,
-            t3 - t2,
-        );
-        OrbitVector::from(std::array::from_fn(|i| {
-            h00 * a.orbit.0[i] + h10 * span * ma[i] + h01 * b.orbit.0[i] + h11 * span * mb[i]
-        }))
-    };
+    let predict = |c: f64| hermite(&a.orbit, &ma, &b.orbit, &mb, span, (c - fa) / span);
     let step_length = (0..ORBIT_DIM)
         .map(|i| (b.orbit.0[i] - a.orbit.0[i]).powi(2))
         .sum::<f64>()
@@ -575,34 +563,20 @@ fn locate_gait_switch(model: &Model, corrector: &Corrector, a: &Point, b: &Point
     let nodes = [-outer, -0.1 * outer, 0.1 * outer, outer];
     let mut orbits = [OrbitVector::from([0.0; ORBIT_DIM]); 4];
     for (orbit, &c) in orbits.iter_mut().zip(&nodes) {
-        let guess = predict(c);
-        let corrected = corrector.correct(model, &guess, &Constraint::PitchRate(c)).ok()?;
-        // Far from its predictor, the correction found another family.
-        let moved = (0..ORBIT_DIM)
-            .map(|i| (corrected.orbit.0[i] - guess.0[i]).powi(2))
-            .sum::<f64>()
-            .sqrt();
-        if !(moved <= 0.25 * step_length) {
-            return None;
-        }
-        *orbit = corrected.orbit;
+        *orbit = correct_near(
+            model,
+            corrector,
+            &predict(c),
+            &Constraint::PitchRate(c),
+            0.25 * step_length,
+        )?;
     }
-    // The cubic through the four orbits, at dphi = 0 (Lagrange weights).
-    let weights: [f64; 4] = std::array::from_fn(|i| {
-        (0..4)
-            .filter(|&j| j != i)
-            .map(|j| nodes[j] / (nodes[j] - nodes[i]))
-            .product()
-    });
+    // The cubic through the four orbits, at dphi = 0.
+    let weights = lagrange_weights(&nodes, 0.0);
     let switch = OrbitVector::from(std::array::from_fn(|k| {
         (0..4).map(|i| weights[i] * orbits[i].0[k]).sum()
     }));
-    let record = simulate(model, &corrector.solver, switch.as_array()).ok()?;
-    let periodic = record.residual.iter().all(|r| r.abs() <= corrector.tolerance);
-    if !periodic
-        || !(switch.pitch_rate().abs() <= GAIT_SWITCH_PITCH_RATE)
-        || (corrector.require_admissible && !assess(model, switch.as_array(), &record).is_admissible())
-    {
+    if !(switch.pitch_rate().abs() <= GAIT_SWITCH_PITCH_RATE) || !passes(model, corrector, &switch) {
         return None;
     }
     // At a crossing the Jacobian's null space is two-dimensional, so the
@@ -624,6 +598,61 @@ fn locate_gait_switch(model: &Model, corrector: &Corrector, a: &Point, b: &Point
         linearization,
         tangent,
     })
+}
+
+/// The cubic Hermite interpolant at `t` in [0, 1] between orbits `a` and
+/// `b`, whose derivatives in the interpolation parameter (which runs over
+/// `span` from `a` to `b`) are `ma` and `mb`: the predictor that locating
+/// a gait switch and a speed fold start from.
+fn hermite(a: &OrbitVector, ma: &[f64], b: &OrbitVector, mb: &[f64], span: f64, t: f64) -> OrbitVector {
+    let (t2, t3) = (t * t, t * t * t);
+    let (h00, h10, h01, h11) = (
+        2.0 * t3 - 3.0 * t2 + 1.0,
+        t3 - 2.0 * t2 + t,
+        3.0 * t2 - 2.0 * t3,
+        t3 - t2,
+    );
+    OrbitVector::from(std::array::from_fn(|i| {
+        h00 * a.0[i] + h10 * span * ma[i] + h01 * b.0[i] + h11 * span * mb[i]
+    }))
+}
+
+/// The Lagrange weights at `x` of the polynomial through `nodes`.
+fn lagrange_weights<const N: usize>(nodes: &[f64; N], x: f64) -> [f64; N] {
+    std::array::from_fn(|i| {
+        (0..N)
+            .filter(|&j| j != i)
+            .map(|j| (x - nodes[j]) / (nodes[i] - nodes[j]))
+            .product()
+    })
+}
+
+/// The correction from `guess` under `constraint`, kept only if it moved by
+/// at most `reach` (farther from its predictor, it found another curve of
+/// orbits).
+fn correct_near(
+    model: &Model,
+    corrector: &Corrector,
+    guess: &OrbitVector,
+    constraint: &Constraint,
+    reach: f64,
+) -> Option<OrbitVector> {
+    let corrected = corrector.correct(model, guess, constraint).ok()?;
+    let moved = (0..ORBIT_DIM)
+        .map(|i| (corrected.orbit.0[i] - guess.0[i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    (moved <= reach).then_some(corrected.orbit)
+}
+
+/// Whether an interpolated or located orbit is periodic to the corrector's
+/// tolerance and, when the corrector requires it, admissible.
+fn passes(model: &Model, corrector: &Corrector, orbit: &OrbitVector) -> bool {
+    let Ok(record) = simulate(model, &corrector.solver, orbit.as_array()) else {
+        return false;
+    };
+    record.residual.iter().all(|r| r.abs() <= corrector.tolerance)
+        && (!corrector.require_admissible || assess(model, orbit.as_array(), &record).is_admissible())
 }
 
 /// The outer pitch-rate nodes of a gait switch's location, as a fraction

@@ -153,10 +153,9 @@ impl Atlas {
                 // the orbit is a square root of the speed away from it
                 // (linear weights put the guess on the fold, where the
                 // speed-constrained Jacobian is singular).
-                let fold_at = [(k, a), (k + 1, b)].into_iter().find(|&(i, _)| turn(i)).map(|(_, o)| o);
+                let fold_at = [(k, a, b), (k + 1, b, a)].into_iter().find(|&(i, _, _)| turn(i));
                 let guess = match fold_at {
-                    Some(f) => {
-                        let other = if std::ptr::eq(f, a) { b } else { a };
+                    Some((_, f, other)) => {
                         let reach = other.speed - f.speed;
                         let w = if reach != 0.0 {
                             ((speed - f.speed) / reach).clamp(0.0, 1.0).sqrt()

@@ -14,13 +14,11 @@
 
 use nalgebra::DVector;
 
-use super::{point, Point};
+use super::{correct_near, hermite, lagrange_weights, passes, point, Point};
 use crate::gait::{classify, Subspace};
 use crate::model::Model;
 use crate::observe::Observer;
-use crate::orbit::admissible::assess;
 use crate::orbit::layout::{DX, ORBIT_DIM};
-use crate::orbit::stride::simulate;
 use crate::orbit::{Constraint, Corrector, OrbitVector};
 
 /// Half-width of the first parabola about the Hermite centre, as a
@@ -91,19 +89,7 @@ fn locate_speed_fold(model: &Model, subspace: Subspace, corrector: &Corrector, a
     }
     // du/ds at both ends, and the cubic Hermite predictor in s.
     let (ma, mb) = (&a.tangent / ca, &b.tangent / cb);
-    let predict = |s: f64| -> OrbitVector {
-        let t = s / length;
-        let (t2, t3) = (t * t, t * t * t);
-        let (h00, h10, h01, h11) = (
-            2.0 * t3 - 3.0 * t2 + 1.0,
-            t3 - 2.0 * t2 + t,
-            3.0 * t2 - 2.0 * t3,
-            t3 - t2,
-        );
-        OrbitVector::from(std::array::from_fn(|i| {
-            h00 * a.orbit.0[i] + h10 * length * ma[i] + h01 * b.orbit.0[i] + h11 * length * mb[i]
-        }))
-    };
+    let predict = |s: f64| hermite(&a.orbit, ma.as_slice(), &b.orbit, mb.as_slice(), length, s / length);
     // The guess at `s`: the parabola in `s` through the three corrected
     // orbits nearest it once there are three (the Hermite predictor over
     // a long chord is off by ~1e-4, enough to land on a neighbouring curve
@@ -115,29 +101,16 @@ fn locate_speed_fold(model: &Model, subspace: Subspace, corrector: &Corrector, a
         }
         let mut near: Vec<&(f64, OrbitVector)> = nodes.iter().collect();
         near.sort_by(|x, y| (x.0 - s).abs().total_cmp(&(y.0 - s).abs()));
-        let xs = [near[0].0, near[1].0, near[2].0];
-        let weight = |i: usize| -> f64 {
-            (0..3)
-                .filter(|&j| j != i)
-                .map(|j| (s - xs[j]) / (xs[i] - xs[j]))
-                .product()
-        };
-        let w = [weight(0), weight(1), weight(2)];
+        let w = lagrange_weights(&[near[0].0, near[1].0, near[2].0], s);
         OrbitVector::from(std::array::from_fn(|k| (0..3).map(|i| w[i] * near[i].1 .0[k]).sum()))
     };
     let correct = |s: f64, nodes: &[(f64, OrbitVector)]| -> Option<OrbitVector> {
-        let guess = guess_at(s, nodes);
         let constraint = Constraint::Arclength {
             tangent: d.clone(),
             origin: *a.orbit.as_array(),
             step: s,
         };
-        let corrected = corrector.correct(model, &guess, &constraint).ok()?;
-        let moved = (0..ORBIT_DIM)
-            .map(|i| (corrected.orbit.0[i] - guess.0[i]).powi(2))
-            .sum::<f64>()
-            .sqrt();
-        (moved <= 0.25 * length).then_some(corrected.orbit)
+        correct_near(model, corrector, &guess_at(s, nodes), &constraint, 0.25 * length)
     };
     // A daughter's speed is extremal where it returns into its parent (a
     // pitchfork's daughters are even in the symmetry they break); there
@@ -207,13 +180,8 @@ fn locate_speed_fold(model: &Model, subspace: Subspace, corrector: &Corrector, a
     if junction(&fold) {
         return None;
     }
-    let record = simulate(model, &corrector.solver, fold.as_array()).ok()?;
-    let periodic = record.residual.iter().all(|r| r.abs() <= corrector.tolerance);
     let past_both = beyond(fold.speed(), a.orbit.speed()) >= 0.0 && beyond(fold.speed(), b.orbit.speed()) >= 0.0;
-    if !periodic
-        || !past_both
-        || (corrector.require_admissible && !assess(model, fold.as_array(), &record).is_admissible())
-    {
+    if !past_both || !passes(model, corrector, &fold) {
         return None;
     }
     point(model, subspace, fold, &a.tangent).ok()
