@@ -27,6 +27,7 @@ use crate::orbit::stride::StrideError;
 use crate::orbit::{Check, Constraint, CorrectError, Corrected, Corrector, OrbitVector};
 use crate::step::{Adaptation, Observed, StepControl};
 
+mod crossing;
 mod fold;
 
 /// Why a branch ended.
@@ -340,25 +341,37 @@ pub fn continue_branch(
                 if let Some(s) = joined {
                     let mut speed = speed;
                     // Crossing another subspace transversally: end on the
-                    // crossing (the distance extrapolated linearly to 0
-                    // along the tangent, one correction), so that the curve
+                    // located crossing (crossing.rs), so that the curve
                     // reaches the point where it meets the branch there,
                     // as short steps would have come close to it.
-                    let d = distance_to(s, points.last().expect("pushed").orbit.as_array());
-                    if settings.adaptation.is_some() && Some(s) != parent && last_distance > d {
-                        let end = points.last().expect("pushed");
-                        let extra = d / (last_distance - d) * ds;
-                        if extra > 0.0 && extra <= ds {
-                            let (guess, constraint) = end.arclength_step(extra);
-                            let crossing = corrector
-                                .correct(model, &guess, &constraint)
-                                .ok()
-                                .filter(|c| distance_to(s, c.orbit.as_array()) < d)
-                                .and_then(|c| point(model, subspace, c.orbit, &end.tangent).ok());
-                            if let Some(q) = crossing {
-                                speed = q.orbit.speed();
-                                points.push(q);
-                            }
+                    let n = points.len();
+                    // A step that landed in the subspace from outside it
+                    // away from a bifurcation point found the other
+                    // branch there, not this one: the branch ends before it.
+                    if n >= 3
+                        && distance_to(s, points[n - 2].orbit.as_array()) > crossing::IN_SUBSPACE
+                        && !crossing::is_crossing(
+                            &points[n - 1],
+                            &points[n - 2].arclength_step(ds).0,
+                            ds.abs(),
+                            subspace,
+                            s,
+                        )
+                    {
+                        points.pop();
+                        speed = points.last().expect("non-empty").orbit.speed();
+                    } else if settings.adaptation.is_some() && Some(s) != parent && n >= 2 {
+                        if let Some(q) = crossing::end_on_crossing(
+                            model,
+                            subspace,
+                            s,
+                            &corrector,
+                            &points[n - 2],
+                            &points[n - 1],
+                            ds.abs(),
+                        ) {
+                            speed = q.orbit.speed();
+                            points.push(q);
                         }
                     }
                     break StopReason::JoinedParent(format!(

@@ -388,3 +388,69 @@ fn the_slow_bounding_family_of_a_front_heavy_body_loses_its_flight_apex_at_speed
         }
     }
 }
+
+/// Distance of `orbit` from the linear subspace `s`.
+fn distance_to(s: Subspace, orbit: &OrbitVector) -> f64 {
+    let b = s.basis();
+    let v = nalgebra::DVector::from_row_slice(orbit.as_array());
+    (&v - &b * (b.transpose() * &v)).norm()
+}
+
+/// A branch that reaches a smaller subspace from outside it ends there
+/// only at a bifurcation point (the only place a curve of a larger
+/// subspace meets a branch of a smaller one), the point as located on the
+/// branch there: never on another orbit of the smaller subspace, which a
+/// correction near the crossing can land on (on lb = 0.58 a galloping
+/// branch approaching G2 at 5.5557 ended on an orbit of the half-bound
+/// branch at 5.5818, and GE was reported up to there), nor on a sample or
+/// a correction next to it (the reference gallop from F ended at 6.136220,
+/// G is at 6.136223; on lb = 0.42 a galloping branch stopped 2e-3 short
+/// of its bifurcation point in speed).
+#[test]
+fn a_branch_ends_in_a_smaller_subspace_only_at_a_bifurcation_point() {
+    let reference = compute(
+        &ModelParams::default().build().unwrap(),
+        &AtlasOptions::default(),
+        &gaitd_core::Silent,
+    )
+    .unwrap();
+    let g = reference.bifurcations.iter().find(|p| p.label == "G").expect("G");
+    let ge = reference.intervals(Gait::GE);
+    assert!(
+        ge.iter().any(|&(_, hi)| hi == g.speed),
+        "GE on the reference model ends at {ge:?}, not at G ({})",
+        g.speed
+    );
+    let mut checked = 0;
+    for lb in [0.58, 0.45, 0.42] {
+        let (_, atlas) = atlas_with_com_at(lb);
+        for b in atlas
+            .branches
+            .iter()
+            .filter(|b| b.mirror_of.is_none() && b.orbits.len() >= 2)
+        {
+            let n = b.orbits.len();
+            let (before, last) = (&b.orbits[n - 2], &b.orbits[n - 1]);
+            let s = last.gait.subspace();
+            if !b.is_junction(last) || distance_to(s, &before.orbit) <= 1e-6 {
+                continue;
+            }
+            checked += 1;
+            let nearest = atlas
+                .bifurcations
+                .iter()
+                .map(|p| (p.speed - last.speed).abs())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                nearest <= 1e-12,
+                "lb = {lb}: branch {} ({}) ends in {} at speed {:.6}, {nearest:.1e} from the nearest bifurcation point ({:?})",
+                b.id,
+                b.subspace.name(),
+                s.name(),
+                last.speed,
+                b.stop_reason
+            );
+        }
+    }
+    assert!(checked >= 1, "no branch ends on a crossing: the test checks nothing");
+}

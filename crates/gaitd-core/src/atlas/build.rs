@@ -3,6 +3,7 @@
 //! daughters they seed, up to the generation and branch limits.
 
 use super::dedup::*;
+use super::ends::end_on_bifurcation_points;
 use super::images::*;
 use super::seeding::*;
 use super::*;
@@ -400,6 +401,7 @@ pub(super) fn grow_tree(
         }
         tasks = next;
     }
+    end_on_bifurcation_points(model, &mut branches, &bifurcations, options.threads);
     add_images(model, &mut branches, options.threads);
     for b in &mut bifurcations {
         b.daughters.sort_unstable();

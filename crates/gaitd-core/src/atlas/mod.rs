@@ -28,6 +28,7 @@ use crate::orbit::{Constraint, Corrector, OrbitVector};
 
 mod build;
 mod dedup;
+mod ends;
 mod images;
 mod query;
 mod seeding;
