@@ -340,8 +340,8 @@ pub fn continue_branch(
                     });
                 if let Some(s) = joined {
                     let mut speed = speed;
-                    // Crossing another subspace transversally: end on the
-                    // located crossing (crossing.rs), so that the curve
+                    // Crossing another subspace transversally: end on a
+                    // correction at the crossing (crossing.rs), so that the curve
                     // reaches the point where it meets the branch there,
                     // as short steps would have come close to it.
                     let n = points.len();
@@ -349,7 +349,7 @@ pub fn continue_branch(
                     // away from a bifurcation point found the other
                     // branch there, not this one: the branch ends before it.
                     if n >= 3
-                        && distance_to(s, points[n - 2].orbit.as_array()) > crossing::IN_SUBSPACE
+                        && distance_to(s, points[n - 2].orbit.as_array()) > crossing::CORRECTED_IN_SUBSPACE
                         && !crossing::is_crossing(
                             &points[n - 1],
                             &points[n - 2].arclength_step(ds).0,

@@ -92,11 +92,7 @@ const SYMMETRY_BROKEN: f64 = 1e-6;
 /// tolerance: parts of `F_p` below it are noise.
 const RESIDUAL_ACCURACY: f64 = 1e-9;
 
-/// A branch that ran back into a smaller subspace ends at a located
-/// bifurcation point in that subspace within this of its last orbit (in
-/// the 22-number layout; a branch ends its walk back within 0.02 of the
-/// subspace, `continuation`).
-const JOINED_NEAR_POINT: f64 = 0.05;
+use crate::atlas::JOINED_NEAR_POINT;
 
 /// An orbit this close to a subspace lies in it.
 const IN_SUBSPACE: f64 = 1e-9;

@@ -10,26 +10,16 @@
 //! one only at a bifurcation point of a branch there breaking into its
 //! subspace, and the tree locates those to 1e-8 in speed; the point (or
 //! its image under a left/right leg swap, for a mirror or image branch) is
-//! taken as the branch's last orbit where it is the only one that near.
+//! taken as the branch's last orbit where it is the only one that near
+//! ([`JOINED_NEAR_POINT`]), and periodic and admissible.
 
 use super::build::{finish_branch, parallel_map};
+use super::images::periodic_and_admissible;
 use super::*;
-
-/// Farthest the last orbit of a branch may be from the bifurcation point
-/// it returns to (1.5e-3 to 1.4e-2 on the reference, lb = 0.4 and 0.6
-/// models; the next point is 0.5 or more away).
-const JOIN_GAP: f64 = 0.05;
 
 /// Images of bifurcation points closer than this are one orbit (a point
 /// fixed by a swap).
 const SAME_ORBIT: f64 = 1e-9;
-
-/// The left/right leg swaps, exact symmetries of every model.
-const LEFT_RIGHT: [Permutation; 3] = [
-    Permutation::SwapHind,
-    Permutation::SwapFront,
-    Permutation::SwapLeftRight,
-];
 
 /// Ends each branch that joined a smaller subspace on the bifurcation
 /// point it returns to (replacing a last orbit already inside that
@@ -49,8 +39,10 @@ pub(super) fn end_on_bifurcation_points(
             let gap = |o: &OrbitVector| (o.0 - last.0).norm();
             let mut near: Vec<OrbitVector> = Vec::new();
             for p in bifurcations.iter().filter(|p| p.into == b.subspace) {
-                for o in std::iter::once(p.orbit).chain(LEFT_RIGHT.iter().map(|g| g.apply(&p.orbit))) {
-                    if gap(&o) <= JOIN_GAP && near.iter().all(|n| (n.0 - o.0).norm() > SAME_ORBIT) {
+                // The left/right leg swaps, exact symmetries of every model.
+                let images = Subspace::Full.distinct_images().iter().map(|g| g.apply(&p.orbit));
+                for o in std::iter::once(p.orbit).chain(images) {
+                    if gap(&o) <= JOINED_NEAR_POINT && near.iter().all(|n| (n.0 - o.0).norm() > SAME_ORBIT) {
                         near.push(o);
                     }
                 }
@@ -58,7 +50,10 @@ pub(super) fn end_on_bifurcation_points(
             (near.len() == 1).then(|| (i, near[0]))
         })
         .collect();
-    let described = parallel_map(&ends, threads, |(_, o)| describe(model, o).ok());
+    let described = parallel_map(&ends, threads, |(_, o)| {
+        periodic_and_admissible(model, o)?;
+        describe(model, o).ok()
+    });
     for ((i, _), orbit) in ends.into_iter().zip(described) {
         let Some(orbit) = orbit else { continue };
         let b = &branches[i];

@@ -5,6 +5,15 @@ use super::build::*;
 use super::dedup::*;
 use super::*;
 
+/// The largest |residual| of `orbit` if it is periodic (to 1e-9) and
+/// admissible, `None` otherwise: the check on an orbit the atlas adds
+/// without correcting it (an image, a bifurcation point as a branch's end).
+pub(super) fn periodic_and_admissible(model: &Model, orbit: &OrbitVector) -> Option<f64> {
+    let (record, admissibility) = crate::orbit::admissible::evaluate(model, orbit.as_array()).ok()?;
+    let max = crate::orbit::stride::max_abs(&record.residual);
+    (max <= 1e-9 && admissibility.is_admissible()).then_some(max)
+}
+
 /// The image of a branch under a leg swap: every orbit permuted and kept
 /// only if it is periodic (1e-9) and admissible. A leg permutation keeps
 /// the gait label (which pairs are synchronised, the sign of dphi). The
@@ -20,10 +29,14 @@ pub(super) fn mirror_branch(
 ) -> Branch {
     let orbits: Vec<BranchOrbit> = parallel_map(&of.orbits, threads, |o| {
         let image = swap.apply(&o.orbit);
-        let (record, admissibility) = crate::orbit::admissible::evaluate(model, image.as_array()).ok()?;
-        let max = crate::orbit::stride::max_abs(&record.residual);
-        (max <= 1e-9 && admissibility.is_admissible())
-            .then(|| BranchOrbit::new(image, o.mean_speed, o.multipliers.clone(), o.stable, max))
+        let max = periodic_and_admissible(model, &image)?;
+        Some(BranchOrbit::new(
+            image,
+            o.mean_speed,
+            o.multipliers.clone(),
+            o.stable,
+            max,
+        ))
     })
     .into_iter()
     .flatten()

@@ -26,6 +26,14 @@ use crate::orbit::layout::ORBIT_DIM;
 use crate::orbit::stride::{max_abs, StrideError};
 use crate::orbit::{Constraint, Corrector, OrbitVector};
 
+/// A branch that ran back into a smaller subspace ends at a located
+/// bifurcation point in that subspace within this of its last orbit (in
+/// the 22-number layout; a branch ends its walk back within 0.02 of the
+/// subspace, `continuation`; its last sample was 1.5e-3 to 1.4e-2 from the
+/// point on the reference, lb = 0.4 and 0.6 models, the next point 0.5 or
+/// more away).
+pub(crate) const JOINED_NEAR_POINT: f64 = 0.05;
+
 mod build;
 mod dedup;
 mod ends;

@@ -32,7 +32,7 @@ use crate::orbit::{Corrector, OrbitVector};
 /// An orbit this near a subspace lies in it (the corrector's orbits are
 /// accurate to ~1e-10; a sample of a crossing curve next to its crossing
 /// is typically 1e-3 from it).
-pub(super) const IN_SUBSPACE: f64 = 1e-6;
+pub(super) const CORRECTED_IN_SUBSPACE: f64 = 1e-6;
 
 /// The second smallest singular value of the Jacobian restricted to the
 /// branch's subspace, relative to the largest, below which an orbit of the
@@ -73,7 +73,7 @@ pub(super) fn end_on_crossing(
     let d = distance_to(smaller, end.orbit.as_array());
     let d_before = distance_to(smaller, before.orbit.as_array());
     let step = (end.orbit.0 - before.orbit.0).norm();
-    if !(d_before > d && d > IN_SUBSPACE) {
+    if !(d_before > d && d > CORRECTED_IN_SUBSPACE) {
         return None;
     }
     let extra = d / (d_before - d) * step;
@@ -97,7 +97,7 @@ pub(super) fn end_on_crossing(
 /// bifurcation point (the Jacobian restricted to `subspace` has a second
 /// null direction, [`SECOND_NULL_DIRECTION`]).
 pub(super) fn is_crossing(q: &Point, guess: &OrbitVector, step: f64, subspace: Subspace, smaller: Subspace) -> bool {
-    if distance_to(smaller, q.orbit.as_array()) > IN_SUBSPACE {
+    if distance_to(smaller, q.orbit.as_array()) > CORRECTED_IN_SUBSPACE {
         return true;
     }
     if (q.orbit.0 - guess.0).norm() > REACH * step {
