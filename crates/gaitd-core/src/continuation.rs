@@ -305,6 +305,32 @@ pub fn continue_branch(
                 let speed = p.orbit.speed();
                 let back_home = points.len() > 5 && (p.orbit.0 - start.0).norm() < 0.5 * ds;
                 let distances: Vec<f64> = smaller.iter().map(|&s| distance_to(s, p.orbit.as_array())).collect();
+                // A step that landed in a smaller subspace from outside it
+                // away from a bifurcation point found the other branch
+                // there, not this one (crossing.rs): retried shorter, as
+                // the crossing is still ahead; at the minimum step the
+                // branch ends before it.
+                let false_landing = smaller
+                    .iter()
+                    .zip(&distances)
+                    .zip(&max_distance)
+                    .find_map(|((&s, &d), &max)| {
+                        let landed = points.len() >= 3
+                            && d <= crossing::CORRECTED_IN_SUBSPACE
+                            && d < 0.2 * max
+                            && distance_to(s, last.orbit.as_array()) > crossing::CORRECTED_IN_SUBSPACE;
+                        (landed && !crossing::is_crossing(&p, &guess, ds.abs(), subspace, s)).then_some(s)
+                    });
+                if let Some(s) = false_landing {
+                    if control.reject().is_ok() {
+                        continue;
+                    }
+                    break StopReason::JoinedParent(format!(
+                        "returned into the {} subspace at speed {:.4}",
+                        s.name(),
+                        last.orbit.speed()
+                    ));
+                }
                 points.push(p);
                 // A branch may start a little below the window (pronking
                 // starts just behind the in-place hop).
@@ -345,23 +371,8 @@ pub fn continue_branch(
                     // reaches the point where it meets the branch there,
                     // as short steps would have come close to it.
                     let n = points.len();
-                    // A step that landed in the subspace from outside it
-                    // away from a bifurcation point found the other
-                    // branch there, not this one: the branch ends before it.
-                    if n >= 3
-                        && distance_to(s, points[n - 2].orbit.as_array()) > crossing::CORRECTED_IN_SUBSPACE
-                        && !crossing::is_crossing(
-                            &points[n - 1],
-                            &points[n - 2].arclength_step(ds).0,
-                            ds.abs(),
-                            subspace,
-                            s,
-                        )
-                    {
-                        points.pop();
-                        speed = points.last().expect("non-empty").orbit.speed();
-                    } else if settings.adaptation.is_some() && Some(s) != parent && n >= 2 {
-                        if let Some(q) = crossing::end_on_crossing(
+                    if settings.adaptation.is_some() && Some(s) != parent && n >= 2 {
+                        match crossing::end_on_crossing(
                             model,
                             subspace,
                             s,
@@ -370,8 +381,21 @@ pub fn continue_branch(
                             &points[n - 1],
                             ds.abs(),
                         ) {
-                            speed = q.orbit.speed();
-                            points.push(q);
+                            Some(q) => {
+                                speed = q.orbit.speed();
+                                points.push(q);
+                            }
+                            None => {
+                                // No end on the crossing from this far:
+                                // closer in steps of the distance left,
+                                // as short steps would have come.
+                                let d = distance_to(s, points[n - 1].orbit.as_array());
+                                if d > crossing::CLOSE_TO_CROSSING && d < control.step.abs() {
+                                    control.step = d.max(settings.min_step) * control.step.signum();
+                                    last_distance = d;
+                                    continue;
+                                }
+                            }
                         }
                     }
                     break StopReason::JoinedParent(format!(

@@ -454,3 +454,50 @@ fn a_branch_ends_in_a_smaller_subspace_only_at_a_bifurcation_point() {
     }
     assert!(checked >= 1, "no branch ends on a crossing: the test checks nothing");
 }
+
+/// A daughter never walks a branch already walked: two branches of one
+/// subspace share no orbit inside them (a curve of periodic orbits is a
+/// one-dimensional manifold at its regular points, and two walks of one
+/// curve locate the same folds and gait switches on it, to 1e-8). On
+/// lb = 0.53 a galloping root branch heading for its bifurcation point
+/// X28 at 8.8692 ended 3.7e-3 short of it in speed where its end on the
+/// crossing failed from a step 0.15 away, and X28's daughter walked the
+/// whole branch again (72 orbits); on lb = 0.45 a galloping root branch
+/// ended 2.3e-3 short of F4 (6.2704) and F4's daughter walked it again
+/// (29 orbits). Now such a branch goes on, in steps of the distance left,
+/// to the point (test above), where the daughter is found walked.
+#[test]
+fn no_daughter_walks_a_branch_walked_before() {
+    let mut pairs = 0;
+    for lb in [0.53, 0.45] {
+        let (_, atlas) = atlas_with_com_at(lb);
+        let own: Vec<&Branch> = atlas
+            .branches
+            .iter()
+            .filter(|b| b.mirror_of.is_none() && b.orbits.len() >= 3)
+            .collect();
+        let inside = |b: &Branch| b.orbits[1..b.orbits.len() - 1].to_vec();
+        for d in own.iter().filter(|b| b.from_bifurcation.is_some()) {
+            for r in own.iter().filter(|r| r.id != d.id && r.subspace == d.subspace) {
+                pairs += 1;
+                let theirs = inside(r);
+                let shared = inside(d)
+                    .into_iter()
+                    .find(|o| theirs.iter().any(|q| (q.orbit.0 - o.orbit.0).norm() <= 1e-7));
+                assert!(
+                    shared.is_none(),
+                    "lb = {lb}: daughter {} ({}, from {}) passes through the orbit at speed {:.7} of branch {}",
+                    d.id,
+                    d.subspace.name(),
+                    atlas.bifurcations[d.from_bifurcation.expect("a daughter")].label,
+                    shared.map_or(f64::NAN, |o| o.speed),
+                    r.id
+                );
+            }
+        }
+    }
+    assert!(
+        pairs >= 10,
+        "only {pairs} pairs of branches compared: the test checks little"
+    );
+}

@@ -21,8 +21,11 @@
 //! diverge, and the corrections that converge scatter by ~1e-5 in speed
 //! (secant steps on the reference model's gallop from F stall at 2e-9
 //! from the half-bound subspace at 6.136237, where G is located on its
-//! branch at 6.136223). The same check applies to an ordinary step that
-//! lands in `s` (`continue_branch`).
+//! branch at 6.136223). Where that correction fails (or lands on the
+//! other branch) from farther than [`CLOSE_TO_CROSSING`], the branch goes
+//! on towards the crossing in steps of the distance left and tries again.
+//! The same check applies to an ordinary step that lands in `s`
+//! (`continue_branch`), which is then retried shorter.
 
 use super::{distance_to, point, Point};
 use crate::gait::Subspace;
@@ -34,13 +37,20 @@ use crate::orbit::{Corrector, OrbitVector};
 /// is typically 1e-3 from it).
 pub(super) const CORRECTED_IN_SUBSPACE: f64 = 1e-6;
 
+/// A branch whose end on a crossing failed goes on closer to it, in steps
+/// of the distance left, unless it is this close already (the distance
+/// within which a return into the parent subspace ends on its sample).
+pub(super) const CLOSE_TO_CROSSING: f64 = 0.02;
+
 /// The second smallest singular value of the Jacobian restricted to the
 /// branch's subspace, relative to the largest, below which an orbit of the
 /// smaller subspace has the two null directions of a bifurcation point
 /// (4e-10 and 1.4e-9 at the two crossings of nine models that a step
 /// landed on; 4.4e-5 at an orbit of the other branch 0.2 from its
-/// bifurcation point, on lb = 0.58).
-const SECOND_NULL_DIRECTION: f64 = 1e-5;
+/// bifurcation point, on lb = 0.58, and 5.2e-6 at one on the bounding
+/// loop of lb = 0.53, which a half-bound branch reached in a retried
+/// step; the threshold is the geometric middle of 1.4e-9 and 5.2e-6).
+const SECOND_NULL_DIRECTION: f64 = 1e-7;
 
 /// A correction that lands in the smaller subspace farther than this
 /// fraction of its step from its predictor found the other branch there
