@@ -303,7 +303,7 @@ pub fn continue_branch(
             Ok((p, c)) if p.tangent.dot(&last.tangent) >= settings.min_tangent_cosine || smallest => {
                 let iterations = c.iterations;
                 let speed = p.orbit.speed();
-                let back_home = points.len() > 5 && (p.orbit.0 - start.0).norm() < 0.5 * ds;
+                let back_home = points.len() > 5 && passes_by(&start, &last.orbit, &p.orbit, ds.abs());
                 let distances: Vec<f64> = smaller.iter().map(|&s| distance_to(s, p.orbit.as_array())).collect();
                 // A step that landed in a smaller subspace from outside it
                 // away from a bifurcation point found the other branch
@@ -662,6 +662,22 @@ fn lagrange_weights<const N: usize>(nodes: &[f64; N], x: f64) -> [f64; N] {
             .map(|j| (x - nodes[j]) / (nodes[i] - nodes[j]))
             .product()
     })
+}
+
+/// Whether a step of length `ds` from `from` to `to` passed by `start`: a
+/// closed branch (the bounding loops, the reference gallop loop) is back
+/// where it began. `start` within a quarter step of the step's chord, or
+/// within half a step of `to`. The chord test matters where the loop
+/// passes `start` in mid-step, both ends a little more than half a step
+/// away: lb = 0.53's bounding loop was walked round four times (189
+/// orbits) before a step ended within half a step of its start.
+fn passes_by(start: &OrbitVector, from: &OrbitVector, to: &OrbitVector, ds: f64) -> bool {
+    if (to.0 - start.0).norm() < 0.5 * ds {
+        return true;
+    }
+    let chord = to.0 - from.0;
+    let along = (start.0 - from.0).dot(&chord) / chord.norm_squared().max(f64::MIN_POSITIVE);
+    (0.0..=1.0).contains(&along) && (from.0 + chord * along - start.0).norm() < 0.25 * ds
 }
 
 /// The correction from `guess` under `constraint`, kept only if it moved by

@@ -455,21 +455,26 @@ fn a_branch_ends_in_a_smaller_subspace_only_at_a_bifurcation_point() {
     assert!(checked >= 1, "no branch ends on a crossing: the test checks nothing");
 }
 
-/// A daughter never walks a branch already walked: two branches of one
-/// subspace share no orbit inside them (a curve of periodic orbits is a
-/// one-dimensional manifold at its regular points, and two walks of one
-/// curve locate the same folds and gait switches on it, to 1e-8). On
+/// No branch is walked twice: two branches of one subspace share no orbit
+/// inside them (a curve of periodic orbits is a one-dimensional manifold
+/// at its regular points, and two walks of one curve locate the same folds
+/// and gait switches on it, to 1e-8), and no bifurcation point is located
+/// twice. On
 /// lb = 0.53 a galloping root branch heading for its bifurcation point
 /// X28 at 8.8692 ended 3.7e-3 short of it in speed where its end on the
 /// crossing failed from a step 0.15 away, and X28's daughter walked the
 /// whole branch again (72 orbits); on lb = 0.45 a galloping root branch
 /// ended 2.3e-3 short of F4 (6.2704) and F4's daughter walked it again
 /// (29 orbits). Now such a branch goes on, in steps of the distance left,
-/// to the point (test above), where the daughter is found walked.
+/// to the point (test above), where the daughter is found walked. On
+/// lb = 0.53 a bounding loop was walked by both walks from one homotopy
+/// sample (the two halves of an open branch, but a loop is whole), one of
+/// them four times round, so each of its four bifurcation points was
+/// located five times over; on lb = 0.42 a gallop was walked twice.
 #[test]
-fn no_daughter_walks_a_branch_walked_before() {
+fn no_branch_is_walked_twice() {
     let mut pairs = 0;
-    for lb in [0.53, 0.45] {
+    for lb in [0.53, 0.45, 0.42] {
         let (_, atlas) = atlas_with_com_at(lb);
         let own: Vec<&Branch> = atlas
             .branches
@@ -477,8 +482,19 @@ fn no_daughter_walks_a_branch_walked_before() {
             .filter(|b| b.mirror_of.is_none() && b.orbits.len() >= 3)
             .collect();
         let inside = |b: &Branch| b.orbits[1..b.orbits.len() - 1].to_vec();
-        for d in own.iter().filter(|b| b.from_bifurcation.is_some()) {
-            for r in own.iter().filter(|r| r.id != d.id && r.subspace == d.subspace) {
+        for (i, p) in atlas.bifurcations.iter().enumerate() {
+            if let Some(q) = atlas.bifurcations[..i]
+                .iter()
+                .find(|q| (q.orbit.0 - p.orbit.0).norm() <= 1e-6)
+            {
+                panic!(
+                    "lb = {lb}: the bifurcation point {} at {:.9} is also {} (on branch {} and {})",
+                    p.label, p.speed, q.label, p.on_branch, q.on_branch
+                );
+            }
+        }
+        for d in &own {
+            for r in own.iter().filter(|r| r.id > d.id && r.subspace == d.subspace) {
                 pairs += 1;
                 let theirs = inside(r);
                 let shared = inside(d)
@@ -486,12 +502,13 @@ fn no_daughter_walks_a_branch_walked_before() {
                     .find(|o| theirs.iter().any(|q| (q.orbit.0 - o.orbit.0).norm() <= 1e-7));
                 assert!(
                     shared.is_none(),
-                    "lb = {lb}: daughter {} ({}, from {}) passes through the orbit at speed {:.7} of branch {}",
+                    "lb = {lb}: branch {} ({}, from {:?}) passes through the orbit at speed {:.7} of branch {} (from {:?})",
                     d.id,
                     d.subspace.name(),
-                    atlas.bifurcations[d.from_bifurcation.expect("a daughter")].label,
+                    d.from_bifurcation.map(|i| &atlas.bifurcations[i].label),
                     shared.map_or(f64::NAN, |o| o.speed),
-                    r.id
+                    r.id,
+                    r.from_bifurcation.map(|i| &atlas.bifurcations[i].label)
                 );
             }
         }

@@ -48,7 +48,9 @@ pub(super) fn walked_before(curves: &[Curve], task: &Task) -> Option<usize> {
         .iter()
         .find(|c| {
             c.subspace == task.subspace
-                && (task.group == 0 || c.group != task.group)
+                // The two walks of one homotopy sample are the two halves
+                // of its branch, unless the first closed the loop.
+                && (task.group == 0 || c.group != task.group || c.closed)
                 && starts.iter().any(|s| lies_on(s, &c.orbits))
         })
         .map(|c| c.branch)

@@ -647,6 +647,9 @@ struct Curve {
     subspace: Subspace,
     /// Homotopy group of a root branch (0 for daughters).
     group: usize,
+    /// The branch closed on itself ([`StopReason::FoldBackToStart`]): it is
+    /// the whole loop, whichever way a walk from one of its orbits goes.
+    closed: bool,
     /// The continuation points (without the bifurcation point a daughter
     /// starts from, which also lies on its sibling).
     orbits: Vec<OrbitVector>,
@@ -659,6 +662,7 @@ impl Curve {
             branch: branch.id,
             subspace: branch.subspace,
             group,
+            closed: branch.stop_reason == StopReason::FoldBackToStart,
             orbits: branch.orbits.iter().skip(skip).map(|o| o.orbit).collect(),
         }
     }
