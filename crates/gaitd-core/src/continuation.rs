@@ -316,20 +316,15 @@ pub fn continue_branch(
                     .zip(&max_distance)
                     .find_map(|((&s, &d), &max)| {
                         let landed = points.len() >= 3
-                            && d <= crossing::CORRECTED_IN_SUBSPACE
                             && d < 0.2 * max
-                            && distance_to(s, last.orbit.as_array()) > crossing::CORRECTED_IN_SUBSPACE;
-                        (landed && !crossing::is_crossing(&p, &guess, ds.abs(), subspace, s)).then_some(s)
+                            && crossing::lands_beside_crossing(&p, last, &guess, ds.abs(), subspace, s);
+                        landed.then_some(s)
                     });
                 if let Some(s) = false_landing {
                     if control.reject().is_ok() {
                         continue;
                     }
-                    break StopReason::JoinedParent(format!(
-                        "returned into the {} subspace at speed {:.4}",
-                        s.name(),
-                        last.orbit.speed()
-                    ));
+                    break returned_into(s, last.orbit.speed());
                 }
                 points.push(p);
                 // A branch may start a little below the window (pronking
@@ -358,13 +353,13 @@ pub fn continue_branch(
                         // two points next to a mid-step crossing at exactly
                         // half a step from it).
                         let near = if Some(*s) == parent {
-                            0.02
+                            JOINED_WITHIN
                         } else {
-                            0.02_f64.max(0.6 * ds.abs())
+                            JOINED_WITHIN.max(0.6 * ds.abs())
                         };
-                        (points.len() > 3 && d < 0.2 * *max && d < near).then_some(*s)
+                        (points.len() > 3 && d < 0.2 * *max && d < near).then_some((*s, d))
                     });
-                if let Some(s) = joined {
+                if let Some((s, d)) = joined {
                     let mut speed = speed;
                     // Crossing another subspace transversally: end on a
                     // correction at the crossing (crossing.rs), so that the curve
@@ -389,8 +384,7 @@ pub fn continue_branch(
                                 // No end on the crossing from this far:
                                 // closer in steps of the distance left,
                                 // as short steps would have come.
-                                let d = distance_to(s, points[n - 1].orbit.as_array());
-                                if d > crossing::CLOSE_TO_CROSSING && d < control.step.abs() {
+                                if d > JOINED_WITHIN && d < control.step.abs() {
                                     control.step = d.max(settings.min_step) * control.step.signum();
                                     last_distance = d;
                                     continue;
@@ -398,11 +392,7 @@ pub fn continue_branch(
                             }
                         }
                     }
-                    break StopReason::JoinedParent(format!(
-                        "returned into the {} subspace at speed {:.4}",
-                        s.name(),
-                        speed
-                    ));
+                    break returned_into(s, speed);
                 }
                 match factor {
                     Some((_, f)) => {
@@ -662,6 +652,18 @@ fn lagrange_weights<const N: usize>(nodes: &[f64; N], x: f64) -> [f64; N] {
             .map(|j| (x - nodes[j]) / (nodes[i] - nodes[j]))
             .product()
     })
+}
+
+/// A branch this near a smaller subspace (in the 22-number layout) has
+/// joined it: a return into the parent subspace, tangential, ends on the
+/// sample this near; a transversal crossing whose end on the crossing
+/// (crossing.rs) failed from farther goes on towards it in steps of the
+/// distance left.
+const JOINED_WITHIN: f64 = 0.02;
+
+/// The stop of a branch that ran into the subspace `s` at `speed`.
+fn returned_into(s: Subspace, speed: f64) -> StopReason {
+    StopReason::JoinedParent(format!("returned into the {} subspace at speed {speed:.4}", s.name()))
 }
 
 /// Whether a step of length `ds` from `from` to `to` passed by `start`: a

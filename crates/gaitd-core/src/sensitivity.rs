@@ -68,7 +68,7 @@
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use crate::atlas::{Atlas, BranchOrbit};
+use crate::atlas::{Atlas, BranchOrbit, JOINED_NEAR_POINT};
 use crate::bifurcation::Breaking;
 use crate::continuation::{point, Point, StopReason};
 use crate::gait::{counts_as, Gait, Subspace, GAIT_SWITCH_PITCH_RATE};
@@ -91,8 +91,6 @@ const SYMMETRY_BROKEN: f64 = 1e-6;
 /// The accuracy of a residual's derivative under the integrator's default
 /// tolerance: parts of `F_p` below it are noise.
 const RESIDUAL_ACCURACY: f64 = 1e-9;
-
-use crate::atlas::JOINED_NEAR_POINT;
 
 /// An orbit this close to a subspace lies in it.
 const IN_SUBSPACE: f64 = 1e-9;

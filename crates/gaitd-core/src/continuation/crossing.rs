@@ -22,7 +22,7 @@
 //! (secant steps on the reference model's gallop from F stall at 2e-9
 //! from the half-bound subspace at 6.136237, where G is located on its
 //! branch at 6.136223). Where that correction fails (or lands on the
-//! other branch) from farther than [`CLOSE_TO_CROSSING`], the branch goes
+//! other branch) from farther than `JOINED_WITHIN`, the branch goes
 //! on towards the crossing in steps of the distance left and tries again.
 //! The same check applies to an ordinary step that lands in `s`
 //! (`continue_branch`), which is then retried shorter.
@@ -35,12 +35,7 @@ use crate::orbit::{Corrector, OrbitVector};
 /// An orbit this near a subspace lies in it (the corrector's orbits are
 /// accurate to ~1e-10; a sample of a crossing curve next to its crossing
 /// is typically 1e-3 from it).
-pub(super) const CORRECTED_IN_SUBSPACE: f64 = 1e-6;
-
-/// A branch whose end on a crossing failed goes on closer to it, in steps
-/// of the distance left, unless it is this close already (the distance
-/// within which a return into the parent subspace ends on its sample).
-pub(super) const CLOSE_TO_CROSSING: f64 = 0.02;
+const CORRECTED_IN_SUBSPACE: f64 = 1e-6;
 
 /// The second smallest singular value of the Jacobian restricted to the
 /// branch's subspace, relative to the largest, below which an orbit of the
@@ -101,12 +96,29 @@ pub(super) fn end_on_crossing(
     is_crossing(&q, &guess, extra, subspace, smaller).then_some(q)
 }
 
+/// Whether `q`, the step of a branch of `subspace` from `from` (outside
+/// `smaller`) corrected from `guess` at a step of length `step`, landed in
+/// `smaller` on an orbit other than the crossing ([`is_crossing`]): on the
+/// other branch there, so the step is retried shorter.
+pub(super) fn lands_beside_crossing(
+    q: &Point,
+    from: &Point,
+    guess: &OrbitVector,
+    step: f64,
+    subspace: Subspace,
+    smaller: Subspace,
+) -> bool {
+    distance_to(smaller, q.orbit.as_array()) <= CORRECTED_IN_SUBSPACE
+        && distance_to(smaller, from.orbit.as_array()) > CORRECTED_IN_SUBSPACE
+        && !is_crossing(q, guess, step, subspace, smaller)
+}
+
 /// Whether `q`, a point of a branch of `subspace` corrected from `guess`
 /// at a step of length `step`, may end it as a crossing of `smaller`: it
 /// lies outside `smaller`, or in it near its predictor ([`REACH`]) at a
 /// bifurcation point (the Jacobian restricted to `subspace` has a second
 /// null direction, [`SECOND_NULL_DIRECTION`]).
-pub(super) fn is_crossing(q: &Point, guess: &OrbitVector, step: f64, subspace: Subspace, smaller: Subspace) -> bool {
+fn is_crossing(q: &Point, guess: &OrbitVector, step: f64, subspace: Subspace, smaller: Subspace) -> bool {
     if distance_to(smaller, q.orbit.as_array()) > CORRECTED_IN_SUBSPACE {
         return true;
     }
