@@ -6,8 +6,9 @@ mod common;
 use gaitd_core::gait::Subspace;
 use gaitd_core::integrate::Dop853;
 use gaitd_core::model::Model;
+use gaitd_core::orbit::admissible::assess;
 use gaitd_core::orbit::jacobian::{finite_difference_jacobian, linearize, linearize_in, linearize_through_stride};
-use gaitd_core::orbit::stride::{max_abs, residual};
+use gaitd_core::orbit::stride::{max_abs, residual, simulate};
 use gaitd_core::orbit::{Constraint, Corrector, OrbitVector};
 
 /// A deterministic perturbation of size `size` in every component.
@@ -138,5 +139,35 @@ fn moving_an_orbit_to_a_speed_closer_than_the_least_step_lands_on_it() {
         assert!((moved.orbit.speed() - target).abs() <= 1e-12, "{offset}");
         assert!(moved.max_abs_residual <= 1e-9, "{offset}: {}", moved.max_abs_residual);
         assert!((moved.orbit.0 - start.0).norm() < 1e-4, "{offset}");
+    }
+}
+
+#[test]
+fn a_corrections_admissibility_and_residual_are_those_of_its_orbits_own_stride() {
+    // The corrector assesses the converged orbit from the stride of its
+    // last step when it expected that step to converge (simulated with
+    // dense output), otherwise from a simulation of its own: either way
+    // the verdict must be the orbit's, not a neighbouring iterate's. Guesses
+    // from far (Newton, then chord steps) to near (converged at once).
+    let Some(dir) = common::reference_dir() else { return };
+    let model = Model::default();
+    let corrector = Corrector::default();
+    let solver = Dop853::default();
+    for name in common::BRANCHES {
+        let branch = common::load(&dir, name);
+        let reference = branch.orbits[branch.orbits.len() / 3];
+        for (k, size) in [1e-3, 1e-5, 1e-7, 1e-9, 0.0].into_iter().enumerate() {
+            let guess = perturb(&reference, size, 31 + k as u64);
+            let out = corrector
+                .correct(&model, &guess, &Constraint::Speed(reference.speed() + size))
+                .unwrap_or_else(|e| panic!("{name} from {size:e}: {e}"));
+            let record = simulate(&model, &solver, out.orbit.as_array()).unwrap();
+            assert_eq!(
+                out.admissibility,
+                assess(&model, out.orbit.as_array(), &record),
+                "{name} from {size:e}"
+            );
+            assert_eq!(out.max_abs_residual, max_abs(&record.residual), "{name} from {size:e}");
+        }
     }
 }

@@ -23,7 +23,7 @@ use crate::model::Model;
 use super::admissible::{assess, Admissibility, Check};
 use super::jacobian::{linearize_in, Linearization};
 use super::layout::{self, OrbitVector, ORBIT_DIM};
-use super::stride::{max_abs, residual_with, simulate, StrideError};
+use super::stride::{max_abs, residual_with, simulate, StrideError, StrideRecord};
 use crate::step::{secant, StepControl};
 
 /// An extra scalar equation for the corrector.
@@ -279,6 +279,8 @@ impl Corrector {
         let mut merit = f64::INFINITY;
         // Lengths of the first two full Newton steps.
         let mut steps = [0.0_f64; 2];
+        // The merit's ratio over the last step (none before the first).
+        let mut last_rate: Option<f64> = None;
         for iteration in 0..self.max_iterations {
             let a = match system.take() {
                 Some(a) => a,
@@ -311,6 +313,11 @@ impl Corrector {
                 steps[iteration] = du.norm();
             }
 
+            // The full step is expected to converge: simulate it with dense
+            // output, which `conclude` then assesses instead of simulating
+            // the orbit again (the same steps, so the same residual bit for
+            // bit; a quarter more work when the guess is wrong).
+            let expect_converged = expects_convergence(merit, last_rate, self.tolerance);
             // Damped step: halve until the merit (max |residual, constraint|) drops.
             let mut lambda = 1.0;
             let mut accepted = None;
@@ -324,15 +331,20 @@ impl Corrector {
                     Some(_) => return Err(CorrectError::EventOrder(EventOrderError::StanceCrossedApex)),
                     None => return Err(CorrectError::EventOrder(EventOrderError::PeriodBecameNonPositive)),
                 }
-                match residual_with(model, &self.solver, &trial, &mut Default::default()) {
-                    Ok((rt, _)) => {
+                let evaluated = if lambda == 1.0 && expect_converged {
+                    simulate(model, &self.solver, &trial).map(|record| (record.residual, Some(record)))
+                } else {
+                    residual_with(model, &self.solver, &trial, &mut Default::default()).map(|(rt, _)| (rt, None))
+                };
+                match evaluated {
+                    Ok((rt, record)) => {
                         let rmax = max_abs(&rt);
                         let mut trial_merit = rmax;
                         if let Some((c, _)) = constraint.value_and_gradient(&trial) {
                             trial_merit = trial_merit.max(c.abs());
                         }
                         if trial_merit < merit || trial_merit <= self.tolerance {
-                            accepted = Some((trial, rt, trial_merit, rmax, lambda));
+                            accepted = Some((trial, rt, record, trial_merit, rmax, lambda));
                             break;
                         }
                     }
@@ -341,7 +353,7 @@ impl Corrector {
                 }
                 lambda *= 0.5;
             }
-            let Some((trial, rt, trial_merit, rmax, lambda)) = accepted else {
+            let Some((trial, rt, record, trial_merit, rmax, lambda)) = accepted else {
                 return Err(CorrectError::Diverged {
                     iterations: iteration + 1,
                     residual: merit,
@@ -359,7 +371,7 @@ impl Corrector {
             if rmax <= self.tolerance && constraint_ok {
                 let contraction = if steps[0] > 0.0 { steps[1] / steps[0] } else { 0.0 };
                 return self
-                    .conclude(model, OrbitVector::from(u), Some(rmax), iteration + 1)
+                    .conclude(model, OrbitVector::from(u), Some(rmax), iteration + 1, record)
                     .map(|c| Corrected {
                         first_step: steps[0],
                         contraction,
@@ -369,6 +381,7 @@ impl Corrector {
             if lambda == 1.0 && contraction < 0.05 {
                 system = Some(a);
             }
+            last_rate = Some(contraction);
         }
         Err(CorrectError::NotConverged {
             iterations: self.max_iterations,
@@ -380,15 +393,20 @@ impl Corrector {
 impl Corrector {
     /// The end of a correction: `orbit` assessed from its simulated stride
     /// (MODEL.md §2) and refused if it is not a gait and one is required.
-    /// `max_abs_residual` is the one the correction measured, if it did.
+    /// `max_abs_residual` is the one the correction measured, if it did;
+    /// `record` the orbit's simulated stride, if the correction kept it.
     fn conclude(
         &self,
         model: &Model,
         orbit: OrbitVector,
         max_abs_residual: Option<f64>,
         iterations: usize,
+        record: Option<StrideRecord>,
     ) -> Result<Corrected, CorrectError> {
-        let record = simulate(model, &self.solver, orbit.as_array())?;
+        let record = match record {
+            Some(record) => record,
+            None => simulate(model, &self.solver, orbit.as_array())?,
+        };
         let admissibility = assess(model, orbit.as_array(), &record);
         if self.require_admissible {
             if let Some(check) = admissibility.violation() {
@@ -406,6 +424,20 @@ impl Corrector {
             contraction: 0.0,
             admissibility,
         })
+    }
+}
+
+/// Whether the next full step from an iterate of merit `merit` is expected
+/// to reach `tolerance`. After a step that cut the merit by `last_rate`
+/// the next cuts it by about as much again (a chord step contracts at a
+/// steady rate; a Newton step's rate falls with the merit, so this errs on
+/// the side of a plain evaluation). The first step, without a rate, is
+/// expected to converge from 1e-6 (Newton from there lands below 1e-10 in
+/// the atlases' corrections).
+fn expects_convergence(merit: f64, last_rate: Option<f64>, tolerance: f64) -> bool {
+    match last_rate {
+        Some(rate) => merit * rate <= tolerance,
+        None => merit <= 1e-6,
     }
 }
 
@@ -469,7 +501,7 @@ impl Corrector {
                         iterations: total_iterations,
                         ..out
                     }),
-                    None => self.conclude(model, current, None, total_iterations),
+                    None => self.conclude(model, current, None, total_iterations, None),
                 };
             }
             // A failure that halves the step below the minimum has returned
