@@ -456,6 +456,7 @@ pub fn continue_branch(
                             break jumps_past_the_last(&check);
                         }
                     }
+                    Exit::Nearer(p) => go_on_nearer(&mut points, &mut control, *p, settings.min_step),
                     Exit::NotFound => {
                         if control.reject().is_err() {
                             break jumps_past_the_last(&check);
@@ -488,6 +489,7 @@ pub fn continue_branch(
                             break StopReason::EventOrderChanged(message.to_string());
                         }
                     }
+                    Some(Exit::Nearer(p)) => go_on_nearer(&mut points, &mut control, *p, settings.min_step),
                     _ => {
                         if control.reject().is_err() {
                             break StopReason::EventOrderChanged(message.to_string());
@@ -762,6 +764,23 @@ enum Exit {
     /// of crossing the boundary continuously: no exit either, and a later
     /// step across that orbit finds the same.
     Jump(OrbitVector),
+    /// The search closed in, short of the boundary (the margin there still
+    /// positive), on the arclength past which the corrections from the last
+    /// point stop converging: their predictor, a whole step long, is too
+    /// far off where the section nears a stance. The orbit there
+    /// (admissible, on the branch) is its next point, and the walk goes on
+    /// from it in shorter steps, whose predictor is good.
+    Nearer(Box<Point>),
+}
+
+/// Takes the orbit an exit search closed in on short of the boundary
+/// ([`Exit::Nearer`]) as the branch's next point and halves the step
+/// (down to the minimum), so the walk goes on from there in shorter steps.
+fn go_on_nearer(points: &mut Vec<Point>, control: &mut StepControl, p: Point, min_step: f64) {
+    points.push(p);
+    if control.reject().is_err() {
+        control.step = min_step * control.step.signum();
+    }
 }
 
 /// Most corrections spent locating a boundary point.
@@ -780,6 +799,9 @@ const MAX_EXIT_ITERATIONS: usize = 40;
 /// the correction fails), so the next trial is a secant step through the
 /// two latest admissible trials (superlinear), kept inside the bracket,
 /// and a bisection where that is not possible or the last trial failed.
+/// Where the bracket closes on trials that fail to converge, short of the
+/// margin's zero, the admissible orbit there is handed back as the next
+/// point ([`Exit::Nearer`]): the boundary lies further on.
 fn locate_exit(
     model: &Model,
     subspace: Subspace,
@@ -809,6 +831,9 @@ fn locate_exit(
     let mut beyond: Option<(f64, OrbitVector)> = Some((ds, failed));
     let mut best: Option<Corrected> = None;
     let mut bisect = false;
+    // Whether the trial at `hi` failed to converge (rather than converging
+    // outside the admissible set).
+    let mut hi_failed = false;
     for _ in 0..MAX_EXIT_ITERATIONS {
         let width = hi - lo.0;
         // Closed in, on the margin's zero or on a jump of the corrections.
@@ -836,10 +861,12 @@ fn locate_exit(
                 hi = s;
                 beyond = Some((s, c.orbit));
                 bisect = false;
+                hi_failed = false;
             }
             None => {
                 hi = s;
                 bisect = true;
+                hi_failed = true;
             }
         }
     }
@@ -853,6 +880,15 @@ fn locate_exit(
     };
     if !(lo.1 <= target || hi - lo.0 <= 1e-9 * ds) {
         return Exit::NotFound;
+    }
+    if lo.1 > target && hi_failed {
+        // lb = 0.47's GG branch: closed at an FL apex margin of 6.1e-6 T
+        // with every correction from the last point just past it failing;
+        // the margin reaches zero 1.7e-4 further on, by shorter steps.
+        return match point(model, subspace, best.orbit, &last.tangent) {
+            Ok(p) => Exit::Nearer(Box::new(p)),
+            Err(_) => Exit::NotFound,
+        };
     }
     // A boundary, not a jump: the nearest orbit past it lies next to the
     // boundary orbit (|du| is about the arclength along the branch).

@@ -85,28 +85,7 @@ fn old_failures_are_rejected_with_the_right_reason() {
 fn lb_06_every_orbit_is_a_gait_and_bg_at_5_is_absent() {
     let (model, atlas) = atlas_of(com_at(0.6));
     assert_admissible(&model, &atlas, 10);
-    // Branches end where they leave the admissible set, at a located
-    // boundary point whose margin is zero to the condition's tolerance.
-    let ends: Vec<_> = atlas
-        .branches
-        .iter()
-        .filter_map(|b| match &b.stop_reason {
-            StopReason::Inadmissible(check) => Some((b, check)),
-            _ => None,
-        })
-        .collect();
-    assert!(!ends.is_empty());
-    for (b, check) in &ends {
-        let last = b.orbits.last().unwrap();
-        let (_, a) = evaluate(&model, last.orbit.as_array()).unwrap();
-        let margin = a.check(check.condition).margin;
-        assert!(
-            margin.abs() <= 1e-6,
-            "branch {}: {} margin {margin:e} at its end",
-            b.id,
-            check.condition.name()
-        );
-    }
+    assert_exits_are_boundaries(&model, &atlas, "lb = 0.6");
     match atlas.solve(Gait::BG, 5.0) {
         Err(SolveError::GaitAbsent { intervals, .. }) => {
             assert!(!intervals.is_empty());
@@ -123,10 +102,52 @@ fn lb_06_every_orbit_is_a_gait_and_bg_at_5_is_absent() {
     }
 }
 
+/// Branches end where they leave the admissible set at a located boundary
+/// point, whose margin of the failing condition is zero to 1e-6, not at an
+/// orbit short of it.
+fn assert_exits_are_boundaries(model: &Model, atlas: &Atlas, name: &str) {
+    let ends: Vec<_> = atlas
+        .branches
+        .iter()
+        .filter_map(|b| match &b.stop_reason {
+            StopReason::Inadmissible(check) => Some((b, check)),
+            _ => None,
+        })
+        .collect();
+    assert!(!ends.is_empty(), "{name}");
+    for (b, check) in &ends {
+        let last = b.orbits.last().unwrap();
+        let (_, a) = evaluate(model, last.orbit.as_array()).unwrap();
+        let margin = a.check(check.condition).margin;
+        assert!(
+            margin.abs() <= 1e-6,
+            "{name}: branch {} ends at {:.7} with its {} margin {margin:e}, short of the boundary",
+            b.id,
+            last.speed,
+            check.condition.name()
+        );
+    }
+}
+
 #[test]
 fn lb_04_every_orbit_is_a_gait() {
     let (model, atlas) = atlas_of(com_at(0.4));
     assert_admissible(&model, &atlas, 10);
+    // A GG branch ended at 2.7648146 with its FR apex margin 7.3e-5 T: the
+    // corrections from the orbit before failed past it (their predictor a
+    // whole step long), and the search took that for the boundary, which
+    // lies at 2.7653071.
+    assert_exits_are_boundaries(&model, &atlas, "lb = 0.4");
+}
+
+#[test]
+fn lb_047_branches_leave_the_admissible_set_at_its_boundary() {
+    // Two GG branches ended 5.3e-3 and 4.7e-5 in speed short of the boundary
+    // (3.1153570 against 3.1207046, 3.2200675 against 3.2200205), their FL
+    // apex margins 4.0e-4 T and 6.1e-6 T; a walk in steps of 2e-5 has
+    // admissible orbits between.
+    let (model, atlas) = atlas_of(com_at(0.47));
+    assert_exits_are_boundaries(&model, &atlas, "lb = 0.47");
 }
 
 /// Every image branch is its original under the recorded permutation,
