@@ -20,8 +20,9 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::gait::Subspace;
 use crate::orbit::admissible::assess;
+use crate::orbit::admissible::Condition;
 use crate::orbit::jacobian::{linearize, Linearization};
-use crate::orbit::layout::ORBIT_DIM;
+use crate::orbit::layout::{self, ORBIT_DIM};
 use crate::orbit::stride::simulate;
 use crate::orbit::stride::StrideError;
 use crate::orbit::{Check, Constraint, CorrectError, Corrected, Corrector, OrbitVector};
@@ -453,13 +454,27 @@ pub fn continue_branch(
                     Exit::Jump(at) => {
                         obstacle = Some(at);
                         if control.reject().is_err() {
-                            break jumps_past_the_last(&check);
+                            break stuck_end(
+                                model,
+                                subspace,
+                                &corrector,
+                                &mut points,
+                                Some(&check),
+                                jumps_past_the_last(&check),
+                            );
                         }
                     }
                     Exit::Nearer(p) => go_on_nearer(&mut points, &mut control, *p, settings.min_step),
                     Exit::NotFound => {
                         if control.reject().is_err() {
-                            break jumps_past_the_last(&check);
+                            break stuck_end(
+                                model,
+                                subspace,
+                                &corrector,
+                                &mut points,
+                                Some(&check),
+                                jumps_past_the_last(&check),
+                            );
                         }
                     }
                 }
@@ -486,13 +501,27 @@ pub fn continue_branch(
                     Some(Exit::Jump(at)) => {
                         obstacle = Some(at);
                         if control.reject().is_err() {
-                            break StopReason::EventOrderChanged(message.to_string());
+                            break stuck_end(
+                                model,
+                                subspace,
+                                &corrector,
+                                &mut points,
+                                None,
+                                StopReason::EventOrderChanged(message.to_string()),
+                            );
                         }
                     }
                     Some(Exit::Nearer(p)) => go_on_nearer(&mut points, &mut control, *p, settings.min_step),
                     _ => {
                         if control.reject().is_err() {
-                            break StopReason::EventOrderChanged(message.to_string());
+                            break stuck_end(
+                                model,
+                                subspace,
+                                &corrector,
+                                &mut points,
+                                None,
+                                StopReason::EventOrderChanged(message.to_string()),
+                            );
                         }
                     }
                 }
@@ -747,6 +776,101 @@ fn jumps_past_the_last(check: &Check) -> StopReason {
         "every correction past the last orbit converged outside the admissible set ({check}), \
          with no boundary located in between"
     ))
+}
+
+/// Largest apex section margin (fraction of T) of a branch's last orbit
+/// at which a branch stuck at the minimum step is ended on the section
+/// boundary itself ([`end_at_section`]). Stuck ends seen: 1.9e-7 to
+/// 5.5e-6 T.
+const NEAR_SECTION: f64 = 1e-4;
+
+/// Where a section boundary orbit is put: a touchdown this fraction of T
+/// after the apex section, or a liftoff this fraction before it (well
+/// below the condition's tolerance, above rounding).
+const SECTION_OFFSET: f64 = 1e-11;
+
+/// The end of a branch stuck at the minimum step beside the apex section
+/// (MODEL.md §2, flight apex): a leg's stance about to reach t = 0, and
+/// every correction past the last orbit converging elsewhere or moving
+/// the stance across the section, so that the exit search never brackets
+/// the boundary. The boundary orbit is the one correction from the last
+/// orbit that puts that leg's touchdown (or liftoff, whichever is nearer)
+/// at the section, a linear equation in the orbit's numbers. Returns it
+/// as a point with the check that fails past it (`past`, if it is the
+/// same leg's flight apex, else the boundary's own), or `None` where the
+/// last orbit is not beside the section or the correction does not land,
+/// admissible, next to it (within `reach`).
+fn end_at_section(
+    model: &Model,
+    subspace: Subspace,
+    corrector: &Corrector,
+    last: &Point,
+    past: Option<&Check>,
+    reach: f64,
+) -> Option<(Point, Check)> {
+    let record = simulate(model, &corrector.solver, last.orbit.as_array()).ok()?;
+    let apex = assess(model, last.orbit.as_array(), &record).check(Condition::FlightApex);
+    let leg = apex.leg?.index();
+    if !(apex.margin > 0.0 && apex.margin <= NEAR_SECTION) {
+        return None;
+    }
+    let o = &last.orbit;
+    let period = o.period();
+    let (td, lo) = o.stance_times(leg);
+    // The event time's layout index and where it goes, in periods: the
+    // wrapped time plus the whole periods the layout's number carries.
+    let (index, at) = if td <= period - lo {
+        let index = layout::touchdown(leg);
+        (index, ((o.0[index] - td) / period).round() + SECTION_OFFSET)
+    } else {
+        let index = layout::liftoff(leg);
+        (index, ((o.0[index] - lo) / period).round() + 1.0 - SECTION_OFFSET)
+    };
+    let mut gradient = DVector::zeros(ORBIT_DIM);
+    gradient[index] = 1.0;
+    gradient[layout::PERIOD] = -at;
+    let corrected = corrector
+        .correct(model, o, &Constraint::Linear { gradient, value: 0.0 })
+        .ok()?;
+    let check = corrected.admissibility.check(Condition::FlightApex);
+    let near = (corrected.orbit.0 - o.0).norm() <= reach;
+    if !(near && check.leg == apex.leg && check.margin <= 0.1 * Condition::FlightApex.tolerance()) {
+        return None;
+    }
+    let p = point(model, subspace, corrected.orbit, &last.tangent).ok()?;
+    let failing = past
+        .filter(|c| c.condition == Condition::FlightApex && c.leg == apex.leg)
+        .copied()
+        .unwrap_or(check);
+    Some((p, failing))
+}
+
+/// How far from a stuck branch's last orbit its section boundary may lie
+/// ([`end_at_section`]; the stuck ends seen were 4e-7 to 5e-5 short in
+/// speed).
+const SECTION_REACH: f64 = 0.01;
+
+/// The stop of a branch stuck at the minimum step: on the apex section
+/// boundary beside its last orbit where there is one ([`end_at_section`],
+/// appended to `points`), else `otherwise`.
+fn stuck_end(
+    model: &Model,
+    subspace: Subspace,
+    corrector: &Corrector,
+    points: &mut Vec<Point>,
+    past: Option<&Check>,
+    otherwise: StopReason,
+) -> StopReason {
+    let end = points
+        .last()
+        .and_then(|last| end_at_section(model, subspace, corrector, last, past, SECTION_REACH));
+    match end {
+        Some((p, check)) => {
+            points.push(p);
+            StopReason::Inadmissible(check)
+        }
+        None => otherwise,
+    }
 }
 
 /// Where a branch leaves the admissible set within one step.

@@ -104,8 +104,28 @@ fn lb_06_every_orbit_is_a_gait_and_bg_at_5_is_absent() {
 
 /// Branches end where they leave the admissible set at a located boundary
 /// point, whose margin of the failing condition is zero to 1e-6, not at an
-/// orbit short of it.
+/// orbit short of it; and no branch ends stuck (at the minimum step, or
+/// on a broken event order) beside the apex section, a leg's stance within
+/// 1e-4 T of it, where the boundary is the orbit whose stance reaches it.
 fn assert_exits_are_boundaries(model: &Model, atlas: &Atlas, name: &str) {
+    for b in &atlas.branches {
+        if !matches!(
+            b.stop_reason,
+            StopReason::StepBelowMinimum(_) | StopReason::EventOrderChanged(_)
+        ) {
+            continue;
+        }
+        let last = b.orbits.last().unwrap();
+        let (_, a) = evaluate(model, last.orbit.as_array()).unwrap();
+        let apex = a.check(Condition::FlightApex);
+        assert!(
+            apex.margin > 1e-4,
+            "{name}: branch {} stops at {:.7} ({:?}) with {apex}, short of the section boundary",
+            b.id,
+            last.speed,
+            b.stop_reason
+        );
+    }
     let ends: Vec<_> = atlas
         .branches
         .iter()

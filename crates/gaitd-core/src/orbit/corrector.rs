@@ -38,6 +38,14 @@ pub enum Constraint {
     Speed(f64),
     /// Apex pitch rate equal to the value.
     PitchRate(f64),
+    /// A linear equation `gradient . u = value` (e.g. an event time at the
+    /// apex section, in proportion to the period).
+    Linear {
+        /// Its coefficients (22 numbers).
+        gradient: DVector<f64>,
+        /// Its right-hand side.
+        value: f64,
+    },
     /// Pseudo-arclength: `tangent . (u - origin) = step`.
     Arclength {
         /// Unit tangent of the branch at `origin` (22 numbers).
@@ -62,6 +70,13 @@ impl Constraint {
                 let mut g = DVector::zeros(ORBIT_DIM);
                 g[layout::DPHI] = 1.0;
                 Some((u[layout::DPHI] - w, g))
+            }
+            Constraint::Linear { gradient, value } => {
+                let mut c = -value;
+                for i in 0..ORBIT_DIM {
+                    c += gradient[i] * u[i];
+                }
+                Some((c, gradient.clone()))
             }
             Constraint::Arclength { tangent, origin, step } => {
                 let mut c = -step;
