@@ -257,6 +257,12 @@ pub fn continue_branch(
     let mut obstacle: Option<OrbitVector> = None;
     // Distance of the last point from the nearest smaller subspace.
     let mut last_distance = max_distance.iter().copied().fold(f64::INFINITY, f64::min);
+    let walk = Walk {
+        model,
+        subspace,
+        corrector: &corrector,
+        min_step: settings.min_step,
+    };
     let stop = loop {
         if observer.cancelled() {
             break StopReason::Cancelled;
@@ -445,38 +451,10 @@ pub fn continue_branch(
                 } else {
                     locate_exit(model, subspace, &corrector, last, ds, (*orbit, check))
                 };
-                match exit {
-                    Exit::Located(p, check) => {
-                        points.push(*p);
-                        break StopReason::Inadmissible(check);
-                    }
-                    Exit::AtLast(check) => break StopReason::Inadmissible(check),
-                    Exit::Jump(at) => {
-                        obstacle = Some(at);
-                        if control.reject().is_err() {
-                            break stuck_end(
-                                model,
-                                subspace,
-                                &corrector,
-                                &mut points,
-                                Some(&check),
-                                jumps_past_the_last(&check),
-                            );
-                        }
-                    }
-                    Exit::Nearer(p) => go_on_nearer(&mut points, &mut control, *p, settings.min_step),
-                    Exit::NotFound => {
-                        if control.reject().is_err() {
-                            break stuck_end(
-                                model,
-                                subspace,
-                                &corrector,
-                                &mut points,
-                                Some(&check),
-                                jumps_past_the_last(&check),
-                            );
-                        }
-                    }
+                let stuck = || jumps_past_the_last(&check);
+                if let Some(stop) = walk.after_exit(exit, &mut points, &mut control, &mut obstacle, Some(&check), stuck)
+                {
+                    break stop;
                 }
             }
             Err(CorrectError::EventOrder(message)) => {
@@ -491,39 +469,12 @@ pub fn continue_branch(
                         Some((c.orbit, check))
                     })
                 };
-                let exit = crossed.map(|failed| locate_exit(model, subspace, &corrector, last, ds, failed));
-                match exit {
-                    Some(Exit::Located(p, check)) => {
-                        points.push(*p);
-                        break StopReason::Inadmissible(check);
-                    }
-                    Some(Exit::AtLast(check)) => break StopReason::Inadmissible(check),
-                    Some(Exit::Jump(at)) => {
-                        obstacle = Some(at);
-                        if control.reject().is_err() {
-                            break stuck_end(
-                                model,
-                                subspace,
-                                &corrector,
-                                &mut points,
-                                None,
-                                StopReason::EventOrderChanged(message.to_string()),
-                            );
-                        }
-                    }
-                    Some(Exit::Nearer(p)) => go_on_nearer(&mut points, &mut control, *p, settings.min_step),
-                    _ => {
-                        if control.reject().is_err() {
-                            break stuck_end(
-                                model,
-                                subspace,
-                                &corrector,
-                                &mut points,
-                                None,
-                                StopReason::EventOrderChanged(message.to_string()),
-                            );
-                        }
-                    }
+                let exit = crossed.map_or(Exit::NotFound, |failed| {
+                    locate_exit(model, subspace, &corrector, last, ds, failed)
+                });
+                let stuck = || StopReason::EventOrderChanged(message.to_string());
+                if let Some(stop) = walk.after_exit(exit, &mut points, &mut control, &mut obstacle, None, stuck) {
+                    break stop;
                 }
             }
             Err(e) => {
@@ -627,7 +578,8 @@ fn locate_gait_switch(model: &Model, corrector: &Corrector, a: &Point, b: &Point
             &predict(c),
             &Constraint::PitchRate(c),
             0.25 * step_length,
-        )?;
+        )?
+        .orbit;
     }
     // The cubic through the four orbits, at dphi = 0.
     let weights = lagrange_weights(&nodes, 0.0);
@@ -722,13 +674,13 @@ fn correct_near(
     guess: &OrbitVector,
     constraint: &Constraint,
     reach: f64,
-) -> Option<OrbitVector> {
+) -> Option<Corrected> {
     let corrected = corrector.correct(model, guess, constraint).ok()?;
     let moved = (0..ORBIT_DIM)
         .map(|i| (corrected.orbit.0[i] - guess.0[i]).powi(2))
         .sum::<f64>()
         .sqrt();
-    (moved <= reach).then_some(corrected.orbit)
+    (moved <= reach).then_some(corrected)
 }
 
 /// Whether an interpolated or located orbit is periodic to the corrector's
@@ -799,14 +751,13 @@ const SECTION_OFFSET: f64 = 1e-11;
 /// as a point with the check that fails past it (`past`, if it is the
 /// same leg's flight apex, else the boundary's own), or `None` where the
 /// last orbit is not beside the section or the correction does not land,
-/// admissible, next to it (within `reach`).
+/// admissible, next to it (within [`SECTION_REACH`]).
 fn end_at_section(
     model: &Model,
     subspace: Subspace,
     corrector: &Corrector,
     last: &Point,
     past: Option<&Check>,
-    reach: f64,
 ) -> Option<(Point, Check)> {
     let record = simulate(model, &corrector.solver, last.orbit.as_array()).ok()?;
     let apex = assess(model, last.orbit.as_array(), &record).check(Condition::FlightApex);
@@ -829,12 +780,15 @@ fn end_at_section(
     let mut gradient = DVector::zeros(ORBIT_DIM);
     gradient[index] = 1.0;
     gradient[layout::PERIOD] = -at;
-    let corrected = corrector
-        .correct(model, o, &Constraint::Linear { gradient, value: 0.0 })
-        .ok()?;
+    let corrected = correct_near(
+        model,
+        corrector,
+        o,
+        &Constraint::Linear { gradient, value: 0.0 },
+        SECTION_REACH,
+    )?;
     let check = corrected.admissibility.check(Condition::FlightApex);
-    let near = (corrected.orbit.0 - o.0).norm() <= reach;
-    if !(near && check.leg == apex.leg && check.margin <= 0.1 * Condition::FlightApex.tolerance()) {
+    if !(check.leg == apex.leg && check.margin <= located_within(Condition::FlightApex)) {
         return None;
     }
     let p = point(model, subspace, corrected.orbit, &last.tangent).ok()?;
@@ -850,26 +804,61 @@ fn end_at_section(
 /// speed).
 const SECTION_REACH: f64 = 0.01;
 
-/// The stop of a branch stuck at the minimum step: on the apex section
-/// boundary beside its last orbit where there is one ([`end_at_section`],
-/// appended to `points`), else `otherwise`.
-fn stuck_end(
-    model: &Model,
+/// What a branch's walk needs to act on the outcome of an exit search.
+struct Walk<'a> {
+    model: &'a Model,
     subspace: Subspace,
-    corrector: &Corrector,
-    points: &mut Vec<Point>,
-    past: Option<&Check>,
-    otherwise: StopReason,
-) -> StopReason {
-    let end = points
-        .last()
-        .and_then(|last| end_at_section(model, subspace, corrector, last, past, SECTION_REACH));
-    match end {
-        Some((p, check)) => {
-            points.push(p);
-            StopReason::Inadmissible(check)
+    corrector: &'a Corrector,
+    min_step: f64,
+}
+
+impl Walk<'_> {
+    /// Acts on `exit`, the search for where the branch leaves the admissible
+    /// set within the step just tried: `Some(stop)` ends the branch (on the
+    /// located boundary, appended to `points`), `None` goes on, from the
+    /// nearer orbit ([`Exit::Nearer`], appended, the step halved) or with a
+    /// shorter step (a jump is remembered in `obstacle`). At the minimum
+    /// step the branch is stuck and ends on the apex section boundary beside
+    /// its last orbit where there is one ([`end_at_section`], the condition
+    /// that fails past it `past`), else with `stuck()`.
+    fn after_exit(
+        &self,
+        exit: Exit,
+        points: &mut Vec<Point>,
+        control: &mut StepControl,
+        obstacle: &mut Option<OrbitVector>,
+        past: Option<&Check>,
+        stuck: impl FnOnce() -> StopReason,
+    ) -> Option<StopReason> {
+        match exit {
+            Exit::Located(p, check) => {
+                points.push(*p);
+                return Some(StopReason::Inadmissible(check));
+            }
+            Exit::AtLast(check) => return Some(StopReason::Inadmissible(check)),
+            Exit::Nearer(p) => {
+                points.push(*p);
+                if control.reject().is_err() {
+                    control.step = self.min_step * control.step.signum();
+                }
+                return None;
+            }
+            Exit::Jump(at) => *obstacle = Some(at),
+            Exit::NotFound => {}
         }
-        None => otherwise,
+        if control.reject().is_ok() {
+            return None;
+        }
+        let end = points
+            .last()
+            .and_then(|last| end_at_section(self.model, self.subspace, self.corrector, last, past));
+        Some(match end {
+            Some((p, check)) => {
+                points.push(p);
+                StopReason::Inadmissible(check)
+            }
+            None => stuck(),
+        })
     }
 }
 
@@ -897,14 +886,10 @@ enum Exit {
     Nearer(Box<Point>),
 }
 
-/// Takes the orbit an exit search closed in on short of the boundary
-/// ([`Exit::Nearer`]) as the branch's next point and halves the step
-/// (down to the minimum), so the walk goes on from there in shorter steps.
-fn go_on_nearer(points: &mut Vec<Point>, control: &mut StepControl, p: Point, min_step: f64) {
-    points.push(p);
-    if control.reject().is_err() {
-        control.step = min_step * control.step.signum();
-    }
+/// How close to zero a boundary orbit's margin of `condition` is located:
+/// a tenth of the condition's tolerance (at least 1e-12).
+fn located_within(condition: Condition) -> f64 {
+    (0.1 * condition.tolerance()).max(1e-12)
 }
 
 /// Most corrections spent locating a boundary point.
@@ -943,8 +928,7 @@ fn locate_exit(
     if !start.is_admissible() {
         return Exit::NotFound;
     }
-    // Close enough to zero: a tenth of the condition's tolerance.
-    let target = (0.1 * condition.tolerance()).max(1e-12);
+    let target = located_within(condition);
     let mut lo = (0.0, start.check(condition).margin);
     if lo.1 <= target {
         return Exit::AtLast(failing);

@@ -110,7 +110,7 @@ fn locate_speed_fold(model: &Model, subspace: Subspace, corrector: &Corrector, a
             origin: *a.orbit.as_array(),
             step: s,
         };
-        correct_near(model, corrector, &guess_at(s, nodes), &constraint, 0.25 * length)
+        correct_near(model, corrector, &guess_at(s, nodes), &constraint, 0.25 * length).map(|c| c.orbit)
     };
     // A daughter's speed is extremal where it returns into its parent (a
     // pitchfork's daughters are even in the symmetry they break); there
