@@ -4,6 +4,11 @@
 //! the same ten unseen models: lb = 0.4, lb = 0.6 and eight random
 //! models inside the supported ranges, each with a gait and speed drawn
 //! at random. Both answers are printed side by side, and must agree.
+//! The ten targeted answers are timed first, one after the other, and the
+//! whole atlases after them: on a machine whose cores slow down under
+//! sustained load (this one's do), a targeted answer timed right after a
+//! whole atlas took longer than the same answer timed alone (FE at 0.861:
+//! 1.7 s against 1.1-1.3 s, the same code in the same hour).
 //!
 //! Run: `cargo bench --bench first_answer`.
 
@@ -56,10 +61,13 @@ fn main() {
         "gait", "speed", "lb", "targeted s", "whole s"
     );
     let (mut fast, mut slow) = (Vec::new(), Vec::new());
+    let mut answers = Vec::new();
     for (params, gait, speed) in &cases {
         let start = Instant::now();
-        let targeted = solve(params, *gait, *speed, &Silent);
+        answers.push(solve(params, *gait, *speed, &Silent));
         fast.push(start.elapsed().as_secs_f64());
+    }
+    for ((params, gait, speed), targeted) in cases.iter().zip(&answers) {
         let start = Instant::now();
         let model = params.build().expect("a supported model");
         let options = AtlasOptions {
@@ -68,7 +76,7 @@ fn main() {
         };
         let whole = compute(&model, &options, &Silent).map(|atlas| atlas.solve(*gait, *speed));
         slow.push(start.elapsed().as_secs_f64());
-        let answer = match (&targeted, &whole) {
+        let answer = match (targeted, &whole) {
             (Ok(t), Ok(Ok(w))) => {
                 let d = t
                     .orbit
@@ -99,7 +107,7 @@ fn main() {
             gait.name(),
             speed,
             params.com_from_hind_hip,
-            fast.last().unwrap(),
+            fast[slow.len() - 1],
             slow.last().unwrap()
         );
     }

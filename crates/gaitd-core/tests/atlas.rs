@@ -417,3 +417,33 @@ fn each_gait_switch_lies_on_its_branch() {
         "no gait switch at a crossing with a dphi = 0 family"
     );
 }
+
+/// Off centre the first generation is many homotopy samples in several
+/// subspaces, which run ahead of their turn on spare workers (the
+/// samples of one subspace held back while an earlier one walks): the
+/// atlas is still the one that settling every task in order gives, bit
+/// for bit, on one worker or three.
+#[test]
+fn an_off_centre_atlas_does_not_depend_on_thread_count() {
+    let model = gaitd_core::model::ModelParams {
+        com_from_hind_hip: 0.46,
+        ..Default::default()
+    }
+    .build()
+    .unwrap();
+    let with = |threads: usize| {
+        let options = AtlasOptions {
+            threads,
+            scope: Some(gaitd_core::gait::Subspace::HindSync),
+            ..AtlasOptions::default()
+        };
+        serde_json::to_string(&compute(&model, &options, &Silent).unwrap()).unwrap()
+    };
+    let one = with(1);
+    assert!(
+        one.contains("hind_sync"),
+        "no hind-sync branch to run beside the bounding ones"
+    );
+    assert_eq!(one, with(2));
+    assert_eq!(one, with(3));
+}

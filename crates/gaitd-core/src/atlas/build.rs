@@ -2,6 +2,9 @@
 //! their tasks (in parallel), the bifurcation points on each, the
 //! daughters they seed, up to the generation and branch limits.
 
+use std::sync::atomic::AtomicBool;
+use std::sync::mpsc;
+
 use super::dedup::*;
 use super::ends::end_on_bifurcation_points;
 use super::images::*;
@@ -55,19 +58,6 @@ pub(super) fn run_task(
         }
     }
     TaskResult { trace, points }
-}
-
-/// Runs tasks on `threads` workers; results come back in task order.
-pub(super) fn run_parallel(
-    model: &Model,
-    tasks: &[Task],
-    settings: &Settings,
-    options: &AtlasOptions,
-    observer: &dyn Observer,
-) -> Vec<TaskResult> {
-    parallel_map(tasks, options.threads, |task| {
-        run_task(model, task, settings, options, observer)
-    })
 }
 
 /// The paper's letter for a bifurcation from a branch of gait `on` into
@@ -266,138 +256,222 @@ pub(super) fn grow_tree(
             current: format!("generation {} ({} branches)", generation + 1, tasks.len()),
             orbits: orbit_count,
         });
-        // The generation runs in waves of `threads` tasks, in task order.
-        // Before a wave, tasks that would walk a branch found so far are
-        // dropped without running (their bifurcation point is linked to
-        // it); after it, each task is checked again, in order, against
-        // the branches kept before it in its own wave. Tasks of one
-        // generation often walk one branch (several homotopy samples land
-        // on it, or two bifurcation points are its two ends: the
-        // galloping branch from F reaches G); they are walked once. Every
-        // task before a wave is settled, so what is kept, and every link,
-        // is what checking all of them in order gives, whatever the wave
-        // size.
-        let mut queue: std::collections::VecDeque<Task> = std::mem::take(&mut tasks).into();
+        // Tasks run on `threads` workers as each frees up (which one next:
+        // `next_to_run`), and are settled in task order: a task whose start lies on a
+        // branch settled so far is not run (its bifurcation point is linked
+        // to that branch when its turn comes), and a running task whose
+        // start comes to lie on a newly settled branch is stopped (it would
+        // be dropped at its turn). At its turn each task is checked against
+        // the branches kept before it, in order. Tasks of one generation
+        // often walk one branch (several homotopy samples land on it, or
+        // two bifurcation points are its two ends: the galloping branch
+        // from F reaches G); they are walked once. What is kept, and every
+        // link, is what checking all of them in order gives, whatever the
+        // threads, the order they run in and however long each walk
+        // takes; no worker waits for the longest walk of a batch (the
+        // waves of `threads` tasks this replaces did: on a model's targeted
+        // atlas a 122-orbit walk beside a 9-orbit one left a thread idle
+        // for 0.45 s).
+        let queue: Vec<Task> = std::mem::take(&mut tasks);
+        let stops: Vec<AtomicBool> = queue.iter().map(|_| AtomicBool::new(false)).collect();
         let mut next = Vec::new();
-        while !queue.is_empty() && branches.len() < MAX_BRANCHES {
-            let mut wave = Vec::new();
-            while wave.len() < options.threads.max(1) {
-                let Some(task) = queue.pop_front() else { break };
-                match walked_before(&curves, &task) {
-                    Some(existing) => {
-                        link_duplicate(&mut bifurcations, &branches, &task, existing);
+        let mut full = false;
+        let (job_tx, job_rx) = mpsc::channel::<usize>();
+        let job_rx = Mutex::new(job_rx);
+        let (done_tx, done_rx) = mpsc::channel::<(usize, std::thread::Result<TaskResult>)>();
+        std::thread::scope(|scope| -> Result<(), AtlasError> {
+            let workers = options.threads.max(1).min(queue.len());
+            for _ in 0..workers {
+                let (job_rx, done_tx, queue, stops, settings) = (&job_rx, done_tx.clone(), &queue, &stops, &settings);
+                scope.spawn(move || loop {
+                    let job = job_rx.lock().map_err(|_| ()).and_then(|rx| rx.recv().map_err(|_| ()));
+                    let Ok(i) = job else { break };
+                    let own = Stoppable {
+                        whole: observer,
+                        stop: &stops[i],
+                    };
+                    // A panic comes back as the task's result, so that the
+                    // dispatch loop never waits for a worker that is gone.
+                    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        run_task(model, &queue[i], settings, options, &own)
+                    }));
+                    if done_tx.send((i, result)).is_err() {
+                        break;
+                    }
+                });
+            }
+            drop(done_tx);
+            let mut slots: Vec<Slot> = queue.iter().map(|_| Slot::Waiting).collect();
+            let (mut settled, mut running) = (0, 0);
+            while settled < queue.len() && !full {
+                while running < workers {
+                    let Some(j) = next_to_run(&queue, &mut slots, &curves, settled) else {
+                        break;
+                    };
+                    // The workers outlive the dispatch loop, so the
+                    // channel is open.
+                    let _ = job_tx.send(j);
+                    slots[j] = Slot::Running;
+                    running += 1;
+                }
+                while settled < queue.len() && !full {
+                    let result = match std::mem::replace(&mut slots[settled], Slot::Settled) {
+                        Slot::Skipped => None,
+                        Slot::Done(r) => Some(r),
+                        Slot::Waiting if walked_before(&curves, &queue[settled]).is_some() => None,
+                        other => {
+                            slots[settled] = other;
+                            break;
+                        }
+                    };
+                    let task = &queue[settled];
+                    settled += 1;
+                    if branches.len() >= MAX_BRANCHES {
+                        full = true;
+                        break;
+                    }
+                    if let Some(existing) = walked_before(&curves, task) {
+                        link_duplicate(&mut bifurcations, &branches, task, existing);
                         if task.group > 0 {
                             roots.push((task.group, RootOutcome::Duplicate(existing)));
                         }
+                        continue;
                     }
-                    None => wave.push(task),
-                }
-            }
-            let results = run_parallel(model, &wave, &settings, options, observer);
-            if observer.cancelled() {
-                return Err(AtlasError::Cancelled);
-            }
-            for (task, result) in wave.iter().zip(results) {
-                if branches.len() >= MAX_BRANCHES {
-                    break;
-                }
-                if let Some(existing) = walked_before(&curves, task) {
-                    link_duplicate(&mut bifurcations, &branches, task, existing);
+                    // Not walked before at its settlement, so not at its
+                    // dispatch either (the curves only grow): it ran.
+                    let Some(result) = result else { continue };
+                    let id = branches.len();
                     if task.group > 0 {
-                        roots.push((task.group, RootOutcome::Duplicate(existing)));
+                        roots.push((task.group, RootOutcome::Branch(id)));
                     }
-                    continue;
-                }
-                let id = branches.len();
-                if task.group > 0 {
-                    roots.push((task.group, RootOutcome::Branch(id)));
-                }
-                let branch = branch_from(model, id, task, &result.trace, None, options.threads);
-                orbit_count += branch.orbits.len();
-                let gait = branch.gait;
-                curves.push(Curve::of(&branch, task.group));
-                branches.push(branch);
-                // A pitchfork's second daughter is the mirror image of the
-                // first: add it right after the branch it mirrors.
-                if let (Some(bif), Some(parent_subspace)) = (task.from_bifurcation, task.parent_subspace) {
-                    if let Some(swap) = (Breaking {
-                        from: parent_subspace,
-                        into: task.subspace,
-                    })
-                    .mirror()
-                    {
-                        let mirror_id = branches.len();
-                        let mirror = mirror_branch(
-                            model,
-                            mirror_id,
-                            &branches[id],
-                            swap,
-                            branches[id].parent,
-                            Some(bif),
-                            options.threads,
-                        );
-                        orbit_count += mirror.orbits.len();
-                        curves.push(Curve::of(&mirror, 0));
-                        branches.push(mirror);
-                        bifurcations[bif].daughters.push(mirror_id);
-                    }
-                    bifurcations[bif].daughters.push(id);
-                }
-                for (located, daughter) in result.points {
-                    let bif_id = bifurcations.len();
-                    let base = paper_label(gait, located.breaking.into)
-                        .map(str::to_string)
-                        .unwrap_or_else(|| format!("X{bif_id}"));
-                    let repeats = bifurcations
-                        .iter()
-                        .filter(|b: &&Bifurcation| b.label.starts_with(&base))
-                        .count();
-                    let label = if repeats == 0 {
-                        base
-                    } else {
-                        format!("{base}{}", repeats + 1)
-                    };
-                    bifurcations.push(Bifurcation {
-                        id: bif_id,
-                        label,
-                        speed: located.orbit.speed(),
-                        on_branch: id,
-                        into: located.breaking.into,
-                        daughters: Vec::new(),
-                        orbit: located.orbit,
-                    });
-                    let Some((first, direction)) = daughter else { continue };
-                    let mut signs = vec![1.0];
-                    if located.breaking.mirror().is_none() {
-                        signs.push(-1.0);
-                    }
-                    for sign in signs {
-                        let start = if sign > 0.0 {
-                            Some(first)
-                        } else {
-                            bifurcation::first_daughter_orbit(
+                    let branch = branch_from(model, id, task, &result.trace, None, options.threads);
+                    orbit_count += branch.orbits.len();
+                    let gait = branch.gait;
+                    curves.push(Curve::of(&branch, task.group));
+                    branches.push(branch);
+                    // A pitchfork's second daughter is the mirror image of the
+                    // first: add it right after the branch it mirrors.
+                    if let (Some(bif), Some(parent_subspace)) = (task.from_bifurcation, task.parent_subspace) {
+                        if let Some(swap) = (Breaking {
+                            from: parent_subspace,
+                            into: task.subspace,
+                        })
+                        .mirror()
+                        {
+                            let mirror_id = branches.len();
+                            let mirror = mirror_branch(
                                 model,
-                                located.breaking,
-                                &located.orbit,
-                                &(-&direction),
-                                &bifurcation::DAUGHTER_STEPS,
-                            )
+                                mirror_id,
+                                &branches[id],
+                                swap,
+                                branches[id].parent,
+                                Some(bif),
+                                options.threads,
+                            );
+                            orbit_count += mirror.orbits.len();
+                            curves.push(Curve::of(&mirror, 0));
+                            branches.push(mirror);
+                            bifurcations[bif].daughters.push(mirror_id);
+                        }
+                        bifurcations[bif].daughters.push(id);
+                    }
+                    for (located, daughter) in result.points {
+                        let bif_id = bifurcations.len();
+                        let base = paper_label(gait, located.breaking.into)
+                            .map(str::to_string)
+                            .unwrap_or_else(|| format!("X{bif_id}"));
+                        let repeats = bifurcations
+                            .iter()
+                            .filter(|b: &&Bifurcation| b.label.starts_with(&base))
+                            .count();
+                        let label = if repeats == 0 {
+                            base
+                        } else {
+                            format!("{base}{}", repeats + 1)
                         };
-                        if let Some(start) = start {
-                            next.push(Task {
-                                subspace: located.breaking.into,
-                                start,
-                                direction: &direction * sign,
-                                parent_subspace: Some(located.breaking.from),
-                                parent_branch: Some(id),
-                                from_bifurcation: Some(bif_id),
-                                origin: Some(located.orbit),
-                                group: 0,
-                            });
+                        bifurcations.push(Bifurcation {
+                            id: bif_id,
+                            label,
+                            speed: located.orbit.speed(),
+                            on_branch: id,
+                            into: located.breaking.into,
+                            daughters: Vec::new(),
+                            orbit: located.orbit,
+                        });
+                        let Some((first, direction)) = daughter else { continue };
+                        let mut signs = vec![1.0];
+                        if located.breaking.mirror().is_none() {
+                            signs.push(-1.0);
+                        }
+                        for sign in signs {
+                            let start = if sign > 0.0 {
+                                Some(first)
+                            } else {
+                                bifurcation::first_daughter_orbit(
+                                    model,
+                                    located.breaking,
+                                    &located.orbit,
+                                    &(-&direction),
+                                    &bifurcation::DAUGHTER_STEPS,
+                                )
+                            };
+                            if let Some(start) = start {
+                                next.push(Task {
+                                    subspace: located.breaking.into,
+                                    start,
+                                    direction: &direction * sign,
+                                    parent_subspace: Some(located.breaking.from),
+                                    parent_branch: Some(id),
+                                    from_bifurcation: Some(bif_id),
+                                    origin: Some(located.orbit),
+                                    group: 0,
+                                });
+                            }
                         }
                     }
                 }
+                // Stop the running walks of branches settled meanwhile.
+                for (j, slot) in slots.iter().enumerate().skip(settled) {
+                    if matches!(slot, Slot::Running) && walked_before(&curves, &queue[j]).is_some() {
+                        stops[j].store(true, Ordering::Relaxed);
+                    }
+                }
+                if settled == queue.len() || full {
+                    break;
+                }
+                if running == 0 {
+                    // The next task to settle is waiting: dispatch it.
+                    continue;
+                }
+                let Ok((i, result)) = done_rx.recv() else { break };
+                let result = match result {
+                    Ok(result) => result,
+                    Err(panic) => {
+                        // Stop the others and let the workers go; the scope
+                        // joins them, then the panic goes on up.
+                        for stop in &stops {
+                            stop.store(true, Ordering::Relaxed);
+                        }
+                        drop(job_tx);
+                        std::panic::resume_unwind(panic);
+                    }
+                };
+                slots[i] = Slot::Done(result);
+                running -= 1;
+                if observer.cancelled() {
+                    break;
+                }
             }
+            // Whatever still runs is not needed: stop it, then let the
+            // workers go.
+            for stop in &stops {
+                stop.store(true, Ordering::Relaxed);
+            }
+            drop(job_tx);
+            Ok(())
+        })?;
+        if observer.cancelled() {
+            return Err(AtlasError::Cancelled);
         }
         tasks = next;
     }
@@ -422,4 +496,153 @@ pub(super) fn grow_tree(
         },
         roots,
     ))
+}
+
+/// The next task of a generation to hand to a free worker: the first
+/// waiting one from `settled` on that may run now. Tasks passed over
+/// whose start lies on a branch settled so far are marked skipped.
+///
+/// A root task (a homotopy sample's walk) is held back while an unsettled
+/// root task before it, of another sample in the same subspace, is still
+/// walking, or has walked a branch its start lies on: the samples of one
+/// subspace mostly land on one branch (off centre, those of the centred
+/// model's pronking and bounding branches all land on the bounding
+/// branch), and would be walked for nothing. A sample in another
+/// subspace, or the other direction of a sample, runs beside it. The next
+/// task to settle, and any daughter, runs as soon as a worker is free.
+///
+/// Which tasks run early changes nothing kept: every task is settled in
+/// order against the branches kept before it.
+fn next_to_run(queue: &[Task], slots: &mut [Slot], curves: &[Curve], settled: usize) -> Option<usize> {
+    for j in settled..queue.len() {
+        if !matches!(slots[j], Slot::Waiting) {
+            continue;
+        }
+        let task = &queue[j];
+        if walked_before(curves, task).is_some() {
+            slots[j] = Slot::Skipped;
+            continue;
+        }
+        let held = task.group > 0
+            && (settled..j).any(|k| {
+                let earlier = &queue[k];
+                if earlier.group == 0 || earlier.group == task.group || earlier.subspace != task.subspace {
+                    return false;
+                }
+                match &slots[k] {
+                    Slot::Running => true,
+                    Slot::Done(result) => walked_before(&[Curve::walked(earlier, &result.trace)], task).is_some(),
+                    _ => false,
+                }
+            });
+        if j == settled || !held {
+            return Some(j);
+        }
+    }
+    None
+}
+
+/// Where a task of a generation stands ([`grow_tree`]).
+enum Slot {
+    /// Not yet dispatched.
+    Waiting,
+    /// Not run: its start lay on a branch settled before its dispatch.
+    Skipped,
+    /// On a worker.
+    Running,
+    /// Run, waiting for its turn to be settled.
+    Done(TaskResult),
+    /// Settled.
+    Settled,
+}
+
+/// The observer a task runs with: the whole's progress and cancellation,
+/// and its own stop (set when the task is no longer needed).
+struct Stoppable<'a> {
+    whole: &'a dyn Observer,
+    stop: &'a AtomicBool,
+}
+
+impl Observer for Stoppable<'_> {
+    fn progress(&self, progress: &Progress) {
+        self.whole.progress(progress);
+    }
+
+    fn cancelled(&self) -> bool {
+        self.stop.load(Ordering::Relaxed) || self.whole.cancelled()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A root task of homotopy sample `group` (a daughter with 0) in
+    /// `subspace`; the start is not looked at with no curves settled.
+    fn task(group: usize, subspace: Subspace) -> Task {
+        Task {
+            subspace,
+            start: OrbitVector::from([0.0; ORBIT_DIM]),
+            direction: DVector::zeros(ORBIT_DIM),
+            parent_subspace: None,
+            parent_branch: None,
+            from_bifurcation: None,
+            origin: None,
+            group,
+        }
+    }
+
+    fn done(subspace: Subspace) -> Slot {
+        Slot::Done(TaskResult {
+            trace: Trace {
+                subspace,
+                points: Vec::new(),
+                stop: StopReason::SpeedLimit,
+            },
+            points: Vec::new(),
+        })
+    }
+
+    #[test]
+    fn a_sample_waits_for_an_earlier_sample_of_its_subspace_but_not_for_others() {
+        use Subspace::{Bounding, HindSync};
+        let queue = [
+            task(1, Bounding),
+            task(1, Bounding),
+            task(2, Bounding),
+            task(3, HindSync),
+            task(3, HindSync),
+            task(0, HindSync),
+        ];
+        let mut slots: Vec<Slot> = queue.iter().map(|_| Slot::Waiting).collect();
+        let run = |slots: &mut Vec<Slot>, settled: usize| {
+            let next = next_to_run(&queue, slots, &[], settled);
+            if let Some(j) = next {
+                slots[j] = Slot::Running;
+            }
+            next
+        };
+        // The next to settle, then the other direction of its sample.
+        assert_eq!(run(&mut slots, 0), Some(0));
+        assert_eq!(run(&mut slots, 0), Some(1));
+        // Sample 2 would likely walk sample 1's branch: held back; the
+        // hind-sync sample runs beside them, both directions, and so does
+        // a daughter.
+        assert_eq!(run(&mut slots, 0), Some(3));
+        assert_eq!(run(&mut slots, 0), Some(4));
+        assert_eq!(run(&mut slots, 0), Some(5));
+        assert_eq!(run(&mut slots, 0), None);
+        // Sample 1's walks done but not settled (a walk of no points, which
+        // sample 2's start does not lie on): sample 2 may run.
+        slots[0] = done(Bounding);
+        slots[1] = done(Bounding);
+        assert_eq!(run(&mut slots, 0), Some(2));
+        assert_eq!(run(&mut slots, 2), None);
+        // Sample 2 waiting as the next to settle: it runs, whatever else
+        // is held.
+        let mut slots: Vec<Slot> = queue.iter().map(|_| Slot::Waiting).collect();
+        slots[0] = Slot::Settled;
+        slots[1] = Slot::Settled;
+        assert_eq!(run(&mut slots, 2), Some(2));
+    }
 }

@@ -656,6 +656,18 @@ struct Curve {
 }
 
 impl Curve {
+    /// The curve a root task's walk will settle as, before it is settled
+    /// (a root branch's orbits are its walk's points).
+    fn walked(task: &Task, trace: &Trace) -> Curve {
+        Curve {
+            branch: usize::MAX,
+            subspace: task.subspace,
+            group: task.group,
+            closed: trace.stop == StopReason::FoldBackToStart,
+            orbits: trace.points.iter().map(|p| p.orbit).collect(),
+        }
+    }
+
     fn of(branch: &Branch, group: usize) -> Curve {
         let skip = usize::from(branch.from_bifurcation.is_some());
         Curve {
