@@ -67,7 +67,7 @@ fn main() {
         answers.push(solve(params, *gait, *speed, &Silent));
         fast.push(start.elapsed().as_secs_f64());
     }
-    for ((params, gait, speed), targeted) in cases.iter().zip(&answers) {
+    for (((params, gait, speed), targeted), targeted_s) in cases.iter().zip(&answers).zip(&fast) {
         let start = Instant::now();
         let model = params.build().expect("a supported model");
         let options = AtlasOptions {
@@ -107,7 +107,7 @@ fn main() {
             gait.name(),
             speed,
             params.com_from_hind_hip,
-            fast[slow.len() - 1],
+            targeted_s,
             slow.last().unwrap()
         );
     }

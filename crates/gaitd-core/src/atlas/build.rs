@@ -242,11 +242,7 @@ pub(super) fn grow_tree(
     mut tasks: Vec<Task>,
 ) -> Result<(Atlas, Vec<(usize, RootOutcome)>), AtlasError> {
     let settings = settings.clone();
-    let mut roots: Vec<(usize, RootOutcome)> = Vec::new();
-    let mut branches: Vec<Branch> = Vec::new();
-    let mut bifurcations: Vec<Bifurcation> = Vec::new();
-    let mut curves: Vec<Curve> = Vec::new();
-    let mut orbit_count = 0;
+    let mut tree = Tree::default();
     for generation in 0..MAX_GENERATIONS {
         if tasks.is_empty() || observer.cancelled() {
             break;
@@ -254,7 +250,7 @@ pub(super) fn grow_tree(
         observer.progress(&Progress {
             fraction: generation as f64 / MAX_GENERATIONS as f64,
             current: format!("generation {} ({} branches)", generation + 1, tasks.len()),
-            orbits: orbit_count,
+            orbits: tree.orbit_count,
         });
         // Tasks run on `threads` workers as each frees up (which one next:
         // `next_to_run`), and are settled in task order: a task whose start lies on a
@@ -274,6 +270,11 @@ pub(super) fn grow_tree(
         // for 0.45 s).
         let queue: Vec<Task> = std::mem::take(&mut tasks);
         let stops: Vec<AtomicBool> = queue.iter().map(|_| AtomicBool::new(false)).collect();
+        let stop_all = || {
+            for stop in &stops {
+                stop.store(true, Ordering::Relaxed);
+            }
+        };
         let mut next = Vec::new();
         let mut full = false;
         let (job_tx, job_rx) = mpsc::channel::<usize>();
@@ -305,7 +306,7 @@ pub(super) fn grow_tree(
             let (mut settled, mut running) = (0, 0);
             while settled < queue.len() && !full {
                 while running < workers {
-                    let Some(j) = next_to_run(&queue, &mut slots, &curves, settled) else {
+                    let Some(j) = next_to_run(&queue, &slots, &tree.curves, settled) else {
                         break;
                     };
                     // The workers outlive the dispatch loop, so the
@@ -316,9 +317,8 @@ pub(super) fn grow_tree(
                 }
                 while settled < queue.len() && !full {
                     let result = match std::mem::replace(&mut slots[settled], Slot::Settled) {
-                        Slot::Skipped => None,
                         Slot::Done(r) => Some(r),
-                        Slot::Waiting if walked_before(&curves, &queue[settled]).is_some() => None,
+                        Slot::Waiting if walked_before(&tree.curves, &queue[settled]).is_some() => None,
                         other => {
                             slots[settled] = other;
                             break;
@@ -326,113 +326,22 @@ pub(super) fn grow_tree(
                     };
                     let task = &queue[settled];
                     settled += 1;
-                    if branches.len() >= MAX_BRANCHES {
+                    if tree.branches.len() >= MAX_BRANCHES {
                         full = true;
                         break;
                     }
-                    if let Some(existing) = walked_before(&curves, task) {
-                        link_duplicate(&mut bifurcations, &branches, task, existing);
-                        if task.group > 0 {
-                            roots.push((task.group, RootOutcome::Duplicate(existing)));
-                        }
+                    if let Some(existing) = walked_before(&tree.curves, task) {
+                        tree.settle_duplicate(task, existing);
                         continue;
                     }
-                    // Not walked before at its settlement, so not at its
-                    // dispatch either (the curves only grow): it ran.
+                    // Not walked before at its settlement: it ran (a waiting
+                    // task settles only as a duplicate).
                     let Some(result) = result else { continue };
-                    let id = branches.len();
-                    if task.group > 0 {
-                        roots.push((task.group, RootOutcome::Branch(id)));
-                    }
-                    let branch = branch_from(model, id, task, &result.trace, None, options.threads);
-                    orbit_count += branch.orbits.len();
-                    let gait = branch.gait;
-                    curves.push(Curve::of(&branch, task.group));
-                    branches.push(branch);
-                    // A pitchfork's second daughter is the mirror image of the
-                    // first: add it right after the branch it mirrors.
-                    if let (Some(bif), Some(parent_subspace)) = (task.from_bifurcation, task.parent_subspace) {
-                        if let Some(swap) = (Breaking {
-                            from: parent_subspace,
-                            into: task.subspace,
-                        })
-                        .mirror()
-                        {
-                            let mirror_id = branches.len();
-                            let mirror = mirror_branch(
-                                model,
-                                mirror_id,
-                                &branches[id],
-                                swap,
-                                branches[id].parent,
-                                Some(bif),
-                                options.threads,
-                            );
-                            orbit_count += mirror.orbits.len();
-                            curves.push(Curve::of(&mirror, 0));
-                            branches.push(mirror);
-                            bifurcations[bif].daughters.push(mirror_id);
-                        }
-                        bifurcations[bif].daughters.push(id);
-                    }
-                    for (located, daughter) in result.points {
-                        let bif_id = bifurcations.len();
-                        let base = paper_label(gait, located.breaking.into)
-                            .map(str::to_string)
-                            .unwrap_or_else(|| format!("X{bif_id}"));
-                        let repeats = bifurcations
-                            .iter()
-                            .filter(|b: &&Bifurcation| b.label.starts_with(&base))
-                            .count();
-                        let label = if repeats == 0 {
-                            base
-                        } else {
-                            format!("{base}{}", repeats + 1)
-                        };
-                        bifurcations.push(Bifurcation {
-                            id: bif_id,
-                            label,
-                            speed: located.orbit.speed(),
-                            on_branch: id,
-                            into: located.breaking.into,
-                            daughters: Vec::new(),
-                            orbit: located.orbit,
-                        });
-                        let Some((first, direction)) = daughter else { continue };
-                        let mut signs = vec![1.0];
-                        if located.breaking.mirror().is_none() {
-                            signs.push(-1.0);
-                        }
-                        for sign in signs {
-                            let start = if sign > 0.0 {
-                                Some(first)
-                            } else {
-                                bifurcation::first_daughter_orbit(
-                                    model,
-                                    located.breaking,
-                                    &located.orbit,
-                                    &(-&direction),
-                                    &bifurcation::DAUGHTER_STEPS,
-                                )
-                            };
-                            if let Some(start) = start {
-                                next.push(Task {
-                                    subspace: located.breaking.into,
-                                    start,
-                                    direction: &direction * sign,
-                                    parent_subspace: Some(located.breaking.from),
-                                    parent_branch: Some(id),
-                                    from_bifurcation: Some(bif_id),
-                                    origin: Some(located.orbit),
-                                    group: 0,
-                                });
-                            }
-                        }
-                    }
+                    next.extend(tree.settle_branch(model, options, task, result));
                 }
                 // Stop the running walks of branches settled meanwhile.
                 for (j, slot) in slots.iter().enumerate().skip(settled) {
-                    if matches!(slot, Slot::Running) && walked_before(&curves, &queue[j]).is_some() {
+                    if matches!(slot, Slot::Running) && walked_before(&tree.curves, &queue[j]).is_some() {
                         stops[j].store(true, Ordering::Relaxed);
                     }
                 }
@@ -449,9 +358,7 @@ pub(super) fn grow_tree(
                     Err(panic) => {
                         // Stop the others and let the workers go; the scope
                         // joins them, then the panic goes on up.
-                        for stop in &stops {
-                            stop.store(true, Ordering::Relaxed);
-                        }
+                        stop_all();
                         drop(job_tx);
                         std::panic::resume_unwind(panic);
                     }
@@ -464,9 +371,7 @@ pub(super) fn grow_tree(
             }
             // Whatever still runs is not needed: stop it, then let the
             // workers go.
-            for stop in &stops {
-                stop.store(true, Ordering::Relaxed);
-            }
+            stop_all();
             drop(job_tx);
             Ok(())
         })?;
@@ -475,6 +380,13 @@ pub(super) fn grow_tree(
         }
         tasks = next;
     }
+    let Tree {
+        mut branches,
+        mut bifurcations,
+        roots,
+        orbit_count,
+        ..
+    } = tree;
     end_on_bifurcation_points(model, &mut branches, &bifurcations, options.threads);
     add_images(model, &mut branches, options.threads);
     for b in &mut bifurcations {
@@ -498,9 +410,133 @@ pub(super) fn grow_tree(
     ))
 }
 
+/// What settling a generation's tasks grows: the branches kept, the
+/// bifurcation points found on them, the curves later tasks are checked
+/// against, what became of each root task, and the orbits so far.
+#[derive(Default)]
+struct Tree {
+    branches: Vec<Branch>,
+    bifurcations: Vec<Bifurcation>,
+    curves: Vec<Curve>,
+    roots: Vec<(usize, RootOutcome)>,
+    orbit_count: usize,
+}
+
+impl Tree {
+    /// `task` would walk the branch `existing`: its bifurcation point is
+    /// linked to it.
+    fn settle_duplicate(&mut self, task: &Task, existing: usize) {
+        link_duplicate(&mut self.bifurcations, &self.branches, task, existing);
+        if task.group > 0 {
+            self.roots.push((task.group, RootOutcome::Duplicate(existing)));
+        }
+    }
+
+    /// Keeps the branch `task` walked (and its mirror image, for a
+    /// pitchfork's daughter) with the bifurcation points on it; returns
+    /// the tasks of their daughters.
+    fn settle_branch(&mut self, model: &Model, options: &AtlasOptions, task: &Task, result: TaskResult) -> Vec<Task> {
+        let mut next = Vec::new();
+        let id = self.branches.len();
+        if task.group > 0 {
+            self.roots.push((task.group, RootOutcome::Branch(id)));
+        }
+        let branch = branch_from(model, id, task, &result.trace, None, options.threads);
+        self.orbit_count += branch.orbits.len();
+        let gait = branch.gait;
+        self.curves.push(Curve::of(&branch, task.group));
+        self.branches.push(branch);
+        // A pitchfork's second daughter is the mirror image of the
+        // first: add it right after the branch it mirrors.
+        if let (Some(bif), Some(parent_subspace)) = (task.from_bifurcation, task.parent_subspace) {
+            if let Some(swap) = (Breaking {
+                from: parent_subspace,
+                into: task.subspace,
+            })
+            .mirror()
+            {
+                let mirror_id = self.branches.len();
+                let mirror = mirror_branch(
+                    model,
+                    mirror_id,
+                    &self.branches[id],
+                    swap,
+                    self.branches[id].parent,
+                    Some(bif),
+                    options.threads,
+                );
+                self.orbit_count += mirror.orbits.len();
+                self.curves.push(Curve::of(&mirror, 0));
+                self.branches.push(mirror);
+                self.bifurcations[bif].daughters.push(mirror_id);
+            }
+            self.bifurcations[bif].daughters.push(id);
+        }
+        for (located, daughter) in result.points {
+            let bif_id = self.bifurcations.len();
+            let base = paper_label(gait, located.breaking.into)
+                .map(str::to_string)
+                .unwrap_or_else(|| format!("X{bif_id}"));
+            let repeats = self
+                .bifurcations
+                .iter()
+                .filter(|b: &&Bifurcation| b.label.starts_with(&base))
+                .count();
+            let label = if repeats == 0 {
+                base
+            } else {
+                format!("{base}{}", repeats + 1)
+            };
+            self.bifurcations.push(Bifurcation {
+                id: bif_id,
+                label,
+                speed: located.orbit.speed(),
+                on_branch: id,
+                into: located.breaking.into,
+                daughters: Vec::new(),
+                orbit: located.orbit,
+            });
+            let Some((first, direction)) = daughter else {
+                continue;
+            };
+            let mut signs = vec![1.0];
+            if located.breaking.mirror().is_none() {
+                signs.push(-1.0);
+            }
+            for sign in signs {
+                let start = if sign > 0.0 {
+                    Some(first)
+                } else {
+                    bifurcation::first_daughter_orbit(
+                        model,
+                        located.breaking,
+                        &located.orbit,
+                        &(-&direction),
+                        &bifurcation::DAUGHTER_STEPS,
+                    )
+                };
+                if let Some(start) = start {
+                    next.push(Task {
+                        subspace: located.breaking.into,
+                        start,
+                        direction: &direction * sign,
+                        parent_subspace: Some(located.breaking.from),
+                        parent_branch: Some(id),
+                        from_bifurcation: Some(bif_id),
+                        origin: Some(located.orbit),
+                        group: 0,
+                    });
+                }
+            }
+        }
+        next
+    }
+}
+
 /// The next task of a generation to hand to a free worker: the first
-/// waiting one from `settled` on that may run now. Tasks passed over
-/// whose start lies on a branch settled so far are marked skipped.
+/// waiting one from `settled` on that may run now. Tasks whose start lies
+/// on a branch settled so far are passed over (they settle as
+/// duplicates).
 ///
 /// A root task (a homotopy sample's walk) is held back while an unsettled
 /// root task before it, of another sample in the same subspace, is still
@@ -513,14 +549,13 @@ pub(super) fn grow_tree(
 ///
 /// Which tasks run early changes nothing kept: every task is settled in
 /// order against the branches kept before it.
-fn next_to_run(queue: &[Task], slots: &mut [Slot], curves: &[Curve], settled: usize) -> Option<usize> {
+fn next_to_run(queue: &[Task], slots: &[Slot], curves: &[Curve], settled: usize) -> Option<usize> {
     for j in settled..queue.len() {
         if !matches!(slots[j], Slot::Waiting) {
             continue;
         }
         let task = &queue[j];
         if walked_before(curves, task).is_some() {
-            slots[j] = Slot::Skipped;
             continue;
         }
         let held = task.group > 0
@@ -546,8 +581,6 @@ fn next_to_run(queue: &[Task], slots: &mut [Slot], curves: &[Curve], settled: us
 enum Slot {
     /// Not yet dispatched.
     Waiting,
-    /// Not run: its start lay on a branch settled before its dispatch.
-    Skipped,
     /// On a worker.
     Running,
     /// Run, waiting for its turn to be settled.
@@ -616,7 +649,7 @@ mod tests {
         ];
         let mut slots: Vec<Slot> = queue.iter().map(|_| Slot::Waiting).collect();
         let run = |slots: &mut Vec<Slot>, settled: usize| {
-            let next = next_to_run(&queue, slots, &[], settled);
+            let next = next_to_run(&queue, &slots[..], &[], settled);
             if let Some(j) = next {
                 slots[j] = Slot::Running;
             }
