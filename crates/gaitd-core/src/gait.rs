@@ -478,6 +478,18 @@ impl Subspace {
         }
     }
 
+    /// The number of unknowns of an orbit in the subspace (the columns of
+    /// [`Subspace::basis`]): 5, 8, 14, 18, 18 and 22.
+    pub fn unknowns(self) -> usize {
+        match self {
+            Subspace::Vertical => 5,
+            Subspace::Pronking => 8,
+            Subspace::Bounding => 14,
+            Subspace::FrontSync | Subspace::HindSync => 18,
+            Subspace::Full => ORBIT_DIM,
+        }
+    }
+
     /// Orthonormal basis (22 x m) of the subspace.
     pub fn basis(self) -> DMatrix<f64> {
         let mut columns: Vec<Vec<(usize, f64)>> = Vec::new();
@@ -611,6 +623,7 @@ mod tests {
         ] {
             let b = s.basis();
             assert_eq!(b.ncols(), m, "{s:?}");
+            assert_eq!(s.unknowns(), m, "{s:?}");
             let gram = b.transpose() * &b;
             assert!((gram - DMatrix::identity(m, m)).abs().max() < 1e-14);
         }

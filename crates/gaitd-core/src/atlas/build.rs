@@ -1,9 +1,11 @@
-//! Growing the tree: branches continued generation by generation from
-//! their tasks (in parallel), the bifurcation points on each, the
-//! daughters they seed, up to the generation and branch limits.
+//! Growing the tree: branches continued from their tasks on a pool of
+//! workers, the bifurcation points on each, the daughters they seed
+//! (queued as their parent settles), up to the generation and branch
+//! limits.
 
 use std::sync::atomic::AtomicBool;
 use std::sync::mpsc;
+use std::sync::Arc;
 
 use super::dedup::*;
 use super::ends::end_on_bifurcation_points;
@@ -232,153 +234,167 @@ pub(super) fn parallel_map<T: Sync, R: Send, F: Fn(&T) -> R + Sync>(items: &[T],
         .collect()
 }
 
-/// Grows the tree from the root tasks: each generation's branches run in
-/// parallel, are scanned for bifurcation points, and spawn the next.
+/// Grows the tree from the root tasks: branches walked on `threads`
+/// workers, scanned for bifurcation points, each settled branch's
+/// daughters queued behind the tasks before them.
 pub(super) fn grow_tree(
     model: &Model,
     options: &AtlasOptions,
     settings: &Settings,
     observer: &dyn Observer,
-    mut tasks: Vec<Task>,
+    roots: Vec<Task>,
 ) -> Result<(Atlas, Vec<(usize, RootOutcome)>), AtlasError> {
     let settings = settings.clone();
     let mut tree = Tree::default();
-    for generation in 0..MAX_GENERATIONS {
-        if tasks.is_empty() || observer.cancelled() {
-            break;
+    // One queue for the whole tree: the root tasks (generation 0), then the
+    // daughters of each branch as it settles, generation by generation
+    // (a generation's tasks are all queued once the one before has
+    // settled). Tasks run on `threads` workers as each frees up (which one
+    // next: `next_to_run`), and are settled in queue order: a task whose
+    // start lies on a branch settled so far is not run (its bifurcation
+    // point is linked to that branch when its turn comes), and a running
+    // task whose start comes to lie on a newly settled branch is stopped
+    // (it would be dropped at its turn). At its turn each task is checked
+    // against the branches kept before it, in order. Tasks often walk one
+    // branch (several homotopy samples land on it, or two bifurcation
+    // points are its two ends: the galloping branch from F reaches G);
+    // they are walked once. What is kept, and every link, is what checking
+    // all of them in order gives, whatever the threads, the order they run
+    // in and however long each walk takes. No worker waits for the longest
+    // walk of a batch, nor for the rest of a generation: a daughter runs as
+    // soon as its parent has settled and a worker is free (the waves of
+    // `threads` tasks, and then the generation-by-generation queues, that
+    // this replaces left a thread idle for up to 0.45 s).
+    let mut queue: Vec<Task> = roots;
+    let mut generation_of: Vec<usize> = vec![0; queue.len()];
+    let mut stops: Vec<Arc<AtomicBool>> = queue.iter().map(|_| Arc::default()).collect();
+    let mut slots: Vec<Slot> = queue.iter().map(|_| Slot::Waiting).collect();
+    let stop_all = |stops: &[Arc<AtomicBool>]| {
+        for stop in stops {
+            stop.store(true, Ordering::Relaxed);
         }
-        observer.progress(&Progress {
-            fraction: generation as f64 / MAX_GENERATIONS as f64,
-            current: format!("generation {} ({} branches)", generation + 1, tasks.len()),
-            orbits: tree.orbit_count,
-        });
-        // Tasks run on `threads` workers as each frees up (which one next:
-        // `next_to_run`), and are settled in task order: a task whose start lies on a
-        // branch settled so far is not run (its bifurcation point is linked
-        // to that branch when its turn comes), and a running task whose
-        // start comes to lie on a newly settled branch is stopped (it would
-        // be dropped at its turn). At its turn each task is checked against
-        // the branches kept before it, in order. Tasks of one generation
-        // often walk one branch (several homotopy samples land on it, or
-        // two bifurcation points are its two ends: the galloping branch
-        // from F reaches G); they are walked once. What is kept, and every
-        // link, is what checking all of them in order gives, whatever the
-        // threads, the order they run in and however long each walk
-        // takes; no worker waits for the longest walk of a batch (the
-        // waves of `threads` tasks this replaces did: on a model's targeted
-        // atlas a 122-orbit walk beside a 9-orbit one left a thread idle
-        // for 0.45 s).
-        let queue: Vec<Task> = std::mem::take(&mut tasks);
-        let stops: Vec<AtomicBool> = queue.iter().map(|_| AtomicBool::new(false)).collect();
-        let stop_all = || {
-            for stop in &stops {
-                stop.store(true, Ordering::Relaxed);
-            }
-        };
-        let mut next = Vec::new();
-        let mut full = false;
-        let (job_tx, job_rx) = mpsc::channel::<usize>();
-        let job_rx = Mutex::new(job_rx);
-        let (done_tx, done_rx) = mpsc::channel::<(usize, std::thread::Result<TaskResult>)>();
-        std::thread::scope(|scope| -> Result<(), AtlasError> {
-            let workers = options.threads.max(1).min(queue.len());
-            for _ in 0..workers {
-                let (job_rx, done_tx, queue, stops, settings) = (&job_rx, done_tx.clone(), &queue, &stops, &settings);
-                scope.spawn(move || loop {
-                    let job = job_rx.lock().map_err(|_| ()).and_then(|rx| rx.recv().map_err(|_| ()));
-                    let Ok(i) = job else { break };
-                    let own = Stoppable {
-                        whole: observer,
-                        stop: &stops[i],
-                    };
-                    // A panic comes back as the task's result, so that the
-                    // dispatch loop never waits for a worker that is gone.
-                    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                        run_task(model, &queue[i], settings, options, &own)
-                    }));
-                    if done_tx.send((i, result)).is_err() {
-                        break;
-                    }
-                });
-            }
-            drop(done_tx);
-            let mut slots: Vec<Slot> = queue.iter().map(|_| Slot::Waiting).collect();
-            let (mut settled, mut running) = (0, 0);
-            while settled < queue.len() && !full {
-                while running < workers {
-                    let Some(j) = next_to_run(&queue, &slots, &tree.curves, settled) else {
-                        break;
-                    };
-                    // The workers outlive the dispatch loop, so the
-                    // channel is open.
-                    let _ = job_tx.send(j);
-                    slots[j] = Slot::Running;
-                    running += 1;
-                }
-                while settled < queue.len() && !full {
-                    let result = match std::mem::replace(&mut slots[settled], Slot::Settled) {
-                        Slot::Done(r) => Some(r),
-                        Slot::Waiting if walked_before(&tree.curves, &queue[settled]).is_some() => None,
-                        other => {
-                            slots[settled] = other;
-                            break;
-                        }
-                    };
-                    let task = &queue[settled];
-                    settled += 1;
-                    if tree.branches.len() >= MAX_BRANCHES {
-                        full = true;
-                        break;
-                    }
-                    if let Some(existing) = walked_before(&tree.curves, task) {
-                        tree.settle_duplicate(task, existing);
-                        continue;
-                    }
-                    // Not walked before at its settlement: it ran (a waiting
-                    // task settles only as a duplicate).
-                    let Some(result) = result else { continue };
-                    next.extend(tree.settle_branch(model, options, task, result));
-                }
-                // Stop the running walks of branches settled meanwhile.
-                for (j, slot) in slots.iter().enumerate().skip(settled) {
-                    if matches!(slot, Slot::Running) && walked_before(&tree.curves, &queue[j]).is_some() {
-                        stops[j].store(true, Ordering::Relaxed);
-                    }
-                }
-                if settled == queue.len() || full {
+    };
+    let (job_tx, job_rx) = mpsc::channel::<(usize, Task, Arc<AtomicBool>)>();
+    let job_rx = Mutex::new(job_rx);
+    let (done_tx, done_rx) = mpsc::channel::<(usize, std::thread::Result<TaskResult>)>();
+    std::thread::scope(|scope| {
+        let workers = options.threads.max(1);
+        for _ in 0..workers {
+            let (job_rx, done_tx, settings) = (&job_rx, done_tx.clone(), &settings);
+            scope.spawn(move || loop {
+                let job = job_rx.lock().map_err(|_| ()).and_then(|rx| rx.recv().map_err(|_| ()));
+                let Ok((i, task, stop)) = job else { break };
+                let own = Stoppable {
+                    whole: observer,
+                    stop: &stop,
+                };
+                // A panic comes back as the task's result, so that the
+                // dispatch loop never waits for a worker that is gone.
+                let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    run_task(model, &task, settings, options, &own)
+                }));
+                if done_tx.send((i, result)).is_err() {
                     break;
                 }
-                if running == 0 {
-                    // The next task to settle is waiting: dispatch it.
-                    continue;
+            });
+        }
+        drop(done_tx);
+        let (mut settled, mut running, mut full) = (0, 0, false);
+        let mut reported: Option<usize> = None;
+        // Each round settles what it can (queueing daughters), stops the
+        // walks that became duplicates, hands tasks to the free workers, and
+        // waits for one to finish.
+        while !observer.cancelled() {
+            while settled < queue.len() && !full {
+                let generation = generation_of[settled];
+                if reported != Some(generation) {
+                    reported = Some(generation);
+                    let count = generation_of.iter().filter(|&&g| g == generation).count();
+                    observer.progress(&Progress {
+                        fraction: generation as f64 / MAX_GENERATIONS as f64,
+                        current: format!("generation {} ({count} branches)", generation + 1),
+                        orbits: tree.orbit_count,
+                    });
                 }
-                let Ok((i, result)) = done_rx.recv() else { break };
-                let result = match result {
-                    Ok(result) => result,
-                    Err(panic) => {
-                        // Stop the others and let the workers go; the scope
-                        // joins them, then the panic goes on up.
-                        stop_all();
-                        drop(job_tx);
-                        std::panic::resume_unwind(panic);
+                let result = match std::mem::replace(&mut slots[settled], Slot::Settled) {
+                    Slot::Done(r) => Some(r),
+                    Slot::Waiting if walked_before(&tree.curves, &queue[settled]).is_some() => None,
+                    other => {
+                        slots[settled] = other;
+                        break;
                     }
                 };
-                slots[i] = Slot::Done(result);
-                running -= 1;
-                if observer.cancelled() {
+                let index = settled;
+                settled += 1;
+                if tree.branches.len() >= MAX_BRANCHES {
+                    full = true;
                     break;
                 }
+                if let Some(existing) = walked_before(&tree.curves, &queue[index]) {
+                    tree.settle_duplicate(&queue[index], existing);
+                    continue;
+                }
+                // Not walked before at its settlement: it ran (a waiting
+                // task settles only as a duplicate).
+                let Some(result) = result else { continue };
+                let daughters = tree.settle_branch(model, options, &queue[index], result);
+                let generation = generation_of[index] + 1;
+                if generation < MAX_GENERATIONS {
+                    for daughter in daughters {
+                        queue.push(daughter);
+                        generation_of.push(generation);
+                        stops.push(Arc::default());
+                        slots.push(Slot::Waiting);
+                    }
+                }
             }
-            // Whatever still runs is not needed: stop it, then let the
-            // workers go.
-            stop_all();
-            drop(job_tx);
-            Ok(())
-        })?;
-        if observer.cancelled() {
-            return Err(AtlasError::Cancelled);
+            if settled == queue.len() || full {
+                break;
+            }
+            // Stop the running walks of branches settled meanwhile.
+            for (j, slot) in slots.iter().enumerate().skip(settled) {
+                if matches!(slot, Slot::Running) && walked_before(&tree.curves, &queue[j]).is_some() {
+                    stops[j].store(true, Ordering::Relaxed);
+                }
+            }
+            while running < workers {
+                let Some(j) = next_to_run(&queue, &slots, &tree.curves, settled) else {
+                    break;
+                };
+                // The workers outlive the dispatch loop, so the channel is
+                // open.
+                let _ = job_tx.send((j, queue[j].clone(), stops[j].clone()));
+                slots[j] = Slot::Running;
+                running += 1;
+            }
+            // The next task to settle is running now: settling stopped at a
+            // task not done, which is running or, waiting and not walked
+            // before, is the one `next_to_run` hands out first.
+            debug_assert!(running > 0, "a task to settle, none running");
+            if running == 0 {
+                break;
+            }
+            let Ok((i, result)) = done_rx.recv() else { break };
+            let result = match result {
+                Ok(result) => result,
+                Err(panic) => {
+                    // Stop the others and let the workers go; the scope
+                    // joins them, then the panic goes on up.
+                    stop_all(&stops);
+                    drop(job_tx);
+                    std::panic::resume_unwind(panic);
+                }
+            };
+            slots[i] = Slot::Done(result);
+            running -= 1;
         }
-        tasks = next;
+        // Whatever still runs is not needed: stop it, then let the workers
+        // go.
+        stop_all(&stops);
+        drop(job_tx);
+    });
+    if observer.cancelled() {
+        return Err(AtlasError::Cancelled);
     }
     let Tree {
         mut branches,
@@ -533,7 +549,7 @@ impl Tree {
     }
 }
 
-/// The next task of a generation to hand to a free worker: the first
+/// The next task of the queue to hand to a free worker: the first
 /// waiting one from `settled` on that may run now. Tasks whose start lies
 /// on a branch settled so far are passed over (they settle as
 /// duplicates).
@@ -547,9 +563,19 @@ impl Tree {
 /// subspace, or the other direction of a sample, runs beside it. The next
 /// task to settle, and any daughter, runs as soon as a worker is free.
 ///
+/// Of the daughters, the one with the most unknowns runs first (the first
+/// in the queue among equals): its walk costs the most per orbit (a
+/// correction in the full subspace integrates 22 directions against 14
+/// in the bounding one), and one in the full subspace is a leaf (no
+/// subspace lies above it), so nothing waits on the others' daughters
+/// behind it. Longest first: on the reference atlas the gallop's walk from
+/// F (63 orbits, 40 % of the atlas's wall time) used to wait for a
+/// 28-orbit front-sync walk queued before it.
+///
 /// Which tasks run early changes nothing kept: every task is settled in
 /// order against the branches kept before it.
 fn next_to_run(queue: &[Task], slots: &[Slot], curves: &[Curve], settled: usize) -> Option<usize> {
+    let mut daughter: Option<usize> = None;
     for j in settled..queue.len() {
         if !matches!(slots[j], Slot::Waiting) {
             continue;
@@ -570,14 +596,21 @@ fn next_to_run(queue: &[Task], slots: &[Slot], curves: &[Curve], settled: usize)
                     _ => false,
                 }
             });
-        if j == settled || !held {
+        if held {
+            continue;
+        }
+        // Root tasks precede the daughters in the queue.
+        if j == settled || task.group > 0 {
             return Some(j);
         }
+        if daughter.map_or(true, |d| task.subspace.unknowns() > queue[d].subspace.unknowns()) {
+            daughter = Some(j);
+        }
     }
-    None
+    daughter
 }
 
-/// Where a task of a generation stands ([`grow_tree`]).
+/// Where a task of the queue stands ([`grow_tree`]).
 enum Slot {
     /// Not yet dispatched.
     Waiting,
@@ -677,5 +710,24 @@ mod tests {
         slots[0] = Slot::Settled;
         slots[1] = Slot::Settled;
         assert_eq!(run(&mut slots, 2), Some(2));
+    }
+
+    #[test]
+    fn the_next_to_settle_runs_first_then_the_daughters_with_most_unknowns() {
+        use Subspace::{Bounding, FrontSync, Full, HindSync};
+        let queue = [
+            task(0, Bounding),
+            task(0, Bounding),
+            task(0, FrontSync),
+            task(0, Full),
+            task(0, HindSync),
+        ];
+        let mut slots: Vec<Slot> = queue.iter().map(|_| Slot::Waiting).collect();
+        let mut order = Vec::new();
+        while let Some(j) = next_to_run(&queue, &slots, &[], 0) {
+            slots[j] = Slot::Running;
+            order.push(j);
+        }
+        assert_eq!(order, [0, 3, 2, 4, 1]);
     }
 }

@@ -20,28 +20,25 @@ pub(super) fn vertical_hop_tasks(
     // daughter is time-reversal symmetric (the paper's PF, legs vertical
     // at the apex). Other pronking families (legs swung at the apex) also
     // branch off the hops; they are not followed.
-    let seeds = crate::seed::find_seeds_with(model, observer).map_err(|e| match e {
-        crate::seed::SeedError::Cancelled => AtlasError::Cancelled,
-        other => AtlasError::NoSeed(other.to_string()),
-    })?;
     let vertical = Breaking {
         from: Subspace::Vertical,
         into: Subspace::Pronking,
     };
-    let root = seeds
-        .iter()
-        .filter_map(|seed| {
-            let first = bifurcation::first_daughter_orbit(
-                model,
-                vertical,
-                &seed.hop,
-                &seed.direction,
-                &bifurcation::DAUGHTER_STEPS,
-            )?;
-            let psi = crate::gait::symmetries(model, &first);
-            psi.time_reversible.then_some(seed)
-        })
-        .next()
+    let time_reversible = |seed: &crate::seed::Seed| {
+        bifurcation::first_daughter_orbit(
+            model,
+            vertical,
+            &seed.hop,
+            &seed.direction,
+            &bifurcation::DAUGHTER_STEPS,
+        )
+        .is_some_and(|first| crate::gait::symmetries(model, &first).time_reversible)
+    };
+    let root = crate::seed::find_seed_where(model, observer, time_reversible)
+        .map_err(|e| match e {
+            crate::seed::SeedError::Cancelled => AtlasError::Cancelled,
+            other => AtlasError::NoSeed(other.to_string()),
+        })?
         .ok_or_else(|| AtlasError::NoSeed("no time-reversible pronking branch leaves the vertical hops".into()))?;
     // Start just on the backward side of the hop and continue forward
     // through it, so that the branch covers speed 0 (its backward half
