@@ -21,6 +21,13 @@ use super::*;
 /// fixed by a swap).
 const SAME_ORBIT: f64 = 1e-9;
 
+/// An orbit of the branch this near the point it ends on, with orbits
+/// farther from it after it, is the point located less well and gives way
+/// to it: a speed fold located next to the point (a daughter's speed is
+/// extremal where it meets its parent's subspace), 6e-6 to 1.2e-5 from
+/// it, before the branch's last correction, 1.6e-3 to 7e-3 from it.
+const AT_THE_POINT: f64 = 1e-4;
+
 /// Ends each branch that joined a smaller subspace on the bifurcation
 /// point it returns to (replacing a last orbit already inside that
 /// subspace, a located crossing), described on `threads` workers.
@@ -54,14 +61,10 @@ pub(super) fn end_on_bifurcation_points(
         periodic_and_admissible(model, o)?;
         describe(model, o).ok()
     });
-    for ((i, _), orbit) in ends.into_iter().zip(described) {
+    for ((i, point), orbit) in ends.into_iter().zip(described) {
         let Some(orbit) = orbit else { continue };
         let b = &branches[i];
-        let mut orbits = b.orbits.clone();
-        if b.is_junction(orbits.last().expect("two orbits or more")) {
-            orbits.pop();
-        }
-        orbits.push(orbit);
+        let orbits = ended_on(b, &point, orbit);
         let permutation = b.permutation;
         let mut ended = finish_branch(
             b.id,
@@ -74,5 +77,91 @@ pub(super) fn end_on_bifurcation_points(
         );
         ended.permutation = permutation;
         branches[i] = ended;
+    }
+}
+
+/// The orbits of `b` ended on `point` (described as `described`): the
+/// point comes after the orbit of the branch's last stretch within
+/// [`JOINED_NEAR_POINT`] of it that is nearest it, and the orbits past
+/// that one go. The last orbit is usually the nearest; but a speed fold
+/// located beside the point can come before the branch's last correction,
+/// farther from it (lb = 0.47, a gallop's return to the hind-sync subspace:
+/// 6e-6 from the point, then 1.6e-3), and the branch then turned twice in
+/// speed 1.2e-6 apart on its way to the point. The nearest orbit itself
+/// gives way to the point where it lies in the smaller subspace (a located
+/// crossing) or, with orbits dropped after it, at the point
+/// ([`AT_THE_POINT`]). The branch's first orbit (a daughter's own
+/// bifurcation point) stays.
+fn ended_on(b: &Branch, point: &OrbitVector, described: BranchOrbit) -> Vec<BranchOrbit> {
+    let gap = |o: &BranchOrbit| (o.orbit.0 - point.0).norm();
+    let mut orbits = b.orbits.clone();
+    let mut nearest = orbits.len() - 1;
+    for k in (1..orbits.len()).rev() {
+        let d = gap(&orbits[k]);
+        if d > JOINED_NEAR_POINT {
+            break;
+        }
+        if d < gap(&orbits[nearest]) {
+            nearest = k;
+        }
+    }
+    let dropped = nearest + 1 < orbits.len();
+    orbits.truncate(nearest + 1);
+    let last = orbits.last().expect("one orbit or more");
+    if orbits.len() > 1 && (b.is_junction(last) || (dropped && gap(last) <= AT_THE_POINT)) {
+        orbits.pop();
+    }
+    orbits.push(described);
+    orbits
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The branch's orbits: the point `p` moved by `gaps` along one
+    /// direction (all of one gait, none in a smaller subspace).
+    fn branch_through(p: &OrbitVector, gaps: &[f64]) -> Branch {
+        let orbits: Vec<BranchOrbit> = gaps
+            .iter()
+            .map(|&g| {
+                let mut u = *p;
+                u.0[crate::orbit::layout::Y] += g;
+                BranchOrbit::new(u, 1.0, Vec::new(), false, 0.0)
+            })
+            .collect();
+        let subspace = orbits[0].gait.subspace();
+        super::super::build::finish_branch(0, subspace, None, None, None, StopReason::SpeedLimit, orbits)
+    }
+
+    fn gaps_to(p: &OrbitVector, orbits: &[BranchOrbit]) -> Vec<f64> {
+        orbits.iter().map(|o| (o.orbit.0 - p.0).norm()).collect()
+    }
+
+    #[test]
+    fn a_branch_ends_on_its_point_after_the_orbit_nearest_it() {
+        let p = crate::seed::vertical_hop(&Model::default(), 1.1);
+        let point = BranchOrbit::new(p, 1.0, Vec::new(), false, 0.0);
+        let near = |gaps: &[f64]| {
+            let b = branch_through(&p, gaps);
+            gaps_to(&p, &ended_on(&b, &p, point.clone()))
+        };
+        let close = |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12);
+        // Coming nearer to the end: the point is appended.
+        let ended = near(&[0.5, 0.03, 1.6e-3]);
+        assert!(close(&ended, &[0.5, 0.03, 1.6e-3, 0.0]), "{ended:?}");
+        // A located turn at the point before the last correction: the
+        // correction goes, the turn gives way to the point.
+        let ended = near(&[0.5, 0.03, 6e-6, 1.6e-3]);
+        assert!(close(&ended, &[0.5, 0.03, 0.0]), "{ended:?}");
+        // An orbit nearer than the last but not at the point stays.
+        let ended = near(&[0.5, 0.03, 1e-3, 1.6e-3]);
+        assert!(close(&ended, &[0.5, 0.03, 1e-3, 0.0]), "{ended:?}");
+        // Only the last stretch within reach counts: the branch's first
+        // orbit (a daughter's own point) stays, however near.
+        let ended = near(&[0.0, 0.2, 0.03, 1.6e-3]);
+        assert!(close(&ended, &[0.0, 0.2, 0.03, 1.6e-3, 0.0]), "{ended:?}");
+        let ended = near(&[0.0, 0.03, 1.6e-3]);
+        assert!(close(&ended, &[0.0, 0.03, 1.6e-3, 0.0]), "{ended:?}");
     }
 }
