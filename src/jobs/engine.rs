@@ -5,6 +5,7 @@
 
 use super::*;
 use gaitd_core::atlas::{centred, compute, compute_from};
+use gaitd_core::design::{DesignError, DesignOutcome, DesignRequest};
 use gaitd_core::gait::Subspace;
 use gaitd_core::Stage;
 
@@ -46,6 +47,12 @@ pub trait Engine: Send + Sync + 'static {
         observer: &dyn Observer,
     ) -> Result<Vec<Locus>, LocusError> {
         gaitd_core::locus::follow(model, atlas, request, observer)
+    }
+    /// The design a request asks for ([`gaitd_core::design::design`]); must
+    /// return [`AtlasError::Cancelled`] (as [`DesignError::Atlas`]) soon
+    /// after `observer.cancelled()` turns true.
+    fn design(&self, request: &DesignRequest, observer: &dyn Observer) -> Result<DesignOutcome, DesignError> {
+        gaitd_core::design::design(request, observer)
     }
 }
 

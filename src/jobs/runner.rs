@@ -325,9 +325,10 @@ impl Jobs {
         job.set_current(format!("designing for {} at speed {}", spec.gait, spec.speed));
         let observer = JobObserver::whole(job);
         let request = spec.clone();
+        let engine = self.inner.engine.clone();
         let start = Instant::now();
         let designed = tokio::task::spawn_blocking(move || {
-            let outcome = gaitd_core::design::design(&asked, &observer)?;
+            let outcome = engine.design(&asked, &observer)?;
             let report = gaitd_core::design::report(&outcome, &asked, request.robot.as_ref(), &request.free);
             Ok::<_, gaitd_core::design::DesignError>(report)
         })

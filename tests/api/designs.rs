@@ -161,7 +161,11 @@ async fn real_atlas_a_design_job_gives_the_twelve_kg_robot_bounding_at_2_m_s() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_design_job_can_be_cancelled() {
     let (_dir, db) = temp_db();
-    let server = Server::start(&db, real_engine()).await;
+    // The gate holds the design until it is cancelled: a real design
+    // takes a second or two, and could end between the poll that saw it
+    // running and the cancel (it did, on a loaded machine).
+    let gate = Arc::new(GateEngine::default());
+    let server = Server::start(&db, gate.clone()).await;
     let body = robot_design(json!({"swing_frequency_hz": [0.5, 6.0]}));
     let r = server.post("/v1/designs", &body).await;
     assert_eq!(r.status(), StatusCode::ACCEPTED);
@@ -175,6 +179,7 @@ async fn a_design_job_can_be_cancelled() {
         .wait_job(&location, Duration::from_secs(60), |j| status_of(j) == "cancelled")
         .await;
     assert!(job["result_design"].is_null(), "{job}");
+    assert_eq!(gate.calls.load(Ordering::SeqCst), 1, "the design ran on the engine");
     server.stop().await;
 }
 

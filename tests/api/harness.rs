@@ -12,7 +12,7 @@
 //! slots held ([`Server::hold_evaluations`]).
 //!
 //! Also the engines the tests drive jobs with: [`GateEngine`], whose
-//! "atlas" runs until it is cancelled, so that queueing, sharing,
+//! "atlas" (and design) runs until it is cancelled, so that queueing, sharing,
 //! cancelling and resuming can be observed without the numerical core;
 //! [`ReferenceEngine`], whose one-branch atlas holds a published orbit;
 //! [`StubbornEngine`], which ignores cancellation for a while; and
@@ -348,8 +348,8 @@ pub const PF_ORBIT: [f64; 22] = [
     1.5156068634764548,
 ];
 
-/// An engine whose atlas reports progress until it is cancelled (or
-/// released, when it fails as if no seed were found).
+/// An engine whose atlas (and design) reports progress until it is
+/// cancelled (or released, when it fails as if no seed were found).
 #[derive(Default)]
 pub struct GateEngine {
     pub calls: AtomicUsize,
@@ -362,6 +362,19 @@ pub struct GateEngine {
 pub const GATE_LIMIT: Duration = Duration::from_secs(120);
 
 impl Engine for GateEngine {
+    fn design(
+        &self,
+        _request: &gaitd_core::design::DesignRequest,
+        observer: &dyn Observer,
+    ) -> Result<gaitd_core::design::DesignOutcome, gaitd_core::design::DesignError> {
+        // Held like an atlas: a design job runs until it is cancelled (or
+        // released). The gate's atlas only ever ends in an error.
+        let stopped = self.atlas(&Model::default(), 10.0, observer).err();
+        Err(gaitd_core::design::DesignError::Atlas(
+            stopped.unwrap_or(AtlasError::Cancelled),
+        ))
+    }
+
     fn atlas(&self, _model: &Model, _max_speed: f64, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
         self.calls.fetch_add(1, Ordering::SeqCst);
         let started = Instant::now();

@@ -316,3 +316,55 @@ fn the_smallest_spectral_radius_design_is_a_local_minimum_verified_by_a_plain_so
         }
     }
 }
+
+#[test]
+fn a_design_stops_soon_after_it_is_cancelled() {
+    use gaitd_core::observe::{Observer, Progress};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    // Cancelled after its first few progress reports: the design of the
+    // README robot by swing frequency, which runs to an answer otherwise
+    // (`a_slower_swing_gives_the_readme_robot_bounding_at_2_m_s`).
+    struct After {
+        reports: AtomicUsize,
+        polls_after: AtomicUsize,
+    }
+    impl Observer for After {
+        fn progress(&self, _: &Progress) {
+            self.reports.fetch_add(1, Ordering::SeqCst);
+        }
+        fn cancelled(&self) -> bool {
+            let cancelled = self.reports.load(Ordering::SeqCst) >= 3;
+            if cancelled {
+                self.polls_after.fetch_add(1, Ordering::SeqCst);
+            }
+            cancelled
+        }
+    }
+    let robot = readme_robot();
+    let free = serde_json::json!({"swing_frequency_hz": [0.5, 6.0]});
+    let free = free.as_object().expect("object").clone();
+    let params = robot.to_params().unwrap();
+    let request = DesignRequest {
+        params,
+        gait: Gait::BG,
+        speed: model_speed(2.0, &robot.units(&params)),
+        free: free_for_robot(&robot, &free).unwrap(),
+        min_margin: 0.0,
+        objective: Default::default(),
+    };
+    let observer = After {
+        reports: AtomicUsize::new(0),
+        polls_after: AtomicUsize::new(0),
+    };
+    let outcome = design(&request, &observer);
+    assert!(
+        matches!(
+            outcome,
+            Err(gaitd_core::design::DesignError::Atlas(
+                gaitd_core::atlas::AtlasError::Cancelled
+            ))
+        ),
+        "{outcome:?}"
+    );
+    assert!(observer.polls_after.load(Ordering::SeqCst) >= 1);
+}
