@@ -31,13 +31,17 @@ impl Jobs {
     /// Runs a job [`Jobs::launch`] counted as waiting in the queue-depth
     /// gauge: it stops waiting once it has a worker or is stopped.
     pub(super) async fn run(&self, job: Arc<JobState>) {
-        // A study waits for the studies' slot first, a sweep's point for
-        // the sweeps' slot, then for a worker.
-        let slot = Slot::of(&job.work, job.sweep.is_some()).map(|s| match s {
+        // A study waits for the studies' slot and computes on it alone,
+        // beside the workers, so a design of many atlases never holds up a
+        // gait answer (with `--jobs 1` it used to hold the one worker for
+        // its whole run). A sweep's point waits for the sweeps' slot, then
+        // for a worker; any other job for a worker.
+        let class = Slot::of(&job.work, job.sweep.is_some());
+        let slot = class.map(|s| match s {
             Slot::Study => &self.inner.study_permits,
             Slot::Sweep => &self.inner.sweep_permits,
         });
-        let study = match slot {
+        let mut held_slot = match slot {
             None => None,
             Some(slot) => tokio::select! {
                 p = slot.clone().acquire_owned() => p.ok(),
@@ -45,8 +49,10 @@ impl Jobs {
                 _ = job.shutdown.cancelled() => None,
             },
         };
-        let permit = if slot.is_some() && study.is_none() {
+        let permit = if slot.is_some() && held_slot.is_none() {
             None
+        } else if matches!(class, Some(Slot::Study)) {
+            held_slot.take()
         } else {
             tokio::select! {
                 p = self.inner.permits.clone().acquire_owned() => p.ok(),

@@ -3,8 +3,9 @@
 //! request, whichever replica was asked, and computed by whichever replica
 //! claims it ([`crate::store::Store::claim_job`]).
 //!
-//! Each replica runs one claim loop: while it has a free worker it claims
-//! the oldest job no replica holds, and runs it as the in-process runner
+//! Each replica runs one claim loop: while it has room (a free worker, or
+//! the studies' slot, on which a study computes alone) it claims the
+//! oldest job of a class it has room for that no replica holds, and runs it as the in-process runner
 //! runs its own ([`Jobs::execute`], [`Jobs::finish`]), renewing its lease
 //! and storing the job's progress every third of the lease. A cancel
 //! recorded by any replica is seen at the next renewal; a replica that
@@ -16,7 +17,7 @@
 use std::sync::atomic::Ordering;
 
 use super::*;
-use crate::store::QueueCounts;
+use crate::store::{QueueCounts, Room};
 
 /// Settings of the shared queue.
 #[derive(Clone, Debug)]
@@ -218,39 +219,53 @@ impl Jobs {
             return;
         };
         let shutdown = self.inner.shutdown.clone();
+        let (workers, studies) = (&self.inner.permits, &self.inner.study_permits);
         loop {
-            let permit = tokio::select! {
-                p = self.inner.permits.clone().acquire_owned() => match p {
-                    Ok(p) => p,
+            // Room for a job: a free worker, or the studies' slot (a study
+            // computes on that slot alone, so a design never holds up a
+            // gait), whichever frees first, and whatever else is free then.
+            let (worker, study) = tokio::select! {
+                p = workers.clone().acquire_owned() => match p {
+                    Ok(p) => (Some(p), studies.clone().try_acquire_owned().ok()),
+                    Err(_) => return,
+                },
+                s = studies.clone().acquire_owned() => match s {
+                    Ok(s) => (workers.clone().try_acquire_owned().ok(), Some(s)),
                     Err(_) => return,
                 },
                 _ = shutdown.cancelled() => return,
             };
-            let study = self.inner.study_permits.clone().try_acquire_owned().ok();
-            let sweep = self.inner.sweep_permits.clone().try_acquire_owned().ok();
-            match self
-                .inner
-                .store
-                .claim_job(&queue.owner, queue.lease, study.is_some(), sweep.is_some())
-                .await
-            {
+            let sweep = match worker {
+                Some(_) => self.inner.sweep_permits.clone().try_acquire_owned().ok(),
+                None => None,
+            };
+            let room = Room {
+                worker: worker.is_some(),
+                study: study.is_some(),
+                sweep: sweep.is_some(),
+            };
+            match self.inner.store.claim_job(&queue.owner, queue.lease, room).await {
                 Ok(Some(row)) => {
-                    // The slot of the job's class, if it has one.
-                    let study = match Slot::of(&row.work, row.sweep.is_some()) {
-                        Some(Slot::Study) => study,
-                        Some(Slot::Sweep) => sweep,
-                        None => None,
+                    // What the job's class computes on; the rest is given back.
+                    let permits = match Slot::of(&row.work, row.sweep.is_some()) {
+                        Some(Slot::Study) => (study, None),
+                        Some(Slot::Sweep) => (worker, sweep),
+                        None => (worker, None),
                     };
                     let (this, queue) = (self.clone(), queue.clone());
                     self.inner.tracker.spawn(async move {
-                        this.run_claimed(row, &queue, (permit, study)).await;
+                        this.run_claimed(row, &queue).await;
+                        drop(permits);
+                        // Room again: claim the next job now, not at the
+                        // next poll.
+                        this.inner.wake.notify_one();
                     });
                     continue;
                 }
                 Ok(None) => {}
                 Err(e) => tracing::warn!(error = %e, "could not claim a job from the shared queue"),
             }
-            drop((permit, study, sweep));
+            drop((worker, study, sweep));
             self.recount().await;
             tokio::select! {
                 _ = self.inner.wake.notified() => {}
@@ -260,17 +275,9 @@ impl Jobs {
         }
     }
 
-    /// Runs a job this replica claimed, holding its worker (and, for a
-    /// study or a sweep's point, its slot) until it ends.
-    async fn run_claimed(
-        &self,
-        row: JobRow,
-        queue: &SharedQueue,
-        _permits: (
-            tokio::sync::OwnedSemaphorePermit,
-            Option<tokio::sync::OwnedSemaphorePermit>,
-        ),
-    ) {
+    /// Runs a job this replica claimed (its caller holds the worker or
+    /// the slot it computes on until it ends).
+    async fn run_claimed(&self, row: JobRow, queue: &SharedQueue) {
         let store = &self.inner.store;
         let params = match store.model(&row.model_id).await {
             Ok(Some(model)) => model.params,
@@ -321,6 +328,14 @@ impl Jobs {
             row.created_at,
         );
         lock(&self.inner.active).insert(job.id.clone(), job.clone());
+        // A cancel between the claim and the line above found the row but
+        // not the job (`cancel_shared` records it, then looks here): stop
+        // now rather than at the first renewal, a third of a lease away.
+        if let Ok(Some(now)) = self.inner.store.job(&job.id).await {
+            if now.status == JobStatus::Cancelled {
+                job.cancel.cancel();
+            }
+        }
         job.set_status(JobStatus::Running);
         job.set_current("starting");
         metrics::gauge!(metric::JOBS_RUNNING).increment(1.0);

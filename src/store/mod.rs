@@ -59,7 +59,7 @@ pub use loci::{LocusRow, LocusSummary};
 pub use maps::MapRow;
 pub use models::{AtlasStatus, ModelRow, LEGACY_WINDOW};
 pub use orbits::OrbitRow;
-pub use queue::{AtlasLock, QueueCounts};
+pub use queue::{AtlasLock, QueueCounts, Room};
 pub use sweeps::{SweepJob, SweepPointRow, SweepRecordRow};
 
 /// The version of the atlas algorithm whose atlases and solved orbits the

@@ -21,6 +21,19 @@ const IS_STUDY: &str = "kind IN ('design', 'map')";
 /// Whether a job is a sweep's point, as SQL.
 const IS_SWEEP: &str = "sweep_id IS NOT NULL";
 
+/// Which classes of job a replica has room for when it claims one: a
+/// study computes on the studies' slot alone, every other job on a
+/// worker, and a sweep's point also takes the sweeps' slot.
+#[derive(Clone, Copy, Debug)]
+pub struct Room {
+    /// A worker is free (gaits, atlases, loci).
+    pub worker: bool,
+    /// The studies' slot is free (designs and maps).
+    pub study: bool,
+    /// The sweeps' slot is free (a sweep's point, which also needs a worker).
+    pub sweep: bool,
+}
+
 /// How many jobs the shared queue holds.
 #[derive(Clone, Copy, Debug)]
 pub struct QueueCounts {
@@ -159,22 +172,19 @@ impl Store {
 
     /// Claims the oldest job no replica holds (queued, or running under a
     /// lease that ran out) for `owner`, under a lease of `lease`, counting
-    /// the attempt; studies only if `studies`, sweep points only if
-    /// `sweeps`, and those only when no other job waits. Two replicas
-    /// never claim the same job.
-    pub async fn claim_job(
-        &self,
-        owner: &str,
-        lease: Duration,
-        studies: bool,
-        sweeps: bool,
-    ) -> Result<Option<JobRow>, StoreError> {
+    /// the attempt; only a job of a class `room` has room for, and sweep
+    /// points only when no other job waits. Two replicas never claim the
+    /// same job.
+    pub async fn claim_job(&self, owner: &str, lease: Duration, room: Room) -> Result<Option<JobRow>, StoreError> {
         let now = self.dialect.now();
         let mut kinds = String::new();
-        if !studies {
+        if !room.worker {
+            kinds.push_str(&format!("AND ({IS_STUDY}) "));
+        }
+        if !room.study {
             kinds.push_str(&format!("AND NOT ({IS_STUDY}) "));
         }
-        if !sweeps {
+        if !(room.sweep && room.worker) {
             kinds.push_str(&format!("AND NOT ({IS_SWEEP}) "));
         }
         let claimed: Option<String> = sqlx::query_scalar(&format!(

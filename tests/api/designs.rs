@@ -170,9 +170,7 @@ async fn a_design_job_can_be_cancelled() {
     let r = server.post("/v1/designs", &body).await;
     assert_eq!(r.status(), StatusCode::ACCEPTED);
     let location = r.headers()["location"].to_str().unwrap().to_string();
-    server
-        .wait_job(&location, Duration::from_secs(60), |j| status_of(j) == "running")
-        .await;
+    gate.wait_for_calls(1).await;
     let r = server.cancel(&location).await;
     assert!(r.status().is_success(), "{}", r.status());
     let job = server
@@ -235,9 +233,13 @@ async fn real_atlas_a_design_covers_a_speed_interval() {
 async fn designs_and_maps_have_their_own_bound_and_never_fill_the_job_queue() {
     // Past MAX_PENDING_STUDIES designs and maps in flight a new one is a
     // 429 with Retry-After; a gait request is still taken, and it does
-    // not wait for the studies (they run one at a time).
+    // not wait for the studies (they run one at a time, on their own
+    // slot). The designs are held until cancelled, so that none ends
+    // before the map is asked for and the gait is answered while one
+    // computes; the gait is the real one.
     let (_dir, db) = temp_db();
-    let server = Server::start(&db, real_engine()).await;
+    let engine = Arc::new(HeldDesignsEngine::default());
+    let server = Server::start(&db, engine.clone()).await;
     let limit = gaitd::jobs::MAX_PENDING_STUDIES;
     let mut locations = Vec::new();
     for i in 0..limit {
@@ -257,9 +259,22 @@ async fn designs_and_maps_have_their_own_bound_and_never_fill_the_job_queue() {
     // A gait is answered meanwhile.
     let gait = solve(&server, &json!({"gait": "PF", "speed": 0.5})).await;
     assert_eq!(gait["gait"], "PF", "{gait}");
-    for location in &locations {
-        server.cancel(location).await;
+    // The first design computes (held) while the gait was answered.
+    engine.gate.wait_for_calls(1).await;
+    // The queued ones are cancelled first, so that none takes the slot
+    // the first one gives back.
+    for location in locations.iter().rev() {
+        let r = server.cancel(location).await;
+        assert!(r.status().is_success(), "{}", r.status());
     }
+    for location in &locations {
+        server
+            .wait_job(location, Duration::from_secs(60), |j| status_of(j) == "cancelled")
+            .await;
+    }
+    // One at a time: the first was computing (held), the others were
+    // cancelled queued.
+    assert_eq!(engine.gate.calls.load(Ordering::SeqCst), 1);
     server.stop().await;
 }
 

@@ -356,6 +356,19 @@ pub struct GateEngine {
     pub release: AtomicBool,
 }
 
+impl GateEngine {
+    /// Waits until the engine was called `n` times (at most a minute): on
+    /// the shared queue a job shows `running` from its claim on, before
+    /// it reaches the engine.
+    pub async fn wait_for_calls(&self, n: usize) {
+        let until = Instant::now() + Duration::from_secs(60);
+        while self.calls.load(Ordering::SeqCst) < n {
+            assert!(Instant::now() < until, "the engine was never called {n} times");
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    }
+}
+
 /// How long a [`GateEngine`] waits to be released or cancelled before it
 /// gives up: a test that fails before it releases the gate must not keep
 /// its runtime (which waits for blocking tasks when dropped) forever.
@@ -575,6 +588,39 @@ impl Engine for PronkingRunEngine {
 // ---------------------------------------------------------------------
 // With the real atlas (`gaitd_core::atlas::compute`, seconds per model); run
 // these alone with `cargo test --test api real_atlas`.
+
+/// The real atlas, with every design held ([`GateEngine`]'s design) until
+/// it is cancelled: for a test that needs designs in flight while real
+/// gaits are answered.
+#[derive(Default)]
+pub struct HeldDesignsEngine {
+    pub core: CoreEngine,
+    pub gate: GateEngine,
+}
+
+impl Engine for HeldDesignsEngine {
+    fn atlas(&self, model: &Model, max_speed: f64, observer: &dyn Observer) -> Result<Atlas, AtlasError> {
+        self.core.atlas(model, max_speed, observer)
+    }
+
+    fn targeted(
+        &self,
+        model: &Model,
+        max_speed: f64,
+        scope: gaitd_core::gait::Subspace,
+        observer: &dyn Observer,
+    ) -> Result<Option<Atlas>, AtlasError> {
+        self.core.targeted(model, max_speed, scope, observer)
+    }
+
+    fn design(
+        &self,
+        request: &gaitd_core::design::DesignRequest,
+        observer: &dyn Observer,
+    ) -> Result<gaitd_core::design::DesignOutcome, gaitd_core::design::DesignError> {
+        self.gate.design(request, observer)
+    }
+}
 
 pub fn real_engine() -> Arc<dyn Engine> {
     Arc::new(CoreEngine::default())
