@@ -265,13 +265,10 @@ pub(super) fn grow_tree(
     // soon as its parent has settled and a worker is free (the waves of
     // `threads` tasks, and then the generation-by-generation queues, that
     // this replaces left a thread idle for up to 0.45 s).
-    let mut queue: Vec<Task> = roots;
-    let mut generation_of: Vec<usize> = vec![0; queue.len()];
-    let mut stops: Vec<Arc<AtomicBool>> = queue.iter().map(|_| Arc::default()).collect();
-    let mut slots: Vec<Slot> = queue.iter().map(|_| Slot::Waiting).collect();
-    let stop_all = |stops: &[Arc<AtomicBool>]| {
-        for stop in stops {
-            stop.store(true, Ordering::Relaxed);
+    let mut queue: Vec<Entry> = roots.into_iter().map(|task| Entry::new(task, 0)).collect();
+    let stop_all = |queue: &[Entry]| {
+        for entry in queue {
+            entry.stop.store(true, Ordering::Relaxed);
         }
     };
     let (job_tx, job_rx) = mpsc::channel::<(usize, Task, Arc<AtomicBool>)>();
@@ -306,21 +303,22 @@ pub(super) fn grow_tree(
         // waits for one to finish.
         while !observer.cancelled() {
             while settled < queue.len() && !full {
-                let generation = generation_of[settled];
+                let generation = queue[settled].generation;
                 if reported != Some(generation) {
                     reported = Some(generation);
-                    let count = generation_of.iter().filter(|&&g| g == generation).count();
+                    let count = queue.iter().filter(|e| e.generation == generation).count();
                     observer.progress(&Progress {
                         fraction: generation as f64 / MAX_GENERATIONS as f64,
                         current: format!("generation {} ({count} branches)", generation + 1),
                         orbits: tree.orbit_count,
                     });
                 }
-                let result = match std::mem::replace(&mut slots[settled], Slot::Settled) {
+                let entry = &mut queue[settled];
+                let result = match std::mem::replace(&mut entry.slot, Slot::Settled) {
                     Slot::Done(r) => Some(r),
-                    Slot::Waiting if walked_before(&tree.curves, &queue[settled]).is_some() => None,
+                    Slot::Waiting if walked_before(&tree.curves, &entry.task).is_some() => None,
                     other => {
-                        slots[settled] = other;
+                        entry.slot = other;
                         break;
                     }
                 };
@@ -330,41 +328,36 @@ pub(super) fn grow_tree(
                     full = true;
                     break;
                 }
-                if let Some(existing) = walked_before(&tree.curves, &queue[index]) {
-                    tree.settle_duplicate(&queue[index], existing);
+                if let Some(existing) = walked_before(&tree.curves, &queue[index].task) {
+                    tree.settle_duplicate(&queue[index].task, existing);
                     continue;
                 }
                 // Not walked before at its settlement: it ran (a waiting
                 // task settles only as a duplicate).
                 let Some(result) = result else { continue };
-                let daughters = tree.settle_branch(model, options, &queue[index], result);
-                let generation = generation_of[index] + 1;
+                let daughters = tree.settle_branch(model, options, &queue[index].task, result);
+                let generation = queue[index].generation + 1;
                 if generation < MAX_GENERATIONS {
-                    for daughter in daughters {
-                        queue.push(daughter);
-                        generation_of.push(generation);
-                        stops.push(Arc::default());
-                        slots.push(Slot::Waiting);
-                    }
+                    queue.extend(daughters.into_iter().map(|d| Entry::new(d, generation)));
                 }
             }
             if settled == queue.len() || full {
                 break;
             }
             // Stop the running walks of branches settled meanwhile.
-            for (j, slot) in slots.iter().enumerate().skip(settled) {
-                if matches!(slot, Slot::Running) && walked_before(&tree.curves, &queue[j]).is_some() {
-                    stops[j].store(true, Ordering::Relaxed);
+            for entry in &queue[settled..] {
+                if matches!(entry.slot, Slot::Running) && walked_before(&tree.curves, &entry.task).is_some() {
+                    entry.stop.store(true, Ordering::Relaxed);
                 }
             }
             while running < workers {
-                let Some(j) = next_to_run(&queue, &slots, &tree.curves, settled) else {
+                let Some(j) = next_to_run(&queue, &tree.curves, settled) else {
                     break;
                 };
                 // The workers outlive the dispatch loop, so the channel is
                 // open.
-                let _ = job_tx.send((j, queue[j].clone(), stops[j].clone()));
-                slots[j] = Slot::Running;
+                let _ = job_tx.send((j, queue[j].task.clone(), queue[j].stop.clone()));
+                queue[j].slot = Slot::Running;
                 running += 1;
             }
             // The next task to settle is running now: settling stopped at a
@@ -380,17 +373,17 @@ pub(super) fn grow_tree(
                 Err(panic) => {
                     // Stop the others and let the workers go; the scope
                     // joins them, then the panic goes on up.
-                    stop_all(&stops);
+                    stop_all(&queue);
                     drop(job_tx);
                     std::panic::resume_unwind(panic);
                 }
             };
-            slots[i] = Slot::Done(result);
+            queue[i].slot = Slot::Done(result);
             running -= 1;
         }
         // Whatever still runs is not needed: stop it, then let the workers
         // go.
-        stop_all(&stops);
+        stop_all(&queue);
         drop(job_tx);
     });
     if observer.cancelled() {
@@ -574,23 +567,23 @@ impl Tree {
 ///
 /// Which tasks run early changes nothing kept: every task is settled in
 /// order against the branches kept before it.
-fn next_to_run(queue: &[Task], slots: &[Slot], curves: &[Curve], settled: usize) -> Option<usize> {
+fn next_to_run(queue: &[Entry], curves: &[Curve], settled: usize) -> Option<usize> {
     let mut daughter: Option<usize> = None;
     for j in settled..queue.len() {
-        if !matches!(slots[j], Slot::Waiting) {
+        if !matches!(queue[j].slot, Slot::Waiting) {
             continue;
         }
-        let task = &queue[j];
+        let task = &queue[j].task;
         if walked_before(curves, task).is_some() {
             continue;
         }
         let held = task.group > 0
             && (settled..j).any(|k| {
-                let earlier = &queue[k];
+                let earlier = &queue[k].task;
                 if earlier.group == 0 || earlier.group == task.group || earlier.subspace != task.subspace {
                     return false;
                 }
-                match &slots[k] {
+                match &queue[k].slot {
                     Slot::Running => true,
                     Slot::Done(result) => walked_before(&[Curve::walked(earlier, &result.trace)], task).is_some(),
                     _ => false,
@@ -603,11 +596,32 @@ fn next_to_run(queue: &[Task], slots: &[Slot], curves: &[Curve], settled: usize)
         if j == settled || task.group > 0 {
             return Some(j);
         }
-        if daughter.map_or(true, |d| task.subspace.unknowns() > queue[d].subspace.unknowns()) {
+        if daughter.map_or(true, |d| task.subspace.unknowns() > queue[d].task.subspace.unknowns()) {
             daughter = Some(j);
         }
     }
     daughter
+}
+
+/// A task of [`grow_tree`]'s queue: the task, its generation (0 for
+/// the roots), the stop its walk polls, and where it stands.
+struct Entry {
+    task: Task,
+    generation: usize,
+    stop: Arc<AtomicBool>,
+    slot: Slot,
+}
+
+impl Entry {
+    /// A task of `generation`, waiting.
+    fn new(task: Task, generation: usize) -> Entry {
+        Entry {
+            task,
+            generation,
+            stop: Arc::default(),
+            slot: Slot::Waiting,
+        }
+    }
 }
 
 /// Where a task of the queue stands ([`grow_tree`]).
@@ -672,7 +686,7 @@ mod tests {
     #[test]
     fn a_sample_waits_for_an_earlier_sample_of_its_subspace_but_not_for_others() {
         use Subspace::{Bounding, HindSync};
-        let queue = [
+        let tasks = [
             task(1, Bounding),
             task(1, Bounding),
             task(2, Bounding),
@@ -680,52 +694,49 @@ mod tests {
             task(3, HindSync),
             task(0, HindSync),
         ];
-        let mut slots: Vec<Slot> = queue.iter().map(|_| Slot::Waiting).collect();
-        let run = |slots: &mut Vec<Slot>, settled: usize| {
-            let next = next_to_run(&queue, &slots[..], &[], settled);
+        let entries = || -> Vec<Entry> { tasks.iter().map(|t| Entry::new(t.clone(), 0)).collect() };
+        let mut queue = entries();
+        let run = |queue: &mut Vec<Entry>, settled: usize| {
+            let next = next_to_run(queue, &[], settled);
             if let Some(j) = next {
-                slots[j] = Slot::Running;
+                queue[j].slot = Slot::Running;
             }
             next
         };
         // The next to settle, then the other direction of its sample.
-        assert_eq!(run(&mut slots, 0), Some(0));
-        assert_eq!(run(&mut slots, 0), Some(1));
+        assert_eq!(run(&mut queue, 0), Some(0));
+        assert_eq!(run(&mut queue, 0), Some(1));
         // Sample 2 would likely walk sample 1's branch: held back; the
         // hind-sync sample runs beside them, both directions, and so does
         // a daughter.
-        assert_eq!(run(&mut slots, 0), Some(3));
-        assert_eq!(run(&mut slots, 0), Some(4));
-        assert_eq!(run(&mut slots, 0), Some(5));
-        assert_eq!(run(&mut slots, 0), None);
+        assert_eq!(run(&mut queue, 0), Some(3));
+        assert_eq!(run(&mut queue, 0), Some(4));
+        assert_eq!(run(&mut queue, 0), Some(5));
+        assert_eq!(run(&mut queue, 0), None);
         // Sample 1's walks done but not settled (a walk of no points, which
         // sample 2's start does not lie on): sample 2 may run.
-        slots[0] = done(Bounding);
-        slots[1] = done(Bounding);
-        assert_eq!(run(&mut slots, 0), Some(2));
-        assert_eq!(run(&mut slots, 2), None);
+        queue[0].slot = done(Bounding);
+        queue[1].slot = done(Bounding);
+        assert_eq!(run(&mut queue, 0), Some(2));
+        assert_eq!(run(&mut queue, 2), None);
         // Sample 2 waiting as the next to settle: it runs, whatever else
         // is held.
-        let mut slots: Vec<Slot> = queue.iter().map(|_| Slot::Waiting).collect();
-        slots[0] = Slot::Settled;
-        slots[1] = Slot::Settled;
-        assert_eq!(run(&mut slots, 2), Some(2));
+        let mut queue = entries();
+        queue[0].slot = Slot::Settled;
+        queue[1].slot = Slot::Settled;
+        assert_eq!(run(&mut queue, 2), Some(2));
     }
 
     #[test]
     fn the_next_to_settle_runs_first_then_the_daughters_with_most_unknowns() {
         use Subspace::{Bounding, FrontSync, Full, HindSync};
-        let queue = [
-            task(0, Bounding),
-            task(0, Bounding),
-            task(0, FrontSync),
-            task(0, Full),
-            task(0, HindSync),
-        ];
-        let mut slots: Vec<Slot> = queue.iter().map(|_| Slot::Waiting).collect();
+        let mut queue: Vec<Entry> = [Bounding, Bounding, FrontSync, Full, HindSync]
+            .into_iter()
+            .map(|s| Entry::new(task(0, s), 0))
+            .collect();
         let mut order = Vec::new();
-        while let Some(j) = next_to_run(&queue, &slots, &[], 0) {
-            slots[j] = Slot::Running;
+        while let Some(j) = next_to_run(&queue, &[], 0) {
+            queue[j].slot = Slot::Running;
             order.push(j);
         }
         assert_eq!(order, [0, 3, 2, 4, 1]);

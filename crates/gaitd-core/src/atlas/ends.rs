@@ -43,13 +43,13 @@ pub(super) fn end_on_bifurcation_points(
         .filter(|(_, b)| matches!(b.stop_reason, StopReason::JoinedParent(_)) && b.orbits.len() >= 2)
         .filter_map(|(i, b)| {
             let last = b.orbits.last().expect("two orbits or more").orbit;
-            let gap = |o: &OrbitVector| (o.0 - last.0).norm();
             let mut near: Vec<OrbitVector> = Vec::new();
             for p in bifurcations.iter().filter(|p| p.into == b.subspace) {
                 // The left/right leg swaps, exact symmetries of every model.
                 let images = Subspace::Full.distinct_images().iter().map(|g| g.apply(&p.orbit));
                 for o in std::iter::once(p.orbit).chain(images) {
-                    if gap(&o) <= JOINED_NEAR_POINT && near.iter().all(|n| (n.0 - o.0).norm() > SAME_ORBIT) {
+                    if o.distance_to(&last) <= JOINED_NEAR_POINT && near.iter().all(|n| n.distance_to(&o) > SAME_ORBIT)
+                    {
                         near.push(o);
                     }
                 }
@@ -93,7 +93,7 @@ pub(super) fn end_on_bifurcation_points(
 /// ([`AT_THE_POINT`]). The branch's first orbit (a daughter's own
 /// bifurcation point) stays.
 fn ended_on(b: &Branch, point: &OrbitVector, described: BranchOrbit) -> Vec<BranchOrbit> {
-    let gap = |o: &BranchOrbit| (o.orbit.0 - point.0).norm();
+    let gap = |o: &BranchOrbit| o.orbit.distance_to(point);
     let mut orbits = b.orbits.clone();
     let mut nearest = orbits.len() - 1;
     for k in (1..orbits.len()).rev() {

@@ -101,6 +101,11 @@ impl OrbitVector {
     pub fn as_array(&self) -> &[f64; ORBIT_DIM] {
         &self.0.data.0[0]
     }
+    /// Euclidean distance to `other` in the 22-number layout (the norm
+    /// every tolerance on orbits is given in).
+    pub fn distance_to(&self, other: &OrbitVector) -> f64 {
+        (self.0 - other.0).norm()
+    }
     /// Apex forward speed (the paper's speed axis).
     pub fn speed(&self) -> f64 {
         self.0[DX]
