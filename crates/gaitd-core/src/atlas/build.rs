@@ -56,10 +56,60 @@ pub(super) fn run_task(
                 )?;
                 Some((first, d))
             });
-            points.push((located, daughter));
+            let other_side = match (&daughter, located.breaking.mirror()) {
+                (Some((_, d)), None) => bifurcation::first_daughter_orbit(
+                    model,
+                    located.breaking,
+                    &located.orbit,
+                    &(-d),
+                    &bifurcation::DAUGHTER_STEPS,
+                ),
+                _ => None,
+            };
+            points.push(FoundPoint {
+                located,
+                daughter,
+                other_side,
+            });
         }
     }
-    TaskResult { trace, points }
+    // The walk's orbits, and a pitchfork daughter's mirror image, are
+    // described here on the worker rather than when the task is settled
+    // (the dispatching thread settles one task at a time). A walk that
+    // was stopped is never settled as a branch.
+    let (orbits, mirrored) = if trace.stop == StopReason::Cancelled {
+        (Vec::new(), None)
+    } else {
+        let orbits = described_orbits(model, task, &trace);
+        let mirrored = mirror_swap(task).map(|swap| mirror_orbits(model, &orbits, swap, 1));
+        (orbits, mirrored)
+    };
+    TaskResult {
+        trace,
+        orbits,
+        mirrored,
+        points,
+    }
+}
+
+/// A task's walk described: its bifurcation point first (for a
+/// daughter), then every point of the walk.
+fn described_orbits(model: &Model, task: &Task, trace: &Trace) -> Vec<BranchOrbit> {
+    let origin = task.origin.and_then(|o| describe(model, &o).ok());
+    let described = trace.points.iter().map(|p| describe_with(&p.orbit, &p.linearization));
+    origin.into_iter().chain(described).collect()
+}
+
+/// The leg swap that maps a pitchfork daughter's branch to the second
+/// daughter of its bifurcation point (none for a root or a transcritical
+/// point's daughter).
+fn mirror_swap(task: &Task) -> Option<Permutation> {
+    task.from_bifurcation?;
+    Breaking {
+        from: task.parent_subspace?,
+        into: task.subspace,
+    }
+    .mirror()
 }
 
 /// The paper's letter for a bifurcation from a branch of gait `on` into
@@ -88,24 +138,14 @@ pub(super) fn gaits_along(orbits: &[BranchOrbit]) -> Vec<Gait> {
     out
 }
 
-/// The branch a task walked, its orbits described on `threads` workers.
-pub(super) fn branch_from(
-    model: &Model,
-    id: usize,
-    task: &Task,
-    trace: &Trace,
-    mirror_of: Option<usize>,
-    threads: usize,
-) -> Branch {
-    let origin = task.origin.and_then(|o| describe(model, &o).ok());
-    let described = parallel_map(&trace.points, threads, |p| describe_with(&p.orbit, &p.linearization));
-    let orbits: Vec<BranchOrbit> = origin.into_iter().chain(described).collect();
+/// The branch a task walked, of its described `orbits`.
+pub(super) fn branch_from(id: usize, task: &Task, trace: &Trace, orbits: Vec<BranchOrbit>) -> Branch {
     finish_branch(
         id,
         task.subspace,
         task.parent_branch,
         task.from_bifurcation,
-        mirror_of,
+        None,
         trace.stop.clone(),
         orbits,
     )
@@ -450,7 +490,13 @@ impl Tree {
         if task.group > 0 {
             self.roots.push((task.group, RootOutcome::Branch(id)));
         }
-        let branch = branch_from(model, id, task, &result.trace, None, options.threads);
+        // (A stopped walk settles as a duplicate; described here all the
+        // same, should one ever come.)
+        let orbits = match result.trace.stop {
+            StopReason::Cancelled => described_orbits(model, task, &result.trace),
+            _ => result.orbits,
+        };
+        let branch = branch_from(id, task, &result.trace, orbits);
         self.orbit_count += branch.orbits.len();
         let gait = branch.gait;
         self.curves.push(Curve::of(&branch, task.group));
@@ -465,15 +511,12 @@ impl Tree {
             .mirror()
             {
                 let mirror_id = self.branches.len();
-                let mirror = mirror_branch(
-                    model,
-                    mirror_id,
-                    &self.branches[id],
-                    swap,
-                    self.branches[id].parent,
-                    Some(bif),
-                    options.threads,
-                );
+                let of = &self.branches[id];
+                let orbits = match result.mirrored {
+                    Some(orbits) => orbits,
+                    None => mirror_orbits(model, &of.orbits, swap, options.threads),
+                };
+                let mirror = mirror_branch_with(mirror_id, of, swap, of.parent, Some(bif), orbits);
                 self.orbit_count += mirror.orbits.len();
                 self.curves.push(Curve::of(&mirror, 0));
                 self.branches.push(mirror);
@@ -481,7 +524,12 @@ impl Tree {
             }
             self.bifurcations[bif].daughters.push(id);
         }
-        for (located, daughter) in result.points {
+        for FoundPoint {
+            located,
+            daughter,
+            other_side,
+        } in result.points
+        {
             let bif_id = self.bifurcations.len();
             let base = paper_label(gait, located.breaking.into)
                 .map(str::to_string)
@@ -513,17 +561,7 @@ impl Tree {
                 signs.push(-1.0);
             }
             for sign in signs {
-                let start = if sign > 0.0 {
-                    Some(first)
-                } else {
-                    bifurcation::first_daughter_orbit(
-                        model,
-                        located.breaking,
-                        &located.orbit,
-                        &(-&direction),
-                        &bifurcation::DAUGHTER_STEPS,
-                    )
-                };
+                let start = if sign > 0.0 { Some(first) } else { other_side };
                 if let Some(start) = start {
                     next.push(Task {
                         subspace: located.breaking.into,
@@ -679,6 +717,8 @@ mod tests {
                 points: Vec::new(),
                 stop: StopReason::SpeedLimit,
             },
+            orbits: Vec::new(),
+            mirrored: None,
             points: Vec::new(),
         })
     }

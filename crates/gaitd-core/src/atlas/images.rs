@@ -27,7 +27,19 @@ pub(super) fn mirror_branch(
     from_bifurcation: Option<usize>,
     threads: usize,
 ) -> Branch {
-    let orbits: Vec<BranchOrbit> = parallel_map(&of.orbits, threads, |o| {
+    let orbits = mirror_orbits(model, &of.orbits, swap, threads);
+    mirror_branch_with(id, of, swap, parent, from_bifurcation, orbits)
+}
+
+/// The images under `swap` of `orbits` that are periodic (1e-9) and
+/// admissible, checked on `threads` workers.
+pub(super) fn mirror_orbits(
+    model: &Model,
+    orbits: &[BranchOrbit],
+    swap: Permutation,
+    threads: usize,
+) -> Vec<BranchOrbit> {
+    parallel_map(orbits, threads, |o| {
         let image = swap.apply(&o.orbit);
         let max = periodic_and_admissible(model, &image)?;
         Some(BranchOrbit::new(
@@ -40,7 +52,19 @@ pub(super) fn mirror_branch(
     })
     .into_iter()
     .flatten()
-    .collect();
+    .collect()
+}
+
+/// [`mirror_branch`] with the image's orbits computed already
+/// ([`mirror_orbits`] of `of`'s).
+pub(super) fn mirror_branch_with(
+    id: usize,
+    of: &Branch,
+    swap: Permutation,
+    parent: Option<usize>,
+    from_bifurcation: Option<usize>,
+    orbits: Vec<BranchOrbit>,
+) -> Branch {
     Branch {
         id,
         gait: of.gait,

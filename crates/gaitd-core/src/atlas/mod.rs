@@ -624,11 +624,29 @@ struct Task {
 /// The first orbit of a daughter branch and the direction to walk it.
 type DaughterStart = (OrbitVector, DVector<f64>);
 
-/// What a task produced: the branch and the bifurcation points on it,
-/// each with the start of its daughter (if found).
+/// What a task produced, all of it on its worker: the walk, its orbits
+/// described, the image a pitchfork daughter's mirror gives, and the
+/// bifurcation points on it with the starts of their daughters. (Settling
+/// it then only links it into the tree.)
 struct TaskResult {
     trace: Trace,
-    points: Vec<(Located, Option<DaughterStart>)>,
+    /// The branch's orbits described: for a daughter, its bifurcation
+    /// point first (empty for a walk that was stopped).
+    orbits: Vec<BranchOrbit>,
+    /// For a pitchfork's daughter, the orbits of its mirror image (the
+    /// second daughter), those periodic and admissible.
+    mirrored: Option<Vec<BranchOrbit>>,
+    points: Vec<FoundPoint>,
+}
+
+/// A bifurcation point a task located, with the starts of its daughters.
+struct FoundPoint {
+    located: Located,
+    /// The first daughter's first orbit and direction, if one was found.
+    daughter: Option<DaughterStart>,
+    /// For a transcritical point, the first orbit the other way (minus
+    /// the direction), if one was found.
+    other_side: Option<OrbitVector>,
 }
 
 /// Most image branches added to an atlas beyond [`MAX_BRANCHES`].
