@@ -102,7 +102,8 @@ pub struct ServeConfig {
     #[arg(long, env = "GAITD_LEASE_SECS", default_value_t = crate::jobs::DEFAULT_LEASE.as_secs(),
           value_parser = clap::value_parser!(u64).range(1..=3600))]
     pub lease_secs: u64,
-    /// How many jobs compute at the same time (an atlas uses every core).
+    /// How many jobs compute at the same time (an atlas uses every core);
+    /// a design or map computes beside them, one at a time.
     #[arg(long, env = "GAITD_JOBS", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=16))]
     pub jobs: u16,
     /// Longest time one request may take, in seconds (jobs run longer, in

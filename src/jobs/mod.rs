@@ -12,7 +12,8 @@
 //!
 //! The numerical work runs on `tokio::task::spawn_blocking`, never on the
 //! async runtime, at most `concurrency` jobs at a time (a semaphore; the
-//! others wait queued). Identical requests in flight share one job. A job
+//! others wait queued), and one study (a design or a map) beside them on
+//! a slot of its own. Identical requests in flight share one job. A job
 //! reports progress and is cancelled through [`JobObserver`], the
 //! service's implementation of [`Observer`]. Every job is in the `jobs`
 //! table: one that a crash or a shutdown left queued or running is run
@@ -67,7 +68,8 @@ pub mod metric {
 /// Settings of the job runner.
 #[derive(Clone, Copy, Debug)]
 pub struct JobsConfig {
-    /// Jobs computing at the same time (at least 1).
+    /// Jobs computing at the same time (at least 1), studies aside: a
+    /// design or map computes on the studies' slot, beside them.
     pub concurrency: usize,
     /// Longest a job may compute before it is stopped and failed.
     pub time_limit: Duration,
