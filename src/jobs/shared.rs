@@ -5,7 +5,8 @@
 //!
 //! Each replica runs one claim loop: while it has room (a free worker, or
 //! the studies' slot, on which a study computes alone) it claims the
-//! oldest job of a class it has room for that no replica holds, and runs it as the in-process runner
+//! oldest job of a class it has room for that no replica holds, and runs
+//! it as the in-process runner
 //! runs its own ([`Jobs::execute`], [`Jobs::finish`]), renewing its lease
 //! and storing the job's progress every third of the lease. A cancel
 //! recorded by any replica is seen at the next renewal; a replica that

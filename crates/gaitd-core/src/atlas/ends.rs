@@ -135,7 +135,7 @@ mod tests {
     }
 
     fn gaps_to(p: &OrbitVector, orbits: &[BranchOrbit]) -> Vec<f64> {
-        orbits.iter().map(|o| (o.orbit.0 - p.0).norm()).collect()
+        orbits.iter().map(|o| o.orbit.distance_to(p)).collect()
     }
 
     #[test]
