@@ -64,6 +64,9 @@ impl Jobs {
         let outcome = match permit {
             None if job.cancel.is_cancelled() => Outcome::Cancelled,
             None => Outcome::Interrupted,
+            // A permit and a cancel at once: the cancel has answered that the
+            // job is cancelled, so it does not start.
+            Some(_) if job.cancel.is_cancelled() => Outcome::Cancelled,
             Some(_permit) => {
                 job.set_status(JobStatus::Running);
                 job.set_current("starting");

@@ -328,6 +328,11 @@ impl Jobs {
             row.sweep,
             row.created_at,
         );
+        // Running from its claim on, as the table says, before anyone can
+        // find it here: a cancel that found it still `queued` would record
+        // it cancelled and answer 200, and this would then overwrite that.
+        job.set_status(JobStatus::Running);
+        job.set_current("starting");
         lock(&self.inner.active).insert(job.id.clone(), job.clone());
         // A cancel between the claim and the line above found the row but
         // not the job (`cancel_shared` records it, then looks here): stop
@@ -337,8 +342,6 @@ impl Jobs {
                 job.cancel.cancel();
             }
         }
-        job.set_status(JobStatus::Running);
-        job.set_current("starting");
         metrics::gauge!(metric::JOBS_RUNNING).increment(1.0);
         let heartbeat = self.renew_while_running(&job, queue);
         let timer = self.start_deadline(&job.deadline);
