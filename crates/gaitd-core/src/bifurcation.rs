@@ -86,21 +86,24 @@ pub(crate) struct TestValue {
 }
 
 /// Evaluates the test function of `breaking` from `J D` (the Jacobian
-/// along [`Breaking::directions`]) and the branch tangent.
+/// along [`Breaking::directions`]) and the branch tangent, which borders
+/// the test of a transcritical breaking (every caller gives it there) and
+/// which a pitchfork's test, a determinant in the breaking's directions,
+/// does without.
 fn test_from(
     breaking: Breaking,
     jd: &DMatrix<f64>,
-    tangent: &DVector<f64>,
+    tangent: Option<&DVector<f64>>,
     previous_left: Option<&DVector<f64>>,
 ) -> TestValue {
     let d = breaking.directions();
     let block = d.transpose() * jd;
-    if breaking.mirror().is_some() {
+    let (None, Some(tangent)) = (breaking.mirror(), tangent) else {
         return TestValue {
             value: block.determinant(),
             left: None,
         };
-    }
+    };
     // Bordered determinant in C.
     let m = block.nrows();
     let svd = block.clone().svd(true, false);
@@ -129,7 +132,7 @@ fn test_from(
 /// Test function at a branch point that already has its full Jacobian.
 pub(crate) fn test_at(breaking: Breaking, p: &Point, previous_left: Option<&DVector<f64>>) -> TestValue {
     let jd = &p.linearization.jacobian * breaking.directions();
-    test_from(breaking, &jd, &p.tangent, previous_left)
+    test_from(breaking, &jd, Some(&p.tangent), previous_left)
 }
 
 /// A located bifurcation point.
@@ -296,10 +299,19 @@ fn locate(
         let (guess, constraint) = a.arclength_step(s);
         let out = corrector.correct(model, &guess, &constraint).ok()?;
         let lin = linearize_in(model, &solver, out.orbit.as_array(), &d).ok()?;
-        let full_tangent = crate::continuation::point(model, subspace, out.orbit, &a.tangent)
-            .ok()?
-            .tangent;
-        let v = test_from(breaking, &lin.jacobian, &full_tangent, left.as_ref());
+        // The branch's tangent there borders the test of a transcritical
+        // breaking; a pitchfork's test (a determinant in the breaking's
+        // directions) does without it, and so without the full Jacobian
+        // it is taken from.
+        let tangent = match breaking.mirror() {
+            Some(_) => None,
+            None => Some(
+                crate::continuation::point(model, subspace, out.orbit, &a.tangent)
+                    .ok()?
+                    .tangent,
+            ),
+        };
+        let v = test_from(breaking, &lin.jacobian, tangent.as_ref(), left.as_ref());
         left = v.left.clone().or(left);
         if v.value.signum() == f_lo.signum() {
             s_lo = s;
