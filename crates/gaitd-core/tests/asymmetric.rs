@@ -470,11 +470,15 @@ fn a_branch_ends_in_a_smaller_subspace_only_at_a_bifurcation_point() {
 /// lb = 0.53 a bounding loop was walked by both walks from one homotopy
 /// sample (the two halves of an open branch, but a loop is whole), one of
 /// them four times round, so each of its four bifurcation points was
-/// located five times over; on lb = 0.42 a gallop was walked twice.
+/// located five times over; on lb = 0.42 a gallop was walked twice. On
+/// lb = 0.47 a bounding loop was walked from two homotopy samples, the
+/// second's start 1.25e-2 from the first walk's nearest orbit where the
+/// loop turns, so C5 and C6 on it were listed twice (as C7 and C8); the
+/// second loop is now found walked whole (`loop_walked_before`).
 #[test]
 fn no_branch_is_walked_twice() {
     let mut pairs = 0;
-    for lb in [0.53, 0.45, 0.42] {
+    for lb in [0.53, 0.45, 0.42, 0.47] {
         let (_, atlas) = atlas_with_com_at(lb);
         let own: Vec<&Branch> = atlas
             .branches

@@ -44,6 +44,15 @@ pub(super) fn run_task(
             if speed < settings.min_speed || speed > settings.max_speed {
                 continue;
             }
+            // A walk that turns back through a point it passed (lb = 0.47:
+            // a bounding branch through speed 0, by the in-place hop) sees
+            // the same sign change twice; the point is one.
+            let again = points.iter().any(|q: &FoundPoint| {
+                q.located.breaking == located.breaking && q.located.orbit.distance_to(&located.orbit) <= SAME_POINT
+            });
+            if again {
+                continue;
+            }
             let daughter = bifurcation::branching_direction(model, &located).and_then(|d| {
                 // Both signs for a transcritical point (two different
                 // gaits); one for a pitchfork (the other is its mirror).
@@ -375,6 +384,10 @@ pub(super) fn grow_tree(
                 // Not walked before at its settlement: it ran (a waiting
                 // task settles only as a duplicate).
                 let Some(result) = result else { continue };
+                if let Some(existing) = loop_walked_before(&tree.curves, &queue[index].task, &result.trace) {
+                    tree.settle_duplicate(&queue[index].task, existing);
+                    continue;
+                }
                 let daughters = tree.settle_branch(model, options, &queue[index].task, result);
                 let generation = queue[index].generation + 1;
                 if generation < MAX_GENERATIONS {

@@ -56,6 +56,39 @@ pub(super) fn walked_before(curves: &[Curve], task: &Task) -> Option<usize> {
         .map(|c| c.branch)
 }
 
+/// The closed branch already found that a root `task`'s walk, itself a
+/// closed loop, went round again, if any: one in the same subspace, also
+/// closed, on which most of the walk's orbits lie. A loop is found from
+/// each homotopy sample that lands on it, and a sample's start can lie
+/// off the sampled curve of the loop found first by more than
+/// [`lies_on`] allows where the loop turns sharply (lb = 0.47: a bounding
+/// loop from two samples, its start 1.25e-2 from the other walk's nearest
+/// orbit), so the two walks are compared whole.
+pub(super) fn loop_walked_before(curves: &[Curve], task: &Task, trace: &Trace) -> Option<usize> {
+    if task.group == 0 || trace.stop != StopReason::FoldBackToStart {
+        return None;
+    }
+    let swaps = task.subspace.distinct_images();
+    curves
+        .iter()
+        .find(|c| {
+            c.subspace == task.subspace
+                && c.closed
+                && std::iter::once(None).chain(swaps.iter().map(Some)).any(|swap| {
+                    let on = trace
+                        .points
+                        .iter()
+                        .filter(|p| {
+                            let o = swap.map_or(p.orbit, |s| s.apply(&p.orbit));
+                            lies_on(&o, &c.orbits)
+                        })
+                        .count();
+                    2 * on > trace.points.len()
+                })
+        })
+        .map(|c| c.branch)
+}
+
 /// Records that the daughter `task` of a bifurcation point is the branch
 /// `existing` (and, at a pitchfork, its mirror image) found before.
 pub(super) fn link_duplicate(bifurcations: &mut [Bifurcation], branches: &[Branch], task: &Task, existing: usize) {
