@@ -199,8 +199,15 @@ pub(crate) fn scan_among(
     scan_for(model, subspace, points, breakings, 1..end, speed_tolerance, stop)
 }
 
+/// Two points of one breaking located on one branch this close (in the
+/// 22-number layout) are one point the branch passed twice (points are
+/// located to 1e-8 in speed; the test `no_branch_is_walked_twice` counts
+/// points this close as one).
+const SAME_POINT: f64 = 1e-6;
+
 /// Scans the pairs `(k, k + 1)` for `k` in `pairs` of a branch for sign
-/// changes of the test functions of `breakings`, and locates each one.
+/// changes of the test functions of `breakings`, and locates each one
+/// (once, should the branch pass it twice).
 pub(crate) fn scan_for(
     model: &Model,
     subspace: Subspace,
@@ -230,7 +237,7 @@ pub(crate) fn scan_for(
         from: subspace,
         into: subspace,
     });
-    let mut found = Vec::new();
+    let mut found: Vec<Located> = Vec::new();
     for &breaking in breakings {
         if stop() {
             break;
@@ -253,7 +260,15 @@ pub(crate) fn scan_for(
                 values[k],
                 speed_tolerance,
             ) {
-                found.push(located);
+                // A walk that turns back through a point it passed (lb =
+                // 0.47: a bounding branch through speed 0, by the in-place
+                // hop) flips the test twice about it; the point is one.
+                let again = found
+                    .iter()
+                    .any(|q| q.breaking == breaking && q.orbit.distance_to(&located.orbit) <= SAME_POINT);
+                if !again {
+                    found.push(located);
+                }
             }
         }
     }

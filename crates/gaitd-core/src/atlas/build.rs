@@ -44,15 +44,6 @@ pub(super) fn run_task(
             if speed < settings.min_speed || speed > settings.max_speed {
                 continue;
             }
-            // A walk that turns back through a point it passed (lb = 0.47:
-            // a bounding branch through speed 0, by the in-place hop) sees
-            // the same sign change twice; the point is one.
-            let again = points.iter().any(|q: &FoundPoint| {
-                q.located.breaking == located.breaking && q.located.orbit.distance_to(&located.orbit) <= SAME_POINT
-            });
-            if again {
-                continue;
-            }
             let daughter = bifurcation::branching_direction(model, &located).and_then(|d| {
                 // Both signs for a transcritical point (two different
                 // gaits); one for a pitchfork (the other is its mirror).

@@ -34,12 +34,6 @@ use crate::orbit::{Constraint, Corrector, OrbitVector};
 /// more away).
 pub(crate) const JOINED_NEAR_POINT: f64 = 0.05;
 
-/// Two points of one breaking located on one walk this close (in the
-/// 22-number layout) are one point the walk passed twice (points are
-/// located to 1e-8 in speed; the test `no_branch_is_walked_twice` counts
-/// points this close as one).
-pub(crate) const SAME_POINT: f64 = 1e-6;
-
 mod build;
 mod dedup;
 mod ends;
