@@ -522,3 +522,26 @@ fn no_branch_is_walked_twice() {
         "only {pairs} pairs of branches compared: the test checks little"
     );
 }
+
+/// Every turn in speed of a branch is located, also where speed is too
+/// flat about it for successive parabolas to settle (their vertices run
+/// off into rounding): there the turn is the root of the tangent's speed
+/// component. On lb = 0.53 a gallop's turn at 4.40846 was left at the
+/// sample 4.40949 (the parabolas' vertices moved 8e-6 through nodes
+/// 1e-6 apart), so the branch's lowest speed was 1.0e-3 too high.
+#[test]
+fn a_turn_in_speed_too_flat_for_parabolas_is_located() {
+    let (model, atlas) = atlas_with_com_at(0.53);
+    let checked = common::folds::assert_located(&model, &atlas);
+    assert!(checked >= 3, "{checked} speed folds checked");
+    let gallop_low = atlas
+        .branches
+        .iter()
+        .filter(|b| b.subspace == Subspace::Full && b.mirror_of.is_none())
+        .flat_map(|b| b.speed_folds())
+        .any(|f| !f.maximum && (f.speed - 4.40846).abs() < 1e-5);
+    assert!(
+        gallop_low,
+        "the gallop's turn at 4.40846 is not among the located folds"
+    );
+}

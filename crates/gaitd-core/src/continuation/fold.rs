@@ -11,15 +11,21 @@
 //! extremum inside: first where the cubic Hermite interpolant of speed
 //! (the two points' speeds and tangents) turns, then by successive
 //! parabolic interpolation on corrected orbits, one correction a step.
+//! Where speed is so flat that the parabolas do not settle (their
+//! vertices run off on rounding), the turn is the root of the tangent's
+//! speed component, by regula falsi in `s` (a linearization a step).
 
 use nalgebra::DVector;
 
-use super::{correct_near, hermite, lagrange_weights, passes, point, Point};
+use super::{
+    correct_near, distance_to, hermite, lagrange_weights, passes, point, smaller_subspaces, Point, JOINED_WITHIN,
+};
 use crate::gait::{classify, Subspace};
 use crate::model::Model;
 use crate::observe::Observer;
 use crate::orbit::layout::{DX, ORBIT_DIM};
 use crate::orbit::{Constraint, Corrector, OrbitVector};
+use crate::sensitivity::FOLD_TANGENT_SPEED;
 
 /// Half-width of the first parabola about the Hermite centre, as a
 /// fraction of the chord length.
@@ -37,6 +43,9 @@ const SPEED_ROUNDING: f64 = 1e-12;
 
 /// Most parabola steps after the first.
 const MAX_PARABOLA_STEPS: usize = 10;
+
+/// Most regula falsi steps for the root of the tangent's speed component.
+const MAX_ROOT_STEPS: usize = 40;
 
 /// The least cosine between either point's tangent and the chord: below
 /// it the branch is too curved between the two for the chord to
@@ -139,52 +148,131 @@ fn locate_speed_fold(model: &Model, subspace: Subspace, corrector: &Corrector, a
     let beyond = |v: f64, w: f64| if maximum { v - w } else { w - v };
     let h = FIRST_HALF_WIDTH * length;
     let mut nodes = vec![(centre, middle)];
-    for s in [centre - h, centre + h] {
-        let orbit = correct(s, &[])?;
-        nodes.push((s, orbit));
-    }
-    let mut fold = None;
-    for _ in 0..MAX_PARABOLA_STEPS {
-        nodes.sort_by(|x, y| (x.0 - centre).abs().total_cmp(&(y.0 - centre).abs()));
-        let spread = nodes[..3].iter().map(|n| (n.0 - centre).abs()).fold(0.0, f64::max);
-        let vertex = parabola_vertex([
-            (nodes[0].0, nodes[0].1.speed()),
-            (nodes[1].0, nodes[1].1.speed()),
-            (nodes[2].0, nodes[2].1.speed()),
-        ])?;
-        let shift = vertex - centre;
-        if !(shift.abs() <= 2.0 * spread && vertex > 0.0 && vertex < length) {
-            return None;
+    // Successive parabolic interpolation, as long as it goes (`None` where
+    // a correction fails, the vertex runs off, or it does not settle).
+    let mut parabola = |nodes: &mut Vec<(f64, OrbitVector)>| -> Option<OrbitVector> {
+        for s in [centre - h, centre + h] {
+            let orbit = correct(s, &[])?;
+            nodes.push((s, orbit));
         }
-        let best = nodes
-            .iter()
-            .map(|n| n.1.speed())
-            .fold(nodes[0].1.speed(), |x, y| if beyond(y, x) > 0.0 { y } else { x });
-        centre = vertex;
-        let orbit = correct(centre, &nodes)?;
-        nodes.push((centre, orbit));
-        // Settled: moved by next to nothing, or gained no more than
-        // rounding (a step may overshoot where the parabola through wide
-        // nodes is off; the next one, through nearer nodes, is better).
-        let gain = beyond(orbit.speed(), best);
-        if shift.abs() <= SETTLED * length || (0.0..=SPEED_ROUNDING).contains(&gain) {
-            let extreme = nodes
+        for _ in 0..MAX_PARABOLA_STEPS {
+            nodes.sort_by(|x, y| (x.0 - centre).abs().total_cmp(&(y.0 - centre).abs()));
+            let spread = nodes[..3].iter().map(|n| (n.0 - centre).abs()).fold(0.0, f64::max);
+            let vertex = parabola_vertex([
+                (nodes[0].0, nodes[0].1.speed()),
+                (nodes[1].0, nodes[1].1.speed()),
+                (nodes[2].0, nodes[2].1.speed()),
+            ])?;
+            let shift = vertex - centre;
+            if !(shift.abs() <= 2.0 * spread && vertex > 0.0 && vertex < length) {
+                return None;
+            }
+            let best =
+                nodes
+                    .iter()
+                    .map(|n| n.1.speed())
+                    .fold(nodes[0].1.speed(), |x, y| if beyond(y, x) > 0.0 { y } else { x });
+            centre = vertex;
+            let orbit = correct(centre, nodes)?;
+            nodes.push((centre, orbit));
+            // Settled: moved by next to nothing, or gained no more than
+            // rounding (a step may overshoot where the parabola through
+            // wide nodes is off; the next one, through nearer nodes, is
+            // better).
+            let gain = beyond(orbit.speed(), best);
+            if shift.abs() <= SETTLED * length || (0.0..=SPEED_ROUNDING).contains(&gain) {
+                let extreme =
+                    nodes
+                        .iter()
+                        .map(|n| n.1)
+                        .fold(orbit, |x, y| if beyond(y.speed(), x.speed()) > 0.0 { y } else { x });
+                return Some(extreme);
+            }
+        }
+        None
+    };
+    let (fold, root) = match parabola(&mut nodes) {
+        Some(fold) => (fold, None),
+        // Where speed is too flat over the nodes for parabolas to settle
+        // (their vertices are then rounding), the root of the tangent's
+        // speed component, which crosses zero there with a slope. Not
+        // where the branch returns into a smaller subspace: a daughter's
+        // speed is even about its parent, and the root is the junction,
+        // where the branch ends ([`JOINED_WITHIN`]).
+        None => {
+            let root = tangent_speed_root(model, subspace, a, b, length, &mut nodes, correct)?;
+            let u = root.orbit.as_array();
+            if smaller_subspaces(subspace)
                 .iter()
-                .map(|n| n.1)
-                .fold(orbit, |x, y| if beyond(y.speed(), x.speed()) > 0.0 { y } else { x });
-            fold = Some(extreme);
-            break;
+                .any(|&s| distance_to(s, u) <= JOINED_WITHIN)
+            {
+                return None;
+            }
+            (root.orbit, Some(root))
         }
-    }
-    let fold = fold?;
-    if junction(&fold) {
+    };
+    // A fold of neither end's gait would have two gait switches beside
+    // it, not located (they are located before the folds).
+    let gait = classify(&fold);
+    if junction(&fold) || (gait != ends.0 && gait != ends.1) {
         return None;
     }
     let past_both = beyond(fold.speed(), a.orbit.speed()) >= 0.0 && beyond(fold.speed(), b.orbit.speed()) >= 0.0;
     if !past_both || !passes(model, corrector, &fold) {
         return None;
     }
-    point(model, subspace, fold, &a.tangent).ok()
+    match root {
+        Some(root) => Some(root),
+        None => point(model, subspace, fold, &a.tangent).ok(),
+    }
+}
+
+/// The orbit between `a` and `b` (at `0` and `length` along their chord)
+/// where the speed component of the branch's tangent vanishes, by regula
+/// falsi (Illinois) in the chord parameter, each trial a correction
+/// guessed from the corrected `nodes` nearest it (which it adds to) and
+/// its tangent; `None` if a correction fails or it does not converge.
+fn tangent_speed_root(
+    model: &Model,
+    subspace: Subspace,
+    a: &Point,
+    b: &Point,
+    length: f64,
+    nodes: &mut Vec<(f64, OrbitVector)>,
+    correct: impl Fn(f64, &[(f64, OrbitVector)]) -> Option<OrbitVector>,
+) -> Option<Point> {
+    let mut lo = (0.0, a.tangent[DX]);
+    let mut hi = (length, b.tangent[DX]);
+    let mut side = 0;
+    for _ in 0..MAX_ROOT_STEPS {
+        let secant = (lo.0 * hi.1 - hi.0 * lo.1) / (hi.1 - lo.1);
+        let s = if secant.is_finite() && (secant - lo.0) * (secant - hi.0) < 0.0 {
+            secant
+        } else {
+            0.5 * (lo.0 + hi.0)
+        };
+        let orbit = correct(s, nodes)?;
+        nodes.push((s, orbit));
+        let p = point(model, subspace, orbit, &a.tangent).ok()?;
+        let g = p.tangent[DX];
+        if g.abs() <= FOLD_TANGENT_SPEED || (hi.0 - lo.0).abs() <= SETTLED * length {
+            return Some(p);
+        }
+        if (g >= 0.0) == (lo.1 >= 0.0) {
+            lo = (s, g);
+            if side == -1 {
+                hi.1 *= 0.5;
+            }
+            side = -1;
+        } else {
+            hi = (s, g);
+            if side == 1 {
+                lo.1 *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    None
 }
 
 /// The abscissa of the vertex of the parabola through three points;
