@@ -501,6 +501,11 @@ pub fn continue_branch(
 
 pub use crate::gait::GAIT_SWITCH_PITCH_RATE;
 
+/// A speed fold is located where the branch tangent's speed component is
+/// below this (continuation/fold.rs, where parabolas do not settle, and
+/// `sensitivity::locate_fold`).
+pub const FOLD_TANGENT_SPEED: f64 = 1e-12;
+
 /// Locates each place where the branch changes gait between two of its
 /// points (the apex pitch rate changes sign: gathered to extended, MODEL.md
 /// §3) and inserts the orbit there, with `|dphi| <= ` [`GAIT_SWITCH_PITCH_RATE`],

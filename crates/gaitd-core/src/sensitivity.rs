@@ -81,8 +81,7 @@ use crate::orbit::layout::{self, ORBIT_DIM};
 use crate::orbit::{Check, Constraint, Corrector, OrbitVector};
 use crate::scalar::Dual;
 
-/// A fold is located where the tangent's speed component is below this.
-pub const FOLD_TANGENT_SPEED: f64 = 1e-12;
+pub use crate::continuation::FOLD_TANGENT_SPEED;
 
 /// A parameter breaks a subspace's symmetry when the part of `F_p` outside
 /// the range of `J E` is more than this fraction of it.
@@ -536,15 +535,6 @@ fn find_end(atlas: &Atlas, gait: Gait, speed: f64, lower: bool) -> Option<Interv
             subspace: branch.subspace,
             derivatives: Vec::new(),
         };
-        if o.dphi.abs() <= GAIT_SWITCH_PITCH_RATE && branch.subspace != Subspace::Pronking {
-            let other = [orbits.get(i.wrapping_sub(1)), orbits.get(i + 1)]
-                .into_iter()
-                .flatten()
-                .map(|n| n.gait)
-                .find(|&g| g != gait)
-                .unwrap_or(gait);
-            return Some(end(EndKind::GaitSwitch(other), o.orbit, o.speed));
-        }
         // A daughter's first orbit is its bifurcation point (a junction,
         // where `Atlas::intervals` starts its runs).
         if i == 0 {
@@ -572,6 +562,18 @@ fn find_end(atlas: &Atlas, gait: Gait, speed: f64, lower: bool) -> Option<Interv
                 Some((_, b)) => end(EndKind::BifurcationPoint(b.label.clone()), o.orbit, b.speed),
                 None => end(EndKind::BranchEnd(branch.stop_reason.clone()), o.orbit, o.speed),
             });
+        }
+        // (A junction is never a switch of the branch's own gaits, though
+        // a pronking one has dphi = 0: the reference half-bounding
+        // branches end at A.)
+        if o.dphi.abs() <= GAIT_SWITCH_PITCH_RATE && branch.subspace != Subspace::Pronking {
+            let other = [orbits.get(i.wrapping_sub(1)), orbits.get(i + 1)]
+                .into_iter()
+                .flatten()
+                .map(|n| n.gait)
+                .find(|&g| g != gait)
+                .unwrap_or(gait);
+            return Some(end(EndKind::GaitSwitch(other), o.orbit, o.speed));
         }
         if i > 0 && i + 1 < orbits.len() {
             let (a, c) = (&orbits[i - 1], &orbits[i + 1]);

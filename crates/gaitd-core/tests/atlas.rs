@@ -10,6 +10,7 @@ use gaitd_core::atlas::{compute, Atlas, AtlasOptions, SolveError};
 use gaitd_core::gait::{symmetries, Gait};
 use gaitd_core::model::Model;
 use gaitd_core::observe::Silent;
+use gaitd_core::orbit::admissible::evaluate;
 use gaitd_core::orbit::layout::{OrbitVector, PERIODIC_DIM};
 use gaitd_core::orbit::stride::{max_abs, residual};
 use gaitd_core::orbit::{Constraint, Corrector};
@@ -446,4 +447,62 @@ fn an_off_centre_atlas_does_not_depend_on_thread_count() {
     );
     assert_eq!(one, with(2));
     assert_eq!(one, with(3));
+}
+
+/// The half-bounding branches join PF at A (MODEL.md §4): each of the
+/// four from B, C, D and E ends on A itself, which a walk along the
+/// branch in short steps from its last sample reaches (to a step); and
+/// HE and FG, whose branches rise to A, exist down to A's speed. Those
+/// branches used to end at their last sample within 0.02 of the bounding
+/// subspace (4.44146 and 4.44169), and HE at 4.437 was answered "absent".
+#[test]
+fn the_half_bounding_branches_end_at_a() {
+    let (model, atlas) = (Model::default(), atlas());
+    let a = atlas.bifurcations.iter().find(|p| p.label == "A").expect("A");
+    for gait in [Gait::HG, Gait::HE, Gait::FG, Gait::FE] {
+        let b = atlas
+            .branches
+            .iter()
+            .find(|b| b.mirror_of.is_none() && b.gait == gait && b.from_bifurcation.is_some())
+            .unwrap_or_else(|| panic!("no {gait} branch"));
+        let end = b.orbits.last().expect("orbits");
+        assert!(
+            (end.orbit.0 - a.orbit.0).norm() <= 1e-12,
+            "the {gait} branch ends at {} ({}), not at A",
+            end.speed,
+            end.gait
+        );
+        let before = &b.orbits[b.orbits.len() - 2];
+        let mut nearest = f64::INFINITY;
+        let reached = common::walk::walk_until(&model, b.subspace, &before.orbit, &a.orbit, |nodes| {
+            let d = (nodes[2].0 - a.orbit.0).norm();
+            if d > nearest {
+                return Some(nearest);
+            }
+            nearest = d;
+            None
+        })
+        .expect("the walk turns away");
+        assert!(
+            reached <= common::walk::STEP,
+            "the walk along the {gait} branch from {} passes A at {reached:e}",
+            before.speed
+        );
+    }
+    for gait in [Gait::HE, Gait::FG] {
+        let lowest = atlas.intervals(gait)[0].0;
+        assert!(
+            (lowest - a.speed).abs() <= 1e-12,
+            "{gait} from {lowest}, A at {}",
+            a.speed
+        );
+        let speed = a.speed + 4e-3;
+        let solved = atlas
+            .solve(gait, speed)
+            .unwrap_or_else(|e| panic!("{gait} at {speed}: {e}"));
+        assert_eq!(solved.orbit.gait, gait);
+        assert!(solved.orbit.max_abs_residual <= 1e-9);
+        let (_, admissibility) = evaluate(&model, solved.orbit.orbit.as_array()).expect("simulated");
+        assert!(admissibility.is_admissible(), "{gait} at {speed}: {admissibility:?}");
+    }
 }

@@ -307,7 +307,8 @@ fn point_a_and_the_half_bounds_that_return_to_it_move_as_finite_differences_of_a
         let end = end_of(&reference, gait, true, |k| matches!(k, EndKind::BifurcationPoint(_)));
         assert_eq!(end.kind, EndKind::BifurcationPoint("A".into()), "{gait:?}");
         assert_eq!(end.speed, a.speed);
-        assert!(end.interval_speed > a.speed && end.interval_speed < a.speed + 0.01);
+        // The branches end on A itself (atlas/ends.rs).
+        assert_eq!(end.interval_speed, a.speed);
     }
     let speed_of_a = |atlas: &Atlas| atlas.bifurcations.iter().find(|b| b.label == "A").unwrap().speed;
     for parameter in [Parameter::SwingStiffness, Parameter::LegStiffness, Parameter::LegLength] {

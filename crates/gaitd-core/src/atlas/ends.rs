@@ -7,10 +7,15 @@
 //! at a correction next to a transversal crossing; either is 1e-6 to 5e-5
 //! from the bifurcation point in speed (the reference gallop from F ends
 //! at 6.136220, G is at 6.136223). A branch of a subspace meets a smaller
-//! one only at a bifurcation point of a branch there breaking into its
-//! subspace, and the tree locates those to 1e-8 in speed; the point (or
-//! its image under a left/right leg swap, for a mirror or image branch) is
-//! taken as the branch's last orbit where it is the only one that near
+//! one only at a bifurcation point of a branch there, and the tree locates
+//! those to 1e-8 in speed: one breaking into the branch's subspace, or one
+//! inside the smaller subspace where more than one symmetry breaks at
+//! once (the reference half-bounding branches join PF at A, MODEL.md §4,
+//! where PF breaks into bounding and both half-bounding subspaces, and A
+//! is located as PF's breaking into bounding: they ended 7e-3 short of
+//! it, at their last samples, 4.4415 for HE). The point (or its image
+//! under a left/right leg swap, for a mirror or image branch) is taken as
+//! the branch's last orbit where it is the only one that near
 //! ([`JOINED_NEAR_POINT`]), and periodic and admissible.
 
 use super::build::{finish_branch, parallel_map};
@@ -44,7 +49,8 @@ pub(super) fn end_on_bifurcation_points(
         .filter_map(|(i, b)| {
             let last = b.orbits.last().expect("two orbits or more").orbit;
             let mut near: Vec<OrbitVector> = Vec::new();
-            for p in bifurcations.iter().filter(|p| p.into == b.subspace) {
+            // Points of the branch's subspace and of those inside it.
+            for p in bifurcations.iter().filter(|p| b.subspace.contains(p.into)) {
                 // The left/right leg swaps, exact symmetries of every model.
                 let images = Subspace::Full.distinct_images().iter().map(|g| g.apply(&p.orbit));
                 for o in std::iter::once(p.orbit).chain(images) {

@@ -18,14 +18,14 @@
 use nalgebra::DVector;
 
 use super::{
-    correct_near, distance_to, hermite, lagrange_weights, passes, point, smaller_subspaces, Point, JOINED_WITHIN,
+    correct_near, distance_to, hermite, lagrange_weights, passes, point, smaller_subspaces, Point, FOLD_TANGENT_SPEED,
+    JOINED_WITHIN,
 };
 use crate::gait::{classify, Subspace};
 use crate::model::Model;
 use crate::observe::Observer;
 use crate::orbit::layout::{DX, ORBIT_DIM};
 use crate::orbit::{Constraint, Corrector, OrbitVector};
-use crate::sensitivity::FOLD_TANGENT_SPEED;
 
 /// Half-width of the first parabola about the Hermite centre, as a
 /// fraction of the chord length.
