@@ -545,3 +545,48 @@ fn a_turn_in_speed_too_flat_for_parabolas_is_located() {
         "the gallop's turn at 4.40846 is not among the located folds"
     );
 }
+
+/// A closed branch (its walk came back by its start) is answered all the
+/// way round: at a speed between its last orbit and its start, where the
+/// loop closes, `solve_all` returns the orbit there. Before, only pairs of
+/// consecutive orbits bracketed a speed, and on a random model the
+/// orbits of a bounding loop's closing stretch (4.58 to 4.65) were
+/// answered only where another walk had passed them.
+#[test]
+fn a_closed_branch_is_answered_where_it_closes() {
+    let mut checked = 0;
+    for lb in [0.47, 0.53] {
+        let (_, atlas) = atlas_with_com_at(lb);
+        for b in atlas
+            .branches
+            .iter()
+            .filter(|b| b.mirror_of.is_none() && b.stop_reason == StopReason::FoldBackToStart)
+        {
+            let last = b.orbits.last().expect("orbits");
+            let start = &b.orbits[usize::from(b.from_bifurcation.is_some())];
+            if last.gait != start.gait || (last.speed - start.speed).abs() < 1e-6 {
+                continue;
+            }
+            let speed = 0.5 * (last.speed + start.speed);
+            let chord = (last.orbit.0 - start.orbit.0).norm();
+            let middle = (last.orbit.0 + start.orbit.0) * 0.5;
+            let answers = atlas
+                .solve_all(last.gait, speed)
+                .unwrap_or_else(|e| panic!("lb = {lb}: {} at {speed}: {e}", last.gait));
+            let nearest = answers
+                .iter()
+                .map(|s| (s.orbit.orbit.0 - middle).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                nearest <= chord,
+                "lb = {lb}: branch {} closes between {} and {} ({}), its nearest answer at {speed} is {nearest:e} from there",
+                b.id,
+                last.speed,
+                start.speed,
+                last.gait
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 2, "{checked} closed branches checked");
+}

@@ -133,8 +133,18 @@ impl Atlas {
                     && k + 1 < orbits.len()
                     && (orbits[k - 1].speed - orbits[k].speed) * (orbits[k + 1].speed - orbits[k].speed) > 0.0
             };
-            for k in 0..orbits.len().saturating_sub(1) {
-                let (a, b) = (&orbits[k], &orbits[k + 1]);
+            // A closed branch (it came back by its start) also brackets
+            // the speeds between its last orbit and its start, the stretch
+            // where the loop closes: on a random model's bounding loop the
+            // orbits there (4.58 to 4.65 on one side of its fold) were not
+            // answered unless another walk had passed them.
+            let closes = matches!(branch.stop_reason, StopReason::FoldBackToStart) && orbits.len() >= 4;
+            let start = usize::from(branch.from_bifurcation.is_some());
+            let pairs = (0..orbits.len().saturating_sub(1))
+                .map(|k| (k, k + 1))
+                .chain(closes.then(|| (orbits.len() - 1, start)));
+            for (k, m) in pairs {
+                let (a, b) = (&orbits[k], &orbits[m]);
                 let of = |o: &BranchOrbit| crate::gait::counts_as(o.gait, o.orbit.pitch_rate(), gait);
                 // A junction bounds the gait's interval (`intervals`), so
                 // a pair of one orbit of the gait and a junction brackets
@@ -153,7 +163,7 @@ impl Atlas {
                 // the orbit is a square root of the speed away from it
                 // (linear weights put the guess on the fold, where the
                 // speed-constrained Jacobian is singular).
-                let fold_at = [(k, a, b), (k + 1, b, a)].into_iter().find(|&(i, _, _)| turn(i));
+                let fold_at = [(k, a, b), (m, b, a)].into_iter().find(|&(i, _, _)| turn(i));
                 let guess = match fold_at {
                     Some((_, f, other)) => {
                         let reach = other.speed - f.speed;
