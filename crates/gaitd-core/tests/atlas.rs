@@ -454,7 +454,8 @@ fn an_off_centre_atlas_does_not_depend_on_thread_count() {
 /// branch in short steps from its last sample reaches (to a step); and
 /// HE and FG, whose branches rise to A, exist down to A's speed. Those
 /// branches used to end at their last sample within 0.02 of the bounding
-/// subspace (4.44146 and 4.44169), and HE at 4.437 was answered "absent".
+/// subspace (4.44146 and 4.44169), and HE at 4.437 was answered "absent";
+/// their stop reason named only the last sample's speed.
 #[test]
 fn the_half_bounding_branches_end_at_a() {
     let (model, atlas) = (Model::default(), atlas());
@@ -472,6 +473,10 @@ fn the_half_bounding_branches_end_at_a() {
             end.speed,
             end.gait
         );
+        // Its stop says so, with A's speed (the walk's names its last
+        // sample's).
+        let stop = format!("{:?}", b.stop_reason);
+        assert!(stop.contains("ends on A at speed 4.4341"), "{gait}: {stop}");
         let before = &b.orbits[b.orbits.len() - 2];
         let mut nearest = f64::INFINITY;
         let reached = common::walk::walk_until(&model, b.subspace, &before.orbit, &a.orbit, |nodes| {

@@ -42,34 +42,43 @@ pub(super) fn end_on_bifurcation_points(
     bifurcations: &[Bifurcation],
     threads: usize,
 ) {
-    let ends: Vec<(usize, OrbitVector)> = branches
+    let ends: Vec<(usize, OrbitVector, &str)> = branches
         .iter()
         .enumerate()
         .filter(|(_, b)| matches!(b.stop_reason, StopReason::JoinedParent(_)) && b.orbits.len() >= 2)
         .filter_map(|(i, b)| {
             let last = b.orbits.last().expect("two orbits or more").orbit;
-            let mut near: Vec<OrbitVector> = Vec::new();
+            let mut near: Vec<(OrbitVector, &str)> = Vec::new();
             // Points of the branch's subspace and of those inside it.
             for p in bifurcations.iter().filter(|p| b.subspace.contains(p.into)) {
                 // The left/right leg swaps, exact symmetries of every model.
                 let images = Subspace::Full.distinct_images().iter().map(|g| g.apply(&p.orbit));
                 for o in std::iter::once(p.orbit).chain(images) {
-                    if o.distance_to(&last) <= JOINED_NEAR_POINT && near.iter().all(|n| n.distance_to(&o) > SAME_ORBIT)
+                    if o.distance_to(&last) <= JOINED_NEAR_POINT
+                        && near.iter().all(|(n, _)| n.distance_to(&o) > SAME_ORBIT)
                     {
-                        near.push(o);
+                        near.push((o, &p.label));
                     }
                 }
             }
-            (near.len() == 1).then(|| (i, near[0]))
+            (near.len() == 1).then(|| (i, near[0].0, near[0].1))
         })
         .collect();
-    let described = parallel_map(&ends, threads, |(_, o)| {
+    let described = parallel_map(&ends, threads, |(_, o, _)| {
         periodic_and_admissible(model, o)?;
         describe(model, o).ok()
     });
-    for ((i, point), orbit) in ends.into_iter().zip(described) {
+    for ((i, point, label), orbit) in ends.into_iter().zip(described) {
         let Some(orbit) = orbit else { continue };
         let b = &branches[i];
+        // The walk's stop names the speed of its last sample; the branch
+        // now ends on the point.
+        let stop_reason = match &b.stop_reason {
+            StopReason::JoinedParent(detail) => {
+                StopReason::JoinedParent(format!("{detail}, and ends on {label} at speed {:.4}", orbit.speed))
+            }
+            other => other.clone(),
+        };
         let orbits = ended_on(b, &point, orbit);
         let permutation = b.permutation;
         let mut ended = finish_branch(
@@ -78,7 +87,7 @@ pub(super) fn end_on_bifurcation_points(
             b.parent,
             b.from_bifurcation,
             b.mirror_of,
-            b.stop_reason.clone(),
+            stop_reason,
             orbits,
         );
         ended.permutation = permutation;
